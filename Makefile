@@ -14,6 +14,7 @@ help:
 	@echo "make test   run the test suite"
 	@echo "make bench  print the benchmark figures"
 	@echo "make paper the paper's experiments as a batch (make -j2 paper), writes docs/results.md"
+	@echo "make robustness  faults in the loop and the long run (make -j2 robustness), writes docs/robustness.md"
 	@echo "make setup  create .venv and install visnav with its test extras"
 
 setup: $(STAMP)
@@ -49,6 +50,7 @@ bench: $(STAMP)
 	@set -e; for f in bench/bench_*.py; do $(BIN)/python $$f; done
 
 include paper.mk
+include robustness.mk
 
 clean:
 	rm -rf datasets/*.mcap out build

@@ -196,6 +196,9 @@ def test_profile_rejects_bad_epipoles(e_m):
         (ControllerConfig, {"switch_confirm_increments": 0}),
         (ControllerConfig, {"collapse_fraction": 1.0}),
         (ControllerConfig, {"ramp_min_distance_m": 0.0}),
+        (ControllerConfig, {"max_epipole_deg": 0.0}),
+        (ControllerConfig, {"max_epipole_deg": 91.0}),
+        (ControllerConfig, {"omega_max": 0.0}),
         (ControllerConfig, {"k_centroid": -1.0}),
         (ControllerConfig, {"k_alpha": 0.0}),
         (ControllerConfig, {"k_beta": 1.0}),
@@ -357,11 +360,50 @@ def test_derotated_error_switches_at_the_key_when_the_heading_is_off(switching):
 def test_last_key_completes_the_run():
     profile = memory_profile(straight_keys(3))
     state = ControllerState(key_index=2, ref_step=0, e_c0=0.0, peak_inliers=60, v=0.3, omega=0.1)
-    state, command, tel = step(state, Measurement(5, True), profile, ControllerConfig())
+    collapsed = Measurement(10, True, e_c=0.0, parallax_rad=0.5, derotated_error=0.1)  # usable, 10 < 0.3 * 60
+    state, command, tel = step(state, collapsed, profile, ControllerConfig())
     assert tel.switch_reason == "collapse" and state.status == tel.status == "completed"
     assert command.v == command.omega == 0.0
     state, command, _ = step(state, Measurement(50, True), profile, ControllerConfig())
     assert state.status == "completed" and command.v == 0.0
+
+
+@pytest.mark.parametrize("frame", [Measurement(0, False), Measurement(5, True, e_c=0.0, parallax_rad=0.5,
+                                                                               derotated_error=0.1)],
+                         ids=["dropped", "almost-no-matches"])
+def test_a_frame_without_usable_matches_holds_the_command_and_never_switches(frame):
+    """Only a usable measurement can report a collapse: a dropped frame or one with fewer than
+    min_inliers matches is no evidence that the key was passed."""
+    profile = memory_profile(straight_keys(3))
+    state = ControllerState(key_index=1, ref_step=5, e_c0=0.0, peak_inliers=200, v=0.3, omega=0.1)
+    for k in range(ControllerConfig().lost_after_steps - 1):
+        state, command, tel = step(state, frame, profile, ControllerConfig())
+        assert not tel.switched and state.key_index == 1 and (command.v, command.omega) == (0.3, 0.1)
+    state, _, tel = step(state, frame, profile, ControllerConfig())
+    assert tel.status == "stopping" and not tel.switched
+
+
+def test_an_epipole_far_off_the_heading_is_not_used_before_the_guard():
+    profile = memory_profile(straight_keys(3))
+    config = ControllerConfig(kind="rt+", max_epipole_deg=60.0)
+    state = ControllerState(key_index=1, ref_step=5, e_c0=0.0, peak_inliers=200, parallax0=0.5, v=0.3, omega=0.1)
+    wild = Measurement(150, True, e_c=math.tan(math.radians(61.0)), parallax_rad=0.4, derotated_error=0.1)
+    _, command, tel = step(state, wild, profile, config)
+    assert not tel.usable and (command.v, command.omega) == (0.3, 0.1) and tel.lost_steps == 1
+    _, _, tel = step(state, replace(wild, e_c=math.tan(math.radians(59.0))), profile, config)
+    assert tel.usable
+    # under the guard (parallax below 0.25 x the first one) the epipole does not steer: still usable
+    _, _, tel = step(state, replace(wild, parallax_rad=0.1), profile, config)
+    assert tel.usable and tel.guard
+
+
+def test_the_command_is_saturated_at_omega_max():
+    profile = memory_profile(straight_keys(3))
+    config = ControllerConfig(kind="rt", omega_max=0.2)
+    state = ControllerState(key_index=1, ref_step=5, e_c0=0.0, parallax0=0.5)
+    m = Measurement(150, True, e_c=1.5, parallax_rad=0.5, derotated_error=0.1)  # 56 deg off: a large command
+    assert abs(step(state, m, profile, replace(config, omega_max=10.0))[1].omega) > 0.2
+    assert step(state, m, profile, config)[1].omega == pytest.approx(-0.2)
 
 
 def test_lost_tracking_decelerates_to_a_stop():

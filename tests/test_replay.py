@@ -14,6 +14,9 @@ from visnav_cli.io.camera_files import read_camera
 from visnav_cli.io.config import build, load, resolve_preset
 from visnav_cli.memory import VisualMemory, points_memory, profile_memory
 from visnav_cli.replay import ReplayConfig, replay, signed_distance
+from visnav_cli.faults import FaultConfig
+from visnav_cli.replay import localise
+from visnav_cli.sim.render import project_landmarks
 from visnav_cli.sim.paths import PathSpec, build_path
 from visnav_cli.sim.world import WorldSpec
 from visnav_cli.sim.worldgen import landmarks_around_path
@@ -79,14 +82,16 @@ def test_rt_from_an_off_path_start_joins_the_path(sparse):
 
 
 def test_vanishing_landmarks_lose_tracking_and_stop_the_robot(sparse):
-    # the replay world keeps only the landmarks of the first 2 m of the room (z < 0.6)
-    near = [p for p in WORLD.landmarks if p[2] < 0.6]
-    result, _ = replay(sparse, replace(WORLD, landmarks=tuple(near)), ROOM_LOOP, config(), 0)
+    # in the replay world only the landmarks of the first 2 m of the room (z < 0.6) are where
+    # they were taught; the others (same ids: points are matched by id) are 1 km behind the
+    # start, out of the field of view until the robot turns around
+    moved = tuple(p if p[2] < 0.6 else (p[0], p[1], -1000.0) for p in WORLD.landmarks)
+    result, _ = replay(sparse, replace(WORLD, landmarks=moved), ROOM_LOOP, config(), 0)
     s, steps = result.summary, result.steps
     assert s.status == "lost" and 2 <= s.keys_reached < s.n_keys
     assert steps.v[-1] == 0 and not np.any(steps.usable[-8:])
-    slowing = np.diff(steps.v[-8:])  # it decelerates to the stop at 0.5 m/s^2, no jump
-    assert np.all(slowing < 0) and np.all(slowing >= -0.05 - 1e-12)
+    slowing = np.diff(steps.v[-8:])  # it holds, then decelerates to the stop at 0.5 m/s^2, no jump
+    assert np.all(slowing <= 0) and np.all(slowing >= -0.05 - 1e-12) and np.count_nonzero(slowing < 0) >= 3
     assert np.isnan(s.key_passage_error_m[-1])
 
 
@@ -148,3 +153,109 @@ def test_camera_height_from_the_config_wins(sparse):
     result, _ = replay(replace(sparse, build={}), WORLD, ROOM_LOOP, config(camera_height_m=1.0, max_time_s=1.0), 0)
     same, _ = replay(sparse, WORLD, ROOM_LOOP, config(max_time_s=1.0), 0)
     assert result.steps.equals(same.steps) and result.settings["camera_height_m"] == "1.0"
+
+
+# ----------------------------------------------------------- start-up and faults (issue 6)
+
+
+def test_image_faults_are_refused_in_points_mode(sparse):
+    with pytest.raises(ConfigError, match="images mode") as raised:
+        replay(sparse, WORLD, ROOM_LOOP, config(faults=FaultConfig(drop_rate=0.1, gain=1.2, blur_px=3.0)), 0)
+    assert "gain, blur_px" in str(raised.value) and "drop_rate" not in str(raised.value)  # names the image ones
+
+
+def test_bad_start_ups_are_refused(sparse):
+    beyond_m = round(ROOM_LOOP.length_m + 0.5, 2)
+    with pytest.raises(ConfigError, match=f"start_at_m is {beyond_m:g} m but path"):
+        replay(sparse, WORLD, ROOM_LOOP, config(start_at_m=beyond_m), 0)
+    replay(sparse, WORLD, ROOM_LOOP, config(start_at_m=ROOM_LOOP.length_m, max_time_s=0.2), 0)  # the end is on it
+    for bad in ({"start": (1.5, -1.6, 0.0), "start_at_m": 1.0}, {"start_at_m": -0.1},
+                {"start_offset": (float("inf"), 0.0)}):
+        with pytest.raises(ConfigError, match="start"):
+            ReplayConfig(**bad)
+    c = build(ReplayConfig, {"start_at_m": 2.0, "start_offset": [0.1, 5.0], "relocalise": True,
+                             "faults": {"drop_rate": 0.3, "patch_center": [0.5, 0.5]}}, "replay")
+    assert c.start_at_m == 2.0 and c.start_offset == (0.1, 5.0) and c.relocalise
+    assert c.faults == FaultConfig(drop_rate=0.3, patch_center=(0.5, 0.5))
+    with pytest.raises(ConfigError, match="faults.drop_rate"):
+        build(ReplayConfig, {"faults": {"drop_rate": 1.5}}, "replay")
+
+
+@pytest.mark.parametrize("start_at_m", [None, 2.5, 3.6])  # the first key, on the first fillet, on a straight
+def test_start_offset_moves_the_start_left_of_the_heading_and_turns_it(sparse, start_at_m):
+    left_m, turn_deg = 0.2, 10.0
+    result, _ = replay(sparse, WORLD, ROOM_LOOP, config(start_at_m=start_at_m, start_offset=(left_m, turn_deg),
+                                                          max_time_s=0.3), 0)
+    x, z, phi = sparse.keys[0].true_pose if start_at_m is None else ROOM_LOOP.poses_at(np.array([start_at_m]))[0]
+    expected = (x - left_m * np.cos(phi), z - left_m * np.sin(phi), phi + np.radians(turn_deg))
+    assert np.allclose(result.steps.pose_true[0], expected, atol=1e-12)
+    assert np.allclose([float(v) for v in result.settings["start_pose"].split(",")], expected, atol=1e-12)
+    s_m, lateral = ROOM_LOOP.project(result.steps.pose_true[:1, :2])  # the path's own "left"
+    assert lateral[0] == pytest.approx(left_m, abs=0.01)
+    assert s_m[0] == pytest.approx(start_at_m or 0.0, abs=0.05)
+
+
+def test_a_start_part_way_relocalises_and_completes_and_without_it_does_not(sparse):
+    # 5.2 m along (on the second fillet): key 5 (5.0 m) just behind, key 6 (6.0 m) the next one ahead
+    found, _ = replay(sparse, WORLD, ROOM_LOOP, config(start_at_m=5.2, relocalise=True), 0)
+    s, steps = found.summary, found.steps
+    assert found.settings["first_key"] == "6" and steps.key_index[0] == 6
+    assert s.status == "completed" and s.keys_reached == s.n_keys == len(sparse)
+    assert steps.switched.sum() == len(sparse) - 6  # keys 6 to 9, the last one's completion included
+    assert steps.key_index[-1] == len(sparse) - 1
+    assert s.lateral_max_m < 0.1
+    assert np.all(np.isnan(s.key_passage_error_m[:5])) and np.all(np.isfinite(s.key_passage_error_m[5:]))
+    blind, _ = replay(sparse, WORLD, ROOM_LOOP, config(start_at_m=5.2, max_time_s=15.0), 0)
+    assert blind.settings["first_key"] == "1" and blind.steps.key_index[0] == 1  # heads for key 1, behind it
+    assert blind.summary.status != "completed" and blind.summary.keys_reached < 3
+
+
+def test_every_frame_dropped_stops_the_robot_safely(sparse):
+    result, _ = replay(sparse, WORLD, ROOM_LOOP, config(faults=FaultConfig(drop_rate=1.0)), 0)
+    s, steps = result.summary, result.steps
+    assert s.status == "lost" and s.duration_s < 3.0
+    assert np.linalg.norm(steps.pose_true[-1, :2] - steps.pose_true[0, :2]) < 0.5
+    assert steps.v[-1] == 0 and steps.omega[-1] == 0
+    assert steps.n_inliers[0] > 0 and np.all(steps.n_inliers[1:] == 0) and not np.any(steps.usable[1:])
+    assert s.keys_reached == 1 and steps.switched.sum() == 0
+
+
+def test_no_faults_is_the_default_and_the_same_faults_repeat(sparse):
+    plain, _ = replay(sparse, WORLD, ROOM_LOOP, config(max_time_s=4.0), 2)
+    default, _ = replay(sparse, WORLD, ROOM_LOOP, config(max_time_s=4.0, faults=FaultConfig()), 2)
+    assert plain.steps.equals(default.steps) and repr(plain.summary) == repr(default.summary)
+    faults = FaultConfig(drop_rate=0.2, starve_rate=0.1, occluder_width=0.3, outlier_fraction=0.1)
+    runs = [replay(sparse, WORLD, ROOM_LOOP, config(max_time_s=4.0, noise_px=0.3, faults=faults), seed)[0]
+            for seed in (2, 2, 3)]
+    assert runs[0].steps.equals(runs[1].steps) and repr(runs[0].summary) == repr(runs[1].summary)
+    assert not runs[0].steps.equals(runs[2].steps) and not runs[0].steps.equals(plain.steps)
+    assert runs[0].settings["faults.drop_rate"] == "0.2" and plain.settings["faults.drop_rate"] == "0.0"
+
+
+@pytest.mark.parametrize("noise_px", [0.0, 0.5])
+def test_localise_heads_for_the_key_after_the_one_it_stands_at(sparse, noise_px):
+    frontend, rng = sparse.make_frontend(), np.random.default_rng(1)
+    found = []
+    for key in sparse.keys:
+        uv_px, ids, valid = project_landmarks(WORLD, key.true_pose, sparse.camera, 1.0)
+        uv_px = uv_px[valid] + rng.normal(0.0, noise_px, (np.count_nonzero(valid), 2))
+        first, parallax = localise(frontend, frontend.view_from_points(uv_px, ids[valid]), sparse, rng)
+        assert parallax.shape == (len(sparse),) and np.argmin(parallax) == key.index
+        found.append(first)
+    n = len(sparse)
+    assert found == [*range(1, n), n - 1]  # the last key heads for itself
+
+
+def test_localise_ignores_keys_that_share_too_few_features(sparse):
+    # key 5's view without the landmarks key 0 sees, but one: keys 0 to 2 share a single point,
+    # too few for any geometry (whose parallax would count as 0, the nearest of all)
+    frontend, rng = sparse.make_frontend(), np.random.default_rng(1)
+    uv_px, ids, valid = project_landmarks(WORLD, sparse.keys[5].true_pose, sparse.camera, 1.0)
+    uv_px, ids = uv_px[valid] + rng.normal(0.0, 0.5, (np.count_nonzero(valid), 2)), ids[valid]
+    common = np.flatnonzero(np.isin(ids, sparse.keys[0].view.ids))
+    keep = np.ones(len(ids), bool)
+    keep[common[1:]] = False
+    view = frontend.view_from_points(uv_px[keep], ids[keep])
+    assert frontend.relate(view, sparse.keys[0].view, rng).epipolar is None
+    first, parallax = localise(frontend, view, sparse, rng)
+    assert first == 6 and np.all(np.isinf(parallax[:3])) and np.all(np.isfinite(parallax[4:]))

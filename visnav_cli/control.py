@@ -35,12 +35,17 @@ robot (key 1 when the robot stands at key 0).
 Switching (section 7) happens when the switching signal (``image_error`` (14) for
 ``switching="image-error"``, ``derotated_error`` for ``"derotated"``) has increased over
 ``switch_confirm_increments`` consecutive usable steps *and* the reference has reached zero
-(t >= tau_i), or at any time when the inlier count collapses below ``collapse_fraction`` of this
-key's peak (peak counted from usable steps only, so a robot that never tracked a key cannot
+(t >= tau_i), or at any time when a usable step's inlier count collapses below
+``collapse_fraction`` of this key's peak (peak and collapse counted on usable steps only, so a
+robot that never tracked a key, a dropped frame or a frame with almost no matches cannot
 cascade through the memory).
 
-Lost tracking: a step is *usable* when the geometry is valid, ``n_inliers >= min_inliers`` and
-the fields the controller kind needs are finite. On a non-usable step the last command is held;
+Lost tracking: a step is *usable* when the geometry is valid, ``n_inliers >= min_inliers``, the
+fields the controller kind needs are finite and, for rt and rt+ before the guard, the epipole
+puts the key within ``max_epipole_deg`` of the heading (phi - psi = arctan(e_c) (5): a robot
+following the path does not see its next key far off to the side, so such an epipole is a
+wrong estimate or the robot has left the path; under the guard the epipole does not steer).
+Every command is saturated at ``omega_max``. On a non-usable step the last command is held;
 after ``lost_after_steps`` consecutive non-usable steps the status becomes "stopping": v ramps
 down with ``decel_mps2`` and omega follows it in proportion (the robot stops on its current
 arc), measurements are ignored, and the status becomes "lost" when v reaches zero.
@@ -245,7 +250,7 @@ class ControllerConfig:
     guard_parallax_rad: float = 0.0
     control_period_s: float = 0.1
     min_inliers: int = 8
-    lost_after_steps: int = 5
+    lost_after_steps: int = 10  # 1 s at 0.1 s: the command is held over gaps (dropped frames) up to that
     decel_mps2: float = 0.5
     switch_confirm_increments: int = 2
     collapse_fraction: float = 0.3
@@ -253,6 +258,8 @@ class ControllerConfig:
     k_centroid: float = 1.0  # 1/s
     k_alpha: float = 5.0  # 1/s
     k_beta: float = -1.5  # 1/s
+    max_epipole_deg: float = 60.0
+    omega_max: float = 1.5  # rad/s, the robot's limit
 
     def __post_init__(self) -> None:
         _require(self.kind in _KINDS, "kind", f"one of {', '.join(_KINDS)}", self.kind)
@@ -273,6 +280,8 @@ class ControllerConfig:
             ("k_centroid", self.k_centroid > 0, "> 0"),
             ("k_alpha", self.k_alpha > 0, "> 0"),
             ("k_beta", self.k_beta <= 0, "<= 0"),
+            ("max_epipole_deg", 0 < self.max_epipole_deg <= 90, "in (0, 90]"),
+            ("omega_max", self.omega_max > 0, "> 0"),
         ):
             _require(ok, name, rule, getattr(self, name))
 
@@ -367,6 +376,15 @@ def _usable(m: Measurement, config: ControllerConfig) -> bool:
     return bool(m.valid and m.n_inliers >= config.min_inliers and np.all(np.isfinite(needed)))
 
 
+def _guarded(state: ControllerState, m: Measurement, config: ControllerConfig) -> bool:
+    """The guard near the key after usable ``m``: latched, or the parallax fell below the
+    threshold (relative to the key's first parallax, the noise floor, the absolute one)."""
+    parallax0 = m.parallax_rad if math.isnan(state.parallax0) else state.parallax0
+    snr_floor = config.guard_snr * m.residual_rad if math.isfinite(m.residual_rad) else 0.0
+    threshold = max(config.guard_parallax_rad, config.guard_relative * parallax0, snr_floor)
+    return state.guard or m.parallax_rad < threshold
+
+
 def _distance(config: ControllerConfig, v: float, t: float, tau: float, true_d: float | None) -> float | None:
     """The signed d of (10) for the configured distance model (None: drop the term)."""
     if config.distance == "ramp":  # d = -max(d_min - v t, floor), with d_min = v tau
@@ -417,6 +435,9 @@ def step(
 
     m = measurement
     usable = _usable(m, config)
+    guard = usable and config.kind != "centroid" and _guarded(state, m, config) or state.guard
+    if usable and config.kind in ("rt", "rt+") and not guard:  # the epipole steers: is it plausible?
+        usable = abs(math.atan(m.e_c)) <= math.radians(config.max_epipole_deg)
     starting = state.ref_step is None
     ref_step = (0 if usable else None) if starting else state.ref_step + 1
     e_c0 = m.e_c if starting and usable else state.e_c0
@@ -426,14 +447,10 @@ def step(
     if ref_step is not None:
         t = ref_step * config.control_period_s
         e_d, de_d_dt = (float(a) for a in reference(e_c0, t, tau_i))
-    omega_t, d, guard = nan, None, state.guard
+    omega_t, d = nan, None
 
     parallax0 = m.parallax_rad if usable and math.isnan(state.parallax0) else state.parallax0
     if usable:
-        if config.kind != "centroid":
-            snr_floor = config.guard_snr * m.residual_rad if math.isfinite(m.residual_rad) else 0.0
-            threshold = max(config.guard_parallax_rad, config.guard_relative * parallax0, snr_floor)
-            guard = guard or m.parallax_rad < threshold
         if config.kind in ("rt", "rt+"):
             d = _distance(config, v_i, t, tau_i, true_d)
             omega_t = 0.0 if guard else float(tracking_omega(m.e_c, e_d, de_d_dt, k_c_i, v_i, d))
@@ -442,7 +459,7 @@ def step(
             omega = centroid_omega(m.centroid_error_rad, config.k_centroid)
         else:
             omega = pose_omega(m.rel_yaw_rad, m.key_azimuth_rad, config.k_alpha, config.k_beta, guard)
-        v = v_i
+        v, omega = v_i, min(max(omega, -config.omega_max), config.omega_max)
         errors = (state.errors + (_signal(m, config),))[-(config.switch_confirm_increments + 1):]
         lost_steps, peak = 0, max(state.peak_inliers, m.n_inliers)
     else:
@@ -455,7 +472,7 @@ def step(
         and len(errors) == config.switch_confirm_increments + 1
         and bool(np.all(np.diff(errors) > 0))
     )
-    collapsed = state.peak_inliers > 0 and m.n_inliers < config.collapse_fraction * state.peak_inliers
+    collapsed = usable and m.n_inliers < config.collapse_fraction * state.peak_inliers
     reason = "error-increase" if increasing else "collapse" if collapsed else ""
 
     status: Status = "running"

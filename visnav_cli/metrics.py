@@ -87,7 +87,8 @@ def summarize(steps: StepTable, path: Path, key_poses: np.ndarray, status: Statu
               seed: int) -> RunSummary:
     """The RunSummary of a run's steps against the taught ``path`` and the keys' poses (n, 3).
 
-    - keys reached: key 0 (the start) and one per switch, the last key's included;
+    - keys reached: the keys up to the start (the key before the first target: key 0, or
+      where a relocalised run starts) and one per switch, the last key's included;
     - ``key_passage_error_m[i]``: the signed lateral error at the step closest to key i among
       the steps heading for key i or, after the switch, key i + 1 (NaN for keys not reached);
     - |delta omega| between consecutive commands: "at switches" are the deltas into a switch
@@ -98,10 +99,11 @@ def summarize(steps: StepTable, path: Path, key_poses: np.ndarray, status: Statu
     n_keys = len(key_poses)
     _, lateral = lateral_errors(steps, path, key_poses)
     abs_lateral = np.abs(lateral)
-    keys_reached = min(1 + int(np.count_nonzero(steps.switched)), n_keys)
+    first_key = int(steps.key_index[0]) if len(steps) else 1
+    keys_reached = min(first_key + int(np.count_nonzero(steps.switched)), n_keys)
     xz = steps.pose_true[:, :2]
     passage = np.full(n_keys, np.nan)
-    for i in range(keys_reached):
+    for i in range(first_key - 1, keys_reached):
         near = np.flatnonzero((steps.key_index == max(i, 1)) | (steps.key_index == i + 1))
         if near.size and np.all(np.isfinite(key_poses[i, :2])):
             passage[i] = lateral[near[np.argmin(np.linalg.norm(xz[near] - key_poses[i, :2], axis=1))]]

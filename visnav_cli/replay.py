@@ -13,8 +13,11 @@ Every control period :func:`replay`
 until the controller completes the last key, loses tracking, or the time runs out. The
 controller sees the measurement only; the true pose reaches it solely as the signed distance of
 the labelled ``distance="oracle"`` ablation. Placing the robot at its start (by default the first
-key's pose) is experiment set-up, not feedback. The true pose is recorded for the metrics
-(:mod:`visnav_cli.metrics`).
+key's pose; or part-way along the taught path, or off it) is experiment set-up, not feedback;
+a robot placed part-way must find where it is from its first view (``relocalise``: the key
+image that shares the most features with it, :func:`localise`). The true pose is recorded for
+the metrics (:mod:`visnav_cli.metrics`). Faults (:mod:`visnav_cli.faults`) act on the frames,
+the images or points, and the views.
 """
 
 from __future__ import annotations
@@ -27,12 +30,13 @@ from dataclasses import dataclass, field, fields, is_dataclass, replace
 import numpy as np
 
 from visnav_cli import control
-from visnav_cli.control import ControllerConfig, ProfileConfig
+from visnav_cli.control import ControllerConfig, Measurement, ProfileConfig
 from visnav_cli.errors import ConfigError
+from visnav_cli.faults import FaultConfig, FaultInjector
 from visnav_cli.memory import Mode, VisualMemory, profile_memory
 from visnav_cli.metrics import summarize
 from visnav_cli.perception import Frontend, View
-from visnav_cli.run import RunResult, StepTable
+from visnav_cli.run import RunResult, StepRecorder
 from visnav_cli.sim import robot as sim_robot
 from visnav_cli.sim.paths import Path
 from visnav_cli.sim.render import Renderer, project_landmarks
@@ -55,6 +59,11 @@ class ReplayConfig:
     ``max_time_s`` None: 3 times the profile's nominal time (sum of tau) plus 30 s.
     ``camera_height_m`` None: the memory's build information. ``record_images``: hand every
     rendered view to the caller (images mode).
+
+    Start-up: ``start_at_m`` (instead of ``start``) places the robot on the taught path at that
+    arc length (m); ``start_offset`` (left m, deg) then moves it to the left of its heading and
+    turns it. ``relocalise``: the first target is the key after the one that best matches the
+    first view (:func:`localise`) instead of key 1. ``faults``: what goes wrong in the loop.
     """
 
     controller: ControllerConfig = field(default_factory=ControllerConfig)
@@ -66,12 +75,19 @@ class ReplayConfig:
     robot: RobotConfig = field(default_factory=RobotConfig)
     camera_height_m: float | None = None
     record_images: bool = False
+    start_at_m: float | None = None
+    start_offset: tuple[float, float] = (0.0, 0.0)
+    relocalise: bool = False
+    faults: FaultConfig = field(default_factory=FaultConfig)
 
     def __post_init__(self) -> None:
         if self.mode not in (None, "images", "points"):
             raise ConfigError(f"mode must be images or points, got {self.mode!r}")
-        if self.start is not None and not np.all(np.isfinite(self.start)):
-            raise ConfigError(f"start must be finite, got {self.start}")
+        for name in ("start", "start_offset"):
+            if getattr(self, name) is not None and not np.all(np.isfinite(getattr(self, name))):
+                raise ConfigError(f"{name} must be finite, got {getattr(self, name)}")
+        if self.start_at_m is not None and (self.start is not None or not 0 <= self.start_at_m < math.inf):
+            raise ConfigError(f"start_at_m must be >= 0 and not given with start, got {self.start_at_m}")
         for name in ("noise_px", "image_noise_std"):
             if not 0 <= getattr(self, name) < math.inf:
                 raise ConfigError(f"{name} must be >= 0, got {getattr(self, name)}")
@@ -124,14 +140,40 @@ def _key_poses(memory: VisualMemory) -> np.ndarray:
     return np.full((len(memory), 3), np.nan)
 
 
-def _start_pose(memory: VisualMemory, config: ReplayConfig) -> tuple[float, float, float]:
+def _start_pose(memory: VisualMemory, path: Path, config: ReplayConfig) -> tuple[float, float, float]:
+    """The robot's true start: ``start``, the taught path at ``start_at_m`` or the first key's
+    pose, moved by ``start_offset`` (left of the heading, turned left)."""
     if config.start is not None:
         x, z, phi_deg = config.start
-        return float(x), float(z), math.radians(phi_deg)
-    pose = _key_poses(memory)[0]
-    if not np.all(np.isfinite(pose)):
-        raise ConfigError("the memory has no key poses to start from: give a start (x, z, deg)")
-    return float(pose[0]), float(pose[1]), float(pose[2])
+        pose = np.array([x, z, math.radians(phi_deg)], dtype=float)
+    elif config.start_at_m is not None:
+        if config.start_at_m > path.length_m:
+            raise ConfigError(f"start_at_m is {config.start_at_m:g} m but path {path.name!r} is "
+                              f"{path.length_m:.2f} m long")
+        pose = path.poses_at(np.array([config.start_at_m]))[0]
+    else:
+        pose = _key_poses(memory)[0]
+        if not np.all(np.isfinite(pose)):
+            raise ConfigError("the memory has no key poses to start from: give a start (x, z, deg)")
+    left_m, turn_deg = config.start_offset
+    x, z, phi = (float(v) for v in pose)
+    return x - left_m * math.cos(phi), z - left_m * math.sin(phi), phi + math.radians(turn_deg)
+
+
+def localise(frontend: Frontend, view: View, memory: VisualMemory, rng: np.random.Generator) -> tuple[int, np.ndarray]:
+    """The first key to head for from ``view``, found from the images alone: the key after the
+    one nearest to the view, among the keys that share at least half as many features with it
+    as the best one (:attr:`Relation.n_shared`): nearest by de-rotated parallax, which grows
+    with the distance between the views (0 for a view taken at the key itself, whose geometry
+    is degenerate). Ties go to the earlier key; the last key heads for itself.
+
+    Returns (key index, parallax (n,) rad, inf for keys sharing too few features).
+    """
+    relations = [frontend.relate(view, key.view, rng) for key in memory.keys]
+    shared = np.array([r.n_shared for r in relations])
+    parallax = np.array([0.0 if r.epipolar is None else r.parallax_rad for r in relations])
+    parallax[(shared < max(0.5 * shared.max(), 1))] = np.inf
+    return min(int(np.argmin(parallax)) + 1, len(memory) - 1), parallax
 
 
 def signed_distance(pose: tuple[float, float, float], key_pose: np.ndarray) -> float:
@@ -145,34 +187,36 @@ def signed_distance(pose: tuple[float, float, float], key_pose: np.ndarray) -> f
 
 
 def _sensor(memory: VisualMemory, world: WorldSpec, mode: str, height: float, config: ReplayConfig,
-            frontend: Frontend, rng: np.random.Generator, on_image: Callable[[int, np.ndarray], None] | None
+            frontend: Frontend, faults: FaultInjector, rng: np.random.Generator,
+            on_image: Callable[[int, np.ndarray], None] | None
             ) -> tuple[Callable[[tuple[float, float, float], int], object], Callable[[object], View]]:
-    """(look, to_view): what the camera sees from a true pose at a stamp, and its view.
+    """(look, to_view): what the camera sees from a true pose at a stamp, and its view, faults
+    included.
 
-    Images mode renders (and hands the image to ``on_image`` when recording); points mode
-    projects the landmarks without occlusion (as :func:`~visnav_cli.memory.points_memory`)
-    and adds the pixel noise.
+    Images mode renders, applies the image faults (and hands the image to ``on_image`` when
+    recording); points mode projects the landmarks without occlusion (as
+    :func:`~visnav_cli.memory.points_memory`), hides the occluded ones and adds the pixel noise.
     """
     camera = memory.camera
     if mode == "images":
         renderer = Renderer(world, camera, height)
 
         def render(pose: tuple[float, float, float], stamp_ns: int) -> np.ndarray:
-            gray = renderer.render(pose, 1.0, config.image_noise_std, rng)
+            gray = faults.image(renderer.render(pose, 1.0, config.image_noise_std, rng), stamp_ns)
             if config.record_images and on_image is not None:
                 on_image(stamp_ns, gray)
             return gray
 
-        return render, frontend.view_from_image
+        return render, lambda gray: faults.view(frontend.view_from_image(gray))
 
     def project(pose: tuple[float, float, float], stamp_ns: int) -> tuple[np.ndarray, np.ndarray]:
         uv_px, ids, valid = project_landmarks(world, pose, camera, height)
-        uv_px, ids = uv_px[valid], ids[valid]
+        uv_px, ids = faults.points(uv_px[valid], ids[valid], stamp_ns)
         if config.noise_px > 0:
             uv_px = uv_px + rng.normal(0.0, config.noise_px, uv_px.shape)
         return uv_px, ids
 
-    return project, lambda points: frontend.view_from_points(*points)
+    return project, lambda points: faults.view(frontend.view_from_points(*points))
 
 
 def replay(
@@ -186,15 +230,16 @@ def replay(
 ) -> tuple[RunResult, Timing]:
     """Replay ``memory`` in ``world`` in closed loop; ``path`` is the taught path (metrics only).
 
-    Every random draw (profile, pixel noise, RANSAC, robot) comes from independent streams of
-    ``np.random.default_rng(seed)``; the seed is recorded in the summary. A memory without a
+    Every random draw (profile, pixel noise, RANSAC, robot, faults) comes from independent
+    streams of ``np.random.default_rng(seed)``; the seed is recorded in the summary. A memory without a
     profile is profiled with the default :class:`ProfileConfig` (settings key ``profile``
     says which). ``progress(1)`` is called at every key reached; ``on_image(stamp_ns, gray)``
     receives every rendered view when ``config.record_images``.
 
     Returns the run record and the per-step timing. Raises ConfigError when the mode is not
-    the memory's, the camera height or start pose is unknown, the ``oracle`` distance lacks the
-    keys' true poses, or points mode has a world without landmarks or is asked for images.
+    the memory's, the camera height or start pose is unknown, ``start_at_m`` is beyond the
+    path, the ``oracle`` distance lacks the keys' true poses, or points mode has a world
+    without landmarks or is asked for images or image faults.
     """
     mode = config.mode or memory.mode
     if mode != memory.mode:
@@ -204,34 +249,44 @@ def replay(
         raise ConfigError("recording images needs images mode: points mode renders no image")
     if mode == "points" and not world.landmarks:
         raise ConfigError(f"world {world.name!r} has no landmarks: points mode needs some")
+    if mode == "points" and config.faults.image_only:
+        raise ConfigError(f"image faults ({', '.join(config.faults.image_only)}) need images mode: points mode "
+                          "renders no image")
     c = config.controller
     true_keys = memory.poses("true")
     if c.distance == "oracle" and true_keys is None:
         raise ConfigError("distance 'oracle' needs the keys' true poses, and the memory has none")
-    profile_rng, sense_rng, ransac_rng, robot_rng = np.random.default_rng(seed).spawn(4)
+    profile_rng, sense_rng, ransac_rng, robot_rng, fault_rng = np.random.default_rng(seed).spawn(5)
     frontend = memory.make_frontend()
     profiled = "memory"
     if memory.profile is None:
         memory, profiled = profile_memory(memory, ProfileConfig(), frontend, profile_rng), "default"
     profile = memory.profile
     height = _camera_height(memory, config)
-    look, to_view = _sensor(memory, world, mode, height, config, frontend, sense_rng, on_image)
-    start = _start_pose(memory, config)
+    faults = FaultInjector(config.faults, memory.camera, fault_rng)
+    look, to_view = _sensor(memory, world, mode, height, config, frontend, faults, sense_rng, on_image)
+    start = _start_pose(memory, path, config)
+    seen = look(start, 0)  # the first frame always arrives: the robot waits for it
+    first_key = localise(frontend, to_view(seen), memory, ransac_rng)[0] if config.relocalise else 1
     max_time_s = config.max_time_s or 3.0 * float(np.sum(profile.tau)) + 30.0
     dt = c.control_period_s
     dt_ns = round(dt * 1e9)
     robot = RobotState(*start)
-    state = control.initial_state(1)
-    rows: list[dict[str, object]] = []
-    times: list[tuple[float, float, float]] = []
+    state = control.initial_state(first_key)
+    n_steps = math.ceil(max_time_s / dt)
+    recorder, times = StepRecorder(n_steps), np.empty((n_steps, 3))  # no per-step objects kept
     status = "timeout"
-    for k in range(math.ceil(max_time_s / dt)):
+    for k in range(n_steps):
         stamp_ns = k * dt_ns
         pose = robot.pose
         t0 = time.perf_counter()
-        seen = look(pose, stamp_ns)
+        if k > 0:
+            seen = None if faults.dropped() else look(pose, stamp_ns)
         t1 = time.perf_counter()
-        m = frontend.relate(to_view(seen), memory.keys[state.key_index].view, ransac_rng).to_measurement()
+        if seen is None:  # a dropped frame: nothing measured this period
+            m = Measurement(n_inliers=0, valid=False)
+        else:
+            m = frontend.relate(to_view(seen), memory.keys[state.key_index].view, ransac_rng).to_measurement()
         t2 = time.perf_counter()
         true_d = signed_distance(pose, true_keys[state.key_index]) if c.distance == "oracle" else None  # ABLATION
         state, command, tel = control.step(state, m, profile, c, true_d=true_d)
@@ -239,27 +294,28 @@ def replay(
         if not done:
             robot = sim_robot.step(robot, (command.v, command.omega), dt, config.robot, robot_rng)
         t3 = time.perf_counter()
-        rows.append({
+        recorder.append({
             "stamp_ns": stamp_ns, "pose_true": pose, "v": command.v, "omega": command.omega,
             "key_index": tel.key_index, "e_c": tel.e_c, "e_d": tel.e_d, "tracking_error": tel.tracking_error,
             "omega_t": tel.omega_t, "omega_bar": tel.omega_bar, "image_error_px": m.image_error,
             "derotated_error_rad": m.derotated_error, "parallax_rad": m.parallax_rad, "n_inliers": m.n_inliers,
             "guard": tel.guard, "switched": tel.switched, "usable": tel.usable,
         })
-        times.append((t1 - t0, t2 - t1, t3 - t2))
+        times[k] = (t1 - t0, t2 - t1, t3 - t2)
         if tel.switched and progress is not None:
             progress(1)
         if done:
             status = state.status
             break
-    steps = StepTable.from_rows(rows)
+    steps = recorder.table()
     key_poses = _key_poses(memory)
     summary = summarize(steps, path, key_poses, status, c.kind, mode, seed)
     settings: Mapping[str, str] = {
         **_settings(replace(config, mode=mode, max_time_s=max_time_s, camera_height_m=height)),
-        "start_pose": ",".join(repr(v) for v in start), "seed": str(seed), "profile": profiled,
+        "start_pose": ",".join(repr(v) for v in start), "first_key": str(first_key), "seed": str(seed),
+        "profile": profiled,
         "n_keys": str(len(memory)), "world": world.name, "path": path.name,
     }
     result = RunResult(steps, summary, path.sample(TAUGHT_PATH_SPACING_M)[:, :2], key_poses, dict(settings))
-    render_s, perception_s, control_s = (np.array(col) for col in zip(*times))
+    render_s, perception_s, control_s = times[: len(steps)].T.copy()
     return result, Timing(render_s, perception_s, control_s)

@@ -50,8 +50,10 @@ class StepTable:
     @classmethod
     def from_rows(cls, rows: list[dict[str, object]]) -> StepTable:
         """Stack per-step dicts (one key per field) into arrays."""
-        names = [f.name for f in fields(cls)]
-        return cls(**{name: np.array([row[name] for row in rows]) for name in names})
+        recorder = StepRecorder(len(rows))
+        for row in rows:
+            recorder.append(row)
+        return recorder.table()
 
     def equals(self, other: StepTable) -> bool:
         """Field-by-field equality (NaN equal to NaN)."""
@@ -59,6 +61,32 @@ class StepTable:
             np.array_equal(getattr(self, f.name), getattr(other, f.name), equal_nan=getattr(self, f.name).dtype.kind == "f")
             for f in fields(self)
         )
+
+
+_INT_FIELDS, _BOOL_FIELDS = ("stamp_ns", "key_index", "n_inliers"), ("guard", "switched", "usable")
+
+
+class StepRecorder:
+    """A :class:`StepTable` filled row by row into columns allocated once for ``capacity``
+    rows, so that a long run holds its output and nothing per step besides."""
+
+    def __init__(self, capacity: int) -> None:
+        self._columns = {
+            f.name: np.empty((capacity, 3) if f.name == "pose_true" else capacity,
+                             dtype=np.int64 if f.name in _INT_FIELDS else bool if f.name in _BOOL_FIELDS else float)
+            for f in fields(StepTable)
+        }
+        self._n = 0
+
+    def append(self, row: dict[str, object]) -> None:
+        """Write one row (one value per StepTable field). Raises IndexError when full."""
+        for name, column in self._columns.items():
+            column[self._n] = row[name]
+        self._n += 1
+
+    def table(self) -> StepTable:
+        """The rows written so far."""
+        return StepTable(**{name: column[: self._n] for name, column in self._columns.items()})
 
 
 @dataclass(frozen=True)

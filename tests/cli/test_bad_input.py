@@ -4,8 +4,8 @@ Each row runs the command in-process and checks what ``docs/robustness.md`` prom
 documented exit code, at most one line on stderr (``visnav: error: ...`` naming the problem,
 or one ``visnav: warning: ...`` when a partial input is still used), no traceback, nothing
 printed on stdout on failure, and nothing half-written: a failing run leaves the work folder
-exactly as it found it (no new file, no partial file, existing outputs byte for byte), a
-successful one writes exactly the outputs named in the row (replacing existing ones).
+exactly as it found it (no new file or folder, no partial file, existing outputs byte for
+byte), a successful one writes exactly the outputs named in the row (replacing existing ones).
 
 ``ROWS`` is also the source of the table in ``docs/robustness.md``
 (``tools/robustness_table.py`` writes it; :func:`test_the_table_in_the_docs_is_current`
@@ -32,6 +32,7 @@ from visnav_cli.io.camera_files import write_camera
 from visnav_cli.io.mcap_read import MAGIC, iter_images
 from visnav_cli.io.mcap_write import Ros2McapWriter, compressed_image, header, mono8_image, twist
 from visnav_cli.io.ros_msgs import COMPRESSED_IMAGE, IMAGE, TWIST
+from visnav_cli.report import FIGURES
 
 REPO = Path(__file__).resolve().parents[2]
 NS = 1_000_000_000
@@ -117,6 +118,28 @@ class Inputs:
                 if i == 2:
                     msg = {**msg, "data": msg["data"][:100]}  # a frame cut short
                 w.write("/camera/image_raw", IMAGE, msg, i * NS)
+        # a points scenario of 3 m (the world and path above), run once: a run file for report,
+        # and a cache holding its memory (memory_seed 0: every seed's) so that the rows' runs only replay
+        self.cache = root / "cache"
+        self.scenario = self._scenario("scenario.yaml")
+        self.run = root / "tiny" / "run.mcap"
+        assert invoke("scenario", "run", self.scenario, "-o", self.run.parent, "--cache", self.cache).exit_code == 0
+        self.run_cut = self._bytes("run-cut.mcap", self.run.read_bytes()[: self.run.stat().st_size // 2])
+        self.sc_list = self._text("sc-list.yaml", "- tiny\n")
+        self.sc_type = self._scenario("sc-type.yaml", points={"spacing_m": "wide"})
+        self.sc_unknown = self._scenario("sc-unknown.yaml", points={"spacng_m": 1.0})
+        self.sc_missing_key = self._scenario("sc-missing-key.yaml", name=None)
+        self.sc_spacing = self._scenario("sc-spacing.yaml", points={"spacing_m": -1.0})
+        self.sc_period = self._scenario("sc-period.yaml", replay={"controller": {"control_period_s": 0}})
+        self.sc_sweep_seeds = self._scenario("sc-sweep-seeds.yaml", sweep_seeds=0)
+        self.sc_world = self._scenario("sc-world.yaml", world="nowhere")
+        self.sc_path = self._scenario("sc-path.yaml", path="nowhere")
+        self.sc_camera = self._scenario("sc-camera.yaml", camera="nowhere")
+        self.sc_both = self._scenario("sc-both.yaml", images={"fps": 5.0})
+        self.sc_neither = self._scenario("sc-neither.yaml", points=None)
+        self.sc_no_landmarks = self._scenario("sc-no-landmarks.yaml", world="room")
+        # a memory per seed, keys 1-4 m apart at random on the 3 m path: seed 0 has 3, seed 1 only one
+        self.sc_random = self._scenario("sc-random.yaml", points={"random_spacing_m": [1.0, 4.0]}, memory_seed=None)
 
     def _text(self, name: str, text: str) -> Path:
         (self.root / name).write_text(text)
@@ -125,6 +148,12 @@ class Inputs:
     def _bytes(self, name: str, data: bytes) -> Path:
         (self.root / name).write_bytes(data)
         return self.root / name
+
+    def _scenario(self, file_name: str, **changes: object) -> Path:
+        """The 3 m points scenario with the keys ``changes`` set (None: removed), as ``file_name``."""
+        keys = {"name": "tiny", "world": str(self.points_world), "path": str(self.straight), "camera": "paper-sim",
+                "points": {"spacing_m": 1.0}, "memory_seed": 0, "sweep_seeds": 2, **changes}
+        return self._text(file_name, yaml.safe_dump({k: v for k, v in keys.items() if v is not None}, sort_keys=False))
 
     def _camera(self, name: str, camera: UnifiedCamera) -> Path:
         write_camera(camera, self.root / name)
@@ -173,6 +202,7 @@ def old(*names: str) -> Setup:
     """Set-up: existing outputs ``names`` in the work folder."""
     def setup(_: Inputs, work: Path) -> None:
         for name in names:
+            (work / name).parent.mkdir(exist_ok=True)
             (work / name).write_bytes(OLD)
     return setup
 
@@ -232,12 +262,29 @@ def calibrate(*parts: object, out: object = W("camera.yaml")) -> Args:
     return cmd("calibrate", "-o", out, *BOARD, *parts)
 
 
+def report(*runs: object, out: object = W("figures")) -> Args:
+    return cmd("report", *(runs or (F.run,)), "-o", out)
+
+
+def scenario_run(*extra: object, scenario: object = F.scenario, out: object = W("out"),
+                 cache: object = F.cache) -> Args:
+    """``--cache`` the inputs' (where the scenario's memory is), or None: the default DIR/cache."""
+    return cmd("scenario", "run", scenario, "-o", out, *(("--cache", cache) if cache else ()), *extra)
+
+
+def sweep(*extra: object, scenario: object = F.scenario, out: object = W("out"), cache: object = F.cache) -> Args:
+    return cmd("sweep", scenario, "-o", out, *(("--cache", cache) if cache else ()), *extra)
+
+
 MISSING = "/nonexistent/missing.yaml"
 PROC = Path("/proc")
 TEACH_OUT = ("teach.mcap",)
 PROFILE_OUT = ("memory.mcap", "profile.csv", "memory-profile.png")
 CALIBRATE_OUT = ("camera.yaml", "camera.coverage.png")
 RUN_OUT = ("run.mcap", "run.json")
+REPORT_OUT = tuple(f"figures/{name}" for name in FIGURES)
+SCENARIO_OUT = tuple(f"out/{name}" for name in (*RUN_OUT, *FIGURES))
+SWEEP_OUT = ("out/sweep.json", "out/runs/seed-0.json", "out/runs/seed-1.json")
 
 ROWS: tuple[Row, ...] = (
     # ---- inspect FILE ---------------------------------------------------------------------------
@@ -462,6 +509,100 @@ ROWS: tuple[Row, ...] = (
         calibrate(F.text_png), "no readable image", setup=old(*CALIBRATE_OUT)),
     Row("calibrate", "output exists", "a successful run", calibrate(F.view_glob), "", exit_code=0,
         setup=old(*CALIBRATE_OUT), writes=CALIBRATE_OUT),
+    # ---- report RUN... -o DIR -------------------------------------------------------------------
+    Row("report", "missing file", "RUN does not exist", report(W("missing.mcap")), "no such file"),
+    Row("report", "directory for a file", "RUN is a folder", report(F.folder), "is a directory, expected an MCAP file"),
+    Row("report", "empty file", "RUN has 0 bytes", report(F.empty_file), "is empty"),
+    Row("report", "not MCAP", "RUN is text", report(F.text_file), "is not an MCAP file"),
+    Row("report", "not MCAP", "the MCAP magic, then random bytes", report(F.magic_garbage),
+        "is not a readable MCAP file"),
+    Row("report", "truncated MCAP", "a run cut in half (a run is never used in part)", report(F.run_cut),
+        "run-cut.mcap is a damaged run ("),
+    Row("report", "truncated MCAP", "the second of two runs cut in half: nothing is drawn", report(F.run, F.run_cut),
+        "is truncated or damaged near byte"),
+    Row("report", "not a run", "a teach log", report(F.teach), "teach.mcap is not a visnav run"),
+    Row("report", "not a run", "a memory", report(F.memory), "memory.mcap is not a visnav run"),
+    Row("report", "unwritable output", "-o /proc/figures", report(out=PROC / "figures"),
+        "output folder is not writable: /proc"),
+    Row("report", "unwritable output", "-o in a folder that is a file", report(out=W("notes/figures")),
+        "output folder is a file, not a folder", setup=old("notes")),
+    Row("report", "unwritable output", "-o in a folder that does not exist", report(out=W("none/figures")),
+        "output folder's parent does not exist"),
+    Row("report", "unwritable output", "-o is a file", report(out=W("notes")), "output exists and is not a folder",
+        setup=old("notes")),
+    Row("report", "output exists", "a failing run (a truncated run): the old figures are kept", report(F.run_cut),
+        "is a damaged run", setup=old(*REPORT_OUT)),
+    Row("report", "output exists", "a successful run", report(), "", exit_code=0, setup=old(*REPORT_OUT),
+        writes=REPORT_OUT),
+    # ---- scenario run SCENARIO -o DIR ------------------------------------------------------------
+    Row("scenario run", "missing file", "SCENARIO does not exist", scenario_run(scenario=MISSING),
+        "scenario file not found"),
+    Row("scenario run", "directory for a file", "SCENARIO is a folder", scenario_run(scenario=F.folder),
+        "scenario file is a directory"),
+    Row("scenario run", "empty file", "SCENARIO is empty", scenario_run(scenario=F.empty_yaml), "file is empty"),
+    Row("scenario run", "not YAML", "SCENARIO is binary", scenario_run(scenario=F.binary_yaml), "is not UTF-8 text"),
+    Row("scenario run", "YAML syntax error", "SCENARIO with an unclosed `{`", scenario_run(scenario=F.syntax_yaml),
+        "invalid YAML at line 3, column 1"),
+    Row("scenario run", "wrong type", "SCENARIO is a list", scenario_run(scenario=F.sc_list),
+        "sc-list.yaml: expected a mapping, got list"),
+    Row("scenario run", "wrong type", "`points: {spacing_m: wide}`", scenario_run(scenario=F.sc_type),
+        "points.spacing_m: expected a number, got str 'wide'"),
+    Row("scenario run", "unknown key", "`points: {spacng_m: 1.0}`", scenario_run(scenario=F.sc_unknown),
+        "sc-unknown.yaml.points: unknown key 'spacng_m'"),
+    Row("scenario run", "missing key", "no `name`", scenario_run(scenario=F.sc_missing_key),
+        "missing required key 'name'"),
+    Row("scenario run", "out-of-range value", "`points: {spacing_m: -1}`", scenario_run(scenario=F.sc_spacing),
+        "sc-spacing.yaml.points: key spacing must be > 0"),
+    Row("scenario run", "out-of-range value", "`replay: {controller: {control_period_s: 0}}`",
+        scenario_run(scenario=F.sc_period), "replay.controller: control_period_s must be > 0, got 0.0"),
+    Row("scenario run", "out-of-range value", "--seed -1", scenario_run("--seed", "-1"), "--seed must be >= 0, got -1"),
+    Row("scenario run", "missing file", "`world: nowhere` (no file or preset)", scenario_run(scenario=F.sc_world),
+        "sc-world.yaml: no world file or preset named 'nowhere'"),
+    Row("scenario run", "missing file", "`path: nowhere`", scenario_run(scenario=F.sc_path),
+        "sc-path.yaml: no path file or preset named 'nowhere'"),
+    Row("scenario run", "missing file", "`camera: nowhere`", scenario_run(scenario=F.sc_camera),
+        "sc-camera.yaml: no camera file or preset named 'nowhere'"),
+    Row("scenario run", "ambiguous input", "both memory recipes, `points` and `images`",
+        scenario_run(scenario=F.sc_both), "a scenario needs exactly one memory recipe, 'points' or 'images'"),
+    Row("scenario run", "missing key", "no memory recipe", scenario_run(scenario=F.sc_neither),
+        "a scenario needs exactly one memory recipe"),
+    Row("scenario run", "no landmarks", "points in world room (walls only): DIR and DIR/cache are removed",
+        scenario_run(scenario=F.sc_no_landmarks, cache=None), "world 'room' has no landmarks"),
+    Row("scenario run", "unwritable output", "-o /proc/out", scenario_run(out=PROC / "out"),
+        "output folder is not writable: /proc"),
+    Row("scenario run", "unwritable output", "-o in a folder that is a file", scenario_run(out=W("notes/out")),
+        "output folder is a file, not a folder", setup=old("notes")),
+    Row("scenario run", "unwritable output", "-o is a file", scenario_run(out=W("notes")),
+        "output exists and is not a folder", setup=old("notes")),
+    Row("scenario run", "unwritable output", "--cache /proc/cache: DIR is removed", scenario_run(cache=PROC / "cache"),
+        "output folder is not writable: /proc"),
+    Row("scenario run", "output exists", "a failing run (no landmarks): run, summary and figures are kept",
+        scenario_run(scenario=F.sc_no_landmarks), "world 'room' has no landmarks", setup=old(*SCENARIO_OUT)),
+    Row("scenario run", "output exists", "a successful run", scenario_run(), "", exit_code=0, setup=old(*SCENARIO_OUT),
+        writes=SCENARIO_OUT),
+    # ---- sweep SCENARIO -o DIR -------------------------------------------------------------------
+    Row("sweep", "missing file", "SCENARIO does not exist", sweep(scenario=MISSING), "scenario file not found"),
+    Row("sweep", "YAML syntax error", "SCENARIO with an unclosed `{`", sweep(scenario=F.syntax_yaml),
+        "invalid YAML at line 3"),
+    Row("sweep", "unknown key", "`points: {spacng_m: 1.0}`", sweep(scenario=F.sc_unknown), "unknown key 'spacng_m'"),
+    Row("sweep", "missing file", "`world: nowhere` (no file or preset)", sweep(scenario=F.sc_world),
+        "sc-world.yaml: no world file or preset named 'nowhere'"),
+    Row("sweep", "out-of-range value", "`sweep_seeds: 0`", sweep(scenario=F.sc_sweep_seeds),
+        "sweep_seeds must be >= 1, got 0"),
+    Row("sweep", "out-of-range value", "--seeds 0", sweep("--seeds", "0"), "--seeds must be at least 1, got 0"),
+    Row("sweep", "out-of-range value", "--first-seed -1", sweep("--first-seed", "-1"),
+        "--first-seed must be >= 0, got -1"),
+    Row("sweep", "no landmarks", "points in world room (walls only): DIR and DIR/cache are removed",
+        sweep(scenario=F.sc_no_landmarks, cache=None), "world 'room' has no landmarks"),
+    Row("sweep", "bad seed", "seed 1's memory has one key (random spacing): no seed's summary is written",
+        sweep(scenario=F.sc_random), "a visual memory needs at least 2 key images, got 1"),
+    Row("sweep", "unwritable output", "-o /proc/out", sweep(out=PROC / "out"), "output folder is not writable: /proc"),
+    Row("sweep", "unwritable output", "-o is a file", sweep(out=W("notes")), "output exists and is not a folder",
+        setup=old("notes")),
+    Row("sweep", "output exists", "a failing run (no landmarks): sweep and seed summaries are kept",
+        sweep(scenario=F.sc_no_landmarks), "world 'room' has no landmarks", setup=old(*SWEEP_OUT)),
+    Row("sweep", "output exists", "a successful run", sweep(), "", exit_code=0, setup=old(*SWEEP_OUT),
+        writes=SWEEP_OUT),
 )
 
 
@@ -472,6 +613,11 @@ def invoke(*args: object):
 def _files(folder: Path) -> dict[str, bytes]:
     """Every file under ``folder`` (relative name -> bytes)."""
     return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def _folders(folder: Path) -> list[str]:
+    """Every folder under ``folder`` (relative names)."""
+    return sorted(str(p.relative_to(folder)) for p in folder.rglob("*") if p.is_dir())
 
 
 @pytest.fixture(scope="module")
@@ -489,7 +635,7 @@ def test_bad_input(row: Row, inputs: Inputs, tmp_path: Path):
     work.mkdir()
     if row.setup is not None:
         row.setup(inputs, work)
-    before, inputs_before = _files(work), sorted(p.name for p in inputs.root.iterdir())
+    before, folders, inputs_before = _files(work), _folders(work), sorted(p.name for p in inputs.root.iterdir())
     result = invoke(*row.args(inputs, work))
     assert result.exit_code == row.exit_code, (result.output, result.exception)
     assert "Traceback" not in result.stdout + result.stderr
@@ -499,6 +645,7 @@ def test_bad_input(row: Row, inputs: Inputs, tmp_path: Path):
         assert row.message in lines[0], lines[0]
         assert result.stdout == ""
         assert _files(work) == before  # nothing new, nothing partial, existing outputs untouched
+        assert _folders(work) == folders  # no new folder, even an empty one
     else:
         if row.message:
             assert len(lines) == 1 and lines[0].startswith("visnav: warning: "), result.stderr

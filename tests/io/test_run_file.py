@@ -119,11 +119,13 @@ def test_reading_something_else_is_one_error(tmp_path):
         read_run(tmp_path / "missing.mcap")
 
 
-def test_a_truncated_run_is_refused(tmp_path):
+@pytest.mark.parametrize("kept", [0.05, 0.5, 0.99])
+def test_a_truncated_run_is_refused_as_damaged(tmp_path, kept):
+    """Wherever the cut, the error says the run is damaged (not that a topic is missing)."""
     write_run(tmp_path / "run.mcap", make_run(200))
     data = (tmp_path / "run.mcap").read_bytes()
-    (tmp_path / "cut.mcap").write_bytes(data[: len(data) // 2])
-    with pytest.raises(McapError):
+    (tmp_path / "cut.mcap").write_bytes(data[: int(len(data) * kept)])
+    with pytest.raises(McapError, match=r"cut\.mcap is a damaged run \(.*is truncated or damaged near byte \d+"):
         read_run(tmp_path / "cut.mcap")
 
 

@@ -95,6 +95,27 @@ def test_waypoint_fillets_are_tangent_continuous(room):
     assert np.all(error <= fillets_before * 1.25 * ds + 1e-9)
 
 
+def test_laps_repeat_the_loop_joined_smoothly(paper):
+    laps = build_path(dataclasses.replace(spec("paper-loop"), laps=10))
+    assert laps.length_m == pytest.approx(10 * paper.length_m, abs=1e-6)
+    assert total_turn_deg(laps) == pytest.approx(3600.0, abs=1e-6)
+    # The first lap is the loop (up to its end, which the next lap's ramp smooths); each lap
+    # is the previous one moved by the same few cm (the loop is nearly closed) and turned 360 deg.
+    s = np.linspace(0.5, paper.length_m - 0.5, 200)
+    np.testing.assert_allclose(laps.poses_at(s), paper.poses_at(s), atol=1e-6)  # 1 mm tables
+    shift = laps.poses_at(s + paper.length_m) - laps.poses_at(s)
+    assert 0.0 < np.hypot(*shift[0, :2]) < 0.1
+    np.testing.assert_allclose(shift[:, 2], 2 * np.pi, atol=1e-9)
+    for k in (2, 9):
+        np.testing.assert_allclose(laps.poses_at(s + k * paper.length_m) - laps.poses_at(s), k * shift, atol=1e-6)
+    # The joints between laps ramp like any other: no jump in curvature, heading or position.
+    ds = laps.s_m[1] - laps.s_m[0]
+    assert np.abs(np.diff(laps.kappa)).max() <= np.abs(np.diff(paper.kappa)).max() * 1.001
+    np.testing.assert_allclose(np.hypot(np.diff(laps.x_m), np.diff(laps.z_m)), ds, rtol=1e-6)
+    join = laps.curvature_at(paper.length_m * np.array([1.0, 5.0]))
+    np.testing.assert_allclose(join, (1 / 1.5) / 2, atol=0.003)  # half-way down the last arc's ramp
+
+
 def test_project_recovers_known_offsets(paper):
     rng = np.random.default_rng(7)
     s_true = rng.uniform(1.0, paper.length_m - 1.0, 500)  # away from the nearly-closed ends
@@ -134,6 +155,7 @@ def test_sample_and_clamping(paper):
         (lambda: PathSpec(waypoints=((0.0, 0.0),)), "at least 2"),
         (lambda: PathSpec(segments=(Segment("straight", 1.0),), smoothing_m=-0.1), "smoothing_m"),
         (lambda: PathSpec(waypoints=((0, 0), (0, 1)), turn_radius_m=0.0), "turn_radius_m"),
+        (lambda: PathSpec(segments=(Segment("straight", 1.0),), laps=0), "laps must be >= 1"),
         (lambda: build_path(PathSpec(waypoints=((0, 0), (0, 0), (1, 1)))), "must differ"),
         (lambda: build_path(PathSpec(waypoints=((0, 0), (0, 1), (1, 1)), turn_radius_m=2.0)), "too close"),
     ],

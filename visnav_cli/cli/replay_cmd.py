@@ -19,6 +19,7 @@ from visnav_cli.cli.app import app
 from visnav_cli.cli.common import progress, reports_errors, warn
 from visnav_cli.control import ControllerConfig, Distance, Kind, ProfileConfig, Switching
 from visnav_cli.errors import ConfigError, OutputError
+from visnav_cli.faults import FaultConfig
 from visnav_cli.io.atomic import check_output_path
 from visnav_cli.io.config import build, load_preset, parse_yaml
 from visnav_cli.io.memory_file import read_memory
@@ -27,6 +28,7 @@ from visnav_cli.memory import Mode, VisualMemory
 from visnav_cli.replay import ReplayConfig, replay
 from visnav_cli.run import RunResult
 from visnav_cli.sim.paths import PathSpec, build_path
+from visnav_cli.sim.robot import RobotConfig
 from visnav_cli.sim.world import WorldSpec
 
 #: Exit code of a run that ran out of time (3, tracking lost, is errors.py's).
@@ -40,16 +42,32 @@ def _choice(value: str, choices: type, option: str) -> str:
     return value
 
 
+def parse_floats(text: str, option: str, form: str, example: str) -> tuple[float, ...]:
+    """``"a,b,..."`` -> finite floats, as many as ``form`` names before its first space
+    (``"X,Z,DEG (metres, ...)"``: 3)."""
+    try:
+        values = tuple(float(p) for p in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) != form.split(" ")[0].count(",") + 1 or not all(math.isfinite(v) for v in values):
+        raise ConfigError(f"{option} must be {form}, e.g. {example}; got {text!r}")
+    return values
+
+
 def parse_start(text: str) -> tuple[float, float, float]:
     """``"x,z,deg"`` (metres, metres, degrees, the paper's frame) -> a finite triple."""
-    parts = text.split(",")
-    try:
-        start = tuple(float(p) for p in parts)
-    except ValueError:
-        start = ()
-    if len(start) != 3 or not all(math.isfinite(v) for v in start):
-        raise ConfigError(f"--start must be X,Z,DEG (metres, metres, degrees), e.g. 5.3,-5,-10; got {text!r}")
-    return start  # type: ignore[return-value]
+    return parse_floats(text, "--start", "X,Z,DEG (metres, metres, degrees)", "5.3,-5,-10")  # type: ignore[return-value]
+
+
+def parse_faults(items: list[str]) -> FaultConfig:
+    """``["drop_rate=0.3", "gain=0.6"]`` -> the FaultConfig (values read as YAML scalars or lists)."""
+    data = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        if not sep or not name:
+            raise ConfigError(f"--fault must be NAME=VALUE, e.g. drop_rate=0.3; got {item!r}")
+        data[name.strip()] = parse_yaml(value, f"--fault {name.strip()}") if value.strip() else None
+    return build(FaultConfig, data, "--fault")
 
 
 def _from_memory(cls: type, given: str | None, kind: str, memory: VisualMemory, memory_path: Path, option: str):
@@ -112,6 +130,15 @@ def replay_cmd(
     camera_height: Annotated[float | None, typer.Option(help="Camera height (m) [default: the memory's].")] = None,
     record_images: Annotated[bool, typer.Option("--record-images", help="Write the rendered views (images mode).")
                              ] = False,
+    start_at: Annotated[float | None, typer.Option(help="Start on the taught path this far along it (m), instead "
+                                                        "of --start.")] = None,
+    start_offset: Annotated[str | None, typer.Option(help="Move the start LEFT,DEG: metres to the left of the "
+                                                          "heading, degrees turned left.")] = None,
+    relocalise: Annotated[bool, typer.Option("--relocalise", help="Find the first key from the first view "
+                                                                  "(for a start part-way along the path).")] = False,
+    fault: Annotated[list[str] | None, typer.Option(help="A fault NAME=VALUE (repeatable), e.g. drop_rate=0.3, "
+                                                         "gain=0.6; see docs/robustness.md.")] = None,
+    slip: Annotated[float, typer.Option(help="Wheel slip: the share of the wheel motion the body loses.")] = 0.0,
 ) -> None:
     """Repeat a memory in closed loop against the simulated robot; write the run and its summary."""
     outputs = [output, output.with_suffix(".json")]
@@ -120,9 +147,13 @@ def replay_cmd(
     cc = ControllerConfig(kind=_choice(controller, Kind, "--controller"),
                           distance=_choice(distance, Distance, "--distance"),
                           switching=_choice(switching, Switching, "--switching"), control_period_s=control_period)
+    offset = (0.0, 0.0) if start_offset is None else parse_floats(start_offset, "--start-offset",
+                                                                  "LEFT,DEG (metres, degrees)", "0.5,20")
     config = ReplayConfig(controller=cc, mode=None if mode is None else _choice(mode, Mode, "--mode"),
                           start=None if start is None else parse_start(start), noise_px=noise_px,
-                          max_time_s=max_time, camera_height_m=camera_height, record_images=record_images)
+                          max_time_s=max_time, camera_height_m=camera_height, record_images=record_images,
+                          start_at_m=start_at, start_offset=offset, relocalise=relocalise,
+                          faults=parse_faults(fault or []), robot=RobotConfig(slip_fraction=slip))
     for out in outputs:
         check_output_path(out)
     memory = read_memory(memory_path)

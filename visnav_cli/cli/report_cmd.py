@@ -21,9 +21,9 @@ def output_folder(path: Path) -> Path:
     if path.exists() and not path.is_dir():
         raise OutputError(f"output exists and is not a folder: {path}")
     if not path.exists():
-        parent = path.parent if str(path.parent) else Path(".")
-        if not parent.is_dir():
-            raise OutputError(f"output folder's parent does not exist: {parent}")
+        if not path.parent.exists():
+            raise OutputError(f"output folder's parent does not exist: {path.parent}")
+        check_output_folder(path.parent)  # a file, or a folder taking nothing new (/proc)
         try:
             path.mkdir()
         except OSError as e:

@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Iterator
+from contextlib import contextmanager, suppress
 from dataclasses import asdict
 from pathlib import Path
 from typing import Annotated
@@ -25,6 +27,7 @@ from visnav_cli.cli.common import progress, reports_errors
 from visnav_cli.cli.memory_cmd import build_memory_cmd
 from visnav_cli.cli.report_cmd import output_folder
 from visnav_cli.cli.simulate_cmd import teach as teach_cmd
+from visnav_cli.errors import ConfigError, VisnavError
 from visnav_cli.io.atomic import atomic_path
 from visnav_cli.io.config import load
 from visnav_cli.io.memory_file import read_memory, write_memory
@@ -93,11 +96,26 @@ def scenario_inputs(scenario: Scenario, scene: Scene, cache: Path, seed: int
     return read_memory(cached), world, path  # as read back: a cached run replays the same memory
 
 
-def _prepare(scenario_file: Path, output: Path, cache: Path | None) -> tuple[Scenario, Scene, Path]:
+@contextmanager
+def _prepared(scenario_file: Path, output: Path, cache: Path | None) -> Iterator[tuple[Scenario, Scene, Path]]:
+    """The scenario, its scene and the cache folder (DIR/cache by default), the output and cache
+    folders created; a run that fails removes the folders it created that are still empty, so
+    that it leaves no output (a memory it cached stays)."""
     scenario = load(Scenario, scenario_file, "scenario file")
-    scene = load_scene(scenario.world, scenario.path, scenario.camera)
-    output_folder(output)
-    return scenario, scene, output_folder(cache or output / "cache")
+    try:
+        scene = load_scene(scenario.world, scenario.path, scenario.camera)
+    except VisnavError as e:  # a missing or bad world, path or camera: say which scenario names it
+        raise type(e)(f"{scenario_file}: {e}") from None
+    cache = cache or output / "cache"
+    made = [folder for folder in (output, cache) if not folder.exists()]
+    try:
+        output_folder(output)
+        yield scenario, scene, output_folder(cache)
+    except BaseException:
+        for folder in reversed(made):
+            with suppress(OSError):  # not there, or not empty
+                folder.rmdir()
+        raise
 
 
 def _replay(scenario: Scenario, scene: Scene, cache: Path, seed: int) -> RunResult:
@@ -124,11 +142,13 @@ def scenario_run_cmd(
     """Make the scenario's memory, replay it, write DIR/run.mcap, DIR/run.json and the figures."""
     from visnav_cli.report import write_report  # matplotlib: imported only by the commands that draw
 
-    scenario, scene, cache = _prepare(scenario_file, output, cache)
-    run = _replay(scenario, scene, cache, scenario.seed if seed is None else seed)
-    write_run(output / "run.mcap", run)
-    write_summary_json(output / "run.json", run.summary)
-    figures = write_report([(scenario.name, run)], output)
+    if seed is not None and seed < 0:
+        raise ConfigError(f"--seed must be >= 0, got {seed}")
+    with _prepared(scenario_file, output, cache) as (scenario, scene, cache):
+        run = _replay(scenario, scene, cache, scenario.seed if seed is None else seed)
+        write_run(output / "run.mcap", run)
+        write_summary_json(output / "run.json", run.summary)
+        figures = write_report([(scenario.name, run)], output)
     typer.echo(_summary_line(scenario.name, run.summary))
     typer.echo(f"wrote {output}/run.mcap, run.json and {len(figures)} figures")
 
@@ -169,25 +189,26 @@ def _print_sweep(stats: SweepStats) -> None:
 def sweep_cmd(
     scenario_file: ScenarioArg,
     output: Annotated[Path, typer.Option("--output", "-o", help="Output folder (created if needed).")],
-    seeds: Annotated[int | None, typer.Option(min=1, help="Number of seeds [default: the scenario's sweep_seeds].")
-                     ] = None,
+    seeds: Annotated[int | None, typer.Option(help="Number of seeds [default: the scenario's sweep_seeds].")] = None,
     first_seed: Annotated[int | None, typer.Option(help="First seed [default: the scenario's seed].")] = None,
     cache: CacheOpt = None,
 ) -> None:
     """Repeat a scenario over seeds: completion rate and spread (median, p90, max) of the lateral
     RMS and max error and of |delta omega| at key switches; writes DIR/sweep.json."""
-    scenario, scene, cache = _prepare(scenario_file, output, cache)
-    first = scenario.seed if first_seed is None else first_seed
-    seed_list = list(range(first, first + (scenario.sweep_seeds if seeds is None else seeds)))
-    runs_dir = output_folder(output / "runs")
-    summaries = []
-    for seed in seed_list:
-        summary = _replay(scenario, scene, cache, seed).summary
-        write_summary_json(runs_dir / f"seed-{seed}.json", summary)
-        typer.echo(_summary_line(scenario.name, summary))
-        summaries.append(summary)
-    stats = sweep_stats(scenario.name, seed_list, summaries)
-    with atomic_path(output / "sweep.json") as tmp:
-        tmp.write_text(json.dumps(sweep_document(scenario, stats, summaries), indent=2) + "\n", encoding="utf-8")
+    if seeds is not None and seeds < 1:
+        raise ConfigError(f"--seeds must be at least 1, got {seeds}")
+    if first_seed is not None and first_seed < 0:
+        raise ConfigError(f"--first-seed must be >= 0, got {first_seed}")
+    with _prepared(scenario_file, output, cache) as (scenario, scene, cache):
+        first = scenario.seed if first_seed is None else first_seed
+        seed_list = list(range(first, first + (scenario.sweep_seeds if seeds is None else seeds)))
+        summaries = [_replay(scenario, scene, cache, seed).summary for seed in seed_list]
+        stats = sweep_stats(scenario.name, seed_list, summaries)
+        runs_dir = output_folder(output / "runs")  # every seed ran: no seed's file without the others'
+        for seed, summary in zip(seed_list, summaries):
+            write_summary_json(runs_dir / f"seed-{seed}.json", summary)
+            typer.echo(_summary_line(scenario.name, summary))
+        with atomic_path(output / "sweep.json") as tmp:
+            tmp.write_text(json.dumps(sweep_document(scenario, stats, summaries), indent=2) + "\n", encoding="utf-8")
     _print_sweep(stats)
     typer.echo(f"wrote {output}/sweep.json")

@@ -182,6 +182,12 @@ def write_run(path: Path, run: RunResult, images: Sequence[tuple[int, bytes]] | 
 # --------------------------------------------------------------------------- reading
 
 
+def _refuse_damage(path: Path, stats: ReadStats) -> None:
+    """McapError when reading stopped at damage or skipped a message: a run is never used in part."""
+    if stats.damage or stats.skipped:
+        raise McapError(f"{path} is a damaged run ({'; '.join(stats.warnings())})")
+
+
 def read_run(path: Path) -> RunResult:
     """Read a run written by :func:`write_run`.
 
@@ -196,14 +202,14 @@ def read_run(path: Path) -> RunResult:
         raise McapError(f"{path} is not a visnav run (no 'visnav' metadata of kind run)")
     if meta.get("format") != FORMAT_VERSION:
         raise McapError(f"{path} is a run of format {meta.get('format')!r}; this visnav reads {FORMAT_VERSION}")
+    _refuse_damage(path, stats)  # the metadata pass read the whole file: a cut one lacks topics, say why
     if "visnav_summary" not in metadata or "visnav_run" not in metadata:
         raise McapError(f"{path} is an incomplete run (no summary or settings)")
     summary = parse_summary(metadata["visnav_summary"], str(path))
     by_topic: dict[str, list] = {STATE_TOPIC: [], TAUGHT_PATH_TOPIC: [], KEYS_TOPIC: []}
     for m in iter_messages(path, list(by_topic), stats):
         by_topic[m.topic].append(m.msg)
-    if stats.damage or stats.skipped:
-        raise McapError(f"{path} is a damaged run ({'; '.join(stats.warnings())})")
+    _refuse_damage(path, stats)
     states = by_topic[STATE_TOPIC]
     if len(by_topic[TAUGHT_PATH_TOPIC]) != 1 or len(by_topic[KEYS_TOPIC]) != 1:
         raise McapError(f"{path} is an incomplete run (taught path or key poses missing)")

@@ -5,9 +5,11 @@ heading phi with xdot = -sin(phi), zdot = cos(phi) per metre; positive curvature
 (phi increases).
 
 A path is defined by its start pose and a list of segments, or by waypoints joined by
-straights and circular fillets of a given turn radius. Its curvature is piecewise constant
-and then smoothed by a moving average over ``smoothing_m`` (a linear curvature ramp at every
-joint, as a real driver steers); the pose is integrated from the smoothed curvature.
+straights and circular fillets of a given turn radius, driven ``laps`` times in a row (each
+lap starts where the previous one ended, with its heading). Its curvature is piecewise
+constant and then smoothed by a moving average over ``smoothing_m`` (a linear curvature ramp
+at every joint, as a real driver steers, the joints between laps included); the pose is
+integrated from the smoothed curvature.
 """
 
 from __future__ import annotations
@@ -53,7 +55,7 @@ class Segment:
 @dataclass(frozen=True)
 class PathSpec:
     """A path file: ``start`` (x m, z m, phi deg) and either ``segments`` or ``waypoints``
-    (x, z pairs in m, joined with fillets of ``turn_radius_m``)."""
+    (x, z pairs in m, joined with fillets of ``turn_radius_m``), driven ``laps`` (>= 1) times."""
 
     start: tuple[float, float, float] = (0.0, 0.0, 0.0)
     segments: tuple[Segment, ...] = ()
@@ -61,6 +63,7 @@ class PathSpec:
     turn_radius_m: float = 1.0
     smoothing_m: float = 0.25
     name: str = ""
+    laps: int = 1
 
     def __post_init__(self) -> None:
         if bool(self.segments) == bool(self.waypoints):
@@ -69,6 +72,8 @@ class PathSpec:
             raise ConfigError("a waypoint path needs at least 2 waypoints")
         if self.smoothing_m < 0 or self.turn_radius_m <= 0:
             raise ConfigError("smoothing_m must be >= 0 and turn_radius_m > 0")
+        if self.laps < 1:
+            raise ConfigError(f"laps must be >= 1, got {self.laps}")
 
 
 def waypoints_to_segments(start_phi_deg: float, waypoints: np.ndarray, turn_radius_m: float) -> tuple[Segment, ...]:
@@ -165,6 +170,7 @@ def build_path(spec: PathSpec) -> Path:
         x0, z0 = wp[0]
         leg = wp[1] - wp[0]
         phi0 = float(np.arctan2(-leg[0], leg[1]))
+    segments = tuple(segments) * spec.laps
     bounds = np.concatenate([[0.0], np.cumsum([seg.length for seg in segments])])
     total = bounds[-1]
     n = int(np.ceil(total / _DS_M)) + 1

@@ -1,0 +1,15 @@
+# Issue 6, faults in the loop: motion blur of 11 px along the rows.
+# Run by `make robustness` (visnav sweep); one run: visnav scenario run configs/scenarios/faults/images-blur-11.yaml -o out/x
+name: images-blur-11
+description: "images mode: motion blur of 11 px along the rows"
+world: paper-loop
+path: paper-loop
+camera: fisheye-748x480
+images: {fps: 10.0, speed_mps: 0.3, image_noise: 1.0, min_shared: 80}
+profile: {v_min: 0.2, v_max: 0.4, d_min: 0.8}
+memory_seed: 0
+sweep_seeds: 3
+replay:
+  controller: {kind: rt+}
+  image_noise_std: 1.0
+  faults: {blur_px: 11.0}

@@ -1,0 +1,15 @@
+# Issue 6, faults in the loop: dropped frames: 30% of the control periods get no frame.
+# Run by `make robustness` (visnav sweep); one run: visnav scenario run configs/scenarios/faults/images-drop-30.yaml -o out/x
+name: images-drop-30
+description: "images mode: dropped frames: 30% of the control periods get no frame"
+world: paper-loop
+path: paper-loop
+camera: fisheye-748x480
+images: {fps: 10.0, speed_mps: 0.3, image_noise: 1.0, min_shared: 80}
+profile: {v_min: 0.2, v_max: 0.4, d_min: 0.8}
+memory_seed: 0
+sweep_seeds: 3
+replay:
+  controller: {kind: rt+}
+  image_noise_std: 1.0
+  faults: {drop_rate: 0.3}
