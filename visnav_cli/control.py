@@ -258,7 +258,7 @@ class ControllerConfig:
     k_centroid: float = 1.0  # 1/s
     k_alpha: float = 5.0  # 1/s
     k_beta: float = -1.5  # 1/s
-    max_epipole_deg: float = 60.0
+    max_epipole_deg: float = 75.0
     omega_max: float = 1.5  # rad/s, the robot's limit
 
     def __post_init__(self) -> None:

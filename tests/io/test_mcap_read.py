@@ -278,7 +278,7 @@ def test_corrupt_cdr_and_short_raw_frames_are_skipped(tmp_path):
 
 def test_only_corrupt_frames_is_an_error(tmp_path):
     path = write_images(tmp_path / "bad.mcap", "/cam", [(COMPRESSED_IMAGE, compressed_image(1, b"nope", "jpeg"))] * 2)
-    with pytest.raises(McapError, match=r"no readable image on /cam .*\(2 undecodable\)"):
+    with pytest.raises(McapError, match=r"no readable image on /cam .*\(2 undecodable message\(s\)\)"):
         images(path)
 
 
@@ -307,7 +307,7 @@ def test_truncated_file_gives_what_precedes_the_cut(tmp_path):
     for frame, gray in zip(frames, grays):
         np.testing.assert_array_equal(frame.gray, gray)
     assert stats.damage is not None and "truncated or damaged" in stats.damage and "\n" not in stats.damage
-    assert stats.warnings() == [stats.damage]
+    assert stats.warnings() == [f"{stats.damage}; using what precedes it"] and stats.problems() == [stats.damage]
 
     summary = summarize(cut)
     assert summary.damage is not None

@@ -56,5 +56,5 @@ def inspect(file: Path = typer.Argument(..., help="MCAP log to describe.", show_
     """Describe an MCAP log: topics with types, counts and rates, time span, attachments, metadata."""
     summary = summarize(file)
     if summary.damage:
-        warn(summary.damage)
+        warn(f"{summary.damage}; showing what precedes it")
     typer.echo(format_summary(str(file), summary))

@@ -61,9 +61,14 @@ class ReadStats:
     skipped: int = 0
     damage: str | None = None
 
+    def problems(self) -> list[str]:
+        """What was wrong with the file (empty when it was read whole and every message decoded)."""
+        return ([self.damage] if self.damage else []) + ([f"{self.skipped} undecodable message(s)"] if self.skipped
+                                                         else [])
+
     def warnings(self) -> list[str]:
-        """Lines for the user (empty when the whole file was read and every message decoded)."""
-        lines = [self.damage] if self.damage else []
+        """Warning lines for a reader that uses what it could read."""
+        lines = [f"{self.damage}; using what precedes it"] if self.damage else []
         if self.skipped:
             lines.append(f"skipped {self.skipped} undecodable message(s), used {self.decoded}")
         return lines
@@ -192,7 +197,7 @@ def _records(path: Path, stats: ReadStats, emit_chunks: bool = False) -> Iterato
                 reason = f"{type(e).__name__}: {e}" if str(e) else type(e).__name__
                 if first:
                     raise McapError(f"{path} is not a readable MCAP file ({reason})") from None
-                stats.damage = f"{path} is truncated or damaged near byte {stream.tell()} ({reason}); using what precedes it"
+                stats.damage = f"{path} is truncated or damaged near byte {stream.tell()} ({reason})"
                 return
             if first and not isinstance(record, Header):
                 raise McapError(f"{path} is not a readable MCAP file (no header record)")
@@ -363,8 +368,7 @@ def _iter_images(path: Path, topic: str, stats: ReadStats) -> Iterator[ImageFram
         stats.decoded += 1
         yield ImageFrame(stamp_ns or message.log_time, message.log_time, topic, gray)
     if stats.decoded == 0:
-        problems = [f"{stats.skipped} undecodable"] if stats.skipped else []
-        problems += [stats.damage] if stats.damage else []
+        problems = stats.problems()
         raise McapError(f"no readable image on {topic} in {path}" + (f" ({'; '.join(problems)})" if problems else ""))
 
 

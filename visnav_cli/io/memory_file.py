@@ -198,7 +198,7 @@ def read_memory(path: Path) -> VisualMemory:
         by_topic[m.topic].append(m.msg)
     attachments = read_attachments(path, stats)
     if stats.damage or stats.skipped:
-        raise MemoryBuildError(f"{path} is a damaged memory ({'; '.join(stats.warnings())}): build it again")
+        raise MemoryBuildError(f"{path} is a damaged memory ({'; '.join(stats.problems())}): build it again")
     features = by_topic[KEY_FEATURES_TOPIC]
     if not by_topic[CAMERA_INFO_TOPIC] or not features:
         raise MemoryBuildError(f"{path} is an incomplete memory (no camera or no key features)")

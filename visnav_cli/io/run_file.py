@@ -185,7 +185,7 @@ def write_run(path: Path, run: RunResult, images: Sequence[tuple[int, bytes]] | 
 def _refuse_damage(path: Path, stats: ReadStats) -> None:
     """McapError when reading stopped at damage or skipped a message: a run is never used in part."""
     if stats.damage or stats.skipped:
-        raise McapError(f"{path} is a damaged run ({'; '.join(stats.warnings())})")
+        raise McapError(f"{path} is a damaged run ({'; '.join(stats.problems())})")
 
 
 def read_run(path: Path) -> RunResult:
