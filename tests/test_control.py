@@ -383,6 +383,20 @@ def test_a_frame_without_usable_matches_holds_the_command_and_never_switches(fra
     assert tel.status == "stopping" and not tel.switched
 
 
+def test_the_epipole_gate_is_centred_on_the_bearing_the_memory_expects():
+    """On an arc of radius 1.2 m with keys 1 m apart the next key is seen about 24 deg off the
+    heading (e_m): the gate's 60 deg are counted from there, not from straight ahead."""
+    keys = np.array([arc_pose(1 / 1.2, s) for s in np.arange(4.0)])
+    profile = memory_profile(keys)
+    expected = math.atan(profile.e_m[1])
+    assert abs(math.degrees(expected)) == pytest.approx(24.6, abs=1.0)
+    state = ControllerState(key_index=1, ref_step=5, e_c0=0.0, peak_inliers=200, parallax0=0.5)
+    for offset_deg, usable in ((59.0, True), (-59.0, True), (61.0, False), (-61.0, False)):
+        e_c = math.tan(expected + math.radians(offset_deg))
+        m = Measurement(150, True, e_c=e_c, parallax_rad=0.4, derotated_error=0.1)
+        assert step(state, m, profile, ControllerConfig(kind="rt+"))[2].usable is usable, offset_deg
+
+
 def test_an_epipole_far_off_the_heading_is_not_used_before_the_guard():
     profile = memory_profile(straight_keys(3))
     config = ControllerConfig(kind="rt+", max_epipole_deg=60.0)
@@ -399,7 +413,7 @@ def test_an_epipole_far_off_the_heading_is_not_used_before_the_guard():
 
 def test_the_command_is_saturated_at_omega_max():
     profile = memory_profile(straight_keys(3))
-    config = ControllerConfig(kind="rt", omega_max=0.2)
+    config = ControllerConfig(kind="rt", omega_max=0.2, max_epipole_deg=90.0)
     state = ControllerState(key_index=1, ref_step=5, e_c0=0.0, parallax0=0.5)
     m = Measurement(150, True, e_c=1.5, parallax_rad=0.5, derotated_error=0.1)  # 56 deg off: a large command
     assert abs(step(state, m, profile, replace(config, omega_max=10.0))[1].omega) > 0.2

@@ -22,7 +22,7 @@ from visnav_cli.scenario import (
 )
 from visnav_cli.sim.paths import build_path
 
-SCENARIOS = sorted((REPO_ROOT / "configs" / "scenarios").glob("*.yaml"))
+SCENARIOS = sorted((REPO_ROOT / "configs" / "scenarios").rglob("*.yaml"))  # faults/ too
 
 
 def scenario(name: str) -> Scenario:

@@ -41,10 +41,12 @@ robot that never tracked a key, a dropped frame or a frame with almost no matche
 cascade through the memory).
 
 Lost tracking: a step is *usable* when the geometry is valid, ``n_inliers >= min_inliers``, the
-fields the controller kind needs are finite and, for rt and rt+ before the guard, the epipole
-puts the key within ``max_epipole_deg`` of the heading (phi - psi = arctan(e_c) (5): a robot
-following the path does not see its next key far off to the side, so such an epipole is a
-wrong estimate or the robot has left the path; under the guard the epipole does not steer).
+fields the controller kind needs are finite and, for rt and rt+ before the guard, the key's
+bearing arctan(e_c) (phi - psi (5)) is within ``max_epipole_deg`` of the bearing the memory
+expects, arctan(e_m,i): the key seen from the previous key. A robot following the path does
+not see its next key far from there, so such an epipole is a wrong estimate or the robot has
+left the path (a start off the path is within that: 0.5 m left and 20 deg turned puts key 1
+47 deg off); under the guard the epipole does not steer.
 Every command is saturated at ``omega_max``. On a non-usable step the last command is held;
 after ``lost_after_steps`` consecutive non-usable steps the status becomes "stopping": v ramps
 down with ``decel_mps2`` and omega follows it in proportion (the robot stops on its current
@@ -258,7 +260,7 @@ class ControllerConfig:
     k_centroid: float = 1.0  # 1/s
     k_alpha: float = 5.0  # 1/s
     k_beta: float = -1.5  # 1/s
-    max_epipole_deg: float = 75.0
+    max_epipole_deg: float = 60.0
     omega_max: float = 1.5  # rad/s, the robot's limit
 
     def __post_init__(self) -> None:
@@ -437,7 +439,7 @@ def step(
     usable = _usable(m, config)
     guard = usable and config.kind != "centroid" and _guarded(state, m, config) or state.guard
     if usable and config.kind in ("rt", "rt+") and not guard:  # the epipole steers: is it plausible?
-        usable = abs(math.atan(m.e_c)) <= math.radians(config.max_epipole_deg)
+        usable = abs(math.atan(m.e_c) - math.atan(float(profile.e_m[i]))) <= math.radians(config.max_epipole_deg)
     starting = state.ref_step is None
     ref_step = (0 if usable else None) if starting else state.ref_step + 1
     e_c0 = m.e_c if starting and usable else state.e_c0

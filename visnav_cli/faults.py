@@ -88,6 +88,11 @@ class FaultConfig:
         return tuple(f.name for f in fields(self) if getattr(self, f.name) != getattr(default, f.name))
 
     @property
+    def on_images(self) -> bool:
+        """Whether a fault changes the rendered images (the image-only ones or the occluder)."""
+        return bool(self.image_only) or self.occluder_width > 0
+
+    @property
     def image_only(self) -> tuple[str, ...]:
         """The active faults that need rendered images (illumination, blur)."""
         return tuple(n for n in self.active if n in ("gain", "gamma", "patch_level", "blur_px"))
@@ -133,13 +138,16 @@ class FaultInjector:
                   ) % (right - left + self._band_px)
         return left + travel - self._band_px, left + travel
 
-    def image(self, gray: np.ndarray, stamp_ns: int) -> np.ndarray:
-        """The rendered (H, W) uint8 image as the faulty repeat sees it: lighting, bright patch,
-        occluder, blur, in that order (the scene, what stands in front of it, the camera)."""
+    def image(self, gray: np.ndarray, stamp_ns: int, noise_std: float = 0.0,
+              noise_rng: np.random.Generator | None = None) -> np.ndarray:
+        """The noise-free rendered (H, W) uint8 image as the faulty repeat sees it: lighting,
+        bright patch, occluder, blur, in that order (the scene, what stands in front of it, the
+        camera's motion), then the camera's own Gaussian pixel noise of ``noise_std`` grey
+        levels from ``noise_rng`` on the valid pixels."""
         c = self.config
         out = cv2.LUT(gray, self._lut) if (c.gain, c.gamma) != (1.0, 1.0) else gray.copy()
         if self._patch is not None:
-            out = np.clip(out + self._patch, 0, 255).astype(np.uint8)
+            out = np.clip(np.rint(out + self._patch), 0, 255).astype(np.uint8)
         if self._texture is not None:
             u0, u1 = self._band(stamp_ns)
             lo, hi = max(u0, 0), min(u1, self.camera.width)
@@ -147,6 +155,10 @@ class FaultInjector:
         length = round(c.blur_px)
         if length > 1:
             out = cv2.blur(out, (length, 1))
+        if noise_std > 0:
+            flat = out.ravel()  # a copy made above, or the LUT's output
+            noisy = flat[self._valid_flat] + noise_rng.standard_normal(self._valid_flat.size) * noise_std
+            flat[self._valid_flat] = np.clip(np.rint(noisy), 0, 255)
         return out
 
     def points(self, uv_px: np.ndarray, ids: np.ndarray, stamp_ns: int) -> tuple[np.ndarray, np.ndarray]:

@@ -21,7 +21,11 @@ Estimators (method.md section 3):
 Both run inside a RANSAC vectorised over hypotheses: all minimal samples drawn at once from the
 seeded generator, their null vectors from one batched QR, all hypotheses scored at once with
 the MSAC (truncated quadratic) cost. Then a least-squares refit on the inliers and a re-score,
-repeated (at most 3 times) until the inliers settle. The residual is the sine of the angle
+repeated (at most 3 times) until the inliers settle, and the same with a tighter threshold, 3
+sigma of the noise the inliers show (sigma = 1.4826 x their median residual, the threshold at
+least a tenth of the given one): the final inliers, which every count (``n_inliers``) is of.
+Outliers that fall inside the given threshold by chance bias E most where the parallax is
+small against it, near a key. The residual is the sine of the angle
 between a bearing and the epipolar plane of its partner, averaged over the two views.
 
 Degenerate input raises :class:`GeometryError`: fewer matches than the minimal sample,

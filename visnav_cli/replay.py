@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 import time
+from array import array
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, fields, is_dataclass, replace
 
@@ -86,8 +87,10 @@ class ReplayConfig:
         for name in ("start", "start_offset"):
             if getattr(self, name) is not None and not np.all(np.isfinite(getattr(self, name))):
                 raise ConfigError(f"{name} must be finite, got {getattr(self, name)}")
-        if self.start_at_m is not None and (self.start is not None or not 0 <= self.start_at_m < math.inf):
-            raise ConfigError(f"start_at_m must be >= 0 and not given with start, got {self.start_at_m}")
+        if self.start_at_m is not None and self.start is not None:
+            raise ConfigError("give start (a pose) or start_at_m (a distance along the path), not both")
+        if self.start_at_m is not None and not 0 <= self.start_at_m < math.inf:
+            raise ConfigError(f"start_at_m must be >= 0, got {self.start_at_m}")
         for name in ("noise_px", "image_noise_std"):
             if not 0 <= getattr(self, name) < math.inf:
                 raise ConfigError(f"{name} must be >= 0, got {getattr(self, name)}")
@@ -100,7 +103,8 @@ class ReplayConfig:
 @dataclass(frozen=True, eq=False)
 class Timing:
     """Wall-clock seconds per step (T,): ``render`` (the view), ``perception`` (view + relate),
-    ``control`` (controller step + robot). Measured, so never part of the run record."""
+    ``control`` (controller step + robot). Measured, so never part of the run record. Step 0's
+    view is made before the loop (relocalisation may need it): its perception is the relate only."""
 
     render_s: np.ndarray
     perception_s: np.ndarray
@@ -202,7 +206,10 @@ def _sensor(memory: VisualMemory, world: WorldSpec, mode: str, height: float, co
         renderer = Renderer(world, camera, height)
 
         def render(pose: tuple[float, float, float], stamp_ns: int) -> np.ndarray:
-            gray = faults.image(renderer.render(pose, 1.0, config.image_noise_std, rng), stamp_ns)
+            if faults.config.on_images:  # the faults act on the light, then the camera adds its noise
+                gray = faults.image(renderer.render(pose), stamp_ns, config.image_noise_std, rng)
+            else:
+                gray = renderer.render(pose, 1.0, config.image_noise_std, rng)
             if config.record_images and on_image is not None:
                 on_image(stamp_ns, gray)
             return gray
@@ -266,27 +273,31 @@ def replay(
     faults = FaultInjector(config.faults, memory.camera, fault_rng)
     look, to_view = _sensor(memory, world, mode, height, config, frontend, faults, sense_rng, on_image)
     start = _start_pose(memory, path, config)
+    t_first = time.perf_counter()
     seen = look(start, 0)  # the first frame always arrives: the robot waits for it
-    first_key = localise(frontend, to_view(seen), memory, ransac_rng)[0] if config.relocalise else 1
+    first_render_s = time.perf_counter() - t_first
+    view = to_view(seen)
+    first_key = localise(frontend, view, memory, ransac_rng)[0] if config.relocalise else 1
     max_time_s = config.max_time_s or 3.0 * float(np.sum(profile.tau)) + 30.0
     dt = c.control_period_s
     dt_ns = round(dt * 1e9)
     robot = RobotState(*start)
     state = control.initial_state(first_key)
-    n_steps = math.ceil(max_time_s / dt)
-    recorder, times = StepRecorder(n_steps), np.empty((n_steps, 3))  # no per-step objects kept
+    recorder, times = StepRecorder(), array("d")  # columns, not per-step objects: a long run keeps its output only
     status = "timeout"
-    for k in range(n_steps):
+    for k in range(math.ceil(max_time_s / dt)):
         stamp_ns = k * dt_ns
         pose = robot.pose
         t0 = time.perf_counter()
         if k > 0:
             seen = None if faults.dropped() else look(pose, stamp_ns)
         t1 = time.perf_counter()
-        if seen is None:  # a dropped frame: nothing measured this period
+        if k > 0:
+            view = None if seen is None else to_view(seen)
+        if view is None:  # a dropped frame: nothing measured this period
             m = Measurement(n_inliers=0, valid=False)
         else:
-            m = frontend.relate(to_view(seen), memory.keys[state.key_index].view, ransac_rng).to_measurement()
+            m = frontend.relate(view, memory.keys[state.key_index].view, ransac_rng).to_measurement()
         t2 = time.perf_counter()
         true_d = signed_distance(pose, true_keys[state.key_index]) if c.distance == "oracle" else None  # ABLATION
         state, command, tel = control.step(state, m, profile, c, true_d=true_d)
@@ -301,7 +312,7 @@ def replay(
             "derotated_error_rad": m.derotated_error, "parallax_rad": m.parallax_rad, "n_inliers": m.n_inliers,
             "guard": tel.guard, "switched": tel.switched, "usable": tel.usable,
         })
-        times[k] = (t1 - t0, t2 - t1, t3 - t2)
+        times.extend((first_render_s if k == 0 else t1 - t0, t2 - t1, t3 - t2))
         if tel.switched and progress is not None:
             progress(1)
         if done:
@@ -317,5 +328,5 @@ def replay(
         "n_keys": str(len(memory)), "world": world.name, "path": path.name,
     }
     result = RunResult(steps, summary, path.sample(TAUGHT_PATH_SPACING_M)[:, :2], key_poses, dict(settings))
-    render_s, perception_s, control_s = times[: len(steps)].T.copy()
+    render_s, perception_s, control_s = np.frombuffer(times, dtype=float).reshape(-1, 3).T.copy()
     return result, Timing(render_s, perception_s, control_s)

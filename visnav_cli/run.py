@@ -67,19 +67,21 @@ _INT_FIELDS, _BOOL_FIELDS = ("stamp_ns", "key_index", "n_inliers"), ("guard", "s
 
 
 class StepRecorder:
-    """A :class:`StepTable` filled row by row into columns allocated once for ``capacity``
-    rows, so that a long run holds its output and nothing per step besides."""
+    """A :class:`StepTable` filled row by row into numpy columns (doubled when full), so that a
+    long run holds its output and nothing per step besides."""
 
-    def __init__(self, capacity: int) -> None:
+    def __init__(self, capacity: int = 1024) -> None:
         self._columns = {
-            f.name: np.empty((capacity, 3) if f.name == "pose_true" else capacity,
+            f.name: np.empty((max(capacity, 1), 3) if f.name == "pose_true" else max(capacity, 1),
                              dtype=np.int64 if f.name in _INT_FIELDS else bool if f.name in _BOOL_FIELDS else float)
             for f in fields(StepTable)
         }
         self._n = 0
 
     def append(self, row: dict[str, object]) -> None:
-        """Write one row (one value per StepTable field). Raises IndexError when full."""
+        """Write one row (one value per StepTable field)."""
+        if self._n == len(self._columns["stamp_ns"]):
+            self._columns = {name: np.concatenate([c, np.empty_like(c)]) for name, c in self._columns.items()}
         for name, column in self._columns.items():
             column[self._n] = row[name]
         self._n += 1

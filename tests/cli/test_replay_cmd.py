@@ -162,3 +162,18 @@ def test_an_images_replay_completes(tmp_path, small_camera, short_path):
     with AnyReader([out]) as reader:
         images = [c for c in reader.connections if c.topic == "/camera/image/compressed"]
         assert images and images[0].msgcount == len(run.steps)
+
+
+def test_faults_and_start_up_options_reach_the_run(tmp_path, memories):
+    """A start 4 m along the room loop, relocalised, with a few dropped frames and outliers and
+    a little slip: the options are recorded in the run's settings and the run completes."""
+    out = tmp_path / "run.mcap"
+    result = visnav("replay", memories["profiled"], "-o", out, "--start-at", 4, "--relocalise", "--start-offset",
+                    "0.02,1", "--fault", "drop_rate=0.05", "--fault", "outlier_fraction=0.05", "--slip", 0.02)
+    assert result.exit_code == 0, result.output
+    settings = read_run(out).settings
+    assert settings["start_at_m"] == "4.0" and settings["relocalise"] == "True"
+    assert settings["start_offset"] == "(0.02, 1.0)" and settings["robot.slip_fraction"] == "0.02"
+    assert settings["faults.drop_rate"] == "0.05" and settings["faults.outlier_fraction"] == "0.05"
+    assert int(settings["first_key"]) in (4, 5)  # keys every 1 m: the robot stands at about key 4
+    assert "status                  completed" in result.stdout

@@ -42,21 +42,20 @@ def _choice(value: str, choices: type, option: str) -> str:
     return value
 
 
-def parse_floats(text: str, option: str, form: str, example: str) -> tuple[float, ...]:
-    """``"a,b,..."`` -> finite floats, as many as ``form`` names before its first space
-    (``"X,Z,DEG (metres, ...)"``: 3)."""
+def parse_floats(text: str, n: int, option: str, form: str, example: str) -> tuple[float, ...]:
+    """``"a,b,..."`` -> ``n`` finite floats; ``form`` and ``example`` word the error."""
     try:
         values = tuple(float(p) for p in text.split(","))
     except ValueError:
         values = ()
-    if len(values) != form.split(" ")[0].count(",") + 1 or not all(math.isfinite(v) for v in values):
+    if len(values) != n or not all(math.isfinite(v) for v in values):
         raise ConfigError(f"{option} must be {form}, e.g. {example}; got {text!r}")
     return values
 
 
 def parse_start(text: str) -> tuple[float, float, float]:
     """``"x,z,deg"`` (metres, metres, degrees, the paper's frame) -> a finite triple."""
-    return parse_floats(text, "--start", "X,Z,DEG (metres, metres, degrees)", "5.3,-5,-10")  # type: ignore[return-value]
+    return parse_floats(text, 3, "--start", "X,Z,DEG (metres, metres, degrees)", "5.3,-5,-10")  # type: ignore[return-value]
 
 
 def parse_faults(items: list[str]) -> FaultConfig:
@@ -147,7 +146,7 @@ def replay_cmd(
     cc = ControllerConfig(kind=_choice(controller, Kind, "--controller"),
                           distance=_choice(distance, Distance, "--distance"),
                           switching=_choice(switching, Switching, "--switching"), control_period_s=control_period)
-    offset = (0.0, 0.0) if start_offset is None else parse_floats(start_offset, "--start-offset",
+    offset = (0.0, 0.0) if start_offset is None else parse_floats(start_offset, 2, "--start-offset",
                                                                   "LEFT,DEG (metres, degrees)", "0.5,20")
     config = ReplayConfig(controller=cc, mode=None if mode is None else _choice(mode, Mode, "--mode"),
                           start=None if start is None else parse_start(start), noise_px=noise_px,

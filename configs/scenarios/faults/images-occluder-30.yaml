@@ -1,7 +1,7 @@
-# Issue 6, faults in the loop: a moving textured occluder 30% of the image wide crosses the view every 13 s.
+# Issue 6, faults in the loop: a moving textured occluder 30% of the field of view wide crosses the view every 13 s.
 # Run by `make robustness` (visnav sweep); one run: visnav scenario run configs/scenarios/faults/images-occluder-30.yaml -o out/x
 name: images-occluder-30
-description: "images mode: a moving textured occluder 30% of the image wide crosses the view every 13 s"
+description: "images mode: a moving textured occluder 30% of the field of view wide crosses the view every 13 s"
 world: paper-loop
 path: paper-loop
 camera: fisheye-748x480

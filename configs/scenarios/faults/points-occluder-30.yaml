@@ -1,7 +1,7 @@
-# Issue 6, faults in the loop: a moving occluder 30% of the image wide crosses the view every 13 s.
+# Issue 6, faults in the loop: a moving occluder 30% of the field of view wide crosses the view every 13 s.
 # Run by `make robustness` (visnav sweep); one run: visnav scenario run configs/scenarios/faults/points-occluder-30.yaml -o out/x
 name: points-occluder-30
-description: "points mode: a moving occluder 30% of the image wide crosses the view every 13 s"
+description: "points mode: a moving occluder 30% of the field of view wide crosses the view every 13 s"
 world: paper-loop
 path: paper-loop
 camera: paper-sim
