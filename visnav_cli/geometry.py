@@ -21,11 +21,7 @@ Estimators (method.md section 3):
 Both run inside a RANSAC vectorised over hypotheses: all minimal samples drawn at once from the
 seeded generator, their null vectors from one batched QR, all hypotheses scored at once with
 the MSAC (truncated quadratic) cost. Then a least-squares refit on the inliers and a re-score,
-repeated (at most 3 times) until the inliers settle, and the same with a tighter threshold, 3
-sigma of the noise the inliers show (sigma = 1.4826 x their median residual, the threshold at
-least a tenth of the given one): the final inliers, which every count (``n_inliers``) is of.
-Outliers that fall inside the given threshold by chance bias E most where the parallax is
-small against it, near a key. The residual is the sine of the angle
+repeated (at most 3 times) until the inliers settle. The residual is the sine of the angle
 between a bearing and the epipolar plane of its partner, averaged over the two views.
 
 Degenerate input raises :class:`GeometryError`: fewer matches than the minimal sample,
@@ -59,11 +55,6 @@ _PLANAR_ENTRIES = np.array([1, 3, 5, 7])
 _DEGENERATE_RATIO = 1e-8
 #: At most this many least-squares refits (each on the inliers of the previous one).
 _MAX_REFITS = 3
-#: The final inliers are those within 3 sigma of the noise estimated from the refit's inliers
-#: (sigma = 1.4826 x their median residual), but never a tighter threshold than this fraction
-#: of the given one: outliers that fall within the given threshold by chance bias E most
-#: where the parallax is small against it (near a key).
-_MIN_TIGHT_FRACTION = 0.1
 #: A unit epipole closer than this to the y axis has no x / z ratio (vertical motion).
 _VERTICAL_EPIPOLE = 1e-9
 #: All bearings parallel (Kabsch undetermined) below this ratio of singular values.
@@ -178,13 +169,6 @@ def estimate_epipolar(
         inliers = residual < threshold_rad
         if settled:
             break
-    for _ in range(_MAX_REFITS):
-        tight = max(3.0 * 1.4826 * float(np.median(residual[inliers])), _MIN_TIGHT_FRACTION * threshold_rad)
-        if not (tight < threshold_rad and np.count_nonzero(residual < tight) >= m):
-            break
-        inliers = residual < tight
-        E = _refit(design[inliers], estimator)
-        residual = _residuals(terms, E[None])[:, 0]
     n_inliers = _consensus(inliers, m)
 
     xc_in, xt_in = xc[inliers], xt[inliers]

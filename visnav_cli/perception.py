@@ -95,8 +95,7 @@ class Relation:
         epipolar: the two-view geometry of the matches, or None when it could not be
             estimated (too few or degenerate matches; ``reason`` says why).
         reason: "" when ``epipolar`` is set, else the GeometryError's message.
-        n_shared: matches consistent with the two views: the RANSAC inliers (the final, tight
-            set, see :mod:`visnav_cli.geometry`); when the
+        n_shared: matches consistent with the two views: the RANSAC inliers; when the
             geometry is degenerate because the views share no baseline (a robot standing
             still or turning on the spot), the matches consistent with the best-fit rotation
             instead. The key-selection count (method.md section 4).

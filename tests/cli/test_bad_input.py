@@ -469,6 +469,8 @@ ROWS: tuple[Row, ...] = (
     Row("replay", "unknown key", "--fault bogus=1", replay("--fault", "bogus=1"), "--fault: unknown key 'bogus'"),
     Row("replay", "wrong type", "--fault drop_rate=[ (a YAML syntax error)", replay("--fault", "drop_rate=["),
         "--fault drop_rate: invalid YAML"),
+    Row("replay", "wrong type", "--fault drop_rate=0.1 --fault drop_rate=0.2",
+        replay("--fault", "drop_rate=0.1", "--fault", "drop_rate=0.2"), "--fault drop_rate is given twice"),
     Row("replay", "out-of-range value", "--fault drop_rate=2", replay("--fault", "drop_rate=2"),
         "faults.drop_rate must be in [0, 1]"),
     Row("replay", "wrong type", "--fault gain=0.5 for a points memory", replay("--fault", "gain=0.5"),

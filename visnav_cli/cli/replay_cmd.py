@@ -65,6 +65,8 @@ def parse_faults(items: list[str]) -> FaultConfig:
         name, sep, value = item.partition("=")
         if not sep or not name:
             raise ConfigError(f"--fault must be NAME=VALUE, e.g. drop_rate=0.3; got {item!r}")
+        if name.strip() in data:
+            raise ConfigError(f"--fault {name.strip()} is given twice")
         data[name.strip()] = parse_yaml(value, f"--fault {name.strip()}") if value.strip() else None
     return build(FaultConfig, data, "--fault")
 
