@@ -14,8 +14,9 @@ until the controller completes the last key, loses tracking, or the time runs ou
 controller sees the measurement only; the true pose reaches it solely as the signed distance of
 the labelled ``distance="oracle"`` ablation. Placing the robot at its start (by default the first
 key's pose; or part-way along the taught path, or off it) is experiment set-up, not feedback;
-a robot placed part-way must find where it is from its first view (``relocalise``: the key
-image that shares the most features with it, :func:`localise`). The true pose is recorded for
+a robot placed part-way must find where it is from its first view (``relocalise``: the
+nearest key image by de-rotated parallax among those sharing many features with it,
+:func:`localise`). The true pose is recorded for
 the metrics (:mod:`visnav_cli.metrics`). Faults (:mod:`visnav_cli.faults`) act on the frames,
 the images or points, and the views.
 """
