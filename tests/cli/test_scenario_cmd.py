@@ -114,3 +114,25 @@ def test_scenario_errors_are_one_line(tmp_path):
     a_file.write_text("x")
     assert_one_line_error(visnav("scenario", "run", ROOM, "-o", a_file), "output exists and is not a folder")
     assert_one_line_error(visnav("scenario", "run", ROOM, "-o", tmp_path / "no" / "out"), "parent does not exist")
+
+
+def test_the_code_digest_follows_every_source_file(tmp_path):
+    """Cached teach logs and memories are keyed by the package's source: a changed file, a
+    renamed one or a new one gives another digest; the same bytes the same one."""
+    from visnav_cli.cli.scenario_cmd import code_digest
+
+    package = tmp_path / "pkg"
+    (package / "sub").mkdir(parents=True)
+    (package / "a.py").write_text("x = 1\n")
+    (package / "sub" / "b.py").write_text("y = 2\n")
+    (package / "notes.txt").write_text("not source\n")
+    first = code_digest.__wrapped__(package)
+    assert len(first) == 16 and first == code_digest.__wrapped__(package)
+    (package / "notes.txt").write_text("changed, but not source\n")
+    assert code_digest.__wrapped__(package) == first
+    (package / "sub" / "b.py").write_text("y = 3\n")
+    changed = code_digest.__wrapped__(package)
+    (package / "sub" / "b.py").rename(package / "sub" / "c.py")
+    renamed = code_digest.__wrapped__(package)
+    assert len({first, changed, renamed}) == 3
+    assert code_digest() == code_digest()  # the installed package, computed once

@@ -3,14 +3,16 @@ the paper's experiments (``configs/scenarios/``) as one command each.
 
 A run makes the scenario's memory (points mode: :func:`visnav_cli.scenario.make_points_memory`;
 images mode: ``visnav simulate teach`` then ``visnav build-memory`` and ``visnav profile``),
-caches it in the cache folder (DIR/cache by default) under a digest of its recipe, files and
-seed, replays it and writes DIR/run.mcap, DIR/run.json and the figures of ``visnav report``. A
+caches it in the cache folder (DIR/cache by default) under a digest of its recipe, files, seed
+and visnav's own source (:func:`code_digest`), replays it and writes DIR/run.mcap, DIR/run.json and the figures of ``visnav report``. A
 sweep repeats the run over seeds and writes DIR/runs/seed-N.json and DIR/sweep.json. A run
 that ends lost or on timeout is a result, not an error: its status is in run.json.
 """
 
 from __future__ import annotations
 
+import functools
+import hashlib
 import json
 import math
 from collections.abc import Iterator
@@ -22,6 +24,7 @@ from typing import Annotated
 import numpy as np
 import typer
 
+import visnav_cli
 from visnav_cli.cli.app import app
 from visnav_cli.cli.common import progress, reports_errors
 from visnav_cli.cli.memory_cmd import build_memory_cmd
@@ -57,18 +60,29 @@ ScenarioArg = Annotated[Path, typer.Argument(metavar="SCENARIO", help="Scenario 
 CacheOpt = Annotated[Path | None, typer.Option(help="Folder of cached teach logs and memories [default: DIR/cache].")]
 
 
+@functools.cache
+def code_digest(package: Path = Path(visnav_cli.__file__).parent) -> str:
+    """A digest (16 hex digits) of the package's source files: the cache keys include it, so
+    that a changed visnav never reuses a teach log or memory an older one built."""
+    digest = hashlib.sha256()
+    for source in sorted(package.rglob("*.py")):
+        digest.update(source.relative_to(package).as_posix().encode("utf-8") + b"\0" + source.read_bytes())
+    return digest.hexdigest()[:16]
+
+
 def _images_memory(scenario: Scenario, scene: Scene, cache: Path, seed: int) -> VisualMemory:
     """The profiled images-mode memory: the teach log and the memory through the commands
     ``visnav simulate teach`` and ``visnav build-memory``, each cached."""
     recipe, mseed = scenario.images, scenario.memory_seed_for(seed)
     teach_key = cache_key("teach", scene.texts, recipe.fps, recipe.speed_mps, recipe.image_noise,
-                          recipe.image_encoding, mseed)
+                          recipe.image_encoding, mseed, code_digest())
     teach = cache / f"teach-{teach_key}.mcap"
     if not teach.exists():
         teach_cmd(world=scenario.world, path=scenario.path, camera=scenario.camera, output=teach, fps=recipe.fps,
                   speed=recipe.speed_mps, seed=mseed, image_encoding=recipe.image_encoding,
                   image_noise=recipe.image_noise)
-    built = cache / f"keys-{cache_key('keys', teach.name, recipe.min_shared, recipe.features, mseed)}.mcap"
+    keys_key = cache_key("keys", teach.name, recipe.min_shared, recipe.features, mseed, code_digest())
+    built = cache / f"keys-{keys_key}.mcap"
     if not built.exists():
         build_memory_cmd(teach=teach, output=built, min_shared=recipe.min_shared, features=recipe.features,
                          seed=mseed)
@@ -84,7 +98,8 @@ def scenario_inputs(scenario: Scenario, scene: Scene, cache: Path, seed: int
     world = scenario_world(scenario, scene.world, path)
     mseed = scenario.memory_seed_for(seed)
     recipe = scenario.points or scenario.images
-    cached = cache / f"memory-{cache_key(scenario.mode, recipe, scenario.profile, scene.texts, mseed)}.mcap"
+    memory_key = cache_key(scenario.mode, recipe, scenario.profile, scene.texts, mseed, code_digest())
+    cached = cache / f"memory-{memory_key}.mcap"
     if cached.exists():
         return read_memory(cached), world, path
     if scenario.mode == "points":
