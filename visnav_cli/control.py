@@ -378,13 +378,13 @@ def _usable(m: Measurement, config: ControllerConfig) -> bool:
     return bool(m.valid and m.n_inliers >= config.min_inliers and np.all(np.isfinite(needed)))
 
 
-def _guarded(state: ControllerState, m: Measurement, config: ControllerConfig) -> bool:
-    """The guard near the key after usable ``m``: latched, or the parallax fell below the
-    threshold (relative to the key's first parallax, the noise floor, the absolute one)."""
+def _parallax_too_small(state: ControllerState, m: Measurement, config: ControllerConfig) -> bool:
+    """Whether usable ``m``'s parallax is below the guard's threshold (relative to the key's
+    first parallax, the noise floor, the absolute one): the guard engages."""
     parallax0 = m.parallax_rad if math.isnan(state.parallax0) else state.parallax0
     snr_floor = config.guard_snr * m.residual_rad if math.isfinite(m.residual_rad) else 0.0
     threshold = max(config.guard_parallax_rad, config.guard_relative * parallax0, snr_floor)
-    return state.guard or m.parallax_rad < threshold
+    return m.parallax_rad < threshold
 
 
 def _distance(config: ControllerConfig, v: float, t: float, tau: float, true_d: float | None) -> float | None:
@@ -437,7 +437,7 @@ def step(
 
     m = measurement
     usable = _usable(m, config)
-    guard = usable and config.kind != "centroid" and _guarded(state, m, config) or state.guard
+    guard = state.guard or (usable and config.kind != "centroid" and _parallax_too_small(state, m, config))
     if usable and config.kind in ("rt", "rt+") and not guard:  # the epipole steers: is it plausible?
         usable = abs(math.atan(m.e_c) - math.atan(float(profile.e_m[i]))) <= math.radians(config.max_epipole_deg)
     starting = state.ref_step is None

@@ -105,7 +105,7 @@ class ReplayConfig:
 class Timing:
     """Wall-clock seconds per step (T,): ``render`` (the view), ``perception`` (view + relate),
     ``control`` (controller step + robot). Measured, so never part of the run record. Step 0's
-    view is made before the loop (relocalisation may need it): its perception is the relate only."""
+    perception includes the relocalisation, when asked for."""
 
     render_s: np.ndarray
     perception_s: np.ndarray
@@ -274,27 +274,22 @@ def replay(
     faults = FaultInjector(config.faults, memory.camera, fault_rng)
     look, to_view = _sensor(memory, world, mode, height, config, frontend, faults, sense_rng, on_image)
     start = _start_pose(memory, path, config)
-    t_first = time.perf_counter()
-    seen = look(start, 0)  # the first frame always arrives: the robot waits for it
-    first_render_s = time.perf_counter() - t_first
-    view = to_view(seen)
-    first_key = localise(frontend, view, memory, ransac_rng)[0] if config.relocalise else 1
     max_time_s = config.max_time_s or 3.0 * float(np.sum(profile.tau)) + 30.0
     dt = c.control_period_s
     dt_ns = round(dt * 1e9)
     robot = RobotState(*start)
-    state = control.initial_state(first_key)
+    state = control.initial_state(1)
     recorder, times = StepRecorder(), array("d")  # columns, not per-step objects: a long run keeps its output only
     status = "timeout"
     for k in range(math.ceil(max_time_s / dt)):
         stamp_ns = k * dt_ns
         pose = robot.pose
         t0 = time.perf_counter()
-        if k > 0:
-            seen = None if faults.dropped() else look(pose, stamp_ns)
+        seen = None if k > 0 and faults.dropped() else look(pose, stamp_ns)  # the robot waits for its first frame
         t1 = time.perf_counter()
-        if k > 0:
-            view = None if seen is None else to_view(seen)
+        view = None if seen is None else to_view(seen)
+        if k == 0 and config.relocalise:  # where along the path? from the first view alone
+            state = control.initial_state(localise(frontend, view, memory, ransac_rng)[0])
         if view is None:  # a dropped frame: nothing measured this period
             m = Measurement(n_inliers=0, valid=False)
         else:
@@ -313,7 +308,7 @@ def replay(
             "derotated_error_rad": m.derotated_error, "parallax_rad": m.parallax_rad, "n_inliers": m.n_inliers,
             "guard": tel.guard, "switched": tel.switched, "usable": tel.usable,
         })
-        times.extend((first_render_s if k == 0 else t1 - t0, t2 - t1, t3 - t2))
+        times.extend((t1 - t0, t2 - t1, t3 - t2))
         if tel.switched and progress is not None:
             progress(1)
         if done:
@@ -324,7 +319,7 @@ def replay(
     summary = summarize(steps, path, key_poses, status, c.kind, mode, seed)
     settings: Mapping[str, str] = {
         **_settings(replace(config, mode=mode, max_time_s=max_time_s, camera_height_m=height)),
-        "start_pose": ",".join(repr(v) for v in start), "first_key": str(first_key), "seed": str(seed),
+        "start_pose": ",".join(repr(v) for v in start), "first_key": str(int(steps.key_index[0])), "seed": str(seed),
         "profile": profiled,
         "n_keys": str(len(memory)), "world": world.name, "path": path.name,
     }
