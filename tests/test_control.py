@@ -83,6 +83,7 @@ def measure(pose, key, points) -> Measurement:
         n_inliers=int(seen.sum()), valid=True, e_c=epipole(x, z, phi), parallax_rad=float(derotated.mean()),
         image_error=FX * float(raw.mean()), derotated_error=FX * float(derotated.mean()),
         centroid_error_rad=centroid_error(b_cur, b_key), rel_yaw_rad=rel_yaw, key_azimuth_rad=key_azimuth,
+        key_ahead=bool(key_in_cur[2] > 0),
     )
 
 
@@ -337,24 +338,29 @@ def test_switching_waits_for_the_reference_and_two_increments():
 @pytest.mark.parametrize("switching", ["image-error", "derotated"])
 def test_derotated_error_switches_at_the_key_when_the_heading_is_off(switching):
     """Crossing the key with the heading 0.3 rad off, a wall on the right: the raw image
-    error keeps decreasing past the key, the de-rotated one has its minimum at the key."""
+    error keeps decreasing past the key, the de-rotated one has its minimum at the key. With
+    the guard latched (as near a key) the switching signal decides; without it, the key behind
+    the robot ends the key at the first step past it ("passed"), whatever the signal."""
     points = scene(np.random.default_rng(5), sides=(1,))
     key, heading = (0.0, 0.0, 0.0), -0.3
     profile = memory_profile(straight_keys(3))
     config = ControllerConfig(kind="rt", switching=switching)
-    state = ControllerState(key_index=1, ref_step=1000, e_c0=0.0)  # reference already at zero
-    s_switch = None
-    for s in np.arange(-0.6, 0.6001, 0.05):
-        pose = (-s * math.sin(heading), s * math.cos(heading), heading)
-        m = replace(measure(pose, key, points), parallax_rad=1.0)
-        state, _, tel = step(state, m, profile, config)
-        if tel.switched:
-            s_switch = s
-            break
-    if switching == "derotated":
-        assert s_switch == pytest.approx(0.10)  # two increments after the key
-    else:
-        assert s_switch is None  # still "approaching" 0.6 m past the key
+    for guard in (True, False):
+        state = ControllerState(key_index=1, ref_step=1000, e_c0=0.0, guard=guard)  # reference already at zero
+        s_switch, reason = None, ""
+        for s in np.arange(-0.6, 0.6001, 0.05):
+            pose = (-s * math.sin(heading), s * math.cos(heading), heading)
+            m = replace(measure(pose, key, points), parallax_rad=1.0)
+            state, _, tel = step(state, m, profile, config)
+            if tel.switched:
+                s_switch, reason = s, tel.switch_reason
+                break
+        if not guard:
+            assert 0.0 < s_switch <= 0.05 + 1e-9 and reason == "passed"  # the first step past the key
+        elif switching == "derotated":
+            assert (s_switch, reason) == (pytest.approx(0.10), "error-increase")  # two increments after the key
+        else:
+            assert s_switch is None  # still "approaching" 0.6 m past the key
 
 
 def test_last_key_completes_the_run():
@@ -409,6 +415,30 @@ def test_an_epipole_far_off_the_heading_is_not_used_before_the_guard():
     # under the guard (parallax below 0.25 x the first one) the epipole does not steer: still usable
     _, _, tel = step(state, replace(wild, parallax_rad=0.1), profile, config)
     assert tel.usable and tel.guard
+
+
+def test_a_key_behind_the_robot_does_not_steer_and_after_tau_counts_as_passed():
+    """Driving away from the key gives as small an e_c as driving towards it: before the guard
+    such a step is not used (the command is held, then the robot stops); once the reference
+    is over (t >= tau) the robot passed the key without the guard engaging: switch."""
+    profile = memory_profile(straight_keys(3))
+    config = ControllerConfig(kind="rt+")
+    away = Measurement(150, True, e_c=0.05, key_ahead=False, parallax_rad=0.4, derotated_error=0.1)
+    early = ControllerState(key_index=1, ref_step=1, e_c0=0.0, peak_inliers=200, parallax0=0.5, v=0.3, omega=0.1)
+    state, command, tel = step(early, away, profile, config)
+    assert not tel.usable and not tel.switched and (command.v, command.omega) == (0.3, 0.1)
+    for _ in range(config.lost_after_steps + 10):
+        state, command, tel = step(state, away, profile, config)
+    assert tel.status == "lost" and command.v == 0.0
+    assert step(early, replace(away, key_ahead=True), profile, config)[2].usable  # the same epipole, ahead
+    late = replace(early, ref_step=round(profile.tau[1] / config.control_period_s) + 1)
+    state, _, tel = step(late, away, profile, config)
+    assert tel.switched and tel.switch_reason == "passed" and state.key_index == 2
+    last = replace(late, key_index=2, ref_step=round(profile.tau[2] / config.control_period_s) + 1)
+    assert step(last, away, profile, config)[0].status == "completed"
+    # under the guard a key behind is the key being passed: usable, the switch is the usual one
+    _, _, tel = step(replace(late, guard=True), away, profile, config)
+    assert tel.usable and tel.guard and not tel.switched
 
 
 def test_the_command_is_saturated_at_omega_max():
@@ -470,8 +500,10 @@ def test_rt_is_continuous_at_switches_and_the_centroid_baseline_jumps():
         ends[kind, guard] = jumps
         final = log[-1][0]
         assert abs(final[0]) < 0.15 and final[1] == pytest.approx(keys[-1][1], abs=0.15)
-    assert np.max(ends["rt", 0.0]) < 2e-3 and np.max(ends["rt", 0.25]) < 2e-3
-    assert np.min(ends["centroid", 0.25]) > 10 * np.max(ends["rt", 0.0])
+    # Without the guard the key ends at the first step past it (the key behind: "passed"), where
+    # omega_t has not quite settled: within the paper's 0.01 rad/s; with the guard, 0 before the switch.
+    assert np.max(ends["rt", 0.0]) < 1e-2 and np.max(ends["rt", 0.25]) < 2e-3
+    assert np.min(ends["centroid", 0.25]) > 10 * np.max(ends["rt", 0.25])
 
 
 def test_rt_and_rt_plus_follow_an_arc():

@@ -78,11 +78,24 @@ def test_points_relation_matches_ids_and_recovers_the_closed_forms():
         shift = view.uv_px[relation.pairs[:, 0]] - key.uv_px[relation.pairs[:, 1]]
         assert relation.image_error_px == pytest.approx(np.mean(np.hypot(*shift.T)))  # (14)
         m = relation.to_measurement()
-        assert m.valid and m.n_inliers == len(common) and m.e_c == relation.epipolar.e_cx
+        assert m.valid and m.n_inliers == len(common) and m.e_c == relation.epipolar.e_cx and m.key_ahead
         assert m.parallax_rad == relation.parallax_rad > 0.0 and m.image_error == relation.image_error_px
         assert m.residual_rad == relation.epipolar.residual_rad < 1e-6  # noise-free: no bearing noise
         # the key's heading relative to the robot, positive to the left
         assert m.rel_yaw_rad == pytest.approx(target[2] - current[2], abs=1e-7)
+
+
+def test_a_key_behind_the_robot_has_the_same_epipole_ratio_but_is_not_ahead():
+    """e_c = e_x / e_z is the same for a key ahead and the key mirrored behind: only the
+    unit epipole's sign (cheirality) tells them apart, and the measurement carries it."""
+    rng = np.random.default_rng(7)
+    points = landmarks(rng)
+    frontend = Frontend(PAPER)
+    key = frontend.view_from_points(*project(points, (0.0, 0.0, 0.0)))
+    for current in ((0.2, -0.8, 0.1), (-0.2, 0.8, 0.1)):  # before the key, then past it (mirrored)
+        m = frontend.relate(frontend.view_from_points(*project(points, current)), key, rng).to_measurement()
+        assert m.e_c == pytest.approx(true_epipoles(np.array(current), np.zeros(3))[0], abs=1e-7)
+        assert m.key_ahead is (current[1] < 0)
 
 
 def test_views_without_baseline_share_everything_but_have_no_epipole():

@@ -38,15 +38,21 @@ Switching (section 7) happens when the switching signal (``image_error`` (14) fo
 (t >= tau_i), or at any time when a usable step's inlier count collapses below
 ``collapse_fraction`` of this key's peak (peak and collapse counted on usable steps only, so a
 robot that never tracked a key, a dropped frame or a frame with almost no matches cannot
-cascade through the memory).
+cascade through the memory), or, for rt and rt+ before the guard, when the key is behind the
+robot (see below) once t >= tau_i: the robot passed it without the guard engaging (reason
+"passed"; the command is held, as on any step whose epipole does not steer).
 
 Lost tracking: a step is *usable* when the geometry is valid, ``n_inliers >= min_inliers``, the
-fields the controller kind needs are finite and, for rt and rt+ before the guard, the key's
-bearing arctan(e_c) (phi - psi (5)) is within ``max_epipole_deg`` of the bearing the memory
-expects, arctan(e_m,i): the key seen from the previous key. A robot following the path does
-not see its next key far from there, so such an epipole is a wrong estimate or the robot has
-left the path (a start off the path is within that: 0.5 m left and 20 deg turned puts key 1
-47 deg off); under the guard the epipole does not steer.
+fields the controller kind needs are finite and, for rt and rt+ before the guard, the key is
+where the memory expects it: ahead of the robot (``Measurement.key_ahead``, the unit epipole's z
+> 0), with its bearing arctan(e_c) (phi - psi (5)) within ``max_epipole_deg`` of arctan(e_m,i),
+the key seen from the previous key. A robot following the path does not see its next key far
+from there, so such an epipole is a wrong estimate or the robot has left the path (a start off
+the path is within that: 0.5 m left and 20 deg turned puts key 1 47 deg off). The ratio e_c =
+e_x / e_z alone does not tell a key ahead from a key behind: a robot driving away from its key,
+wrong matches steering it, sees as small an e_c as one driving towards it, and its switching
+signal increases as well, so without the test for a key ahead it kept "reaching" keys while it
+left the path (8 m with 60 % outlier matches). Under the guard the epipole does not steer.
 Every command is saturated at ``omega_max``. On a non-usable step the last command is held;
 after ``lost_after_steps`` consecutive non-usable steps the status becomes "stopping": v ramps
 down with ``decel_mps2`` and omega follows it in proportion (the robot stops on its current
@@ -301,6 +307,7 @@ class Measurement:
     n_inliers: int
     valid: bool
     e_c: float = math.nan  # current epipole x, normalised (alpha_x = 1)
+    key_ahead: bool = True  # the key's centre is in front of the camera (the unit epipole's z > 0)
     parallax_rad: float = math.nan  # mean de-rotated angle between matched bearings
     residual_rad: float = math.nan  # mean epipolar residual of the inliers: the bearing noise
     image_error: float = math.nan  # (14), mean distance between matched points (px)
@@ -356,7 +363,7 @@ class Telemetry:
     usable: bool
     guard: bool
     switched: bool
-    switch_reason: str  # "", "error-increase", "collapse"
+    switch_reason: str  # "", "error-increase", "collapse", "passed"
     status: Status
     lost_steps: int
 
@@ -438,8 +445,11 @@ def step(
     m = measurement
     usable = _usable(m, config)
     guard = state.guard or (usable and config.kind != "centroid" and _parallax_too_small(state, m, config))
+    behind = False  # the key is behind the robot, which has not latched the guard
     if usable and config.kind in ("rt", "rt+") and not guard:  # the epipole steers: is it plausible?
-        usable = abs(math.atan(m.e_c) - math.atan(float(profile.e_m[i]))) <= math.radians(config.max_epipole_deg)
+        behind = not m.key_ahead
+        usable = m.key_ahead and abs(math.atan(m.e_c) - math.atan(float(profile.e_m[i]))) <= math.radians(
+            config.max_epipole_deg)
     starting = state.ref_step is None
     ref_step = (0 if usable else None) if starting else state.ref_step + 1
     e_c0 = m.e_c if starting and usable else state.e_c0
@@ -475,7 +485,8 @@ def step(
         and bool(np.all(np.diff(errors) > 0))
     )
     collapsed = usable and m.n_inliers < config.collapse_fraction * state.peak_inliers
-    reason = "error-increase" if increasing else "collapse" if collapsed else ""
+    passed = behind and t >= tau_i  # nan (no reference yet) compares False
+    reason = "error-increase" if increasing else "collapse" if collapsed else "passed" if passed else ""
 
     status: Status = "running"
     if reason and i == profile.v.size - 1:

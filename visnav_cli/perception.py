@@ -141,6 +141,7 @@ class Relation:
             n_inliers=e.n_inliers,
             valid=True,
             e_c=e.e_cx,
+            key_ahead=bool(e.e_c[2] > 0),
             parallax_rad=self.parallax_rad,
             residual_rad=e.residual_rad,
             image_error=self.image_error_px,
