@@ -61,6 +61,17 @@ def test_out_of_range_fault_settings_raise(name, value):
         FaultConfig(**{name: value})
 
 
+@pytest.mark.parametrize("name, value, fault", [
+    ("starve_features", 3, "starve_rate"), ("occluder_speed", 0.5, "occluder_width"),
+    ("patch_center", (0.5, 0.5), "patch_level"), ("patch_sigma", 0.3, "patch_level"),
+])
+def test_a_setting_of_a_fault_that_does_not_act_raises(name, value, fault):
+    with pytest.raises(ConfigError, match=f"faults.{name} has no effect without faults.{fault}"):
+        FaultConfig(**{name: value})
+    active = {"starve_rate": 0.2, "occluder_width": 0.3, "patch_level": 80.0}[fault]
+    assert name in FaultConfig(**{name: value, fault: active}).active
+
+
 def test_active_and_image_only_name_the_faults_that_act():
     assert FaultConfig().active == () and FaultConfig().image_only == ()
     assert FaultConfig(drop_rate=0.0, gain=1.0).active == ()  # set to the defaults: no fault

@@ -174,9 +174,9 @@ def test_bad_start_ups_are_refused(sparse):
         with pytest.raises(ConfigError, match="start"):
             ReplayConfig(**bad)
     c = build(ReplayConfig, {"start_at_m": 2.0, "start_offset": [0.1, 5.0], "relocalise": True,
-                             "faults": {"drop_rate": 0.3, "patch_center": [0.5, 0.5]}}, "replay")
+                             "faults": {"drop_rate": 0.3, "patch_level": 50, "patch_center": [0.5, 0.5]}}, "replay")
     assert c.start_at_m == 2.0 and c.start_offset == (0.1, 5.0) and c.relocalise
-    assert c.faults == FaultConfig(drop_rate=0.3, patch_center=(0.5, 0.5))
+    assert c.faults == FaultConfig(drop_rate=0.3, patch_level=50.0, patch_center=(0.5, 0.5))
     with pytest.raises(ConfigError, match="faults.drop_rate"):
         build(ReplayConfig, {"faults": {"drop_rate": 1.5}}, "replay")
 

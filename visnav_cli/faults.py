@@ -33,6 +33,9 @@ from visnav_cli.errors import ConfigError
 from visnav_cli.features import Features
 from visnav_cli.perception import View
 
+#: The settings that only shape a fault, and that fault.
+_SETTINGS_OF = {"starve_features": "starve_rate", "occluder_speed": "occluder_width", "patch_center": "patch_level",
+                "patch_sigma": "patch_level"}
 #: Grey-level standard deviation and smoothing (px) of the occluder's texture.
 _OCCLUDER_CONTRAST, _OCCLUDER_GRAIN_PX = 60.0, 2.0
 
@@ -80,12 +83,15 @@ class FaultConfig:
             raise ConfigError(f"faults.starve_features must be >= 0, got {self.starve_features}")
         if not all(0 <= c <= 1 for c in self.patch_center):
             raise ConfigError(f"faults.patch_center must be fractions in [0, 1], got {self.patch_center}")
+        active = self.active
+        for name, fault in _SETTINGS_OF.items():  # a setting of a fault that does not act is a mistake
+            if name in active and fault not in active:
+                raise ConfigError(f"faults.{name} has no effect without faults.{fault}")
 
     @property
     def active(self) -> tuple[str, ...]:
         """The names of the fields that differ from their defaults (the faults that act)."""
-        default = FaultConfig()
-        return tuple(f.name for f in fields(self) if getattr(self, f.name) != getattr(default, f.name))
+        return tuple(f.name for f in fields(self) if getattr(self, f.name) != f.default)
 
     @property
     def on_images(self) -> bool:

@@ -473,6 +473,8 @@ ROWS: tuple[Row, ...] = (
         replay("--fault", "drop_rate=0.1", "--fault", "drop_rate=0.2"), "--fault drop_rate is given twice"),
     Row("replay", "out-of-range value", "--fault drop_rate=2", replay("--fault", "drop_rate=2"),
         "faults.drop_rate must be in [0, 1]"),
+    Row("replay", "wrong type", "--fault starve_features=3 without starve_rate", replay("--fault", "starve_features=3"),
+        "faults.starve_features has no effect without faults.starve_rate"),
     Row("replay", "wrong type", "--fault gain=0.5 for a points memory", replay("--fault", "gain=0.5"),
         "image faults (gain) need images mode"),
     Row("replay", "wrong type", "--start-offset 1", replay("--start-offset", "1"), "--start-offset must be LEFT,DEG"),
