@@ -110,6 +110,7 @@ class Inputs:
         assert invoke("simulate", "calibration", "--camera", self.camera, "-o", self.views, "--views", "6",
                       *BOARD).exit_code == 0
         self.view_glob = str(self.views / "view_*.png")
+        self.first_view = self.views / "view_00.png"
         views = [cv2.imread(str(p), cv2.IMREAD_GRAYSCALE) for p in sorted(self.views.glob("view_*.png"))]
         self.views_corrupt = root / "views-corrupt.mcap"
         with Ros2McapWriter(self.views_corrupt) as w:
@@ -213,6 +214,25 @@ def copy_memory(*existing: str) -> Setup:
     def setup(i: Inputs, work: Path) -> None:
         shutil.copy(i.memory, work / "memory.mcap")
         old(*existing)(i, work)
+    return setup
+
+
+def copy(name: str, to: str) -> Setup:
+    """Set-up: the input file ``inputs.name`` copied into the work folder as ``to``."""
+    def setup(i: Inputs, work: Path) -> None:
+        (work / to).parent.mkdir(exist_ok=True)
+        shutil.copy(getattr(i, name), work / to)
+    return setup
+
+
+def link(name: str, to: str, link_name: str, hard: bool = False) -> Setup:
+    """Set-up: ``inputs.name`` copied as ``to``, and ``link_name`` a symbolic (or hard) link to it."""
+    def setup(i: Inputs, work: Path) -> None:
+        copy(name, to)(i, work)
+        if hard:
+            (work / link_name).hardlink_to(work / to)
+        else:
+            (work / link_name).symlink_to(to)
     return setup
 
 
@@ -340,6 +360,11 @@ ROWS: tuple[Row, ...] = (
         "speed must be > 0", setup=old(*TEACH_OUT)),
     Row("simulate teach", "output exists", "a successful run", teach(), "", exit_code=0, setup=old(*TEACH_OUT),
         writes=TEACH_OUT),
+    Row("simulate teach", "output is the input", "-o the --path file", teach(path=W("short.yaml"), out=W("short.yaml")),
+        "--output would overwrite the input --path (output is the input)", setup=copy("path", "short.yaml")),
+    Row("simulate teach", "output is the input", "-o a symbolic link to the --camera file",
+        teach(camera=W("camera.yaml"), out=W("link.yaml")), "--output would overwrite the input --camera (output is the input)",
+        setup=link("camera", "camera.yaml", "link.yaml")),
     # ---- simulate memory ------------------------------------------------------------------------
     Row("simulate memory", "missing file", "--world file does not exist", sim_memory(world=MISSING),
         "world file not found"),
@@ -361,6 +386,9 @@ ROWS: tuple[Row, ...] = (
         sim_memory("--noise-px", "-1"), "pixel noise must be >= 0", setup=old("memory.mcap")),
     Row("simulate memory", "output exists", "a successful run", sim_memory(), "", exit_code=0,
         setup=old("memory.mcap"), writes=("memory.mcap",)),
+    Row("simulate memory", "output is the input", "-o the --camera file",
+        sim_memory(camera=W("camera.yaml"), out=W("camera.yaml")), "--output would overwrite the input --camera (output is the input)",
+        setup=copy("camera", "camera.yaml")),
     # ---- simulate calibration -------------------------------------------------------------------
     Row("simulate calibration", "missing file", "--camera file does not exist", sim_calibration(camera=MISSING),
         "camera file not found"),
@@ -385,6 +413,9 @@ ROWS: tuple[Row, ...] = (
         setup=lambda i, w: ((w / "views").mkdir(), (w / "views" / "keep.txt").write_bytes(OLD))),
     Row("simulate calibration", "output exists", "-o is a file", sim_calibration(), "views exists and is not an empty folder",
         setup=old("views")),
+    Row("simulate calibration", "output is the input", "-o the --camera file",
+        sim_calibration(camera=W("camera.yaml"), out=W("camera.yaml")), "--output would overwrite the input --camera (output is the input)",
+        setup=copy("camera", "camera.yaml")),
     # ---- build-memory TEACH ---------------------------------------------------------------------
     Row("build-memory", "missing file", "TEACH does not exist", build_memory(W("missing.mcap")), "no such file"),
     Row("build-memory", "directory for a file", "TEACH is a folder", build_memory(F.folder), "is a directory"),
@@ -410,15 +441,23 @@ ROWS: tuple[Row, ...] = (
     Row("build-memory", "out-of-range value", "--camera with xi -0.5", build_memory(F.teach, "--camera", F.cam_xi),
         "xi must be >= 0"),
     Row("build-memory", "out-of-range value", "--min-shared 2", build_memory(F.teach, "--min-shared", "2"),
-        "min_shared must be at least 3"),
+        "--min-shared must be at least 3"),
     Row("build-memory", "wrong camera", "--camera paper-sim (640x480) for 160x120 images",
         build_memory(F.teach, "--camera", "paper-sim"), "the images are 160x120 but the camera is 640x480"),
     Row("build-memory", "unwritable output", "-o /proc/memory.mcap", build_memory(F.teach, out=PROC / "memory.mcap"),
         "output folder is not writable: /proc"),
     Row("build-memory", "output exists", "a failing run (--min-shared 2): the old memory is kept",
-        build_memory(F.teach, "--min-shared", "2"), "min_shared must be at least 3", setup=old("memory.mcap")),
+        build_memory(F.teach, "--min-shared", "2"), "--min-shared must be at least 3", setup=old("memory.mcap")),
     Row("build-memory", "output exists", "a successful run", build_memory(F.teach), "", exit_code=0,
         setup=old("memory.mcap"), writes=("memory.mcap",)),
+    Row("build-memory", "output is the input", "-o TEACH", build_memory(W("teach.mcap"), out=W("teach.mcap")),
+        "--output would overwrite the input TEACH (output is the input)", setup=copy("teach", "teach.mcap")),
+    Row("build-memory", "output is the input", "-o a symbolic link to TEACH",
+        build_memory(W("teach.mcap"), out=W("link.mcap")), "--output would overwrite the input TEACH (output is the input)",
+        setup=link("teach", "teach.mcap", "link.mcap")),
+    Row("build-memory", "output is the input", "-o the --camera file",
+        build_memory(F.teach, "--camera", W("camera.yaml"), out=W("camera.yaml")), "--output would overwrite the input --camera (output is the input)",
+        setup=copy("camera", "camera.yaml")),
     # ---- profile MEMORY -------------------------------------------------------------------------
     Row("profile", "missing file", "MEMORY does not exist", profile(), "no such file"),
     Row("profile", "directory for a file", "MEMORY is a folder", profile(memory=F.folder), "is a directory"),
@@ -427,10 +466,10 @@ ROWS: tuple[Row, ...] = (
     Row("profile", "truncated MCAP", "a memory cut in half (a memory is never used in part)",
         profile(memory=F.memory_cut), "is a damaged memory"),
     Row("profile", "not a memory", "a teach log", profile(memory=F.teach), "is not a visnav memory"),
-    Row("profile", "out-of-range value", "--sigma 0", profile("--sigma", "0"), "sigma must be > 0", setup=copy_memory()),
-    Row("profile", "out-of-range value", "--v-min -0.2", profile("--v-min", "-0.2"), "v_min must be > 0",
+    Row("profile", "out-of-range value", "--sigma 0", profile("--sigma", "0"), "--sigma must be > 0", setup=copy_memory()),
+    Row("profile", "out-of-range value", "--v-min -0.2", profile("--v-min", "-0.2"), "--v-min must be > 0",
         setup=copy_memory()),
-    Row("profile", "out-of-range value", "--k-m 1", profile("--k-m", "1"), "k_m must be < 0", setup=copy_memory()),
+    Row("profile", "out-of-range value", "--k-m 1", profile("--k-m", "1"), "--k-m must be < 0", setup=copy_memory()),
     Row("profile", "wrong type", "-o profile.txt", profile("-o", W("profile.txt")), "must be .csv, .yaml or .yml",
         setup=copy_memory()),
     Row("profile", "unwritable output", "-o /proc/profile.csv", profile("-o", PROC / "profile.csv"),
@@ -438,10 +477,14 @@ ROWS: tuple[Row, ...] = (
     Row("profile", "unwritable output", "--plot in a folder that is a file", profile("--plot", W("notes/p.png")),
         "output folder is a file, not a folder", setup=copy_memory("notes")),
     Row("profile", "output exists", "a failing run (--sigma 0): memory, table and plot are kept",
-        profile("--sigma", "0", "-o", W("profile.csv")), "sigma must be > 0",
+        profile("--sigma", "0", "-o", W("profile.csv")), "--sigma must be > 0",
         setup=copy_memory(*PROFILE_OUT[1:])),
     Row("profile", "output exists", "a successful run", profile("-o", W("profile.csv")), "", exit_code=0,
         setup=copy_memory(*PROFILE_OUT[1:]), writes=PROFILE_OUT),
+    Row("profile", "output is the input", "-o MEMORY (the table over the memory)", profile("-o", W("memory.mcap")),
+        "--output would overwrite the input MEMORY (output is the input)", setup=copy_memory()),
+    Row("profile", "output is the input", "--plot MEMORY", profile("--plot", W("memory.mcap")),
+        "--plot would overwrite the input MEMORY (output is the input)", setup=copy_memory()),
     # ---- replay MEMORY -------------------------------------------------------------------------
     Row("replay", "missing file", "MEMORY does not exist", replay(memory=W("missing.mcap")), "no such file"),
     Row("replay", "directory for a file", "MEMORY is a folder", replay(memory=F.folder), "is a directory"),
@@ -459,9 +502,9 @@ ROWS: tuple[Row, ...] = (
     Row("replay", "wrong type", "--mode images for a points memory", replay("--mode", "images"),
         "a points-mode memory (its keys are landmark ids) cannot be replayed in images mode"),
     Row("replay", "out-of-range value", "--control-period 0", replay("--control-period", "0"),
-        "control_period_s must be > 0, got 0.0"),
-    Row("replay", "out-of-range value", "--noise-px -1", replay("--noise-px", "-1"), "noise_px must be >= 0"),
-    Row("replay", "out-of-range value", "--max-time 0", replay("--max-time", "0"), "max_time_s must be > 0"),
+        "--control-period must be > 0, got 0.0"),
+    Row("replay", "out-of-range value", "--noise-px -1", replay("--noise-px", "-1"), "--noise-px must be >= 0"),
+    Row("replay", "out-of-range value", "--max-time 0", replay("--max-time", "0"), "--max-time must be > 0"),
     Row("replay", "out-of-range value", "--path `length_m: .inf`", replay("--path", F.path_infinite),
         "expected a finite number, got inf"),
     Row("replay", "wrong type", "--fault drop_rate (no value)", replay("--fault", "drop_rate"),
@@ -479,11 +522,11 @@ ROWS: tuple[Row, ...] = (
         "image faults (gain) need images mode"),
     Row("replay", "wrong type", "--start-offset 1", replay("--start-offset", "1"), "--start-offset must be LEFT,DEG"),
     Row("replay", "out-of-range value", "--start-at 1000 (beyond the path)", replay("--start-at", "1000"),
-        "start_at_m is 1000 m but path"),
-    Row("replay", "out-of-range value", "--start-at -1", replay("--start-at", "-1"), "start_at_m must be >= 0"),
+        "--start-at is 1000 m but path"),
+    Row("replay", "out-of-range value", "--start-at -1", replay("--start-at", "-1"), "--start-at must be >= 0"),
     Row("replay", "wrong type", "--start-at with --start", replay("--start-at", "1", "--start", "0,0,0"),
-        "give start (a pose) or start_at_m"),
-    Row("replay", "out-of-range value", "--slip 1", replay("--slip", "1"), "slip_fraction"),
+        "give --start (a pose) or --start-at"),
+    Row("replay", "out-of-range value", "--slip 1", replay("--slip", "1"), "--slip must be in [0, 1), got 1.0"),
     Row("replay", "no landmarks", "--world room (walls only)", replay("--world", "room"),
         "world 'room' has no landmarks"),
     Row("replay", "unwritable output", "-o /proc/run.mcap", replay(out=PROC / "run.mcap"),
@@ -492,8 +535,14 @@ ROWS: tuple[Row, ...] = (
         "output folder is a file, not a folder", setup=old("notes")),
     Row("replay", "wrong type", "-o run.txt", replay(out=W("run.txt")), "the run file must end in .mcap"),
     Row("replay", "output exists", "a failing run (--control-period 0): run and summary are kept",
-        replay("--control-period", "0"), "control_period_s must be > 0", setup=old(*RUN_OUT)),
+        replay("--control-period", "0"), "--control-period must be > 0", setup=old(*RUN_OUT)),
     Row("replay", "output exists", "a successful run", replay(), "", exit_code=0, setup=old(*RUN_OUT), writes=RUN_OUT),
+    Row("replay", "output is the input", "-o MEMORY", replay(memory=W("memory.mcap"), out=W("memory.mcap")),
+        "--output would overwrite the input MEMORY (output is the input)", setup=copy("profiled", "memory.mcap")),
+    Row("replay", "output is the input", "-o a hard link to MEMORY", replay(memory=W("memory.mcap"), out=W("hard.mcap")),
+        "--output would overwrite the input MEMORY (output is the input)", setup=link("profiled", "memory.mcap", "hard.mcap", hard=True)),
+    Row("replay", "output is the input", "-o run.mcap with --path run.json (the summary's name)",
+        replay("--path", W("run.json")), "--output's summary would overwrite the input --path (output is the input)", setup=copy("straight", "run.json")),
     # ---- calibrate IMAGES... / --mcap LOG -------------------------------------------------------
     Row("calibrate", "missing file", "an image that does not exist", calibrate(W("missing.png")), "no such image or video"),
     Row("calibrate", "missing file", "a glob matching nothing", calibrate(W("none-*.png")), "no file matches"),
@@ -529,6 +578,13 @@ ROWS: tuple[Row, ...] = (
         calibrate(F.text_png), "no readable image", setup=old(*CALIBRATE_OUT)),
     Row("calibrate", "output exists", "a successful run", calibrate(F.view_glob), "", exit_code=0,
         setup=old(*CALIBRATE_OUT), writes=CALIBRATE_OUT),
+    Row("calibrate", "output is the input", "-o one of the images", calibrate(W("view.png"), out=W("view.png")),
+        "--output would overwrite the input IMAGES (output is the input)", setup=copy("first_view", "view.png")),
+    Row("calibrate", "output is the input", "-o camera.yaml with an image camera.coverage.png (the map's name)",
+        calibrate(W("camera.coverage.png")), "--output's coverage map would overwrite the input IMAGES (output is the input)",
+        setup=copy("first_view", "camera.coverage.png")),
+    Row("calibrate", "output is the input", "-o the --mcap log", calibrate("--mcap", W("views.mcap"), out=W("views.mcap")),
+        "--output would overwrite the input --mcap (output is the input)", setup=copy("views_corrupt", "views.mcap")),
     # ---- report RUN... -o DIR -------------------------------------------------------------------
     Row("report", "missing file", "RUN does not exist", report(W("missing.mcap")), "no such file"),
     Row("report", "directory for a file", "RUN is a folder", report(F.folder), "is a directory, expected an MCAP file"),
@@ -554,6 +610,8 @@ ROWS: tuple[Row, ...] = (
         "is a damaged run", setup=old(*REPORT_OUT)),
     Row("report", "output exists", "a successful run", report(), "", exit_code=0, setup=old(*REPORT_OUT),
         writes=REPORT_OUT),
+    Row("report", "output is the input", "-o RUN", report(W("run.mcap"), out=W("run.mcap")),
+        "--output would overwrite the input RUN (output is the input)", setup=copy("run", "run.mcap")),
     # ---- scenario run SCENARIO -o DIR ------------------------------------------------------------
     Row("scenario run", "missing file", "SCENARIO does not exist", scenario_run(scenario=MISSING),
         "scenario file not found"),
@@ -600,6 +658,13 @@ ROWS: tuple[Row, ...] = (
         scenario_run(scenario=F.sc_no_landmarks), "world 'room' has no landmarks", setup=old(*SCENARIO_OUT)),
     Row("scenario run", "output exists", "a successful run", scenario_run(), "", exit_code=0, setup=old(*SCENARIO_OUT),
         writes=SCENARIO_OUT),
+    Row("scenario run", "output is the input", "-o SCENARIO", scenario_run(scenario=W("s.yaml"), out=W("s.yaml")),
+        "--output would overwrite the input SCENARIO (output is the input)", setup=copy("scenario", "s.yaml")),
+    Row("scenario run", "output is the input", "--cache SCENARIO",
+        scenario_run(scenario=W("s.yaml"), cache=W("s.yaml")), "--cache would overwrite the input SCENARIO (output is the input)",
+        setup=copy("scenario", "s.yaml")),
+    Row("scenario run", "output is the input", "SCENARIO is DIR/run.json", scenario_run(scenario=W("out/run.json")),
+        "--output's run.json would overwrite the input SCENARIO (output is the input)", setup=copy("scenario", "out/run.json")),
     # ---- sweep SCENARIO -o DIR -------------------------------------------------------------------
     Row("sweep", "missing file", "SCENARIO does not exist", sweep(scenario=MISSING), "scenario file not found"),
     Row("sweep", "YAML syntax error", "SCENARIO with an unclosed `{`", sweep(scenario=F.syntax_yaml),
@@ -619,6 +684,10 @@ ROWS: tuple[Row, ...] = (
     Row("sweep", "unwritable output", "-o /proc/out", sweep(out=PROC / "out"), "output folder is not writable: /proc"),
     Row("sweep", "unwritable output", "-o is a file", sweep(out=W("notes")), "output exists and is not a folder",
         setup=old("notes")),
+    Row("sweep", "output is the input", "-o SCENARIO", sweep(scenario=W("s.yaml"), out=W("s.yaml")),
+        "--output would overwrite the input SCENARIO (output is the input)", setup=copy("scenario", "s.yaml")),
+    Row("sweep", "output is the input", "SCENARIO is DIR/sweep.json", sweep(scenario=W("out/sweep.json")),
+        "--output's sweep.json would overwrite the input SCENARIO (output is the input)", setup=copy("scenario", "out/sweep.json")),
     Row("sweep", "output exists", "a failing run (no landmarks): sweep and seed summaries are kept",
         sweep(scenario=F.sc_no_landmarks), "world 'room' has no landmarks", setup=old(*SWEEP_OUT)),
     Row("sweep", "output exists", "a successful run", sweep(), "", exit_code=0, setup=old(*SWEEP_OUT),

@@ -4,11 +4,15 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import json
+
 import numpy as np
 from typer.testing import CliRunner
 
 import visnav_cli.cli.inspect_cmd  # noqa: F401  (registers the command)
 from visnav_cli.cli.app import app
+from visnav_cli.cli.inspect_cmd import format_summary
+from visnav_cli.io.mcap_read import McapSummary
 from visnav_cli.io.mcap_write import Ros2McapWriter, mono8_image, twist
 from visnav_cli.io.ros_msgs import IMAGE, TWIST
 
@@ -45,7 +49,8 @@ def test_inspect_prints_topics_span_attachments_metadata(tmp_path):
     rows = {line.split()[0]: line.split()[1:] for line in lines if line.startswith("/")}
     assert rows == {"/camera/image_raw": [IMAGE, "21", "10.00"], "/cmd_vel": [TWIST, "3", "1.00"]}
     assert "camera.yaml  text/yaml  19 bytes" in result.stdout
-    assert "  run: seed=3, preset=paper-sim" in lines
+    at = lines.index("  run:")  # metadata: one key: value per line
+    assert lines[at + 1:at + 3] == ["    seed: 3", "    preset: paper-sim"]
 
 
 def test_inspect_truncated_file_warns_and_shows_what_is_readable(tmp_path):
@@ -73,3 +78,39 @@ def test_inspect_non_mcap_file_is_one_line_error(tmp_path):
     assert result.exit_code == 2
     assert result.stdout == ""
     assert result.stderr == f"visnav: error: {path} is not an MCAP file\n"
+
+
+def test_inspect_json_is_one_document(tmp_path):
+    path = write_log(tmp_path / "log.mcap")
+    result = run(str(path), "--json")
+    assert result.exit_code == 0 and result.stderr == "", result.stderr
+    doc = json.loads(result.stdout)
+    assert doc["message_count"] == 24 and doc["duration_s"] == 2.0 and doc["damage"] is None
+    assert doc["start_ns"] == 100 * NS and doc["end_ns"] == 102 * NS
+    topics = {t["topic"]: (t["msgtype"], t["count"], t["rate_hz"]) for t in doc["topics"]}
+    assert topics == {"/camera/image_raw": (IMAGE, 21, 10.0), "/cmd_vel": (TWIST, 3, 1.0)}
+    assert doc["attachments"] == [{"name": "camera.yaml", "media_type": "text/yaml", "size": 19, "log_time_ns": 0}]
+    assert doc["metadata"] == {"run": {"seed": "3", "preset": "paper-sim"}}
+
+
+def test_inspect_json_of_a_truncated_file_warns_on_stderr_only(tmp_path):
+    full = write_log(tmp_path / "log.mcap")
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(full.read_bytes()[: full.stat().st_size // 2])
+    result = run(str(cut), "--json")
+    assert result.exit_code == 0 and "truncated or damaged" in result.stderr
+    assert "truncated or damaged" in json.loads(result.stdout)["damage"]
+
+
+def test_inspect_wraps_long_metadata_values():
+    """A 2,000-character value (a memory's front-end config) is wrapped and indented, one
+    key per line, no line longer than 100 characters."""
+    long = ", ".join(f"setting_{i}: {i}" for i in range(150))
+    summary = McapSummary("ros2", "test", (), (), {"visnav_frontend": {"config": long, "mode": "points"}}, None)
+    lines = format_summary("memory.mcap", summary).splitlines()
+    at = lines.index("  visnav_frontend:")
+    assert lines[at + 1] == "    config:"
+    wrapped = lines[at + 2:-1]
+    assert len(wrapped) > 10 and all(line.startswith(" " * 8) and len(line) <= 100 for line in wrapped)
+    assert " ".join(line.strip() for line in wrapped) == long
+    assert lines[-1] == "    mode: points"

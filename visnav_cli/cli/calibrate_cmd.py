@@ -15,9 +15,9 @@ import cv2
 import numpy as np
 import typer
 
-from visnav_cli.calibrate import Board, CalibrationResult, calibrate, coverage_image
+from visnav_cli.calibrate import MODELS, Board, CalibrationResult, calibrate, coverage_image
 from visnav_cli.cli.app import app, simulate_app
-from visnav_cli.cli.common import reports_errors, warn
+from visnav_cli.cli.common import check_not_input, preset_file, reports_errors, warn
 from visnav_cli.errors import ConfigError, OutputError
 from visnav_cli.io.atomic import atomic_path, check_output_folder, check_output_path
 from visnav_cli.io.camera_files import CameraFormat, read_camera, write_camera
@@ -133,9 +133,9 @@ def calibrate_command(
     output: Annotated[Path, typer.Option("--output", "-o", help="Camera file to write.", show_default=False)],
     pattern: Annotated[str, typer.Option(help="Inner corners of the chessboard, COLUMNSxROWS.")] = "8x6",
     square: Annotated[float, typer.Option(help="Side of a square (m).")] = 0.117,
-    model: Annotated[str, typer.Option(help="omni (unified model, cv2.omnidir) or pinhole.")] = "omni",
+    model: Annotated[str, typer.Option(metavar="<" + "|".join(MODELS) + ">", help="omni (unified model, cv2.omnidir) or pinhole.")] = "omni",
     fmt: Annotated[
-        str, typer.Option("--format", help="kalibr (no skew: skew fixed at 0) or opencv (skew estimated).")
+        str, typer.Option("--format", metavar="<" + "|".join(get_args(CameraFormat)) + ">", help="kalibr (no skew: skew fixed at 0) or opencv (skew estimated).")
     ] = "kalibr",
     distortion: Annotated[
         bool, typer.Option(help="Fit k1, k2, p1, p2 (--no-distortion keeps them 0, e.g. for catadioptric cameras).")
@@ -144,11 +144,20 @@ def calibrate_command(
     topic: Annotated[str | None, typer.Option(help="Image topic of --mcap (default: its only image topic).")] = None,
     every: Annotated[int, typer.Option(help="Use every N-th frame of videos and of --mcap.")] = 1,
     images: Annotated[
-        list[str] | None, typer.Argument(help="Image files, globs ('dir/*.png') or video files.", show_default=False)
+        list[str] | None, typer.Argument(metavar="IMAGES...", help="Image files, globs ('dir/*.png') or video files.", show_default=False)
     ] = None,
 ) -> None:
-    """Calibrate a camera from chessboard images; writes the camera file and a coverage map
-    (OUTPUT with .coverage.png) showing every detected corner."""
+    """Calibrate a camera from chessboard images.
+
+    Fits the unified (Mei) model, or a pinhole, to the chessboard corners of image files,
+    video frames or an MCAP log's images; writes the camera file and a coverage map (OUTPUT
+    with .coverage.png) showing every detected corner.
+
+    \b
+    Example:
+      visnav calibrate 'views/*.png' --pattern 8x6 --square 0.117 -o camera.yaml
+      visnav calibrate --mcap teach.mcap --every 5 --pattern 8x6 --square 0.117 -o camera.yaml
+    """
     _check_format(fmt)
     board = Board(*parse_pattern(pattern), square)
     if every < 1:
@@ -156,9 +165,11 @@ def calibrate_command(
     if topic is not None and mcap is None:
         raise ConfigError("--topic needs --mcap LOG")
     coverage = output.with_name(f"{output.stem}.coverage.png")
+    paths = _expand(images or [])
+    check_not_input([("--output", output), ("--output's coverage map", coverage)],
+                    [*(("IMAGES", path) for path in paths), ("--mcap", mcap)])
     check_output_path(output)
     check_output_path(coverage)
-    paths = _expand(images or [])
     if not paths and mcap is None:
         raise ConfigError("no input: give image files, a glob, a video or --mcap LOG")
     stats = ReadStats()
@@ -183,8 +194,16 @@ def simulate_calibration(
     pattern: Annotated[str, typer.Option(help="Inner corners of the chessboard, COLUMNSxROWS.")] = "8x6",
     square: Annotated[float, typer.Option(help="Side of a square (m).")] = 0.117,
 ) -> None:
-    """Render chessboard views through a known camera: OUTPUT/view_NN.png and the true
-    camera as OUTPUT/true-camera.yaml, to try or test `visnav calibrate`."""
+    """Render chessboard views through a known camera.
+
+    Writes OUTPUT/view_NN.png and the true camera as OUTPUT/true-camera.yaml, to try or test
+    'visnav calibrate'.
+
+    \b
+    Example:
+      visnav simulate calibration --camera fisheye-748x480 -o views
+    """
+    check_not_input([("--output", output)], [("--camera", preset_file(camera, "cameras"))])
     board = Board(*parse_pattern(pattern), square)
     if output.exists() and (not output.is_dir() or any(output.iterdir())):
         raise OutputError(f"{output} exists and is not an empty folder")

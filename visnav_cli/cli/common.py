@@ -3,14 +3,17 @@
 from __future__ import annotations
 
 import functools
+import os
+import re
 import sys
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from contextlib import contextmanager
+from pathlib import Path
 from typing import Annotated, Any, TypeVar
 
 import typer
 
-from visnav_cli.errors import VisnavError
+from visnav_cli.errors import ConfigError, VisnavError
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -36,6 +39,57 @@ def reports_errors(fn: F) -> F:
             raise typer.Exit(130) from None
 
     return wrapper  # type: ignore[return-value]
+
+
+def same_file(a: Path, b: Path) -> bool:
+    """Whether ``a`` and ``b`` are one file: the same inode when both exist (symlinks, hard
+    links), else the same resolved path."""
+    if os.path.exists(a) and os.path.exists(b):
+        return os.path.samefile(a, b)
+    return os.path.realpath(a) == os.path.realpath(b)
+
+
+def check_not_input(outputs: Iterable[tuple[str, Path | None]], inputs: Iterable[tuple[str, Path | None]]) -> None:
+    """ConfigError (exit 2) when an output is one of the inputs; call it before any work.
+
+    ``outputs`` and ``inputs`` are ``(flag, path)`` pairs (a None path is skipped); an output
+    folder is given as the folder and as each file the command writes in it.
+    """
+    inputs = [(name, Path(path)) for name, path in inputs if path is not None]
+    for flag, output in outputs:
+        if output is None:
+            continue
+        for name, given in inputs:
+            if same_file(Path(output), given):
+                via = "" if os.path.normpath(output) == os.path.normpath(given) else f" is {given}"
+                raise ConfigError(f"{flag} would overwrite the input {name} (output is the input): {output}{via}")
+
+
+def preset_file(name_or_path: str | None, kind: str) -> Path | None:
+    """The file a world, path or camera option names (a preset resolved), or None when it names
+    none (the command's own reading of it reports that)."""
+    from visnav_cli.io.config import resolve_preset
+
+    if name_or_path is None:
+        return None
+    try:
+        return resolve_preset(name_or_path, kind)
+    except VisnavError:
+        return None
+
+
+@contextmanager
+def flag_names(flags: Mapping[str, str]) -> Iterator[None]:
+    """Re-raise a VisnavError with the config fields ``flags`` names (``control_period_s``)
+    replaced by the command's flags (``--control-period``) that gave their values."""
+    try:
+        yield
+    except VisnavError as e:
+        pattern = r"\b(" + "|".join(map(re.escape, sorted(flags, key=len, reverse=True))) + r")\b"
+        named = re.sub(pattern, lambda m: flags[m[1]], str(e))
+        if named == str(e):
+            raise
+        raise type(e)(named) from None
 
 
 def warn(message: str) -> None:

@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import json
+import textwrap
+from dataclasses import asdict
 from pathlib import Path
+from typing import Annotated
 
 import typer
 
 from visnav_cli.cli.app import app
-from visnav_cli.cli.common import reports_errors, warn
+from visnav_cli.cli.common import one_line, reports_errors, warn
 from visnav_cli.io.mcap_read import McapSummary, summarize
 
 
@@ -46,15 +50,52 @@ def format_summary(name: str, s: McapSummary) -> str:
         lines += ["  " + line for line in _table(rows, right={2})]
     lines.append(f"metadata:    {len(s.metadata) or 'none'}")
     for meta_name, values in s.metadata.items():
-        lines.append(f"  {meta_name}: " + ", ".join(f"{k}={v}" for k, v in values.items()))
+        lines.append(f"  {one_line(meta_name)}:")
+        for key, value in values.items():
+            lines += _key_value(one_line(key), value)
     return "\n".join(lines)
+
+
+def _key_value(key: str, value: str, width: int = 100) -> list[str]:
+    """``    key: value``, a long value wrapped and a multi-line one kept, under 8 spaces."""
+    parts = value.splitlines() or [""]
+    if len(parts) == 1 and len(key) + len(value) + 6 <= width:
+        return [f"    {key}: {one_line(value)}"]
+    return [f"    {key}:"] + [textwrap.fill(one_line(part), width, initial_indent=" " * 8, subsequent_indent=" " * 8)
+                              or " " * 8 for part in parts]
+
+
+def summary_document(name: str, s: McapSummary) -> dict:
+    """The summary as plain data: what ``--json`` prints."""
+    return {
+        "file": name, "profile": s.profile, "library": s.library, "message_count": s.message_count,
+        "start_ns": s.start_ns, "end_ns": s.end_ns, "duration_s": s.duration_ns / 1e9,
+        "topics": [{**asdict(t), "rate_hz": t.rate_hz} for t in s.topics],
+        "attachments": [asdict(a) for a in s.attachments],
+        "metadata": {k: dict(v) for k, v in s.metadata.items()}, "damage": s.damage,
+    }
 
 
 @app.command()
 @reports_errors
-def inspect(file: Path = typer.Argument(..., help="MCAP log to describe.", show_default=False)) -> None:
-    """Describe an MCAP log: topics with types, counts and rates, time span, attachments, metadata."""
+def inspect(
+    file: Annotated[Path, typer.Argument(metavar="FILE", help="MCAP log to describe.", show_default=False)],
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON document instead.")] = False,
+) -> None:
+    """Describe an MCAP log.
+
+    Topics with their types, counts and rates, the time span, attachments and metadata (a
+    run's or memory's settings, one per line). Writes nothing.
+
+    \b
+    Example:
+      visnav inspect datasets/paper-loop-teach.mcap
+      visnav inspect run.mcap --json
+    """
     summary = summarize(file)
     if summary.damage:
         warn(f"{summary.damage}; showing what precedes it")
-    typer.echo(format_summary(str(file), summary))
+    if as_json:
+        typer.echo(json.dumps(summary_document(str(file), summary), indent=2))
+    else:
+        typer.echo(format_summary(str(file), summary))

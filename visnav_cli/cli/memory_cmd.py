@@ -10,7 +10,17 @@ import numpy as np
 import typer
 
 from visnav_cli.cli.app import app, simulate_app
-from visnav_cli.cli.common import CameraOption, PathOption, SeedOption, progress, reports_errors, warn
+from visnav_cli.cli.common import (
+    CameraOption,
+    PathOption,
+    SeedOption,
+    check_not_input,
+    flag_names,
+    preset_file,
+    progress,
+    reports_errors,
+    warn,
+)
 from visnav_cli.control import ProfileConfig
 from visnav_cli.errors import CameraError, ConfigError
 from visnav_cli.features import FeatureConfig
@@ -63,7 +73,7 @@ def _print_keys(memory: VisualMemory) -> None:
 @app.command("build-memory")
 @reports_errors
 def build_memory_cmd(
-    teach: Annotated[Path, typer.Argument(help="Teach log (MCAP; ROS 2 or Foxglove images).")],
+    teach: Annotated[Path, typer.Argument(metavar="TEACH", help="Teach log (MCAP; ROS 2 or Foxglove images).")],
     output: Annotated[Path, typer.Option("--output", "-o", help="The memory MCAP to write.")],
     camera: Annotated[
         str | None, typer.Option(help="Camera file (Kalibr or OpenCV YAML) or preset; default: the log's camera.yaml.")
@@ -77,7 +87,16 @@ def build_memory_cmd(
     ] = "harris-zncc",
     seed: Annotated[int, typer.Option(help="Seed of RANSAC.")] = 0,
 ) -> None:
-    """Select the key images of a teach log by the shared-feature rule and write the memory."""
+    """Select the key images of a teach log: the memory.
+
+    A new key image when the next frame would share fewer than --min-shared RANSAC inliers
+    with the last key; the memory (MCAP) holds the keys, their features and the camera.
+
+    \b
+    Example:
+      visnav build-memory datasets/paper-loop-teach.mcap -o memory.mcap
+    """
+    check_not_input([("--output", output)], [("TEACH", teach), ("--camera", preset_file(camera, "cameras"))])
     check_output_path(output)
     log = open_teach_log(teach, topic)
     if camera is not None:
@@ -92,7 +111,7 @@ def build_memory_cmd(
     build = {"source": teach.name, "topic": log.topic, "min_shared": str(min_shared), "seed": str(seed),
              **{f"teach_{k}": v for k, v in log.metadata.get("visnav", {}).items()}}
     attachments = {**log.attachments, "camera.yaml": camera_text.encode("utf-8")}
-    with progress(log.n_images, "build-memory") as advance:
+    with progress(log.n_images, "build-memory") as advance, flag_names({"min_shared": "--min-shared"}):
         memory = build_memory(teach_frames(log, stats), cam, frontend, min_shared, np.random.default_rng(seed),
                               advance, log.odom, log.truth, build, attachments)
     for line in stats.warnings():
@@ -121,11 +140,22 @@ def profile_cmd(
     plot: Annotated[Path | None, typer.Option(help="PNG of the profile [default: MEMORY-profile.png].")] = None,
     seed: Annotated[int, typer.Option(help="Seed of RANSAC.")] = 0,
 ) -> None:
-    """Velocity profile of a memory from its consecutive-key epipoles, (12) and (13)."""
-    config = ProfileConfig(v_min=v_min, v_max=v_max, sigma=sigma, d_min=d_min, k_m=k_m)
+    """Compute a memory's velocity profile (stored in it).
+
+    The translational velocities (12) and nominal rotational velocity (13) from the epipoles
+    between consecutive keys; written into the memory, as a plot and optionally as a table.
+
+    \b
+    Example:
+      visnav profile memory.mcap -o profile.csv --plot profile.png
+    """
+    plot = plot or memory_path.with_name(f"{memory_path.stem}-profile.png")
+    check_not_input([("--output", output), ("--plot", plot)], [("MEMORY", memory_path)])
+    with flag_names({name: "--" + name.replace("_", "-") for name in ("v_min", "v_max", "sigma", "d_min", "k_m")}):
+        config = ProfileConfig(v_min=v_min, v_max=v_max, sigma=sigma, d_min=d_min, k_m=k_m)
     if output is not None:
         check_profile_path(output)
-    plot = check_output_path(plot or memory_path.with_name(f"{memory_path.stem}-profile.png"))
+    plot = check_output_path(plot)
     memory = read_memory(memory_path)
     memory = profile_memory(memory, config, memory.make_frontend(), np.random.default_rng(seed))
     from visnav_cli.plots import plot_profile  # matplotlib: imported only by the command that draws
@@ -176,7 +206,17 @@ def simulate_memory_cmd(
     noise_px: Annotated[float, typer.Option(help="Gaussian noise of the key points (px).")] = 0.0,
     seed: SeedOption = 0,
 ) -> None:
-    """A points-mode memory (the paper's simulation): landmarks projected at key positions along a path."""
+    """Make a points-mode memory (the paper's simulation).
+
+    The world's landmarks projected through the camera at key positions along the path.
+
+    \b
+    Example:
+      visnav simulate memory --world paper-loop --path paper-loop --camera paper-sim -o memory.mcap
+    """
+    check_not_input([("--output", output)], [("--world", preset_file(world, "worlds")),
+                                             ("--path", preset_file(path, "paths")),
+                                             ("--camera", preset_file(camera, "cameras"))])
     check_output_path(output)
     key_spacing = _parse_spacing(spacing, random_spacing)
     scene = load_scene(world, path, camera)

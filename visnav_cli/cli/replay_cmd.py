@@ -7,7 +7,6 @@ written in every one of these cases), 2 bad input (nothing is written).
 from __future__ import annotations
 
 import math
-import typing
 from dataclasses import replace
 from pathlib import Path
 from typing import Annotated
@@ -16,7 +15,7 @@ import numpy as np
 import typer
 
 from visnav_cli.cli.app import app
-from visnav_cli.cli.common import progress, reports_errors, warn
+from visnav_cli.cli.common import check_not_input, flag_names, preset_file, progress, reports_errors, warn
 from visnav_cli.control import ControllerConfig, Distance, Kind, ProfileConfig, Switching
 from visnav_cli.errors import ConfigError, OutputError
 from visnav_cli.faults import FaultConfig
@@ -33,13 +32,10 @@ from visnav_cli.sim.world import WorldSpec
 
 #: Exit code of a run that ran out of time (3, tracking lost, is errors.py's).
 EXIT_LOST, EXIT_TIMEOUT = 3, 4
-
-
-def _choice(value: str, choices: type, option: str) -> str:
-    allowed = typing.get_args(choices)
-    if value not in allowed:
-        raise ConfigError(f"{option} must be one of {', '.join(allowed)}, got {value!r}")
-    return value
+#: The flags that set ReplayConfig's and its parts' fields: errors name the flag.
+FLAGS = {"control_period_s": "--control-period", "max_time_s": "--max-time", "start_at_m": "--start-at",
+         "noise_px": "--noise-px", "camera_height_m": "--camera-height", "robot slip_fraction": "--slip",
+         "slip_fraction": "--slip"}
 
 
 def parse_floats(text: str, n: int, option: str, form: str, example: str) -> tuple[float, ...]:
@@ -110,21 +106,22 @@ def replay_cmd(
     memory_path: Annotated[Path, typer.Argument(metavar="MEMORY", help="The memory MCAP to repeat.")],
     output: Annotated[Path, typer.Option("--output", "-o", help="The run MCAP to write (the summary goes beside it "
                                                                 "as .json).")],
-    controller: Annotated[str, typer.Option(help="rt, rt+, centroid or pose.")] = "rt+",
-    mode: Annotated[str | None, typer.Option(help="images or points [default: the memory's; no other is possible].")
-                    ] = None,
+    controller: Annotated[Kind, typer.Option(help="The controller: rt, rt+ (the paper's), centroid or pose.")
+                          ] = "rt+",
+    mode: Annotated[Mode | None, typer.Option(help="Images or points [default: the memory's; no other is "
+                                                           "possible].")] = None,
     world: Annotated[str | None, typer.Option(help="World file or preset [default: the memory's world.yaml].")
                      ] = None,
     path: Annotated[str | None, typer.Option(help="Taught path file or preset, for the metrics [default: the "
                                                   "memory's path.yaml].")] = None,
-    start: Annotated[str | None, typer.Option(help="Start pose X,Z,DEG in the paper's frame [default: the first "
+    start: Annotated[str | None, typer.Option(metavar="X,Z,DEG", help="Start pose X,Z,DEG in the paper's frame [default: the first "
                                                    "key's pose].")] = None,
     noise_px: Annotated[float, typer.Option(help="Gaussian noise of the projected points (px), points mode.")] = 0.0,
     seed: Annotated[int, typer.Option(help="Seed of every random draw.")] = 0,
     control_period: Annotated[float, typer.Option(help="Control period (s).")] = 0.1,
-    distance: Annotated[str, typer.Option(help="d in (10): none, ramp, or oracle (ablation: the true distance).")
-                        ] = "none",
-    switching: Annotated[str, typer.Option(help="Key switching: derotated or image-error (the paper's (14)).")
+    distance: Annotated[Distance, typer.Option(help="d in (10): none, ramp, or oracle (ablation: the true "
+                                                    "distance).")] = "none",
+    switching: Annotated[Switching, typer.Option(help="Key switching: derotated or image-error (the paper's (14)).")
                          ] = "derotated",
     max_time: Annotated[float | None, typer.Option(help="Time limit (s) [default: 3 x the profile's time + 30 s].")
                         ] = None,
@@ -133,28 +130,41 @@ def replay_cmd(
                              ] = False,
     start_at: Annotated[float | None, typer.Option(help="Start on the taught path this far along it (m), instead "
                                                         "of --start.")] = None,
-    start_offset: Annotated[str | None, typer.Option(help="Move the start LEFT,DEG: metres to the left of the "
+    start_offset: Annotated[str | None, typer.Option(metavar="LEFT,DEG", help="Move the start LEFT,DEG: metres to the left of the "
                                                           "heading, degrees turned left.")] = None,
     relocalise: Annotated[bool, typer.Option("--relocalise", help="Find the first key from the first view "
                                                                   "(for a start part-way along the path).")] = False,
-    fault: Annotated[list[str] | None, typer.Option(help="A fault NAME=VALUE (repeatable), e.g. drop_rate=0.3, "
+    fault: Annotated[list[str] | None, typer.Option(metavar="NAME=VALUE", help="A fault NAME=VALUE (repeatable), e.g. drop_rate=0.3, "
                                                          "gain=0.6; see docs/robustness.md.")] = None,
     slip: Annotated[float, typer.Option(help="Wheel slip: the share of the wheel motion the body loses.")] = 0.0,
 ) -> None:
-    """Repeat a memory in closed loop against the simulated robot; write the run and its summary."""
+    """Repeat a memory in closed loop against the simulated robot.
+
+    Writes the run (MCAP) and its summary (.json beside it). Exit code 3: tracking was lost, 4: the time ran out
+    (the outputs are written in both cases).
+
+    \b
+    Example:
+      visnav replay memory.mcap --controller rt+ -o run.mcap
+      visnav replay memory.mcap --start-at 20 --relocalise --fault drop_rate=0.3 -o faulty.mcap
+    """
     outputs = [output, output.with_suffix(".json")]
+    check_not_input([("--output", output), ("--output's summary", outputs[1])],
+                    [("MEMORY", memory_path), ("--world", preset_file(world, "worlds")),
+                     ("--path", preset_file(path, "paths"))])
     if output.suffix != ".mcap":
         raise OutputError(f"the run file must end in .mcap, got {output.name}")
-    cc = ControllerConfig(kind=_choice(controller, Kind, "--controller"),
-                          distance=_choice(distance, Distance, "--distance"),
-                          switching=_choice(switching, Switching, "--switching"), control_period_s=control_period)
+    if start is not None and start_at is not None:
+        raise ConfigError("give --start (a pose) or --start-at (a distance along the path), not both")
     offset = (0.0, 0.0) if start_offset is None else parse_floats(start_offset, 2, "--start-offset",
                                                                   "LEFT,DEG (metres, degrees)", "0.5,20")
-    config = ReplayConfig(controller=cc, mode=None if mode is None else _choice(mode, Mode, "--mode"),
-                          start=None if start is None else parse_start(start), noise_px=noise_px,
-                          max_time_s=max_time, camera_height_m=camera_height, record_images=record_images,
-                          start_at_m=start_at, start_offset=offset, relocalise=relocalise,
-                          faults=parse_faults(fault or []), robot=RobotConfig(slip_fraction=slip))
+    with flag_names(FLAGS):
+        cc = ControllerConfig(kind=controller, distance=distance, switching=switching, control_period_s=control_period)
+        config = ReplayConfig(controller=cc, mode=mode, start=None if start is None else parse_start(start),
+                              noise_px=noise_px, max_time_s=max_time, camera_height_m=camera_height,
+                              record_images=record_images, start_at_m=start_at, start_offset=offset,
+                              relocalise=relocalise, faults=parse_faults(fault or []),
+                              robot=RobotConfig(slip_fraction=slip))
     for out in outputs:
         check_output_path(out)
     memory = read_memory(memory_path)
@@ -165,7 +175,7 @@ def replay_cmd(
         warn(f"{memory_path} has no profile: profiling it with the defaults (d_min {p.d_min:g} m, v {p.v_min:g} to "
              f"{p.v_max:g} m/s); run 'visnav profile' to choose them")
     images: list[tuple[int, bytes]] = []
-    with progress(len(memory) - 1, "replay") as advance:
+    with progress(len(memory) - 1, "replay") as advance, flag_names(FLAGS):
         result, _ = replay(memory, world_spec, taught, config, seed, advance,
                            lambda stamp_ns, gray: images.append((stamp_ns, encode_image(gray))))
     result = replace(result, settings={**result.settings, "memory": memory_path.name})

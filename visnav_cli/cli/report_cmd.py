@@ -9,7 +9,7 @@ from typing import Annotated
 import typer
 
 from visnav_cli.cli.app import app
-from visnav_cli.cli.common import reports_errors
+from visnav_cli.cli.common import check_not_input, reports_errors
 from visnav_cli.errors import OutputError
 from visnav_cli.io.atomic import check_output_folder
 from visnav_cli.io.run_file import read_run
@@ -47,8 +47,20 @@ def report_cmd(
     runs: Annotated[list[Path], typer.Argument(metavar="RUN...", help="Run MCAPs written by visnav replay.")],
     output: Annotated[Path, typer.Option("--output", "-o", help="Folder for the PNGs (created if needed).")],
 ) -> None:
-    """Figures of one or more runs, overlaid: top view, velocities, epipole, image error, key errors."""
-    from visnav_cli.report import write_report  # matplotlib: imported only by the commands that draw
+    """Draw the figures of one or more runs, overlaid.
+
+    The top view, velocities, epipole, image error and key errors (the paper's Fig. 5 to 7),
+    one PNG each in the output folder.
+
+    \b
+    Example:
+      visnav report run.mcap -o figures
+      visnav report rt.mcap rtplus.mcap -o compare
+    """
+    from visnav_cli.report import FIGURES, write_report  # matplotlib: imported only by the commands that draw
+
+    check_not_input([("--output", output), *((f"--output's {name}", output / name) for name in FIGURES)],
+                    [("RUN", path) for path in runs])
 
     records = [read_run(path) for path in runs]  # every input is read before anything is written
     labels = run_labels(runs)

@@ -25,8 +25,8 @@ import numpy as np
 import typer
 
 import visnav_cli
-from visnav_cli.cli.app import app
-from visnav_cli.cli.common import progress, reports_errors
+from visnav_cli.cli.app import CONTEXT, app
+from visnav_cli.cli.common import check_not_input, progress, reports_errors
 from visnav_cli.cli.memory_cmd import build_memory_cmd
 from visnav_cli.cli.report_cmd import output_folder
 from visnav_cli.cli.simulate_cmd import teach as teach_cmd
@@ -53,7 +53,7 @@ from visnav_cli.sim.paths import build_path
 from visnav_cli.sim.world import WorldSpec
 
 scenario_app = typer.Typer(help="Run the experiments of configs/scenarios/.", no_args_is_help=True,
-                           rich_markup_mode=None)
+                           rich_markup_mode=None, context_settings=CONTEXT)
 app.add_typer(scenario_app, name="scenario")
 
 ScenarioArg = Annotated[Path, typer.Argument(metavar="SCENARIO", help="Scenario file (configs/scenarios/*.yaml).")]
@@ -133,6 +133,12 @@ def _prepared(scenario_file: Path, output: Path, cache: Path | None) -> Iterator
         raise
 
 
+def _check_outputs(scenario_file: Path, output: Path, cache: Path | None, names: tuple[str, ...]) -> None:
+    """No output folder, cache folder or file written into them (``names``) is the scenario file."""
+    check_not_input([("--output", output), ("--cache", cache), *((f"--output's {name}", output / name) for name in names)],
+                    [("SCENARIO", scenario_file)])
+
+
 def _replay(scenario: Scenario, scene: Scene, cache: Path, seed: int) -> RunResult:
     memory, world, path = scenario_inputs(scenario, scene, cache, seed)
     with progress(len(memory) - 1, f"{scenario.name} seed {seed}") as advance:
@@ -154,9 +160,19 @@ def scenario_run_cmd(
     seed: Annotated[int | None, typer.Option(help="Seed of the run [default: the scenario's].")] = None,
     cache: CacheOpt = None,
 ) -> None:
-    """Make the scenario's memory, replay it, write DIR/run.mcap, DIR/run.json and the figures."""
-    from visnav_cli.report import write_report  # matplotlib: imported only by the commands that draw
+    """Run one experiment: memory, replay and figures.
 
+    Makes the scenario's memory (cached), replays it and writes DIR/run.mcap, DIR/run.json
+    and the figures of 'visnav report'. A run that ends lost or on timeout is a result: its
+    status is in run.json.
+
+    \b
+    Example:
+      visnav scenario run configs/scenarios/sim1-rtplus.yaml -o out/sim1
+    """
+    from visnav_cli.report import FIGURES, write_report  # matplotlib: imported only by the commands that draw
+
+    _check_outputs(scenario_file, output, cache, ("run.mcap", "run.json", *FIGURES))
     if seed is not None and seed < 0:
         raise ConfigError(f"--seed must be >= 0, got {seed}")
     with _prepared(scenario_file, output, cache) as (scenario, scene, cache):
@@ -208,8 +224,16 @@ def sweep_cmd(
     first_seed: Annotated[int | None, typer.Option(help="First seed [default: the scenario's seed].")] = None,
     cache: CacheOpt = None,
 ) -> None:
-    """Repeat a scenario over seeds: completion rate and spread (median, p90, max) of the lateral
-    RMS and max error and of |delta omega| at key switches; writes DIR/sweep.json."""
+    """Repeat a scenario over seeds.
+
+    Prints the completion rate and the spread (median, p90, max) of the lateral RMS and max
+    error and of |delta omega| at key switches; writes DIR/sweep.json and DIR/runs/seed-N.json.
+
+    \b
+    Example:
+      visnav sweep configs/scenarios/sim1-rtplus.yaml --seeds 10 -o out/sim1-sweep
+    """
+    _check_outputs(scenario_file, output, cache, ("sweep.json", "runs"))
     if seeds is not None and seeds < 1:
         raise ConfigError(f"--seeds must be at least 1, got {seeds}")
     if first_seed is not None and first_seed < 0:

@@ -10,7 +10,16 @@ import typer
 
 from visnav_cli import __version__
 from visnav_cli.cli.app import simulate_app
-from visnav_cli.cli.common import CameraOption, PathOption, SeedOption, WorldOption, progress, reports_errors
+from visnav_cli.cli.common import (
+    CameraOption,
+    PathOption,
+    SeedOption,
+    WorldOption,
+    check_not_input,
+    preset_file,
+    progress,
+    reports_errors,
+)
 from visnav_cli.io.atomic import check_output_path
 from visnav_cli.io.scene import load_scene
 from visnav_cli.io.teach_log import ImageEncoding, write_teach_log
@@ -31,7 +40,18 @@ def teach(
     image_encoding: Annotated[ImageEncoding, typer.Option(help="jpeg or png (CompressedImage), mono8 (Image).")] = "jpeg",
     image_noise: Annotated[float, typer.Option(help="Gaussian pixel noise (grey levels).")] = 1.0,
 ) -> None:
-    """Drive the simulated robot along a path while the camera records."""
+    """Record a teach run of the simulated robot.
+
+    The robot drives along the path while the camera records: a ROS 2 MCAP log of images,
+    odometry and the true poses, like the one 'ros2 bag record' writes.
+
+    \b
+    Example:
+      visnav simulate teach --world paper-loop --path paper-loop --camera fisheye-748x480 -o teach.mcap
+    """
+    check_not_input([("--output", output)], [("--world", preset_file(world, "worlds")),
+                                             ("--path", preset_file(path, "paths")),
+                                             ("--camera", preset_file(camera, "cameras"))])
     check_output_path(output)
     scene = load_scene(world, path, camera)
     world_spec, path_spec, cam = scene.world, scene.path, scene.camera
