@@ -131,7 +131,7 @@ def _check_format(fmt: str) -> None:
 @reports_errors
 def calibrate_command(
     output: Annotated[Path, typer.Option("--output", "-o", help="Camera file to write.", show_default=False)],
-    pattern: Annotated[str, typer.Option(help="Inner corners of the chessboard, COLUMNSxROWS.")] = "8x6",
+    pattern: Annotated[str, typer.Option(metavar="COLSxROWS", help="Inner corners of the chessboard, COLUMNSxROWS.")] = "8x6",
     square: Annotated[float, typer.Option(help="Side of a square (m).")] = 0.117,
     model: Annotated[str, typer.Option(metavar="<" + "|".join(MODELS) + ">", help="omni (unified model, cv2.omnidir) or pinhole.")] = "omni",
     fmt: Annotated[
@@ -191,7 +191,7 @@ def simulate_calibration(
     output: Annotated[Path, typer.Option("--output", "-o", help="Folder to create (or an empty one).")],
     views: Annotated[int, typer.Option(help="Number of board views.")] = 20,
     seed: Annotated[int, typer.Option(help="Seed of the board poses.")] = 0,
-    pattern: Annotated[str, typer.Option(help="Inner corners of the chessboard, COLUMNSxROWS.")] = "8x6",
+    pattern: Annotated[str, typer.Option(metavar="COLSxROWS", help="Inner corners of the chessboard, COLUMNSxROWS.")] = "8x6",
     square: Annotated[float, typer.Option(help="Side of a square (m).")] = 0.117,
 ) -> None:
     """Render chessboard views through a known camera.

@@ -21,7 +21,7 @@ __all__ = ["app", "main"]
 
 
 def main() -> None:
-    app()
+    app(prog_name="visnav")  # exits with the command's code (VisnavGroup.main)
 
 
 if __name__ == "__main__":

@@ -201,7 +201,7 @@ def simulate_memory_cmd(
     output: Annotated[Path, typer.Option("--output", "-o", help="The memory MCAP to write.")],
     spacing: Annotated[float | None, typer.Option(help="Key spacing along the path (m) [default: 1.0].")] = None,
     random_spacing: Annotated[
-        str | None, typer.Option(help="Random key spacing LOW,HIGH (m), uniform, e.g. 1.40,1.95.")
+        str | None, typer.Option(metavar="LOW,HIGH", help="Random key spacing LOW,HIGH (m), uniform, e.g. 1.40,1.95.")
     ] = None,
     noise_px: Annotated[float, typer.Option(help="Gaussian noise of the key points (px).")] = 0.0,
     seed: SeedOption = 0,
