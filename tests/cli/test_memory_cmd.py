@@ -185,7 +185,7 @@ def test_bad_logs_are_one_line_errors(tmp_path, small_camera):
                           "a single key image", out)
     assert_one_line_error(visnav("build-memory", tmp_path / "none.mcap", "-o", out), "no such file", out)
     assert_one_line_error(visnav("build-memory", plain, "--camera", small_camera, "--min-shared", "2", "-o", out),
-                          "min_shared must be at least 3", out)
+                          "--min-shared must be at least 3", out)
 
 
 # --- profile ------------------------------------------------------------------------------
@@ -217,7 +217,7 @@ def test_profile_warns_when_d_min_exceeds_the_spacing(tmp_path, teach_log):
     memory_path = tmp_path / "memory.mcap"
     assert visnav("build-memory", teach_log, "-o", memory_path, "--min-shared", MIN_SHARED).exit_code == 0
     result = visnav("profile", memory_path)  # d_min 0.8 m, keys a few decimetres apart
-    assert result.exit_code == 0 and "warning: d_min 0.8 m exceeds the smallest key spacing" in result.stderr
+    assert result.exit_code == 0 and "warning: --d-min 0.8 m exceeds the smallest key spacing" in result.stderr
 
 
 def test_profile_errors_leave_the_memory_alone(tmp_path, teach_log):
@@ -226,8 +226,8 @@ def test_profile_errors_leave_the_memory_alone(tmp_path, teach_log):
     before = memory_path.read_bytes()
     png = tmp_path / "memory-profile.png"
     assert_one_line_error(visnav("profile", memory_path, "-o", tmp_path / "p.txt"), "must be .csv, .yaml or .yml", png)
-    assert_one_line_error(visnav("profile", memory_path, "--sigma", "0"), "sigma must be > 0", png)
-    assert_one_line_error(visnav("profile", memory_path, "--k-m", "1"), "k_m must be < 0", png)
+    assert_one_line_error(visnav("profile", memory_path, "--sigma", "0"), "--sigma must be > 0", png)
+    assert_one_line_error(visnav("profile", memory_path, "--k-m", "1"), "--k-m must be < 0", png)
     assert_one_line_error(visnav("profile", teach_log), "is not a visnav memory", png)
     assert memory_path.read_bytes() == before
 

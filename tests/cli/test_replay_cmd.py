@@ -119,8 +119,8 @@ def test_a_memory_without_profile_is_profiled_with_the_defaults_saying_so(tmp_pa
     (["--controller", "pid"], "--controller must be one of rt, rt+, centroid, pose, got 'pid'"),
     (["--distance", "far"], "--distance must be one of"),
     (["--mode", "images"], "cannot be replayed in images mode"),
-    (["--noise-px", "-1"], "noise_px must be >= 0"),
-    (["--control-period", "0"], "control_period_s must be > 0"),
+    (["--noise-px", "-1"], "--noise-px must be >= 0"),
+    (["--control-period", "0"], "--control-period must be > 0"),
     (["--world", "no-such-world"], "no world file or preset named 'no-such-world'"),
 ])
 def test_bad_options_are_one_line_errors_without_output(tmp_path, memories, args, message):

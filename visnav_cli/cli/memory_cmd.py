@@ -173,7 +173,7 @@ def profile_cmd(
         typer.echo(f"{i:>4}  {row}")
     label, spacing = _spacing_source(memory)
     if spacing is not None and d_min > np.min(spacing[1:]) + 1e-6:  # 1 um: the rounding of a simulated spacing
-        warn(f"d_min {d_min:g} m exceeds the smallest key spacing, {np.min(spacing[1:]):.2f} m ({label})")
+        warn(f"--d-min {d_min:g} m exceeds the smallest key spacing, {np.min(spacing[1:]):.2f} m ({label})")
     written = ", ".join(str(f) for f in (memory_path, output, plot) if f is not None)
     typer.echo(f"wrote {written}")
 
