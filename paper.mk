@@ -5,15 +5,18 @@
 
 PAPER_OUT    := out/paper
 PAPER_CACHE  := $(PAPER_OUT)/cache
-PAPER_POINTS := sim1-rt sim1-rtplus sim1-rtplus-noise sim1-rt-none sim1-centroid sim1-pose \
+PAPER_POINTS := sim1-rt sim1-rtplus sim1-rtplus-noise sim1-rt-noise sim1-rt-none sim1-centroid sim1-pose \
                 sim2-rt sim2-rtplus sim2-centroid sim2-pose
 PAPER_IMAGES := sim1-images-rtplus sim1-images-rt
 # The scenarios of the 100%-completion target (images mode over its sweep_seeds: 3, not 20).
-PAPER_SWEEPS := sim1-rt sim1-rtplus sim1-rtplus-noise sim2-rt sim2-rtplus sim1-images-rtplus
+PAPER_SWEEPS := sim1-rt sim1-rtplus sim1-rtplus-noise sim1-rt-noise sim2-rt sim2-rtplus sim1-images-rtplus
+# Held out (issue 11): paths and worlds no default was chosen on, reported in their own section.
+PAPER_HELDOUT := $(sort $(basename $(notdir $(wildcard configs/scenarios/heldout/*.yaml))))
 PAPER_DEPS   := $(filter-out configs/scenarios/%,$(wildcard visnav_cli/*.py visnav_cli/*/*.py configs/*/*.yaml))
 
 PAPER_RUNS    := $(foreach s,$(PAPER_POINTS) $(PAPER_IMAGES),$(PAPER_OUT)/$(s)/run.json)
-PAPER_SWEEPED := $(foreach s,$(PAPER_SWEEPS),$(PAPER_OUT)/sweeps/$(s)/sweep.json)
+PAPER_SWEEPED := $(foreach s,$(PAPER_SWEEPS),$(PAPER_OUT)/sweeps/$(s)/sweep.json) \
+                 $(foreach s,$(PAPER_HELDOUT),$(PAPER_OUT)/heldout/$(s)/sweep.json)
 
 .PHONY: paper paper-clean
 
@@ -23,6 +26,10 @@ $(PAPER_OUT)/%/run.json: configs/scenarios/%.yaml $(PAPER_DEPS) | $(STAMP)
 
 $(PAPER_OUT)/sweeps/%/sweep.json: configs/scenarios/%.yaml $(PAPER_DEPS) | $(STAMP)
 	@mkdir -p $(PAPER_CACHE) $(PAPER_OUT)/sweeps
+	$(VISNAV) sweep $< -o $(@D) --cache $(PAPER_CACHE)
+
+$(PAPER_OUT)/heldout/%/sweep.json: configs/scenarios/heldout/%.yaml $(PAPER_DEPS) | $(STAMP)
+	@mkdir -p $(PAPER_CACHE) $(PAPER_OUT)/heldout
 	$(VISNAV) sweep $< -o $(@D) --cache $(PAPER_CACHE)
 
 # Images mode: one teach log and memory (memory_seed 0) for all; build it once, then reuse it.

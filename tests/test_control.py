@@ -258,10 +258,27 @@ def test_first_step_starts_the_reference_with_zero_omega_t():
     state, command, tel = step(initial_state(1), m, profile, ControllerConfig(kind="rt+"))
     assert (state.ref_step, state.e_c0, tel.t_ref_s, tel.e_d) == (0, 0.2, 0.0, 0.2)
     assert tel.omega_t == 0.0 and command.omega == profile.omega_bar[1] and command.v == profile.v[1]
-    state, command, tel = step(state, replace(m, e_c=0.25), profile, ControllerConfig(kind="rt+"))
+    config = ControllerConfig(kind="rt+")
+    omega0 = command.omega
+    state, command, tel = step(state, replace(m, e_c=0.25), profile, config)
     e_d, de_d = reference(0.2, 0.1, profile.tau[1])
-    assert tel.omega_t == pytest.approx(tracking_omega(0.25, e_d, de_d, profile.k_c[1])) and tel.omega_t < 0
+    predicted = 0.2 + config.control_period_s * omega0 * (1 + 0.2**2)  # the filter's prediction, own command
+    e_hat = predicted + config.epipole_gain * min(0.25 - predicted, config.epipole_gate)
+    assert state.e_c_hat == pytest.approx(e_hat) and 0.2 < e_hat < 0.25
+    assert tel.omega_t == pytest.approx(tracking_omega(e_hat, e_d, de_d, profile.k_c[1])) and tel.omega_t < 0
     assert command.omega == pytest.approx(0.5 * tel.omega_t + profile.omega_bar[1])
+
+
+def test_the_filtered_epipole_bounds_the_pull_of_a_wild_measurement():
+    """A wild epipole (as near a key under noise) moves the estimate by at most
+    epipole_gain x epipole_gate; epipole_gain 1 with an unbounded gate is the raw measurement."""
+    profile = memory_profile(straight_keys(3))
+    m = Measurement(50, True, e_c=0.0, parallax_rad=0.5, derotated_error=3.0)
+    for config in (ControllerConfig(kind="rt"), ControllerConfig(kind="rt", epipole_gain=1.0, epipole_gate=math.inf)):
+        state, _, _ = step(initial_state(1), m, profile, config)
+        state, _, _ = step(state, replace(m, e_c=0.8), profile, config)
+        expected = 0.8 if config.epipole_gain == 1.0 else config.epipole_gain * config.epipole_gate
+        assert state.e_c_hat == pytest.approx(expected)
 
 
 def test_ramp_distance_is_signed_and_floored():
@@ -287,35 +304,59 @@ def test_ramp_distance_is_signed_and_floored():
         ({"guard_relative": 0.0, "guard_parallax_rad": 0.05}, 0.045, 0.055),  # method.md's absolute form
     ],
 )
-def test_guard_zeroes_omega_t_until_the_switch(guard, near, not_near):
+def test_guard_fades_the_epipole_out_then_latches_until_the_switch(guard, near, not_near):
+    """Below the threshold the epipole's weight falls by at most control_period_s /
+    guard_fade_s per step (omega_t moves in small steps from the law to the hold), reaches 0
+    (latched: the hold alone, here 0 without a heading) and never rises again before the switch."""
     profile = memory_profile(straight_keys(4))
     config = ControllerConfig(kind="rt+", switching="derotated", **guard)
     state = ControllerState(key_index=1, ref_step=5, e_c0=0.3)
     far = Measurement(50, True, e_c=0.1, parallax_rad=0.2, derotated_error=5.0)
-    state, _, tel = step(state, far, profile, config)  # the key's first usable parallax
-    assert not tel.guard and tel.omega_t != 0.0
-    _, _, tel = step(state, replace(far, parallax_rad=not_near), profile, config)
-    assert not tel.guard and tel.omega_t != 0.0
-    state, command, tel = step(state, replace(far, parallax_rad=near), profile, config)
-    assert tel.guard and tel.omega_t == 0.0 and command.omega == profile.omega_bar[1]
+    state, _, tel = step(state, far, profile, config)  # the key's first usable parallax (no memory parallax)
+    assert not tel.guard and tel.weight == 1.0 and tel.omega_t != 0.0
+    state, _, tel = step(state, replace(far, parallax_rad=2 * not_near), profile, config)  # above the fade
+    assert not tel.guard and tel.weight == 1.0
+    steps = round(config.guard_fade_s / config.control_period_s)
+    for k in range(steps):
+        m = replace(far, parallax_rad=near)
+        law = step(replace(state, weight=1.0), far, profile, config)[2].omega_t  # the law alone (far: weight 1)
+        state, command, tel = step(state, m, profile, config)
+        assert tel.guard and tel.weight == pytest.approx(max(1.0 - (k + 1) / steps, 0.0))
+        assert tel.omega_t == pytest.approx(tel.weight * law)  # faded, not cut (no heading: the hold is 0)
+    assert state.guard and tel.omega_t == 0.0 and command.omega == profile.omega_bar[1]
     state, _, tel = step(state, far, profile, config)  # parallax back up: still latched
-    assert tel.guard and tel.omega_t == 0.0
+    assert state.guard and tel.omega_t == 0.0
     collapse = replace(far, n_inliers=10)  # 10 < 0.3 * 50: switch on collapse
     state, _, tel = step(state, collapse, profile, config)
     assert tel.switched and tel.switch_reason == "collapse" and state.key_index == 2 and not state.guard
-    assert math.isnan(state.parallax0)  # the next key measures its own reference parallax
+    assert math.isnan(state.parallax0) and state.weight == 1.0  # the next key starts afresh
+
+
+def test_the_guard_reference_is_the_memorys_parallax_where_it_has_one():
+    """With the memory's consecutive-key parallax the guard does not rest on one live
+    measurement: a first live parallax far below it does not lower the threshold."""
+    keys = straight_keys(4)
+    profile = replace(memory_profile(keys), parallax_m=np.full(4, 0.4))
+    config = ControllerConfig(kind="rt")
+    first = Measurement(50, True, e_c=0.1, parallax_rad=0.1, derotated_error=5.0)  # 0.1 < 0.25 x 0.4
+    _, _, tel = step(ControllerState(key_index=1, ref_step=5, e_c0=0.3), first, profile, config)
+    assert tel.guard and tel.weight < 1.0
+    _, _, tel = step(ControllerState(key_index=1, ref_step=5, e_c0=0.3), first, memory_profile(keys), config)
+    assert not tel.guard  # without it the first live parallax is the reference
 
 
 def test_guard_engages_where_the_parallax_is_small_against_the_bearing_noise():
+    """The noise floor: the parallax below guard_snr x residual / sqrt(n_inliers), the
+    precision of the epipole, starts the fade at once, whatever the relative threshold."""
     profile = memory_profile(straight_keys(4))
     config = ControllerConfig(kind="rt", guard_relative=0.0)  # the noise floor alone
     state = ControllerState(key_index=1, ref_step=5, e_c0=0.3)
-    m = Measurement(50, True, e_c=0.1, parallax_rad=0.04, residual_rad=0.007, derotated_error=5.0)
-    _, _, tel = step(state, m, profile, config)  # 0.04 > 5 x 0.007: the epipole is still signal
+    m = Measurement(50, True, e_c=0.1, parallax_rad=0.004, residual_rad=0.005, derotated_error=5.0)
+    _, _, tel = step(state, m, profile, config)  # 0.004 > 5 x 0.005 / sqrt(50): the epipole is still signal
     assert not tel.guard and tel.omega_t != 0.0
-    _, _, tel = step(state, replace(m, residual_rad=0.009), profile, config)  # 0.04 < 5 x 0.009
-    assert tel.guard and tel.omega_t == 0.0
-    _, _, tel = step(state, replace(m, residual_rad=0.009), profile, replace(config, guard_snr=0.0))
+    _, _, tel = step(state, replace(m, residual_rad=0.007), profile, config)  # 0.004 < 5 x 0.007 / sqrt(50)
+    assert tel.guard and tel.weight == pytest.approx(1.0 - config.control_period_s / config.guard_fade_s)
+    _, _, tel = step(state, replace(m, residual_rad=0.007), profile, replace(config, guard_snr=0.0))
     assert not tel.guard
 
 
@@ -346,7 +387,7 @@ def test_derotated_error_switches_at_the_key_when_the_heading_is_off(switching):
     profile = memory_profile(straight_keys(3))
     config = ControllerConfig(kind="rt", switching=switching)
     for guard in (True, False):
-        state = ControllerState(key_index=1, ref_step=1000, e_c0=0.0, guard=guard)  # reference already at zero
+        state = ControllerState(key_index=1, ref_step=1000, e_c0=0.0, weight=0.0 if guard else 1.0)  # reference at 0
         s_switch, reason = None, ""
         for s in np.arange(-0.6, 0.6001, 0.05):
             pose = (-s * math.sin(heading), s * math.cos(heading), heading)
@@ -377,15 +418,20 @@ def test_last_key_completes_the_run():
 @pytest.mark.parametrize("frame", [Measurement(0, False), Measurement(5, True, e_c=0.0, parallax_rad=0.5,
                                                                                derotated_error=0.1)],
                          ids=["dropped", "almost-no-matches"])
-def test_a_frame_without_usable_matches_holds_the_command_and_never_switches(frame):
+def test_a_frame_without_usable_matches_decays_omega_t_and_never_switches(frame):
     """Only a usable measurement can report a collapse: a dropped frame or one with fewer than
-    min_inliers matches is no evidence that the key was passed."""
-    profile = memory_profile(straight_keys(3))
-    state = ControllerState(key_index=1, ref_step=5, e_c0=0.0, peak_inliers=200, v=0.3, omega=0.1)
-    for k in range(ControllerConfig().lost_after_steps - 1):
-        state, command, tel = step(state, frame, profile, ControllerConfig())
-        assert not tel.switched and state.key_index == 1 and (command.v, command.omega) == (0.3, 0.1)
-    state, _, tel = step(state, frame, profile, ControllerConfig())
+    min_inliers matches is no evidence that the key was passed. Meanwhile omega_t decays with
+    hold_decay_s (RT+ towards omega_bar), continuously: no step is cut to a held value."""
+    profile = replace(memory_profile(straight_keys(3)), omega_bar=np.full(3, 0.05))
+    config = ControllerConfig()
+    state = ControllerState(key_index=1, ref_step=5, e_c0=0.0, peak_inliers=200, v=0.3, omega=0.15, omega_t=0.2)
+    omega_t = 0.2
+    for k in range(config.lost_after_steps - 1):
+        state, command, tel = step(state, frame, profile, config)
+        omega_t *= math.exp(-config.control_period_s / config.hold_decay_s)
+        assert not tel.switched and state.key_index == 1
+        assert command.v == profile.v[1] and command.omega == pytest.approx(config.k_t * omega_t + 0.05)
+    state, _, tel = step(state, frame, profile, config)
     assert tel.status == "stopping" and not tel.switched
 
 
@@ -409,24 +455,30 @@ def test_an_epipole_far_off_the_heading_is_not_used_before_the_guard():
     state = ControllerState(key_index=1, ref_step=5, e_c0=0.0, peak_inliers=200, parallax0=0.5, v=0.3, omega=0.1)
     wild = Measurement(150, True, e_c=math.tan(math.radians(61.0)), parallax_rad=0.4, derotated_error=0.1)
     _, command, tel = step(state, wild, profile, config)
-    assert not tel.usable and (command.v, command.omega) == (0.3, 0.1) and tel.lost_steps == 1
+    assert not tel.usable and tel.lost_steps == 1 and command.omega == pytest.approx(profile.omega_bar[1])
     _, _, tel = step(state, replace(wild, e_c=math.tan(math.radians(59.0))), profile, config)
     assert tel.usable
-    # under the guard (parallax below 0.25 x the first one) the epipole does not steer: still usable
-    _, _, tel = step(state, replace(wild, parallax_rad=0.1), profile, config)
+    # while the guard fades the law out the wild epipole is not used, but the step is: the hold
+    # steers and the law's last value decays
+    state_law = replace(state, law=0.2)
+    _, _, tel = step(state_law, replace(wild, parallax_rad=0.1), profile, config)
+    decayed = 0.2 * math.exp(-config.control_period_s / config.hold_decay_s)
+    assert tel.usable and tel.guard and tel.omega_t == pytest.approx(tel.weight * decayed)
+    # once it has latched the epipole no longer steers: usable
+    _, _, tel = step(replace(state, weight=0.0), replace(wild, parallax_rad=0.1), profile, config)
     assert tel.usable and tel.guard
 
 
 def test_a_key_behind_the_robot_does_not_steer_and_after_tau_counts_as_passed():
     """Driving away from the key gives as small an e_c as driving towards it: before the guard
-    such a step is not used (the command is held, then the robot stops); once the reference
+    such a step is not used (omega_t decays, then the robot stops); once the reference
     is over (t >= tau) the robot passed the key without the guard engaging: switch."""
     profile = memory_profile(straight_keys(3))
     config = ControllerConfig(kind="rt+")
     away = Measurement(150, True, e_c=0.05, key_ahead=False, parallax_rad=0.4, derotated_error=0.1)
     early = ControllerState(key_index=1, ref_step=1, e_c0=0.0, peak_inliers=200, parallax0=0.5, v=0.3, omega=0.1)
     state, command, tel = step(early, away, profile, config)
-    assert not tel.usable and not tel.switched and (command.v, command.omega) == (0.3, 0.1)
+    assert not tel.usable and not tel.switched and command.omega == pytest.approx(profile.omega_bar[1])
     for _ in range(config.lost_after_steps + 10):
         state, command, tel = step(state, away, profile, config)
     assert tel.status == "lost" and command.v == 0.0
@@ -437,7 +489,7 @@ def test_a_key_behind_the_robot_does_not_steer_and_after_tau_counts_as_passed():
     last = replace(late, key_index=2, ref_step=round(profile.tau[2] / config.control_period_s) + 1)
     assert step(last, away, profile, config)[0].status == "completed"
     # under the guard a key behind is the key being passed: usable, the switch is the usual one
-    _, _, tel = step(replace(late, guard=True), away, profile, config)
+    _, _, tel = step(replace(late, weight=0.0), away, profile, config)
     assert tel.usable and tel.guard and not tel.switched
 
 
@@ -460,8 +512,10 @@ def test_lost_tracking_decelerates_to_a_stop():
     assert v0 > 0 and omega0 != 0
     # too few inliers (but no collapse: 18 > 0.3 * 50), then failed geometry
     bad = [Measurement(18, True, e_c=0.1, parallax_rad=0.5, derotated_error=3.0), Measurement(40, False)]
-    state, command, tel = step(state, bad[0], profile, config)  # held command
-    assert (command.v, command.omega, tel.status, tel.lost_steps) == (v0, omega0, "running", 1)
+    state, command, tel = step(state, bad[0], profile, config)  # omega_t decays
+    decay = math.exp(-config.control_period_s / config.hold_decay_s)
+    assert (command.v, tel.status, tel.lost_steps) == (v0, "running", 1) and command.omega == pytest.approx(
+        omega0 * decay)
     state, _, _ = step(state, good, profile, config)  # a good step resets the count
     assert state.lost_steps == 0
     v_log, statuses = [], []
@@ -493,7 +547,8 @@ def test_rt_is_continuous_at_switches_and_the_centroid_baseline_jumps():
     start = (0.15, 0.0, 0.1)
     ends = {}
     for kind, guard in (("rt", 0.0), ("rt", 0.25), ("centroid", 0.25)):
-        state, log = run(ControllerConfig(kind=kind, guard_relative=guard), keys, points, start)
+        raw = {"epipole_gain": 1.0, "epipole_gate": math.inf} if guard == 0.0 else {}  # no guard: the paper's law
+        state, log = run(ControllerConfig(kind=kind, guard_relative=guard, **raw), keys, points, start)
         assert state.status == "completed"
         jumps, _ = switch_jumps(log)
         assert jumps.size == len(keys) - 2
@@ -517,8 +572,9 @@ def test_rt_and_rt_plus_follow_an_arc():
         assert state.status == "completed"
         running = [tel for _, tel in log if tel.status == "running"]
         if kind == "rt+":
-            guarded = [tel for tel in running if tel.guard]
-            assert guarded and all(tel.omega == tel.omega_bar > 0 for tel in guarded)
+            latched = [tel for tel in running if tel.weight == 0.0]  # omega_t is the heading hold
+            assert latched and all(tel.omega == pytest.approx(0.5 * tel.omega_t + tel.omega_bar) for tel in latched)
+            assert all(tel.omega_bar > 0 for tel in latched)
         spread[kind] = np.std([tel.omega for tel in running])
         off_path[kind] = max(abs(math.hypot(x + 1 / kappa, z) - 1 / kappa) for (x, z, _), _ in log)
     assert off_path["rt+"] < 0.02 and off_path["rt"] < 0.05

@@ -330,7 +330,7 @@ def test_kabsch_recovers_a_pure_rotation(axis, turn, seed):
     xc = xt @ R.T
     np.testing.assert_allclose(kabsch_rotation(xc, xt), R, atol=1e-9)
     assert derotated_parallax(xc, xt) < 1e-7
-    raw = np.mean(np.arccos(np.clip(np.sum(xc * xt, axis=1), -1.0, 1.0)))
+    raw = np.median(np.arccos(np.clip(np.sum(xc * xt, axis=1), -1.0, 1.0)))
     assert derotated_error(xc, xt, np.eye(3)) == pytest.approx(raw, abs=1e-7)
 
 

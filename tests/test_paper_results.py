@@ -31,12 +31,14 @@ def write_runs(results, **changes: dict) -> None:
         write_summary_json(results / name / "run.json", replace(BASE, **fields))
 
 
-def write_sweep(results, name: str, statuses: list[str]) -> None:
-    scenario = load(Scenario, REPO_ROOT / "configs" / "scenarios" / f"{name}.yaml")
-    summaries = [replace(BASE, seed=i, status=s, lateral_rms_m=0.01 + 0.001 * i) for i, s in enumerate(statuses)]
+def write_sweep(results, name: str, statuses: list[str], folder: str = "sweeps", **fields) -> None:
+    where = "heldout/" if folder == "heldout" else ""
+    scenario = load(Scenario, REPO_ROOT / "configs" / "scenarios" / f"{where}{name}.yaml")
+    summaries = [replace(BASE, seed=i, status=s, lateral_rms_m=0.01 + 0.001 * i, **fields)
+                 for i, s in enumerate(statuses)]
     stats = sweep_stats(name, range(len(statuses)), summaries)
-    (results / "sweeps" / name).mkdir(parents=True)
-    (results / "sweeps" / name / "sweep.json").write_text(json.dumps(sweep_document(scenario, stats, summaries)))
+    (results / folder / name).mkdir(parents=True)
+    (results / folder / name / "sweep.json").write_text(json.dumps(sweep_document(scenario, stats, summaries)))
 
 
 def result_of(text: str, claim: str, scenario: str | None = None) -> str:
@@ -60,16 +62,19 @@ def test_results_md_from_runs_and_sweeps(tmp_path):
     results, figures = tmp_path / "out", tmp_path / "docs" / "figures"
     write_runs(
         results,
-        **{"sim1-rtplus": {"lateral_rms_m": 0.0201, "lateral_max_m": 0.08},  # RMS just above: MISS; max at: PASS
-           "sim1-rt": {"controller": "rt", "key_passage_error_m": (0.0, -0.2, -0.049) + (0.0,) * 52},
-           "sim1-rtplus-noise": {"lateral_rms_m": 0.039},
+        **{"sim1-rtplus": {"lateral_rms_m": 0.0151, "lateral_max_m": 0.06, "max_domega": 0.1},  # RMS just above
+           "sim1-rt": {"controller": "rt", "key_passage_error_m": (0.0, -0.2, -0.049) + (0.0,) * 52,
+                       "max_domega": 0.05},
+           "sim1-rtplus-noise": {"lateral_rms_m": 0.029},
            "sim2-rt": {"status": "lost", "lateral_rms_m": 0.05, "controller": "rt"},
-           "sim2-rtplus": {"lateral_rms_m": 0.0801},
-           "sim1-rt-none": {"max_domega_switch": 0.01, "controller": "rt"},
-           "sim1-centroid": {"max_domega_switch": 0.1, "controller": "centroid"}},
+           "sim2-rtplus": {"lateral_rms_m": 0.0501},
+           "sim1-rt-none": {"max_domega_switch": 0.01, "max_domega": 0.06, "controller": "rt"},
+           "sim1-centroid": {"max_domega": 0.5, "controller": "centroid"}},
     )
     write_sweep(results, "sim1-rtplus", ["completed"] * 19 + ["lost"])
     write_sweep(results, "sim1-images-rtplus", ["completed"] * 3)
+    write_sweep(results, "heldout-mixed-tight", ["completed"] * 20, folder="heldout")
+    write_sweep(results, "sim1-rt-noise", ["completed"] * 20, max_domega=0.2)
     (figures / "sim1").mkdir(parents=True)
     (figures / "sim1" / "top_view.png").write_bytes(b"png")
     output = tmp_path / "docs" / "results.md"
@@ -77,36 +82,49 @@ def test_results_md_from_runs_and_sweeps(tmp_path):
                                str(REPO_ROOT / "configs" / "scenarios"), "-o", str(output)]) == 0
     text = output.read_text()
     assert result_of(text, "Simulation 1, RT+, no noise: lateral RMS") == "MISS"
-    assert "lateral RMS: 2.01 cm" in text and "<= 2 cm" in text  # shown with the digits that make it a miss
+    assert "lateral RMS: 1.51 cm" in text and "<= 1.5 cm" in text  # shown with the digits that make it a miss
     assert paper_results.show(0.0200001, "cm") == "2.00001 cm" and paper_results.show(0.0100001, "rad/s") == \
         "0.0100001 rad/s"
-    assert result_of(text, "Simulation 1, RT+, no noise: lateral max") == "PASS"
-    assert result_of(text, "RT from the off-path start: within 5 cm of the path by the third key") == "PASS"
-    assert result_of(text, "Simulation 1, 0.5 px noise, RT+: lateral RMS") == "PASS"
-    assert result_of(text, "Simulation 2, RT: completes") == "MISS"
-    assert result_of(text, "Simulation 2, RT: lateral RMS") == "PASS"
-    assert result_of(text, "Simulation 2, RT+: completes") == "PASS"
-    assert result_of(text, "Simulation 2, RT+: lateral RMS") == "MISS"
-    assert result_of(text, "RT, distance none: |delta omega| at key switches") == "PASS"
-    assert result_of(text, "RT, distance none: |delta omega| at switches 10 times smaller than the centroid "
-                           "baseline's") == "PASS"
-    assert result_of(text, "Images mode, RT+: completes") == "NOT RUN"
-    assert result_of(text, "Images mode, RT+: lateral RMS") == "NOT RUN"
-    assert result_of(text, "20 seeds per scenario: 100% completion", "sim1-rtplus") == "MISS"
+    expected = {
+        "Simulation 1, RT+, no noise: lateral max": "PASS",
+        "Simulation 1, RT on the path, no noise: lateral RMS": "PASS",
+        "RT from the off-path start: within 5 cm of the path by the third key": "PASS",
+        "Simulation 1, RT (off-path start), no noise: largest |delta omega| anywhere": "PASS",
+        "Simulation 1, RT on the path, no noise: largest |delta omega| anywhere": "MISS",
+        "Simulation 1, RT+, no noise: largest |delta omega| anywhere": "PASS",
+        "Centroid baseline's largest |delta omega| at least 10 times RT's (both anywhere, Simulation 1)": "PASS",
+        "RT, distance none: |delta omega| at key switches": "PASS",
+        "Simulation 1, 0.5 px noise, RT+: lateral RMS": "PASS",
+        "Simulation 2, RT: completes": "MISS",
+        "Simulation 2, RT: lateral RMS": "PASS",
+        "Simulation 2, RT+: completes": "PASS",
+        "Simulation 2, RT+: lateral RMS": "MISS",
+        "Paper: RT+ tracks better than RT at fixed spacing (Simulation 1, both on the path)": "MISS",  # 0.01 / 0.0151
+        "Paper: RT+ is more sensitive to long random spacing (Simulation 2 against 1)": "MISS",  # 1.002 / 1.51
+        "Images mode, RT+: completes": "NOT RUN",
+        "Images mode, RT+: lateral RMS": "NOT RUN",
+    }
+    for claim, verdict in expected.items():
+        assert result_of(text, claim) == verdict, claim
+    assert result_of(text, "20 seeds: 100% completion", "sim1-rtplus") == "MISS"
     assert "19/20 completed (95%)" in text
-    assert result_of(text, "20 seeds per scenario: 100% completion (3 seeds, fewer than 20)",
-                     "sim1-images-rtplus") == "PASS"
-    assert "**8 of 14 targets met**; 4 missed, 2 not run." in text
+    # fewer seeds than asked: NOT RUN, whatever they show
+    assert result_of(text, "20 seeds: 100% completion (3 seeds, fewer than 20)", "sim1-images-rtplus") == "NOT RUN"
+    assert result_of(text, "20 seeds: 100% completion", "sim1-rt-noise") == "PASS"
+    assert result_of(text, "20 seeds: median lateral RMS", "sim1-rt-noise") == "PASS"  # 1.95 cm
+    assert result_of(text, "20 seeds: median of the largest |delta omega|", "sim1-rt-noise") == "MISS"  # 0.2
+    held_out = text.split("## Held-out scenarios (issue 11)")[1].split("## Runs")[0]
+    assert "| 20 seeds: median lateral RMS | heldout-mixed-tight |" in held_out and "PASS" in held_out
+    assert "**14 of 25 targets met**; 8 missed, 3 not run." in text
     assert "| sim2-rt | rt | points | lost | 55/55 |" in text
     assert "![sim1: top view](figures/sim1/top_view.png)" in text
     assert "velocities.png" not in text and "### Simulation 2" not in text  # only the figures drawn
     assert "| sim1-images-rtplus | Simulation 1 in images mode" in text  # the scenarios' descriptions
-    write_runs(results, **{"sim1-rt-none": {"max_domega_switch": 0.0, "controller": "rt"}})
+    write_runs(results, **{"sim1-rt": {"max_domega": 0.0, "controller": "rt"}})
     paper_results.main([str(results), "--figures", str(figures), "-o", str(output)])
     text = output.read_text()
-    assert result_of(text, "RT, distance none: |delta omega| at switches 10 times smaller than the centroid "
-                           "baseline's") == "PASS"  # exactly continuous: infinitely smaller
-    assert "centroid / RT: inf x" in text
+    claim = "Centroid baseline's largest |delta omega| at least 10 times RT's (both anywhere, Simulation 1)"
+    assert result_of(text, claim) == "MISS" and "centroid / RT: - |" in text  # no ratio over an exact 0
     again = tmp_path / "again.md"
     paper_results.main([str(results), "--figures", str(figures), "-o", str(again)])
     assert again.read_text().split("## Figures")[0] == text.split("## Figures")[0]  # deterministic

@@ -27,11 +27,6 @@ ROOM_LOOP = build_path(load(PathSpec, resolve_preset("room-loop", "paths")))
 WORLD = WorldSpec("room-points", 0, 2.6, landmarks=tuple(
     map(tuple, landmarks_around_path(ROOM_LOOP, np.random.default_rng(0)).tolist())))
 CAMERA = read_camera("paper-sim")
-#: The default guard (0.05 rad) latches right after the switch at these spacings (about 0.065 rad
-#: of de-rotated parallax per metre here): set below it, as the paper-loop runs do.
-GUARD = 0.02
-
-
 def memory(spacing_m: float, d_min: float, world: WorldSpec = WORLD) -> VisualMemory:
     m = points_memory(world, ROOM_LOOP, CAMERA, spacing_m, 0.0, np.random.default_rng(0),
                       build={"camera_height_m": "1.0"})
@@ -50,7 +45,7 @@ def sparse() -> VisualMemory:
 
 
 def config(kind: str = "rt+", **kwargs) -> ReplayConfig:
-    return ReplayConfig(controller=ControllerConfig(kind=kind, guard_parallax_rad=GUARD), **kwargs)
+    return ReplayConfig(controller=ControllerConfig(kind=kind), **kwargs)
 
 
 def test_the_room_loop_completes_within_5_cm(dense):
@@ -82,10 +77,12 @@ def test_rt_from_an_off_path_start_joins_the_path(sparse):
 
 
 def test_vanishing_landmarks_lose_tracking_and_stop_the_robot(sparse):
-    # in the replay world only the landmarks of the first 2 m of the room (z < 0.6) are where
-    # they were taught; the others (same ids: points are matched by id) are 1 km behind the
-    # start, out of the field of view until the robot turns around
-    moved = tuple(p if p[2] < 0.6 else (p[0], p[1], -1000.0) for p in WORLD.landmarks)
+    # in the replay world only the landmarks of the first metre of the room (z < -0.5) are where
+    # they were taught; the others (same ids: points are matched by id) were moved by up to 5 m,
+    # so they match no geometry. (Moved 1 km behind the start instead, they give the rotation once
+    # the robot turns round, and with the few that stay the loop completed within 18 cm.)
+    rng = np.random.default_rng(0)
+    moved = tuple(p if p[2] < -0.5 else tuple(np.add(p, rng.uniform(-5.0, 5.0, 3))) for p in WORLD.landmarks)
     result, _ = replay(sparse, replace(WORLD, landmarks=moved), ROOM_LOOP, config(), 0)
     s, steps = result.summary, result.steps
     assert s.status == "lost" and 2 <= s.keys_reached < s.n_keys
@@ -113,7 +110,7 @@ def test_oracle_distance_is_the_signed_distance_to_the_key(sparse):
     assert signed_distance((1.5, 2.0, 0.0), key) == pytest.approx(-0.5)  # the key is ahead: negative
     assert signed_distance((0.0, 2.0, 0.0), key) == pytest.approx(1.0)  # passed: positive
     result, _ = replay(sparse, WORLD, ROOM_LOOP, ReplayConfig(
-        controller=ControllerConfig(kind="rt", distance="oracle", guard_parallax_rad=GUARD), max_time_s=6.0), 0)
+        controller=ControllerConfig(kind="rt", distance="oracle"), max_time_s=6.0), 0)
     assert result.summary.keys_reached >= 3 and result.summary.lateral_max_m < 0.05
 
 
@@ -259,3 +256,21 @@ def test_localise_ignores_keys_that_share_too_few_features(sparse):
     assert frontend.relate(view, sparse.keys[0].view, rng).epipolar is None
     first, parallax = localise(frontend, view, sparse, rng)
     assert first == 6 and np.all(np.isinf(parallax[:3])) and np.all(np.isfinite(parallax[4:]))
+
+
+def test_the_loop_never_reads_the_truth(sparse):
+    """Perturb what only the simulator knows (the keys' true and odometry poses, the path given
+    for the metrics): with the same start, the commands, key indices, switches and guard
+    records are bit-identical. Only the figures measured against the truth may move."""
+    rng = np.random.default_rng(3)
+    moved = replace(sparse, keys=tuple(
+        replace(k, true_pose=tuple(np.add(k.true_pose, rng.normal(0.0, 0.5, 3))),
+                odom_pose=tuple(rng.normal(0.0, 5.0, 3))) for k in sparse.keys))
+    other_path = build_path(replace(load(PathSpec, resolve_preset("room-loop", "paths")), start=(1.0, 2.0, 30.0)))
+    start = tuple(float(v) for v in (sparse.keys[0].true_pose[0], sparse.keys[0].true_pose[1],
+                                     np.degrees(sparse.keys[0].true_pose[2])))
+    cfg = config(noise_px=0.3, start=start, max_time_s=40.0)
+    runs = [replay(m, WORLD, p, cfg, 7)[0] for m, p in ((sparse, ROOM_LOOP), (moved, other_path))]
+    for name in ("v", "omega", "key_index", "switched", "guard", "usable", "e_c", "omega_t", "n_inliers", "pose_true"):
+        np.testing.assert_array_equal(getattr(runs[0].steps, name), getattr(runs[1].steps, name), err_msg=name)
+    assert runs[0].summary.key_passage_error_m != runs[1].summary.key_passage_error_m  # the metrics saw the change

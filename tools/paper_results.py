@@ -1,7 +1,7 @@
 """Write ``docs/results.md`` from the outputs of ``make paper`` (never edit that file by hand).
 
-Reads RESULTS/NAME/run.json (``visnav scenario run``) and RESULTS/sweeps/NAME/sweep.json
-(``visnav sweep``), the scenario files' descriptions, and embeds the figures found in
+Reads RESULTS/NAME/run.json (``visnav scenario run``), RESULTS/sweeps/NAME/sweep.json and
+RESULTS/heldout/NAME/sweep.json (``visnav sweep``), the scenario files' descriptions, and embeds the figures found in
 FIGURES/GROUP/*.png. Every target of issue 4 is a row with the measured value and PASS or MISS,
 computed from the numbers (a missing run is NOT RUN, which counts as a miss). Usage::
 
@@ -61,8 +61,18 @@ def _ratio(numerator: str, denominator: str, field: str) -> Measure:
         a, b = runs[numerator][field], runs[denominator][field]
         if a is None or b is None:
             return math.nan  # a run without switches: nothing to compare
-        return a / b if b > 0 else (math.inf if a > 0 else math.nan)
+        return a / b if b > 0 else math.nan  # no ratio over an exact 0
     return measure
+
+
+def _sensitivity(runs: Runs) -> float | None:
+    """RT+'s lateral RMS over RT's in Simulation 2 (long random spacing), over the same ratio in
+    Simulation 1 (fixed 1 m spacing, RT on the path): above 1 when RT+ loses more to the spacing."""
+    names = ("sim2-rtplus", "sim2-rt", "sim1-rtplus", "sim1-rt-none")
+    if not all(n in runs for n in names):
+        return None
+    a, b, c, d = (runs[n]["lateral_rms_m"] for n in names)
+    return (a / b) / (c / d) if min(b, c, d) > 0 else math.nan  # no ratio over an exact 0
 
 
 @dataclass(frozen=True)
@@ -81,25 +91,39 @@ class Target:
 
 TARGETS = (
     Target("Simulation 1, RT+, no noise: lateral RMS", ("sim1-rtplus",), "lateral RMS",
-           _field("sim1-rtplus", "lateral_rms_m"), 0.02, "cm"),
+           _field("sim1-rtplus", "lateral_rms_m"), 0.015, "cm"),
     Target("Simulation 1, RT+, no noise: lateral max", ("sim1-rtplus",), "lateral max",
-           _field("sim1-rtplus", "lateral_max_m"), 0.08, "cm"),
+           _field("sim1-rtplus", "lateral_max_m"), 0.06, "cm"),
+    Target("Simulation 1, RT on the path, no noise: lateral RMS", ("sim1-rt-none",), "lateral RMS",
+           _field("sim1-rt-none", "lateral_rms_m"), 0.015, "cm"),
     Target("RT from the off-path start: within 5 cm of the path by the third key", ("sim1-rt",),
            "|lateral error| passing key 2 (the third; key 0 is the start)", _passage("sim1-rt", 2), 0.05, "cm"),
+    Target("Simulation 1, RT (off-path start), no noise: largest |delta omega| anywhere", ("sim1-rt",),
+           "max |delta omega| per 0.1 s", _field("sim1-rt", "max_domega"), 0.05, "rad/s"),
+    Target("Simulation 1, RT on the path, no noise: largest |delta omega| anywhere", ("sim1-rt-none",),
+           "max |delta omega| per 0.1 s", _field("sim1-rt-none", "max_domega"), 0.05, "rad/s"),
+    Target("Simulation 1, RT+, no noise: largest |delta omega| anywhere", ("sim1-rtplus",),
+           "max |delta omega| per 0.1 s", _field("sim1-rtplus", "max_domega"), 0.1, "rad/s"),
+    Target("Centroid baseline's largest |delta omega| at least 10 times RT's (both anywhere, Simulation 1)",
+           ("sim1-centroid", "sim1-rt"), "centroid / RT", _ratio("sim1-centroid", "sim1-rt", "max_domega"), 10.0, "x",
+           True),
+    Target("RT, distance none: |delta omega| at key switches", ("sim1-rt-none",), "max |delta omega| at switches",
+           _field("sim1-rt-none", "max_domega_switch"), 0.01, "rad/s"),
     Target("Simulation 1, 0.5 px noise, RT+: lateral RMS", ("sim1-rtplus-noise",), "lateral RMS",
-           _field("sim1-rtplus-noise", "lateral_rms_m"), 0.04, "cm"),
+           _field("sim1-rtplus-noise", "lateral_rms_m"), 0.03, "cm"),
     Target("Simulation 2, RT: completes", ("sim2-rt",), "completed", _completed("sim2-rt"), 1.0, "yes/no", True),
-    Target("Simulation 2, RT: lateral RMS", ("sim2-rt",), "lateral RMS", _field("sim2-rt", "lateral_rms_m"), 0.08,
+    Target("Simulation 2, RT: lateral RMS", ("sim2-rt",), "lateral RMS", _field("sim2-rt", "lateral_rms_m"), 0.05,
            "cm"),
     Target("Simulation 2, RT+: completes", ("sim2-rtplus",), "completed", _completed("sim2-rtplus"), 1.0, "yes/no",
            True),
     Target("Simulation 2, RT+: lateral RMS", ("sim2-rtplus",), "lateral RMS", _field("sim2-rtplus", "lateral_rms_m"),
-           0.08, "cm"),
-    Target("RT, distance none: |delta omega| at key switches", ("sim1-rt-none",), "max |delta omega| at switches",
-           _field("sim1-rt-none", "max_domega_switch"), 0.01, "rad/s"),
-    Target("RT, distance none: |delta omega| at switches 10 times smaller than the centroid baseline's",
-           ("sim1-centroid", "sim1-rt-none"), "centroid / RT", _ratio("sim1-centroid", "sim1-rt-none",
-                                                                        "max_domega_switch"), 10.0, "x", True),
+           0.05, "cm"),
+    Target("Paper: RT+ tracks better than RT at fixed spacing (Simulation 1, both on the path)",
+           ("sim1-rt-none", "sim1-rtplus"), "RT RMS / RT+ RMS", _ratio("sim1-rt-none", "sim1-rtplus", "lateral_rms_m"),
+           1.0, "x", True),
+    Target("Paper: RT+ is more sensitive to long random spacing (Simulation 2 against 1)",
+           ("sim2-rtplus", "sim2-rt", "sim1-rtplus", "sim1-rt-none"), "(RT+ / RT RMS, Sim 2) / (same, Sim 1)",
+           _sensitivity, 1.0, "x", True),
     Target("Images mode, RT+: completes", ("sim1-images-rtplus",), "completed", _completed("sim1-images-rtplus"), 1.0,
            "yes/no", True),
     Target("Images mode, RT+: lateral RMS", ("sim1-images-rtplus",), "lateral RMS",
@@ -108,6 +132,13 @@ TARGETS = (
 #: Sweep completion target: every seed completes.
 SWEEP_COMPLETION = 1.0
 SWEEP_SEEDS = 20
+#: Sweep targets beyond completion (issue 11): the median over the seeds of the lateral RMS (m)
+#: and of the largest |delta omega| anywhere (rad/s), None where the issue sets none.
+SWEEP_TARGETS = {
+    "sim1-rtplus-noise": (0.03, 0.15), "sim1-rt-noise": (0.03, 0.15), "sim2-rt": (0.05, None),
+    "sim2-rtplus": (0.05, None), "heldout-corridor-s": (0.04, None), "heldout-room-loop": (0.04, None),
+    "heldout-mixed-tight": (0.04, None),
+}
 
 
 def verdict(value: float | None, limit: float, at_least: bool = False) -> str:
@@ -152,13 +183,32 @@ def load_results(results: Path) -> tuple[Runs, dict[str, dict]]:
     """The run.json of every RESULTS/NAME/ and the sweep.json of every RESULTS/sweeps/NAME/."""
     runs = {p.parent.name: json.loads(p.read_text(encoding="utf-8")) for p in sorted(results.glob("*/run.json"))}
     sweeps = {p.parent.name: json.loads(p.read_text(encoding="utf-8"))
-              for p in sorted((results / "sweeps").glob("*/sweep.json"))}
+              for folder in ("sweeps", "heldout") for p in sorted((results / folder).glob("*/sweep.json"))}
     return runs, sweeps
+
+
+def _sweep_rows(name: str, sweep: dict) -> list[tuple[str, str, str, str, str]]:
+    """(claim, scenario, measured, target, verdict) rows of one sweep: completion, then the
+    medians of SWEEP_TARGETS; a target measured on fewer seeds than asked is NOT RUN."""
+    rate, n = sweep["completion_rate"], len(sweep["seeds"])
+    enough = n >= SWEEP_SEEDS
+    fewer = f" ({n} seeds, fewer than {SWEEP_SEEDS})" if not enough else ""
+    rows = [(f"{SWEEP_SEEDS} seeds: 100% completion{fewer}", name, f"{sweep['n_completed']}/{n} completed "
+             f"({100 * rate:.0f}%)", "100%", verdict(rate, SWEEP_COMPLETION, at_least=True) if enough else "NOT RUN")]
+    rms, domega = SWEEP_TARGETS.get(name, (None, None))
+    for field, limit, label, unit in (("lateral_rms_m", rms, "median lateral RMS", "cm"),
+                                      ("max_domega", domega, "median of the largest |delta omega|", "rad/s")):
+        if limit is None:
+            continue
+        value = sweep["spread"].get(field, {}).get("median")
+        rows.append((f"{SWEEP_SEEDS} seeds: {label}{fewer}", name, f"{label}: {show(value, unit)}",
+                     f"<= {show(limit, unit)}", verdict(value, limit) if enough else "NOT RUN"))
+    return rows
 
 
 def _descriptions(scenarios: Path) -> dict[str, str]:
     out = {}
-    for path in sorted(scenarios.glob("*.yaml")):
+    for path in sorted(scenarios.glob("*.yaml")) + sorted(scenarios.glob("heldout/*.yaml")):
         data = yaml.safe_load(path.read_text(encoding="utf-8"))
         if isinstance(data, dict):
             out[path.stem] = str(data.get("description", ""))
@@ -177,7 +227,7 @@ def render(results: Path, figures: Path, scenarios: Path, output: Path) -> str:
         "the simulator's true pose against the taught path, metrics only); PASS and MISS are computed from the "
         "numbers as measured, not rounded. NOT RUN counts as a miss.",
         "",
-        "## Targets (issue 4, item 6)",
+        "## Targets (issues 4 and 11)",
         "",
         _row("target", "scenario", "measured", "target", "result"),
         "|---|---|---|---|---|",
@@ -187,28 +237,35 @@ def render(results: Path, figures: Path, scenarios: Path, output: Path) -> str:
         value = t.measure(runs)
         verdicts.append(verdict(value, t.limit, t.at_least))
         lines.append(_row(t.claim, ", ".join(t.runs), f"{t.quantity}: {show(value, t.unit)}", _limit(t), verdicts[-1]))
-    for name, sweep in sweeps.items():
-        rate, n = sweep["completion_rate"], len(sweep["seeds"])
-        verdicts.append(verdict(rate, SWEEP_COMPLETION, at_least=True))
-        fewer = f" ({n} seeds, fewer than {SWEEP_SEEDS})" if n < SWEEP_SEEDS else ""
-        lines.append(_row(f"{SWEEP_SEEDS} seeds per scenario: 100% completion{fewer}", name,
-                          f"{sweep['n_completed']}/{n} completed ({100 * rate:.0f}%)", "100%", verdicts[-1]))
+    for heldout in (False, True):
+        if heldout:
+            lines += ["", "## Held-out scenarios (issue 11)", "",
+                      "Paths and worlds no default was chosen on (configs/scenarios/heldout/): RT+ with 0.5 px noise, "
+                      "landmarks drawn around each path.", "",
+                      _row("target", "scenario", "measured", "target", "result"), "|---|---|---|---|---|"]
+        for name, sweep in sweeps.items():
+            if name.startswith("heldout-") == heldout:
+                for row in _sweep_rows(name, sweep):
+                    verdicts.append(row[-1])
+                    lines.append(_row(*row))
     counts = {v: verdicts.count(v) for v in ("PASS", "MISS", "NOT RUN")}
     lines += ["", f"**{counts['PASS']} of {len(verdicts)} targets met**; {counts['MISS']} missed, "
               f"{counts['NOT RUN']} not run.", ""]
 
     lines += ["## Runs (seed of the scenario file)", "",
               "Lateral errors in cm (mean of |error|, RMS, max); |d omega| the largest change of omega between "
-              "consecutive control periods (0.1 s) at key switches and elsewhere (rad/s).", "",
-              _row("scenario", "controller", "mode", "status", "keys", "mean", "RMS", "max", "at key 2",
-                   "|d omega| switch", "|d omega| elsewhere", "max |omega|", "duration (s)"),
-              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+              "consecutive control periods (0.1 s) anywhere, where the guard engages and at key switches (rad/s); "
+              "alpha that change over the period (rad/s^2), against the simulated robot's alpha_max of 2 rad/s^2.",
+              "", _row("scenario", "controller", "mode", "status", "keys", "mean", "RMS", "max", "at key 2",
+                       "|d omega| anywhere", "at the guard", "at switches", "max alpha", "max |omega|", "duration (s)"),
+              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for name, r in runs.items():
         passage = r["key_passage_error_m"]
         at2 = abs(passage[2]) if len(passage) > 2 and passage[2] is not None else None
         lines.append(_row(name, r["controller"], r["mode"], r["status"], f"{r['keys_reached']}/{r['n_keys']}",
                           _cm(r["lateral_mean_m"]), _cm(r["lateral_rms_m"]), _cm(r["lateral_max_m"]), _cm(at2),
-                          _number(r["max_domega_switch"]), _number(r["max_domega_elsewhere"]),
+                          _number(r.get("max_domega")), _number(r.get("max_domega_guard")),
+                          _number(r["max_domega_switch"]), _number(r.get("max_alpha_radps2")),
                           _number(r["max_abs_omega"]), f"{r['duration_s']:.1f}"))
 
     lines += ["", "## Sweeps over seeds", "",
@@ -218,14 +275,15 @@ def render(results: Path, figures: Path, scenarios: Path, output: Path) -> str:
               "differ only in RANSAC's draws and may give identical runs. Spread: median / 90th percentile / max "
               "over the seeds.", "",
               _row("scenario", "seeds", "completed", "lateral RMS (cm)", "lateral max (cm)",
-                   "|d omega| at switches (rad/s)"),
-              "|---|---|---|---|---|---|"]
+                   "|d omega| anywhere (rad/s)", "|d omega| at switches (rad/s)"),
+              "|---|---|---|---|---|---|---|"]
     for name, s in sweeps.items():
         def spread(field: str, scale: float) -> str:
-            v = s["spread"][field]
+            v = s["spread"].get(field, {"median": None, "p90": None, "max": None})
             return " / ".join("-" if v[k] is None else f"{scale * v[k]:.3g}" for k in ("median", "p90", "max"))
         lines.append(_row(name, len(s["seeds"]), f"{s['n_completed']} ({100 * s['completion_rate']:.0f}%)",
-                          spread("lateral_rms_m", 100), spread("lateral_max_m", 100), spread("max_domega_switch", 1)))
+                          spread("lateral_rms_m", 100), spread("lateral_max_m", 100), spread("max_domega", 1),
+                          spread("max_domega_switch", 1)))
 
     lines += ["", "## Figures", ""]
     for group, (title, members) in FIGURE_GROUPS.items():

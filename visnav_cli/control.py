@@ -1,8 +1,8 @@
 """The controller of the paper as pure functions: profile (12)-(13), reference (8), RT (10),
 RT+ (11), the guard near the key, key switching (14), lost tracking, and two baselines.
 
-Conventions (``/work/shared/design/method.md`` sections 1, 5-7)
-----------------------------------------------------------------
+Conventions
+-----------
 - Unicycle (1): xdot = -v sin(phi), zdot = v cos(phi), phidot = omega. Positive omega turns
   left; on a left arc e_m < 0 and omega_bar > 0 (k_m < 0).
 - ``e_c`` is the x coordinate of the current epipole on the normalised plane (alpha_x = 1),
@@ -26,8 +26,8 @@ made against (``telemetry.key_index``). When that measurement triggers a switch
 *pending*: the caller measures against ``new_state.key_index`` on the next step, and that first
 usable measurement sets e_c(0) of (8) and starts the reference timer at t = 0. At t = 0,
 zeta = 0 and de_d/dt = 0, so with ``distance="none"`` omega_t restarts at exactly 0: RT is
-continuous across the switch (the guard, or the converged tracking, brings omega_t to 0 before
-it), and RT+ steps from omega_bar_i to omega_bar_i+1 (piece-wise constant by design). A switch
+continuous across the switch (the guard's fade, or the converged tracking, brings omega_t to 0
+before it), and RT+ steps from omega_bar_i to omega_bar_i+1 (piece-wise constant by design). A switch
 at the last key ends the run: status "completed" and a zero command. The same protocol starts
 the run: ``initial_state(key)`` has a pending reference. Start with the first key *ahead* of the
 robot (key 1 when the robot stands at key 0).
@@ -40,23 +40,41 @@ Switching (section 7) happens when the switching signal (``image_error`` (14) fo
 robot that never tracked a key, a dropped frame or a frame with almost no matches cannot
 cascade through the memory), or, for rt and rt+ before the guard, when the key is behind the
 robot (see below) once t >= tau_i: the robot passed it without the guard engaging (reason
-"passed"; the command is held, as on any step whose epipole does not steer).
+"passed").
 
-Lost tracking: a step is *usable* when the geometry is valid, ``n_inliers >= min_inliers``, the
-fields the controller kind needs are finite and, for rt and rt+ before the guard, the key is
-where the memory expects it: ahead of the robot (``Measurement.key_ahead``, the unit epipole's z
-> 0), with its bearing arctan(e_c) (phi - psi (5)) within ``max_epipole_deg`` of arctan(e_m,i),
-the key seen from the previous key. A robot following the path does not see its next key far
-from there, so such an epipole is a wrong estimate or the robot has left the path (a start off
-the path is within that: 0.5 m left and 20 deg turned puts key 1 47 deg off). The ratio e_c =
-e_x / e_z alone does not tell a key ahead from a key behind: a robot driving away from its key,
-wrong matches steering it, sees as small an e_c as one driving towards it, and its switching
-signal increases as well, so without the test for a key ahead it kept "reaching" keys while it
-left the path (8 m with 60 % outlier matches). Under the guard the epipole does not steer.
-Every command is saturated at ``omega_max``. On a non-usable step the last command is held;
-after ``lost_after_steps`` consecutive non-usable steps the status becomes "stopping": v ramps
-down with ``decel_mps2`` and omega follows it in proportion (the robot stops on its current
-arc), measurements are ignored, and the status becomes "lost" when v reaches zero.
+The guard near the key and smoothness
+-------------------------------------
+Near the key the parallax vanishes and the epipole turns to noise. The guard never cuts the law:
+the epipole's weight w (``ControllerState.weight``) falls smoothly from 1 to 0 as the de-rotated
+parallax (the baseline's share, noise removed) falls from ``guard_fade`` times the guard's
+threshold to the threshold, by at most ``control_period_s / guard_fade_s`` per step, and never
+rises again before the switch (latched at 0). The threshold is ``guard_relative`` times the
+memory's parallax between the key and the one before it (``Profile.parallax_m``), or at once the
+noise floor (``guard_snr`` times the epipole's precision, residual / sqrt(inliers)).
+omega_t = w law + (1 - w) hold, with the law (10) on the filtered epipole
+(:func:`_filtered_epipole`) and the hold ``k_heading`` times the heading error to the key (the
+yaw of the views' best-fit rotation, which needs no baseline; ``guard_hold="zero"``: 0). Once
+the guard has latched the hold fades out over ``hold_fade_s``, so omega_t ends at 0 at every
+key and restarts at 0 (RT's property); RT+ adds omega_bar (11).
+
+Lost tracking: a step is *usable* when the geometry is valid, ``n_inliers >= min_inliers`` and
+at least ``min_inlier_fraction`` of the matches, the fields the controller kind needs are finite
+and, for rt and rt+ before the guard has latched, the key is where the memory expects it: ahead
+of the robot (``Measurement.key_ahead``, the unit epipole's z > 0), with its bearing arctan(e_c)
+(phi - psi (5)) within ``max_epipole_deg`` of arctan(e_m,i), the key seen from the previous key.
+A robot following the path does not see its next key far from there, so such an epipole is a
+wrong estimate or the robot has left the path (a start off the path is within that: 0.5 m left
+and 20 deg turned puts key 1 47 deg off). While the guard fades (w < 1) an implausible epipole
+is expected (the parallax is small): the step stays usable, the hold steers and the law's last
+value decays. The ratio e_c = e_x / e_z alone does not tell a key ahead from a key behind: a
+robot driving away from its key, wrong matches steering it, sees as small an e_c as one driving
+towards it, and its switching signal increases as well, so without the test for a key ahead it
+kept "reaching" keys while it left the path (8 m with 60 % outlier matches). Every command is
+saturated at ``omega_max``. On a non-usable step omega_t decays with ``hold_decay_s`` (RT+
+towards omega_bar); after ``lost_after_steps`` consecutive non-usable steps the status becomes
+"stopping": v ramps down with ``decel_mps2`` and omega follows it in proportion (the robot
+stops on its current arc), measurements are ignored, and the status becomes "lost" when v
+reaches zero.
 """
 
 from __future__ import annotations
@@ -72,11 +90,15 @@ from visnav_cli.errors import ConfigError, MemoryBuildError
 Kind = Literal["rt", "rt+", "centroid", "pose"]
 Distance = Literal["none", "ramp", "oracle"]
 Switching = Literal["image-error", "derotated"]
+GuardHold = Literal["heading", "zero"]
 Status = Literal["running", "stopping", "completed", "lost"]
 
 _KINDS = ("rt", "rt+", "centroid", "pose")
 _DISTANCES = ("none", "ramp", "oracle")
 _SWITCHINGS = ("image-error", "derotated")
+_GUARD_HOLDS = ("heading", "zero")
+#: A guard weight below this is 0 (the guard latches).
+_WEIGHT_ZERO = 1e-9
 
 
 def _require(ok: bool, name: str, rule: str, value) -> None:
@@ -121,14 +143,20 @@ class Profile:
     omega_bar: np.ndarray  # rad/s, (13)
     tau: np.ndarray  # s, tau_i = d_min / v_i
     k_c: np.ndarray  # 1/s, k_c,i = 12.5 / tau_i
+    # rad, the de-rotated parallax between keys i-1 and i: the guard's reference (NaN: unknown,
+    # the key's first usable live measurement stands in)
+    parallax_m: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        for name in ("e_m", "v", "omega_bar", "tau", "k_c"):
+        if self.parallax_m is None:
+            object.__setattr__(self, "parallax_m", np.full(np.shape(self.v), np.nan))
+        for name in ("e_m", "v", "omega_bar", "tau", "k_c", "parallax_m"):
             object.__setattr__(self, name, _frozen(getattr(self, name)))
 
 
-def velocity_profile(e_m: np.ndarray, config: ProfileConfig) -> Profile:
-    """Profile of a memory from its consecutive-key epipoles e_m (n,) (normalised x).
+def velocity_profile(e_m: np.ndarray, config: ProfileConfig, parallax_m: np.ndarray | None = None) -> Profile:
+    """Profile of a memory from its consecutive-key epipoles e_m (n,) (normalised x) and
+    de-rotated parallaxes ``parallax_m`` (n,) rad (the guard's reference; None: unknown).
 
     (12) with the erratum of method.md section 5:
     v = (vmax + vmin)/2 + (vmax - vmin)/2 tanh(1 - |e_m / d_min| / sigma), in [vmin, vmax];
@@ -140,7 +168,7 @@ def velocity_profile(e_m: np.ndarray, config: ProfileConfig) -> Profile:
     c = config
     v = (c.v_max + c.v_min) / 2 + (c.v_max - c.v_min) / 2 * np.tanh(1 - np.abs(e_m / c.d_min) / c.sigma)  # (12)
     tau = c.d_min / v
-    return Profile(e_m=e_m, v=v, omega_bar=c.k_m * v * e_m / c.d_min, tau=tau, k_c=12.5 / tau)
+    return Profile(e_m=e_m, v=v, omega_bar=c.k_m * v * e_m / c.d_min, tau=tau, k_c=12.5 / tau, parallax_m=parallax_m)
 
 
 # --------------------------------------------------------------------------- laws (8), (10)
@@ -245,20 +273,34 @@ class ControllerConfig:
     distance: Distance = "none"  # "oracle" is an ABLATION (true d from the caller), never a default
     switching: Switching = "derotated"
     k_t: float = 0.5  # weight of omega_t in RT+ (11)
-    # The guard near the key (omega_t = 0 until the switch) engages when the de-rotated parallax
-    # falls below guard_relative times the parallax of the key's first usable measurement, or
-    # below guard_parallax_rad (method.md's absolute form, 0.05 rad there); 0 disables either.
-    # Relative by default: the parallax per metre depends on the scene's depth (about 0.07
-    # rad/m for the paper's points 1.5-3.5 m off the path, 0.2 rad/m indoors), so a fixed 0.05
-    # rad engages 0.25 m after every switch in the paper's simulation.
-    # guard_snr: also below guard_snr times the inliers' epipolar residual, i.e. where the
-    # parallax is no longer large against the bearing noise and the epipole turns to noise.
+    # The guard near the key. Its threshold is the largest of: guard_relative times the key's
+    # reference parallax (the memory's parallax between the key and the one before it,
+    # Profile.parallax_m; the key's first usable live parallax where the memory has none);
+    # guard_snr times the inliers' epipolar residual (where the parallax is no longer large
+    # against the bearing noise); guard_parallax_rad (method.md's absolute form, 0.05 rad
+    # there; 0 disables it). Relative by default: the parallax per metre depends on the
+    # scene's depth (about 0.07 rad/m for the paper's points 1.5-3.5 m off the path, 0.2 rad/m
+    # indoors). The guard does not cut the epipole's law: its weight w falls from 1 to 0 while
+    # the parallax falls from guard_fade times the threshold to the threshold, by at most
+    # control_period_s / guard_fade_s per step, and never rises again before the switch; the
+    # law's omega_t is blended into the guard's own, w omega_t + (1 - w) omega_hold.
     guard_relative: float = 0.25
     guard_snr: float = 5.0
     guard_parallax_rad: float = 0.0
+    guard_fade: float = 2.0
+    guard_fade_s: float = 1.0
+    # Under the guard: omega_hold = k_heading times the heading error to the key (the yaw of the
+    # views' best-fit rotation, which needs no baseline), for rt+ ("heading"), or 0 ("zero").
+    guard_hold: GuardHold = "heading"
+    k_heading: float = 1.0  # 1/s
+    epipole_gain: float = 0.5  # the measurement's share in the filtered epipole (1: unfiltered)
+    epipole_gate: float = 0.05  # an innovation beyond this pulls the estimate as much as this (inf: no bound)
+    hold_fade_s: float = 1.0  # once the guard has latched the hold fades out over this, so that omega_t ends at 0
     control_period_s: float = 0.1
     min_inliers: int = 8
-    lost_after_steps: int = 10  # 1 s at 0.1 s: the command is held over gaps (dropped frames) up to that
+    min_inlier_fraction: float = 0.2  # and at least this share of the matches
+    lost_after_steps: int = 10  # 1 s at 0.1 s: the loop rides out gaps (dropped frames) up to that
+    hold_decay_s: float = 1.0  # on a step without a usable measurement omega_t decays with this time constant
     decel_mps2: float = 0.5
     switch_confirm_increments: int = 2
     collapse_fraction: float = 0.3
@@ -273,14 +315,23 @@ class ControllerConfig:
         _require(self.kind in _KINDS, "kind", f"one of {', '.join(_KINDS)}", self.kind)
         _require(self.distance in _DISTANCES, "distance", f"one of {', '.join(_DISTANCES)}", self.distance)
         _require(self.switching in _SWITCHINGS, "switching", f"one of {', '.join(_SWITCHINGS)}", self.switching)
+        _require(self.guard_hold in _GUARD_HOLDS, "guard_hold", f"one of {', '.join(_GUARD_HOLDS)}", self.guard_hold)
         for name, ok, rule in (
             ("k_t", self.k_t > 0, "> 0"),
             ("guard_relative", 0 <= self.guard_relative < 1, "in [0, 1)"),
             ("guard_snr", self.guard_snr >= 0, ">= 0"),
             ("guard_parallax_rad", self.guard_parallax_rad >= 0, ">= 0"),
+            ("guard_fade", 1 < self.guard_fade < math.inf, "> 1"),
+            ("guard_fade_s", self.guard_fade_s > 0, "> 0"),
+            ("k_heading", self.k_heading >= 0, ">= 0"),
+            ("hold_fade_s", self.hold_fade_s > 0, "> 0"),
+            ("epipole_gain", 0 < self.epipole_gain <= 1, "in (0, 1]"),
+            ("epipole_gate", self.epipole_gate > 0, "> 0"),
             ("control_period_s", self.control_period_s > 0, "> 0"),
             ("min_inliers", self.min_inliers >= 1, ">= 1"),
+            ("min_inlier_fraction", 0 <= self.min_inlier_fraction < 1, "in [0, 1)"),
             ("lost_after_steps", self.lost_after_steps >= 1, ">= 1"),
+            ("hold_decay_s", self.hold_decay_s > 0, "> 0"),
             ("decel_mps2", self.decel_mps2 > 0, "> 0"),
             ("switch_confirm_increments", self.switch_confirm_increments >= 1, ">= 1"),
             ("collapse_fraction", 0 <= self.collapse_fraction < 1, "in [0, 1)"),
@@ -306,6 +357,7 @@ class Measurement:
 
     n_inliers: int
     valid: bool
+    n_matches: int = 0  # the matches RANSAC chose the inliers from (0: unknown)
     e_c: float = math.nan  # current epipole x, normalised (alpha_x = 1)
     key_ahead: bool = True  # the key's centre is in front of the camera (the unit epipole's z > 0)
     parallax_rad: float = math.nan  # mean de-rotated angle between matched bearings
@@ -315,6 +367,7 @@ class Measurement:
     centroid_error_rad: float = math.nan  # see centroid_error()
     rel_yaw_rad: float = math.nan  # see pose_angles()
     key_azimuth_rad: float = math.nan  # see pose_angles()
+    heading_error_rad: float = math.nan  # phi_key - phi, from the views' best-fit rotation (no baseline needed)
 
 
 @dataclass(frozen=True)
@@ -332,12 +385,21 @@ class ControllerState:
     e_c0: float = math.nan  # e_c(0) of the reference (8)
     errors: tuple[float, ...] = ()  # last switching-signal values for this key
     peak_inliers: int = 0  # largest usable inlier count for this key
-    guard: bool = False  # latched until the switch
+    weight: float = 1.0  # the epipole's weight w: 1 far from the key, 0 under the guard (latched till the switch)
+    hold_weight: float = 1.0  # the heading hold's weight: falls from 1 to 0 once the guard has latched
     parallax0: float = math.nan  # parallax of the first usable measurement against this key
     lost_steps: int = 0  # consecutive non-usable steps
     v: float = 0.0  # last command
     omega: float = 0.0
+    omega_t: float = 0.0  # last omega_t (decays over steps without a usable measurement)
+    e_c_hat: float = math.nan  # the filtered epipole (see _filtered_epipole)
+    law: float = 0.0  # the last omega_t of (10) alone, before the guard's blend
     status: Status = "running"
+
+    @property
+    def guard(self) -> bool:
+        """Whether the guard has latched: the epipole no longer steers before the switch."""
+        return self.weight == 0.0
 
 
 def initial_state(key_index: int = 1) -> ControllerState:
@@ -361,7 +423,8 @@ class Telemetry:
     v: float
     omega: float
     usable: bool
-    guard: bool
+    guard: bool  # the guard acts: the epipole's weight is below 1
+    weight: float  # the epipole's weight w in the blend of omega_t
     switched: bool
     switch_reason: str  # "", "error-increase", "collapse", "passed"
     status: Status
@@ -382,16 +445,47 @@ def _signal(m: Measurement, config: ControllerConfig) -> float:
 
 def _usable(m: Measurement, config: ControllerConfig) -> bool:
     needed = [getattr(m, name) for name in _NEEDS[config.kind]] + [_signal(m, config)]
-    return bool(m.valid and m.n_inliers >= config.min_inliers and np.all(np.isfinite(needed)))
+    enough = m.n_inliers >= max(config.min_inliers, config.min_inlier_fraction * m.n_matches)
+    return bool(m.valid and enough and np.all(np.isfinite(needed)))
 
 
-def _parallax_too_small(state: ControllerState, m: Measurement, config: ControllerConfig) -> bool:
-    """Whether usable ``m``'s parallax is below the guard's threshold (relative to the key's
-    first parallax, the noise floor, the absolute one): the guard engages."""
-    parallax0 = m.parallax_rad if math.isnan(state.parallax0) else state.parallax0
-    snr_floor = config.guard_snr * m.residual_rad if math.isfinite(m.residual_rad) else 0.0
-    threshold = max(config.guard_parallax_rad, config.guard_relative * parallax0, snr_floor)
-    return m.parallax_rad < threshold
+def _plausible(m: Measurement, e_m: float, config: ControllerConfig) -> bool:
+    """Whether the epipole puts the key where the memory expects it: ahead of the robot, its
+    bearing arctan(e_c) (phi - psi (5)) within max_epipole_deg of arctan(e_m,i)."""
+    return m.key_ahead and abs(math.atan(m.e_c) - math.atan(e_m)) <= math.radians(config.max_epipole_deg)
+
+
+def _filtered_epipole(state: ControllerState, m: Measurement, usable: bool, starting: bool,
+                      config: ControllerConfig) -> float:
+    """The epipole the law (10) uses: predicted from the last estimate with the robot's own
+    last command (the rotational part of (7), de_c/dt = omega (1 + e_c^2)), corrected by the
+    measurement with gain ``epipole_gain`` (1: the measurement alone) on the innovation clipped
+    to +-``epipole_gate`` (a wild estimate near the key pulls no harder than that). A key's first usable
+    measurement starts it; NaN before that or when the measurement does not steer."""
+    if not usable:
+        return math.nan
+    if starting or math.isnan(state.e_c_hat):
+        return m.e_c
+    predicted = state.e_c_hat + config.control_period_s * state.omega * (1.0 + state.e_c_hat**2)
+    innovation = min(max(m.e_c - predicted, -config.epipole_gate), config.epipole_gate)  # Huber: bounded pull
+    return predicted + config.epipole_gain * innovation
+
+
+def _smoothstep(x: float) -> float:
+    """3 x^2 - 2 x^3 on [0, 1]: from 0 to 1 with zero slope at both ends."""
+    return x * x * (3.0 - 2.0 * x)
+
+
+def _guard_weight(state: ControllerState, m: Measurement, reference_rad: float, config: ControllerConfig) -> float:
+    """The epipole's weight after usable ``m``: the guard's fade of the parallax ratio (0 below
+    the noise floor), never above the previous weight, and at most control_period_s /
+    guard_fade_s below it."""
+    threshold = max(config.guard_parallax_rad, config.guard_relative * reference_rad)
+    x = min(max((m.parallax_rad / threshold - 1.0) / (config.guard_fade - 1.0), 0.0), 1.0) if threshold > 0 else 1.0
+    if math.isfinite(m.residual_rad) and m.parallax_rad < config.guard_snr * m.residual_rad / math.sqrt(m.n_inliers):
+        x = 0.0  # the epipole's own uncertainty: the bearing noise over the inliers, against the parallax
+    weight = max(min(state.weight, _smoothstep(x)), state.weight - config.control_period_s / config.guard_fade_s)
+    return weight if weight > _WEIGHT_ZERO else 0.0  # the fade's steps reach 0, not 1e-16
 
 
 def _distance(config: ControllerConfig, v: float, t: float, tau: float, true_d: float | None) -> float | None:
@@ -410,7 +504,7 @@ def _stopped(state: ControllerState, status: Status) -> tuple[ControllerState, C
     telemetry = Telemetry(
         key_index=state.key_index, t_ref_s=nan, e_c=nan, e_d=nan, de_d_dt=nan, tracking_error=nan,
         omega_t=nan, omega_bar=nan, distance_m=nan, v=state.v, omega=state.omega, usable=False,
-        guard=state.guard, switched=False, switch_reason="", status=status, lost_steps=state.lost_steps,
+        guard=state.weight < 1.0, weight=state.weight, switched=False, switch_reason="", status=status, lost_steps=state.lost_steps,
     )
     return new_state, Command(state.v, state.omega), telemetry
 
@@ -443,40 +537,61 @@ def step(
         return _decelerate(state, config)
 
     m = measurement
+    v_i, tau_i, k_c_i, omega_bar_i, e_m_i, parallax_m_i = (
+        float(a[i]) for a in (profile.v, profile.tau, profile.k_c, profile.omega_bar, profile.e_m, profile.parallax_m))
     usable = _usable(m, config)
-    guard = state.guard or (usable and config.kind != "centroid" and _parallax_too_small(state, m, config))
-    behind = False  # the key is behind the robot, which has not latched the guard
-    if usable and config.kind in ("rt", "rt+") and not guard:  # the epipole steers: is it plausible?
-        behind = not m.key_ahead
-        usable = m.key_ahead and abs(math.atan(m.e_c) - math.atan(float(profile.e_m[i]))) <= math.radians(
-            config.max_epipole_deg)
+    epipolar = config.kind in ("rt", "rt+")
+    parallax0 = m.parallax_rad if usable and math.isnan(state.parallax0) else state.parallax0
+    weight = state.weight  # the guard reads the parallax, which does not depend on the epipole
+    if usable and config.kind != "centroid":
+        weight = _guard_weight(state, m, parallax_m_i if math.isfinite(parallax_m_i) else parallax0, config)
+    guard = weight == 0.0
+    behind, plausible = False, True  # the key is behind the robot, before the guard has latched
+    if usable and epipolar and not guard:  # the gate: the epipole steers only where it is plausible
+        behind, plausible = not m.key_ahead, _plausible(m, e_m_i, config)
+        usable = plausible or weight < 1.0  # while the guard fades the law out, the hold still steers
     starting = state.ref_step is None
     ref_step = (0 if usable else None) if starting else state.ref_step + 1
     e_c0 = m.e_c if starting and usable else state.e_c0
-    v_i, tau_i, k_c_i, omega_bar_i = (float(a[i]) for a in (profile.v, profile.tau, profile.k_c, profile.omega_bar))
+    e_c = _filtered_epipole(state, m, usable and plausible, starting, config)
     nan = math.nan
     t, e_d, de_d_dt = nan, nan, nan
     if ref_step is not None:
         t = ref_step * config.control_period_s
         e_d, de_d_dt = (float(a) for a in reference(e_c0, t, tau_i))
-    omega_t, d = nan, None
+    omega_t, d, hold_weight, law = nan, None, state.hold_weight, 0.0
 
-    parallax0 = m.parallax_rad if usable and math.isnan(state.parallax0) else state.parallax0
-    if usable:
-        if config.kind in ("rt", "rt+"):
+    if epipolar:  # (10), faded into the guard's hold; decaying without a usable measurement
+        if usable:
             d = _distance(config, v_i, t, tau_i, true_d)
-            omega_t = 0.0 if guard else float(tracking_omega(m.e_c, e_d, de_d_dt, k_c_i, v_i, d))
-            omega = omega_t if config.kind == "rt" else config.k_t * omega_t + omega_bar_i
-        elif config.kind == "centroid":
+            law = 0.0 if guard else float(tracking_omega(e_c, e_d, de_d_dt, k_c_i, v_i, d)) if plausible else (
+                state.law * math.exp(-config.control_period_s / config.hold_decay_s))  # no epipole: it decays
+            if state.guard:  # latched: the heading hold fades out too, so that omega_t ends at zero
+                hold_weight = max(state.hold_weight - config.control_period_s / config.hold_fade_s, 0.0)
+            hold = 0.0
+            if config.guard_hold == "heading" and weight < 1 and math.isfinite(m.heading_error_rad):
+                hold = _smoothstep(hold_weight) * config.k_heading * m.heading_error_rad
+            omega_t = weight * law + (1.0 - weight) * hold
+        else:
+            omega_t = state.omega_t * math.exp(-config.control_period_s / config.hold_decay_s)
+        omega = omega_t if config.kind == "rt" else config.k_t * omega_t + omega_bar_i  # (11)
+        v = v_i
+    elif usable:
+        if config.kind == "centroid":
             omega = centroid_omega(m.centroid_error_rad, config.k_centroid)
         else:
             omega = pose_omega(m.rel_yaw_rad, m.key_azimuth_rad, config.k_alpha, config.k_beta, guard)
-        v, omega = v_i, min(max(omega, -config.omega_max), config.omega_max)
+        v = v_i
+    else:
+        v, omega = state.v, state.omega
+    omega = min(max(omega, -config.omega_max), config.omega_max)
+    if usable:
         errors = (state.errors + (_signal(m, config),))[-(config.switch_confirm_increments + 1):]
         lost_steps, peak = 0, max(state.peak_inliers, m.n_inliers)
     else:
-        v, omega = state.v, state.omega
         errors, lost_steps, peak = state.errors, state.lost_steps + 1, state.peak_inliers
+    omega_t_state = omega_t if math.isfinite(omega_t) else 0.0
+    law_state = law if epipolar and usable else state.law * math.exp(-config.control_period_s / config.hold_decay_s)
 
     increasing = (
         usable
@@ -496,8 +611,9 @@ def step(
         new_state = ControllerState(key_index=i + 1, lost_steps=lost_steps, v=v, omega=omega)
     else:
         new_state = replace(
-            state, ref_step=ref_step, e_c0=e_c0, errors=errors, peak_inliers=peak, guard=guard,
-            parallax0=parallax0, lost_steps=lost_steps, v=v, omega=omega,
+            state, ref_step=ref_step, e_c0=e_c0, errors=errors, peak_inliers=peak, weight=weight,
+            parallax0=parallax0, lost_steps=lost_steps, v=v, omega=omega, omega_t=omega_t_state,
+            hold_weight=hold_weight, e_c_hat=e_c if math.isfinite(e_c) else state.e_c_hat, law=law_state,
         )
         if lost_steps >= config.lost_after_steps:
             return _decelerate(new_state, config)
@@ -505,7 +621,7 @@ def step(
     telemetry = Telemetry(
         key_index=i, t_ref_s=t, e_c=m.e_c, e_d=e_d, de_d_dt=de_d_dt, tracking_error=m.e_c - e_d,
         omega_t=omega_t, omega_bar=omega_bar_i, distance_m=nan if d is None else d, v=v, omega=omega,
-        usable=usable, guard=guard, switched=bool(reason), switch_reason=reason, status=status,
+        usable=usable, guard=weight < 1.0, weight=weight, switched=bool(reason), switch_reason=reason, status=status,
         lost_steps=lost_steps,
     )
     return new_state, Command(v, omega), telemetry

@@ -18,11 +18,15 @@ Estimators (method.md section 3):
   sample 3 matches; ``e_cx = -d / a``, ``e_tx = -c / b``.
 - ``eight-point`` (paper): the linear 8-point algorithm on bearings with rank-2 projection.
 
-Both run inside a RANSAC vectorised over hypotheses: all minimal samples drawn at once from the
-seeded generator, their null vectors from one batched QR, all hypotheses scored at once with
-the MSAC (truncated quadratic) cost. Then a least-squares refit on the inliers and a re-score,
-repeated (at most 3 times) until the inliers settle. The residual is the sine of the angle
-between a bearing and the epipolar plane of its partner, averaged over the two views.
+Both run inside a RANSAC vectorised over hypotheses: minimal samples drawn in batches from the
+seeded generator, each batch's null vectors from one batched QR, its hypotheses scored at once
+with the MSAC (truncated quadratic) cost; it stops adaptively, once an all-inlier sample would
+have been drawn with the given confidence (at least ``min_hypotheses``, at most
+``n_hypotheses``). Then local optimisation: a least-squares refit on the inliers and a
+re-score, repeated (at most 3 times) until the inliers settle, and for the planar estimator a
+Gauss-Newton minimisation of the inliers' residual over the motion's 2 degrees of freedom (the
+linear refit is biased under noise). The residual is the sine of the angle between a bearing
+and the epipolar plane of its partner, averaged over the two views.
 
 Degenerate input raises :class:`GeometryError`: fewer matches than the minimal sample,
 non-finite bearings, fewer consistent matches than the minimal sample, or inliers that leave E
@@ -31,12 +35,13 @@ on one 3-D line or at the camera's height, all points on one plane (any plane fo
 a vertical one, a single wall, for the planar estimator). These are exact degeneracies, met by
 noise-free data. Under noise the same configurations, and small baselines, give a result whose
 epipole the noise decides: it carries ``parallax_rad``, the de-rotated parallax of its inliers
-(about the noise level without baseline), and the caller judges the epipole by it. The
-controller's guard (method.md section 6) holds omega_t at 0 below 0.05 rad.
+with the noise's share removed (about 0 without baseline), and the caller judges the epipole
+by it (the controller's guard near the key).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, fields
 from typing import Literal
 
@@ -55,6 +60,16 @@ _PLANAR_ENTRIES = np.array([1, 3, 5, 7])
 _DEGENERATE_RATIO = 1e-8
 #: At most this many least-squares refits (each on the inliers of the previous one).
 _MAX_REFITS = 3
+#: Median de-rotated angle over median epipolar residual for noise alone: the 2-D angle's
+#: Rayleigh median sqrt(2 ln 2) sigma_2 over the 1-D residual's half-normal median 0.6745 sigma_2
+#: (both differences of two noisy bearings).
+_PARALLAX_PER_RESIDUAL = math.sqrt(2.0 * math.log(2.0)) / 0.6744897501960817
+#: Gauss-Newton of the planar refinement: at most this many iterations, a tiny damping (keeps
+#: the 2x2 system solvable) and the step that ends it (rad).
+_GN_ITERATIONS, _GN_DAMPING, _GN_TOLERANCE_RAD = 8, 1e-12, 1e-7
+#: RANSAC draws its first min_hypotheses at once, then batches of this many (one batched QR and
+#: score each).
+_RANSAC_BATCH = 50
 #: A unit epipole closer than this to the y axis has no x / z ratio (vertical motion).
 _VERTICAL_EPIPOLE = 1e-9
 #: All bearings parallel (Kabsch undetermined) below this ratio of singular values.
@@ -81,7 +96,11 @@ class EpipolarResult:
         inliers: (N,) bool, the matches consistent with E (residual below the threshold).
         n_inliers: number of inliers.
         residual_rad: mean symmetric residual of the inliers, rad.
-        parallax_rad: de-rotated parallax of the inliers, rad (see :func:`derotated_parallax`).
+        parallax_rad: de-rotated parallax of the inliers, rad (see :func:`derotated_parallax`),
+            with the bearing noise taken out (:func:`_denoised`): what the baseline gives.
+        R_derotation: (3, 3) the best-fit (Kabsch) rotation of the inliers, ``Xc ~ R Xt``: the
+            rotation between the views without the translation, well defined without
+            baseline, where E's own rotation is not.
     """
 
     E: np.ndarray
@@ -94,6 +113,7 @@ class EpipolarResult:
     n_inliers: int
     residual_rad: float
     parallax_rad: float
+    R_derotation: np.ndarray
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -119,7 +139,9 @@ def estimate_epipolar(
     *,
     threshold_rad: float,
     estimator: Estimator = "planar",
-    n_hypotheses: int = 100,
+    n_hypotheses: int = 500,
+    confidence: float = 0.999,
+    min_hypotheses: int = 100,
 ) -> EpipolarResult:
     """Robust essential matrix, epipoles and rotation from matched bearings.
 
@@ -130,7 +152,12 @@ def estimate_epipolar(
         threshold_rad: inlier threshold on the symmetric residual, rad (see
             :func:`default_threshold`).
         estimator: ``"planar"`` (default) or ``"eight-point"`` (the paper's).
-        n_hypotheses: RANSAC hypotheses (minimal samples).
+        n_hypotheses: the most RANSAC hypotheses (minimal samples) drawn.
+        confidence: RANSAC stops once an all-inlier sample would have been drawn with this
+            probability, given the best hypothesis's inlier ratio ...
+        min_hypotheses: ... and at least this many were drawn: under noise, the best of more
+            hypotheses refits better (with 32, 0.5 px noise on the paper camera gave one
+            consecutive-key epipole of -2.9 for -0.28).
 
     Raises:
         ConfigError: unknown estimator, non-positive threshold or hypothesis count.
@@ -142,6 +169,8 @@ def estimate_epipolar(
         raise ConfigError(f"the RANSAC threshold must be positive, got {threshold_rad}")
     if n_hypotheses < 1:
         raise ConfigError(f"the RANSAC hypothesis count must be at least 1, got {n_hypotheses}")
+    if not 0.0 < confidence < 1.0:
+        raise ConfigError(f"the RANSAC confidence must be in (0, 1), got {confidence}")
     xc, xt = _check_matches(xc, xt)
     m = MIN_MATCHES[estimator]
     if len(xc) < m:
@@ -149,18 +178,28 @@ def estimate_epipolar(
     terms = _terms(xc, xt)
     design = terms[0][:, _PLANAR_ENTRIES] if estimator == "planar" else terms[0]
 
-    # RANSAC: all minimal samples, all null vectors, all scores at once.
-    samples = _sample_subsets(len(xc), m, n_hypotheses, rng)
-    q, _ = np.linalg.qr(design[samples].transpose(0, 2, 1), mode="complete")
-    hypotheses = _to_essential(q[:, :, -1], estimator)
+    # RANSAC, adaptive: batches of minimal samples, each batch's null vectors from one batched QR
+    # and its hypotheses scored at once (MSAC: truncated quadratic cost); it stops once the
+    # best hypothesis's inlier ratio w makes a further all-inlier sample unlikely to be missed,
+    # log(1 - confidence) / log(1 - w^m) hypotheses, or at n_hypotheses.
     # Scored in float32: only the ranking and the inlier set matter, and it is 2-3x faster.
-    clipped = _residuals(tuple(term.astype(np.float32) for term in terms), hypotheses.astype(np.float32))
+    terms32 = tuple(term.astype(np.float32) for term in terms)
     limit = np.float32(threshold_rad)
-    np.minimum(clipped, limit, out=clipped)
-    best = np.argmin(np.einsum("nh,nh->h", clipped, clipped))  # MSAC: truncated quadratic cost
-    inliers = clipped[:, best] < limit
+    best_cost, inliers, drawn, needed = np.inf, None, 0, n_hypotheses
+    while drawn < min(max(needed, min_hypotheses), n_hypotheses):
+        count = min(_RANSAC_BATCH if drawn else min_hypotheses, n_hypotheses - drawn)
+        samples = _sample_subsets(len(xc), m, count, rng)
+        q, _ = np.linalg.qr(design[samples].transpose(0, 2, 1), mode="complete")
+        clipped = _residuals(terms32, _to_essential(q[:, :, -1], estimator).astype(np.float32))
+        np.minimum(clipped, limit, out=clipped)
+        cost = np.einsum("nh,nh->h", clipped, clipped)
+        best = int(np.argmin(cost))
+        if cost[best] < best_cost:
+            best_cost, inliers = cost[best], clipped[:, best] < limit
+            needed = _hypotheses_needed(np.count_nonzero(inliers) / len(xc), m, confidence)
+        drawn += count
 
-    # Least-squares refit on the inliers and re-score, until the inliers settle.
+    # Local optimisation: least-squares refits on the inliers and re-scores, until the inliers settle.
     for _ in range(_MAX_REFITS):
         _consensus(inliers, m)
         E = _refit(design[inliers], estimator)
@@ -170,8 +209,14 @@ def estimate_epipolar(
         if settled:
             break
     n_inliers = _consensus(inliers, m)
+    if estimator == "planar":  # the linear refit is biased under noise: minimise the residual itself
+        E = _refine_planar(xc[inliers], xt[inliers], E)
+        residual = _residuals(terms, E[None])[:, 0]
+        inliers = residual < threshold_rad
+        n_inliers = _consensus(inliers, m)
 
     xc_in, xt_in = xc[inliers], xt[inliers]
+    R_derotation = kabsch_rotation(xc_in, xt_in)
     u, _, vt = np.linalg.svd(E)
     e_c, e_t = u[:, 2], vt[2]
     if estimator == "planar":
@@ -198,7 +243,8 @@ def estimate_epipolar(
         inliers=inliers,
         n_inliers=n_inliers,
         residual_rad=float(residual[inliers].mean()),
-        parallax_rad=derotated_parallax(xc_in, xt_in),
+        parallax_rad=_denoised(derotated_error(xc_in, xt_in, R_derotation), float(np.median(residual[inliers]))),
+        R_derotation=R_derotation,
     )
 
 
@@ -222,7 +268,12 @@ def kabsch_rotation(xc: np.ndarray, xt: np.ndarray) -> np.ndarray:
 
 
 def derotated_error(xc: np.ndarray, xt: np.ndarray, R_cur_from_target: np.ndarray) -> float:
-    """Mean angle (rad) between ``xc_i`` and ``R xt_i``: the image error once the rotation is removed.
+    """Median angle (rad) between ``xc_i`` and ``R xt_i``: the image error once the rotation is removed.
+
+    The median, not the mean: a wrong match that passes the epipolar test (it lies near its
+    partner's epipolar plane, anywhere along it) has an arbitrary angle, and a few of them
+    would dominate a mean (with 30 % random outliers about 2 % of the inliers are such, and
+    the mean parallax near a key was 5 times the true one).
 
     Args:
         xc, xt: (N, 3) matched unit bearings, N >= 1.
@@ -233,11 +284,11 @@ def derotated_error(xc: np.ndarray, xt: np.ndarray, R_cur_from_target: np.ndarra
     if len(xc) == 0:
         raise GeometryError("the image error needs at least 1 match")
     chord = np.linalg.norm(xc - xt @ np.asarray(R_cur_from_target, dtype=float).T, axis=1)
-    return float(np.mean(2.0 * np.arcsin(np.minimum(0.5 * chord, 1.0))))  # exact for unit vectors
+    return float(np.median(2.0 * np.arcsin(np.minimum(0.5 * chord, 1.0))))  # exact for unit vectors
 
 
 def derotated_parallax(xc: np.ndarray, xt: np.ndarray) -> float:
-    """De-rotated parallax (rad): the mean angle between matched bearings after the Kabsch rotation.
+    """De-rotated parallax (rad): the median angle between matched bearings after the Kabsch rotation.
 
     About zero for a pure rotation; grows with the baseline (method.md section 6, the guard).
     """
@@ -274,6 +325,16 @@ def _to_essential(params: np.ndarray, estimator: str) -> np.ndarray:
     return (u * s[:, None, :]) @ vt
 
 
+def _hypotheses_needed(inlier_ratio: float, m: int, confidence: float) -> float:
+    """RANSAC's stopping count log(1 - confidence) / log(1 - w^m) for an inlier ratio w."""
+    all_inliers = inlier_ratio**m
+    if all_inliers >= 1.0:
+        return 1.0
+    if all_inliers <= 0.0:
+        return np.inf
+    return math.log(1.0 - confidence) / math.log1p(-all_inliers)
+
+
 def _consensus(inliers: np.ndarray, m: int) -> int:
     """The number of inliers; GeometryError below the minimal sample ``m``."""
     n_inliers = int(np.count_nonzero(inliers))
@@ -296,6 +357,81 @@ def _refit(rows: np.ndarray, estimator: str) -> np.ndarray:
             "(no baseline, or all points on one line or plane)"
         )
     return _to_essential(vt[-1][None], estimator)[0]
+
+
+def _denoised(parallax_rad: float, median_residual_rad: float) -> float:
+    """The de-rotated parallax without the bearing noise's share: sqrt(p^2 - (c r)^2), 0 below.
+
+    Under isotropic Gaussian bearing noise the median de-rotated angle of a view pair without
+    baseline is _PARALLAX_PER_RESIDUAL times the inliers' median epipolar residual (both are
+    noise alone there), and noise and baseline add in quadrature. Without it the noise floor
+    (0.016 rad for 0.5 px on the paper camera) hides the parallax falling to zero at the key.
+    """
+    noise = _PARALLAX_PER_RESIDUAL * median_residual_rad
+    return math.sqrt(max(parallax_rad * parallax_rad - noise * noise, 0.0))
+
+
+def _planar_entries(theta: float, phi: float) -> np.ndarray:
+    """(3, 4) the entries (a, b, c, d) = (E01, E10, E12, E21) of the planar E = [t]x R,
+    t = (sin theta, 0, cos theta), R the rotation of :func:`_planar_rotation` by phi (row 0),
+    and their derivatives by theta (row 1) and by phi (row 2)."""
+    st, ct, sp, cp = math.sin(theta), math.cos(theta), math.sin(phi), math.cos(phi)
+    return np.array([[-ct, ct * cp + st * sp, ct * sp - st * cp, st],
+                     [st, ct * sp - st * cp, -st * sp - ct * cp, ct],
+                     [0.0, st * cp - ct * sp, ct * cp + st * sp, 0.0]])
+
+
+def _planar_residuals(products: np.ndarray, quad_t: np.ndarray, quad_c: np.ndarray, angles: np.ndarray
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """(N,) signed symmetric residuals of :func:`_residuals` for the planar E of ``angles``
+    (theta, phi) and their (N, 2) Jacobian: r = alg (1/|E xt| + 1/|E^T xc|) / 2.
+
+    With E's entries (a, b, c, d): alg = a xc_x xt_y + b xc_y xt_x + c xc_y xt_z + d xc_z xt_y,
+    |E xt|^2 = (a^2 + d^2) xt_y^2 + b^2 xt_x^2 + 2 b c xt_x xt_z + c^2 xt_z^2 and
+    |E^T xc|^2 = (b^2 + c^2) xc_y^2 + a^2 xc_x^2 + 2 a d xc_x xc_z + d^2 xc_z^2, so every term
+    is a product of the per-match monomials (``products``, ``quad_t``, ``quad_c``, each (N, 4),
+    see :func:`_refine_planar`) with a few numbers.
+    """
+    (a, b, c, d), *derivatives = _planar_entries(*angles)
+    alg = products @ np.array([[a, b, c, d], *derivatives]).T  # (N, 3): the value, then d/dtheta, d/dphi
+    n2_t, n2_c = quad_t @ np.array([a * a + d * d, b * b, 2 * b * c, c * c]), quad_c @ np.array(
+        [b * b + c * c, a * a, 2 * a * d, d * d])
+    dn2_t = quad_t @ np.array([[2 * (a * da + d * dd), 2 * b * db, 2 * (db * c + b * dc), 2 * c * dc]
+                               for da, db, dc, dd in derivatives]).T
+    dn2_c = quad_c @ np.array([[2 * (b * db + c * dc), 2 * a * da, 2 * (da * d + a * dd), 2 * d * dd]
+                               for da, db, dc, dd in derivatives]).T
+    inv_t, inv_c = 1.0 / np.sqrt(n2_t), 1.0 / np.sqrt(n2_c)
+    scale = inv_t + inv_c
+    d_scale = -0.5 * (dn2_t * (inv_t**3)[:, None] + dn2_c * (inv_c**3)[:, None])  # d(1/n) = -d(n^2) / (2 n^3)
+    return 0.5 * alg[:, 0] * scale, 0.5 * (alg[:, 1:] * scale[:, None] + alg[:, :1] * d_scale)
+
+
+def _refine_planar(xc: np.ndarray, xt: np.ndarray, E: np.ndarray) -> np.ndarray:
+    """Gauss-Newton on the planar motion's 2 degrees of freedom (translation azimuth, yaw),
+    minimising the inliers' symmetric residual (:func:`_residuals`) from the linear ``E``.
+
+    The linear (algebraic) refit is biased under noise: with 0.5 px on the paper camera its
+    epipole was 4-7 deg off at 0-30 % of the way to the key where this gives 0.4-0.8 deg. A step
+    is kept only when it lowers the cost. Returns E (3, 3), unit norm.
+    """
+    products = np.stack([xc[:, 0] * xt[:, 1], xc[:, 1] * xt[:, 0], xc[:, 1] * xt[:, 2], xc[:, 2] * xt[:, 1]], axis=1)
+    quad_t = np.stack([xt[:, 1] ** 2, xt[:, 0] ** 2, xt[:, 0] * xt[:, 2], xt[:, 2] ** 2], axis=1)
+    quad_c = np.stack([xc[:, 1] ** 2, xc[:, 0] ** 2, xc[:, 0] * xc[:, 2], xc[:, 2] ** 2], axis=1)
+    a, b, c, d = E.reshape(9)[_PLANAR_ENTRIES]
+    R = _planar_rotation(E)
+    angles = np.array([math.atan2(d, -a), math.atan2(R[0, 2], R[0, 0])])  # t ~ (d, 0, -a)
+    r, jac = _planar_residuals(products, quad_t, quad_c, angles)
+    for _ in range(_GN_ITERATIONS):
+        delta = np.linalg.solve(jac.T @ jac + _GN_DAMPING * np.eye(2), -jac.T @ r)
+        r_trial, jac_trial = _planar_residuals(products, quad_t, quad_c, angles + delta)
+        if r_trial @ r_trial >= r @ r:
+            break
+        angles, r, jac = angles + delta, r_trial, jac_trial
+        if np.max(np.abs(delta)) < _GN_TOLERANCE_RAD:
+            break
+    refined = np.zeros(9)
+    refined[_PLANAR_ENTRIES] = _planar_entries(*angles)[0]
+    return refined.reshape(3, 3) / np.linalg.norm(refined)
 
 
 def _sample_subsets(n: int, m: int, count: int, rng: np.random.Generator) -> np.ndarray:

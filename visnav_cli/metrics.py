@@ -109,9 +109,14 @@ def summarize(steps: StepTable, path: Path, key_poses: np.ndarray, status: Statu
             passage[i] = lateral[near[np.argmin(np.linalg.norm(xz[near] - key_poses[i, :2], axis=1))]]
     domega = np.abs(np.diff(steps.omega))
     at_switch = steps.switched[1:] | steps.switched[:-1]
+    engages = np.flatnonzero(steps.guard[1:] & ~steps.guard[:-1]) + 1  # the first guarded step of a key
+    at_guard = np.zeros(domega.size, dtype=bool)
+    at_guard[engages - 1] = True
+    at_guard[engages[engages < domega.size]] = True
     counted = np.ones(domega.size, dtype=bool)
     if status == "completed" and domega.size:
         counted[-1] = False
+    period_s = float(np.median(np.diff(steps.stamp_ns))) / 1e9 if len(steps) > 1 else float("nan")
     return RunSummary(
         status=status,
         keys_reached=keys_reached,
@@ -123,6 +128,9 @@ def summarize(steps: StepTable, path: Path, key_poses: np.ndarray, status: Statu
         max_domega_switch=_max_or_nan(domega[at_switch & counted]),
         max_domega_elsewhere=_max_or_nan(domega[~at_switch & counted]),
         max_abs_omega=float(np.max(np.abs(steps.omega))),
+        max_domega=_max_or_nan(domega[counted]),
+        max_domega_guard=_max_or_nan(domega[at_guard & counted]),
+        max_alpha_radps2=_max_or_nan(domega[counted]) / period_s,
         duration_s=float(steps.stamp_ns[-1] - steps.stamp_ns[0]) / 1e9,
         controller=controller,
         mode=mode,

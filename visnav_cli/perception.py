@@ -44,7 +44,8 @@ def _frozen(array: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class FrontendConfig:
-    """How views are made and related: features, essential-matrix estimator, RANSAC.
+    """How views are made and related: features, essential-matrix estimator, RANSAC (at most
+    ``n_hypotheses``, at least ``min_hypotheses``, fewer once ``confidence`` is reached).
 
     ``threshold_rad`` None means :func:`visnav_cli.geometry.default_threshold` of the camera
     (about 2 px at the image centre).
@@ -52,8 +53,10 @@ class FrontendConfig:
 
     features: FeatureConfig = field(default_factory=FeatureConfig)
     estimator: Estimator = "planar"
-    n_hypotheses: int = 100
+    n_hypotheses: int = 500
     threshold_rad: float | None = None
+    confidence: float = 0.999
+    min_hypotheses: int = 100
 
     def __post_init__(self) -> None:
         if self.estimator not in MIN_MATCHES:
@@ -62,6 +65,10 @@ class FrontendConfig:
             raise ConfigError(f"n_hypotheses must be >= 1, got {self.n_hypotheses}")
         if self.threshold_rad is not None and not self.threshold_rad > 0:
             raise ConfigError(f"threshold_rad must be > 0 or null, got {self.threshold_rad}")
+        if not 0 < self.confidence < 1:
+            raise ConfigError(f"confidence must be in (0, 1), got {self.confidence}")
+        if self.min_hypotheses < 1:
+            raise ConfigError(f"min_hypotheses must be >= 1, got {self.min_hypotheses}")
 
 
 @dataclass(frozen=True, eq=False)
@@ -101,7 +108,7 @@ class Relation:
             instead. The key-selection count (method.md section 4).
         image_error_px: the image error (14), mean pixel distance between the matched points
             of the two images, over the inliers (NaN without geometry).
-        derotated_error_rad: mean angle between the inlier bearings once the estimated
+        derotated_error_rad: median angle between the inlier bearings once the estimated
             rotation is removed (NaN without geometry).
         parallax_rad: de-rotated parallax of the inliers (the guard near the key; NaN without
             geometry).
@@ -135,11 +142,13 @@ class Relation:
         """The record one control period hands to :func:`visnav_cli.control.step`."""
         e = self.epipolar
         if e is None:
-            return Measurement(n_inliers=0, valid=False)
+            return Measurement(n_inliers=0, valid=False, n_matches=self.n_matches)
         rel_yaw, key_azimuth = pose_angles(e.R_cur_from_target, e.e_c)
         return Measurement(
             n_inliers=e.n_inliers,
             valid=True,
+            n_matches=self.n_matches,
+            heading_error_rad=pose_angles(e.R_derotation, e.e_c)[0],
             e_c=e.e_cx,
             key_ahead=bool(e.e_c[2] > 0),
             parallax_rad=self.parallax_rad,
@@ -216,7 +225,8 @@ class Frontend:
         c = self.config
         try:
             e = estimate_epipolar(
-                xc, xt, rng, threshold_rad=self.threshold_rad, estimator=c.estimator, n_hypotheses=c.n_hypotheses
+                xc, xt, rng, threshold_rad=self.threshold_rad, estimator=c.estimator, n_hypotheses=c.n_hypotheses,
+                confidence=c.confidence, min_hypotheses=c.min_hypotheses,
             )
         except GeometryError as error:
             nan = math.nan

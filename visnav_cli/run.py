@@ -97,8 +97,11 @@ class RunSummary:
 
     ``key_passage_error_m[i]``: the lateral error where the robot passed key i (closest true
     position to the key's true position), NaN for keys not reached. ``max_domega_*``: the
-    largest |omega_k - omega_(k-1)| (rad/s) between consecutive steps at key switches and
-    elsewhere.
+    largest |omega_k - omega_(k-1)| (rad/s) between consecutive steps at key switches,
+    elsewhere, anywhere (``max_domega``) and where the guard engages (``max_domega_guard``:
+    into and out of the first guarded step of a key); ``max_alpha_radps2``: ``max_domega``
+    over the control period, the commanded angular acceleration, to compare with the robot's
+    alpha_max.
     """
 
     status: Status
@@ -115,6 +118,9 @@ class RunSummary:
     controller: str
     mode: str
     seed: int
+    max_domega: float = float("nan")
+    max_domega_guard: float = float("nan")
+    max_alpha_radps2: float = float("nan")
 
     @property
     def completed(self) -> bool:

@@ -39,7 +39,8 @@ from visnav_cli.sim.world import WorldSpec
 from visnav_cli.sim.worldgen import landmarks_around_path
 
 #: The figures of a sweep's spread: RunSummary fields.
-SPREAD_FIELDS = ("lateral_rms_m", "lateral_max_m", "max_domega_switch", "max_domega_elsewhere")
+SPREAD_FIELDS = ("lateral_rms_m", "lateral_max_m", "max_domega_switch", "max_domega_elsewhere", "max_domega",
+                 "max_domega_guard", "max_alpha_radps2")
 
 
 @dataclass(frozen=True)

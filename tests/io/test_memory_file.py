@@ -168,7 +168,7 @@ def test_profile_table_csv_and_yaml(tmp_path, images_memory):
     write_profile_table(images_memory, tmp_path / "profile.csv")
     with open(tmp_path / "profile.csv", newline="") as f:
         rows = list(csv.DictReader(f))
-    assert list(rows[0]) == ["key", "stamp_ns", "e_m", "v", "omega_bar", "tau", "k_c"]
+    assert list(rows[0]) == ["key", "stamp_ns", "e_m", "v", "omega_bar", "tau", "k_c", "parallax_m"]
     assert [int(r["stamp_ns"]) for r in rows] == [k.stamp_ns for k in images_memory.keys]
     np.testing.assert_array_equal([float(r["omega_bar"]) for r in rows], p.omega_bar)  # exact: repr floats
     write_profile_table(images_memory, tmp_path / "profile.yaml")

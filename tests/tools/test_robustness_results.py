@@ -52,3 +52,28 @@ def test_main_replaces_only_the_marked_blocks(tmp_path, monkeypatch):
     text = doc.read_text()
     assert text.startswith("intro\n") and "\nmiddle\n" in text and text.endswith("end\n") and "old" not in text
     assert "NOT RUN: `make robustness` writes out/robustness/long-run.json." in text
+
+
+def test_the_targets_need_the_seeds_asked_and_lost_runs_near_the_path(tmp_path):
+    results = tmp_path / "out"
+
+    def sweep(name, runs):
+        (results / "sweeps" / name).mkdir(parents=True)
+        (results / "sweeps" / name / "sweep.json").write_text(json.dumps({"runs": runs}))
+
+    sweep("points-outliers-30", [run("completed", 0.02, 0.1, 0.1, 0.1)] * 20)  # 20/20, median 2 cm: PASS
+    sweep("points-outliers-60", [run("completed", 0.02, 0.1, 0.1, 0.1)] * 10)  # 10 of the 20 seeds: NOT RUN
+    sweep("images-none", [run("completed", 0.02, 0.1, 0.1, 0.1)] * 9 + [run("lost", 0.05, 0.6, 0.1, 0.1)])
+    sweep("points-start-mid-blind", [run("lost", 9.0, 15.0, 0.0, 0.0)])  # an ablation: not held to 0.5 m
+    rows = {}
+    for line in robustness_results.target_rows(results):
+        if line.startswith("| ") and "`" in line:
+            cells = [c.strip() for c in line.strip("|").split("|")]
+            rows[cells[0], cells[1]] = cells[-1]
+    assert rows["at least 20 of 20 seeds complete", "`points-outliers-30`"] == "PASS"
+    assert rows["median lateral RMS at most 3 cm", "`points-outliers-30`"] == "PASS"
+    assert rows["at least 20 of 20 seeds complete", "`points-outliers-60`"] == "NOT RUN"
+    assert rows["at least 9 of 10 seeds complete", "`images-none`"] == "PASS"
+    assert rows["at least 9 of 10 seeds complete", "`images-dark`"] == "NOT RUN"
+    lost = next(line for line in robustness_results.target_rows(results) if "does not complete" in line)
+    assert "1 such runs, worst 60.0 cm (`images-none` seed ?)" in lost and lost.endswith("| MISS |")

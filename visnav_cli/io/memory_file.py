@@ -13,7 +13,7 @@ topic                           type                                content
                                                                     landmark ids[] (points mode)
 ``/visnav/key_pose``            geometry_msgs/msg/PoseStamped       odometry pose (frame odom)
 ``/ground_truth/key_pose``      geometry_msgs/msg/PoseStamped       SIMULATOR TRUTH (frame map)
-``/visnav/key_profile``         visnav/msg/KeyProfile               e_m, v, omega_bar, tau, k_c
+``/visnav/key_profile``         visnav/msg/KeyProfile               e_m, v, omega_bar, tau, k_c, parallax_m
 ==============================  ==================================  ===========================
 
 and once: ``/camera/camera_info`` (the unified camera, see :mod:`.mcap_write`), and
@@ -80,10 +80,10 @@ ros_msgs.register_msg(
 )
 ros_msgs.register_msg(
     KEY_PROFILE,
-    "std_msgs/Header header\nuint32 key_index\nfloat64 e_m\nfloat64 v\nfloat64 omega_bar\nfloat64 tau\nfloat64 k_c\n",
+    "std_msgs/Header header\nuint32 key_index\nfloat64 e_m\nfloat64 v\nfloat64 omega_bar\nfloat64 tau\nfloat64 k_c\nfloat64 parallax_m\n",
 )
 FORMAT_VERSION = "1"
-PROFILE_COLUMNS = ("key", "stamp_ns", "e_m", "v", "omega_bar", "tau", "k_c")
+PROFILE_COLUMNS = ("key", "stamp_ns", "e_m", "v", "omega_bar", "tau", "k_c", "parallax_m")
 
 
 def _flow_yaml(obj: object) -> str:
@@ -235,7 +235,7 @@ def read_memory(path: Path) -> VisualMemory:
         profile = None
         if profile_config is not None:
             rows = by_topic[KEY_PROFILE_TOPIC]
-            profile = Profile(*(np.array([getattr(r, c) for r in rows]) for c in ("e_m", "v", "omega_bar", "tau", "k_c")))
+            profile = Profile(*(np.array([getattr(r, c, np.nan) for r in rows]) for c in PROFILE_COLUMNS[2:]))
     except (AttributeError, TypeError, ValueError, IndexError, cv2.error) as e:
         raise MemoryBuildError(f"{path} is a damaged memory (its key messages do not make keys: "
                                f"{type(e).__name__}): build it again") from None
@@ -255,7 +255,7 @@ def check_profile_path(path: Path) -> Path:
 
 
 def write_profile_table(memory: VisualMemory, path: Path) -> None:
-    """The profile as CSV (columns ``key, stamp_ns, e_m, v, omega_bar, tau, k_c``) or YAML
+    """The profile as CSV (columns ``key, stamp_ns, e_m, v, omega_bar, tau, k_c, parallax_m``) or YAML
     (the profile's parameters and one mapping per key), by the file's extension."""
     path = check_profile_path(path)
     if memory.profile is None:

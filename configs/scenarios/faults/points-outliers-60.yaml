@@ -7,7 +7,7 @@ path: paper-loop
 camera: paper-sim
 points: {spacing_m: 1.0, noise_px: 0.0}
 profile: {v_min: 0.2, v_max: 0.4, d_min: 0.8}
-sweep_seeds: 10
+sweep_seeds: 20
 replay:
   controller: {kind: rt+}
   faults: {outlier_fraction: 0.6}
