@@ -276,8 +276,8 @@ class ControllerConfig:
     # The guard near the key. Its threshold is the largest of: guard_relative times the key's
     # reference parallax (the memory's parallax between the key and the one before it,
     # Profile.parallax_m; the key's first usable live parallax where the memory has none);
-    # guard_snr times the inliers' epipolar residual (where the parallax is no longer large
-    # against the bearing noise); guard_parallax_rad (method.md's absolute form, 0.05 rad
+    # guard_snr times the inliers' epipolar residual over sqrt(n_inliers), the epipole's own
+    # precision (acts at once, without the fade); guard_parallax_rad (method.md's absolute form, 0.05 rad
     # there; 0 disables it). Relative by default: the parallax per metre depends on the
     # scene's depth (about 0.07 rad/m for the paper's points 1.5-3.5 m off the path, 0.2 rad/m
     # indoors). The guard does not cut the epipole's law: its weight w falls from 1 to 0 while
@@ -290,7 +290,7 @@ class ControllerConfig:
     guard_fade: float = 2.0
     guard_fade_s: float = 1.0
     # Under the guard: omega_hold = k_heading times the heading error to the key (the yaw of the
-    # views' best-fit rotation, which needs no baseline), for rt+ ("heading"), or 0 ("zero").
+    # views' best-fit rotation, which needs no baseline), for rt and rt+ ("heading"), or 0 ("zero").
     guard_hold: GuardHold = "heading"
     k_heading: float = 1.0  # 1/s
     epipole_gain: float = 0.5  # the measurement's share in the filtered epipole (1: unfiltered)
@@ -560,12 +560,13 @@ def step(
         t = ref_step * config.control_period_s
         e_d, de_d_dt = (float(a) for a in reference(e_c0, t, tau_i))
     omega_t, d, hold_weight, law = nan, None, state.hold_weight, 0.0
+    decay = math.exp(-config.control_period_s / config.hold_decay_s)  # of omega_t and the law without a measurement
 
     if epipolar:  # (10), faded into the guard's hold; decaying without a usable measurement
         if usable:
             d = _distance(config, v_i, t, tau_i, true_d)
             law = 0.0 if guard else float(tracking_omega(e_c, e_d, de_d_dt, k_c_i, v_i, d)) if plausible else (
-                state.law * math.exp(-config.control_period_s / config.hold_decay_s))  # no epipole: it decays
+                state.law * decay)  # no epipole: it decays
             if state.guard:  # latched: the heading hold fades out too, so that omega_t ends at zero
                 hold_weight = max(state.hold_weight - config.control_period_s / config.hold_fade_s, 0.0)
             hold = 0.0
@@ -573,7 +574,7 @@ def step(
                 hold = _smoothstep(hold_weight) * config.k_heading * m.heading_error_rad
             omega_t = weight * law + (1.0 - weight) * hold
         else:
-            omega_t = state.omega_t * math.exp(-config.control_period_s / config.hold_decay_s)
+            omega_t = state.omega_t * decay
         omega = omega_t if config.kind == "rt" else config.k_t * omega_t + omega_bar_i  # (11)
         v = v_i
     elif usable:
@@ -591,7 +592,7 @@ def step(
     else:
         errors, lost_steps, peak = state.errors, state.lost_steps + 1, state.peak_inliers
     omega_t_state = omega_t if math.isfinite(omega_t) else 0.0
-    law_state = law if epipolar and usable else state.law * math.exp(-config.control_period_s / config.hold_decay_s)
+    law_state = law if epipolar and usable else state.law * decay
 
     increasing = (
         usable
