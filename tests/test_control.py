@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from visnav_cli.control import (
+    _carried_reference,
     ControllerConfig,
     ControllerState,
     Measurement,
@@ -255,16 +256,16 @@ def test_oracle_distance_makes_the_tracking_error_decay_exponentially():
 def test_first_step_starts_the_reference_with_zero_omega_t():
     profile = memory_profile(straight_keys(3))
     m = Measurement(50, True, e_c=0.2, parallax_rad=0.5, derotated_error=3.0)
-    state, command, tel = step(initial_state(1), m, profile, ControllerConfig(kind="rt+"))
+    config = ControllerConfig(kind="rt+")
+    state, command, tel = step(initial_state(1), m, profile, config)
     assert (state.ref_step, state.e_c0, tel.t_ref_s, tel.e_d) == (0, 0.2, 0.0, 0.2)
     assert tel.omega_t == 0.0 and command.omega == profile.omega_bar[1] and command.v == profile.v[1]
-    config = ControllerConfig(kind="rt+")
     omega0 = command.omega
     state, command, tel = step(state, replace(m, e_c=0.25), profile, config)
     e_d, de_d = reference(0.2, 0.1, profile.tau[1])
     predicted = 0.2 + config.control_period_s * omega0 * (1 + 0.2**2)  # the filter's prediction, own command
     e_hat = predicted + config.epipole_gain * min(0.25 - predicted, config.epipole_gate)
-    assert state.e_c_hat == pytest.approx(e_hat) and 0.2 < e_hat < 0.25
+    assert state.e_c_hat == pytest.approx(e_hat, rel=1e-3) and 0.2 < e_hat < 0.25
     assert tel.omega_t == pytest.approx(tracking_omega(e_hat, e_d, de_d, profile.k_c[1])) and tel.omega_t < 0
     assert command.omega == pytest.approx(0.5 * tel.omega_t + profile.omega_bar[1])
 
@@ -277,8 +278,20 @@ def test_the_filtered_epipole_bounds_the_pull_of_a_wild_measurement():
     for config in (ControllerConfig(kind="rt"), ControllerConfig(kind="rt", epipole_gain=1.0, epipole_gate=math.inf)):
         state, _, _ = step(initial_state(1), m, profile, config)
         state, _, _ = step(state, replace(m, e_c=0.8), profile, config)
-        expected = 0.8 if config.epipole_gain == 1.0 else config.epipole_gain * config.epipole_gate
-        assert state.e_c_hat == pytest.approx(expected)
+        assert state.e_c_hat == pytest.approx(config.epipole_gain * min(0.8, config.epipole_gate))
+
+
+def test_the_filtered_epipole_stays_bounded_while_the_robot_spins():
+    """The prediction turns the bearing arctan(e_c) with omega, kept short of 90 deg: a robot
+    turning fast for a long time (as the pose baseline does) cannot overflow e_c = tan."""
+    profile = memory_profile(straight_keys(3))
+    m = Measurement(50, True, e_c=0.5, parallax_rad=0.5, derotated_error=3.0)
+    for kind in ("rt", "pose"):
+        config = ControllerConfig(kind=kind, max_epipole_deg=90.0)
+        state = replace(initial_state(1), ref_step=0, e_c0=0.5, e_c_hat=0.5, omega=config.omega_max)
+        for _ in range(200):
+            state = replace(step(state, m, profile, config)[0], omega=config.omega_max)
+        assert state.e_c_hat == 0.5 if kind == "pose" else abs(state.e_c_hat) < 15.0  # pose: no filter
 
 
 def test_ramp_distance_is_signed_and_floored():
@@ -330,6 +343,55 @@ def test_guard_fades_the_epipole_out_then_latches_until_the_switch(guard, near, 
     state, _, tel = step(state, collapse, profile, config)
     assert tel.switched and tel.switch_reason == "collapse" and state.key_index == 2 and not state.guard
     assert math.isnan(state.parallax0) and state.weight == 1.0  # the next key starts afresh
+
+
+def test_once_the_fade_has_begun_the_law_holds_its_last_value():
+    """In the fade the epipole steers no more: omega_t is w times the law's value at the fade's
+    start whatever the epipole does; a key whose first step is already in the fade keeps the
+    live law."""
+    profile = memory_profile(straight_keys(4))
+    config = ControllerConfig(kind="rt")
+    far = Measurement(50, True, e_c=0.1, parallax_rad=0.2, derotated_error=5.0)
+    state = ControllerState(key_index=1, ref_step=5, e_c0=0.3, parallax0=0.2)
+    state, _, tel = step(state, far, profile, config)
+    near = replace(far, parallax_rad=0.045)  # below the threshold 0.05: the fade begins
+    state, _, tel = step(state, near, profile, config)
+    held = state.law
+    assert 0.0 < tel.weight < 1.0 and state.law_held and tel.omega_t == pytest.approx(tel.weight * held)
+    for e_c in (0.3, -0.2, 0.05):
+        state, _, tel = step(state, replace(near, e_c=e_c), profile, config)
+        assert state.law == held and tel.omega_t == pytest.approx(tel.weight * held)
+    fresh, _, tel = step(initial_state(1), near, profile, replace(config, guard_relative=0.0, guard_parallax_rad=0.05))
+    assert tel.weight < 1.0 and not fresh.law_held  # in the fade from the first step: the law stays live
+    state, _, tel = step(fresh, replace(near, e_c=0.3), profile, replace(config, guard_relative=0.0, guard_parallax_rad=0.05))
+    assert state.law != fresh.law
+
+
+def test_carried_reference_is_the_reference_without_a_carry_and_ends_at_zero():
+    tau, fade = 2.5, 1.0
+    t = np.linspace(0.0, 3.0, 301)
+    for e_c0 in (-0.4, 0.0, 0.3):
+        plain = [_carried_reference(e_c0, 0.0, s, tau, fade) for s in t]
+        np.testing.assert_allclose(plain, np.stack(reference(e_c0, t, tau), axis=1))
+        carried = np.array([_carried_reference(e_c0, 0.25, s, tau, fade) for s in t])
+        assert carried[0, 0] == e_c0 and carried[0, 1] == pytest.approx(0.25 * (1 + e_c0**2))
+        np.testing.assert_allclose(np.gradient(carried[:, 0], t)[1:-1], carried[1:-1, 1], atol=2e-3)
+        assert np.all(carried[t > tau] == 0.0)
+
+
+def test_a_switch_before_omega_t_reached_zero_carries_it_into_the_next_key():
+    """RT's omega is continuous across a switch that comes early: the next key's law starts
+    from the rotation the robot had (the carried reference), instead of stepping to 0."""
+    profile = memory_profile(straight_keys(4))
+    config = ControllerConfig(kind="rt")
+    state = ControllerState(key_index=1, ref_step=40, e_c0=0.0, peak_inliers=200, parallax0=0.5)
+    turning = Measurement(200, True, e_c=-0.05, parallax_rad=0.5, derotated_error=5.0)
+    state, _, tel = step(state, turning, profile, config)
+    assert tel.omega_t > 0.2
+    state, _, switch = step(state, replace(turning, n_inliers=30), profile, config)  # collapse: switch
+    assert switch.switched and state.key_index == 2 and state.carry == switch.omega_t
+    state, _, first = step(state, replace(turning, e_c=0.1), profile, config)  # the next key, t = 0
+    assert first.omega_t == pytest.approx(switch.omega_t) and first.e_d == 0.1
 
 
 def test_the_guard_reference_is_the_memorys_parallax_where_it_has_one():

@@ -24,10 +24,14 @@ A step's command is always computed from its own measurement and the key that me
 made against (``telemetry.key_index``). When that measurement triggers a switch
 (``telemetry.switched``), ``new_state.key_index`` is the next key and its reference is
 *pending*: the caller measures against ``new_state.key_index`` on the next step, and that first
-usable measurement sets e_c(0) of (8) and starts the reference timer at t = 0. At t = 0,
-zeta = 0 and de_d/dt = 0, so with ``distance="none"`` omega_t restarts at exactly 0: RT is
-continuous across the switch (the guard's fade, or the converged tracking, brings omega_t to 0
-before it), and RT+ steps from omega_bar_i to omega_bar_i+1 (piece-wise constant by design). A switch
+usable measurement sets e_c(0) of (8) (the memory's e_m,i when that epipole is implausible) and
+starts the reference timer at t = 0. At t = 0, zeta = 0 and de_d/dt = 0, so with
+``distance="none"`` omega_t restarts at exactly 0: RT is continuous across the switch (the
+guard's fade, or the converged tracking, brings omega_t to 0 before it), and RT+ steps from
+omega_bar_i to omega_bar_i+1 (piece-wise constant by design). A switch that comes before omega_t
+has reached 0 (the robot passed the key, or the hold had not faded out) carries omega_t into
+the next key's reference (:func:`_carried_reference`): the law then starts from that rotation
+and fades it out over ``hold_fade_s`` instead of stepping to 0. A switch
 at the last key ends the run: status "completed" and a zero command. The same protocol starts
 the run: ``initial_state(key)`` has a pending reference. Start with the first key *ahead* of the
 robot (key 1 when the robot stands at key 0).
@@ -54,8 +58,11 @@ noise floor (``guard_snr`` times the epipole's precision, residual / sqrt(inlier
 omega_t = w law + (1 - w) hold, with the law (10) on the filtered epipole
 (:func:`_filtered_epipole`) and the hold ``k_heading`` times the heading error to the key (the
 yaw of the views' best-fit rotation, which needs no baseline; ``guard_hold="zero"``: 0). Once
-the guard has latched the hold fades out over ``hold_fade_s``, so omega_t ends at 0 at every
-key and restarts at 0 (RT's property); RT+ adds omega_bar (11).
+the fade has begun the law holds its last value (the epipole, ever less precise towards the
+key, steers no more: near the key pointing at it asks for an ever faster turn, and under noise
+the law amplified the epipole's noise); a key whose very first step is already in the fade
+keeps the live law. Once the guard has latched the hold fades out over ``hold_fade_s``, so
+omega_t ends at 0 at every key and restarts at 0 (RT's property); RT+ adds omega_bar (11).
 
 Lost tracking: a step is *usable* when the geometry is valid, ``n_inliers >= min_inliers`` and
 at least ``min_inlier_fraction`` of the matches, the fields the controller kind needs are finite
@@ -99,6 +106,8 @@ _SWITCHINGS = ("image-error", "derotated")
 _GUARD_HOLDS = ("heading", "zero")
 #: A guard weight below this is 0 (the guard latches).
 _WEIGHT_ZERO = 1e-9
+#: The filtered epipole's predicted bearing stays within this of the optical axis (86 deg).
+_MAX_BEARING_RAD = 1.5
 
 
 def _require(ok: bool, name: str, rule: str, value) -> None:
@@ -186,6 +195,24 @@ def reference(e_c0, t, tau) -> tuple[np.ndarray, np.ndarray]:
     e_d = np.where(before, e_c0 / 2 * (1 + np.cos(phase)), 0.0)
     de_d_dt = np.where(before, -e_c0 * np.pi / (2 * tau) * np.sin(phase), 0.0)
     return e_d, de_d_dt
+
+
+def _carried_reference(e_c0: float, carry: float, t: float, tau: float, fade_s: float) -> tuple[float, float]:
+    """The reference (8) that starts with the robot's rotation ``carry`` (rad/s) at the switch.
+
+    The carried rotation c(t) = carry (1 - smoothstep(t / fade_s)) turns the epipole by
+    (1 + e_c0^2) Phi(t), Phi = integral of c (rotational part of (7)); the reference starts from
+    e_c0 plus that turn and vanishes by tau like (8): e_d = (e_c0 + (1 + e_c0^2) Phi) (1 + cos(pi t / tau)) / 2.
+    At t = 0 the law (10) then commands ``carry``, not 0, so omega is continuous across a switch
+    that came before omega_t had reached 0; with carry = 0 this is (8).
+    """
+    x = min(t / fade_s, 1.0)
+    phi = carry * fade_s * (x - x**3 + x**4 / 2)  # integral of 1 - 3x^2 + 2x^3
+    rate = carry * (1.0 - _smoothstep(x))
+    gain = 1.0 + e_c0**2
+    e_d, de_d_dt = reference(e_c0 + gain * phi, t, tau)
+    shape, _ = reference(1.0, t, tau)
+    return float(e_d), float(de_d_dt + gain * rate * shape)
 
 
 def tracking_omega(e_c, e_d, de_d_dt, k_c, v=0.0, d=None):
@@ -288,11 +315,11 @@ class ControllerConfig:
     guard_snr: float = 5.0
     guard_parallax_rad: float = 0.0
     guard_fade: float = 2.0
-    guard_fade_s: float = 1.0
+    guard_fade_s: float = 1.5
     # Under the guard: omega_hold = k_heading times the heading error to the key (the yaw of the
     # views' best-fit rotation, which needs no baseline), for rt and rt+ ("heading"), or 0 ("zero").
     guard_hold: GuardHold = "heading"
-    k_heading: float = 1.0  # 1/s
+    k_heading: float = 1.5  # 1/s
     epipole_gain: float = 0.5  # the measurement's share in the filtered epipole (1: unfiltered)
     epipole_gate: float = 0.05  # an innovation beyond this pulls the estimate as much as this (inf: no bound)
     hold_fade_s: float = 1.0  # once the guard has latched the hold fades out over this, so that omega_t ends at 0
@@ -394,6 +421,8 @@ class ControllerState:
     omega_t: float = 0.0  # last omega_t (decays over steps without a usable measurement)
     e_c_hat: float = math.nan  # the filtered epipole (see _filtered_epipole)
     law: float = 0.0  # the last omega_t of (10) alone, before the guard's blend
+    carry: float = 0.0  # rad/s, omega_t at the switch to this key: the reference starts with it
+    law_held: bool = False  # the guard's fade began after the law had steered: the law holds its last value
     status: Status = "running"
 
     @property
@@ -458,15 +487,18 @@ def _plausible(m: Measurement, e_m: float, config: ControllerConfig) -> bool:
 def _filtered_epipole(state: ControllerState, m: Measurement, usable: bool, starting: bool,
                       config: ControllerConfig) -> float:
     """The epipole the law (10) uses: predicted from the last estimate with the robot's own
-    last command (the rotational part of (7), de_c/dt = omega (1 + e_c^2)), corrected by the
+    last command (the rotational part of (7), de_c/dt = omega (1 + e_c^2), integrated over the
+    period: the bearing arctan(e_c) turns by omega dt), corrected by the
     measurement with gain ``epipole_gain`` (1: the measurement alone) on the innovation clipped
-    to +-``epipole_gate`` (a wild estimate near the key pulls no harder than that). A key's first usable
-    measurement starts it; NaN before that or when the measurement does not steer."""
+    to +-``epipole_gate`` (a wild estimate near the key pulls no harder than that). A key's first
+    usable measurement starts it; NaN before that or when the measurement does not steer."""
     if not usable:
         return math.nan
     if starting or math.isnan(state.e_c_hat):
         return m.e_c
-    predicted = state.e_c_hat + config.control_period_s * state.omega * (1.0 + state.e_c_hat**2)
+    # the bearing arctan(e_c) turns with omega; kept short of 90 deg, where e_c = tan is unbounded
+    bearing = math.atan(state.e_c_hat) + config.control_period_s * state.omega
+    predicted = math.tan(min(max(bearing, -_MAX_BEARING_RAD), _MAX_BEARING_RAD))
     innovation = min(max(m.e_c - predicted, -config.epipole_gate), config.epipole_gate)  # Huber: bounded pull
     return predicted + config.epipole_gain * innovation
 
@@ -478,13 +510,15 @@ def _smoothstep(x: float) -> float:
 
 def _guard_weight(state: ControllerState, m: Measurement, reference_rad: float, config: ControllerConfig) -> float:
     """The epipole's weight after usable ``m``: the guard's fade of the parallax ratio (0 below
-    the noise floor), never above the previous weight, and at most control_period_s /
-    guard_fade_s below it."""
+    the noise floor), never above the previous weight, and for rt and rt+ at most
+    control_period_s / guard_fade_s below it (the pose baseline blends nothing: its guard
+    latches where the parallax reaches the threshold)."""
     threshold = max(config.guard_parallax_rad, config.guard_relative * reference_rad)
     x = min(max((m.parallax_rad / threshold - 1.0) / (config.guard_fade - 1.0), 0.0), 1.0) if threshold > 0 else 1.0
     if math.isfinite(m.residual_rad) and m.parallax_rad < config.guard_snr * m.residual_rad / math.sqrt(m.n_inliers):
         x = 0.0  # the epipole's own uncertainty: the bearing noise over the inliers, against the parallax
-    weight = max(min(state.weight, _smoothstep(x)), state.weight - config.control_period_s / config.guard_fade_s)
+    fall = config.control_period_s / config.guard_fade_s if config.kind in ("rt", "rt+") else 1.0
+    weight = max(min(state.weight, _smoothstep(x)), state.weight - fall)
     return weight if weight > _WEIGHT_ZERO else 0.0  # the fade's steps reach 0, not 1e-16
 
 
@@ -552,21 +586,27 @@ def step(
         usable = plausible or weight < 1.0  # while the guard fades the law out, the hold still steers
     starting = state.ref_step is None
     ref_step = (0 if usable else None) if starting else state.ref_step + 1
-    e_c0 = m.e_c if starting and usable else state.e_c0
-    e_c = _filtered_epipole(state, m, usable and plausible, starting, config)
+    e_c0 = (m.e_c if plausible else e_m_i) if ref_step == 0 else state.e_c0  # a wild first epipole: the memory's
     nan = math.nan
+    e_c = _filtered_epipole(state, m, usable and plausible, starting, config) if epipolar else nan
     t, e_d, de_d_dt = nan, nan, nan
     if ref_step is not None:
         t = ref_step * config.control_period_s
-        e_d, de_d_dt = (float(a) for a in reference(e_c0, t, tau_i))
+        e_d, de_d_dt = _carried_reference(e_c0, state.carry, t, tau_i, config.hold_fade_s)
     omega_t, d, hold_weight, law = nan, None, state.hold_weight, 0.0
     decay = math.exp(-config.control_period_s / config.hold_decay_s)  # of omega_t and the law without a measurement
 
     if epipolar:  # (10), faded into the guard's hold; decaying without a usable measurement
         if usable:
             d = _distance(config, v_i, t, tau_i, true_d)
-            law = 0.0 if guard else float(tracking_omega(e_c, e_d, de_d_dt, k_c_i, v_i, d)) if plausible else (
-                state.law * decay)  # no epipole: it decays
+            if guard:
+                law = 0.0
+            elif state.law_held:  # the fade has begun: the epipole steers no more, its last law fades out
+                law = state.law
+            elif plausible:
+                law = float(tracking_omega(e_c, e_d, de_d_dt, k_c_i, v_i, d))
+            else:  # no epipole: the law decays
+                law = state.law * decay
             if state.guard:  # latched: the heading hold fades out too, so that omega_t ends at zero
                 hold_weight = max(state.hold_weight - config.control_period_s / config.hold_fade_s, 0.0)
             hold = 0.0
@@ -609,12 +649,15 @@ def step(
         status, v, omega = "completed", 0.0, 0.0
         new_state = replace(state, v=v, omega=omega, status=status, lost_steps=lost_steps)
     elif reason:
-        new_state = ControllerState(key_index=i + 1, lost_steps=lost_steps, v=v, omega=omega)
+        # what omega_t has not brought to 0 before the switch fades out after it: RT stays continuous
+        new_state = ControllerState(key_index=i + 1, lost_steps=lost_steps, v=v, omega=omega, omega_t=omega_t_state,
+                                    carry=omega_t_state if epipolar else 0.0)
     else:
         new_state = replace(
             state, ref_step=ref_step, e_c0=e_c0, errors=errors, peak_inliers=peak, weight=weight,
             parallax0=parallax0, lost_steps=lost_steps, v=v, omega=omega, omega_t=omega_t_state,
             hold_weight=hold_weight, e_c_hat=e_c if math.isfinite(e_c) else state.e_c_hat, law=law_state,
+            law_held=state.law_held or (epipolar and usable and not starting and state.weight == 1.0 and weight < 1.0),
         )
         if lost_steps >= config.lost_after_steps:
             return _decelerate(new_state, config)
