@@ -555,6 +555,25 @@ def test_a_key_behind_the_robot_does_not_steer_and_after_tau_counts_as_passed():
     assert tel.usable and tel.guard and not tel.switched
 
 
+@pytest.mark.parametrize(("measurement", "why"), [
+    (Measurement(0, False), "no measurement"),
+    (Measurement(5, True, n_matches=50, e_c=0.1, parallax_rad=0.4, derotated_error=1.0), "too few inliers (5 of 50"),
+    (Measurement(30, True, n_matches=200, e_c=0.1, parallax_rad=0.4, derotated_error=1.0), "too few inliers (30 of 200"),
+    (Measurement(50, True, e_c=0.1, derotated_error=1.0), "no parallax_rad"),
+    (Measurement(50, True, e_c=0.1, parallax_rad=0.4), "no the switching signal (derotated)"),
+    (Measurement(50, True, e_c=0.1, key_ahead=False, parallax_rad=0.4, derotated_error=1.0), "the key behind the robot"),
+    (Measurement(50, True, e_c=3.0, parallax_rad=0.4, derotated_error=1.0), "an implausible epipole (the key more than 60 deg"),
+])
+def test_a_step_that_does_not_steer_says_why(measurement, why):
+    profile = memory_profile(straight_keys(3))
+    state = ControllerState(key_index=1, ref_step=1, e_c0=0.0, parallax0=0.5)
+    _, _, tel = step(state, measurement, profile, ControllerConfig(kind="rt"))
+    assert not tel.usable and tel.unusable.startswith(why)
+    _, _, tel = step(state, Measurement(50, True, e_c=0.1, parallax_rad=0.4, derotated_error=1.0), profile,
+                     ControllerConfig(kind="rt"))
+    assert tel.usable and tel.unusable == ""
+
+
 def test_the_command_is_saturated_at_omega_max():
     profile = memory_profile(straight_keys(3))
     config = ControllerConfig(kind="rt", omega_max=0.2, max_epipole_deg=90.0)

@@ -90,6 +90,20 @@ def test_vanishing_landmarks_lose_tracking_and_stop_the_robot(sparse):
     slowing = np.diff(steps.v[-8:])  # it holds, then decelerates to the stop at 0.5 m/s^2, no jump
     assert np.all(slowing <= 0) and np.all(slowing >= -0.05 - 1e-12) and np.count_nonzero(slowing < 0) >= 3
     assert np.isnan(s.key_passage_error_m[-1])
+    assert s.end_reason.startswith(f"tracking lost at key {int(steps.key_index[-1])} of {s.n_keys} after ")
+    last_usable = steps.stamp_ns[np.flatnonzero(steps.usable)[-1]] / 1e9
+    assert f"the last usable measurement at {last_usable:.1f} s had " in s.end_reason
+
+
+def test_a_run_off_by_more_than_warn_rms_says_so_and_keeps_its_status(sparse):
+    start = (1.6, -1.6, -5.0)
+    for warn_rms_m, warned in ((0.10, False), (0.001, True)):
+        s = replay(sparse, WORLD, ROOM_LOOP, config("rt", start=start, max_time_s=7.0, warn_rms_m=warn_rms_m), 0)[0].summary
+        assert s.status == "timeout" and bool(s.warning) == warned
+        assert s.end_reason.startswith("time ran out at key ") and "the last step was usable" in s.end_reason
+    assert s.warning == f"lateral RMS {100 * s.lateral_rms_m:.1f} cm, above 0.1 cm"
+    with pytest.raises(ConfigError, match="warn_rms_m must be > 0"):
+        config(warn_rms_m=0.0)
 
 
 def test_same_seed_same_run_other_seed_other_noise(sparse):

@@ -458,6 +458,7 @@ class Telemetry:
     switch_reason: str  # "", "error-increase", "collapse", "passed"
     status: Status
     lost_steps: int
+    unusable: str = ""  # why the step's measurement did not steer, in words ("" when usable)
 
 
 _NEEDS = {
@@ -472,10 +473,16 @@ def _signal(m: Measurement, config: ControllerConfig) -> float:
     return m.image_error if config.switching == "image-error" else m.derotated_error
 
 
-def _usable(m: Measurement, config: ControllerConfig) -> bool:
-    needed = [getattr(m, name) for name in _NEEDS[config.kind]] + [_signal(m, config)]
-    enough = m.n_inliers >= max(config.min_inliers, config.min_inlier_fraction * m.n_matches)
-    return bool(m.valid and enough and np.all(np.isfinite(needed)))
+def _unusable(m: Measurement, config: ControllerConfig) -> str:
+    """Why ``m`` cannot steer, in words ("" when it can; the key's plausibility aside)."""
+    if not m.valid:
+        return "no measurement (a dropped frame, too few matches or a failed geometry)"
+    if m.n_inliers < max(config.min_inliers, config.min_inlier_fraction * m.n_matches):
+        return f"too few inliers ({m.n_inliers} of {m.n_matches} matches)"
+    missing = [name for name in _NEEDS[config.kind] if not math.isfinite(getattr(m, name))]
+    if not math.isfinite(_signal(m, config)):
+        missing.append(f"the switching signal ({config.switching})")
+    return f"no {', '.join(missing)}" if missing else ""
 
 
 def _plausible(m: Measurement, e_m: float, config: ControllerConfig) -> bool:
@@ -573,7 +580,8 @@ def step(
     m = measurement
     v_i, tau_i, k_c_i, omega_bar_i, e_m_i, parallax_m_i = (
         float(a[i]) for a in (profile.v, profile.tau, profile.k_c, profile.omega_bar, profile.e_m, profile.parallax_m))
-    usable = _usable(m, config)
+    unusable = _unusable(m, config)
+    usable = not unusable
     epipolar = config.kind in ("rt", "rt+")
     parallax0 = m.parallax_rad if usable and math.isnan(state.parallax0) else state.parallax0
     weight = state.weight  # the guard reads the parallax, which does not depend on the epipole
@@ -584,6 +592,9 @@ def step(
     if usable and epipolar and not guard:  # the gate: the epipole steers only where it is plausible
         behind, plausible = not m.key_ahead, _plausible(m, e_m_i, config)
         usable = plausible or weight < 1.0  # while the guard fades the law out, the hold still steers
+        if not usable:
+            unusable = "the key behind the robot" if behind else (
+                f"an implausible epipole (the key more than {config.max_epipole_deg:g} deg from where the memory expects it)")
     starting = state.ref_step is None
     ref_step = (0 if usable else None) if starting else state.ref_step + 1
     e_c0 = (m.e_c if plausible else e_m_i) if ref_step == 0 else state.e_c0  # a wild first epipole: the memory's
@@ -666,6 +677,6 @@ def step(
         key_index=i, t_ref_s=t, e_c=m.e_c, e_d=e_d, de_d_dt=de_d_dt, tracking_error=m.e_c - e_d,
         omega_t=omega_t, omega_bar=omega_bar_i, distance_m=nan if d is None else d, v=v, omega=omega,
         usable=usable, guard=weight < 1.0, weight=weight, switched=bool(reason), switch_reason=reason, status=status,
-        lost_steps=lost_steps,
+        lost_steps=lost_steps, unusable="" if usable else unusable,
     )
     return new_state, Command(v, omega), telemetry

@@ -60,7 +60,8 @@ class ReplayConfig:
     ``image_noise_std``: pixel noise (grey levels) of the rendered images (images mode).
     ``max_time_s`` None: 3 times the profile's nominal time (sum of tau) plus 30 s.
     ``camera_height_m`` None: the memory's build information. ``record_images``: hand every
-    rendered view to the caller (images mode).
+    rendered view to the caller (images mode). ``warn_rms_m``: a run whose lateral RMS
+    exceeds this carries a warning in its summary (its status stays what it was).
 
     Start-up: ``start_at_m`` (instead of ``start``) places the robot on the taught path at that
     arc length (m); ``start_offset`` (left m, deg) then moves it to the left of its heading and
@@ -81,6 +82,7 @@ class ReplayConfig:
     start_offset: tuple[float, float] = (0.0, 0.0)
     relocalise: bool = False
     faults: FaultConfig = field(default_factory=FaultConfig)
+    warn_rms_m: float = 0.10  # a run whose lateral RMS exceeds this says so (RunSummary.warning)
 
     def __post_init__(self) -> None:
         if self.mode not in (None, "images", "points"):
@@ -95,7 +97,7 @@ class ReplayConfig:
         for name in ("noise_px", "image_noise_std"):
             if not 0 <= getattr(self, name) < math.inf:
                 raise ConfigError(f"{name} must be >= 0, got {getattr(self, name)}")
-        for name in ("max_time_s", "camera_height_m"):
+        for name in ("max_time_s", "camera_height_m", "warn_rms_m"):
             value = getattr(self, name)
             if value is not None and not 0 < value < math.inf:
                 raise ConfigError(f"{name} must be > 0, got {value}")
@@ -227,6 +229,28 @@ def _sensor(memory: VisualMemory, world: WorldSpec, mode: str, height: float, co
     return project, lambda points: faults.view(frontend.view_from_points(*points))
 
 
+@dataclass
+class _LastUsable:
+    """What the replay loop remembers for :func:`end_reason`."""
+
+    stamp_ns: int | None = None  # the last step whose measurement steered
+    n_inliers: int = 0
+    unusable: str = ""  # why the latest step did not steer
+    weight: float = 1.0  # the guard's weight on the latest step
+
+
+def end_reason(status: str, key: int, n_keys: int, duration_s: float, last: _LastUsable) -> str:
+    """Why a run ended lost or on timeout, in one line ("" for a completed run)."""
+    if status == "completed":
+        return ""
+    guard = "latched" if last.weight == 0.0 else "fading" if last.weight < 1.0 else "off"
+    seen = ("no usable measurement at all" if last.stamp_ns is None else
+            f"the last usable measurement at {last.stamp_ns / 1e9:.1f} s had {last.n_inliers} inliers")
+    why = f"the last step had {last.unusable}" if last.unusable else "the last step was usable"
+    head = ("tracking lost" if status == "lost" else "time ran out") + f" at key {key} of {n_keys} after {duration_s:.1f} s"
+    return f"{head}: {why}; {seen}; guard {guard}"
+
+
 def replay(
     memory: VisualMemory,
     world: WorldSpec,
@@ -280,7 +304,7 @@ def replay(
     robot = RobotState(*start)
     state = control.initial_state(1)
     recorder, times = StepRecorder(), array("d")  # columns, not per-step objects: a long run keeps its output only
-    status = "timeout"
+    status, last = "timeout", _LastUsable()
     for k in range(math.ceil(max_time_s / dt)):
         stamp_ns = k * dt_ns
         pose = robot.pose
@@ -309,6 +333,10 @@ def replay(
             "guard": tel.guard, "switched": tel.switched, "usable": tel.usable,
         })
         times.extend((t1 - t0, t2 - t1, t3 - t2))
+        if tel.status in ("running", "completed"):  # braking steps measure nothing
+            last.unusable, last.weight = tel.unusable, tel.weight
+            if tel.usable:
+                last.stamp_ns, last.n_inliers = stamp_ns, m.n_inliers
         if tel.switched and progress is not None:
             progress(1)
         if done:
@@ -317,6 +345,10 @@ def replay(
     steps = recorder.table()
     key_poses = _key_poses(memory)
     summary = summarize(steps, path, key_poses, status, c.kind, mode, seed)
+    rms_high = summary.lateral_rms_m > config.warn_rms_m
+    summary = replace(
+        summary, end_reason=end_reason(status, int(steps.key_index[-1]), len(memory), summary.duration_s, last),
+        warning=f"lateral RMS {100 * summary.lateral_rms_m:.1f} cm, above {100 * config.warn_rms_m:g} cm" if rms_high else "")
     settings: Mapping[str, str] = {
         **_settings(replace(config, mode=mode, max_time_s=max_time_s, camera_height_m=height)),
         "start_pose": ",".join(repr(v) for v in start), "first_key": str(int(steps.key_index[0])), "seed": str(seed),

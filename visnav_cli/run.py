@@ -121,6 +121,8 @@ class RunSummary:
     max_domega: float = float("nan")
     max_domega_guard: float = float("nan")
     max_alpha_radps2: float = float("nan")
+    end_reason: str = ""  # a lost or timed-out run: why, in words (see visnav_cli.replay.end_reason)
+    warning: str = ""  # a run that ended but tracked badly (lateral RMS above the replay's warn_rms_m)
 
     @property
     def completed(self) -> bool:

@@ -36,7 +36,7 @@ from visnav_cli.replay import ReplayConfig, replay
 from visnav_cli.run import RunResult, RunSummary
 from visnav_cli.sim.paths import Path
 from visnav_cli.sim.world import WorldSpec
-from visnav_cli.sim.worldgen import landmarks_around_path
+from visnav_cli.sim.worldgen import with_landmarks_around_path
 
 #: The figures of a sweep's spread: RunSummary fields.
 SPREAD_FIELDS = ("lateral_rms_m", "lateral_max_m", "max_domega_switch", "max_domega_elsewhere", "max_domega",
@@ -142,8 +142,7 @@ def scenario_world(scenario: Scenario, world: WorldSpec, path: Path) -> WorldSpe
     by the world's seed) when the points recipe asks for them."""
     if scenario.points is None or scenario.points.landmarks == "world":
         return world
-    points = landmarks_around_path(path, np.random.default_rng(world.seed))
-    return replace(world, landmarks=tuple(map(tuple, np.round(points, 3).tolist())))
+    return with_landmarks_around_path(world, path)
 
 
 def make_points_memory(

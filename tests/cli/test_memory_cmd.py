@@ -228,7 +228,7 @@ def test_profile_errors_leave_the_memory_alone(tmp_path, teach_log):
     assert_one_line_error(visnav("profile", memory_path, "-o", tmp_path / "p.txt"), "must be .csv, .yaml or .yml", png)
     assert_one_line_error(visnav("profile", memory_path, "--sigma", "0"), "--sigma must be > 0", png)
     assert_one_line_error(visnav("profile", memory_path, "--k-m", "1"), "--k-m must be < 0", png)
-    assert_one_line_error(visnav("profile", teach_log), "is not a visnav memory", png)
+    assert_one_line_error(visnav("profile", teach_log), "is a log of images, not a memory", png)
     assert memory_path.read_bytes() == before
 
 
@@ -268,6 +268,41 @@ def test_simulate_memory_fixed_and_random_spacing(tmp_path, points_world, straig
     assert np.allclose(read_memory(out).profile.e_m, 0.0, atol=0.02)  # a straight path
 
 
+def test_simulate_memory_draws_landmarks_around_the_path_where_the_world_has_none(tmp_path, straight_path):
+    """Points mode on every world: the drawn landmarks go into the memory's world attachment,
+    so replay finds them; the same command gives the same bytes."""
+    args = ["simulate", "memory", "--world", "room", "--path", straight_path, "--camera", "paper-sim"]
+    result = visnav(*args, "-o", tmp_path / "a.mcap")
+    assert result.exit_code == 0, result.output
+    assert "world 'room' has no landmarks: drawing them around the path (--landmarks around-path)" in result.stderr
+    memory = read_memory(tmp_path / "a.mcap")
+    world = yaml.safe_load(memory.attachments["world.yaml"])
+    assert world["name"] == "room" and len(world["landmarks"]) > 100 and memory.build["landmarks"] == "around-path"
+    assert visnav(*args, "--landmarks", "around-path", "-o", tmp_path / "b.mcap").exit_code == 0
+    assert (tmp_path / "a.mcap").read_bytes() == (tmp_path / "b.mcap").read_bytes()
+    replayed = visnav("replay", tmp_path / "a.mcap", "-o", tmp_path / "run.mcap", "--max-time", "3")
+    assert replayed.exit_code == 4 and "no landmarks" not in replayed.output  # ran (out of time), with its points
+
+
+def test_a_memory_a_teach_log_and_a_run_are_told_apart_with_the_command_to_use(tmp_path, teach_log, points_world,
+                                                                                straight_path):
+    memory = tmp_path / "memory.mcap"
+    assert visnav("simulate", "memory", "--world", points_world, "--path", straight_path, "--camera", "paper-sim",
+                  "-o", memory).exit_code == 0
+    run = tmp_path / "run.mcap"
+    assert visnav("replay", memory, "-o", run, "--max-time", "1").exit_code == 4
+    out = tmp_path / "out.mcap"
+    assert_one_line_error(visnav("build-memory", memory, "-o", out),
+                          f"{memory} is a visnav memory, not a teach log: profile it with 'visnav profile'", out)
+    assert_one_line_error(visnav("build-memory", run, "-o", out),
+                          f"{run} is a visnav run, not a teach log: draw it with 'visnav report'", out)
+    before = teach_log.read_bytes()
+    assert_one_line_error(visnav("profile", teach_log), f"{teach_log} is a log of images, not a memory: build one "
+                          f"with 'visnav build-memory {teach_log} -o MEMORY.mcap'")
+    assert_one_line_error(visnav("profile", run), f"{run} is a visnav run, not a memory: draw it with 'visnav report")
+    assert teach_log.read_bytes() == before
+
+
 def test_simulate_memory_errors(tmp_path, points_world, straight_path):
     out = tmp_path / "memory.mcap"
     args = ["simulate", "memory", "--path", straight_path, "--camera", "paper-sim", "-o", out]
@@ -277,5 +312,6 @@ def test_simulate_memory_errors(tmp_path, points_world, straight_path):
                           "--random-spacing must be LOW,HIGH", out)
     assert_one_line_error(visnav(*args, "--world", points_world, "--random-spacing", "2,1"),
                           "key spacing must be > 0", out)
-    assert_one_line_error(visnav(*args, "--world", "room"), "has no landmarks", out)
+    assert_one_line_error(visnav(*args, "--world", "room", "--landmarks", "world"),
+                          "world 'room' has no landmarks: use --landmarks around-path", out)
     assert_one_line_error(visnav(*args, "--world", points_world, "--noise-px", "-1"), "pixel noise must be >= 0", out)

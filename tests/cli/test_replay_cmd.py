@@ -98,9 +98,22 @@ def test_lost_tracking_exits_3_with_the_outputs_written(tmp_path, memories):
     out = tmp_path / "run.mcap"
     result = visnav("replay", memories["profiled"], "-o", out, "--world", world)
     assert result.exit_code == 3, result.output
-    assert result.stderr.splitlines()[-1].startswith("visnav: tracking lost at key ")
-    assert result.stderr.splitlines()[-1].endswith(" of 10")
-    assert read_run(out).summary.status == json.loads((tmp_path / "run.json").read_text())["status"] == "lost"
+    last = result.stderr.splitlines()[-1]
+    assert last.startswith("visnav: tracking lost at key ") and " of 10 after " in last
+    assert "the last step had too few inliers (" in last and last.endswith("no usable measurement at all; guard off")
+    summary = json.loads((tmp_path / "run.json").read_text())
+    assert read_run(out).summary.status == summary["status"] == "lost"
+    assert summary["end_reason"] == read_run(out).summary.end_reason == last.removeprefix("visnav: ")
+
+
+def test_a_world_or_path_other_than_the_memorys_warns(tmp_path, memories):
+    args = ["replay", memories["profiled"], "-o", tmp_path / "run.mcap", "--max-time", "1"]
+    same = visnav(*args, "--path", "room-loop", "--world", memories["world"])
+    assert same.exit_code == 4 and "warning" not in same.stderr  # the memory's own: no word
+    other = visnav(*args, "--path", "paper-loop")
+    assert other.exit_code == 4
+    assert ("visnav: warning: --path paper-loop is not the path the memory was made in ('room-loop', its path.yaml "
+            "attachment): the replay runs in 'paper-loop'") in other.stderr
 
 
 def test_a_memory_without_profile_is_profiled_with_the_defaults_saying_so(tmp_path, memories):
@@ -108,7 +121,8 @@ def test_a_memory_without_profile_is_profiled_with_the_defaults_saying_so(tmp_pa
     assert result.exit_code == 4, result.output  # the time ran out: outputs written, its own code
     lines = result.stderr.splitlines()
     assert len(lines) == 2 and lines[0].startswith("visnav: warning: ") and "no profile" in lines[0]
-    assert "defaults (d_min 0.8 m" in lines[0] and lines[1].startswith("visnav: timeout after 1.9 s at key 1 of 10")
+    assert "defaults (d_min 0.8 m" in lines[0]
+    assert lines[1].startswith("visnav: time ran out at key 1 of 10 after 1.9 s: the last step was usable; ")
     assert read_run(tmp_path / "run.mcap").settings["profile"] == "default"
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -12,7 +13,14 @@ from rosbags.highlevel import AnyReader
 from visnav_cli.errors import McapError, OutputError
 from visnav_cli.io.mcap_write import Ros2McapWriter, twist
 from visnav_cli.io.ros_msgs import TWIST
-from visnav_cli.io.run_file import encode_image, read_run, write_run, write_summary_json
+from visnav_cli.io.run_file import (
+    encode_image,
+    parse_summary,
+    read_run,
+    summary_strings,
+    write_run,
+    write_summary_json,
+)
 from visnav_cli.run import RunResult, RunSummary, StepTable
 
 
@@ -107,6 +115,18 @@ def test_summary_json(tmp_path):
     assert list(data) == sorted(data) and data["status"] == "lost" and data["seed"] == 0
     assert data["lateral_mean_m"] == 0.0123457 and data["lateral_rms_m"] == 0.333333
     assert data["key_passage_error_m"][:4] == [0.0, 1e-9, -0.02, None] and "NaN" not in text
+
+
+def test_a_summary_written_before_a_field_existed_reads_with_its_default():
+    """Runs written by an older visnav lack the newer summary fields (end_reason, warning)."""
+    summary = replace(make_run().summary, end_reason="tracking lost at key 3", warning="")
+    values = summary_strings(summary)
+    assert summary_strings(parse_summary(values, "run.mcap")) == values  # NaN != NaN: compare as written
+    del values["end_reason"], values["warning"]
+    assert summary_strings(parse_summary(values, "run.mcap")) == summary_strings(replace(summary, end_reason=""))
+    del values["status"]  # a field without a default is still required
+    with pytest.raises(McapError, match="unreadable run summary"):
+        parse_summary(values, "run.mcap")
 
 
 def test_reading_something_else_is_one_error(tmp_path):

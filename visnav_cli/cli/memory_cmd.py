@@ -27,7 +27,7 @@ from visnav_cli.features import FeatureConfig
 from visnav_cli.io.atomic import atomic_path, check_output_path
 from visnav_cli.io.camera_files import load_camera, parse_camera
 from visnav_cli.io.mcap_read import ReadStats
-from visnav_cli.io.scene import load_scene
+from visnav_cli.io.scene import load_scene, world_text
 from visnav_cli.io.memory_file import (
     check_profile_path,
     open_teach_log,
@@ -39,10 +39,12 @@ from visnav_cli.io.memory_file import (
 from visnav_cli.memory import VisualMemory, build_memory, points_memory, profile_memory
 from visnav_cli.perception import FrontendConfig
 from visnav_cli.sim.paths import build_path
+from visnav_cli.sim.worldgen import with_landmarks_around_path
 
 #: Default N_min of the shared-feature rule: keys about 1.0 m apart (0.65-1.4 m, 0.8-1.2 m for
 #: 87% of them) on the paper-loop teach log through the fisheye at 10 fps, 0.3 m/s.
 DEFAULT_MIN_SHARED = 80
+Landmarks = Literal["world", "around-path"]
 #: Camera height of a points-mode memory (the teach runs' default).
 POINTS_CAMERA_HEIGHT_M = 1.0
 
@@ -204,11 +206,16 @@ def simulate_memory_cmd(
         str | None, typer.Option(metavar="LOW,HIGH", help="Random key spacing LOW,HIGH (m), uniform, e.g. 1.40,1.95.")
     ] = None,
     noise_px: Annotated[float, typer.Option(help="Gaussian noise of the key points (px).")] = 0.0,
+    landmarks: Annotated[Landmarks | None, typer.Option(
+        help="The points: the world file's, or drawn around the path as in the paper (15 per metre on each side, "
+             "1.5-3.5 m from it) with the world's seed [default: world when it has landmarks, else around-path].")
+    ] = None,
     seed: SeedOption = 0,
 ) -> None:
     """Make a points-mode memory (the paper's simulation).
 
-    The world's landmarks projected through the camera at key positions along the path.
+    The landmarks projected through the camera at key positions along the path. The memory's
+    world attachment holds the landmarks used, so that `visnav replay` finds them.
 
     \b
     Example:
@@ -221,11 +228,21 @@ def simulate_memory_cmd(
     key_spacing = _parse_spacing(spacing, random_spacing)
     scene = load_scene(world, path, camera)
     world_spec, path_spec, cam = scene.world, scene.path, scene.camera
+    attachments = {name: text.encode("utf-8") for name, text in scene.texts.items()}
+    if landmarks == "world" and not world_spec.landmarks:
+        raise ConfigError(f"world {world_spec.name!r} has no landmarks: use --landmarks around-path")
+    if landmarks is None and not world_spec.landmarks:
+        typer.echo(f"visnav: world {world_spec.name!r} has no landmarks: drawing them around the path "
+                   "(--landmarks around-path)", err=True)
+    taught = build_path(path_spec)
+    if landmarks == "around-path" or not world_spec.landmarks:
+        world_spec = with_landmarks_around_path(world_spec, taught)
+        attachments["world.yaml"] = world_text(world_spec).encode("utf-8")
     build = {"source": "simulation", "world": world_spec.name, "path": path_spec.name or path,
              "spacing_m": repr(key_spacing), "noise_px": repr(noise_px), "seed": str(seed),
+             "landmarks": "world" if world_spec is scene.world else "around-path",
              "camera_height_m": repr(POINTS_CAMERA_HEIGHT_M)}
-    attachments = {name: text.encode("utf-8") for name, text in scene.texts.items()}
-    memory = points_memory(world_spec, build_path(path_spec), cam, key_spacing, noise_px, np.random.default_rng(seed),
+    memory = points_memory(world_spec, taught, cam, key_spacing, noise_px, np.random.default_rng(seed),
                            POINTS_CAMERA_HEIGHT_M, build=build, attachments=attachments)
     write_memory(memory, output)
     _print_keys(memory)

@@ -11,7 +11,6 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Annotated
 
-import numpy as np
 import typer
 
 from visnav_cli.cli.app import app
@@ -68,14 +67,21 @@ def parse_faults(items: list[str]) -> FaultConfig:
 
 
 def _from_memory(cls: type, given: str | None, kind: str, memory: VisualMemory, memory_path: Path, option: str):
-    """A world or path spec from the option (file or preset), else from the memory's attachment."""
-    if given is not None:
-        return load_preset(cls, given, kind)[0]
+    """A world or path spec from the option (file or preset), else from the memory's attachment;
+    an option that differs from the attachment (the memory was made elsewhere) warns."""
     name = f"{kind[:-1]}.yaml"
-    if name not in memory.attachments:
-        raise ConfigError(f"{memory_path} has no {name} attachment: pass {option}")
     source = f"{memory_path} ({name} attachment)"
-    return build(cls, parse_yaml(memory.attachments[name].decode("utf-8", errors="replace"), source), source)
+    recorded = (build(cls, parse_yaml(memory.attachments[name].decode("utf-8", errors="replace"), source), source)
+                if name in memory.attachments else None)
+    if given is None and recorded is None:
+        raise ConfigError(f"{memory_path} has no {name} attachment: pass {option}")
+    if given is None:
+        return recorded
+    spec = load_preset(cls, given, kind)[0]
+    if recorded is not None and spec != recorded:
+        warn(f"{option} {given} is not the {kind[:-1]} the memory was made in ({recorded.name!r}, its {name} "
+             f"attachment): the replay runs in {spec.name!r}, and its errors are against this {kind[:-1]}")
+    return spec
 
 
 def _print_summary(result: RunResult, outputs: list[Path]) -> None:
@@ -183,10 +189,8 @@ def replay_cmd(
     write_summary_json(outputs[1], result.summary)
     _print_summary(result, outputs)
     s = result.summary
-    key = int(np.asarray(result.steps.key_index)[-1])
-    if s.status == "lost":
-        typer.echo(f"visnav: tracking lost at key {key} of {s.n_keys}", err=True)
-        raise typer.Exit(EXIT_LOST)
-    if s.status == "timeout":
-        typer.echo(f"visnav: timeout after {s.duration_s:.1f} s at key {key} of {s.n_keys}", err=True)
-        raise typer.Exit(EXIT_TIMEOUT)
+    if s.warning:
+        typer.echo(f"visnav: warning: {s.warning}", err=True)
+    if s.status in ("lost", "timeout"):
+        typer.echo(f"visnav: {s.end_reason}", err=True)
+        raise typer.Exit(EXIT_LOST if s.status == "lost" else EXIT_TIMEOUT)

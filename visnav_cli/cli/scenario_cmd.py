@@ -149,7 +149,8 @@ def _summary_line(name: str, s: RunSummary) -> str:
     return (f"{name} seed {s.seed}: {s.controller} {s.mode}, {s.status}, keys {s.keys_reached}/{s.n_keys}, "
             f"lateral mean {100 * s.lateral_mean_m:.2f} cm, RMS {100 * s.lateral_rms_m:.2f} cm, "
             f"max {100 * s.lateral_max_m:.2f} cm, |d omega| at switches {s.max_domega_switch:.4f} rad/s "
-            f"(elsewhere {s.max_domega_elsewhere:.4f}), {s.duration_s:.1f} s")
+            f"(elsewhere {s.max_domega_elsewhere:.4f}), {s.duration_s:.1f} s"
+            + "".join(f"; {text}" for text in (s.end_reason, s.warning and f"warning: {s.warning}") if text))
 
 
 @scenario_app.command("run")

@@ -41,7 +41,7 @@ import yaml
 
 from visnav_cli import __version__
 from visnav_cli.control import Profile, ProfileConfig
-from visnav_cli.errors import MemoryBuildError, OutputError, VisnavError
+from visnav_cli.errors import McapError, MemoryBuildError, OutputError, VisnavError
 from visnav_cli.frames import paper2ros_xy, quaternion_to_yaw, ros2paper_xy
 from visnav_cli.io import mcap_write as mw
 from visnav_cli.io import ros_msgs
@@ -50,8 +50,10 @@ from visnav_cli.io.config import build, parse_yaml, to_plain
 from visnav_cli.io.mcap_read import (
     ReadStats,
     camera_from_camera_info,
+    check_mcap_file,
     iter_images,
     iter_messages,
+    list_image_topics,
     read_attachments,
     read_metadata,
     select_image_topic,
@@ -165,6 +167,11 @@ _KEY_TOPICS = (KEY_FEATURES_TOPIC, KEY_IMAGE_TOPIC, KEY_POSE_TOPIC, TRUE_KEY_POS
 def _settings(path: Path, metadata: dict[str, dict[str, str]]) -> tuple[str, FrontendConfig, ProfileConfig | None]:
     """The memory's mode, front-end configuration and profile configuration from its metadata."""
     meta = metadata.get("visnav", {})
+    if meta.get("kind") == "run":
+        raise MemoryBuildError(f"{path} is a visnav run, not a memory: draw it with 'visnav report {path}'")
+    if meta.get("kind") != "memory" and list_image_topics(path):
+        raise MemoryBuildError(f"{path} is a log of images, not a memory: build one with "
+                               f"'visnav build-memory {path} -o MEMORY.mcap'")
     if meta.get("kind") != "memory":
         raise MemoryBuildError(f"{path} is not a visnav memory (no 'visnav' metadata of kind memory)")
     if meta.get("format") != FORMAT_VERSION:
@@ -324,6 +331,11 @@ def open_teach_log(path: Path, topic: str | None = None) -> TeachLog:
     without ``topic``.
     """
     path = Path(path)
+    kind = read_metadata(check_mcap_file(path), ReadStats()).get("visnav", {}).get("kind")
+    if kind in ("memory", "run"):
+        use = "profile it with 'visnav profile' or replay it with 'visnav replay'" if kind == "memory" else (
+            "draw it with 'visnav report'")
+        raise McapError(f"{path} is a visnav {kind}, not a teach log: {use}")
     topic = select_image_topic(path, topic)
     summary = summarize(path)
     types = {t.topic: t.msgtype for t in summary.topics}

@@ -31,7 +31,7 @@ import json
 import math
 import typing
 from collections.abc import Sequence
-from dataclasses import fields
+from dataclasses import MISSING, fields
 from pathlib import Path
 
 import cv2
@@ -105,6 +105,8 @@ def parse_summary(values: dict[str, str], source: str) -> RunSummary:
     kwargs: dict[str, object] = {}
     try:
         for f in fields(RunSummary):
+            if f.name not in values and f.default is not MISSING:  # written before the field existed
+                continue
             text, tp = values[f.name], hints[f.name]
             if tp is float:
                 kwargs[f.name] = float(text)

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import yaml
+
 from visnav_cli.camera import UnifiedCamera
 from visnav_cli.io.camera_files import load_camera
-from visnav_cli.io.config import load_preset
+from visnav_cli.io.config import load_preset, to_plain
 from visnav_cli.sim.paths import PathSpec
 from visnav_cli.sim.world import WorldSpec
 
@@ -29,3 +31,8 @@ def load_scene(world: str, path: str, camera: str) -> Scene:
     cam, camera_text = load_camera(camera)
     texts = {"world.yaml": world_text, "path.yaml": path_text, "camera.yaml": camera_text}
     return Scene(world_spec, path_spec, cam, texts)
+
+
+def world_text(world: WorldSpec) -> str:
+    """A world file's text for ``world`` (it reads back as the same WorldSpec)."""
+    return yaml.safe_dump(to_plain(world), sort_keys=False, default_flow_style=None, width=10**6)

@@ -11,7 +11,7 @@ the paper's simulation. Coordinates are rounded to millimetres.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
@@ -189,6 +189,13 @@ def landmarks_around_path(path: Path, rng: np.random.Generator, per_m_per_side: 
             pick = ok & (np.sign(signed) == sd)
             kept[sd].extend(np.stack([xz[pick, 0], y[pick], xz[pick, 1]], axis=1))
     return np.vstack([kept[1][:want], kept[-1][:want]])
+
+
+def with_landmarks_around_path(world: WorldSpec, path: Path) -> WorldSpec:
+    """``world`` with its landmarks replaced by :func:`landmarks_around_path` of ``path``, drawn
+    with the world's seed and rounded to the millimetre (as a world file would hold them)."""
+    points = landmarks_around_path(path, np.random.default_rng(world.seed))
+    return replace(world, landmarks=tuple(map(tuple, np.round(points, 3).tolist())))
 
 
 def path_world(name: str, path: Path, seed: int, ceiling_height_m: float, left_m: tuple[float, float],
