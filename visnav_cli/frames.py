@@ -16,6 +16,9 @@ from __future__ import annotations
 
 import numpy as np
 
+#: base_link (x forward, y left, z up) -> camera_optical (x right, y down, z forward), xyzw.
+BASE2OPTICAL_XYZW = np.array([-0.5, 0.5, -0.5, 0.5])
+
 
 def paper2ros_xy(x: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Paper ground coordinates (x, z) in metres, any shape -> (x_ros, y_ros) = (z, -x)."""

@@ -90,7 +90,7 @@ def test_the_run_decodes_with_rosbags(tmp_path, memories):
             if connection.msgtype == "visnav/msg/State":
                 assert msg.key_index >= 1 and msg.header.frame_id == "base_link"
     assert counts["visnav/msg/State"] == counts["geometry_msgs/msg/PoseStamped"] == len(steps) == 30
-    assert counts["nav_msgs/msg/Path"] == counts["geometry_msgs/msg/PoseArray"] == 1
+    assert counts["nav_msgs/msg/Path"] == 2 and counts["geometry_msgs/msg/PoseArray"] == 1  # taught, replayed
 
 
 def test_lost_tracking_exits_3_with_the_outputs_written(tmp_path, memories):

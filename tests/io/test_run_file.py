@@ -49,7 +49,7 @@ def make_run(n_steps: int = 40, seed: int = 0) -> RunResult:
     s = np.linspace(0, 5, 101)
     taught = np.stack([np.sin(s) - 0.3, s], axis=1)
     keys = np.stack([np.zeros(6), np.arange(6.0), np.array([0.0, 0.5, 3.5, 7.0, -4.0, 1e-3])], axis=1)
-    settings = {"controller.kind": "rt+", "seed": str(seed), "start": "none"}
+    settings = {"controller.kind": "rt+", "seed": str(seed), "start": "none", "camera_height_m": "0.3"}
     return RunResult(StepTable.from_rows(rows), summary, taught, keys, settings)
 
 
@@ -94,10 +94,18 @@ def test_every_message_decodes_with_rosbags(tmp_path):
                 k = counts["/robot/pose"] - 1
                 assert msg.pose.position.x == run.steps.pose_true[k, 1]
                 assert msg.pose.position.y == -run.steps.pose_true[k, 0]
+            if connection.topic == "/robot/path":  # the replayed trajectory, each pose at its step
+                assert [p.pose.position.x for p in msg.poses] == run.steps.pose_true[:, 1].tolist()
+                assert [p.header.stamp.nanosec for p in msg.poses] == (run.steps.stamp_ns % 10**9).tolist()
+            if connection.topic == "/tf_static":  # the camera on the robot, at the replay's height
+                (tf,) = msg.transforms
+                assert (tf.header.frame_id, tf.child_frame_id, tf.transform.translation.z) == (
+                    "base_link", "camera_optical", 0.3)
     assert types["/visnav/state"] == "visnav/msg/State" and types["/taught_path"] == "nav_msgs/msg/Path"
     assert types["/visnav/key_poses"] == "geometry_msgs/msg/PoseArray" and types["/tf"] == "tf2_msgs/msg/TFMessage"
     assert counts == {"/robot/pose": 12, "/tf": 12, "/cmd_vel": 12, "/visnav/state": 12, "/taught_path": 1,
-                      "/visnav/key_poses": 1, "/visnav/keys": 1, "/camera/image/compressed": 1}
+                      "/robot/path": 1, "/tf_static": 1, "/visnav/key_poses": 1, "/visnav/keys": 1,
+                      "/camera/image/compressed": 1}
 
 
 def test_writing_is_deterministic(tmp_path):

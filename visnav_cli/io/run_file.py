@@ -15,7 +15,10 @@ topic                         type                            content
 ============================  ==============================  ===================================
 
 and once, at the first stamp: ``/taught_path`` (nav_msgs/msg/Path), ``/visnav/key_poses``
-(geometry_msgs/msg/PoseArray) and ``/visnav/keys`` (visnav/msg/KeyPoses). Metadata ``visnav``
+(geometry_msgs/msg/PoseArray), ``/visnav/keys`` (visnav/msg/KeyPoses) and ``/tf_static``
+(base_link -> camera_optical at the replay's camera height, when the settings hold it); at
+the last stamp ``/robot/path`` (nav_msgs/msg/Path, the replayed trajectory, each pose at its
+step). Metadata ``visnav``
 (kind run, format), ``visnav_run`` (the replay's settings) and ``visnav_summary`` (every field
 of the RunSummary as a string, floats as ``repr``).
 
@@ -39,7 +42,7 @@ import numpy as np
 
 from visnav_cli import __version__
 from visnav_cli.errors import McapError, OutputError
-from visnav_cli.frames import paper2ros_xy, ros2paper_xy, yaw_to_quaternion
+from visnav_cli.frames import BASE2OPTICAL_XYZW, paper2ros_xy, ros2paper_xy, yaw_to_quaternion
 from visnav_cli.io import mcap_write as mw
 from visnav_cli.io import ros_msgs
 from visnav_cli.io.atomic import atomic_path
@@ -52,6 +55,8 @@ CMD_TOPIC = "/cmd_vel"
 STATE_TOPIC = "/visnav/state"
 IMAGE_TOPIC = "/camera/image/compressed"
 TAUGHT_PATH_TOPIC = "/taught_path"
+ROBOT_PATH_TOPIC = "/robot/path"
+TF_STATIC_TOPIC = "/tf_static"
 KEY_POSES_TOPIC = "/visnav/key_poses"
 KEYS_TOPIC = "/visnav/keys"
 FORMAT_VERSION = "1"
@@ -157,6 +162,10 @@ def write_run(path: Path, run: RunResult, images: Sequence[tuple[int, bytes]] | 
         out.metadata("visnav", {"kind": "run", "format": FORMAT_VERSION, "visnav_version": __version__})
         out.metadata("visnav_run", dict(run.settings))
         out.metadata("visnav_summary", summary_strings(run.summary))
+        height_m = float(run.settings.get("camera_height_m", "nan"))
+        if math.isfinite(height_m):  # where the camera sits on the robot, for the images in the 3D view
+            static = [("base_link", "camera_optical", (0.0, 0.0, height_m), BASE2OPTICAL_XYZW)]
+            out.write(TF_STATIC_TOPIC, ros_msgs.TF_MESSAGE, mw.tf_message(first, static), first)
         taught = np.asarray(run.taught_xz, dtype=float).reshape(-1, 2)
         x_ros, y_ros = paper2ros_xy(taught[:, 0], taught[:, 1])
         out.write(TAUGHT_PATH_TOPIC, ros_msgs.PATH, mw.path_msg(first, x_ros, y_ros, _headings(taught)), first)
@@ -179,6 +188,11 @@ def write_run(path: Path, run: RunResult, images: Sequence[tuple[int, bytes]] | 
                                            **state}, t)
             if t in by_stamp:
                 out.write(IMAGE_TOPIC, ros_msgs.COMPRESSED_IMAGE, mw.compressed_image(t, by_stamp[t], "jpeg"), t)
+        if len(steps):  # the replayed trajectory as one path, for the 3D view beside /taught_path
+            last = int(steps.stamp_ns[-1])
+            x_ros, y_ros = paper2ros_xy(steps.pose_true[:, 0], steps.pose_true[:, 1])
+            out.write(ROBOT_PATH_TOPIC, ros_msgs.PATH, mw.path_msg(last, x_ros, y_ros, steps.pose_true[:, 2],
+                                                                   stamps_ns=steps.stamp_ns), last)
 
 
 # --------------------------------------------------------------------------- reading

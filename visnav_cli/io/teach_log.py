@@ -34,7 +34,7 @@ import numpy as np
 
 from visnav_cli.camera import UnifiedCamera
 from visnav_cli.errors import OutputError
-from visnav_cli.frames import paper2ros_xy, yaw_to_quaternion
+from visnav_cli.frames import BASE2OPTICAL_XYZW, paper2ros_xy, yaw_to_quaternion
 from visnav_cli.io import mcap_write as mw
 from visnav_cli.io import ros_msgs
 from visnav_cli.sim.teach import TeachStep
@@ -43,8 +43,6 @@ ImageEncoding = Literal["jpeg", "png", "mono8"]
 IMAGE_TOPICS = {"jpeg": "/camera/image/compressed", "png": "/camera/image/compressed", "mono8": "/camera/image_raw"}
 YAML_MEDIA_TYPE = "application/yaml"
 JPEG_QUALITY = 90
-#: base_link (x forward, y left, z up) -> camera_optical (x right, y down, z forward), xyzw.
-BASE2OPTICAL_XYZW = np.array([-0.5, 0.5, -0.5, 0.5])
 IDENTITY_XYZW = np.array([0.0, 0.0, 0.0, 1.0])
 
 
