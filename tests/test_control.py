@@ -332,7 +332,8 @@ def test_guard_fades_the_epipole_out_then_latches_until_the_switch(guard, near, 
     steps = round(config.guard_fade_s / config.control_period_s)
     for k in range(steps):
         m = replace(far, parallax_rad=near)
-        law = step(replace(state, weight=1.0), far, profile, config)[2].omega_t  # the law alone (far: weight 1)
+        # the law alone: live on the fade's first step (far: weight 1), then held at that value
+        law = state.law if state.law_held else step(replace(state, weight=1.0), far, profile, config)[2].omega_t
         state, command, tel = step(state, m, profile, config)
         assert tel.guard and tel.weight == pytest.approx(max(1.0 - (k + 1) / steps, 0.0))
         assert tel.omega_t == pytest.approx(tel.weight * law)  # faded, not cut (no heading: the hold is 0)
@@ -365,6 +366,58 @@ def test_once_the_fade_has_begun_the_law_holds_its_last_value():
     assert tel.weight < 1.0 and not fresh.law_held  # in the fade from the first step: the law stays live
     state, _, tel = step(fresh, replace(near, e_c=0.3), profile, replace(config, guard_relative=0.0, guard_parallax_rad=0.05))
     assert state.law != fresh.law
+
+
+def test_the_held_law_is_live_again_when_the_fade_stalls():
+    """A parallax that dips under the fade's start and rises again (noise far from the key)
+    stalls the weight just below 1: the law must not stay frozen for the rest of the key."""
+    profile = memory_profile(straight_keys(4))
+    config = ControllerConfig(kind="rt")
+    far = Measurement(50, True, e_c=0.1, parallax_rad=0.2, derotated_error=5.0)
+    state = step(ControllerState(key_index=1, ref_step=5, e_c0=0.3, parallax0=0.2), far, profile, config)[0]
+    state, _, dip = step(state, replace(far, parallax_rad=0.0995), profile, config)  # just under 2 x 0.05
+    assert 0.99 < dip.weight < 1.0 and state.law_held
+    laws = []
+    for e_c in (0.1, 0.2, 0.3):
+        state, _, tel = step(state, replace(far, e_c=e_c), profile, config)
+        assert tel.weight == dip.weight  # stalled
+        laws.append(state.law)
+    assert laws[0] != laws[1] != laws[2]  # the epipole steers again
+
+
+def test_a_dropped_frame_after_an_early_switch_decays_the_carry_without_a_jump():
+    profile = memory_profile(straight_keys(4))
+    config = ControllerConfig(kind="rt")
+    turning = Measurement(200, True, e_c=-0.05, parallax_rad=0.5, derotated_error=5.0)
+    state = step(ControllerState(key_index=1, ref_step=40, e_c0=0.0, peak_inliers=200, parallax0=0.5), turning,
+                 profile, config)[0]
+    state, _, switch = step(state, replace(turning, n_inliers=30), profile, config)
+    assert switch.switched and state.carry > 0.2
+    state, _, dropped = step(state, Measurement(0, False), profile, config)
+    decay = math.exp(-config.control_period_s / config.hold_decay_s)
+    assert dropped.omega_t == pytest.approx(switch.omega_t * decay) and state.carry == pytest.approx(dropped.omega_t)
+    state, _, first = step(state, replace(turning, e_c=0.1), profile, config)
+    assert first.omega_t == pytest.approx(dropped.omega_t)  # the reference starts from the decayed rotation
+
+
+def test_a_first_epipole_that_is_implausible_starts_the_reference_at_the_memorys():
+    keys = [arc_pose(0.3, s) for s in np.arange(0.0, 4.0, 1.0)]
+    profile = memory_profile(keys)
+    config = ControllerConfig(kind="rt")
+    wild = Measurement(50, True, e_c=5.0, parallax_rad=0.02, derotated_error=5.0)  # in the fade, 80 deg off
+    state, _, tel = step(initial_state(1), wild, profile, replace(config, guard_relative=0.0, guard_parallax_rad=0.015))
+    assert tel.usable and tel.weight < 1.0 and state.e_c0 == profile.e_m[1] != 5.0
+
+
+def test_the_pose_baselines_guard_latches_where_the_parallax_reaches_the_threshold():
+    profile = memory_profile(straight_keys(4))
+    config = ControllerConfig(kind="pose")
+    m = Measurement(50, True, e_c=0.1, parallax_rad=0.2, derotated_error=5.0, rel_yaw_rad=0.1, key_azimuth_rad=0.05)
+    state = step(ControllerState(key_index=1, ref_step=5, parallax0=0.2), m, profile, config)[0]
+    state, _, tel = step(state, replace(m, parallax_rad=0.075), profile, config)  # in the fade: no latch yet
+    assert 0.0 < tel.weight < 1.0
+    state, command, tel = step(state, replace(m, parallax_rad=0.05), profile, config)  # the threshold: latched
+    assert tel.weight == 0.0 and command.omega == pytest.approx(config.k_alpha * 0.1)  # the heading alone
 
 
 def test_carried_reference_is_the_reference_without_a_carry_and_ends_at_zero():
@@ -560,7 +613,7 @@ def test_a_key_behind_the_robot_does_not_steer_and_after_tau_counts_as_passed():
     (Measurement(5, True, n_matches=50, e_c=0.1, parallax_rad=0.4, derotated_error=1.0), "too few inliers (5 of 50"),
     (Measurement(30, True, n_matches=200, e_c=0.1, parallax_rad=0.4, derotated_error=1.0), "too few inliers (30 of 200"),
     (Measurement(50, True, e_c=0.1, derotated_error=1.0), "no parallax_rad"),
-    (Measurement(50, True, e_c=0.1, parallax_rad=0.4), "no the switching signal (derotated)"),
+    (Measurement(50, True, e_c=0.1, parallax_rad=0.4), "no switching signal (derotated)"),
     (Measurement(50, True, e_c=0.1, key_ahead=False, parallax_rad=0.4, derotated_error=1.0), "the key behind the robot"),
     (Measurement(50, True, e_c=3.0, parallax_rad=0.4, derotated_error=1.0), "an implausible epipole (the key more than 60 deg"),
 ])
@@ -572,6 +625,13 @@ def test_a_step_that_does_not_steer_says_why(measurement, why):
     _, _, tel = step(state, Measurement(50, True, e_c=0.1, parallax_rad=0.4, derotated_error=1.0), profile,
                      ControllerConfig(kind="rt"))
     assert tel.usable and tel.unusable == ""
+
+
+def test_the_step_that_starts_the_braking_says_why():
+    profile = memory_profile(straight_keys(3))
+    state = ControllerState(key_index=1, ref_step=1, e_c0=0.0, parallax0=0.5, v=0.3)
+    _, _, tel = step(state, Measurement(0, False), profile, ControllerConfig(kind="rt", lost_after_steps=1))
+    assert tel.status == "stopping" and tel.unusable.startswith("no measurement")
 
 
 def test_the_command_is_saturated_at_omega_max():

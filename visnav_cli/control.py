@@ -53,15 +53,17 @@ the epipole's weight w (``ControllerState.weight``) falls smoothly from 1 to 0 a
 parallax (the baseline's share, noise removed) falls from ``guard_fade`` times the guard's
 threshold to the threshold, by at most ``control_period_s / guard_fade_s`` per step, and never
 rises again before the switch (latched at 0). The threshold is ``guard_relative`` times the
-memory's parallax between the key and the one before it (``Profile.parallax_m``), or at once the
-noise floor (``guard_snr`` times the epipole's precision, residual / sqrt(inliers)).
+memory's parallax between the key and the one before it (``Profile.parallax_m``); below the
+noise floor (``guard_snr`` times the epipole's precision, residual / sqrt(inliers)) w falls at
+that rate whatever the ratio. The pose baseline blends nothing: its guard latches where the
+parallax reaches the threshold.
 omega_t = w law + (1 - w) hold, with the law (10) on the filtered epipole
 (:func:`_filtered_epipole`) and the hold ``k_heading`` times the heading error to the key (the
-yaw of the views' best-fit rotation, which needs no baseline; ``guard_hold="zero"``: 0). Once
-the fade has begun the law holds its last value (the epipole, ever less precise towards the
-key, steers no more: near the key pointing at it asks for an ever faster turn, and under noise
-the law amplified the epipole's noise); a key whose very first step is already in the fade
-keeps the live law. Once the guard has latched the hold fades out over ``hold_fade_s``, so
+yaw of the views' best-fit rotation, which needs no baseline; ``guard_hold="zero"``: 0). While
+w falls the law holds its last value (the epipole, ever less precise towards the key, steers no
+more: near the key pointing at it asks for an ever faster turn, and under noise the law
+amplified the epipole's noise); should the parallax rise again and w stall, the law is live
+again, and a key whose very first step is already in the fade keeps the live law. Once the guard has latched the hold fades out over ``hold_fade_s``, so
 omega_t ends at 0 at every key and restarts at 0 (RT's property); RT+ adds omega_bar (11).
 
 Lost tracking: a step is *usable* when the geometry is valid, ``n_inliers >= min_inliers`` and
@@ -203,8 +205,9 @@ def _carried_reference(e_c0: float, carry: float, t: float, tau: float, fade_s: 
     The carried rotation c(t) = carry (1 - smoothstep(t / fade_s)) turns the epipole by
     (1 + e_c0^2) Phi(t), Phi = integral of c (rotational part of (7)); the reference starts from
     e_c0 plus that turn and vanishes by tau like (8): e_d = (e_c0 + (1 + e_c0^2) Phi) (1 + cos(pi t / tau)) / 2.
-    At t = 0 the law (10) then commands ``carry``, not 0, so omega is continuous across a switch
-    that came before omega_t had reached 0; with carry = 0 this is (8).
+    At t = 0 the law (10) with ``distance="none"`` then commands ``carry``, not 0, so omega is
+    continuous across a switch that came before omega_t had reached 0; with carry = 0 this is (8).
+    Steps without a usable measurement before the reference starts decay the carry with omega_t.
     """
     x = min(t / fade_s, 1.0)
     phi = carry * fade_s * (x - x**3 + x**4 / 2)  # integral of 1 - 3x^2 + 2x^3
@@ -304,7 +307,7 @@ class ControllerConfig:
     # reference parallax (the memory's parallax between the key and the one before it,
     # Profile.parallax_m; the key's first usable live parallax where the memory has none);
     # guard_snr times the inliers' epipolar residual over sqrt(n_inliers), the epipole's own
-    # precision (acts at once, without the fade); guard_parallax_rad (method.md's absolute form, 0.05 rad
+    # precision (the weight then falls at the fade's rate whatever the ratio); guard_parallax_rad (method.md's absolute form, 0.05 rad
     # there; 0 disables it). Relative by default: the parallax per metre depends on the
     # scene's depth (about 0.07 rad/m for the paper's points 1.5-3.5 m off the path, 0.2 rad/m
     # indoors). The guard does not cut the epipole's law: its weight w falls from 1 to 0 while
@@ -422,7 +425,7 @@ class ControllerState:
     e_c_hat: float = math.nan  # the filtered epipole (see _filtered_epipole)
     law: float = 0.0  # the last omega_t of (10) alone, before the guard's blend
     carry: float = 0.0  # rad/s, omega_t at the switch to this key: the reference starts with it
-    law_held: bool = False  # the guard's fade began after the law had steered: the law holds its last value
+    law_held: bool = False  # the guard's fade began after the law had steered: while w falls the law holds
     status: Status = "running"
 
     @property
@@ -481,7 +484,7 @@ def _unusable(m: Measurement, config: ControllerConfig) -> str:
         return f"too few inliers ({m.n_inliers} of {m.n_matches} matches)"
     missing = [name for name in _NEEDS[config.kind] if not math.isfinite(getattr(m, name))]
     if not math.isfinite(_signal(m, config)):
-        missing.append(f"the switching signal ({config.switching})")
+        missing.append(f"switching signal ({config.switching})")
     return f"no {', '.join(missing)}" if missing else ""
 
 
@@ -538,23 +541,26 @@ def _distance(config: ControllerConfig, v: float, t: float, tau: float, true_d: 
     return None
 
 
-def _stopped(state: ControllerState, status: Status) -> tuple[ControllerState, Command, Telemetry]:
-    """A step whose command comes from no law: a terminal state, or braking after lost tracking."""
+def _stopped(state: ControllerState, status: Status, unusable: str = "") -> tuple[ControllerState, Command, Telemetry]:
+    """A step whose command comes from no law: a terminal state, or braking after lost tracking
+    (``unusable``: why the step that started the braking did not steer)."""
     nan = math.nan
     new_state = replace(state, status=status)
     telemetry = Telemetry(
         key_index=state.key_index, t_ref_s=nan, e_c=nan, e_d=nan, de_d_dt=nan, tracking_error=nan,
         omega_t=nan, omega_bar=nan, distance_m=nan, v=state.v, omega=state.omega, usable=False,
-        guard=state.weight < 1.0, weight=state.weight, switched=False, switch_reason="", status=status, lost_steps=state.lost_steps,
+        guard=state.weight < 1.0, weight=state.weight, switched=False, switch_reason="", status=status,
+        lost_steps=state.lost_steps, unusable=unusable,
     )
     return new_state, Command(state.v, state.omega), telemetry
 
 
-def _decelerate(state: ControllerState, config: ControllerConfig) -> tuple[ControllerState, Command, Telemetry]:
+def _decelerate(state: ControllerState, config: ControllerConfig, unusable: str = ""
+                ) -> tuple[ControllerState, Command, Telemetry]:
     """One step of the stop after lost tracking: v ramps down with decel_mps2, omega in proportion."""
     v = max(state.v - config.decel_mps2 * config.control_period_s, 0.0)
     omega = state.omega * v / state.v if state.v > 0 else 0.0
-    return _stopped(replace(state, v=v, omega=omega), "stopping" if v > 0 else "lost")
+    return _stopped(replace(state, v=v, omega=omega), "stopping" if v > 0 else "lost", unusable)
 
 
 def step(
@@ -612,7 +618,7 @@ def step(
             d = _distance(config, v_i, t, tau_i, true_d)
             if guard:
                 law = 0.0
-            elif state.law_held:  # the fade has begun: the epipole steers no more, its last law fades out
+            elif state.law_held and weight < state.weight:  # fading: the epipole steers no more, w fades its last law
                 law = state.law
             elif plausible:
                 law = float(tracking_omega(e_c, e_d, de_d_dt, k_c_i, v_i, d))
@@ -644,6 +650,7 @@ def step(
         errors, lost_steps, peak = state.errors, state.lost_steps + 1, state.peak_inliers
     omega_t_state = omega_t if math.isfinite(omega_t) else 0.0
     law_state = law if epipolar and usable else state.law * decay
+    carry = state.carry * decay if ref_step is None else state.carry  # no reference yet: it decays with omega_t
 
     increasing = (
         usable
@@ -661,17 +668,18 @@ def step(
         new_state = replace(state, v=v, omega=omega, status=status, lost_steps=lost_steps)
     elif reason:
         # what omega_t has not brought to 0 before the switch fades out after it: RT stays continuous
+        carried = omega_t_state if epipolar else 0.0
         new_state = ControllerState(key_index=i + 1, lost_steps=lost_steps, v=v, omega=omega, omega_t=omega_t_state,
-                                    carry=omega_t_state if epipolar else 0.0)
+                                    carry=carried, law=carried)
     else:
         new_state = replace(
             state, ref_step=ref_step, e_c0=e_c0, errors=errors, peak_inliers=peak, weight=weight,
             parallax0=parallax0, lost_steps=lost_steps, v=v, omega=omega, omega_t=omega_t_state,
-            hold_weight=hold_weight, e_c_hat=e_c if math.isfinite(e_c) else state.e_c_hat, law=law_state,
+            hold_weight=hold_weight, e_c_hat=e_c if math.isfinite(e_c) else state.e_c_hat, law=law_state, carry=carry,
             law_held=state.law_held or (epipolar and usable and not starting and state.weight == 1.0 and weight < 1.0),
         )
         if lost_steps >= config.lost_after_steps:
-            return _decelerate(new_state, config)
+            return _decelerate(new_state, config, unusable)
 
     telemetry = Telemetry(
         key_index=i, t_ref_s=t, e_c=m.e_c, e_d=e_d, de_d_dt=de_d_dt, tracking_error=m.e_c - e_d,

@@ -18,6 +18,7 @@ import numpy as np
 
 #: base_link (x forward, y left, z up) -> camera_optical (x right, y down, z forward), xyzw.
 BASE2OPTICAL_XYZW = np.array([-0.5, 0.5, -0.5, 0.5])
+BASE2OPTICAL_XYZW.flags.writeable = False
 
 
 def paper2ros_xy(x: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

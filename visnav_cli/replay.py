@@ -333,7 +333,7 @@ def replay(
             "guard": tel.guard, "switched": tel.switched, "usable": tel.usable,
         })
         times.extend((t1 - t0, t2 - t1, t3 - t2))
-        if tel.status in ("running", "completed"):  # braking steps measure nothing
+        if tel.status in ("running", "completed") or tel.unusable:  # braking steps measure nothing
             last.unusable, last.weight = tel.unusable, tel.weight
             if tel.usable:
                 last.stamp_ns, last.n_inliers = stamp_ns, m.n_inliers

@@ -116,6 +116,21 @@ def test_a_world_or_path_other_than_the_memorys_warns(tmp_path, memories):
             "attachment): the replay runs in 'paper-loop'") in other.stderr
 
 
+def test_a_world_option_replaces_an_attachment_that_does_not_read(tmp_path, memories):
+    memory = read_memory(memories["profiled"])
+    broken = tmp_path / "broken.mcap"
+    write_memory(replace(memory, attachments={**memory.attachments, "world.yaml": b"{unclosed"}), broken)
+    args = ["replay", broken, "-o", tmp_path / "run.mcap", "--max-time", "1"]
+    assert "invalid YAML" in visnav(*args).stderr  # without the option: the attachment's error
+    result = visnav(*args, "--world", memories["world"])
+    assert result.exit_code == 4 and "warning" not in result.stderr
+    renamed = tmp_path / "renamed.yaml"  # the same name, other landmarks
+    world = yaml.safe_load(Path(memories["world"]).read_text())
+    renamed.write_text(yaml.safe_dump({**world, "landmarks": world["landmarks"][:-1]}))
+    result = visnav("replay", memories["profiled"], "-o", tmp_path / "run.mcap", "--max-time", "1", "--world", renamed)
+    assert f"the world the memory was made in (also {world['name']!r}, but other contents" in result.stderr
+
+
 def test_a_memory_without_profile_is_profiled_with_the_defaults_saying_so(tmp_path, memories):
     result = visnav("replay", memories["bare"], "-o", tmp_path / "run.mcap", "--max-time", "2")
     assert result.exit_code == 4, result.output  # the time ran out: outputs written, its own code

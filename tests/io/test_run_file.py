@@ -108,6 +108,14 @@ def test_every_message_decodes_with_rosbags(tmp_path):
                       "/camera/image/compressed": 1}
 
 
+@pytest.mark.parametrize("height", ["none", "nan", "low"])
+def test_a_run_without_a_camera_height_has_no_tf_static(tmp_path, height):
+    run = make_run(5)
+    write_run(tmp_path / "run.mcap", replace(run, settings={**run.settings, "camera_height_m": height}))
+    with AnyReader([tmp_path / "run.mcap"]) as reader:
+        assert "/tf_static" not in {c.topic for c in reader.connections}
+
+
 def test_writing_is_deterministic(tmp_path):
     for name in ("a", "b"):
         write_run(tmp_path / f"{name}.mcap", make_run())

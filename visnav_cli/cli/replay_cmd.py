@@ -16,7 +16,7 @@ import typer
 from visnav_cli.cli.app import app
 from visnav_cli.cli.common import check_not_input, flag_names, preset_file, progress, reports_errors, warn
 from visnav_cli.control import ControllerConfig, Distance, Kind, ProfileConfig, Switching
-from visnav_cli.errors import ConfigError, OutputError
+from visnav_cli.errors import ConfigError, OutputError, VisnavError
 from visnav_cli.faults import FaultConfig
 from visnav_cli.io.atomic import check_output_path
 from visnav_cli.io.config import build, load_preset, parse_yaml
@@ -71,16 +71,24 @@ def _from_memory(cls: type, given: str | None, kind: str, memory: VisualMemory, 
     an option that differs from the attachment (the memory was made elsewhere) warns."""
     name = f"{kind[:-1]}.yaml"
     source = f"{memory_path} ({name} attachment)"
-    recorded = (build(cls, parse_yaml(memory.attachments[name].decode("utf-8", errors="replace"), source), source)
-                if name in memory.attachments else None)
-    if given is None and recorded is None:
-        raise ConfigError(f"{memory_path} has no {name} attachment: pass {option}")
+
+    def recorded():
+        text = memory.attachments[name].decode("utf-8", errors="replace")
+        return build(cls, parse_yaml(text, source), source)
+
     if given is None:
-        return recorded
+        if name not in memory.attachments:
+            raise ConfigError(f"{memory_path} has no {name} attachment: pass {option}")
+        return recorded()
     spec = load_preset(cls, given, kind)[0]
-    if recorded is not None and spec != recorded:
-        warn(f"{option} {given} is not the {kind[:-1]} the memory was made in ({recorded.name!r}, its {name} "
-             f"attachment): the replay runs in {spec.name!r}, and its errors are against this {kind[:-1]}")
+    try:  # an option replaces an attachment that does not read: nothing to compare with
+        made_in = recorded() if name in memory.attachments else spec
+    except VisnavError:
+        made_in = spec
+    if spec != made_in:
+        other = f"{made_in.name!r}" if made_in.name != spec.name else f"also {spec.name!r}, but other contents"
+        warn(f"{option} {given} is not the {kind[:-1]} the memory was made in ({other}, its {name} attachment): "
+             f"the replay runs in {spec.name!r}, and its errors are against this {kind[:-1]}")
     return spec
 
 

@@ -331,7 +331,8 @@ def open_teach_log(path: Path, topic: str | None = None) -> TeachLog:
     without ``topic``.
     """
     path = Path(path)
-    kind = read_metadata(check_mcap_file(path), ReadStats()).get("visnav", {}).get("kind")
+    metadata = read_metadata(check_mcap_file(path), ReadStats())
+    kind = metadata.get("visnav", {}).get("kind")
     if kind in ("memory", "run"):
         use = "profile it with 'visnav profile' or replay it with 'visnav replay'" if kind == "memory" else (
             "draw it with 'visnav report'")
@@ -341,7 +342,7 @@ def open_teach_log(path: Path, topic: str | None = None) -> TeachLog:
     types = {t.topic: t.msgtype for t in summary.topics}
     count = sum(t.count for t in summary.topics if t.topic == topic)
     tables = _pose_tables(path, types)
-    return TeachLog(path, topic, count, read_attachments(path, ReadStats()), read_metadata(path, ReadStats()),
+    return TeachLog(path, topic, count, read_attachments(path, ReadStats()), metadata,
                     tables.get(ODOM_TOPIC), tables.get(TRUTH_TOPIC))
 
 

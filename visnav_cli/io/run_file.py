@@ -162,7 +162,10 @@ def write_run(path: Path, run: RunResult, images: Sequence[tuple[int, bytes]] | 
         out.metadata("visnav", {"kind": "run", "format": FORMAT_VERSION, "visnav_version": __version__})
         out.metadata("visnav_run", dict(run.settings))
         out.metadata("visnav_summary", summary_strings(run.summary))
-        height_m = float(run.settings.get("camera_height_m", "nan"))
+        try:
+            height_m = float(run.settings.get("camera_height_m", "nan"))
+        except ValueError:  # "none", or not a number
+            height_m = math.nan
         if math.isfinite(height_m):  # where the camera sits on the robot, for the images in the 3D view
             static = [("base_link", "camera_optical", (0.0, 0.0, height_m), BASE2OPTICAL_XYZW)]
             out.write(TF_STATIC_TOPIC, ros_msgs.TF_MESSAGE, mw.tf_message(first, static), first)
