@@ -113,7 +113,7 @@ def test_a_world_or_path_other_than_the_memorys_warns(tmp_path, memories):
     other = visnav(*args, "--path", "paper-loop")
     assert other.exit_code == 4
     assert ("visnav: warning: --path paper-loop is not the path the memory was made in ('room-loop', its path.yaml "
-            "attachment): the replay runs in 'paper-loop'") in other.stderr
+            "attachment): the replay ran in 'paper-loop'") in other.stderr
 
 
 def test_a_world_option_replaces_an_attachment_that_does_not_read(tmp_path, memories):

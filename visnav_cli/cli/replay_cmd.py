@@ -66,9 +66,11 @@ def parse_faults(items: list[str]) -> FaultConfig:
     return build(FaultConfig, data, "--fault")
 
 
-def _from_memory(cls: type, given: str | None, kind: str, memory: VisualMemory, memory_path: Path, option: str):
+def _from_memory(cls: type, given: str | None, kind: str, memory: VisualMemory, memory_path: Path, option: str,
+                 warnings: list[str]):
     """A world or path spec from the option (file or preset), else from the memory's attachment;
-    an option that differs from the attachment (the memory was made elsewhere) warns."""
+    an option that differs from the attachment (the memory was made elsewhere) adds a warning
+    (printed once the replay has run: bad input stays a one-line error)."""
     name = f"{kind[:-1]}.yaml"
     source = f"{memory_path} ({name} attachment)"
 
@@ -87,8 +89,8 @@ def _from_memory(cls: type, given: str | None, kind: str, memory: VisualMemory, 
         made_in = spec
     if spec != made_in:
         other = f"{made_in.name!r}" if made_in.name != spec.name else f"also {spec.name!r}, but other contents"
-        warn(f"{option} {given} is not the {kind[:-1]} the memory was made in ({other}, its {name} attachment): "
-             f"the replay runs in {spec.name!r}, and its errors are against this {kind[:-1]}")
+        warnings.append(f"{option} {given} is not the {kind[:-1]} the memory was made in ({other}, its {name} "
+                        f"attachment): the replay ran in {spec.name!r}, and its errors are against this {kind[:-1]}")
     return spec
 
 
@@ -182,8 +184,9 @@ def replay_cmd(
     for out in outputs:
         check_output_path(out)
     memory = read_memory(memory_path)
-    world_spec = _from_memory(WorldSpec, world, "worlds", memory, memory_path, "--world")
-    taught = build_path(_from_memory(PathSpec, path, "paths", memory, memory_path, "--path"))
+    mismatches: list[str] = []
+    world_spec = _from_memory(WorldSpec, world, "worlds", memory, memory_path, "--world", mismatches)
+    taught = build_path(_from_memory(PathSpec, path, "paths", memory, memory_path, "--path", mismatches))
     if memory.profile is None:
         p = ProfileConfig()
         warn(f"{memory_path} has no profile: profiling it with the defaults (d_min {p.d_min:g} m, v {p.v_min:g} to "
@@ -192,6 +195,8 @@ def replay_cmd(
     with progress(len(memory) - 1, "replay") as advance, flag_names(FLAGS):
         result, _ = replay(memory, world_spec, taught, config, seed, advance,
                            lambda stamp_ns, gray: images.append((stamp_ns, encode_image(gray))))
+    for line in mismatches:
+        warn(line)
     result = replace(result, settings={**result.settings, "memory": memory_path.name})
     write_run(output, result, images or None)
     write_summary_json(outputs[1], result.summary)
