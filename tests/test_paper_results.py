@@ -115,7 +115,7 @@ def test_results_md_from_runs_and_sweeps(tmp_path):
     assert result_of(text, "20 seeds: median of the largest |delta omega|", "sim1-rt-noise") == "MISS"  # 0.2
     held_out = text.split("## Held-out scenarios (issue 11)")[1].split("## Runs")[0]
     assert "| 20 seeds: median lateral RMS | heldout-mixed-tight |" in held_out and "PASS" in held_out
-    assert "**14 of 25 targets met**; 8 missed, 3 not run." in text
+    assert "**14 of 26 targets met**; 8 missed, 4 not run." in text  # v follows the curvature: no run MCAP
     assert "| sim2-rt | rt | points | lost | 55/55 |" in text
     assert "![sim1: top view](figures/sim1/top_view.png)" in text
     assert "velocities.png" not in text and "### Simulation 2" not in text  # only the figures drawn
@@ -133,3 +133,29 @@ def test_results_md_from_runs_and_sweeps(tmp_path):
 def test_missing_results_folder(tmp_path, capsys):
     assert paper_results.main([str(tmp_path / "none"), "-o", str(tmp_path / "r.md")]) == 2
     assert "no results folder" in capsys.readouterr().err and not (tmp_path / "r.md").exists()
+
+
+@pytest.mark.parametrize("follows", [True, False])
+def test_v_follows_the_curvature_is_measured_from_the_run(tmp_path, follows):
+    """A run that slows for the bends ahead gives a rank correlation near -1; one whose v
+    ignores them (random) gives one near 0."""
+    import numpy as np  # noqa: PLC0415
+
+    from visnav_cli.io.run_file import write_run  # noqa: PLC0415
+    from visnav_cli.run import RunResult, StepTable  # noqa: PLC0415
+    from visnav_cli.sim.paths import PathSpec, build_path  # noqa: PLC0415
+
+    path_file = REPO_ROOT / "configs" / "paths" / "paper-loop.yaml"
+    path = build_path(load(PathSpec, path_file))
+    s_m = np.linspace(0.0, path.length_m - 1.0, 400)
+    ahead = np.abs(path.curvature_at(s_m[:, None] + np.linspace(0.0, 1.0, 11))).mean(axis=1)
+    v = 0.4 - 0.2 * ahead if follows else np.random.default_rng(0).uniform(0.2, 0.4, s_m.size)
+    nan = float("nan")
+    rows = [{"stamp_ns": k * 100_000_000, "pose_true": tuple(pose), "v": float(v[k]), "omega": 0.0, "key_index": 1,
+             "e_c": nan, "e_d": nan, "tracking_error": nan, "omega_t": nan, "omega_bar": nan, "image_error_px": nan,
+             "derotated_error_rad": nan, "parallax_rad": nan, "n_inliers": 0, "guard": False, "switched": False,
+             "usable": True} for k, pose in enumerate(path.poses_at(s_m))]
+    run = RunResult(StepTable.from_rows(rows), BASE, path.sample(0.1)[:, :2], np.zeros((2, 3)), {})
+    write_run(tmp_path / "run.mcap", run)
+    rho = paper_results.v_curvature_correlation(tmp_path / "run.mcap", path_file)
+    assert rho < -0.95 if follows else abs(rho) < 0.2

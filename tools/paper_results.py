@@ -20,6 +20,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 import yaml
 
 #: Figure groups: folder under FIGURES, title, the runs overlaid (``make paper`` draws them).
@@ -35,12 +36,13 @@ FIGURE_GROUPS = {
 FIGURE_FILES = (("top_view.png", "top view"), ("velocities.png", "omega and v"), ("epipole.png", "e_c against e_d"),
                 ("image_error.png", "image error"), ("key_errors.png", "lateral error per key"))
 
+REPO = Path(__file__).resolve().parents[1]
 Runs = dict[str, dict]
 Measure = Callable[[Runs], float | None]
 
 
 def _field(name: str, field: str) -> Measure:
-    return lambda runs: runs[name][field] if name in runs else None
+    return lambda runs: runs[name].get(field) if name in runs else None
 
 
 def _completed(name: str) -> Measure:
@@ -124,6 +126,9 @@ TARGETS = (
     Target("Paper: RT+ is more sensitive to long random spacing (Simulation 2 against 1)",
            ("sim2-rtplus", "sim2-rt", "sim1-rtplus", "sim1-rt-none"), "(RT+ / RT RMS, Sim 2) / (same, Sim 1)",
            _sensitivity, 1.0, "x", True),
+    Target("Paper: v follows the curvature (Simulation 1, RT+: slower where the path ahead bends)",
+           ("sim1-rtplus",), "rank correlation of v with the |curvature| of the next metre",
+           _field("sim1-rtplus", "v_curvature_rho"), -0.5, "rho"),
     Target("Images mode, RT+: completes", ("sim1-images-rtplus",), "completed", _completed("sim1-images-rtplus"), 1.0,
            "yes/no", True),
     Target("Images mode, RT+: lateral RMS", ("sim1-images-rtplus",), "lateral RMS",
@@ -179,9 +184,38 @@ def _number(value: float | None, digits: int = 4) -> str:
     return "-" if value is None else f"{value:.{digits}g}"
 
 
+def _ranks(a: np.ndarray) -> np.ndarray:
+    """Ranks 0..n-1 of ``a`` (n,), tied values sharing their mean rank."""
+    _, tie = np.unique(a, return_inverse=True)
+    ranks = np.empty(a.size)
+    ranks[np.argsort(a, kind="stable")] = np.arange(a.size)
+    return (np.bincount(tie, weights=ranks) / np.bincount(tie))[tie]
+
+
+def v_curvature_correlation(run_file: Path, path_file: Path, ahead_m: float = 1.0) -> float:
+    """Spearman's rank correlation between the commanded v and the taught path's |curvature|,
+    averaged over the ``ahead_m`` ahead of the robot's true position (what the profile (12)
+    should slow down for), over the steps that drive (v > 0). The profile reads the memory's
+    epipoles, not the path: a strongly negative value says the epipoles saw the curves."""
+    from visnav_cli.io.config import load  # noqa: PLC0415 (the package, only where a run is read)
+    from visnav_cli.io.run_file import read_run  # noqa: PLC0415
+    from visnav_cli.sim.paths import PathSpec, build_path  # noqa: PLC0415
+
+    steps = read_run(run_file).steps
+    path = build_path(load(PathSpec, path_file))
+    s_m, _ = path.project(steps.pose_true[:, :2])
+    ahead = np.abs(path.curvature_at(np.clip(s_m[:, None] + np.linspace(0.0, ahead_m, 11), 0.0, path.length_m)))
+    driving = steps.v > 0
+    return float(np.corrcoef(_ranks(steps.v[driving]), _ranks(ahead.mean(axis=1)[driving]))[0, 1])
+
+
 def load_results(results: Path) -> tuple[Runs, dict[str, dict]]:
-    """The run.json of every RESULTS/NAME/ and the sweep.json of every RESULTS/sweeps/NAME/."""
+    """The run.json of every RESULTS/NAME/ and the sweep.json of every RESULTS/sweeps/NAME/;
+    the RT+ run of Simulation 1 also gets ``v_curvature_rho`` (:func:`v_curvature_correlation`)."""
     runs = {p.parent.name: json.loads(p.read_text(encoding="utf-8")) for p in sorted(results.glob("*/run.json"))}
+    run_file, path_file = results / "sim1-rtplus" / "run.mcap", REPO / "configs" / "paths" / "paper-loop.yaml"
+    if "sim1-rtplus" in runs and run_file.exists():
+        runs["sim1-rtplus"]["v_curvature_rho"] = v_curvature_correlation(run_file, path_file)
     sweeps = {p.parent.name: json.loads(p.read_text(encoding="utf-8"))
               for folder in ("sweeps", "heldout") for p in sorted((results / folder).glob("*/sweep.json"))}
     return runs, sweeps
