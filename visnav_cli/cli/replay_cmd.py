@@ -135,9 +135,11 @@ def replay_cmd(
     noise_px: Annotated[float, typer.Option(help="Gaussian noise of the projected points (px), points mode.")] = 0.0,
     seed: Annotated[int, typer.Option(help="Seed of every random draw.")] = 0,
     control_period: Annotated[float, typer.Option(help="Control period (s).")] = 0.1,
-    distance: Annotated[Distance, typer.Option(help="d in (10): none, ramp, or oracle (ablation: the true "
-                                                    "distance).")] = "none",
-    switching: Annotated[Switching, typer.Option(help="Key switching: derotated or image-error (the paper's (14)).")
+    distance: Annotated[Distance, typer.Option(
+        help="The distance to the key in RT's law, d in (10): none (drop that term), ramp (shrinking with time), or "
+             "oracle (ablation: the simulator's true distance).")] = "none",
+    switching: Annotated[Switching, typer.Option(
+        help="When to switch keys: derotated (the rotation-free image error) or image-error (the paper's, (14)).")
                          ] = "derotated",
     max_time: Annotated[float | None, typer.Option(help="Time limit (s) [default: 3 x the profile's time + 30 s].")
                         ] = None,
