@@ -63,8 +63,9 @@ yaw of the views' best-fit rotation, which needs no baseline; ``guard_hold="zero
 w falls the law holds its last value (the epipole, ever less precise towards the key, steers no
 more: near the key pointing at it asks for an ever faster turn, and under noise the law
 amplified the epipole's noise); should the parallax rise again and w stall, the law is live
-again, and a key whose very first step is already in the fade keeps the live law. Once the guard has latched the hold fades out over ``hold_fade_s``, so
-omega_t ends at 0 at every key and restarts at 0 (RT's property); RT+ adds omega_bar (11).
+again, and a key whose very first step is already in the fade keeps the live law. Once the
+guard has latched the hold fades out over ``hold_fade_s``, so omega_t ends at 0 at every key and
+restarts at 0 (RT's property); RT+ adds omega_bar (11).
 
 Lost tracking: a step is *usable* when the geometry is valid, ``n_inliers >= min_inliers`` and
 at least ``min_inlier_fraction`` of the matches, the fields the controller kind needs are finite
