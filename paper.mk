@@ -8,7 +8,7 @@ PAPER_CACHE  := $(PAPER_OUT)/cache
 PAPER_POINTS := sim1-rt sim1-rtplus sim1-rtplus-noise sim1-rt-noise sim1-rt-none sim1-centroid sim1-pose \
                 sim2-rt sim2-rtplus sim2-centroid sim2-pose
 PAPER_IMAGES := sim1-images-rtplus sim1-images-rt
-# The scenarios of the 100%-completion target (images mode over its sweep_seeds: 3, not 20).
+# The scenarios of the 100%-completion target (each over its sweep_seeds: 20).
 PAPER_SWEEPS := sim1-rt sim1-rtplus sim1-rtplus-noise sim1-rt-noise sim2-rt sim2-rtplus sim1-images-rtplus
 # Held out (issue 11): paths and worlds no default was chosen on, reported in their own section.
 PAPER_HELDOUT := $(sort $(basename $(notdir $(wildcard configs/scenarios/heldout/*.yaml))))
