@@ -52,7 +52,7 @@ def test_the_paper_scenarios_say_what_the_issue_asks():
         assert s.replay.controller.kind == kind and s.profile.d_min == 1.40
         assert s.points.spacing == (1.40, 1.75) and s.points.noise_px == s.replay.noise_px == 0.5
     images = scenario("sim1-images-rtplus")
-    assert images.mode == "images" and images.camera == "fisheye-748x480" and images.sweep_seeds < 20
+    assert images.mode == "images" and images.camera == "fisheye-748x480" and images.sweep_seeds == 20  # the 20-seed completion target
 
 
 GOOD = """
