@@ -232,15 +232,15 @@ def simulate_memory_cmd(
     if landmarks == "world" and not world_spec.landmarks:
         raise ConfigError(f"world {world_spec.name!r} has no landmarks: use --landmarks around-path")
     if landmarks is None and not world_spec.landmarks:
-        typer.echo(f"visnav: world {world_spec.name!r} has no landmarks: drawing them around the path "
-                   "(--landmarks around-path)", err=True)
+        warn(f"world {world_spec.name!r} has no landmarks: drawing them around the path (--landmarks around-path)")
     taught = build_path(path_spec)
-    if landmarks == "around-path" or not world_spec.landmarks:
+    drawn = landmarks == "around-path" or not world_spec.landmarks
+    if drawn:
         world_spec = with_landmarks_around_path(world_spec, taught)
         attachments["world.yaml"] = world_text(world_spec).encode("utf-8")
     build = {"source": "simulation", "world": world_spec.name, "path": path_spec.name or path,
              "spacing_m": repr(key_spacing), "noise_px": repr(noise_px), "seed": str(seed),
-             "landmarks": "world" if world_spec is scene.world else "around-path",
+             "landmarks": "around-path" if drawn else "world",
              "camera_height_m": repr(POINTS_CAMERA_HEIGHT_M)}
     memory = points_memory(world_spec, taught, cam, key_spacing, noise_px, np.random.default_rng(seed),
                            POINTS_CAMERA_HEIGHT_M, build=build, attachments=attachments)
