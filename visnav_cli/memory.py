@@ -130,6 +130,16 @@ class VisualMemory:
             return None
         return np.concatenate([[np.nan], np.linalg.norm(np.diff(poses[:, :2], axis=0), axis=1)])
 
+    def known_spacing(self) -> tuple[np.ndarray, str] | None:
+        """The key spacing (n,) m (NaN for key 0) and where it comes from: the wheel odometry, else
+        the keys' recorded poses (a teach log's pose topic; a simulation's are the simulator's);
+        None without either."""
+        for source, label in (("odom", "odometry"), ("true", "the keys' recorded poses")):
+            spacing = self.spacing_m(source)
+            if spacing is not None:
+                return spacing, label
+        return None
+
     def make_frontend(self) -> Frontend:
         """The front end the key views were made with."""
         return Frontend(self.camera, self.frontend)
@@ -269,6 +279,25 @@ def consecutive_epipoles(memory: VisualMemory, frontend: Frontend, rng: np.rando
         e_m[i], parallax_m[i] = relation.epipolar.e_cx, relation.parallax_rad
     parallax_m[0] = parallax_m[min(1, len(memory) - 1)]
     return e_m, parallax_m
+
+
+#: The default d_min is this share of the median key spacing: Simulation 1's keys are 1 m apart
+#: with d_min 0.8 m; Simulation 2's (1.40-1.95 m) give 1.34 m for its 1.40 m.
+D_MIN_PER_SPACING = 0.8
+
+
+def default_profile_config(memory: VisualMemory) -> tuple[ProfileConfig, str]:
+    """The default :class:`ProfileConfig` for a memory and how its d_min was chosen: d_min is
+    :data:`D_MIN_PER_SPACING` times the median key spacing (:meth:`VisualMemory.known_spacing`),
+    or the fixed default when the memory has no poses."""
+    known = memory.known_spacing()
+    median = 0.0 if known is None else float(np.median(known[0][1:]))
+    if not median > 0:
+        config = ProfileConfig()
+        return config, f"d_min {config.d_min:g} m (the memory has no key spacing to take it from)"
+    label = known[1]
+    config = ProfileConfig(d_min=D_MIN_PER_SPACING * median)
+    return config, f"d_min {config.d_min:.2f} m ({D_MIN_PER_SPACING:g} x the median key spacing, {median:.2f} m, from {label})"
 
 
 def profile_memory(

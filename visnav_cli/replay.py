@@ -32,10 +32,10 @@ from dataclasses import dataclass, field, fields, is_dataclass, replace
 import numpy as np
 
 from visnav_cli import control
-from visnav_cli.control import ControllerConfig, Measurement, ProfileConfig
+from visnav_cli.control import ControllerConfig, Measurement
 from visnav_cli.errors import ConfigError
 from visnav_cli.faults import FaultConfig, FaultInjector
-from visnav_cli.memory import Mode, VisualMemory, profile_memory
+from visnav_cli.memory import Mode, VisualMemory, default_profile_config, profile_memory
 from visnav_cli.metrics import summarize
 from visnav_cli.perception import Frontend, View
 from visnav_cli.run import RunResult, StepRecorder
@@ -264,8 +264,8 @@ def replay(
 
     Every random draw (profile, pixel noise, RANSAC, robot, faults) comes from independent
     streams of ``np.random.default_rng(seed)``; the seed is recorded in the summary. A memory without a
-    profile is profiled with the default :class:`ProfileConfig` (settings key ``profile``
-    says which). ``progress(1)`` is called at every key reached; ``on_image(stamp_ns, gray)``
+    profile is profiled with :func:`~visnav_cli.memory.default_profile_config`, d_min from its
+    key spacing (settings key ``profile`` says which). ``progress(1)`` is called at every key reached; ``on_image(stamp_ns, gray)``
     receives every rendered view when ``config.record_images``.
 
     Returns the run record and the per-step timing. Raises ConfigError when the mode is not
@@ -292,7 +292,7 @@ def replay(
     frontend = memory.make_frontend()
     profiled = "memory"
     if memory.profile is None:
-        memory, profiled = profile_memory(memory, ProfileConfig(), frontend, profile_rng), "default"
+        memory, profiled = profile_memory(memory, default_profile_config(memory)[0], frontend, profile_rng), "default"
     profile = memory.profile
     height = _camera_height(memory, config)
     faults = FaultInjector(config.faults, memory.camera, fault_rng)

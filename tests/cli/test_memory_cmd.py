@@ -216,8 +216,18 @@ def test_profile_is_stored_exported_and_drawn(tmp_path, teach_log):
 def test_profile_warns_when_d_min_exceeds_the_spacing(tmp_path, teach_log):
     memory_path = tmp_path / "memory.mcap"
     assert visnav("build-memory", teach_log, "-o", memory_path, "--min-shared", MIN_SHARED).exit_code == 0
-    result = visnav("profile", memory_path)  # d_min 0.8 m, keys a few decimetres apart
+    result = visnav("profile", memory_path, "--d-min", "0.8")  # keys a few decimetres apart
     assert result.exit_code == 0 and "warning: --d-min 0.8 m exceeds the smallest key spacing" in result.stderr
+
+
+def test_profile_takes_d_min_from_the_key_spacing(tmp_path, teach_log):
+    memory_path = tmp_path / "memory.mcap"
+    assert visnav("build-memory", teach_log, "-o", memory_path, "--min-shared", MIN_SHARED).exit_code == 0
+    result = visnav("profile", memory_path)
+    median = float(np.median(read_memory(memory_path).spacing_m("odom")[1:]))
+    assert result.exit_code == 0 and "warning" not in result.stderr, result.output
+    assert f"d_min {0.8 * median:.2f} m (0.8 x the median key spacing, {median:.2f} m, from odometry)" in result.stdout
+    assert read_memory(memory_path).profile_config.d_min == pytest.approx(0.8 * median)
 
 
 def test_profile_errors_leave_the_memory_alone(tmp_path, teach_log):
@@ -258,7 +268,7 @@ def test_simulate_memory_fixed_and_random_spacing(tmp_path, points_world, straig
     memory = read_memory(out)
     assert memory.mode == "points" and len(memory) == 5 and memory.build["spacing_m"] == "1.5"
     np.testing.assert_allclose(memory.spacing_m("true")[1:], 1.5)
-    assert "5 keys; spacing (simulator truth) mean 1.50 m" in result.stdout
+    assert "5 keys; spacing (the keys' recorded poses) mean 1.50 m" in result.stdout
     assert set(memory.attachments) == {"world.yaml", "path.yaml", "camera.yaml"}
     result = visnav(*args, "--random-spacing", "1.0,1.4", "--noise-px", "0.5", "--seed", "3")
     assert result.exit_code == 0, result.output

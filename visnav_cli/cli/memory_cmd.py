@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from contextlib import nullcontext
+from dataclasses import replace
 from pathlib import Path
 from typing import Annotated, Literal
 
@@ -36,7 +37,7 @@ from visnav_cli.io.memory_file import (
     write_memory,
     write_profile_table,
 )
-from visnav_cli.memory import VisualMemory, build_memory, points_memory, profile_memory
+from visnav_cli.memory import VisualMemory, build_memory, default_profile_config, points_memory, profile_memory
 from visnav_cli.perception import FrontendConfig
 from visnav_cli.sim.paths import build_path
 from visnav_cli.sim.worldgen import with_landmarks_around_path
@@ -49,17 +50,9 @@ Landmarks = Literal["world", "around-path"]
 POINTS_CAMERA_HEIGHT_M = 1.0
 
 
-def _spacing_source(memory: VisualMemory) -> tuple[str, np.ndarray | None]:
-    for source, label in (("odom", "odometry"), ("true", "simulator truth")):
-        spacing = memory.spacing_m(source)
-        if spacing is not None:
-            return label, spacing
-    return "", None
-
-
 def _print_keys(memory: VisualMemory) -> None:
     """The table of keys (index, stamp, spacing, shared matches) and the spacing statistics."""
-    label, spacing = _spacing_source(memory)
+    spacing, label = memory.known_spacing() or (None, "")
     typer.echo(f"{'key':>4}  {'stamp_s':>16}  {'spacing_m':>9}  {'shared':>6}")
     for key in memory.keys:
         gap = "-" if spacing is None or key.index == 0 else f"{spacing[key.index]:.3f}"
@@ -136,7 +129,9 @@ def profile_cmd(
     v_min: Annotated[float, typer.Option(help="Lowest translational velocity (m/s).")] = 0.2,
     v_max: Annotated[float, typer.Option(help="Highest translational velocity (m/s).")] = 0.4,
     sigma: Annotated[float, typer.Option(help="Spread of the velocity mapping (12).")] = 0.15,
-    d_min: Annotated[float, typer.Option(help="Minimum distance between key images (m).")] = 0.8,
+    d_min: Annotated[float | None, typer.Option(
+        help="Minimum distance between key images (m) [default: 0.8 x the median key spacing, from the odometry "
+             "or the keys' recorded poses; 0.8 m without either].")] = None,
     k_m: Annotated[float, typer.Option(help="Gain of the nominal rotational velocity (13), < 0.")] = -1.0,
     output: Annotated[Path | None, typer.Option("--output", "-o", help="Profile table, .csv or .yaml.")] = None,
     plot: Annotated[Path | None, typer.Option(help="PNG of the profile [default: MEMORY-profile.png].")] = None,
@@ -154,11 +149,16 @@ def profile_cmd(
     plot = plot or memory_path.with_name(f"{memory_path.stem}-profile.png")
     check_not_input([("--output", output), ("--plot", plot)], [("MEMORY", memory_path)])
     with flag_names({name: "--" + name.replace("_", "-") for name in ("v_min", "v_max", "sigma", "d_min", "k_m")}):
-        config = ProfileConfig(v_min=v_min, v_max=v_max, sigma=sigma, d_min=d_min, k_m=k_m)
+        config = ProfileConfig(v_min=v_min, v_max=v_max, sigma=sigma, k_m=k_m,
+                               d_min=ProfileConfig.d_min if d_min is None else d_min)
     if output is not None:
         check_profile_path(output)
     plot = check_output_path(plot)
     memory = read_memory(memory_path)
+    if d_min is None:
+        default, how = default_profile_config(memory)
+        config = replace(config, d_min=default.d_min)
+        typer.echo(how)
     memory = profile_memory(memory, config, memory.make_frontend(), np.random.default_rng(seed))
     from visnav_cli.plots import plot_profile  # matplotlib: imported only by the command that draws
 
@@ -173,8 +173,8 @@ def profile_cmd(
     for i in range(len(memory)):
         row = f"{p.e_m[i]:>8.4f}  {p.v[i]:>6.3f}  {p.omega_bar[i]:>9.4f}  {p.tau[i]:>6.2f}  {p.k_c[i]:>6.2f}"
         typer.echo(f"{i:>4}  {row}")
-    label, spacing = _spacing_source(memory)
-    if spacing is not None and d_min > np.min(spacing[1:]) + 1e-6:  # 1 um: the rounding of a simulated spacing
+    spacing, label = memory.known_spacing() or (None, "")
+    if d_min is not None and spacing is not None and d_min > np.min(spacing[1:]) + 1e-6:  # 1 um: simulated rounding
         warn(f"--d-min {d_min:g} m exceeds the smallest key spacing, {np.min(spacing[1:]):.2f} m ({label})")
     written = ", ".join(str(f) for f in (memory_path, output, plot) if f is not None)
     typer.echo(f"wrote {written}")

@@ -15,14 +15,14 @@ import typer
 
 from visnav_cli.cli.app import app
 from visnav_cli.cli.common import check_not_input, flag_names, preset_file, progress, reports_errors, warn
-from visnav_cli.control import ControllerConfig, Distance, Kind, ProfileConfig, Switching
+from visnav_cli.control import ControllerConfig, Distance, Kind, Switching
 from visnav_cli.errors import ConfigError, OutputError, VisnavError
 from visnav_cli.faults import FaultConfig
 from visnav_cli.io.atomic import check_output_path
 from visnav_cli.io.config import build, load_preset, parse_yaml
 from visnav_cli.io.memory_file import read_memory
 from visnav_cli.io.run_file import encode_image, write_run, write_summary_json
-from visnav_cli.memory import Mode, VisualMemory
+from visnav_cli.memory import Mode, VisualMemory, default_profile_config
 from visnav_cli.replay import ReplayConfig, replay
 from visnav_cli.run import RunResult
 from visnav_cli.sim.paths import PathSpec, build_path
@@ -190,8 +190,8 @@ def replay_cmd(
     world_spec = _from_memory(WorldSpec, world, "worlds", memory, memory_path, "--world", mismatches)
     taught = build_path(_from_memory(PathSpec, path, "paths", memory, memory_path, "--path", mismatches))
     if memory.profile is None:
-        p = ProfileConfig()
-        warn(f"{memory_path} has no profile: profiling it with the defaults (d_min {p.d_min:g} m, v {p.v_min:g} to "
+        p, d_min = default_profile_config(memory)
+        warn(f"{memory_path} has no profile: profiling it with the defaults ({d_min}; v {p.v_min:g} to "
              f"{p.v_max:g} m/s); run 'visnav profile' to choose them")
     images: list[tuple[int, bytes]] = []
     with progress(len(memory) - 1, "replay") as advance, flag_names(FLAGS):
