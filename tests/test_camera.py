@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import cv2
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from visnav_cli.camera import UnifiedCamera
+from visnav_cli.camera import UnifiedCamera, ray_disagreement_px
 from visnav_cli.errors import CameraError
 
 XIS = [0.0, 1.0, 1.34, 2.875]
@@ -124,3 +126,11 @@ def test_bad_parameters_raise_camera_error(kwargs, message):
     params = dict(width=640, height=480, xi=1.0, fx=300.0, fy=300.0, cx=320.0, cy=240.0) | kwargs
     with pytest.raises(CameraError, match=message):
         UnifiedCamera(**params)
+
+
+def test_ray_disagreement_is_zero_for_the_same_camera_and_grows_with_the_focal_length():
+    camera = UnifiedCamera(160, 120, 1.2, 90.0, 90.0, 79.5, 59.5)
+    assert ray_disagreement_px(camera, camera) == pytest.approx(0.0, abs=1e-6)
+    near, far = (ray_disagreement_px(camera, replace(camera, fx=90.0 * s, fy=90.0 * s)) for s in (1.01, 1.3))
+    assert 0.05 < near < far and far > 10.0
+    assert ray_disagreement_px(camera, replace(camera, xi=0.0, fx=20.0, fy=20.0)) > 3.0

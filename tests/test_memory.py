@@ -27,6 +27,7 @@ from visnav_cli.sim.driver import DriverConfig, drive
 from visnav_cli.sim.paths import PathSpec, Segment, build_path
 from visnav_cli.sim.render import Renderer
 from visnav_cli.sim.robot import RobotConfig
+from visnav_cli.sim.teach import SIM_EPOCH_NS
 from visnav_cli.sim.world import WorldSpec
 
 SMALL = UnifiedCamera(160, 120, 1.2, 90.0, 90.0, 79.5, 59.5)
@@ -180,7 +181,7 @@ def test_points_memory_keys_are_projections_at_the_chosen_positions():
     memory = points_memory(world, path, PAPER, 1.0, 0.0, np.random.default_rng(0))
     np.testing.assert_allclose(memory.poses("true"), path.poses_at(np.arange(5.0)))
     assert memory.poses("odom") is None and memory.mode == "points"
-    assert [k.stamp_ns for k in memory.keys] == [i * 1_000_000_000 for i in range(5)]
+    assert [k.stamp_ns for k in memory.keys] == [SIM_EPOCH_NS + i * 1_000_000_000 for i in range(5)]
     assert all(k.gray is None and len(k.view) > 100 for k in memory.keys)
     assert all(k.shared >= 50 for k in memory.keys[1:])
     np.testing.assert_allclose(memory.spacing_m("true")[1:], 2 * 2.0 * np.sin(0.25))  # chords of 1 m of arc

@@ -91,7 +91,7 @@ def test_vanishing_landmarks_lose_tracking_and_stop_the_robot(sparse):
     assert np.all(slowing <= 0) and np.all(slowing >= -0.05 - 1e-12) and np.count_nonzero(slowing < 0) >= 3
     assert np.isnan(s.key_passage_error_m[-1])
     assert s.end_reason.startswith(f"tracking lost at key {int(steps.key_index[-1])} of {s.n_keys} after ")
-    last_usable = steps.stamp_ns[np.flatnonzero(steps.usable)[-1]] / 1e9
+    last_usable = (steps.stamp_ns[np.flatnonzero(steps.usable)[-1]] - steps.stamp_ns[0]) / 1e9
     assert f"the last usable measurement at {last_usable:.1f} s had " in s.end_reason
 
 

@@ -194,3 +194,14 @@ class UnifiedCamera:
         """(height, width) bool: the pixels that see the world (lift is valid)."""
         _, valid = self.lift(self.pixel_grid())
         return valid.reshape(self.height, self.width)
+
+
+def ray_disagreement_px(camera: UnifiedCamera, other: UnifiedCamera, step_px: int = 8) -> float:
+    """How far apart two cameras put the same rays: the median, over the pixels ``camera`` sees
+    (every ``step_px``-th), of the distance from each pixel to where ``other`` projects its ray
+    (px; inf where ``other`` cannot project it). 0 for the same camera."""
+    uv_px = camera.pixel_grid().reshape(camera.height, camera.width, 2)[::step_px, ::step_px].reshape(-1, 2)
+    bearings, valid = camera.lift(uv_px)
+    uv_other, projected = other.project(bearings[valid])
+    distance = np.linalg.norm(uv_other - uv_px[valid], axis=1)
+    return float(np.median(np.where(projected, distance, np.inf))) if len(distance) else float("inf")

@@ -32,6 +32,7 @@ from visnav_cli.geometry import MIN_MATCHES
 from visnav_cli.perception import Frontend, FrontendConfig, View
 from visnav_cli.sim.paths import Path
 from visnav_cli.sim.render import project_landmarks
+from visnav_cli.sim.teach import SIM_EPOCH_NS
 from visnav_cli.sim.world import WorldSpec
 
 Mode = Literal["images", "points"]
@@ -361,6 +362,6 @@ def points_memory(
         view = frontend.view_from_points(uv_px, ids)
         shared = frontend.relate(view, keys[-1].view, ransac_rng).n_shared if keys else 0
         true_pose = (float(pose[0]), float(pose[1]), float(pose[2]))
-        keys.append(KeyImage(i, i * POINTS_KEY_PERIOD_NS, view, true_pose=true_pose, shared=shared))
+        keys.append(KeyImage(i, SIM_EPOCH_NS + i * POINTS_KEY_PERIOD_NS, view, true_pose=true_pose, shared=shared))
     return VisualMemory(camera, "points", tuple(keys), frontend_config, dict(build or {}),
                         attachments=dict(attachments or {}))

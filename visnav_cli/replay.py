@@ -296,7 +296,11 @@ def replay(
     profile = memory.profile
     height = _camera_height(memory, config)
     faults = FaultInjector(config.faults, memory.camera, fault_rng)
-    look, to_view = _sensor(memory, world, mode, height, config, frontend, faults, sense_rng, on_image)
+    # The run's clock starts at the memory's first key stamp (the teach log's epoch); the sensing
+    # and the faults see the time since the start.
+    epoch_ns = int(memory.keys[0].stamp_ns)
+    recorded = None if on_image is None else (lambda t_ns, gray: on_image(epoch_ns + t_ns, gray))
+    look, to_view = _sensor(memory, world, mode, height, config, frontend, faults, sense_rng, recorded)
     start = _start_pose(memory, path, config)
     max_time_s = config.max_time_s or 3.0 * float(np.sum(profile.tau)) + 30.0
     dt = c.control_period_s
@@ -326,7 +330,7 @@ def replay(
             robot = sim_robot.step(robot, (command.v, command.omega), dt, config.robot, robot_rng)
         t3 = time.perf_counter()
         recorder.append({
-            "stamp_ns": stamp_ns, "pose_true": pose, "v": command.v, "omega": command.omega,
+            "stamp_ns": epoch_ns + stamp_ns, "pose_true": pose, "v": command.v, "omega": command.omega,
             "key_index": tel.key_index, "e_c": tel.e_c, "e_d": tel.e_d, "tracking_error": tel.tracking_error,
             "omega_t": tel.omega_t, "omega_bar": tel.omega_bar, "image_error_px": m.image_error,
             "derotated_error_rad": m.derotated_error, "parallax_rad": m.parallax_rad, "n_inliers": m.n_inliers,

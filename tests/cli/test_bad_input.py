@@ -65,6 +65,7 @@ class Inputs:
         self.cam_unknown = self._text("cam-unknown.yaml", good_cam + "  intrinsics: [1.2, 90, 90, 79.5, 59.5]\n"
                                       "  colour: red\n")
         self.cam_xi = self._text("cam-xi.yaml", good_cam + "  intrinsics: [-0.5, 90, 90, 79.5, 59.5]\n")
+        self.cam_other = self._text("cam-other.yaml", good_cam + "  intrinsics: [0.0, 120, 120, 79.5, 59.5]\n")
         self.world_type = self._text("world-type.yaml", "name: w\nseed: 0\nceiling_height_m: tall\n")
         self.world_unknown = self._text("world-unknown.yaml", "name: w\nseed: 0\nceiling_height_m: 2.5\nwals: []\n")
         self.world_range = self._text("world-range.yaml", "name: w\nseed: 0\nceiling_height_m: -2.5\n")
@@ -445,7 +446,9 @@ ROWS: tuple[Row, ...] = (
     Row("build-memory", "out-of-range value", "--min-shared 2", build_memory(F.teach, "--min-shared", "2"),
         "--min-shared must be at least 3"),
     Row("build-memory", "wrong camera", "--camera paper-sim (640x480) for 160x120 images",
-        build_memory(F.teach, "--camera", "paper-sim"), "the images are 160x120 but the camera is 640x480"),
+        build_memory(F.teach, "--camera", "paper-sim"), "teach.mcap was recorded by a 160x120 camera"),
+    Row("build-memory", "wrong camera", "--camera of the same size, other intrinsics than the log's camera.yaml",
+        build_memory(F.teach, "--camera", F.cam_other), "teach.mcap was recorded with: it puts the same rays"),
     Row("build-memory", "unwritable output", "-o /proc/memory.mcap", build_memory(F.teach, out=PROC / "memory.mcap"),
         "output folder is not writable: /proc"),
     Row("build-memory", "output exists", "a failing run (--min-shared 2): the old memory is kept",

@@ -71,7 +71,7 @@ def test_build_memory_from_a_teach_log(tmp_path, teach_log):
     assert result.exit_code == 0, result.output
     assert result.stderr == ""
     lines = result.stdout.splitlines()
-    assert lines[0].split() == ["key", "stamp_s", "spacing_m", "shared"]
+    assert lines[0].split() == ["key", "t_s", "spacing_m", "shared"]
     memory = read_memory(out)
     rows = [line.split() for line in lines[1 : 1 + len(memory)]]
     assert [int(r[0]) for r in rows] == list(range(len(memory))) and len(memory) >= 3
@@ -218,6 +218,16 @@ def test_profile_warns_when_d_min_exceeds_the_spacing(tmp_path, teach_log):
     assert visnav("build-memory", teach_log, "-o", memory_path, "--min-shared", MIN_SHARED).exit_code == 0
     result = visnav("profile", memory_path, "--d-min", "0.8")  # keys a few decimetres apart
     assert result.exit_code == 0 and "warning: --d-min 0.8 m exceeds the smallest key spacing" in result.stderr
+
+
+def test_profile_warns_beyond_the_robots_limits(tmp_path, teach_log):
+    memory_path = tmp_path / "memory.mcap"
+    assert visnav("build-memory", teach_log, "-o", memory_path, "--min-shared", MIN_SHARED).exit_code == 0
+    assert "simulated robot" not in visnav("profile", memory_path).stderr
+    result = visnav("profile", memory_path, "--v-max", "0.8", "--k-m", "-400")
+    assert result.exit_code == 0, result.output
+    assert "warning: v reaches 0.7" in result.stderr and "above the simulated robot's v_max 0.6 m/s" in result.stderr
+    assert "above the simulated robot's omega_max 1.5 rad/s: the replay clips it" in result.stderr
 
 
 def test_profile_takes_d_min_from_the_key_spacing(tmp_path, teach_log):

@@ -20,6 +20,7 @@ from visnav_cli.io.config import load, resolve_preset, to_plain
 from visnav_cli.io.memory_file import read_memory, write_memory
 from visnav_cli.io.run_file import read_run
 from visnav_cli.sim.paths import PathSpec, build_path
+from visnav_cli.sim.teach import SIM_EPOCH_NS
 from visnav_cli.sim.world import WorldSpec
 from visnav_cli.sim.worldgen import landmarks_around_path
 from cli_asserts import assert_one_line_error
@@ -88,9 +89,12 @@ def test_the_run_decodes_with_rosbags(tmp_path, memories):
             msg = reader.deserialize(raw, connection.msgtype)
             counts[connection.msgtype] = counts.get(connection.msgtype, 0) + 1
             if connection.msgtype == "visnav/msg/State":
-                assert msg.key_index >= 1 and msg.header.frame_id == "base_link"
+                assert msg.key_index >= 1 and msg.header.frame_id == "map"
     assert counts["visnav/msg/State"] == counts["geometry_msgs/msg/PoseStamped"] == len(steps) == 30
     assert counts["nav_msgs/msg/Path"] == 2 and counts["geometry_msgs/msg/PoseArray"] == 1  # taught, replayed
+    # on the memory's epoch (a simulated memory's: 2026-01-01), one control period apart
+    assert steps.stamp_ns[0] == read_memory(memories["profiled"]).keys[0].stamp_ns == SIM_EPOCH_NS
+    assert np.all(np.diff(steps.stamp_ns) == 100_000_000)
 
 
 def test_lost_tracking_exits_3_with_the_outputs_written(tmp_path, memories):

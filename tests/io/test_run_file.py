@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from rosbags.highlevel import AnyReader
 
+from visnav_cli.camera import UnifiedCamera
 from visnav_cli.errors import McapError, OutputError
 from visnav_cli.io.mcap_write import Ros2McapWriter, twist
 from visnav_cli.io.ros_msgs import TWIST
@@ -79,7 +80,8 @@ def test_round_trip_with_images_and_a_different_run(tmp_path):
 
 def test_every_message_decodes_with_rosbags(tmp_path):
     run = make_run(12)
-    write_run(tmp_path / "run.mcap", run, [(0, encode_image(np.zeros((8, 8), np.uint8)))])
+    camera = UnifiedCamera(8, 8, 1.0, 4.0, 4.0, 3.5, 3.5)
+    write_run(tmp_path / "run.mcap", run, [(0, encode_image(np.zeros((8, 8), np.uint8)))], camera)
     counts: dict[str, int] = {}
     with AnyReader([tmp_path / "run.mcap"]) as reader:
         types = {c.topic: c.msgtype for c in reader.connections}
@@ -90,6 +92,11 @@ def test_every_message_decodes_with_rosbags(tmp_path):
                 k = counts["/visnav/state"] - 1
                 assert msg.key_index == run.steps.key_index[k] and msg.n_inliers == run.steps.n_inliers[k]
                 assert msg.switched == run.steps.switched[k]
+                # the pose in the same REP-103 map frame as /robot/pose
+                assert (msg.header.frame_id, msg.x, msg.y) == ("map", run.steps.pose_true[k, 1], -run.steps.pose_true[k, 0])
+                assert msg.yaw == run.steps.pose_true[k, 2]
+            if connection.topic == "/camera/camera_info":  # with the recorded view, of the same camera
+                assert (msg.width, msg.height, msg.header.stamp.nanosec, msg.k[0]) == (8, 8, 0, 4.0)
             if connection.topic == "/robot/pose":  # REP-103: x_ros = z, y_ros = -x
                 k = counts["/robot/pose"] - 1
                 assert msg.pose.position.x == run.steps.pose_true[k, 1]
@@ -105,7 +112,7 @@ def test_every_message_decodes_with_rosbags(tmp_path):
     assert types["/visnav/key_poses"] == "geometry_msgs/msg/PoseArray" and types["/tf"] == "tf2_msgs/msg/TFMessage"
     assert counts == {"/robot/pose": 12, "/tf": 12, "/cmd_vel": 12, "/visnav/state": 12, "/taught_path": 1,
                       "/robot/path": 1, "/tf_static": 1, "/visnav/key_poses": 1, "/visnav/keys": 1,
-                      "/camera/image/compressed": 1}
+                      "/camera/image/compressed": 1, "/camera/camera_info": 1}
 
 
 @pytest.mark.parametrize("height", ["none", "nan", "low"])
@@ -150,6 +157,10 @@ def test_reading_something_else_is_one_error(tmp_path):
     with Ros2McapWriter(other) as out:
         out.write("/cmd_vel", TWIST, twist(0.1, 0.0), 0)
     with pytest.raises(McapError, match="not a visnav run"):
+        read_run(other)
+    with Ros2McapWriter(other) as out:  # a run of the format before /visnav/state moved to the map frame
+        out.metadata("visnav", {"kind": "run", "format": "1"})
+    with pytest.raises(McapError, match="is a run of format '1'; this visnav reads 2 \\(replay it again\\)"):
         read_run(other)
     with pytest.raises(McapError):
         read_run(tmp_path / "missing.mcap")

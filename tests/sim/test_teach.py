@@ -9,7 +9,7 @@ from visnav_cli.camera import UnifiedCamera
 from visnav_cli.errors import ConfigError
 from visnav_cli.io.config import load, resolve_preset
 from visnav_cli.sim.paths import PathSpec, Segment, build_path
-from visnav_cli.sim.teach import CONTROL_PERIOD_NS, TeachConfig, simulate_teach
+from visnav_cli.sim.teach import CONTROL_PERIOD_NS, SIM_EPOCH_NS, TeachConfig, simulate_teach
 from visnav_cli.sim.world import WorldSpec
 
 CAMERA = UnifiedCamera(120, 90, 1.2, 70.0, 70.0, 59.5, 44.5)
@@ -33,7 +33,7 @@ def test_frames_at_the_camera_rate_and_steps_at_the_control_period(room):
     stamps = np.array([s.stamp_ns for s in steps])
     assert np.all(np.diff(stamps) == CONTROL_PERIOD_NS)
     frame_stamps = np.array([s.stamp_ns for s in steps if s.gray is not None])
-    assert frame_stamps[0] == 0 and np.all(np.diff(frame_stamps) == 200_000_000)
+    assert frame_stamps[0] == SIM_EPOCH_NS and np.all(np.diff(frame_stamps) == 200_000_000)
     assert all(s.gray.shape == (90, 120) and s.gray.dtype == np.uint8 for s in steps if s.gray is not None)
     end = steps[-1]
     assert end.s_m == pytest.approx(0.6, abs=0.03) and end.applied == (0.0, 0.0)

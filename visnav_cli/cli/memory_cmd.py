@@ -22,7 +22,8 @@ from visnav_cli.cli.common import (
     reports_errors,
     warn,
 )
-from visnav_cli.control import ProfileConfig
+from visnav_cli.control import Profile, ProfileConfig
+from visnav_cli.camera import UnifiedCamera, ray_disagreement_px
 from visnav_cli.errors import CameraError, ConfigError
 from visnav_cli.features import FeatureConfig
 from visnav_cli.io.atomic import atomic_path, check_output_path
@@ -40,6 +41,7 @@ from visnav_cli.io.memory_file import (
 from visnav_cli.memory import VisualMemory, build_memory, default_profile_config, points_memory, profile_memory
 from visnav_cli.perception import FrontendConfig
 from visnav_cli.sim.paths import build_path
+from visnav_cli.sim.robot import RobotConfig
 from visnav_cli.sim.worldgen import with_landmarks_around_path
 
 #: Default N_min of the shared-feature rule: keys about 1.0 m apart (0.65-1.4 m, 0.8-1.2 m for
@@ -51,18 +53,38 @@ POINTS_CAMERA_HEIGHT_M = 1.0
 
 
 def _print_keys(memory: VisualMemory) -> None:
-    """The table of keys (index, stamp, spacing, shared matches) and the spacing statistics."""
+    """The table of keys (index, time since key 0, spacing, shared matches) and the spacing statistics."""
     spacing, label = memory.known_spacing() or (None, "")
-    typer.echo(f"{'key':>4}  {'stamp_s':>16}  {'spacing_m':>9}  {'shared':>6}")
+    typer.echo(f"{'key':>4}  {'t_s':>8}  {'spacing_m':>9}  {'shared':>6}")
+    first_ns = memory.keys[0].stamp_ns
     for key in memory.keys:
         gap = "-" if spacing is None or key.index == 0 else f"{spacing[key.index]:.3f}"
         shared = "-" if key.index == 0 else str(key.shared)
-        typer.echo(f"{key.index:>4}  {key.stamp_ns / 1e9:>16.3f}  {gap:>9}  {shared:>6}")
+        typer.echo(f"{key.index:>4}  {(key.stamp_ns - first_ns) / 1e9:>8.3f}  {gap:>9}  {shared:>6}")
     line = f"{len(memory)} keys"
     if spacing is not None:
         gaps = spacing[1:]
         line += f"; spacing ({label}) mean {gaps.mean():.2f} m, min {gaps.min():.2f} m, max {gaps.max():.2f} m"
     typer.echo(line)
+
+
+#: The largest median distance (px) at which --camera and the log's own camera are taken to be
+#: the same lens (a recalibration moves rays by about a pixel; another camera by tens).
+MAX_CAMERA_DISAGREEMENT_PX = 3.0
+
+
+def _check_camera_agrees(cam: UnifiedCamera, logged: UnifiedCamera | None, camera: str, teach: Path) -> None:
+    """--camera must be the camera the log was recorded with, where the log says which."""
+    if logged is None:
+        return
+    if (cam.width, cam.height) != (logged.width, logged.height):
+        raise CameraError(f"--camera {camera} is {cam.width}x{cam.height}, but {teach} was recorded by a "
+                          f"{logged.width}x{logged.height} camera (its camera.yaml attachment)")
+    apart = ray_disagreement_px(logged, cam)
+    if apart > MAX_CAMERA_DISAGREEMENT_PX:
+        raise CameraError(f"--camera {camera} is not the camera {teach} was recorded with: it puts the same rays "
+                          f"{apart:.1f} px from where the log's camera.yaml does (median over the image); omit "
+                          "--camera to use the log's camera")
 
 
 @app.command("build-memory")
@@ -94,11 +116,15 @@ def build_memory_cmd(
     check_not_input([("--output", output)], [("TEACH", teach), ("--camera", preset_file(camera, "cameras"))])
     check_output_path(output)
     log = open_teach_log(teach, topic)
+    logged = None
+    if "camera.yaml" in log.attachments:
+        logged_text = log.attachments["camera.yaml"].decode("utf-8", errors="replace")
+        logged = parse_camera(logged_text, f"{teach} (camera.yaml attachment)")
     if camera is not None:
         cam, camera_text = load_camera(camera)
-    elif "camera.yaml" in log.attachments:
-        camera_text = log.attachments["camera.yaml"].decode("utf-8", errors="replace")
-        cam = parse_camera(camera_text, f"{teach} (camera.yaml attachment)")
+        _check_camera_agrees(cam, logged, camera, teach)
+    elif logged is not None:
+        cam, camera_text = logged, logged_text
     else:
         raise CameraError(f"{teach} has no camera.yaml attachment: pass --camera")
     frontend = FrontendConfig(features=FeatureConfig(kind=features))
@@ -173,11 +199,23 @@ def profile_cmd(
     for i in range(len(memory)):
         row = f"{p.e_m[i]:>8.4f}  {p.v[i]:>6.3f}  {p.omega_bar[i]:>9.4f}  {p.tau[i]:>6.2f}  {p.k_c[i]:>6.2f}"
         typer.echo(f"{i:>4}  {row}")
+    _warn_beyond_robot(p)
     spacing, label = memory.known_spacing() or (None, "")
     if d_min is not None and spacing is not None and d_min > np.min(spacing[1:]) + 1e-6:  # 1 um: simulated rounding
         warn(f"--d-min {d_min:g} m exceeds the smallest key spacing, {np.min(spacing[1:]):.2f} m ({label})")
     written = ", ".join(str(f) for f in (memory_path, output, plot) if f is not None)
     typer.echo(f"wrote {written}")
+
+
+def _warn_beyond_robot(profile: Profile, robot: RobotConfig = RobotConfig()) -> None:
+    """Warn where the profile asks for more than the simulated robot can do (the replay clips it)."""
+    if np.max(profile.v) > robot.v_max:
+        warn(f"v reaches {np.max(profile.v):.2f} m/s, above the simulated robot's v_max {robot.v_max:g} m/s: "
+             "the replay clips it; lower --v-max")
+    peak = int(np.argmax(np.abs(profile.omega_bar)))
+    if abs(profile.omega_bar[peak]) > robot.omega_max:
+        warn(f"omega_bar reaches {abs(profile.omega_bar[peak]):.2f} rad/s at key {peak}, above the simulated robot's "
+             f"omega_max {robot.omega_max:g} rad/s: the replay clips it; lower --v-max or raise --d-min")
 
 
 def _parse_spacing(spacing: float | None, random_spacing: str | None) -> float | tuple[float, float]:

@@ -200,7 +200,7 @@ def replay_cmd(
     for line in mismatches:
         warn(line)
     result = replace(result, settings={**result.settings, "memory": memory_path.name})
-    write_run(output, result, images or None)
+    write_run(output, result, images or None, memory.camera)
     write_summary_json(outputs[1], result.summary)
     _print_summary(result, outputs)
     s = result.summary

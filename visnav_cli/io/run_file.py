@@ -9,9 +9,11 @@ topic                         type                            content
 ``/robot/pose``               geometry_msgs/msg/PoseStamped   true pose (SIMULATOR TRUTH), map
 ``/tf``                       tf2_msgs/msg/TFMessage          map -> base_link from the true pose
 ``/cmd_vel``                  geometry_msgs/msg/Twist         the command (v, omega)
-``/visnav/state``             visnav/msg/State                the step's row of the StepTable
+``/visnav/state``             visnav/msg/State                the true pose (map) and the step's
+                                                              row of the StepTable
 ``/camera/image/compressed``  sensor_msgs/msg/CompressedImage the rendered view (jpeg; only when
                                                               recorded)
+``/camera/camera_info``       sensor_msgs/msg/CameraInfo      the camera, with each recorded view
 ============================  ==============================  ===================================
 
 and once, at the first stamp: ``/taught_path`` (nav_msgs/msg/Path), ``/visnav/key_poses``
@@ -41,6 +43,7 @@ import cv2
 import numpy as np
 
 from visnav_cli import __version__
+from visnav_cli.camera import UnifiedCamera
 from visnav_cli.errors import McapError, OutputError
 from visnav_cli.frames import BASE2OPTICAL_XYZW, paper2ros_xy, ros2paper_xy, yaw_to_quaternion
 from visnav_cli.io import mcap_write as mw
@@ -54,16 +57,20 @@ TF_TOPIC = "/tf"
 CMD_TOPIC = "/cmd_vel"
 STATE_TOPIC = "/visnav/state"
 IMAGE_TOPIC = "/camera/image/compressed"
+CAMERA_INFO_TOPIC = "/camera/camera_info"
 TAUGHT_PATH_TOPIC = "/taught_path"
 ROBOT_PATH_TOPIC = "/robot/path"
 TF_STATIC_TOPIC = "/tf_static"
 KEY_POSES_TOPIC = "/visnav/key_poses"
 KEYS_TOPIC = "/visnav/keys"
-FORMAT_VERSION = "1"
+#: 2: /visnav/state carries the pose in the REP-103 map frame (1: the paper frame).
+FORMAT_VERSION = "2"
 
 STATE = "visnav/msg/State"
 KEY_POSES = "visnav/msg/KeyPoses"
-#: StepTable fields carried by visnav/msg/State, with their message types (pose_true is x_m, z_m, phi_rad).
+#: StepTable fields carried by visnav/msg/State, with their message types; before them the true pose in
+#: the REP-103 map frame as /robot/pose has it (x, y m; yaw rad, continuous: the paper's phi), exact
+#: in both frames (x = z_paper, y = -x_paper).
 _STATE_FIELDS = {
     "key_index": "uint32", "e_c": "float64", "e_d": "float64", "tracking_error": "float64", "omega_t": "float64",
     "omega_bar": "float64", "v": "float64", "omega": "float64", "image_error_px": "float64",
@@ -73,7 +80,7 @@ _STATE_FIELDS = {
 _DTYPES = {"uint32": np.int64, "int32": np.int64, "float64": np.float64, "bool": np.bool_}
 ros_msgs.register_msg(
     STATE,
-    "std_msgs/Header header\nfloat64 x_m\nfloat64 z_m\nfloat64 phi_rad\n"
+    "std_msgs/Header header\nfloat64 x\nfloat64 y\nfloat64 yaw\n"
     + "".join(f"{t} {name}\n" for name, t in _STATE_FIELDS.items()),
 )
 ros_msgs.register_msg(KEY_POSES, "std_msgs/Header header\nfloat64[] x_m\nfloat64[] z_m\nfloat64[] phi_rad\n")
@@ -152,9 +159,11 @@ def _headings(xz: np.ndarray) -> np.ndarray:
     return np.arctan2(-d[:, 0], d[:, 1])
 
 
-def write_run(path: Path, run: RunResult, images: Sequence[tuple[int, bytes]] | None = None) -> None:
+def write_run(path: Path, run: RunResult, images: Sequence[tuple[int, bytes]] | None = None,
+              camera: UnifiedCamera | None = None) -> None:
     """Write ``run`` to ``path`` atomically; ``images`` are (stamp_ns, jpeg bytes) of the views
-    (see :func:`encode_image`), written on ``/camera/image/compressed``."""
+    (see :func:`encode_image`), written on ``/camera/image/compressed``, each with ``camera`` on
+    ``/camera/camera_info`` when given."""
     steps = run.steps
     by_stamp = dict(images or ())
     first = int(steps.stamp_ns[0]) if len(steps) else 0
@@ -187,10 +196,12 @@ def write_run(path: Path, run: RunResult, images: Sequence[tuple[int, bytes]] | 
             out.write(TF_TOPIC, ros_msgs.TF_MESSAGE, mw.tf_message(t, [base]), t)
             out.write(CMD_TOPIC, ros_msgs.TWIST, mw.twist(columns["v"][k], columns["omega"][k]), t)
             state = {name: values[k] for name, values in columns.items()}
-            out.write(STATE_TOPIC, STATE, {"header": mw.header(t, "base_link"), "x_m": x, "z_m": z, "phi_rad": phi,
+            out.write(STATE_TOPIC, STATE, {"header": mw.header(t, "map"), "x": x_ros, "y": y_ros, "yaw": phi,
                                            **state}, t)
             if t in by_stamp:
                 out.write(IMAGE_TOPIC, ros_msgs.COMPRESSED_IMAGE, mw.compressed_image(t, by_stamp[t], "jpeg"), t)
+                if camera is not None:
+                    out.write(CAMERA_INFO_TOPIC, ros_msgs.CAMERA_INFO, mw.camera_info(t, camera), t)
         if len(steps):  # the replayed trajectory as one path, for the 3D view beside /taught_path
             last = int(steps.stamp_ns[-1])
             x_ros, y_ros = paper2ros_xy(steps.pose_true[:, 0], steps.pose_true[:, 1])
@@ -207,6 +218,13 @@ def _refuse_damage(path: Path, stats: ReadStats) -> None:
         raise McapError(f"{path} is a damaged run ({'; '.join(stats.problems())})")
 
 
+def _state_poses(states: list) -> np.ndarray:
+    """(N, 3) paper-frame true poses (x, z, phi) of /visnav/state messages (exact)."""
+    xy_yaw = np.array([(s.x, s.y, s.yaw) for s in states], dtype=float).reshape(-1, 3)
+    x, z = ros2paper_xy(xy_yaw[:, 0], xy_yaw[:, 1])
+    return np.stack([x, z, xy_yaw[:, 2]], axis=1)
+
+
 def read_run(path: Path) -> RunResult:
     """Read a run written by :func:`write_run`.
 
@@ -220,7 +238,8 @@ def read_run(path: Path) -> RunResult:
     if meta.get("kind") != "run":
         raise McapError(f"{path} is not a visnav run (no 'visnav' metadata of kind run)")
     if meta.get("format") != FORMAT_VERSION:
-        raise McapError(f"{path} is a run of format {meta.get('format')!r}; this visnav reads {FORMAT_VERSION}")
+        raise McapError(f"{path} is a run of format {meta.get('format')!r}; this visnav reads {FORMAT_VERSION} "
+                       "(replay it again)")
     _refuse_damage(path, stats)  # the metadata pass read the whole file: a cut one lacks topics, say why
     if "visnav_summary" not in metadata or "visnav_run" not in metadata:
         raise McapError(f"{path} is an incomplete run (no summary or settings)")
@@ -238,7 +257,7 @@ def read_run(path: Path) -> RunResult:
     steps = StepTable(
         stamp_ns=np.array([s.header.stamp.sec * 1_000_000_000 + s.header.stamp.nanosec for s in states],
                           dtype=np.int64),
-        pose_true=np.array([(s.x_m, s.z_m, s.phi_rad) for s in states], dtype=float).reshape(-1, 3),
+        pose_true=_state_poses(states),
         **columns,
     )
     poses = by_topic[TAUGHT_PATH_TOPIC][0].poses

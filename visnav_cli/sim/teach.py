@@ -44,6 +44,11 @@ class TeachConfig:
             raise ConfigError("image noise must be >= 0 and gain > 0")
 
 
+#: Simulated logs start at 2026-01-01T00:00:00Z, so that viewers show a real date (fixed: outputs
+#: stay deterministic). A replay's clock starts at its memory's first key stamp.
+SIM_EPOCH_NS = 1_767_225_600_000_000_000
+
+
 @dataclass(frozen=True)
 class TeachStep:
     """One control step at ``stamp_ns``: true and odometry poses (x m, z m, phi rad) in the
@@ -78,5 +83,5 @@ def simulate_teach(
             gray = renderer.render(sample.pose_true, config.gain, config.image_noise_std, image_rng)
             next_frame_ns += frame_period_ns
         yield TeachStep(
-            sample.t_ns, sample.s_m, sample.pose_true, sample.odom_pose, sample.cmd, sample.applied, gray
+            SIM_EPOCH_NS + sample.t_ns, sample.s_m, sample.pose_true, sample.odom_pose, sample.cmd, sample.applied, gray
         )
