@@ -10,7 +10,7 @@ import cv2
 import numpy as np
 import pytest
 
-from visnav_cli.calibrate import Board, calibrate, coverage_image, detect_board
+from visnav_cli.calibrate import Board, calibrate, coverage_figure, coverage_image, detect_board
 from visnav_cli.camera import UnifiedCamera
 from visnav_cli.errors import CalibrationError, ConfigError
 from visnav_cli.io.camera_files import read_camera
@@ -64,6 +64,15 @@ def test_coverage_map_marks_every_used_corner_and_blacks_out_the_invalid_rim(rea
         assert np.all(image[v, u].max(axis=1) > 64)  # coloured, not the grey background
     outside = ~real.camera.valid_mask()
     assert outside.any() and np.mean(np.all(image[outside] == 0, axis=1)) > 0.99  # bar dots at the rim
+
+
+def test_coverage_figure_has_a_title_and_legend_above_the_map(real):
+    figure = coverage_figure(real)
+    band = figure.shape[0] - 480
+    assert figure.shape[1:] == (748, 3) and band > 40
+    np.testing.assert_array_equal(figure[band:], coverage_image(real))
+    text = figure[:band] < 128  # dark text on white, on every line of the band
+    assert text.any() and all(text[18 * i + 4 : 18 * i + 20].any() for i in range(3))
 
 
 #: A fisheye like the real one (its 200-iteration fit), pinned so that these scenarios do not

@@ -297,3 +297,15 @@ def coverage_image(result: CalibrationResult) -> np.ndarray:
         for u, v in np.round(result.detections[view].corners_uv_px).astype(int):
             cv2.drawMarker(image, (int(u), int(v)), (0, 0, 255), cv2.MARKER_TILTED_CROSS, 6, 1)
     return image
+
+
+def coverage_figure(result: CalibrationResult) -> np.ndarray:
+    """:func:`coverage_image` under a caption band: its title and legend, (H + band, W, 3) uint8."""
+    lines = [f"calibration coverage: {len(result.used)} views used, RMS {result.rms_px:.3f} px",
+             "dots and outline: the corners of one used view (one colour per view)",
+             f"red crosses: the corners of the {len(result.dropped)} dropped view(s); black: outside the lens' image"]
+    scale = min(0.45, 0.45 * result.camera.width / 720)  # the longest line fits the width
+    band = np.full((18 * len(lines) + 8, result.camera.width, 3), 255, np.uint8)
+    for i, line in enumerate(lines):
+        cv2.putText(band, line, (6, 18 * i + 18), cv2.FONT_HERSHEY_SIMPLEX, scale, (0, 0, 0), 1, cv2.LINE_AA)
+    return np.vstack([band, coverage_image(result)])

@@ -3,8 +3,9 @@
 :func:`write_report` draws, from :class:`~visnav_cli.run.RunResult` records, one PNG per
 figure of :data:`FIGURES`, every run in its own colour with a legend:
 
-- ``top_view.png``: the taught path, the replayed (true) paths and the key images' true
-  positions, in the paper's frame (x, z metres);
+- ``top_view.png``: the taught path, the replayed (true) paths, their starts, where a lost run
+  stopped and the key images' true positions, in the REP-103 map frame the run MCAP's poses
+  use (x forward at the start, y to the left; Foxglove's 3D view seen from above);
 - ``velocities.png``: omega and v over time, key switches marked;
 - ``epipole.png``: the measured epipole e_c against the reference e_d (8), and the tracking
   error e_c - e_d (6);
@@ -25,8 +26,10 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 from visnav_cli.errors import ConfigError  # noqa: E402
+from visnav_cli.frames import paper2ros_xy  # noqa: E402
 from visnav_cli.io.atomic import atomic_path  # noqa: E402
 from visnav_cli.run import RunResult  # noqa: E402
 
@@ -48,25 +51,34 @@ def _mark_switches(ax, run: RunResult, colour) -> None:
 
 
 def _top_view(fig, runs, colours) -> None:
+    """Drawn in the REP-103 map frame, as Foxglove's 3D view shows the run: x_map = z, y_map = -x."""
     ax = fig.subplots()
-    taught = runs[0][1].taught_xz
+    taught = np.stack(paper2ros_xy(runs[0][1].taught_xz[:, 0], runs[0][1].taught_xz[:, 1]), axis=1)
     ax.plot(taught[:, 0], taught[:, 1], color="0.6", linewidth=3, alpha=0.5, label="taught path")
     drawn: list[np.ndarray] = []  # key sets already drawn (runs of one memory share them)
     for (label, run), colour in zip(runs, colours):
-        xz = run.steps.pose_true[:, :2]
-        ax.plot(xz[:, 0], xz[:, 1], color=colour, linewidth=1.1, label=f"{label} ({run.summary.status})")
-        if len(xz):
-            ax.plot(*xz[0], marker="o", color=colour, markersize=5)
+        xy = np.stack(paper2ros_xy(run.steps.pose_true[:, 0], run.steps.pose_true[:, 1]), axis=1)
+        ax.plot(xy[:, 0], xy[:, 1], color=colour, linewidth=1.1, label=f"{label} ({run.summary.status})")
+        if len(xy):  # on top of the keys: the start, and where a lost run stopped
+            ax.plot(*xy[0], marker="o", markerfacecolor="none", markeredgecolor=colour, markersize=11,
+                    markeredgewidth=1.6, zorder=5)
+            if run.summary.status == "lost":
+                ax.plot(*xy[-1], marker="X", color=colour, markeredgecolor="k", markersize=11, zorder=5)
         keys = run.key_poses_true
         if not any(k.shape == keys.shape and np.array_equal(k, keys, equal_nan=True) for k in drawn):
             drawn.append(keys)
-            ax.scatter(keys[:, 0], keys[:, 1], marker="^", s=36, color=colour, alpha=0.8, edgecolors="k",
-                       linewidths=0.4, zorder=3)
+            key_xy = paper2ros_xy(keys[:, 0], keys[:, 1])
+            ax.scatter(*key_xy, marker="^", s=36, color=colour, alpha=0.8, edgecolors="k", linewidths=0.4, zorder=3)
     ax.scatter([], [], marker="^", s=36, color="0.5", edgecolors="k", linewidths=0.4, label="key images (true)")
+    ax.plot([], [], marker="o", markerfacecolor="none", markeredgecolor="0.3", linestyle="none", markersize=11,
+            label="start")
+    if any(run.summary.status == "lost" for _, run in runs):
+        ax.plot([], [], marker="X", color="0.5", markeredgecolor="k", linestyle="none", markersize=11,
+                label="tracking lost")
     ax.set_aspect("equal", adjustable="datalim")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("z (m)")
-    ax.set_title("top view: taught and replayed paths (o: start; keys in the colour of their first run)")
+    ax.set_xlabel("x (m, map frame)")
+    ax.set_ylabel("y (m, map frame)")
+    ax.set_title("top view: taught and replayed paths (keys in the colour of their first run)")
 
 
 def _velocities(fig, runs, colours) -> None:
@@ -102,7 +114,7 @@ def _epipole(fig, runs, colours) -> None:
         if limit is not None:
             ax.set_ylim(-limit, limit)
     ax_e.set_ylabel("epipole x (normalised)")
-    ax_z.set_ylabel("e_c - e_d (6)")
+    ax_z.set_ylabel("tracking error e_c - e_d (6)")
     ax_z.set_xlabel("time (s)")
     ax_e.set_title("reference tracking: measured epipole e_c against the reference e_d (spikes at the keys clipped)")
 
@@ -123,6 +135,7 @@ def _key_errors(fig, runs, colours) -> None:
         errors_cm = 100 * np.asarray(run.summary.key_passage_error_m, dtype=float)
         ax.plot(np.arange(len(errors_cm)), errors_cm, color=colour, marker=".", linewidth=1, label=label)
     ax.axhline(0.0, color="0.5", linewidth=0.5)
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))  # keys are whole numbers
     ax.set_xlabel("key index")
     ax.set_ylabel("lateral error at the key (cm)")
     ax.set_title("lateral error to the taught path at each key passage")
@@ -144,7 +157,10 @@ def write_report(runs: Sequence[tuple[str, RunResult]], out_dir: Path) -> list[P
             draw(fig, runs, colours)
             for ax in fig.axes:
                 ax.grid(True, alpha=0.3)
-            fig.axes[0].legend(fontsize="small", loc="best")
+            if name == "top_view.png":
+                fig.axes[0].legend(fontsize="small", loc="best")
+            else:  # beside the plot: over the time series it would hide data
+                fig.axes[0].legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
             path = Path(out_dir) / name
             with atomic_path(path) as tmp:
                 fig.savefig(tmp, format="png", dpi=_DPI, metadata={"Software": None})

@@ -70,7 +70,7 @@ def test_calibrate_a_glob_writes_a_loadable_camera_and_a_coverage_map(views, tmp
     assert camera.skew == 0.0 and (camera.width, camera.height) == (truth.width, truth.height)
     assert camera.cx == pytest.approx(truth.cx, rel=0.01) and camera.cy == pytest.approx(truth.cy, rel=0.01)
     coverage = cv2.imread(str(tmp_path / "camera.coverage.png"))
-    assert coverage.shape == (240, 374, 3)
+    assert coverage.shape[1:] == (374, 3) and coverage.shape[0] > 240  # the map under its caption
     assert sorted(p.name for p in tmp_path.iterdir()) == ["camera.coverage.png", "camera.yaml"]
 
 

@@ -15,7 +15,7 @@ import cv2
 import numpy as np
 import typer
 
-from visnav_cli.calibrate import MODELS, Board, CalibrationResult, calibrate, coverage_image
+from visnav_cli.calibrate import MODELS, Board, CalibrationResult, calibrate, coverage_figure
 from visnav_cli.cli.app import app, simulate_app
 from visnav_cli.cli.common import check_not_input, preset_file, reports_errors, warn
 from visnav_cli.errors import ConfigError, OutputError
@@ -177,7 +177,7 @@ def calibrate_command(
     for line in stats.warnings():
         warn(line)
     typer.echo(format_report(result))
-    png = _png(coverage_image(result))
+    png = _png(coverage_figure(result))
     with atomic_path(coverage) as tmp:  # removed again if the camera file cannot be written
         tmp.write_bytes(png)
         write_camera(result.camera, output, fmt)  # type: ignore[arg-type]
