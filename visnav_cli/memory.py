@@ -262,14 +262,14 @@ def poses_at(stamps_ns: np.ndarray, table_stamps_ns: np.ndarray, table_poses: np
 # --------------------------------------------------------------------------- profile (12), (13)
 
 
-def consecutive_epipoles(memory: VisualMemory, frontend: Frontend, rng: np.random.Generator
-                         ) -> tuple[np.ndarray, np.ndarray]:
+def consecutive_epipoles(memory: VisualMemory, frontend: Frontend, rng: np.random.Generator,
+                         progress: Callable[[int], None] | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(e_m (n,), parallax_m (n,) rad): e_m[i] is e_cx with key i-1 as the current view and key
     i as the target, parallax_m[i] their de-rotated parallax (the guard's reference).
 
     e_m[0] = 0 and parallax_m[0] = parallax_m[1] by convention: key 0 is where the replay
     starts, never a target (the replay's first target is key 1). Raises MemoryBuildError when
-    two consecutive keys have no usable epipolar geometry.
+    two consecutive keys have no usable epipolar geometry. ``progress(1)`` after each pair.
     """
     e_m, parallax_m = np.zeros(len(memory)), np.zeros(len(memory))
     for i in range(1, len(memory)):
@@ -278,6 +278,8 @@ def consecutive_epipoles(memory: VisualMemory, frontend: Frontend, rng: np.rando
             why = relation.reason or "the epipole is at infinity (sideways motion)"
             raise MemoryBuildError(f"keys {i - 1} and {i} have no usable epipolar geometry: {why}")
         e_m[i], parallax_m[i] = relation.epipolar.e_cx, relation.parallax_rad
+        if progress is not None:
+            progress(1)
     parallax_m[0] = parallax_m[min(1, len(memory) - 1)]
     return e_m, parallax_m
 
@@ -302,10 +304,12 @@ def default_profile_config(memory: VisualMemory) -> tuple[ProfileConfig, str]:
 
 
 def profile_memory(
-    memory: VisualMemory, config: ProfileConfig, frontend: Frontend, rng: np.random.Generator
+    memory: VisualMemory, config: ProfileConfig, frontend: Frontend, rng: np.random.Generator,
+    progress: Callable[[int], None] | None = None,
 ) -> VisualMemory:
-    """The memory with its profile: e_m, v (12), omega_bar (13), tau, k_c and parallax_m per key."""
-    e_m, parallax_m = consecutive_epipoles(memory, frontend, rng)
+    """The memory with its profile: e_m, v (12), omega_bar (13), tau, k_c and parallax_m per key
+    (``progress(1)`` after each pair of consecutive keys)."""
+    e_m, parallax_m = consecutive_epipoles(memory, frontend, rng, progress)
     profile = velocity_profile(e_m, config, parallax_m)
     return replace(memory, profile=profile, profile_config=config)
 

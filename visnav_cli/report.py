@@ -18,7 +18,7 @@ date metadata, so the same runs give the same bytes.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import matplotlib
@@ -144,7 +144,8 @@ def _key_errors(fig, runs, colours) -> None:
 _DRAW = dict(zip(FIGURES, (_top_view, _velocities, _epipole, _image_error, _key_errors)))
 
 
-def write_report(runs: Sequence[tuple[str, RunResult]], out_dir: Path) -> list[Path]:
+def write_report(runs: Sequence[tuple[str, RunResult]], out_dir: Path,
+                 progress: Callable[[int], None] | None = None) -> list[Path]:
     """Write the PNGs of :data:`FIGURES` into ``out_dir`` (an existing folder), each written
     atomically; ``runs`` are (label, run) pairs, overlaid in order. Returns the paths written."""
     if not runs:
@@ -167,4 +168,6 @@ def write_report(runs: Sequence[tuple[str, RunResult]], out_dir: Path) -> list[P
             written.append(path)
         finally:
             plt.close(fig)
+        if progress is not None:
+            progress(1)
     return written

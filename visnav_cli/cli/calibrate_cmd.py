@@ -7,7 +7,7 @@ import glob
 import os
 import re
 import shutil
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Annotated, get_args
 
@@ -17,11 +17,11 @@ import typer
 
 from visnav_cli.calibrate import MODELS, Board, CalibrationResult, calibrate, coverage_figure
 from visnav_cli.cli.app import app, simulate_app
-from visnav_cli.cli.common import check_not_input, preset_file, reports_errors, warn
+from visnav_cli.cli.common import check_not_input, preset_file, progress, reports_errors, warn
 from visnav_cli.errors import ConfigError, OutputError
 from visnav_cli.io.atomic import atomic_path, check_output_folder, check_output_path
 from visnav_cli.io.camera_files import CameraFormat, read_camera, write_camera
-from visnav_cli.io.mcap_read import ReadStats, iter_images
+from visnav_cli.io.mcap_read import ReadStats, iter_images, select_image_topic, summarize
 from visnav_cli.sim.chessboard import calibration_views
 
 #: Inputs read with cv2.VideoCapture (every other file with cv2.imread).
@@ -91,6 +91,29 @@ def _frames(paths: list[Path], mcap: Path | None, topic: str | None, every: int,
         for index, frame in enumerate(iter_images(mcap, topic, stats)):
             if index % every == 0:
                 yield f"{mcap}#{index}", frame.gray
+
+
+def _frame_count(paths: list[Path], mcap: Path | None, topic: str | None, every: int) -> int:
+    """How many frames :func:`_frames` yields (a video's count is its container's estimate)."""
+    count = 0
+    for path in paths:
+        if path.suffix.lower() in VIDEO_SUFFIXES:
+            capture = cv2.VideoCapture(str(path))
+            count += max(1, -(-int(capture.get(cv2.CAP_PROP_FRAME_COUNT)) // every))
+            capture.release()
+        else:
+            count += 1
+    if mcap is not None:
+        name = select_image_topic(mcap, topic)
+        count += -(-sum(t.count for t in summarize(mcap).topics if t.topic == name) // every)
+    return count
+
+
+def _counted(frames: Frames, advance: Callable[[int], None]) -> Frames:
+    """``frames``, calling ``advance(1)`` after each."""
+    for frame in frames:
+        yield frame
+        advance(1)
 
 
 def format_report(result: CalibrationResult) -> str:
@@ -173,7 +196,9 @@ def calibrate_command(
     if not paths and mcap is None:
         raise ConfigError("no input: give image files, a glob, a video or --mcap LOG")
     stats = ReadStats()
-    result = calibrate(_frames(paths, mcap, topic, every, stats), board, model, fmt == "kalibr", distortion)
+    with progress(_frame_count(paths, mcap, topic, every), "calibrate") as advance:
+        frames = _counted(_frames(paths, mcap, topic, every, stats), advance)
+        result = calibrate(frames, board, model, fmt == "kalibr", distortion)
     for line in stats.warnings():
         warn(line)
     typer.echo(format_report(result))

@@ -185,7 +185,8 @@ def profile_cmd(
         default, how = default_profile_config(memory)
         config = replace(config, d_min=default.d_min)
         typer.echo(how)
-    memory = profile_memory(memory, config, memory.make_frontend(), np.random.default_rng(seed))
+    with progress(len(memory) - 1, "profile") as advance:
+        memory = profile_memory(memory, config, memory.make_frontend(), np.random.default_rng(seed), advance)
     from visnav_cli.plots import plot_profile  # matplotlib: imported only by the command that draws
 
     # Every output is staged first; the memory is replaced last, only when the others are ready.

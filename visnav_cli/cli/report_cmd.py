@@ -9,7 +9,7 @@ from typing import Annotated
 import typer
 
 from visnav_cli.cli.app import app
-from visnav_cli.cli.common import check_not_input, reports_errors
+from visnav_cli.cli.common import check_not_input, progress, reports_errors
 from visnav_cli.errors import OutputError
 from visnav_cli.io.atomic import check_output_folder
 from visnav_cli.io.run_file import read_run
@@ -62,9 +62,13 @@ def report_cmd(
     check_not_input([("--output", output), *((f"--output's {name}", output / name) for name in FIGURES)],
                     [("RUN", path) for path in runs])
 
-    records = [read_run(path) for path in runs]  # every input is read before anything is written
-    labels = run_labels(runs)
-    written = write_report(list(zip(labels, records)), output_folder(output))
+    with progress(len(runs) + len(FIGURES), "report") as advance:
+        records = []
+        for path in runs:  # every input is read before anything is written
+            records.append(read_run(path))
+            advance(1)
+        labels = run_labels(runs)
+        written = write_report(list(zip(labels, records)), output_folder(output), advance)
     for label, record in zip(labels, records):
         s = record.summary
         typer.echo(f"{label}: {s.controller} {s.mode}, {s.status}, keys {s.keys_reached}/{s.n_keys}, "
