@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -22,7 +24,7 @@ from visnav_cli.memory import (
     profile_memory,
     select_keys,
 )
-from visnav_cli.perception import Frontend, FrontendConfig
+from visnav_cli.perception import Frontend, FrontendConfig, View
 from visnav_cli.sim.driver import DriverConfig, drive
 from visnav_cli.sim.paths import PathSpec, Segment, build_path
 from visnav_cli.sim.render import Renderer
@@ -163,6 +165,42 @@ def test_profile_on_an_arc():
             np.testing.assert_array_equal(getattr(profiled.profile, name), getattr(expected, name))
         assert np.all(profiled.profile.omega_bar[1:] > 0)  # a left arc: turn left
     assert profiled.profile_config == config and profiled.keys is memory.keys
+
+
+class _FirstDrawLoses(Frontend):
+    """The first relation of each pair of keys is made on half the matches: fewer inliers, as
+    when RANSAC settles on a wrong geometry; the next ones on all of them."""
+
+    def __init__(self, camera):
+        super().__init__(camera)
+        self.seen: set[tuple[int, int]] = set()
+
+    def relate(self, current, key, rng):
+        pair = (id(current), id(key))
+        if pair in self.seen:
+            return super().relate(current, key, rng)
+        self.seen.add(pair)
+        half = slice(0, len(current) // 2)
+        return super().relate(View(current.uv_px[half], current.bearings[half], ids=current.ids[half]), key, rng)
+
+
+def test_a_pair_with_fewer_inliers_than_key_selection_saw_is_drawn_again():
+    world = arc_world(np.random.default_rng(0))
+    memory = points_memory(world, arc_path(), PAPER, 0.5, 0.5, np.random.default_rng(1))
+    shared = [int(np.intersect1d(a.view.ids, b.view.ids).size) for a, b in zip(memory.keys, memory.keys[1:])]
+    memory = replace(memory, keys=(memory.keys[0], *(replace(k, shared=n) for k, n in zip(memory.keys[1:], shared))))
+    plain = consecutive_epipoles(memory, Frontend(PAPER), np.random.default_rng(2))
+    halved = _FirstDrawLoses(PAPER)
+    retried = consecutive_epipoles(memory, halved, np.random.default_rng(2))
+    # every pair was drawn again (half the matches is below 0.9 x shared) and the full draw kept
+    assert len(halved.seen) == len(memory) - 1
+    for i in range(1, len(memory)):
+        full = Frontend(PAPER).relate(memory.keys[i - 1].view, memory.keys[i].view, np.random.default_rng(3))
+        assert abs(retried[0][i] - full.epipolar.e_cx) < 0.02 and abs(retried[0][i] - plain[0][i]) < 0.02
+    # a pair that has its inliers is not drawn again, and the main stream is left as it was
+    again = _FirstDrawLoses(PAPER)
+    again.seen = {(id(a.view), id(b.view)) for a, b in zip(memory.keys, memory.keys[1:])}
+    np.testing.assert_array_equal(consecutive_epipoles(memory, again, np.random.default_rng(2))[0], plain[0])
 
 
 def test_consecutive_keys_without_geometry_are_reported():

@@ -262,6 +262,12 @@ def poses_at(stamps_ns: np.ndarray, table_stamps_ns: np.ndarray, table_poses: np
 # --------------------------------------------------------------------------- profile (12), (13)
 
 
+#: consecutive_epipoles draws a pair's geometry again, up to this many times, while it has fewer
+#: than _RETRY_BELOW times the inliers key selection measured between the two keys.
+_PROFILE_RETRIES = 8
+_RETRY_BELOW = 0.9
+
+
 def consecutive_epipoles(memory: VisualMemory, frontend: Frontend, rng: np.random.Generator,
                          progress: Callable[[int], None] | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(e_m (n,), parallax_m (n,) rad): e_m[i] is e_cx with key i-1 as the current view and key
@@ -274,6 +280,16 @@ def consecutive_epipoles(memory: VisualMemory, frontend: Frontend, rng: np.rando
     e_m, parallax_m = np.zeros(len(memory)), np.zeros(len(memory))
     for i in range(1, len(memory)):
         relation = frontend.relate(memory.keys[i - 1].view, memory.keys[i].view, rng)
+        # RANSAC can settle on a wrong geometry where the parallax is small (a narrow camera
+        # turning): when it finds markedly fewer inliers than key selection measured between
+        # these keys, draw again (from a spawned stream: the main one is left as it was) and
+        # keep the geometry with the most inliers.
+        retry = rng.spawn(1)[0]
+        for _ in range(_PROFILE_RETRIES):
+            if relation.n_inliers >= _RETRY_BELOW * memory.keys[i].shared:
+                break
+            again = frontend.relate(memory.keys[i - 1].view, memory.keys[i].view, retry)
+            relation = max(relation, again, key=lambda r: r.n_inliers)
         if relation.epipolar is None or not np.isfinite(relation.epipolar.e_cx):
             why = relation.reason or "the epipole is at infinity (sideways motion)"
             raise MemoryBuildError(f"keys {i - 1} and {i} have no usable epipolar geometry: {why}")
