@@ -159,6 +159,16 @@ def test_profile_maps_into_the_velocity_range():
         p.v[0] = 1.0  # frozen arrays
 
 
+def test_a_key_closer_than_d_min_is_given_the_time_its_spacing_takes():
+    e_m, cfg = np.array([0.0, -0.1, -0.2, 0.05]), ProfileConfig(d_min=0.8)
+    spacing = np.array([np.nan, 0.3, 1.2, 0.8])  # key 0: unknown (it has no predecessor)
+    p, plain = velocity_profile(e_m, cfg, spacing_m=spacing), velocity_profile(e_m, cfg)
+    np.testing.assert_allclose(p.tau * p.v, [0.8, 0.3, 0.8, 0.8])  # min(d_min, spacing)
+    np.testing.assert_allclose(p.k_c * p.tau, 12.5)
+    for name in ("v", "omega_bar"):  # (12), (13) keep d_min
+        np.testing.assert_array_equal(getattr(p, name), getattr(plain, name))
+
+
 def test_omega_bar_on_a_left_arc_is_half_the_arc_rate():
     """On an arc e_m = -tan(kappa d / 2) ~ -kappa d / 2 (method.md section 4), so
     omega_bar ~ v kappa / 2 > 0 (left turn, k_m < 0)."""

@@ -153,7 +153,7 @@ class Profile:
     e_m: np.ndarray  # consecutive-key epipoles e_m,i (normalised)
     v: np.ndarray  # m/s, (12)
     omega_bar: np.ndarray  # rad/s, (13)
-    tau: np.ndarray  # s, tau_i = d_min / v_i
+    tau: np.ndarray  # s, tau_i = min(d_min, spacing_i) / v_i
     k_c: np.ndarray  # 1/s, k_c,i = 12.5 / tau_i
     # rad, the de-rotated parallax between keys i-1 and i: the guard's reference (NaN: unknown,
     # the key's first usable live measurement stands in)
@@ -166,20 +166,25 @@ class Profile:
             object.__setattr__(self, name, _frozen(getattr(self, name)))
 
 
-def velocity_profile(e_m: np.ndarray, config: ProfileConfig, parallax_m: np.ndarray | None = None) -> Profile:
-    """Profile of a memory from its consecutive-key epipoles e_m (n,) (normalised x) and
-    de-rotated parallaxes ``parallax_m`` (n,) rad (the guard's reference; None: unknown).
+def velocity_profile(e_m: np.ndarray, config: ProfileConfig, parallax_m: np.ndarray | None = None,
+                     spacing_m: np.ndarray | None = None) -> Profile:
+    """Profile of a memory from its consecutive-key epipoles e_m (n,) (normalised x),
+    de-rotated parallaxes ``parallax_m`` (n,) rad (the guard's reference; None: unknown) and,
+    when the teach run's odometry gives it, the key spacing ``spacing_m`` (n,) m (NaN: unknown).
 
     (12) with the erratum of method.md section 5:
     v = (vmax + vmin)/2 + (vmax - vmin)/2 tanh(1 - |e_m / d_min| / sigma), in [vmin, vmax];
-    (13) omega_bar = k_m v e_m / d_min; tau = d_min / v; k_c = 12.5 / tau (0.4 tau = 5 / k_c).
+    (13) omega_bar = k_m v e_m / d_min; tau = d / v with d = min(d_min, spacing) (d_min where
+    the spacing is unknown: a key closer than d_min is reached sooner); k_c = 12.5 / tau
+    (0.4 tau = 5 / k_c).
     """
     e_m = np.asarray(e_m, dtype=float)
     if e_m.ndim != 1 or not np.all(np.isfinite(e_m)):
         raise MemoryBuildError("consecutive-key epipoles e_m must be a finite 1-D array")
     c = config
     v = (c.v_max + c.v_min) / 2 + (c.v_max - c.v_min) / 2 * np.tanh(1 - np.abs(e_m / c.d_min) / c.sigma)  # (12)
-    tau = c.d_min / v
+    d_m = np.full(e_m.shape, c.d_min) if spacing_m is None else np.fmin(c.d_min, np.asarray(spacing_m, dtype=float))
+    tau = d_m / v
     return Profile(e_m=e_m, v=v, omega_bar=c.k_m * v * e_m / c.d_min, tau=tau, k_c=12.5 / tau, parallax_m=parallax_m)
 
 

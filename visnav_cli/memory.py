@@ -326,7 +326,7 @@ def profile_memory(
     """The memory with its profile: e_m, v (12), omega_bar (13), tau, k_c and parallax_m per key
     (``progress(1)`` after each pair of consecutive keys)."""
     e_m, parallax_m = consecutive_epipoles(memory, frontend, rng, progress)
-    profile = velocity_profile(e_m, config, parallax_m)
+    profile = velocity_profile(e_m, config, parallax_m, memory.spacing_m("odom"))
     return replace(memory, profile=profile, profile_config=config)
 
 
