@@ -23,10 +23,10 @@ from pathlib import Path
 #: crosses the corridor's walls, so only its drawn landmarks image it).
 IMAGES = [(world, path, camera)
           for world, path in (("room", "room-loop"), ("corridor", "corridor-s"), ("paper-loop", "paper-loop"))
-          # paper-sim, the paper's point camera, images the world in a disc 160 px across: it is not an image camera
+          # paper-sim, the paper's point camera, images the world in a disc 160 px across: not an image camera
           for camera in ("fisheye-748x480", "pinhole-640x480")]
-POINTS = [(world, path, "paper-sim") for world, path in
-          (("room", "room-loop"), ("corridor", "corridor-s"), ("corridor", "mixed-tight"), ("paper-loop", "paper-loop"))]
+POINTS = [(world, path, "paper-sim") for world, path in (
+    ("room", "room-loop"), ("corridor", "corridor-s"), ("corridor", "mixed-tight"), ("paper-loop", "paper-loop"))]
 #: The matrix's bar: every run completes with a lateral RMS of at most 5 cm.
 MAX_RMS_M = 0.05
 
@@ -63,29 +63,34 @@ def _row(mode: str, world: str, path: str, camera: str, run: Path, failed: subpr
                s["lateral_rms_m"], s["lateral_max_m"], note)
 
 
+def _run(mode: str, world: str, path: str, camera: str, run: Path, commands: list[tuple]) -> Row:
+    """Run ``commands`` in order; the last is the replay, whose exit codes 3 (lost) and 4 (timed
+    out) still write the run. A summary left by an earlier invocation is removed first."""
+    run.with_suffix(".json").unlink(missing_ok=True)
+    for args in commands:
+        done = _visnav(*args)
+        if done.returncode != 0 and not (args[0] == "replay" and done.returncode in (3, 4)):
+            return _row(mode, world, path, camera, run, done)
+    return _row(mode, world, path, camera, run, None)
+
+
 def run_images(world: str, path: str, camera: str, out: Path, fps: float | None = None) -> Row:
     """simulate teach, build-memory, profile, replay with their defaults, in ``out``."""
     out.mkdir(parents=True, exist_ok=True)
     teach, memory, run = out / "teach.mcap", out / "memory.mcap", out / "run.mcap"
     rate = [] if fps is None else ["--fps", fps]
-    for args in (("simulate", "teach", "--world", world, "--path", path, "--camera", camera, "-o", teach, *rate),
-                 ("build-memory", teach, "-o", memory), ("profile", memory), ("replay", memory, "-o", run)):
-        done = _visnav(*args)
-        if done.returncode != 0 and not (args[0] == "replay" and run.with_suffix(".json").exists()):
-            return _row("images", world, path, camera, run, done)
-    return _row("images", world, path, camera, run, None)
+    return _run("images", world, path, camera, run, [
+        ("simulate", "teach", "--world", world, "--path", path, "--camera", camera, "-o", teach, *rate),
+        ("build-memory", teach, "-o", memory), ("profile", memory), ("replay", memory, "-o", run)])
 
 
 def run_points(world: str, path: str, camera: str, out: Path) -> Row:
     """simulate memory, replay with their defaults, in ``out``."""
     out.mkdir(parents=True, exist_ok=True)
     memory, run = out / "memory.mcap", out / "run.mcap"
-    for args in (("simulate", "memory", "--world", world, "--path", path, "--camera", camera, "-o", memory),
-                 ("replay", memory, "-o", run)):
-        done = _visnav(*args)
-        if done.returncode != 0 and not (args[0] == "replay" and run.with_suffix(".json").exists()):
-            return _row("points", world, path, camera, run, done)
-    return _row("points", world, path, camera, run, None)
+    return _run("points", world, path, camera, run, [
+        ("simulate", "memory", "--world", world, "--path", path, "--camera", camera, "-o", memory),
+        ("replay", memory, "-o", run)])
 
 
 def table(rows: list[Row]) -> str:

@@ -31,6 +31,7 @@ def test_points_default_pipeline_completes(tmp_path, world, path, camera):
 
 
 def test_a_failed_command_is_a_failed_row_with_its_error(tmp_path):
+    (tmp_path / "run.json").write_text("{}")  # an earlier invocation's summary is not taken for this one's
     row = default_matrix.run_points("room", "no-such-path", "paper-sim", tmp_path)
     assert row.status == "failed" and not row.ok and "no-such-path" in row.note
     assert "| points | room, no-such-path | paper-sim | failed |" in default_matrix.table([row])
