@@ -18,6 +18,7 @@ from visnav_cli.memory import (
     VisualMemory,
     build_memory,
     consecutive_epipoles,
+    default_profile_config,
     key_arc_lengths,
     points_memory,
     poses_at,
@@ -201,6 +202,15 @@ def test_a_pair_with_fewer_inliers_than_key_selection_saw_is_drawn_again():
     again = _FirstDrawLoses(PAPER)
     again.seen = {(id(a.view), id(b.view)) for a, b in zip(memory.keys, memory.keys[1:])}
     np.testing.assert_array_equal(consecutive_epipoles(memory, again, np.random.default_rng(2))[0], plain[0])
+
+
+def test_default_profile_takes_d_min_from_the_key_spacing_or_says_why_not():
+    memory = points_memory(arc_world(np.random.default_rng(0)), arc_path(), PAPER, 0.5, 0.0, np.random.default_rng(1))
+    config, how = default_profile_config(memory)
+    assert config.d_min == pytest.approx(0.8 * np.median(memory.spacing_m("true")[1:]))
+    assert how.startswith(f"d_min {config.d_min:.2f} m (0.8 x the median key spacing, ")
+    bare = replace(memory, keys=tuple(replace(k, true_pose=None) for k in memory.keys))
+    assert default_profile_config(bare) == (ProfileConfig(), "d_min 0.8 m (the memory has no key spacing to take it from)")
 
 
 def test_consecutive_keys_without_geometry_are_reported():

@@ -304,7 +304,7 @@ def coverage_figure(result: CalibrationResult) -> np.ndarray:
     lines = [f"calibration coverage: {len(result.used)} views used, RMS {result.rms_px:.3f} px",
              "dots and outline: the corners of one used view (one colour per view)",
              f"red crosses: the corners of the {len(result.dropped)} dropped view(s); black: outside the lens' image"]
-    scale = min(0.45, 0.45 * result.camera.width / 720)  # the longest line fits the width
+    scale = max(0.3, min(0.45, 0.45 * result.camera.width / 720))  # fits 720 px; readable below
     band = np.full((18 * len(lines) + 8, result.camera.width, 3), 255, np.uint8)
     for i, line in enumerate(lines):
         cv2.putText(band, line, (6, 18 * i + 18), cv2.FONT_HERSHEY_SIMPLEX, scale, (0, 0, 0), 1, cv2.LINE_AA)

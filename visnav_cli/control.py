@@ -166,6 +166,10 @@ class Profile:
             object.__setattr__(self, name, _frozen(getattr(self, name)))
 
 
+#: The shortest distance a key's timing tau assumes, as a share of d_min.
+MIN_KEY_DISTANCE_SHARE = 0.5
+
+
 def velocity_profile(e_m: np.ndarray, config: ProfileConfig, parallax_m: np.ndarray | None = None,
                      spacing_m: np.ndarray | None = None) -> Profile:
     """Profile of a memory from its consecutive-key epipoles e_m (n,) (normalised x),
@@ -174,16 +178,24 @@ def velocity_profile(e_m: np.ndarray, config: ProfileConfig, parallax_m: np.ndar
 
     (12) with the erratum of method.md section 5:
     v = (vmax + vmin)/2 + (vmax - vmin)/2 tanh(1 - |e_m / d_min| / sigma), in [vmin, vmax];
-    (13) omega_bar = k_m v e_m / d_min; tau = d / v with d = min(d_min, spacing) (d_min where
-    the spacing is unknown: a key closer than d_min is reached sooner); k_c = 12.5 / tau
-    (0.4 tau = 5 / k_c).
+    (13) omega_bar = k_m v e_m / d_min; tau = d / v with d = min(d_min, spacing), at least
+    :data:`MIN_KEY_DISTANCE_SHARE` d_min (d_min where the spacing is unknown: a key closer than
+    d_min is reached sooner); k_c = 12.5 / tau (0.4 tau = 5 / k_c).
     """
     e_m = np.asarray(e_m, dtype=float)
     if e_m.ndim != 1 or not np.all(np.isfinite(e_m)):
         raise MemoryBuildError("consecutive-key epipoles e_m must be a finite 1-D array")
     c = config
     v = (c.v_max + c.v_min) / 2 + (c.v_max - c.v_min) / 2 * np.tanh(1 - np.abs(e_m / c.d_min) / c.sigma)  # (12)
-    d_m = np.full(e_m.shape, c.d_min) if spacing_m is None else np.fmin(c.d_min, np.asarray(spacing_m, dtype=float))
+    if spacing_m is None:
+        d_m = np.full(e_m.shape, c.d_min)
+    else:
+        spacing_m = np.asarray(spacing_m, dtype=float)
+        if spacing_m.shape != e_m.shape:
+            raise MemoryBuildError(f"{spacing_m.size} key spacings for {e_m.size} keys")
+        # never below half of d_min: a key a frame after the last (a sudden change of view) would
+        # give k_c * dt beyond 2, an unstable discrete loop
+        d_m = np.clip(np.fmin(c.d_min, spacing_m), MIN_KEY_DISTANCE_SHARE * c.d_min, c.d_min)
     tau = d_m / v
     return Profile(e_m=e_m, v=v, omega_bar=c.k_m * v * e_m / c.d_min, tau=tau, k_c=12.5 / tau, parallax_m=parallax_m)
 
@@ -540,7 +552,7 @@ def _guard_weight(state: ControllerState, m: Measurement, reference_rad: float, 
 
 def _distance(config: ControllerConfig, v: float, t: float, tau: float, true_d: float | None) -> float | None:
     """The signed d of (10) for the configured distance model (None: drop the term)."""
-    if config.distance == "ramp":  # d = -max(d_min - v t, floor), with d_min = v tau
+    if config.distance == "ramp":  # d = -max(v (tau - t), floor): the key's distance, v tau, less the way done
         return -max(v * (tau - t), config.ramp_min_distance_m)
     if config.distance == "oracle":
         return true_d

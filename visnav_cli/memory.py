@@ -310,13 +310,14 @@ def default_profile_config(memory: VisualMemory) -> tuple[ProfileConfig, str]:
     :data:`D_MIN_PER_SPACING` times the median key spacing (:meth:`VisualMemory.known_spacing`),
     or the fixed default when the memory has no poses."""
     known = memory.known_spacing()
-    median = 0.0 if known is None else float(np.median(known[0][1:]))
+    median = 0.0 if known is None else float(np.nanmedian(known[0][1:]))
     if not median > 0:
         config = ProfileConfig()
         return config, f"d_min {config.d_min:g} m (the memory has no key spacing to take it from)"
     label = known[1]
     config = ProfileConfig(d_min=D_MIN_PER_SPACING * median)
-    return config, f"d_min {config.d_min:.2f} m ({D_MIN_PER_SPACING:g} x the median key spacing, {median:.2f} m, from {label})"
+    share = f"{D_MIN_PER_SPACING:g} x the median key spacing, {median:.2f} m, from {label}"
+    return config, f"d_min {config.d_min:.2f} m ({share})"
 
 
 def profile_memory(

@@ -265,8 +265,10 @@ def replay(
     Every random draw (profile, pixel noise, RANSAC, robot, faults) comes from independent
     streams of ``np.random.default_rng(seed)``; the seed is recorded in the summary. A memory without a
     profile is profiled with :func:`~visnav_cli.memory.default_profile_config`, d_min from its
-    key spacing (settings key ``profile`` says which). ``progress(1)`` is called at every key reached; ``on_image(stamp_ns, gray)``
-    receives every rendered view when ``config.record_images``.
+    key spacing (settings key ``profile`` says which). ``progress(1)`` is called at every key
+    reached; ``on_image(stamp_ns, gray)`` receives every rendered view when
+    ``config.record_images``. Stamps start at the memory's first key stamp (the teach log's
+    epoch).
 
     Returns the run record and the per-step timing. Raises ConfigError when the mode is not
     the memory's, the camera height or start pose is unknown, ``start_at_m`` is beyond the

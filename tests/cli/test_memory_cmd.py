@@ -12,6 +12,8 @@ import numpy as np
 import pytest
 import yaml
 from mcap.reader import make_reader
+from mcap.records import Attachment, Channel, Header, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader
 from mcap.writer import Writer as McapWriter
 from typer.testing import CliRunner
 
@@ -149,6 +151,39 @@ def test_truncated_log_without_a_whole_image_is_an_error(tmp_path, chunked_log):
     cut.write_bytes(chunked_log.read_bytes()[: first_chunk_offset(chunked_log) + 1000])  # inside the first chunk
     out = tmp_path / "memory.mcap"
     assert_one_line_error(visnav("build-memory", cut, "-o", out), "has no image topic", out)
+
+
+def _with_attachment(source: Path, target: Path, name: str, data: bytes) -> Path:
+    """``source`` rewritten record by record with the attachment ``name`` holding ``data``."""
+    with open(source, "rb") as src, open(target, "wb") as dst:
+        writer = McapWriter(dst)
+        schemas, channels = {0: 0}, {}
+        for record in StreamReader(src).records:
+            if isinstance(record, Header):
+                writer.start(record.profile, record.library)
+            elif isinstance(record, Schema):
+                schemas[record.id] = writer.register_schema(record.name, record.encoding, record.data)
+            elif isinstance(record, Channel):
+                channels[record.id] = writer.register_channel(record.topic, record.message_encoding,
+                                                              schemas[record.schema_id], record.metadata)
+            elif isinstance(record, Message):
+                writer.add_message(channels[record.channel_id], record.log_time, record.data, record.publish_time)
+            elif isinstance(record, Attachment):
+                writer.add_attachment(record.log_time, record.create_time, record.name, record.media_type,
+                                      data if record.name == name else record.data)
+            elif isinstance(record, Metadata):
+                writer.add_metadata(record.name, record.metadata)
+        writer.finish()
+    return target
+
+
+def test_camera_overrides_a_broken_camera_attachment_with_a_warning(tmp_path, teach_log, small_camera):
+    broken = _with_attachment(teach_log, tmp_path / "broken.mcap", "camera.yaml", b"cam0: {camera_model: omni\n")
+    out = tmp_path / "memory.mcap"
+    assert_one_line_error(visnav("build-memory", broken, "-o", out), "camera.yaml attachment", out)
+    result = visnav("build-memory", broken, "--camera", small_camera, "-o", out, "--min-shared", MIN_SHARED)
+    assert result.exit_code == 0 and out.exists(), result.output
+    assert "camera.yaml attachment" in result.stderr and f"using --camera {small_camera} unchecked" in result.stderr
 
 
 def test_bad_logs_are_one_line_errors(tmp_path, small_camera):

@@ -12,6 +12,7 @@ from typer.testing import CliRunner
 from visnav_cli.cli.main import app
 from visnav_cli.io.camera_files import read_camera
 from visnav_cli.io.mcap_read import camera_from_camera_info, iter_images, read_attachments, read_metadata
+from visnav_cli.sim.teach import SIM_EPOCH_NS
 
 runner = CliRunner()
 
@@ -45,6 +46,7 @@ def test_teach_log_is_read_by_rosbags(log, small_camera):
         for connection, timestamp, raw in reader.messages():
             msg = reader.deserialize(raw, connection.msgtype)
             counts[connection.topic] = counts.get(connection.topic, 0) + 1
+            assert timestamp >= SIM_EPOCH_NS  # every message on the 2026 epoch, /tf_static too
             if hasattr(msg, "header"):
                 assert msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec == timestamp  # simulated clock
             if connection.topic == "/ground_truth/pose" and first_pose is None:

@@ -93,8 +93,8 @@ def test_every_message_decodes_with_rosbags(tmp_path):
                 assert msg.key_index == run.steps.key_index[k] and msg.n_inliers == run.steps.n_inliers[k]
                 assert msg.switched == run.steps.switched[k]
                 # the pose in the same REP-103 map frame as /robot/pose
-                assert (msg.header.frame_id, msg.x, msg.y) == ("map", run.steps.pose_true[k, 1], -run.steps.pose_true[k, 0])
-                assert msg.yaw == run.steps.pose_true[k, 2]
+                x, z, phi = run.steps.pose_true[k]
+                assert (msg.header.frame_id, msg.map_x_m, msg.map_y_m, msg.yaw_rad) == ("map", z, -x, phi)
             if connection.topic == "/camera/camera_info":  # with the recorded view, of the same camera
                 assert (msg.width, msg.height, msg.header.stamp.nanosec, msg.k[0]) == (8, 8, 0, 4.0)
             if connection.topic == "/robot/pose":  # REP-103: x_ros = z, y_ros = -x

@@ -22,8 +22,8 @@ from visnav_cli.cli.common import (
     reports_errors,
     warn,
 )
-from visnav_cli.control import Profile, ProfileConfig
 from visnav_cli.camera import UnifiedCamera, ray_disagreement_px
+from visnav_cli.control import Profile, ProfileConfig
 from visnav_cli.errors import CameraError, ConfigError
 from visnav_cli.features import FeatureConfig
 from visnav_cli.io.atomic import atomic_path, check_output_path
@@ -116,17 +116,19 @@ def build_memory_cmd(
     check_not_input([("--output", output)], [("TEACH", teach), ("--camera", preset_file(camera, "cameras"))])
     check_output_path(output)
     log = open_teach_log(teach, topic)
-    logged = None
-    if "camera.yaml" in log.attachments:
-        logged_text = log.attachments["camera.yaml"].decode("utf-8", errors="replace")
-        logged = parse_camera(logged_text, f"{teach} (camera.yaml attachment)")
-    if camera is not None:
-        cam, camera_text = load_camera(camera)
-        _check_camera_agrees(cam, logged, camera, teach)
-    elif logged is not None:
-        cam, camera_text = logged, logged_text
+    logged, logged_text = None, log.attachments.get("camera.yaml", b"").decode("utf-8", errors="replace")
+    if camera is None:
+        if not logged_text:
+            raise CameraError(f"{teach} has no camera.yaml attachment: pass --camera")
+        cam, camera_text = parse_camera(logged_text, f"{teach} (camera.yaml attachment)"), logged_text
     else:
-        raise CameraError(f"{teach} has no camera.yaml attachment: pass --camera")
+        cam, camera_text = load_camera(camera)
+        if logged_text:
+            try:
+                logged = parse_camera(logged_text, f"{teach} (camera.yaml attachment)")
+            except CameraError as error:  # --camera is the way round a broken attachment
+                warn(f"{error}; using --camera {camera} unchecked")
+        _check_camera_agrees(cam, logged, camera, teach)
     frontend = FrontendConfig(features=FeatureConfig(kind=features))
     stats = ReadStats()
     build = {"source": teach.name, "topic": log.topic, "min_shared": str(min_shared), "seed": str(seed),
@@ -216,7 +218,7 @@ def _warn_beyond_robot(profile: Profile, robot: RobotConfig = RobotConfig()) -> 
     peak = int(np.argmax(np.abs(profile.omega_bar)))
     if abs(profile.omega_bar[peak]) > robot.omega_max:
         warn(f"omega_bar reaches {abs(profile.omega_bar[peak]):.2f} rad/s at key {peak}, above the simulated robot's "
-             f"omega_max {robot.omega_max:g} rad/s: the replay clips it; lower --v-max or raise --d-min")
+             f"omega_max {robot.omega_max:g} rad/s: the replay clips it; lower --v-max or |--k-m|, or raise --d-min")
 
 
 def _parse_spacing(spacing: float | None, random_spacing: str | None) -> float | tuple[float, float]:

@@ -190,8 +190,8 @@ def replay_cmd(
     world_spec = _from_memory(WorldSpec, world, "worlds", memory, memory_path, "--world", mismatches)
     taught = build_path(_from_memory(PathSpec, path, "paths", memory, memory_path, "--path", mismatches))
     if memory.profile is None:
-        p, d_min = default_profile_config(memory)
-        warn(f"{memory_path} has no profile: profiling it with the defaults ({d_min}; v {p.v_min:g} to "
+        p, how = default_profile_config(memory)
+        warn(f"{memory_path} has no profile: profiling it with the defaults ({how}; v {p.v_min:g} to "
              f"{p.v_max:g} m/s); run 'visnav profile' to choose them")
     images: list[tuple[int, bytes]] = []
     with progress(len(memory) - 1, "replay") as advance, flag_names(FLAGS):

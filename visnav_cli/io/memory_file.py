@@ -104,16 +104,16 @@ def write_memory(memory: VisualMemory, path: Path) -> None:
     """Write ``memory`` to ``path`` atomically (an existing file is replaced only on success)."""
     stamps = memory.stamps_ns
     odom, truth = memory.poses("odom"), memory.poses("true")
+    first = int(stamps[0])
     with mw.Ros2McapWriter(path) as out:
         for name, data in sorted(memory.attachments.items()):
-            out.attach(name, data, _media_type(name), 0)
+            out.attach(name, data, _media_type(name), first)
         out.metadata("visnav", {"kind": "memory", "format": FORMAT_VERSION, "mode": memory.mode,
                                 "keys": str(len(memory)), "visnav_version": __version__})
         out.metadata("visnav_frontend", {"config": _flow_yaml(memory.frontend)})
         out.metadata("visnav_build", dict(memory.build))
         if memory.profile_config is not None:
             out.metadata("visnav_profile", {"config": _flow_yaml(memory.profile_config)})
-        first = int(stamps[0])
         out.write(CAMERA_INFO_TOPIC, ros_msgs.CAMERA_INFO, mw.camera_info(first, memory.camera), first)
         for key in memory.keys:
             t = key.stamp_ns

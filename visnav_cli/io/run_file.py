@@ -24,9 +24,10 @@ step). Metadata ``visnav``
 (kind run, format), ``visnav_run`` (the replay's settings) and ``visnav_summary`` (every field
 of the RunSummary as a string, floats as ``repr``).
 
-The standard topics are for viewers (REP-103 ``map``, :mod:`visnav_cli.frames`); the visnav
-types carry the exact paper-frame values :func:`read_run` reads back (a heading does not
-survive a quaternion bit for bit, nor an unwrapped heading at all), so that
+Every pose is in the REP-103 ``map`` frame (:mod:`visnav_cli.frames`) except ``/visnav/keys``,
+which keeps the key poses in the paper's frame (x_m, z_m, phi_rad). The visnav types carry
+exact values :func:`read_run` reads back (a heading does not survive a quaternion bit for bit,
+nor an unwrapped heading at all; map x = z and map y = -x are exact), so that
 ``read_run(write_run(run))`` equals ``run``. Output is byte for byte deterministic.
 """
 
@@ -69,8 +70,8 @@ FORMAT_VERSION = "2"
 STATE = "visnav/msg/State"
 KEY_POSES = "visnav/msg/KeyPoses"
 #: StepTable fields carried by visnav/msg/State, with their message types; before them the true pose in
-#: the REP-103 map frame as /robot/pose has it (x, y m; yaw rad, continuous: the paper's phi), exact
-#: in both frames (x = z_paper, y = -x_paper).
+#: the REP-103 map frame as /robot/pose has it (map_x_m, map_y_m; yaw_rad, continuous: the paper's
+#: phi), exact in both frames (map_x_m = z_paper, map_y_m = -x_paper).
 _STATE_FIELDS = {
     "key_index": "uint32", "e_c": "float64", "e_d": "float64", "tracking_error": "float64", "omega_t": "float64",
     "omega_bar": "float64", "v": "float64", "omega": "float64", "image_error_px": "float64",
@@ -80,7 +81,7 @@ _STATE_FIELDS = {
 _DTYPES = {"uint32": np.int64, "int32": np.int64, "float64": np.float64, "bool": np.bool_}
 ros_msgs.register_msg(
     STATE,
-    "std_msgs/Header header\nfloat64 x\nfloat64 y\nfloat64 yaw\n"
+    "std_msgs/Header header\nfloat64 map_x_m\nfloat64 map_y_m\nfloat64 yaw_rad\n"
     + "".join(f"{t} {name}\n" for name, t in _STATE_FIELDS.items()),
 )
 ros_msgs.register_msg(KEY_POSES, "std_msgs/Header header\nfloat64[] x_m\nfloat64[] z_m\nfloat64[] phi_rad\n")
@@ -196,8 +197,8 @@ def write_run(path: Path, run: RunResult, images: Sequence[tuple[int, bytes]] | 
             out.write(TF_TOPIC, ros_msgs.TF_MESSAGE, mw.tf_message(t, [base]), t)
             out.write(CMD_TOPIC, ros_msgs.TWIST, mw.twist(columns["v"][k], columns["omega"][k]), t)
             state = {name: values[k] for name, values in columns.items()}
-            out.write(STATE_TOPIC, STATE, {"header": mw.header(t, "map"), "x": x_ros, "y": y_ros, "yaw": phi,
-                                           **state}, t)
+            out.write(STATE_TOPIC, STATE, {"header": mw.header(t, "map"), "map_x_m": x_ros, "map_y_m": y_ros,
+                                           "yaw_rad": phi, **state}, t)
             if t in by_stamp:
                 out.write(IMAGE_TOPIC, ros_msgs.COMPRESSED_IMAGE, mw.compressed_image(t, by_stamp[t], "jpeg"), t)
                 if camera is not None:
@@ -220,7 +221,7 @@ def _refuse_damage(path: Path, stats: ReadStats) -> None:
 
 def _state_poses(states: list) -> np.ndarray:
     """(N, 3) paper-frame true poses (x, z, phi) of /visnav/state messages (exact)."""
-    xy_yaw = np.array([(s.x, s.y, s.yaw) for s in states], dtype=float).reshape(-1, 3)
+    xy_yaw = np.array([(s.map_x_m, s.map_y_m, s.yaw_rad) for s in states], dtype=float).reshape(-1, 3)
     x, z = ros2paper_xy(xy_yaw[:, 0], xy_yaw[:, 1])
     return np.stack([x, z, xy_yaw[:, 2]], axis=1)
 

@@ -37,7 +37,7 @@ from visnav_cli.errors import OutputError
 from visnav_cli.frames import BASE2OPTICAL_XYZW, paper2ros_xy, yaw_to_quaternion
 from visnav_cli.io import mcap_write as mw
 from visnav_cli.io import ros_msgs
-from visnav_cli.sim.teach import TeachStep
+from visnav_cli.sim.teach import SIM_EPOCH_NS, TeachStep
 
 ImageEncoding = Literal["jpeg", "png", "mono8"]
 IMAGE_TOPICS = {"jpeg": "/camera/image/compressed", "png": "/camera/image/compressed", "mono8": "/camera/image_raw"}
@@ -71,13 +71,14 @@ def write_teach_log(
     frames = 0
     with mw.Ros2McapWriter(out_path) as out:
         for name, text in attachments.items():
-            out.attach(name, text.encode("utf-8"), YAML_MEDIA_TYPE, 0)
+            out.attach(name, text.encode("utf-8"), YAML_MEDIA_TYPE, SIM_EPOCH_NS)
         out.metadata("visnav", metadata)
         static = [("map", "odom", (0.0, 0.0, 0.0), IDENTITY_XYZW),
                   ("base_link", "camera_optical", (0.0, 0.0, camera_height_m), BASE2OPTICAL_XYZW)]
-        out.write("/tf_static", ros_msgs.TF_MESSAGE, mw.tf_message(0, static), 0)
-        for step in steps:
+        for k, step in enumerate(steps):
             t = step.stamp_ns
+            if k == 0:  # at the log's first stamp, not at 1970
+                out.write("/tf_static", ros_msgs.TF_MESSAGE, mw.tf_message(t, static), t)
             if step.gray is not None:
                 if encoding == "mono8":
                     out.write(image_topic, ros_msgs.IMAGE, mw.mono8_image(t, step.gray), t)
