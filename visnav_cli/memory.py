@@ -4,7 +4,8 @@ The learning stage of the paper (sections III-A and III-C; method.md sections 4 
 
 - :func:`select_keys` picks key images from a teach run by the shared-feature rule: the
   first frame is a key; a later frame becomes the next key when the frame after it would
-  share fewer than ``min_shared`` RANSAC-inlier matches with the current key.
+  share fewer than ``min_shared`` RANSAC-inlier matches with the current key (fewer in a
+  scene poor in features).
 - :func:`consecutive_epipoles` relates consecutive keys: e_m,i is the current-view epipole
   with key i-1 as the current view and key i as the target (about -kappa d / 2 on an arc of
   curvature kappa with keys d apart; exactly -tan(kappa d / 2)).
@@ -149,6 +150,13 @@ class VisualMemory:
 # --------------------------------------------------------------------------- key selection
 
 
+#: In a scene poor in features a key's threshold is this share of what the first frame after it
+#: shares with it (when that is below min_shared), ...
+KEY_SHARE_RATIO = 0.5
+#: ... but never below this many matches (a consecutive-key epipole needs them).
+MIN_KEY_SHARED = 20
+
+
 def select_keys(
     frames: Iterable[Frame],
     frontend: Frontend,
@@ -159,11 +167,14 @@ def select_keys(
     """Key images of a teach run by the shared-feature rule (method.md section 4).
 
     The first frame is a key. Each later frame is related to the current key; when it shares
-    fewer than ``min_shared`` matches (:attr:`Relation.n_shared`), the frame before it becomes
-    the next key, and the frame is related again to that new key. When even the frame right
-    after a key shares too few (a sudden change of view), that frame becomes a key itself,
-    with its low count recorded in :attr:`KeyImage.shared`. A robot standing still adds no
-    key: its frames keep sharing everything with the current key.
+    fewer than the key's threshold (:attr:`Relation.n_shared`), the frame before it becomes
+    the next key, and the frame is related again to that new key. The threshold is
+    ``min_shared``, lowered in a scene poor in features to :data:`KEY_SHARE_RATIO` times what
+    the first frame after the key shares with it (not below :data:`MIN_KEY_SHARED`): a key is
+    then placed where half of its features are lost, not at every frame. When even the frame
+    right after a key shares too few (a sudden change of view), that frame becomes a key
+    itself, with its low count recorded in :attr:`KeyImage.shared`. A robot standing still
+    adds no key: its frames keep sharing everything with the current key.
 
     ``progress(1)`` is called once per frame. Only the key images stay in memory. The keys
     have no poses (see :func:`build_memory`).
@@ -176,10 +187,14 @@ def select_keys(
     keys: list[KeyImage] = []
     key_view: View | None = None
     previous: tuple[Frame, View, int] | None = None  # the last frame that still shared enough
+    threshold = min_shared  # of the current key, set by the first frame after it
 
     def add(frame: Frame, view: View, shared: int) -> View:
         keys.append(KeyImage(len(keys), frame.stamp_ns, view, frame.gray, shared=shared))
         return view
+
+    def first_after_key(shared: int) -> int:
+        return min(min_shared, max(MIN_KEY_SHARED, int(KEY_SHARE_RATIO * shared)))
 
     for frame in frames:
         view = frontend.view_from_image(frame.gray)
@@ -187,10 +202,13 @@ def select_keys(
             key_view = add(frame, view, 0)
         else:
             shared = frontend.relate(view, key_view, rng).n_shared
-            if shared < min_shared and previous is not None:
+            if previous is None:
+                threshold = first_after_key(shared)
+            if shared < threshold and previous is not None:
                 key_view = add(*previous)
                 shared = frontend.relate(view, key_view, rng).n_shared
-            if shared < min_shared:
+                threshold = first_after_key(shared)
+            if shared < threshold:
                 key_view, previous = add(frame, view, shared), None
             else:
                 previous = (frame, view, shared)

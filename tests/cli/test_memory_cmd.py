@@ -22,6 +22,7 @@ from visnav_cli.cli.main import app
 from visnav_cli.io.mcap_read import iter_images
 from visnav_cli.io.mcap_write import Ros2McapWriter, compressed_image, header, twist
 from visnav_cli.io.memory_file import read_memory
+from visnav_cli.memory import MIN_KEY_SHARED
 from visnav_cli.io.ros_msgs import COMPRESSED_IMAGE, IMAGE, TWIST
 from cli_asserts import assert_one_line_error
 
@@ -90,15 +91,38 @@ def test_build_memory_from_a_teach_log(tmp_path, teach_log):
     assert again.read_bytes() == out.read_bytes()
 
 
-def test_frames_too_far_apart_for_the_rule_are_one_warning(tmp_path, teach_log):
+def test_a_scene_poor_in_features_lowers_the_threshold_saying_so(tmp_path, teach_log):
+    """The small camera sees about 100 corners: its frames share fewer than the default N_min
+    (80) from the start. The fixed rule made every frame a key; each key's threshold is now half
+    of what the first frame after it shares (not below 20)."""
     out = tmp_path / "memory.mcap"
-    result = visnav("build-memory", teach_log, "-o", out, "--min-shared", "90")  # 5 fps: frames 6 cm apart
+    result = visnav("build-memory", teach_log, "-o", out)  # the defaults
     assert result.exit_code == 0, result.output
+    memory, frames = read_memory(out), sum(1 for _ in iter_images(teach_log, None))
+    assert 3 <= len(memory) <= frames // 3  # a key every few frames, not every frame
+    shared = [k.shared for k in memory.keys[1:]]
+    assert min(shared) >= MIN_KEY_SHARED and max(shared) < 80
     assert result.stderr.count("\n") == 1
-    assert "key(s) share fewer than 90 features with the previous one" in result.stderr
+    assert f"{len(shared)} key(s) share fewer than --min-shared 80 features" in result.stderr
+    assert f"the fewest {min(shared)}" in result.stderr and "were placed where half" in result.stderr
+
+
+def test_frames_too_far_apart_for_the_rule_are_one_warning(tmp_path, small_camera):
+    """Unrelated frames (a view that changes faster than the frame rate): each is a key."""
+    log, out = tmp_path / "jumps.mcap", tmp_path / "memory.mcap"
+    rng = np.random.default_rng(0)
+    with Ros2McapWriter(log) as w:
+        for i in range(4):
+            gray = cv2.GaussianBlur(rng.integers(0, 256, (120, 160), dtype=np.uint8), (5, 5), 1.5)
+            w.write("/cam/compressed", COMPRESSED_IMAGE,
+                    compressed_image(i * NS, cv2.imencode(".png", gray)[1].tobytes(), "png"), i * NS)
+    result = visnav("build-memory", log, "--camera", small_camera, "-o", out)
+    assert result.exit_code == 0, result.output
     memory = read_memory(out)
-    weak = [k.shared for k in memory.keys[1:] if k.shared < 90]
-    assert weak and f"the fewest {min(weak)}" in result.stderr
+    assert len(memory) == 4 and max(k.shared for k in memory.keys[1:]) < MIN_KEY_SHARED
+    assert result.stderr.count("\n") == 1
+    assert "3 key(s) share fewer than 20 features with the previous one" in result.stderr
+    assert "the view changes faster than the frame rate there" in result.stderr
 
 
 def test_build_memory_from_a_foxglove_log_with_orb(tmp_path, teach_log, small_camera):

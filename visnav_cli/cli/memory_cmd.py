@@ -38,7 +38,14 @@ from visnav_cli.io.memory_file import (
     write_memory,
     write_profile_table,
 )
-from visnav_cli.memory import VisualMemory, build_memory, default_profile_config, points_memory, profile_memory
+from visnav_cli.memory import (
+    MIN_KEY_SHARED,
+    VisualMemory,
+    build_memory,
+    default_profile_config,
+    points_memory,
+    profile_memory,
+)
 from visnav_cli.perception import FrontendConfig
 from visnav_cli.sim.paths import build_path
 from visnav_cli.sim.robot import RobotConfig
@@ -107,7 +114,8 @@ def build_memory_cmd(
     """Select the key images of a teach log: the memory.
 
     A new key image when the next frame would share fewer than --min-shared RANSAC inliers
-    with the last key; the memory (MCAP) holds the keys, their features and the camera.
+    with the last key (fewer in a scene poor in features: half of what the key shares with the
+    frame after it); the memory (MCAP) holds the keys, their features and the camera.
 
     \b
     Example:
@@ -139,12 +147,19 @@ def build_memory_cmd(
                               advance, log.odom, log.truth, build, attachments)
     for line in stats.warnings():
         warn(line)
-    weak = [k for k in memory.keys[1:] if k.shared < min_shared]
-    if weak:
-        worst = min(weak, key=lambda k: k.shared)
-        warn(f"{len(weak)} key(s) share fewer than {min_shared} features with the previous one, the fewest "
+    floor = min(min_shared, MIN_KEY_SHARED)
+    sudden = [k for k in memory.keys[1:] if k.shared < floor]
+    lowered = [k for k in memory.keys[1:] if floor <= k.shared < min_shared]
+    if sudden:
+        worst = min(sudden, key=lambda k: k.shared)
+        warn(f"{len(sudden)} key(s) share fewer than {floor} features with the previous one, the fewest "
              f"{worst.shared} (keys {worst.index - 1}-{worst.index}): the view changes faster than the frame rate "
-             "there; lower --min-shared or record more frames per metre")
+             "there; record more frames per metre")
+    if lowered:
+        worst = min(lowered, key=lambda k: k.shared)
+        warn(f"{len(lowered)} key(s) share fewer than --min-shared {min_shared} features with the previous one, "
+             f"the fewest {worst.shared} (keys {worst.index - 1}-{worst.index}): the frames share fewer, so those "
+             "keys were placed where half of what the key shared with the next frame was lost")
     write_memory(memory, output)
     _print_keys(memory)
     typer.echo(f"wrote {output}: {len(memory)} key images from {stats.decoded} frames of {log.topic}")
