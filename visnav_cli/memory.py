@@ -150,8 +150,8 @@ class VisualMemory:
 # --------------------------------------------------------------------------- key selection
 
 
-#: In a scene poor in features a key's threshold is this share of what the first frame after it
-#: shares with it (when that is below min_shared), ...
+#: The adaptive key rule (build-memory's default): in a scene poor in features a key's threshold
+#: is this share of what the first frame after it shares with it (when that is below min_shared), ...
 KEY_SHARE_RATIO = 0.5
 #: ... but never below this many matches (a consecutive-key epipole needs them).
 MIN_KEY_SHARED = 20
@@ -163,15 +163,17 @@ def select_keys(
     min_shared: int,
     rng: np.random.Generator,
     progress: Callable[[int], None] | None = None,
+    share_ratio: float | None = None,
 ) -> tuple[KeyImage, ...]:
     """Key images of a teach run by the shared-feature rule (method.md section 4).
 
     The first frame is a key. Each later frame is related to the current key; when it shares
     fewer than the key's threshold (:attr:`Relation.n_shared`), the frame before it becomes
     the next key, and the frame is related again to that new key. The threshold is
-    ``min_shared``, lowered in a scene poor in features to :data:`KEY_SHARE_RATIO` times what
-    the first frame after the key shares with it (not below :data:`MIN_KEY_SHARED`): a key is
-    then placed where half of its features are lost, not at every frame. When even the frame
+    ``min_shared``; with a ``share_ratio`` (the adaptive rule, e.g. :data:`KEY_SHARE_RATIO`)
+    it is lowered in a scene poor in features to ``share_ratio`` times what the first frame
+    after the key shares with it, not below :data:`MIN_KEY_SHARED`: a key is then placed where
+    half of its features are lost, not at every frame. When even the frame
     right after a key shares too few (a sudden change of view), that frame becomes a key
     itself, with its low count recorded in :attr:`KeyImage.shared`. A robot standing still
     adds no key: its frames keep sharing everything with the current key.
@@ -194,7 +196,9 @@ def select_keys(
         return view
 
     def first_after_key(shared: int) -> int:
-        return min(min_shared, max(MIN_KEY_SHARED, int(KEY_SHARE_RATIO * shared)))
+        if share_ratio is None:
+            return min_shared
+        return min(min_shared, max(MIN_KEY_SHARED, int(share_ratio * shared)))
 
     for frame in frames:
         view = frontend.view_from_image(frame.gray)
@@ -230,6 +234,7 @@ def build_memory(
     truth: PoseTable | None = None,
     build: Mapping[str, str] | None = None,
     attachments: Mapping[str, bytes] | None = None,
+    share_ratio: float | None = None,
 ) -> VisualMemory:
     """An images-mode memory of a teach run: :func:`select_keys` under ``frontend_config``,
     the keys' odometry and (simulator) true poses interpolated from the log's tables (a table
@@ -238,7 +243,7 @@ def build_memory(
     Raises MemoryBuildError when the whole run shares enough with its first frame to give a
     single key (``min_shared`` too low for the run, or the robot never moved).
     """
-    keys = select_keys(frames, Frontend(camera, frontend_config), min_shared, rng, progress)
+    keys = select_keys(frames, Frontend(camera, frontend_config), min_shared, rng, progress, share_ratio)
     if len(keys) < 2:
         raise MemoryBuildError(
             f"the whole teach log shares at least {min_shared} features with its first frame: a single key image "
@@ -379,6 +384,7 @@ def points_memory(
     frontend_config: FrontendConfig | None = None,
     build: Mapping[str, str] | None = None,
     attachments: Mapping[str, bytes] | None = None,
+    share_ratio: float | None = None,
 ) -> VisualMemory:
     """The paper's simulated memory: the world's landmarks seen from the path at the key
     positions of :func:`key_arc_lengths`, with Gaussian pixel noise of ``noise_px``, ids as

@@ -105,6 +105,9 @@ def test_a_scene_poor_in_features_lowers_the_threshold_saying_so(tmp_path, teach
     assert result.stderr.count("\n") == 1
     assert f"{len(shared)} key(s) share fewer than --min-shared 80 features" in result.stderr
     assert f"the fewest {min(shared)}" in result.stderr and "were placed where half" in result.stderr
+    assert memory.build["key_rule"] == "adaptive" and memory.build["min_shared"] == "80"
+    fixed = visnav("build-memory", teach_log, "-o", tmp_path / "fixed.mcap", "--min-shared", "80")  # the paper's rule
+    assert len(read_memory(tmp_path / "fixed.mcap")) > len(memory) and "lower --min-shared" in fixed.stderr
 
 
 def test_frames_too_far_apart_for_the_rule_are_one_warning(tmp_path, small_camera):
@@ -122,7 +125,9 @@ def test_frames_too_far_apart_for_the_rule_are_one_warning(tmp_path, small_camer
     assert len(memory) == 4 and max(k.shared for k in memory.keys[1:]) < MIN_KEY_SHARED
     assert result.stderr.count("\n") == 1
     assert "3 key(s) share fewer than 20 features with the previous one" in result.stderr
-    assert "the view changes faster than the frame rate there" in result.stderr
+    assert "the view changes faster than the frame rate there; record more" in result.stderr
+    fixed = visnav("build-memory", log, "--camera", small_camera, "-o", tmp_path / "fixed.mcap", "--min-shared", "30")
+    assert "3 key(s) share fewer than 30 features" in fixed.stderr and "lower --min-shared or record" in fixed.stderr
 
 
 def test_build_memory_from_a_foxglove_log_with_orb(tmp_path, teach_log, small_camera):

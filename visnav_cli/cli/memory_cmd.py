@@ -39,6 +39,7 @@ from visnav_cli.io.memory_file import (
     write_profile_table,
 )
 from visnav_cli.memory import (
+    KEY_SHARE_RATIO,
     MIN_KEY_SHARED,
     VisualMemory,
     build_memory,
@@ -103,9 +104,10 @@ def build_memory_cmd(
         str | None, typer.Option(help="Camera file (Kalibr or OpenCV YAML) or preset; default: the log's camera.yaml.")
     ] = None,
     topic: Annotated[str | None, typer.Option(help="Image topic (needed when the log has several).")] = None,
-    min_shared: Annotated[
-        int, typer.Option(help="N_min: a new key when the next frame would share fewer RANSAC inliers.")
-    ] = DEFAULT_MIN_SHARED,
+    min_shared: Annotated[int | None, typer.Option(
+        help="N_min: a new key when the next frame would share fewer RANSAC inliers [default: 80, lowered "
+             "where the frames share fewer: half of what a key shares with the frame after it, at least 20]; "
+             "given, it is kept fixed (the paper's rule).")] = None,
     features: Annotated[
         Literal["harris-zncc", "orb"], typer.Option(help="harris-zncc (the paper's) or orb.")
     ] = "harris-zncc",
@@ -114,8 +116,9 @@ def build_memory_cmd(
     """Select the key images of a teach log: the memory.
 
     A new key image when the next frame would share fewer than --min-shared RANSAC inliers
-    with the last key (fewer in a scene poor in features: half of what the key shares with the
-    frame after it); the memory (MCAP) holds the keys, their features and the camera.
+    with the last key (by default fewer in a scene poor in features: half of what the key
+    shares with the frame after it); the memory (MCAP) holds the keys, their features and the
+    camera.
 
     \b
     Example:
@@ -139,22 +142,27 @@ def build_memory_cmd(
         _check_camera_agrees(cam, logged, camera, teach)
     frontend = FrontendConfig(features=FeatureConfig(kind=features))
     stats = ReadStats()
-    build = {"source": teach.name, "topic": log.topic, "min_shared": str(min_shared), "seed": str(seed),
+    adaptive = min_shared is None
+    min_shared = DEFAULT_MIN_SHARED if adaptive else min_shared
+    build = {"source": teach.name, "topic": log.topic, "min_shared": str(min_shared),
+             "key_rule": "adaptive" if adaptive else "fixed", "seed": str(seed),
              **{f"teach_{k}": v for k, v in log.metadata.get("visnav", {}).items()}}
     attachments = {**log.attachments, "camera.yaml": camera_text.encode("utf-8")}
     with progress(log.n_images, "build-memory") as advance, flag_names({"min_shared": "--min-shared"}):
         memory = build_memory(teach_frames(log, stats), cam, frontend, min_shared, np.random.default_rng(seed),
-                              advance, log.odom, log.truth, build, attachments)
+                              advance, log.odom, log.truth, build, attachments,
+                              KEY_SHARE_RATIO if adaptive else None)
     for line in stats.warnings():
         warn(line)
-    floor = min(min_shared, MIN_KEY_SHARED)
+    floor = min(min_shared, MIN_KEY_SHARED) if adaptive else min_shared
     sudden = [k for k in memory.keys[1:] if k.shared < floor]
     lowered = [k for k in memory.keys[1:] if floor <= k.shared < min_shared]
     if sudden:
         worst = min(sudden, key=lambda k: k.shared)
+        lower = "" if adaptive else "lower --min-shared or "
         warn(f"{len(sudden)} key(s) share fewer than {floor} features with the previous one, the fewest "
              f"{worst.shared} (keys {worst.index - 1}-{worst.index}): the view changes faster than the frame rate "
-             "there; record more frames per metre")
+             f"there; {lower}record more frames per metre")
     if lowered:
         worst = min(lowered, key=lambda k: k.shared)
         warn(f"{len(lowered)} key(s) share fewer than --min-shared {min_shared} features with the previous one, "
