@@ -4,7 +4,8 @@ The learning stage of the paper (sections III-A and III-C; method.md sections 4 
 
 - :func:`select_keys` picks key images from a teach run by the shared-feature rule: the
   first frame is a key; a later frame becomes the next key when the frame after it would
-  share fewer than ``min_shared`` RANSAC-inlier matches with the current key.
+  share fewer than ``min_shared`` RANSAC-inlier matches with the current key (fewer in a
+  scene poor in features).
 - :func:`consecutive_epipoles` relates consecutive keys: e_m,i is the current-view epipole
   with key i-1 as the current view and key i as the target (about -kappa d / 2 on an arc of
   curvature kappa with keys d apart; exactly -tan(kappa d / 2)).
@@ -149,21 +150,33 @@ class VisualMemory:
 # --------------------------------------------------------------------------- key selection
 
 
+#: The adaptive key rule (build-memory's default): in a scene poor in features a key's threshold
+#: is this share of what the first frame after it shares with it (when that is below min_shared), ...
+KEY_SHARE_RATIO = 0.5
+#: ... but never below this many matches (a consecutive-key epipole needs them).
+MIN_KEY_SHARED = 20
+
+
 def select_keys(
     frames: Iterable[Frame],
     frontend: Frontend,
     min_shared: int,
     rng: np.random.Generator,
     progress: Callable[[int], None] | None = None,
+    share_ratio: float | None = None,
 ) -> tuple[KeyImage, ...]:
     """Key images of a teach run by the shared-feature rule (method.md section 4).
 
     The first frame is a key. Each later frame is related to the current key; when it shares
-    fewer than ``min_shared`` matches (:attr:`Relation.n_shared`), the frame before it becomes
-    the next key, and the frame is related again to that new key. When even the frame right
-    after a key shares too few (a sudden change of view), that frame becomes a key itself,
-    with its low count recorded in :attr:`KeyImage.shared`. A robot standing still adds no
-    key: its frames keep sharing everything with the current key.
+    fewer than the key's threshold (:attr:`Relation.n_shared`), the frame before it becomes
+    the next key, and the frame is related again to that new key. The threshold is
+    ``min_shared``; with a ``share_ratio`` (the adaptive rule, e.g. :data:`KEY_SHARE_RATIO`)
+    it is lowered in a scene poor in features to ``share_ratio`` times what the first frame
+    after the key shares with it, not below :data:`MIN_KEY_SHARED`: a key is then placed where
+    half of its features are lost, not at every frame. When even the frame
+    right after a key shares too few (a sudden change of view), that frame becomes a key
+    itself, with its low count recorded in :attr:`KeyImage.shared`. A robot standing still
+    adds no key: its frames keep sharing everything with the current key.
 
     ``progress(1)`` is called once per frame. Only the key images stay in memory. The keys
     have no poses (see :func:`build_memory`).
@@ -176,10 +189,16 @@ def select_keys(
     keys: list[KeyImage] = []
     key_view: View | None = None
     previous: tuple[Frame, View, int] | None = None  # the last frame that still shared enough
+    threshold = min_shared  # of the current key, set by the first frame after it
 
     def add(frame: Frame, view: View, shared: int) -> View:
         keys.append(KeyImage(len(keys), frame.stamp_ns, view, frame.gray, shared=shared))
         return view
+
+    def first_after_key(shared: int) -> int:
+        if share_ratio is None:
+            return min_shared
+        return min(min_shared, max(MIN_KEY_SHARED, int(share_ratio * shared)))
 
     for frame in frames:
         view = frontend.view_from_image(frame.gray)
@@ -187,10 +206,13 @@ def select_keys(
             key_view = add(frame, view, 0)
         else:
             shared = frontend.relate(view, key_view, rng).n_shared
-            if shared < min_shared and previous is not None:
+            if previous is None:
+                threshold = first_after_key(shared)
+            if shared < threshold and previous is not None:
                 key_view = add(*previous)
                 shared = frontend.relate(view, key_view, rng).n_shared
-            if shared < min_shared:
+                threshold = first_after_key(shared)
+            if shared < threshold:
                 key_view, previous = add(frame, view, shared), None
             else:
                 previous = (frame, view, shared)
@@ -212,6 +234,7 @@ def build_memory(
     truth: PoseTable | None = None,
     build: Mapping[str, str] | None = None,
     attachments: Mapping[str, bytes] | None = None,
+    share_ratio: float | None = None,
 ) -> VisualMemory:
     """An images-mode memory of a teach run: :func:`select_keys` under ``frontend_config``,
     the keys' odometry and (simulator) true poses interpolated from the log's tables (a table
@@ -220,7 +243,7 @@ def build_memory(
     Raises MemoryBuildError when the whole run shares enough with its first frame to give a
     single key (``min_shared`` too low for the run, or the robot never moved).
     """
-    keys = select_keys(frames, Frontend(camera, frontend_config), min_shared, rng, progress)
+    keys = select_keys(frames, Frontend(camera, frontend_config), min_shared, rng, progress, share_ratio)
     if len(keys) < 2:
         raise MemoryBuildError(
             f"the whole teach log shares at least {min_shared} features with its first frame: a single key image "
@@ -310,13 +333,14 @@ def default_profile_config(memory: VisualMemory) -> tuple[ProfileConfig, str]:
     :data:`D_MIN_PER_SPACING` times the median key spacing (:meth:`VisualMemory.known_spacing`),
     or the fixed default when the memory has no poses."""
     known = memory.known_spacing()
-    median = 0.0 if known is None else float(np.median(known[0][1:]))
+    median = 0.0 if known is None else float(np.nanmedian(known[0][1:]))
     if not median > 0:
         config = ProfileConfig()
         return config, f"d_min {config.d_min:g} m (the memory has no key spacing to take it from)"
     label = known[1]
     config = ProfileConfig(d_min=D_MIN_PER_SPACING * median)
-    return config, f"d_min {config.d_min:.2f} m ({D_MIN_PER_SPACING:g} x the median key spacing, {median:.2f} m, from {label})"
+    share = f"{D_MIN_PER_SPACING:g} x the median key spacing, {median:.2f} m, from {label}"
+    return config, f"d_min {config.d_min:.2f} m ({share})"
 
 
 def profile_memory(
@@ -360,6 +384,7 @@ def points_memory(
     frontend_config: FrontendConfig | None = None,
     build: Mapping[str, str] | None = None,
     attachments: Mapping[str, bytes] | None = None,
+    share_ratio: float | None = None,
 ) -> VisualMemory:
     """The paper's simulated memory: the world's landmarks seen from the path at the key
     positions of :func:`key_arc_lengths`, with Gaussian pixel noise of ``noise_px``, ids as

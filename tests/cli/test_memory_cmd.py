@@ -12,6 +12,8 @@ import numpy as np
 import pytest
 import yaml
 from mcap.reader import make_reader
+from mcap.records import Attachment, Channel, Header, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader
 from mcap.writer import Writer as McapWriter
 from typer.testing import CliRunner
 
@@ -20,6 +22,7 @@ from visnav_cli.cli.main import app
 from visnav_cli.io.mcap_read import iter_images
 from visnav_cli.io.mcap_write import Ros2McapWriter, compressed_image, header, twist
 from visnav_cli.io.memory_file import read_memory
+from visnav_cli.memory import MIN_KEY_SHARED
 from visnav_cli.io.ros_msgs import COMPRESSED_IMAGE, IMAGE, TWIST
 from cli_asserts import assert_one_line_error
 
@@ -88,15 +91,43 @@ def test_build_memory_from_a_teach_log(tmp_path, teach_log):
     assert again.read_bytes() == out.read_bytes()
 
 
-def test_frames_too_far_apart_for_the_rule_are_one_warning(tmp_path, teach_log):
+def test_a_scene_poor_in_features_lowers_the_threshold_saying_so(tmp_path, teach_log):
+    """The small camera sees about 100 corners: its frames share fewer than the default N_min
+    (80) from the start. The fixed rule made every frame a key; each key's threshold is now half
+    of what the first frame after it shares (not below 20)."""
     out = tmp_path / "memory.mcap"
-    result = visnav("build-memory", teach_log, "-o", out, "--min-shared", "90")  # 5 fps: frames 6 cm apart
+    result = visnav("build-memory", teach_log, "-o", out)  # the defaults
     assert result.exit_code == 0, result.output
+    memory, frames = read_memory(out), sum(1 for _ in iter_images(teach_log, None))
+    assert 3 <= len(memory) <= frames // 3  # a key every few frames, not every frame
+    shared = [k.shared for k in memory.keys[1:]]
+    assert min(shared) >= MIN_KEY_SHARED and max(shared) < 80
     assert result.stderr.count("\n") == 1
-    assert "key(s) share fewer than 90 features with the previous one" in result.stderr
+    assert f"{len(shared)} key(s) share fewer than --min-shared 80 features" in result.stderr
+    assert f"the fewest {min(shared)}" in result.stderr and "were placed where half" in result.stderr
+    assert memory.build["key_rule"] == "adaptive" and memory.build["min_shared"] == "80"
+    fixed = visnav("build-memory", teach_log, "-o", tmp_path / "fixed.mcap", "--min-shared", "80")  # the paper's rule
+    assert len(read_memory(tmp_path / "fixed.mcap")) > len(memory) and "lower --min-shared" in fixed.stderr
+
+
+def test_frames_too_far_apart_for_the_rule_are_one_warning(tmp_path, small_camera):
+    """Unrelated frames (a view that changes faster than the frame rate): each is a key."""
+    log, out = tmp_path / "jumps.mcap", tmp_path / "memory.mcap"
+    rng = np.random.default_rng(0)
+    with Ros2McapWriter(log) as w:
+        for i in range(4):
+            gray = cv2.GaussianBlur(rng.integers(0, 256, (120, 160), dtype=np.uint8), (5, 5), 1.5)
+            w.write("/cam/compressed", COMPRESSED_IMAGE,
+                    compressed_image(i * NS, cv2.imencode(".png", gray)[1].tobytes(), "png"), i * NS)
+    result = visnav("build-memory", log, "--camera", small_camera, "-o", out)
+    assert result.exit_code == 0, result.output
     memory = read_memory(out)
-    weak = [k.shared for k in memory.keys[1:] if k.shared < 90]
-    assert weak and f"the fewest {min(weak)}" in result.stderr
+    assert len(memory) == 4 and max(k.shared for k in memory.keys[1:]) < MIN_KEY_SHARED
+    assert result.stderr.count("\n") == 1
+    assert "3 key(s) share fewer than 20 features with the previous one" in result.stderr
+    assert "the view changes faster than the frame rate there; record more" in result.stderr
+    fixed = visnav("build-memory", log, "--camera", small_camera, "-o", tmp_path / "fixed.mcap", "--min-shared", "30")
+    assert "3 key(s) share fewer than 30 features" in fixed.stderr and "lower --min-shared or record" in fixed.stderr
 
 
 def test_build_memory_from_a_foxglove_log_with_orb(tmp_path, teach_log, small_camera):
@@ -149,6 +180,39 @@ def test_truncated_log_without_a_whole_image_is_an_error(tmp_path, chunked_log):
     cut.write_bytes(chunked_log.read_bytes()[: first_chunk_offset(chunked_log) + 1000])  # inside the first chunk
     out = tmp_path / "memory.mcap"
     assert_one_line_error(visnav("build-memory", cut, "-o", out), "has no image topic", out)
+
+
+def _with_attachment(source: Path, target: Path, name: str, data: bytes) -> Path:
+    """``source`` rewritten record by record with the attachment ``name`` holding ``data``."""
+    with open(source, "rb") as src, open(target, "wb") as dst:
+        writer = McapWriter(dst)
+        schemas, channels = {0: 0}, {}
+        for record in StreamReader(src).records:
+            if isinstance(record, Header):
+                writer.start(record.profile, record.library)
+            elif isinstance(record, Schema):
+                schemas[record.id] = writer.register_schema(record.name, record.encoding, record.data)
+            elif isinstance(record, Channel):
+                channels[record.id] = writer.register_channel(record.topic, record.message_encoding,
+                                                              schemas[record.schema_id], record.metadata)
+            elif isinstance(record, Message):
+                writer.add_message(channels[record.channel_id], record.log_time, record.data, record.publish_time)
+            elif isinstance(record, Attachment):
+                writer.add_attachment(record.log_time, record.create_time, record.name, record.media_type,
+                                      data if record.name == name else record.data)
+            elif isinstance(record, Metadata):
+                writer.add_metadata(record.name, record.metadata)
+        writer.finish()
+    return target
+
+
+def test_camera_overrides_a_broken_camera_attachment_with_a_warning(tmp_path, teach_log, small_camera):
+    broken = _with_attachment(teach_log, tmp_path / "broken.mcap", "camera.yaml", b"cam0: {camera_model: omni\n")
+    out = tmp_path / "memory.mcap"
+    assert_one_line_error(visnav("build-memory", broken, "-o", out), "camera.yaml attachment", out)
+    result = visnav("build-memory", broken, "--camera", small_camera, "-o", out, "--min-shared", MIN_SHARED)
+    assert result.exit_code == 0 and out.exists(), result.output
+    assert "camera.yaml attachment" in result.stderr and f"using --camera {small_camera} unchecked" in result.stderr
 
 
 def test_bad_logs_are_one_line_errors(tmp_path, small_camera):

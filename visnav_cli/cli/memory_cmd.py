@@ -22,8 +22,8 @@ from visnav_cli.cli.common import (
     reports_errors,
     warn,
 )
-from visnav_cli.control import Profile, ProfileConfig
 from visnav_cli.camera import UnifiedCamera, ray_disagreement_px
+from visnav_cli.control import Profile, ProfileConfig
 from visnav_cli.errors import CameraError, ConfigError
 from visnav_cli.features import FeatureConfig
 from visnav_cli.io.atomic import atomic_path, check_output_path
@@ -38,7 +38,15 @@ from visnav_cli.io.memory_file import (
     write_memory,
     write_profile_table,
 )
-from visnav_cli.memory import VisualMemory, build_memory, default_profile_config, points_memory, profile_memory
+from visnav_cli.memory import (
+    KEY_SHARE_RATIO,
+    MIN_KEY_SHARED,
+    VisualMemory,
+    build_memory,
+    default_profile_config,
+    points_memory,
+    profile_memory,
+)
 from visnav_cli.perception import FrontendConfig
 from visnav_cli.sim.paths import build_path
 from visnav_cli.sim.robot import RobotConfig
@@ -96,9 +104,10 @@ def build_memory_cmd(
         str | None, typer.Option(help="Camera file (Kalibr or OpenCV YAML) or preset; default: the log's camera.yaml.")
     ] = None,
     topic: Annotated[str | None, typer.Option(help="Image topic (needed when the log has several).")] = None,
-    min_shared: Annotated[
-        int, typer.Option(help="N_min: a new key when the next frame would share fewer RANSAC inliers.")
-    ] = DEFAULT_MIN_SHARED,
+    min_shared: Annotated[int | None, typer.Option(
+        help="N_min: a new key when the next frame would share fewer RANSAC inliers [default: 80, lowered "
+             "where the frames share fewer: half of what a key shares with the frame after it, at least 20]; "
+             "given, it is kept fixed (the paper's rule).")] = None,
     features: Annotated[
         Literal["harris-zncc", "orb"], typer.Option(help="harris-zncc (the paper's) or orb.")
     ] = "harris-zncc",
@@ -107,7 +116,9 @@ def build_memory_cmd(
     """Select the key images of a teach log: the memory.
 
     A new key image when the next frame would share fewer than --min-shared RANSAC inliers
-    with the last key; the memory (MCAP) holds the keys, their features and the camera.
+    with the last key (by default fewer in a scene poor in features: half of what the key
+    shares with the frame after it); the memory (MCAP) holds the keys, their features and the
+    camera.
 
     \b
     Example:
@@ -116,33 +127,47 @@ def build_memory_cmd(
     check_not_input([("--output", output)], [("TEACH", teach), ("--camera", preset_file(camera, "cameras"))])
     check_output_path(output)
     log = open_teach_log(teach, topic)
-    logged = None
-    if "camera.yaml" in log.attachments:
-        logged_text = log.attachments["camera.yaml"].decode("utf-8", errors="replace")
-        logged = parse_camera(logged_text, f"{teach} (camera.yaml attachment)")
-    if camera is not None:
-        cam, camera_text = load_camera(camera)
-        _check_camera_agrees(cam, logged, camera, teach)
-    elif logged is not None:
-        cam, camera_text = logged, logged_text
+    logged, logged_text = None, log.attachments.get("camera.yaml", b"").decode("utf-8", errors="replace")
+    if camera is None:
+        if not logged_text:
+            raise CameraError(f"{teach} has no camera.yaml attachment: pass --camera")
+        cam, camera_text = parse_camera(logged_text, f"{teach} (camera.yaml attachment)"), logged_text
     else:
-        raise CameraError(f"{teach} has no camera.yaml attachment: pass --camera")
+        cam, camera_text = load_camera(camera)
+        if logged_text:
+            try:
+                logged = parse_camera(logged_text, f"{teach} (camera.yaml attachment)")
+            except CameraError as error:  # --camera is the way round a broken attachment
+                warn(f"{error}; using --camera {camera} unchecked")
+        _check_camera_agrees(cam, logged, camera, teach)
     frontend = FrontendConfig(features=FeatureConfig(kind=features))
     stats = ReadStats()
-    build = {"source": teach.name, "topic": log.topic, "min_shared": str(min_shared), "seed": str(seed),
+    adaptive = min_shared is None
+    min_shared = DEFAULT_MIN_SHARED if adaptive else min_shared
+    build = {"source": teach.name, "topic": log.topic, "min_shared": str(min_shared),
+             "key_rule": "adaptive" if adaptive else "fixed", "seed": str(seed),
              **{f"teach_{k}": v for k, v in log.metadata.get("visnav", {}).items()}}
     attachments = {**log.attachments, "camera.yaml": camera_text.encode("utf-8")}
     with progress(log.n_images, "build-memory") as advance, flag_names({"min_shared": "--min-shared"}):
         memory = build_memory(teach_frames(log, stats), cam, frontend, min_shared, np.random.default_rng(seed),
-                              advance, log.odom, log.truth, build, attachments)
+                              advance, log.odom, log.truth, build, attachments,
+                              KEY_SHARE_RATIO if adaptive else None)
     for line in stats.warnings():
         warn(line)
-    weak = [k for k in memory.keys[1:] if k.shared < min_shared]
-    if weak:
-        worst = min(weak, key=lambda k: k.shared)
-        warn(f"{len(weak)} key(s) share fewer than {min_shared} features with the previous one, the fewest "
+    floor = min(min_shared, MIN_KEY_SHARED) if adaptive else min_shared
+    sudden = [k for k in memory.keys[1:] if k.shared < floor]
+    lowered = [k for k in memory.keys[1:] if floor <= k.shared < min_shared]
+    if sudden:
+        worst = min(sudden, key=lambda k: k.shared)
+        lower = "" if adaptive else "lower --min-shared or "
+        warn(f"{len(sudden)} key(s) share fewer than {floor} features with the previous one, the fewest "
              f"{worst.shared} (keys {worst.index - 1}-{worst.index}): the view changes faster than the frame rate "
-             "there; lower --min-shared or record more frames per metre")
+             f"there; {lower}record more frames per metre")
+    if lowered:
+        worst = min(lowered, key=lambda k: k.shared)
+        warn(f"{len(lowered)} key(s) share fewer than --min-shared {min_shared} features with the previous one, "
+             f"the fewest {worst.shared} (keys {worst.index - 1}-{worst.index}): the frames share fewer, so those "
+             "keys were placed where half of what the key shared with the next frame was lost")
     write_memory(memory, output)
     _print_keys(memory)
     typer.echo(f"wrote {output}: {len(memory)} key images from {stats.decoded} frames of {log.topic}")
@@ -216,7 +241,7 @@ def _warn_beyond_robot(profile: Profile, robot: RobotConfig = RobotConfig()) -> 
     peak = int(np.argmax(np.abs(profile.omega_bar)))
     if abs(profile.omega_bar[peak]) > robot.omega_max:
         warn(f"omega_bar reaches {abs(profile.omega_bar[peak]):.2f} rad/s at key {peak}, above the simulated robot's "
-             f"omega_max {robot.omega_max:g} rad/s: the replay clips it; lower --v-max or raise --d-min")
+             f"omega_max {robot.omega_max:g} rad/s: the replay clips it; lower --v-max or |--k-m|, or raise --d-min")
 
 
 def _parse_spacing(spacing: float | None, random_spacing: str | None) -> float | tuple[float, float]:
