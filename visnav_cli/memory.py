@@ -173,10 +173,10 @@ def select_keys(
     ``min_shared``; with a ``share_ratio`` (the adaptive rule, e.g. :data:`KEY_SHARE_RATIO`)
     it is lowered in a scene poor in features to ``share_ratio`` times what the first frame
     after the key shares with it, not below :data:`MIN_KEY_SHARED`: a key is then placed where
-    half of its features are lost, not at every frame. When even the frame
-    right after a key shares too few (a sudden change of view), that frame becomes a key
-    itself, with its low count recorded in :attr:`KeyImage.shared`. A robot standing still
-    adds no key: its frames keep sharing everything with the current key.
+    half of that is lost, not at every frame. When even the frame right after a key shares
+    too few (a sudden change of view), that frame becomes a key itself, with its low count
+    recorded in :attr:`KeyImage.shared`. A robot standing still adds no key: its frames keep
+    sharing everything with the current key.
 
     ``progress(1)`` is called once per frame. Only the key images stay in memory. The keys
     have no poses (see :func:`build_memory`).
