@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import cv2
 import numpy as np
 import pytest
@@ -76,3 +78,37 @@ def test_report_needs_a_run(tmp_path):
     with pytest.raises(ConfigError, match="at least one run"):
         write_report([], tmp_path)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_top_view_is_in_the_map_frame_with_start_and_lost_markers_on_top(monkeypatch, tmp_path):
+    """The figures as Foxglove shows the run (x_map = z, y_map = -x); markers above the keys;
+    whole-number key ticks; legends of the time series beside the plot."""
+    import matplotlib.pyplot as plt
+
+    from visnav_cli import report
+
+    figures = {}
+    monkeypatch.setattr(plt, "close", lambda fig: figures.setdefault(len(figures), fig))
+    ok = synthetic_run(0.2, "rt+")
+    lost = synthetic_run(-0.1, "rt")
+    lost = RunResult(lost.steps, replace(lost.summary, status="lost"), lost.taught_xz, lost.key_poses_true,
+                     lost.settings)
+    write_report([("ok", ok), ("lost", lost)], tmp_path)
+    top, *others = (figures[i] for i in range(len(FIGURES)))
+    ax = top.axes[0]
+    taught = ax.lines[0]
+    np.testing.assert_allclose(taught.get_xdata(), ok.taught_xz[:, 1])  # x_map = z
+    np.testing.assert_allclose(taught.get_ydata(), -ok.taught_xz[:, 0])  # y_map = -x
+    assert ax.get_xlabel() == "x (m, map frame)" and ax.get_ylabel() == "y (m, map frame)"
+    keys_z = max(c.get_zorder() for c in ax.collections)
+    markers = {line.get_marker(): line for line in ax.lines
+               if line.get_marker() in ("o", "X") and len(line.get_xdata())}
+    assert set(markers) == {"o", "X"} and all(m.get_zorder() > keys_z for m in markers.values())
+    end = lost.steps.pose_true[-1]
+    assert (markers["X"].get_xdata()[0], markers["X"].get_ydata()[0]) == (end[1], -end[0])  # where it stopped
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert "start" in labels and "tracking lost" in labels
+    key_errors = others[FIGURES.index("key_errors.png") - 1].axes[0]
+    assert all(float(t).is_integer() for t in key_errors.get_xticks())
+    for fig in others:  # the legend sits right of the axes, not over the data
+        assert fig.axes[0].get_legend().get_bbox_to_anchor().x0 > fig.axes[0].get_window_extent().x1 - 1
