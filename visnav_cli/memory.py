@@ -384,11 +384,11 @@ def points_memory(
     frontend_config: FrontendConfig | None = None,
     build: Mapping[str, str] | None = None,
     attachments: Mapping[str, bytes] | None = None,
-    share_ratio: float | None = None,
 ) -> VisualMemory:
     """The paper's simulated memory: the world's landmarks seen from the path at the key
     positions of :func:`key_arc_lengths`, with Gaussian pixel noise of ``noise_px``, ids as
-    correspondences, and the path poses as (simulator) truth. Key i is stamped i seconds.
+    correspondences, and the path poses as (simulator) truth. Key i is stamped i seconds
+    after :data:`~visnav_cli.sim.teach.SIM_EPOCH_NS`.
     Walls do not hide points (the paper's scene is points only).
     """
     if not world.landmarks:
