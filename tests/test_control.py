@@ -408,7 +408,7 @@ def test_a_dropped_frame_after_an_early_switch_decays_the_carry_without_a_jump()
     state = step(ControllerState(key_index=1, ref_step=40, e_c0=0.0, peak_inliers=200, parallax0=0.5), turning,
                  profile, config)[0]
     state, _, switch = step(state, replace(turning, n_inliers=30), profile, config)
-    assert switch.switched and state.carry > 0.2
+    assert switch.switched and state.carry > 0.1  # a carry worth decaying
     state, _, dropped = step(state, Measurement(0, False), profile, config)
     decay = math.exp(-config.control_period_s / config.hold_decay_s)
     assert dropped.omega_t == pytest.approx(switch.omega_t * decay) and state.carry == pytest.approx(dropped.omega_t)

@@ -342,7 +342,7 @@ class ControllerConfig:
     guard_hold: GuardHold = "heading"
     k_heading: float = 1.5  # 1/s
     epipole_gain: float = 0.5  # the measurement's share in the filtered epipole (1: unfiltered)
-    epipole_gate: float = 0.05  # an innovation beyond this pulls the estimate as much as this (inf: no bound)
+    epipole_gate: float = 0.025  # an innovation beyond this pulls the estimate as much as this (inf: no bound)
     hold_fade_s: float = 1.0  # once the guard has latched the hold fades out over this, so that omega_t ends at 0
     control_period_s: float = 0.1
     min_inliers: int = 8
