@@ -216,7 +216,6 @@ def test_profile_rejects_bad_epipoles(e_m):
         (ControllerConfig, {"ramp_min_distance_m": 0.0}),
         (ControllerConfig, {"max_epipole_deg": 0.0}),
         (ControllerConfig, {"max_epipole_deg": 91.0}),
-        (ControllerConfig, {"omega_max": 0.0}),
         (ControllerConfig, {"k_centroid": -1.0}),
         (ControllerConfig, {"k_alpha": 0.0}),
         (ControllerConfig, {"k_beta": 1.0}),
@@ -304,9 +303,9 @@ def test_the_filtered_epipole_stays_bounded_while_the_robot_spins():
     m = Measurement(50, True, e_c=0.5, parallax_rad=0.5, derotated_error=3.0)
     for kind in ("rt", "pose"):
         config = ControllerConfig(kind=kind, max_epipole_deg=90.0)
-        state = replace(initial_state(1), ref_step=0, e_c0=0.5, e_c_hat=0.5, omega=config.omega_max)
+        state = replace(initial_state(1), ref_step=0, e_c0=0.5, e_c_hat=0.5, omega=1.5)
         for _ in range(200):
-            state = replace(step(state, m, profile, config)[0], omega=config.omega_max)
+            state = replace(step(state, m, profile, config)[0], omega=1.5)
         assert state.e_c_hat == 0.5 if kind == "pose" else abs(state.e_c_hat) < 15.0  # pose: no filter
 
 
@@ -650,13 +649,13 @@ def test_the_step_that_starts_the_braking_says_why():
     assert tel.status == "stopping" and tel.unusable.startswith("no measurement")
 
 
-def test_the_command_is_saturated_at_omega_max():
+def test_the_command_is_saturated_at_the_robots_omega_max():
     profile = memory_profile(straight_keys(3))
-    config = ControllerConfig(kind="rt", omega_max=0.2, max_epipole_deg=90.0)
+    config = ControllerConfig(kind="rt", max_epipole_deg=90.0)
     state = ControllerState(key_index=1, ref_step=5, e_c0=0.0, parallax0=0.5)
     m = Measurement(150, True, e_c=1.5, parallax_rad=0.5, derotated_error=0.1)  # 56 deg off: a large command
-    assert abs(step(state, m, profile, replace(config, omega_max=10.0))[1].omega) > 0.2
-    assert step(state, m, profile, config)[1].omega == pytest.approx(-0.2)
+    assert abs(step(state, m, profile, config)[1].omega) > 0.2  # no limit given: none applied
+    assert step(state, m, profile, config, omega_max=0.2)[1].omega == pytest.approx(-0.2)
 
 
 def test_lost_tracking_decelerates_to_a_stop():

@@ -17,6 +17,7 @@ from visnav_cli.replay import ReplayConfig, replay, signed_distance
 from visnav_cli.faults import FaultConfig
 from visnav_cli.replay import localise
 from visnav_cli.sim.render import project_landmarks
+from visnav_cli.sim.robot import RobotConfig
 from visnav_cli.sim.paths import PathSpec, build_path
 from visnav_cli.sim.world import WorldSpec
 from visnav_cli.sim.worldgen import landmarks_around_path
@@ -74,6 +75,15 @@ def test_rt_from_an_off_path_start_joins_the_path(sparse):
     assert abs(s.key_passage_error_m[1]) < 0.05 and abs(s.key_passage_error_m[2]) < 0.05
     assert np.allclose(result.steps.pose_true[0], (1.6, -1.6, np.radians(-5.0)))
     assert s.duration_s == pytest.approx(7.0 - 0.1)
+
+
+def test_the_commands_are_saturated_at_the_robots_omega_max(sparse):
+    start = (1.6, -1.6, -25.0)  # 25 deg off the path's heading: a large first correction
+    free, _ = replay(sparse, WORLD, ROOM_LOOP, config("rt", start=start, max_time_s=3.0), 0)
+    assert np.abs(free.steps.omega).max() > 0.15
+    limited, _ = replay(sparse, WORLD, ROOM_LOOP, config("rt", start=start, max_time_s=3.0,
+                                                         robot=RobotConfig(omega_max=0.15)), 0)
+    assert np.abs(limited.steps.omega).max() == pytest.approx(0.15)
 
 
 def test_vanishing_landmarks_lose_tracking_and_stop_the_robot(sparse):

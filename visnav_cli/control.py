@@ -80,7 +80,7 @@ value decays. The ratio e_c = e_x / e_z alone does not tell a key ahead from a k
 robot driving away from its key, wrong matches steering it, sees as small an e_c as one driving
 towards it, and its switching signal increases as well, so without the test for a key ahead it
 kept "reaching" keys while it left the path (8 m with 60 % outlier matches). Every command is
-saturated at ``omega_max``. On a non-usable step omega_t decays with ``hold_decay_s`` (RT+
+saturated at the robot's ``omega_max``. On a non-usable step omega_t decays with ``hold_decay_s`` (RT+
 towards omega_bar); after ``lost_after_steps`` consecutive non-usable steps the status becomes
 "stopping": v ramps down with ``decel_mps2`` and omega follows it in proportion (the robot
 stops on its current arc), measurements are ignored, and the status becomes "lost" when v
@@ -357,7 +357,6 @@ class ControllerConfig:
     k_alpha: float = 5.0  # 1/s
     k_beta: float = -1.5  # 1/s
     max_epipole_deg: float = 60.0
-    omega_max: float = 1.5  # rad/s, the robot's limit
 
     def __post_init__(self) -> None:
         _require(self.kind in _KINDS, "kind", f"one of {', '.join(_KINDS)}", self.kind)
@@ -388,7 +387,6 @@ class ControllerConfig:
             ("k_alpha", self.k_alpha > 0, "> 0"),
             ("k_beta", self.k_beta <= 0, "<= 0"),
             ("max_epipole_deg", 0 < self.max_epipole_deg <= 90, "in (0, 90]"),
-            ("omega_max", self.omega_max > 0, "> 0"),
         ):
             _require(ok, name, rule, getattr(self, name))
 
@@ -587,10 +585,12 @@ def step(
     profile: Profile,
     config: ControllerConfig,
     true_d: float | None = None,
+    omega_max: float = math.inf,
 ) -> tuple[ControllerState, Command, Telemetry]:
     """One control period: (state, measurement against key state.key_index) -> (state, command,
     telemetry). Pure: no I/O, no ground truth unless ``config.distance == "oracle"``, in which
     case the caller passes the true SIGNED distance ``true_d`` to the key (ablation only).
+    omega is saturated at ``omega_max`` (rad/s), the robot's limit (its config owns it).
     See the module docstring for the switch protocol.
     """
     if (config.distance == "oracle") != (true_d is not None):
@@ -660,7 +660,7 @@ def step(
         v = v_i
     else:
         v, omega = state.v, state.omega
-    omega = min(max(omega, -config.omega_max), config.omega_max)
+    omega = min(max(omega, -omega_max), omega_max)
     if usable:
         errors = (state.errors + (_signal(m, config),))[-(config.switch_confirm_increments + 1):]
         lost_steps, peak = 0, max(state.peak_inliers, m.n_inliers)

@@ -22,6 +22,10 @@ class VisnavError(Exception):
     exit_code = 2
 
 
+class VisnavWarning(UserWarning):
+    """Something the user should know that does not stop the command (printed as one line)."""
+
+
 class ConfigError(VisnavError):
     """A configuration file or option is missing, malformed or out of range."""
 

@@ -32,7 +32,7 @@ from visnav_cli.errors import ConfigError, MemoryBuildError
 from visnav_cli.geometry import MIN_MATCHES
 from visnav_cli.perception import Frontend, FrontendConfig, View
 from visnav_cli.sim.paths import Path
-from visnav_cli.sim.render import project_landmarks
+from visnav_cli.sim.render import CAMERA_HEIGHT_M, project_landmarks
 from visnav_cli.sim.teach import SIM_EPOCH_NS
 from visnav_cli.sim.world import WorldSpec
 
@@ -380,7 +380,7 @@ def points_memory(
     spacing_m: float | tuple[float, float],
     noise_px: float,
     rng: np.random.Generator,
-    camera_height_m: float = 1.0,
+    camera_height_m: float = CAMERA_HEIGHT_M,
     frontend_config: FrontendConfig | None = None,
     build: Mapping[str, str] | None = None,
     attachments: Mapping[str, bytes] | None = None,

@@ -326,7 +326,7 @@ def replay(
             m = frontend.relate(view, memory.keys[state.key_index].view, ransac_rng).to_measurement()
         t2 = time.perf_counter()
         true_d = signed_distance(pose, true_keys[state.key_index]) if c.distance == "oracle" else None  # ABLATION
-        state, command, tel = control.step(state, m, profile, c, true_d=true_d)
+        state, command, tel = control.step(state, m, profile, c, true_d=true_d, omega_max=config.robot.omega_max)
         done = state.status in ("completed", "lost")
         if not done:
             robot = sim_robot.step(robot, (command.v, command.omega), dt, config.robot, robot_rng)

@@ -35,6 +35,7 @@ from visnav_cli.memory import VisualMemory, points_memory, profile_memory
 from visnav_cli.replay import ReplayConfig, replay
 from visnav_cli.run import RunResult, RunSummary
 from visnav_cli.sim.paths import Path
+from visnav_cli.sim.render import CAMERA_HEIGHT_M
 from visnav_cli.sim.world import WorldSpec
 from visnav_cli.sim.worldgen import with_landmarks_around_path
 
@@ -53,7 +54,7 @@ class PointsRecipe:
     spacing_m: float = 1.0
     random_spacing_m: tuple[float, float] | None = None
     noise_px: float = 0.0
-    camera_height_m: float = 1.0
+    camera_height_m: float = CAMERA_HEIGHT_M
     landmarks: Literal["world", "around-path"] = "world"
 
     def __post_init__(self) -> None:

@@ -130,6 +130,8 @@ class Inputs:
         self.sc_list = self._text("sc-list.yaml", "- tiny\n")
         self.sc_type = self._scenario("sc-type.yaml", points={"spacing_m": "wide"})
         self.sc_unknown = self._scenario("sc-unknown.yaml", points={"spacng_m": 1.0})
+        self.sc_duplicate = self._text("sc-duplicate.yaml", self._scenario("sc-duplicate.yaml").read_text()
+                                       + "replay:\n  noise_px: 0.5\n  noise_px: 1.0\n")
         self.sc_missing_key = self._scenario("sc-missing-key.yaml", name=None)
         self.sc_spacing = self._scenario("sc-spacing.yaml", points={"spacing_m": -1.0})
         self.sc_period = self._scenario("sc-period.yaml", replay={"controller": {"control_period_s": 0}})
@@ -634,6 +636,8 @@ ROWS: tuple[Row, ...] = (
         "points.spacing_m: expected a number, got str 'wide'"),
     Row("scenario run", "unknown key", "`points: {spacng_m: 1.0}`", scenario_run(scenario=F.sc_unknown),
         "sc-unknown.yaml.points: unknown key 'spacng_m'"),
+    Row("scenario run", "duplicate key", "`noise_px` twice under `replay`", scenario_run(scenario=F.sc_duplicate),
+        "sc-duplicate.yaml: invalid YAML at line 11, column 3: duplicate key 'noise_px'"),
     Row("scenario run", "missing key", "no `name`", scenario_run(scenario=F.sc_missing_key),
         "missing required key 'name'"),
     Row("scenario run", "out-of-range value", "`points: {spacing_m: -1}`", scenario_run(scenario=F.sc_spacing),

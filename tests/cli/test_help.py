@@ -59,7 +59,7 @@ def test_dash_h_is_help(command):
 def test_every_command_shows_an_example(command):
     help_text = invoke(*command, "-h").stdout
     example = help_text.split("Example:\n", 1)[1].splitlines()
-    assert example[0].startswith(f"    visnav {' '.join(command)} "), help_text
+    assert re.match(rf"    visnav {' '.join(command)}( |$)", example[0]), help_text
 
 
 @pytest.mark.parametrize("group", GROUPS, ids=lambda g: " ".join(("visnav", *g)))

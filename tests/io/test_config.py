@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Literal
 
 import pytest
 
-from visnav_cli.errors import ConfigError
+from visnav_cli.errors import ConfigError, VisnavWarning
 from visnav_cli.io.config import build, load, read_yaml, resolve_preset, to_plain
 
 
@@ -76,6 +77,9 @@ def test_read_yaml_errors(tmp_path):
     (tmp_path / "bad.yaml").write_text("a: [1, 2\nb: 3\n")
     with pytest.raises(ConfigError, match=r"invalid YAML at line \d+, column \d+"):
         read_yaml(tmp_path / "bad.yaml")
+    (tmp_path / "twice.yaml").write_text("a: {b: 1, b: 2}\n")
+    with pytest.raises(ConfigError, match=r"twice.yaml: invalid YAML at line 1, column 11: duplicate key 'b'"):
+        read_yaml(tmp_path / "twice.yaml")
     (tmp_path / "binary.yaml").write_bytes(b"\xff\xfe\x00garbage")
     with pytest.raises(ConfigError, match="not UTF-8"):
         read_yaml(tmp_path / "binary.yaml")
@@ -90,3 +94,12 @@ def test_resolve_preset():
     assert resolve_preset("paper-sim", "cameras").name == "paper-sim.yaml"
     with pytest.raises(ConfigError, match=r"no camera file or preset named 'nonesuch' \(presets: .*paper-sim"):
         resolve_preset("nonesuch", "cameras")
+
+
+def test_resolve_preset_finds_a_sub_folder_preset_and_lets_a_file_win(tmp_path, monkeypatch):
+    assert resolve_preset("faults/images-blur-5", "scenarios").name == "images-blur-5.yaml"
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "paper-sim").write_text("mine")
+    with pytest.warns(VisnavWarning, match="paper-sim is a file here, used instead of the bundled camera preset"):
+        assert resolve_preset("paper-sim", "cameras") == Path("paper-sim")
+    assert resolve_preset(tmp_path / "other.yaml", "cameras") == tmp_path / "other.yaml"  # reading it says it is missing

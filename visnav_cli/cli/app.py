@@ -7,8 +7,10 @@ without click's usage block; the exit codes of the commands (``typer.Exit``) pas
 
 from __future__ import annotations
 
+import functools
 import re
 import sys
+import warnings
 from importlib.metadata import PackageNotFoundError, version
 from typing import Annotated, Any
 
@@ -16,7 +18,8 @@ import typer
 from typer._click import exceptions as click_exceptions
 from typer.core import TyperGroup
 
-from visnav_cli.cli.common import one_line
+from visnav_cli.cli.common import one_line, warn
+from visnav_cli.errors import VisnavWarning
 
 #: ``-h`` as well as ``--help``, on every command (sub-commands inherit the context settings).
 CONTEXT = {"help_option_names": ["-h", "--help"]}
@@ -51,13 +54,27 @@ def usage_message(e: click_exceptions.ClickException) -> str:
     return _sentence(e.format_message())
 
 
+def _show_warning(shown: Any, said: set[str], message: Warning | str, category: type[Warning], *args: Any) -> None:
+    """A VisnavWarning as our one warning line, once per command (``said``); any other warning as
+    Python shows it (``shown``)."""
+    if issubclass(category, VisnavWarning):
+        if str(message) not in said:
+            said.add(str(message))
+            warn(str(message))
+    else:
+        shown(message, category, *args)
+
+
 class VisnavGroup(TyperGroup):
     """The top-level group: click errors as one line of ours, exit codes passed through."""
 
     def main(self, args: Any = None, prog_name: str | None = None, complete_var: str | None = None,
              standalone_mode: bool = True, **extra: Any) -> Any:
         try:
-            code = super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+            with warnings.catch_warnings():  # a VisnavWarning is one "visnav: warning:" line
+                warnings.simplefilter("always", VisnavWarning)
+                warnings.showwarning = functools.partial(_show_warning, warnings.showwarning, set())
+                code = super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
         except click_exceptions.NoArgsIsHelpError as e:  # no arguments at all: the help
             e.show()
             code = e.exit_code

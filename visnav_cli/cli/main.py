@@ -11,6 +11,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import visnav_cli.cli.calibrate_cmd  # noqa: E402,F401  (each import registers its commands)
 import visnav_cli.cli.inspect_cmd  # noqa: E402,F401
 import visnav_cli.cli.memory_cmd  # noqa: E402,F401
+import visnav_cli.cli.presets_cmd  # noqa: E402,F401
 import visnav_cli.cli.replay_cmd  # noqa: E402,F401
 import visnav_cli.cli.report_cmd  # noqa: E402,F401
 import visnav_cli.cli.scenario_cmd  # noqa: E402,F401

@@ -32,7 +32,7 @@ from visnav_cli.cli.report_cmd import output_folder
 from visnav_cli.cli.simulate_cmd import teach as teach_cmd
 from visnav_cli.errors import ConfigError, VisnavError
 from visnav_cli.io.atomic import atomic_path
-from visnav_cli.io.config import load
+from visnav_cli.io.config import load, resolve_preset
 from visnav_cli.io.memory_file import read_memory, write_memory
 from visnav_cli.io.run_file import write_run, write_summary_json
 from visnav_cli.io.scene import Scene, load_scene
@@ -56,7 +56,8 @@ scenario_app = typer.Typer(help="Run the experiments of configs/scenarios/.", no
                            rich_markup_mode=None, context_settings=CONTEXT)
 app.add_typer(scenario_app, name="scenario")
 
-ScenarioArg = Annotated[Path, typer.Argument(metavar="SCENARIO", help="Scenario file (configs/scenarios/*.yaml).")]
+ScenarioArg = Annotated[Path, typer.Argument(metavar="SCENARIO", help="Scenario file, or the name of a bundled one "
+                                                                      "('visnav presets').")]
 CacheOpt = Annotated[Path | None, typer.Option(help="Folder of cached teach logs and memories [default: DIR/cache].")]
 
 
@@ -169,10 +170,12 @@ def scenario_run_cmd(
 
     \b
     Example:
+      visnav scenario run sim1-rtplus -o out/sim1
       visnav scenario run configs/scenarios/sim1-rtplus.yaml -o out/sim1
     """
     from visnav_cli.report import FIGURES, write_report  # matplotlib: imported only by the commands that draw
 
+    scenario_file = resolve_preset(scenario_file, "scenarios")
     _check_outputs(scenario_file, output, cache, ("run.mcap", "run.json", *FIGURES))
     if seed is not None and seed < 0:
         raise ConfigError(f"--seed must be >= 0, got {seed}")
@@ -234,6 +237,7 @@ def sweep_cmd(
     Example:
       visnav sweep configs/scenarios/sim1-rtplus.yaml --seeds 10 -o out/sim1-sweep
     """
+    scenario_file = resolve_preset(scenario_file, "scenarios")
     _check_outputs(scenario_file, output, cache, ("sweep.json", "runs"))
     if seeds is not None and seeds < 1:
         raise ConfigError(f"--seeds must be at least 1, got {seeds}")

@@ -26,7 +26,7 @@ import yaml
 from visnav_cli.camera import UnifiedCamera
 from visnav_cli.errors import CameraError, VisnavError
 from visnav_cli.io.atomic import atomic_path
-from visnav_cli.io.config import parse_yaml, read_text, resolve_preset
+from visnav_cli.io.config import UniqueKeyLoader, parse_yaml, read_text, resolve_preset
 
 CameraFormat = Literal["kalibr", "opencv"]
 
@@ -109,7 +109,7 @@ def kalibr_text(camera: UnifiedCamera) -> str:
     return yaml.safe_dump(camera_to_kalibr(camera), sort_keys=False, default_flow_style=None)
 
 
-class _OpenCVLoader(yaml.SafeLoader):
+class _OpenCVLoader(UniqueKeyLoader):
     """PyYAML for OpenCV FileStorage YAML: an ``!!opencv-matrix`` becomes a float array.
 
     (OpenCV's own parser aborts the process on some damaged files: it is not used to read.)

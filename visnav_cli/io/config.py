@@ -8,21 +8,26 @@ dataclass's annotations and names the offending key in its message.
 from __future__ import annotations
 
 import dataclasses
+import importlib.resources
 import math
 import types
 import typing
-from collections.abc import Mapping
+import warnings
+from collections.abc import Hashable, Mapping
 from pathlib import Path
 from typing import Any, TypeVar
 
 import yaml
 
-from visnav_cli.errors import ConfigError, VisnavError
+from visnav_cli.errors import ConfigError, VisnavError, VisnavWarning
 
 T = TypeVar("T")
 
-#: Repository root (where ``configs/`` lives) for resolving preset names.
+#: Repository root of a source checkout (where ``configs/`` lives).
 REPO_ROOT = Path(__file__).resolve().parents[2]
+
+#: The kinds of bundled preset, each a folder of YAML files.
+PRESET_KINDS = ("cameras", "worlds", "paths", "scenarios")
 
 
 def read_text(path: Path, what: str = "file") -> str:
@@ -40,8 +45,23 @@ def read_text(path: Path, what: str = "file") -> str:
         raise ConfigError(f"cannot read {what} {path}: {e.strerror}") from None
 
 
-def parse_yaml(text: str, source: str, loader: type[yaml.SafeLoader] = yaml.SafeLoader) -> Any:
-    """``yaml.safe_load`` (or ``loader``) with syntax errors reported as one line naming the position."""
+class UniqueKeyLoader(yaml.SafeLoader):
+    """``yaml.SafeLoader`` that rejects a key given twice in one mapping (PyYAML keeps the last)."""
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
+        seen: set[Any] = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=True)  # type: ignore[no-untyped-call]
+            if isinstance(key, Hashable):
+                if key in seen:
+                    raise yaml.constructor.ConstructorError(None, None, f"duplicate key {key!r}", key_node.start_mark)
+                seen.add(key)
+        return super().construct_mapping(node, deep)
+
+
+def parse_yaml(text: str, source: str, loader: type[yaml.SafeLoader] = UniqueKeyLoader) -> Any:
+    """``yaml.safe_load`` (or ``loader``) with syntax errors and duplicate keys reported as one
+    line naming the position."""
     try:
         data = yaml.load(text, Loader=loader)
     except yaml.MarkedYAMLError as e:
@@ -60,18 +80,40 @@ def read_yaml(path: Path, what: str = "file") -> Any:
     return parse_yaml(read_text(path, what), str(path))
 
 
+def presets_dir(kind: str) -> Path:
+    """The folder of bundled presets of ``kind``: the package data ``visnav_cli.presets`` (the
+    source tree's ``configs/``, which an installed wheel carries as that package)."""
+    try:
+        root = importlib.resources.files("visnav_cli.presets")
+    except ModuleNotFoundError:  # a source tree on sys.path that was never installed
+        return REPO_ROOT / "configs" / kind
+    return Path(str(root / kind))
+
+
+def preset_names(kind: str) -> list[str]:
+    """The names of the bundled presets of ``kind`` (``faults/images-blur`` for a sub-folder's)."""
+    folder = presets_dir(kind)
+    return sorted(p.relative_to(folder).with_suffix("").as_posix() for p in folder.rglob("*.yaml"))
+
+
 def resolve_preset(name_or_path: str | Path, kind: str) -> Path:
-    """A path as given, or the preset ``configs/<kind>/<name>.yaml`` (cwd first, then repo)."""
+    """The file ``name_or_path`` when it exists (a file always wins), else the bundled preset of
+    that name (``paper-loop``, ``faults/images-blur``). A bare name that is both a file in the
+    working folder and a preset resolves to the file, with a :class:`VisnavWarning`."""
     path = Path(name_or_path)
-    if path.exists() or path.suffix in (".yaml", ".yml") or len(path.parts) > 1:
+    preset = presets_dir(kind) / f"{name_or_path}.yaml"
+    if path.exists():
+        if path.suffix not in (".yaml", ".yml") and preset.is_file():
+            warnings.warn(f"{name_or_path!s} is a file here, used instead of the bundled {kind[:-1]} preset of "
+                          f"that name", VisnavWarning, stacklevel=2)
         return path
-    for root in (Path.cwd(), REPO_ROOT):
-        candidate = root / "configs" / kind / f"{name_or_path}.yaml"
-        if candidate.exists():
-            return candidate
-    presets = sorted(p.stem for p in (REPO_ROOT / "configs" / kind).glob("*.yaml"))
-    hint = f" (presets: {', '.join(presets)})" if presets else ""
-    raise ConfigError(f"no {kind[:-1] if kind.endswith('s') else kind} file or preset named {name_or_path!r}{hint}")
+    if path.suffix in (".yaml", ".yml") or not preset.is_file():
+        if path.suffix in (".yaml", ".yml") or path.is_absolute():
+            return path  # reading it reports that it does not exist
+        names = preset_names(kind)
+        hint = f" (presets: {', '.join(names)})" if names else ""
+        raise ConfigError(f"no {kind[:-1]} file or preset named {str(name_or_path)!r}{hint}")
+    return preset
 
 
 def _type_name(tp: Any) -> str:

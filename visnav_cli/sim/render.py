@@ -28,6 +28,9 @@ from visnav_cli.sim.texture import LEVELS, TEXELS_PER_M, Atlas, build_atlas
 from visnav_cli.sim.world import WorldSpec, wall_segments
 
 #: Azimuth bins per camera pixel (at the median pixel size), when not given.
+#: Height of the simulated robot's camera above the floor (m): the one default of every simulated view.
+CAMERA_HEIGHT_M = 1.0
+
 _BINS_PER_PIXEL = 3.0
 #: Wall hits kept per azimuth bin (a ray passing over boxes may need several).
 _DEFAULT_LAYERS = 4
@@ -68,7 +71,7 @@ class Renderer:
             camera sees nothing, or the arguments are out of range.
     """
 
-    def __init__(self, world: WorldSpec, camera: UnifiedCamera, camera_height_m: float = 1.0,
+    def __init__(self, world: WorldSpec, camera: UnifiedCamera, camera_height_m: float = CAMERA_HEIGHT_M,
                  azimuth_bins: int | None = None, max_layers: int = _DEFAULT_LAYERS) -> None:
         if not 0.0 < camera_height_m < world.ceiling_height_m:
             raise SimError(f"camera height {camera_height_m} m must be between the floor and the ceiling "
@@ -336,7 +339,7 @@ class Renderer:
         return image.reshape(self.camera.height, self.camera.width)
 
 
-def world_to_camera(points_world: np.ndarray, pose_xzphi, camera_height_m: float = 1.0) -> np.ndarray:
+def world_to_camera(points_world: np.ndarray, pose_xzphi, camera_height_m: float = CAMERA_HEIGHT_M) -> np.ndarray:
     """World points (N, 3) in the camera frame of pose (x, z, phi): ``R^T (p - c)``, (N, 3)."""
     x, z, phi = (float(v) for v in pose_xzphi)
     d = np.asarray(points_world, dtype=float).reshape(-1, 3) - (x, -camera_height_m, z)
@@ -344,7 +347,7 @@ def world_to_camera(points_world: np.ndarray, pose_xzphi, camera_height_m: float
     return np.stack([c * d[:, 0] + s * d[:, 2], d[:, 1], -s * d[:, 0] + c * d[:, 2]], axis=1)
 
 
-def project_landmarks(world: WorldSpec, pose_xzphi, camera: UnifiedCamera, camera_height_m: float = 1.0,
+def project_landmarks(world: WorldSpec, pose_xzphi, camera: UnifiedCamera, camera_height_m: float = CAMERA_HEIGHT_M,
                       occlusion: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The world's landmarks seen from a pose, for points mode.
 

@@ -16,7 +16,7 @@ from visnav_cli.camera import UnifiedCamera
 from visnav_cli.errors import ConfigError
 from visnav_cli.sim.driver import DriverConfig, drive
 from visnav_cli.sim.paths import Path
-from visnav_cli.sim.render import Renderer
+from visnav_cli.sim.render import CAMERA_HEIGHT_M, Renderer
 from visnav_cli.sim.robot import RobotConfig
 from visnav_cli.sim.world import WorldSpec
 
@@ -30,7 +30,7 @@ class TeachConfig:
 
     fps: float = 10.0
     speed_mps: float = 0.3
-    camera_height_m: float = 1.0
+    camera_height_m: float = CAMERA_HEIGHT_M
     image_noise_std: float = 1.0  # grey levels
     gain: float = 1.0
     robot: RobotConfig = field(default_factory=RobotConfig)
