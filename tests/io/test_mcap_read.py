@@ -13,6 +13,7 @@ import pytest
 from mcap.reader import make_reader
 from mcap.records import Footer
 from mcap.stream_reader import StreamReader
+from mcap.writer import IndexType
 from mcap.writer import Writer as McapWriter
 
 from visnav_cli.errors import CameraError, McapError
@@ -337,8 +338,38 @@ def test_summary_without_the_summary_section_matches_the_full_one(tmp_path):
     cut.write_bytes(full.read_bytes()[: footer.summary_start])  # every record of the data section is there
     whole, partial = summarize(full), summarize(cut)
     assert whole.damage is None and partial.damage is not None
+    assert whole.scanned is None and partial.scanned == "read linearly: its summary section cannot be read"
     assert partial.topics == whole.topics and partial.attachments == whole.attachments
     assert partial.metadata == whole.metadata
+
+
+@pytest.mark.parametrize(("index_types", "why"), [
+    (IndexType.CHUNK | IndexType.ATTACHMENT | IndexType.METADATA, "its chunks have no message indexes"),
+    (IndexType.NONE, "it has no chunk indexes"),
+])
+def test_a_summary_without_message_indexes_is_read_linearly_and_says_so(tmp_path, index_types, why):
+    full = tmp_path / "full.mcap"
+    write_long_log(full, n=3)
+    plain = tmp_path / "plain.mcap"
+    with open(full, "rb") as source, open(plain, "wb") as stream:
+        reader = make_reader(source)
+        writer = McapWriter(stream, index_types=index_types, chunk_size=4096)
+        writer.start(profile="ros2", library="test")
+        ids = {}
+        for schema, channel, message in reader.iter_messages(log_time_order=False):
+            if channel.id not in ids:
+                ids[channel.id] = writer.register_channel(channel.topic, channel.message_encoding,
+                                                          writer.register_schema(schema.name, schema.encoding, schema.data))
+            writer.add_message(ids[channel.id], message.log_time, message.data, message.publish_time)
+        for m in reader.iter_metadata():
+            writer.add_metadata(m.name, m.metadata)
+        for a in reader.iter_attachments():
+            writer.add_attachment(a.create_time, a.log_time, a.name, a.media_type, a.data)
+        writer.finish()
+    indexed, scanned = summarize(full), summarize(plain)
+    assert indexed.scanned is None and scanned.scanned == f"read linearly: {why}" and scanned.damage is None
+    assert scanned.topics == indexed.topics and scanned.metadata == indexed.metadata
+    assert scanned.attachments == indexed.attachments
 
 
 def test_summary_values(tmp_path):

@@ -73,6 +73,7 @@ def summary_document(name: str, s: McapSummary) -> dict:
         "topics": [{**asdict(t), "rate_hz": t.rate_hz} for t in s.topics],
         "attachments": [asdict(a) for a in s.attachments],
         "metadata": {k: dict(v) for k, v in s.metadata.items()}, "damage": s.damage,
+        "scanned": s.scanned,
     }
 
 
@@ -93,8 +94,10 @@ def inspect(
       visnav inspect run.mcap --json
     """
     summary = summarize(file)
-    if summary.damage:
+    if summary.damage:  # damage: read linearly, up to it
         warn(f"{summary.damage}; showing what precedes it")
+    elif summary.scanned:
+        warn(f"{file}: {summary.scanned}")
     if as_json:
         typer.echo(json.dumps(summary_document(str(file), summary), indent=2))
     else:

@@ -5,6 +5,8 @@ Images come from ``sensor_msgs/msg/CompressedImage`` (jpeg, png) and ``sensor_ms
 in JSON or protobuf (protobuf needs the ``protobuf`` package); all are returned as uint8
 gray (H, W).
 
+:func:`summarize` reads the summary section and the chunks' message indexes (no message is
+decompressed); it scans the file linearly only when it has no usable summary, and says so.
 Messages are read linearly, in file (recording) order, so that a truncated or damaged file
 still gives everything before the damage: reading stops there and the reason is kept in a
 :class:`ReadStats` the caller passes in (and prints; nothing is printed here). A frame that
@@ -122,7 +124,8 @@ class AttachmentInfo:
 
 @dataclass(frozen=True)
 class McapSummary:
-    """What ``visnav inspect`` shows; ``damage`` says why reading stopped early (None: read to the end)."""
+    """What ``visnav inspect`` shows; ``damage`` says why reading stopped early (None: read to the
+    end), ``scanned`` why the file was read linearly instead of from its index (None: indexed)."""
 
     profile: str
     library: str
@@ -130,6 +133,7 @@ class McapSummary:
     attachments: tuple[AttachmentInfo, ...]
     metadata: Mapping[str, Mapping[str, str]]
     damage: str | None
+    scanned: str | None = None
 
     @property
     def message_count(self) -> int:
@@ -206,8 +210,10 @@ def _records(path: Path, stats: ReadStats, emit_chunks: bool = False) -> Iterato
 
 
 def _messages(
-    path: Path, stats: ReadStats, topics: Collection[str] | None = None
+    path: Path, stats: ReadStats, topics: Collection[str] | None = None, attachments: dict[str, bytes] | None = None
 ) -> Iterator[tuple[Schema | None, Channel, Message]]:
+    """The messages of ``topics`` (all: None) with their schema and channel, in file order;
+    ``attachments``, when given, is filled with the attachments met on the way."""
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
     for record in _records(path, stats):
@@ -219,6 +225,8 @@ def _messages(
             channel = channels.get(record.channel_id)
             if channel is not None and (topics is None or channel.topic in topics):
                 yield schemas.get(channel.schema_id), channel, record
+        elif isinstance(record, Attachment) and attachments is not None:
+            attachments[record.name] = record.data
 
 
 def _channels(path: Path) -> list[tuple[Channel, Schema | None]]:
@@ -372,8 +380,10 @@ def _iter_images(path: Path, topic: str, stats: ReadStats) -> Iterator[ImageFram
         raise McapError(f"no readable image on {topic} in {path}" + (f" ({'; '.join(problems)})" if problems else ""))
 
 
-def iter_messages(path: Path, topics: Collection[str], stats: ReadStats | None = None) -> Iterator[Ros2Message]:
-    """Decoded ROS 2 messages of ``topics`` in file order (topics are checked now)."""
+def iter_messages(path: Path, topics: Collection[str], stats: ReadStats | None = None,
+                  attachments: dict[str, bytes] | None = None) -> Iterator[Ros2Message]:
+    """Decoded ROS 2 messages of ``topics`` in file order (topics are checked now);
+    ``attachments``, when given, is filled with the log's attachments in the same pass."""
     path = check_mcap_file(path)
     available = {ch.topic: (ch, schema) for ch, schema in _channels(path)}
     missing = sorted(set(topics) - set(available))
@@ -381,12 +391,13 @@ def iter_messages(path: Path, topics: Collection[str], stats: ReadStats | None =
         raise McapError(f"{path} has no topic {missing[0]} (topics: {', '.join(sorted(available)) or 'none'})")
     for topic in topics:
         _ros2_decoder(available[topic][1], available[topic][0])
-    return _iter_messages(path, set(topics), ReadStats() if stats is None else stats)
+    return _iter_messages(path, set(topics), ReadStats() if stats is None else stats, attachments)
 
 
-def _iter_messages(path: Path, topics: set[str], stats: ReadStats) -> Iterator[Ros2Message]:
+def _iter_messages(path: Path, topics: set[str], stats: ReadStats,
+                   attachments: dict[str, bytes] | None) -> Iterator[Ros2Message]:
     decoders: dict[int, Callable[[bytes], Any]] = {}
-    for schema, channel, message in _messages(path, stats, topics):
+    for schema, channel, message in _messages(path, stats, topics, attachments):
         if channel.id not in decoders:
             decoders[channel.id] = _ros2_decoder(schema, channel)
         try:
@@ -398,20 +409,121 @@ def _iter_messages(path: Path, topics: set[str], stats: ReadStats) -> Iterator[R
         yield Ros2Message(channel.topic, schema.name, message.log_time, message.publish_time, msg)
 
 
+def _indexed_records(path: Path, kind: type[Attachment] | type[Metadata]) -> list[Any] | None:
+    """The file's attachment or metadata records through the summary's index; None when it has
+    no index that covers them all, or a damaged one (a linear pass then finds and notes it)."""
+    with open(check_mcap_file(path), "rb") as stream:
+        reader = SeekingReader(stream)
+        try:
+            summary = reader.get_summary()
+            if summary is None or summary.statistics is None:
+                return None
+            if kind is Attachment:
+                ok = summary.statistics.attachment_count == len(summary.attachment_indexes)
+                return list(reader.iter_attachments()) if ok else None
+            ok = summary.statistics.metadata_count == len(summary.metadata_indexes)
+            return list(reader.iter_metadata()) if ok else None
+        except (*_DAMAGE, OSError):
+            return None
+
+
+def _records_of(path: Path, kind: type[Attachment] | type[Metadata], stats: ReadStats | None) -> list[Any]:
+    indexed = _indexed_records(path, kind)
+    if indexed is not None:
+        return indexed
+    return [r for r in _records(path, ReadStats() if stats is None else stats, emit_chunks=True) if isinstance(r, kind)]
+
+
 def read_attachments(path: Path, stats: ReadStats | None = None) -> dict[str, bytes]:
-    """Attachment name -> content (a later attachment of the same name wins)."""
-    stats = ReadStats() if stats is None else stats
-    return {r.name: r.data for r in _records(path, stats, emit_chunks=True) if isinstance(r, Attachment)}
+    """Attachment name -> content (a later attachment of the same name wins), through the
+    summary's index, or by a linear pass when the file has none that covers them all."""
+    return {r.name: r.data for r in _records_of(path, Attachment, stats)}
 
 
 def read_metadata(path: Path, stats: ReadStats | None = None) -> dict[str, dict[str, str]]:
-    """Metadata name -> its string mapping (a later record of the same name wins)."""
-    stats = ReadStats() if stats is None else stats
-    return {r.name: dict(r.metadata) for r in _records(path, stats, emit_chunks=True) if isinstance(r, Metadata)}
+    """Metadata name -> its string mapping (a later record of the same name wins), as
+    :func:`read_attachments` finds them."""
+    return {r.name: dict(r.metadata) for r in _records_of(path, Metadata, stats)}
+
+
+def _topic_summaries(channels: Mapping[int, Channel], schemas: Mapping[int, Schema], counts: Mapping[int, int],
+                     spans: Mapping[int, tuple[int, int]]) -> tuple[TopicSummary, ...]:
+    topics = []
+    for i, ch in sorted(channels.items(), key=lambda item: (item[1].topic, item[0])):
+        schema = schemas.get(ch.schema_id)
+        first, last = spans.get(i, (None, None))
+        topics.append(TopicSummary(ch.topic, schema.name if schema else "", ch.message_encoding, counts.get(i, 0), first, last))
+    return tuple(topics)
+
+
+def _count(counts: dict[int, int], spans: dict[int, tuple[int, int]], channel_id: int, n: int, first: int,
+           last: int) -> None:
+    """Add ``n`` messages logged from ``first`` to ``last`` (ns) to a channel's count and span."""
+    if n:
+        counts[channel_id] = counts.get(channel_id, 0) + n
+        low, high = spans.get(channel_id, (first, last))
+        spans[channel_id] = (min(low, first), max(high, last))
+
+
+_MESSAGE_INDEX_OPCODE = 0x07
+
+
+def _message_indexes(block: bytes) -> Iterator[tuple[int, int, int, int]]:
+    """``(channel_id, count, first, last log time)`` of each Message Index record in ``block``
+    (the records after a chunk: opcode u8, length u64, channel u16, (log time, offset) u64 pairs)."""
+    pos = 0
+    while pos < len(block):
+        opcode, length = struct.unpack_from("<BQ", block, pos)
+        if opcode == _MESSAGE_INDEX_OPCODE:
+            channel_id, size = struct.unpack_from("<HI", block, pos + 9)
+            if size:
+                stamps = struct.unpack_from(f"<{size // 8}Q", block, pos + 15)[0::2]
+                yield channel_id, len(stamps), min(stamps), max(stamps)
+        pos += 9 + length
+
+
+def _indexed_summary(path: Path) -> McapSummary | str:
+    """The summary from the file's summary section and its chunks' message indexes, or why it
+    cannot be (no summary, no message indexes, an index that does not fit the file)."""
+    size = path.stat().st_size
+    with open(path, "rb") as stream:
+        reader = SeekingReader(stream)
+        try:
+            header, summary = reader.get_header(), reader.get_summary()
+            if summary is None:
+                return "it has no summary section"
+            if not summary.chunk_indexes and (summary.statistics is None or summary.statistics.message_count):
+                return "it has no chunk indexes"
+            counts: dict[int, int] = {}
+            spans: dict[int, tuple[int, int]] = {}
+            for chunk in summary.chunk_indexes:
+                start = chunk.chunk_start_offset + chunk.chunk_length
+                if not chunk.message_index_offsets or start + chunk.message_index_length > size:
+                    return "its chunks have no message indexes"
+                stream.seek(start)
+                for channel_id, n, first, last in _message_indexes(stream.read(chunk.message_index_length)):
+                    _count(counts, spans, channel_id, n, first, last)
+            indexed = sum(counts.values())
+            if summary.statistics is not None and summary.statistics.message_count != indexed:
+                return f"its message indexes hold {indexed} of its {summary.statistics.message_count} messages"
+            stats = summary.statistics
+            if stats is None or (stats.attachment_count, stats.metadata_count) != (
+                    len(summary.attachment_indexes), len(summary.metadata_indexes)):
+                return "it has no statistics, or its attachment or metadata index is incomplete"
+            metadata = {r.name: dict(r.metadata) for r in reader.iter_metadata()}
+        except (*_DAMAGE, OSError):
+            return "its summary section cannot be read"
+    attachments = tuple(AttachmentInfo(a.name, a.media_type, a.data_size, a.log_time) for a in summary.attachment_indexes)
+    return McapSummary(header.profile, header.library, _topic_summaries(summary.channels, summary.schemas, counts, spans),
+                       attachments, metadata, None)
 
 
 def summarize(path: Path) -> McapSummary:
-    """Topics with counts and log-time spans, attachments, metadata; one pass, truncation tolerated."""
+    """Topics with counts and log-time spans, attachments, metadata: from the summary section and
+    the message indexes, else from one linear pass (``scanned`` says why), truncation tolerated."""
+    indexed = _indexed_summary(check_mcap_file(path))
+    if isinstance(indexed, McapSummary):
+        return indexed
     stats = ReadStats()
     header = Header(profile="", library="")
     schemas: dict[int, Schema] = {}
@@ -428,20 +540,13 @@ def summarize(path: Path) -> McapSummary:
         elif isinstance(record, Channel):
             channels[record.id] = record
         elif isinstance(record, Message):
-            i, t = record.channel_id, record.log_time
-            counts[i] = counts.get(i, 0) + 1
-            first, last = spans.get(i, (t, t))
-            spans[i] = (min(first, t), max(last, t))
+            _count(counts, spans, record.channel_id, 1, record.log_time, record.log_time)
         elif isinstance(record, Attachment):
             attachments.append(AttachmentInfo(record.name, record.media_type, len(record.data), record.log_time))
         elif isinstance(record, Metadata):
             metadata[record.name] = dict(record.metadata)
-    topics = []
-    for i, ch in sorted(channels.items(), key=lambda item: (item[1].topic, item[0])):
-        schema = schemas.get(ch.schema_id)
-        first, last = spans.get(i, (None, None))
-        topics.append(TopicSummary(ch.topic, schema.name if schema else "", ch.message_encoding, counts.get(i, 0), first, last))
-    return McapSummary(header.profile, header.library, tuple(topics), tuple(attachments), metadata, stats.damage)
+    return McapSummary(header.profile, header.library, _topic_summaries(channels, schemas, counts, spans),
+                       tuple(attachments), metadata, stats.damage, f"read linearly: {indexed}")
 
 
 def camera_from_camera_info(msg: Any) -> UnifiedCamera:

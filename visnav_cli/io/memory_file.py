@@ -201,9 +201,9 @@ def read_memory(path: Path) -> VisualMemory:
     mode, frontend_config, profile_config = _settings(path, metadata)
     present = {t.topic for t in summarize(path).topics}
     by_topic: dict[str, list] = {t: [] for t in (CAMERA_INFO_TOPIC, *_KEY_TOPICS)}
-    for m in iter_messages(path, [t for t in by_topic if t in present], stats):
+    attachments: dict[str, bytes] = {}
+    for m in iter_messages(path, [t for t in by_topic if t in present], stats, attachments):  # the one pass
         by_topic[m.topic].append(m.msg)
-    attachments = read_attachments(path, stats)
     if stats.damage or stats.skipped:
         raise MemoryBuildError(f"{path} is a damaged memory ({'; '.join(stats.problems())}): build it again")
     features = by_topic[KEY_FEATURES_TOPIC]
