@@ -6,12 +6,13 @@ STAMP  := $(VENV)/.installed-stamp
 VISNAV := $(BIN)/visnav
 export OPENBLAS_NUM_THREADS ?= 1
 
-.PHONY: help setup test demo bench clean
+.PHONY: help setup test lint demo bench clean
 .DEFAULT_GOAL := help
 
 help:
 	@echo "make demo   run the main job end to end on the bundled default data"
 	@echo "make test   run the test suite"
+	@echo "make lint   ruff (lint and format check) and mypy (strict on the core)"
 	@echo "make bench  print the benchmark figures"
 	@echo "make paper the paper's experiments as a batch (make -j2 paper), writes docs/results.md"
 	@echo "make robustness  faults in the loop and the long run (make -j2 robustness), writes docs/robustness.md"
@@ -22,11 +23,16 @@ setup: $(STAMP)
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test]'
+	$(BIN)/python -m pip install --quiet -e '.[test,lint]'
 	touch $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
+
+lint: $(STAMP)
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+	$(BIN)/mypy
 
 datasets/paper-loop-teach.mcap: $(STAMP)
 	$(VISNAV) simulate teach --world paper-loop --path paper-loop --camera fisheye-748x480 -o $@

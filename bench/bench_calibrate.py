@@ -11,13 +11,13 @@ import os
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # as the visnav entry point does
 
-import time  # noqa: E402
-from pathlib import Path  # noqa: E402
+import time
+from pathlib import Path
 
-import cv2  # noqa: E402
-import numpy as np  # noqa: E402
+import cv2
+import numpy as np
 
-from visnav_cli.calibrate import Board, calibrate, detect_board  # noqa: E402
+from visnav_cli.calibrate import Board, calibrate, detect_board
 
 REPEATS = 5
 IMAGES = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "calibration" / "fisheye-748x480"

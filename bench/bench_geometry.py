@@ -29,7 +29,9 @@ def matches(camera, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, f
     d, psi, phi = rng.uniform(0.5, 1.5), rng.uniform(-0.5, 0.5), rng.uniform(-0.5, 0.5)
     x, z = d * np.sin(psi), -d * np.cos(psi)  # the key image ahead: (5) with signed d < 0
     cam2world = np.array([[np.cos(phi), 0.0, -np.sin(phi)], [0.0, 1.0, 0.0], [np.sin(phi), 0.0, np.cos(phi)]])
-    p_target = rng.uniform([-8.0, -1.5, -8.0], [8.0, 1.0, 8.0], (4 * MATCHES, 3))  # Y down: -1 .. 1.5 m above the camera
+    p_target = rng.uniform(
+        [-8.0, -1.5, -8.0], [8.0, 1.0, 8.0], (4 * MATCHES, 3)
+    )  # Y down: -1 .. 1.5 m above the camera
     uv_t, ok_t = camera.project(p_target)
     uv_c, ok_c = camera.project((p_target - [x, 0.0, z]) @ cam2world)
     keep = np.flatnonzero(ok_t & ok_c & camera.contains(uv_t) & camera.contains(uv_c))[:MATCHES]
@@ -61,9 +63,9 @@ def main() -> None:
     cv2.setRNGSeed(0)
     methods = {
         "planar": lambda xc, xt: estimate_epipolar(xc, xt, ransac, threshold_rad=threshold).e_cx,
-        "eight-point": lambda xc, xt: estimate_epipolar(
-            xc, xt, ransac, threshold_rad=threshold, estimator="eight-point"
-        ).e_cx,
+        "eight-point": lambda xc, xt: (
+            estimate_epipolar(xc, xt, ransac, threshold_rad=threshold, estimator="eight-point").e_cx
+        ),
         "cv2.findEssentialMat": lambda xc, xt: opencv_e_cx(xc, xt, threshold),
     }
     seconds = {name: [] for name in methods}

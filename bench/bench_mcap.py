@@ -18,7 +18,7 @@ import numpy as np
 from bench_memory import teach_log
 from mcap.reader import SeekingReader
 
-from visnav_cli.io.mcap_read import _records, ReadStats, summarize
+from visnav_cli.io.mcap_read import ReadStats, _records, summarize
 
 REPEATS = 15
 TARGET_RATIO = 5.0
@@ -46,9 +46,11 @@ def main() -> None:
         ours, theirs = median_s(lambda: summarize(log)), median_s(lambda: get_summary(log))
         linear = median_s(lambda: sum(1 for _ in _records(log, ReadStats(), emit_chunks=True)), repeats=3)
         ratio = ours / theirs
-        print(f"inspect (summarize) paper-loop teach log, {log.stat().st_size / 1e6:.0f} MB, "
-              f"{summary.message_count} messages: {1e3 * ours:.1f} ms, mcap get_summary {1e3 * theirs:.1f} ms, "
-              f"ratio {ratio:.2f} (target <= {TARGET_RATIO:g}): {'PASS' if ratio <= TARGET_RATIO else 'MISS'}")
+        print(
+            f"inspect (summarize) paper-loop teach log, {log.stat().st_size / 1e6:.0f} MB, "
+            f"{summary.message_count} messages: {1e3 * ours:.1f} ms, mcap get_summary {1e3 * theirs:.1f} ms, "
+            f"ratio {ratio:.2f} (target <= {TARGET_RATIO:g}): {'PASS' if ratio <= TARGET_RATIO else 'MISS'}"
+        )
         print(f"  the linear scan it falls back to without a summary: {1e3 * linear:.0f} ms")
 
 

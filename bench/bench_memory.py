@@ -46,8 +46,25 @@ def teach_log(folder: Path) -> Path:
     if DATASET.exists():
         return DATASET
     out = folder / "paper-loop-teach.mcap"
-    subprocess.run([sys.executable, "-m", "visnav_cli.cli.main", "simulate", "teach", "--world", "paper-loop",
-                    "--path", "paper-loop", "--camera", CAMERA, "-o", str(out)], check=True, capture_output=True)
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "visnav_cli.cli.main",
+            "simulate",
+            "teach",
+            "--world",
+            "paper-loop",
+            "--path",
+            "paper-loop",
+            "--camera",
+            CAMERA,
+            "-o",
+            str(out),
+        ],
+        check=True,
+        capture_output=True,
+    )
     return out
 
 
@@ -64,8 +81,9 @@ def opencv_e_cx(gray_cur, gray_key, camera, mask, threshold) -> float:
     front = ok_c & ok_t & (xc[:, 2] > 0.1) & (xt[:, 2] > 0.1)
     if np.count_nonzero(front) < 5:
         return float("nan")
-    E, _ = cv2.findEssentialMat(xt[front, :2] / xt[front, 2:], xc[front, :2] / xc[front, 2:], np.eye(3),
-                                cv2.RANSAC, 0.999, threshold)
+    E, _ = cv2.findEssentialMat(
+        xt[front, :2] / xt[front, 2:], xc[front, :2] / xc[front, 2:], np.eye(3), cv2.RANSAC, 0.999, threshold
+    )
     if E is None:
         return float("nan")
     e_c = np.linalg.svd(E[:3])[0][:, 2]  # points2^T E points1 = 0: the current epipole is U[:, 2]
@@ -90,16 +108,27 @@ def main() -> None:
         for _ in range(REPEATS):
             start = time.perf_counter()
             log = open_teach_log(log_path)
-            memory = build_memory(teach_frames(log, ReadStats()), camera, FrontendConfig(), DEFAULT_MIN_SHARED,
-                                  np.random.default_rng(0), odom=log.odom, truth=log.truth)
+            memory = build_memory(
+                teach_frames(log, ReadStats()),
+                camera,
+                FrontendConfig(),
+                DEFAULT_MIN_SHARED,
+                np.random.default_rng(0),
+                odom=log.odom,
+                truth=log.truth,
+            )
             seconds.append(time.perf_counter() - start)
     frames = log.n_images
     gaps = memory.spacing_m("odom")[1:]
-    print(f"build-memory  paper-loop, {CAMERA}, {frames} frames, N_min {DEFAULT_MIN_SHARED}: "
-          f"median {np.median(seconds):.1f} s, {frames / np.median(seconds):.0f} frames/s (target >= 100)")
-    print(f"  {len(memory)} keys, spacing (odometry) mean {gaps.mean():.2f} m, median {np.median(gaps):.2f} m, "
-          f"min {gaps.min():.2f} m, max {gaps.max():.2f} m, p10-p90 {np.percentile(gaps, 10):.2f}-"
-          f"{np.percentile(gaps, 90):.2f} m")
+    print(
+        f"build-memory  paper-loop, {CAMERA}, {frames} frames, N_min {DEFAULT_MIN_SHARED}: "
+        f"median {np.median(seconds):.1f} s, {frames / np.median(seconds):.0f} frames/s (target >= 100)"
+    )
+    print(
+        f"  {len(memory)} keys, spacing (odometry) mean {gaps.mean():.2f} m, median {np.median(gaps):.2f} m, "
+        f"min {gaps.min():.2f} m, max {gaps.max():.2f} m, p10-p90 {np.percentile(gaps, 10):.2f}-"
+        f"{np.percentile(gaps, 90):.2f} m"
+    )
 
     frontend = Frontend(camera)
     mask = camera.valid_mask().astype(np.uint8) * 255
@@ -109,11 +138,14 @@ def main() -> None:
     rng = np.random.default_rng(0)
     methods = {
         "ours (harris-zncc, planar)": lambda cur, key: ours_e_cx(cur, key, frontend, rng),
-        "opencv (orb, bf, findEssentialMat)": lambda cur, key: opencv_e_cx(cur, key, camera, mask,
-                                                                          frontend.threshold_rad),
+        "opencv (orb, bf, findEssentialMat)": lambda cur, key: opencv_e_cx(
+            cur, key, camera, mask, frontend.threshold_rad
+        ),
     }
-    print(f"consecutive-key epipoles: {len(memory) - 1} pairs, times from the two images (median of "
-          f"{PAIR_REPEATS} repeats per pair), error of the epipole direction against the closed forms (4)")
+    print(
+        f"consecutive-key epipoles: {len(memory) - 1} pairs, times from the two images (median of "
+        f"{PAIR_REPEATS} repeats per pair), error of the epipole direction against the closed forms (4)"
+    )
     for name, method in methods.items():
         times, errors = [], []
         for i in range(1, len(memory)):
@@ -127,9 +159,11 @@ def main() -> None:
             errors.append(direction_error_deg(estimate, e_true[i - 1]))
         errors = np.array(errors)
         failed = int(np.count_nonzero(np.isnan(errors)))
-        print(f"  {name:36s} {1e3 * np.median(times):6.2f} ms/pair   error median {np.nanmedian(errors):5.2f} deg, "
-              f"p90 {np.nanpercentile(errors, 90):5.2f} deg, max {np.nanmax(errors):5.2f} deg"
-              + (f", {failed} failed" if failed else ""))
+        print(
+            f"  {name:36s} {1e3 * np.median(times):6.2f} ms/pair   error median {np.nanmedian(errors):5.2f} deg, "
+            f"p90 {np.nanpercentile(errors, 90):5.2f} deg, max {np.nanmax(errors):5.2f} deg"
+            + (f", {failed} failed" if failed else "")
+        )
 
 
 if __name__ == "__main__":

@@ -45,9 +45,11 @@ def main() -> None:
         setup_s = time.perf_counter() - start
         plain = timed(renderer.render, poses)
         noisy = timed(lambda p: renderer.render(p, gain=0.9, noise_std=2.0, rng=rng), poses)
-        print(f"bench_render {name} {camera.width}x{camera.height}: median {np.median(plain):.1f} ms/frame "
-              f"(p90 {np.percentile(plain, 90):.1f}), with noise {np.median(noisy):.1f} ms; "
-              f"set-up {setup_s:.2f} s; {FRAMES} frames of paper-loop (target <= 20 ms at 640x480)")
+        print(
+            f"bench_render {name} {camera.width}x{camera.height}: median {np.median(plain):.1f} ms/frame "
+            f"(p90 {np.percentile(plain, 90):.1f}), with noise {np.median(noisy):.1f} ms; "
+            f"set-up {setup_s:.2f} s; {FRAMES} frames of paper-loop (target <= 20 ms at 640x480)"
+        )
 
 
 if __name__ == "__main__":

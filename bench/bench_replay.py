@@ -45,25 +45,45 @@ def teach_log(folder: Path) -> Path:
     if DATASET.exists():
         return DATASET
     out = folder / "paper-loop-teach.mcap"
-    subprocess.run([sys.executable, "-m", "visnav_cli.cli.main", "simulate", "teach", "--world", "paper-loop",
-                    "--path", "paper-loop", "--camera", "fisheye-748x480", "-o", str(out)], check=True,
-                   capture_output=True)
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "visnav_cli.cli.main",
+            "simulate",
+            "teach",
+            "--world",
+            "paper-loop",
+            "--path",
+            "paper-loop",
+            "--camera",
+            "fisheye-748x480",
+            "-o",
+            str(out),
+        ],
+        check=True,
+        capture_output=True,
+    )
     return out
 
 
 def report(label: str, target_s: float, totals: list[float], result, timing) -> None:
     s = result.summary
-    print(f"{label}: {len(result.steps)} steps, {s.status}, keys {s.keys_reached}/{s.n_keys}, lateral RMS "
-          f"{s.lateral_rms_m * 100:.2f} cm, max {s.lateral_max_m * 100:.2f} cm")
-    per_step = {name: 1e3 * float(np.median(getattr(timing, f"{name}_s"))) for name in ("render", "perception",
-                                                                                         "control")}
+    print(
+        f"{label}: {len(result.steps)} steps, {s.status}, keys {s.keys_reached}/{s.n_keys}, lateral RMS "
+        f"{s.lateral_rms_m * 100:.2f} cm, max {s.lateral_max_m * 100:.2f} cm"
+    )
+    per_step = {
+        name: 1e3 * float(np.median(getattr(timing, f"{name}_s"))) for name in ("render", "perception", "control")
+    }
     print("  per step (median ms): " + ", ".join(f"{k} {v:.2f}" for k, v in per_step.items()))
     print(f"  total {np.median(totals):.2f} s (median of {len(totals)}; target <= {target_s:g} s)")
 
 
 def bench_points() -> None:
-    memory = points_memory(WORLD, PATH, read_camera("paper-sim"), 1.0, 0.0, np.random.default_rng(0),
-                           build={"camera_height_m": "1.0"})
+    memory = points_memory(
+        WORLD, PATH, read_camera("paper-sim"), 1.0, 0.0, np.random.default_rng(0), build={"camera_height_m": "1.0"}
+    )
     memory = profile_memory(memory, ProfileConfig(d_min=0.8), memory.make_frontend(), np.random.default_rng(0))
     totals = []
     for _ in range(REPEATS):
@@ -78,13 +98,26 @@ def bench_images() -> None:
         log = open_teach_log(teach_log(Path(folder)))
         camera = parse_camera(log.attachments["camera.yaml"].decode(), "camera.yaml")
         build = {f"teach_{k}": v for k, v in log.metadata.get("visnav", {}).items()}
-        memory = build_memory(teach_frames(log, ReadStats()), camera, FrontendConfig(), DEFAULT_MIN_SHARED,
-                              np.random.default_rng(0), odom=log.odom, truth=log.truth, build=build)
+        memory = build_memory(
+            teach_frames(log, ReadStats()),
+            camera,
+            FrontendConfig(),
+            DEFAULT_MIN_SHARED,
+            np.random.default_rng(0),
+            odom=log.odom,
+            truth=log.truth,
+            build=build,
+        )
     memory = profile_memory(memory, ProfileConfig(), memory.make_frontend(), np.random.default_rng(0))
     t0 = time.perf_counter()
     result, timing = replay(memory, WORLD, PATH, ReplayConfig(), 0)
-    report(f"images mode, paper-loop teach memory ({len(memory)} keys, fisheye 748x480, RT+)", 90.0,
-           [time.perf_counter() - t0], result, timing)
+    report(
+        f"images mode, paper-loop teach memory ({len(memory)} keys, fisheye 748x480, RT+)",
+        90.0,
+        [time.perf_counter() - t0],
+        result,
+        timing,
+    )
 
 
 if __name__ == "__main__":

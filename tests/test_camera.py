@@ -123,7 +123,7 @@ def test_paper_camera_valid_disk_radius():
     ],
 )
 def test_bad_parameters_raise_camera_error(kwargs, message):
-    params = dict(width=640, height=480, xi=1.0, fx=300.0, fy=300.0, cx=320.0, cy=240.0) | kwargs
+    params = {"width": 640, "height": 480, "xi": 1.0, "fx": 300.0, "fy": 300.0, "cx": 320.0, "cy": 240.0} | kwargs
     with pytest.raises(CameraError, match=message):
         UnifiedCamera(**params)
 

@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 
 from visnav_cli.control import (
-    _carried_reference,
     ControllerConfig,
     ControllerState,
     Measurement,
     ProfileConfig,
+    _carried_reference,
     centroid_error,
     initial_state,
     pose_angles,
@@ -81,9 +81,15 @@ def measure(pose, key, points) -> Measurement:
     key_in_cur = rot(pose[2]).T @ np.array([key[0] - pose[0], 0.0, key[1] - pose[1]])
     rel_yaw, key_azimuth = pose_angles(key2cur, key_in_cur)
     return Measurement(
-        n_inliers=int(seen.sum()), valid=True, e_c=epipole(x, z, phi), parallax_rad=float(derotated.mean()),
-        image_error=FX * float(raw.mean()), derotated_error=FX * float(derotated.mean()),
-        centroid_error_rad=centroid_error(b_cur, b_key), rel_yaw_rad=rel_yaw, key_azimuth_rad=key_azimuth,
+        n_inliers=int(seen.sum()),
+        valid=True,
+        e_c=epipole(x, z, phi),
+        parallax_rad=float(derotated.mean()),
+        image_error=FX * float(raw.mean()),
+        derotated_error=FX * float(derotated.mean()),
+        centroid_error_rad=centroid_error(b_cur, b_key),
+        rel_yaw_rad=rel_yaw,
+        key_azimuth_rad=key_azimuth,
         key_ahead=bool(key_in_cur[2] > 0),
     )
 
@@ -379,7 +385,9 @@ def test_once_the_fade_has_begun_the_law_holds_its_last_value():
         assert state.law == held and tel.omega_t == pytest.approx(tel.weight * held)
     fresh, _, tel = step(initial_state(1), near, profile, replace(config, guard_relative=0.0, guard_parallax_rad=0.05))
     assert tel.weight < 1.0 and not fresh.law_held  # in the fade from the first step: the law stays live
-    state, _, tel = step(fresh, replace(near, e_c=0.3), profile, replace(config, guard_relative=0.0, guard_parallax_rad=0.05))
+    state, _, tel = step(
+        fresh, replace(near, e_c=0.3), profile, replace(config, guard_relative=0.0, guard_parallax_rad=0.05)
+    )
     assert state.law != fresh.law
 
 
@@ -404,8 +412,9 @@ def test_a_dropped_frame_after_an_early_switch_decays_the_carry_without_a_jump()
     profile = memory_profile(straight_keys(4))
     config = ControllerConfig(kind="rt")
     turning = Measurement(200, True, e_c=-0.05, parallax_rad=0.5, derotated_error=5.0)
-    state = step(ControllerState(key_index=1, ref_step=40, e_c0=0.0, peak_inliers=200, parallax0=0.5), turning,
-                 profile, config)[0]
+    state = step(
+        ControllerState(key_index=1, ref_step=40, e_c0=0.0, peak_inliers=200, parallax0=0.5), turning, profile, config
+    )[0]
     state, _, switch = step(state, replace(turning, n_inliers=30), profile, config)
     assert switch.switched and state.carry > 0.1  # a carry worth decaying
     state, _, dropped = step(state, Measurement(0, False), profile, config)
@@ -545,9 +554,11 @@ def test_last_key_completes_the_run():
     assert state.status == "completed" and command.v == 0.0
 
 
-@pytest.mark.parametrize("frame", [Measurement(0, False), Measurement(5, True, e_c=0.0, parallax_rad=0.5,
-                                                                               derotated_error=0.1)],
-                         ids=["dropped", "almost-no-matches"])
+@pytest.mark.parametrize(
+    "frame",
+    [Measurement(0, False), Measurement(5, True, e_c=0.0, parallax_rad=0.5, derotated_error=0.1)],
+    ids=["dropped", "almost-no-matches"],
+)
 def test_a_frame_without_usable_matches_decays_omega_t_and_never_switches(frame):
     """Only a usable measurement can report a collapse: a dropped frame or one with fewer than
     min_inliers matches is no evidence that the key was passed. Meanwhile omega_t decays with
@@ -556,7 +567,7 @@ def test_a_frame_without_usable_matches_decays_omega_t_and_never_switches(frame)
     config = ControllerConfig()
     state = ControllerState(key_index=1, ref_step=5, e_c0=0.0, peak_inliers=200, v=0.3, omega=0.15, omega_t=0.2)
     omega_t = 0.2
-    for k in range(config.lost_after_steps - 1):
+    for _ in range(config.lost_after_steps - 1):
         state, command, tel = step(state, frame, profile, config)
         omega_t *= math.exp(-config.control_period_s / config.hold_decay_s)
         assert not tel.switched and state.key_index == 1
@@ -623,22 +634,41 @@ def test_a_key_behind_the_robot_does_not_steer_and_after_tau_counts_as_passed():
     assert tel.usable and tel.guard and not tel.switched
 
 
-@pytest.mark.parametrize(("measurement", "why"), [
-    (Measurement(0, False), "no measurement"),
-    (Measurement(5, True, n_matches=50, e_c=0.1, parallax_rad=0.4, derotated_error=1.0), "too few inliers (5 of 50"),
-    (Measurement(30, True, n_matches=200, e_c=0.1, parallax_rad=0.4, derotated_error=1.0), "too few inliers (30 of 200"),
-    (Measurement(50, True, e_c=0.1, derotated_error=1.0), "no parallax_rad"),
-    (Measurement(50, True, e_c=0.1, parallax_rad=0.4), "no switching signal (derotated)"),
-    (Measurement(50, True, e_c=0.1, key_ahead=False, parallax_rad=0.4, derotated_error=1.0), "the key behind the robot"),
-    (Measurement(50, True, e_c=3.0, parallax_rad=0.4, derotated_error=1.0), "an implausible epipole (the key more than 60 deg"),
-])
+@pytest.mark.parametrize(
+    ("measurement", "why"),
+    [
+        (Measurement(0, False), "no measurement"),
+        (
+            Measurement(5, True, n_matches=50, e_c=0.1, parallax_rad=0.4, derotated_error=1.0),
+            "too few inliers (5 of 50",
+        ),
+        (
+            Measurement(30, True, n_matches=200, e_c=0.1, parallax_rad=0.4, derotated_error=1.0),
+            "too few inliers (30 of 200",
+        ),
+        (Measurement(50, True, e_c=0.1, derotated_error=1.0), "no parallax_rad"),
+        (Measurement(50, True, e_c=0.1, parallax_rad=0.4), "no switching signal (derotated)"),
+        (
+            Measurement(50, True, e_c=0.1, key_ahead=False, parallax_rad=0.4, derotated_error=1.0),
+            "the key behind the robot",
+        ),
+        (
+            Measurement(50, True, e_c=3.0, parallax_rad=0.4, derotated_error=1.0),
+            "an implausible epipole (the key more than 60 deg",
+        ),
+    ],
+)
 def test_a_step_that_does_not_steer_says_why(measurement, why):
     profile = memory_profile(straight_keys(3))
     state = ControllerState(key_index=1, ref_step=1, e_c0=0.0, parallax0=0.5)
     _, _, tel = step(state, measurement, profile, ControllerConfig(kind="rt"))
     assert not tel.usable and tel.unusable.startswith(why)
-    _, _, tel = step(state, Measurement(50, True, e_c=0.1, parallax_rad=0.4, derotated_error=1.0), profile,
-                     ControllerConfig(kind="rt"))
+    _, _, tel = step(
+        state,
+        Measurement(50, True, e_c=0.1, parallax_rad=0.4, derotated_error=1.0),
+        profile,
+        ControllerConfig(kind="rt"),
+    )
     assert tel.usable and tel.unusable == ""
 
 
@@ -671,7 +701,8 @@ def test_lost_tracking_decelerates_to_a_stop():
     state, command, tel = step(state, bad[0], profile, config)  # omega_t decays
     decay = math.exp(-config.control_period_s / config.hold_decay_s)
     assert (command.v, tel.status, tel.lost_steps) == (v0, "running", 1) and command.omega == pytest.approx(
-        omega0 * decay)
+        omega0 * decay
+    )
     state, _, _ = step(state, good, profile, config)  # a good step resets the count
     assert state.lost_steps == 0
     v_log, statuses = [], []

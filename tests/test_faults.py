@@ -51,20 +51,38 @@ def band_of(inj: FaultInjector, stamp_ns: int) -> tuple[int, int]:
 # ------------------------------------------------------------------------------ settings
 
 
-@pytest.mark.parametrize("name, value", [
-    ("drop_rate", 1.5), ("starve_rate", -0.1), ("occluder_width", 2.0), ("gain", 0.0), ("gamma", -1.0),
-    ("patch_level", -1.0), ("blur_px", -1.0), ("starve_features", -1), ("patch_center", (1.5, 0.0)),
-    ("outlier_fraction", 1.1), ("occluder_speed", 0.0), ("patch_sigma", 0.0), ("drop_rate", float("nan")),
-])
+@pytest.mark.parametrize(
+    "name, value",
+    [
+        ("drop_rate", 1.5),
+        ("starve_rate", -0.1),
+        ("occluder_width", 2.0),
+        ("gain", 0.0),
+        ("gamma", -1.0),
+        ("patch_level", -1.0),
+        ("blur_px", -1.0),
+        ("starve_features", -1),
+        ("patch_center", (1.5, 0.0)),
+        ("outlier_fraction", 1.1),
+        ("occluder_speed", 0.0),
+        ("patch_sigma", 0.0),
+        ("drop_rate", float("nan")),
+    ],
+)
 def test_out_of_range_fault_settings_raise(name, value):
     with pytest.raises(ConfigError, match=f"faults.{name}"):
         FaultConfig(**{name: value})
 
 
-@pytest.mark.parametrize("name, value, fault", [
-    ("starve_features", 3, "starve_rate"), ("occluder_speed", 0.5, "occluder_width"),
-    ("patch_center", (0.5, 0.5), "patch_level"), ("patch_sigma", 0.3, "patch_level"),
-])
+@pytest.mark.parametrize(
+    "name, value, fault",
+    [
+        ("starve_features", 3, "starve_rate"),
+        ("occluder_speed", 0.5, "occluder_width"),
+        ("patch_center", (0.5, 0.5), "patch_level"),
+        ("patch_sigma", 0.3, "patch_level"),
+    ],
+)
 def test_a_setting_of_a_fault_that_does_not_act_raises(name, value, fault):
     with pytest.raises(ConfigError, match=f"faults.{name} has no effect without faults.{fault}"):
         FaultConfig(**{name: value})
@@ -126,7 +144,7 @@ def test_the_bright_patch_raises_the_centre_and_not_a_far_corner():
     out = injector(patch_level=80.0, patch_center=(0.3, 0.4)).image(np.full((h, w), 100, np.uint8), 0)
     assert abs(int(out[centre]) - 180) <= 1
     assert out[h - 1, w - 1] == 100 and out[0, w - 1] == 100
-    along = out[centre[0], centre[1]:].astype(int)  # falls off away from the centre
+    along = out[centre[0], centre[1] :].astype(int)  # falls off away from the centre
     assert np.all(np.diff(along) <= 0) and along[0] > along[100] > along[-1]
     bright = injector(patch_level=80.0, patch_center=(0.3, 0.4)).image(np.full((h, w), 220, np.uint8), 0)
     assert bright[centre] == 255  # saturates, never wraps around
@@ -159,13 +177,13 @@ def test_the_occluder_is_a_band_in_the_field_that_moves_with_the_stamp_and_wraps
     assert np.array_equal((u0 - u0[0]) % period, shift % period)
     assert np.any(np.diff(u0) < 0) and np.all(np.diff(u0)[np.diff(u0) > 0] == np.diff(shift)[np.diff(u0) > 0])
     black = np.zeros((PAPER.height, PAPER.width), np.uint8)
-    first = inj.image(black, 0)[:, u0[0]:u0[0] + width]
+    first = inj.image(black, 0)[:, u0[0] : u0[0] + width]
     assert first.std() > 20  # a textured band ...
-    assert np.array_equal(inj.image(black, 700_000_000)[:, u0[7]:u0[7] + width], first)  # ... that moves as one
+    assert np.array_equal(inj.image(black, 700_000_000)[:, u0[7] : u0[7] + width], first)  # ... that moves as one
     gray = texture(PAPER)
     out = inj.image(gray, 0)
     outside = np.ones(PAPER.width, bool)
-    outside[bands[0][0]:bands[0][1]] = False
+    outside[bands[0][0] : bands[0][1]] = False
     assert np.array_equal(out[:, outside], gray[:, outside])  # the rest of the image is untouched
 
 
@@ -252,13 +270,31 @@ def test_drop_rate_drops_that_share_of_the_frames(rate, low, high):
 
 
 def every_fault(seed: int) -> tuple:
-    inj = injector(PAPER, seed=seed, drop_rate=0.3, starve_rate=0.3, starve_features=5, occluder_width=0.3,
-                   gain=1.2, gamma=0.8, patch_level=30.0, blur_px=3.0, outlier_fraction=0.2)
+    inj = injector(
+        PAPER,
+        seed=seed,
+        drop_rate=0.3,
+        starve_rate=0.3,
+        starve_features=5,
+        occluder_width=0.3,
+        gain=1.2,
+        gamma=0.8,
+        patch_level=30.0,
+        blur_px=3.0,
+        outlier_fraction=0.2,
+    )
     gray, view = texture(PAPER), points_view()
     uv_px = np.stack([np.arange(640.0), np.full(640, 200.0)], axis=1)
     stamps_ns = [k * 100_000_000 for k in range(20)]
-    return tuple((inj.dropped(), inj.image(gray, t).tobytes(), inj.points(uv_px, np.arange(640), t)[1].tobytes(),
-                  inj.view(view).uv_px.tobytes()) for t in stamps_ns)
+    return tuple(
+        (
+            inj.dropped(),
+            inj.image(gray, t).tobytes(),
+            inj.points(uv_px, np.arange(640), t)[1].tobytes(),
+            inj.view(view).uv_px.tobytes(),
+        )
+        for t in stamps_ns
+    )
 
 
 def test_the_same_seed_gives_the_same_faults():

@@ -271,9 +271,7 @@ def test_config_builds_from_a_yaml_mapping():
         build(FeatureConfig, {"kind": "sift"}, "features")
 
 
-patch_batches = st.integers(1, 6).flatmap(
-    lambda n: arrays(np.uint8, (n, 7, 7), elements=st.integers(0, 255))
-)
+patch_batches = st.integers(1, 6).flatmap(lambda n: arrays(np.uint8, (n, 7, 7), elements=st.integers(0, 255)))
 
 
 @settings(max_examples=60, deadline=None)

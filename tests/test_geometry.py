@@ -316,7 +316,7 @@ def test_default_threshold_is_two_pixels_at_the_centre():
     # angle between the lifts of neighbouring pixels.
     centre = np.array([[PAPER.cx, PAPER.cy], [PAPER.cx + 2.0, PAPER.cy]])
     bearings, _ = PAPER.lift(centre)
-    assert THRESHOLD == pytest.approx(np.arccos(bearings[0] @ bearings[1]), rel=1e-3)
+    assert pytest.approx(np.arccos(bearings[0] @ bearings[1]), rel=1e-3) == THRESHOLD
     assert 0.03 < THRESHOLD < 0.04
 
 

@@ -38,16 +38,44 @@ def installed(tmp_path_factory: pytest.TempPathFactory) -> Path:
             shutil.copytree(REPO_ROOT / name, source / name, ignore=shutil.ignore_patterns("__pycache__"))
         else:
             shutil.copy(REPO_ROOT / name, source / name)
-    built = _run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-w", str(root / "dist"),
-                  str(source)], root)
+    built = _run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "wheel",
+            "--no-deps",
+            "--no-build-isolation",
+            "-w",
+            str(root / "dist"),
+            str(source),
+        ],
+        root,
+    )
     assert built.returncode == 0, built.stderr
     (wheel,) = (root / "dist").glob("visnav-*.whl")
     venv.create(root / "venv", with_pip=False)
-    site = Path(_run([str(root / "venv" / "bin" / "python"), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
-                     root).stdout.strip())
+    site = Path(
+        _run(
+            [str(root / "venv" / "bin" / "python"), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+            root,
+        ).stdout.strip()
+    )
     (site / "dependencies.pth").write_text(sysconfig.get_paths()["purelib"] + "\n", encoding="utf-8")
-    install = _run([sys.executable, "-m", "pip", "--python", str(root / "venv" / "bin" / "python"), "install",
-                    "--no-deps", "--no-index", str(wheel)], root)
+    install = _run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "--python",
+            str(root / "venv" / "bin" / "python"),
+            "install",
+            "--no-deps",
+            "--no-index",
+            str(wheel),
+        ],
+        root,
+    )
     assert install.returncode == 0, install.stderr
     return root / "venv" / "bin"
 
@@ -56,8 +84,22 @@ def test_the_installed_wheel_runs_the_presets_from_an_empty_folder(installed: Pa
     where = _run([str(installed / "python"), "-c", "import visnav_cli; print(visnav_cli.__file__)"], tmp_path)
     assert Path(where.stdout.strip()).is_relative_to(installed.parent), where  # the wheel's, not the source's
 
-    made = _run([str(installed / "visnav"), "simulate", "memory", "--world", "paper-loop", "--path", "paper-loop",
-                 "--camera", "paper-sim", "-o", "memory.mcap"], tmp_path)
+    made = _run(
+        [
+            str(installed / "visnav"),
+            "simulate",
+            "memory",
+            "--world",
+            "paper-loop",
+            "--path",
+            "paper-loop",
+            "--camera",
+            "paper-sim",
+            "-o",
+            "memory.mcap",
+        ],
+        tmp_path,
+    )
     assert made.returncode == 0, made.stderr
     assert (tmp_path / "memory.mcap").stat().st_size > 0
 

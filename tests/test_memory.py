@@ -60,7 +60,7 @@ class Drive:
         self.odom = (np.array(stamps), np.array(odom))
         self.truth = (np.array(stamps), np.array(truth))
 
-    def keys(self, min_shared: int = MIN_SHARED):
+    def key_images(self, min_shared: int = MIN_SHARED):
         return select_keys(self.frames, Frontend(SMALL), min_shared, np.random.default_rng(0))
 
     def spacing(self, keys) -> np.ndarray:
@@ -74,43 +74,53 @@ def straight():
 
 
 def test_keys_on_a_straight_corridor_are_evenly_spaced(straight):
-    keys = straight.keys()
+    keys = straight.key_images()
     gaps = straight.spacing(keys)
     assert len(keys) >= 6 and keys[0].stamp_ns == straight.frames[0].stamp_ns
     assert np.all(np.abs(gaps - np.median(gaps)) <= 0.35 * np.median(gaps)), gaps
     assert all(k.shared >= MIN_SHARED for k in keys[1:])
     assert [k.index for k in keys] == list(range(len(keys)))
     # a stricter rule gives closer keys
-    assert np.median(straight.spacing(straight.keys(2 * MIN_SHARED))) < np.median(gaps)
+    assert np.median(straight.spacing(straight.key_images(2 * MIN_SHARED))) < np.median(gaps)
 
 
 def test_the_rule_is_the_frame_before_the_first_that_shares_too_few(straight):
-    keys = straight.keys()
+    keys = straight.key_images()
     frontend, rng = Frontend(SMALL), np.random.default_rng(5)
     stamps = [f.stamp_ns for f in straight.frames]
     for key, following in zip(keys[:-1], keys[1:]):
         j = stamps.index(following.stamp_ns)
         key_view = frontend.view_from_image(key.gray)
         # the new key still shares enough with the old one, the frame after it does not
-        shared = [frontend.relate(frontend.view_from_image(straight.frames[i].gray), key_view, rng).n_shared
-                  for i in (j, j + 1)]
+        shared = [
+            frontend.relate(frontend.view_from_image(straight.frames[i].gray), key_view, rng).n_shared
+            for i in (j, j + 1)
+        ]
         assert shared[0] >= MIN_SHARED > shared[1]
 
 
 def test_standing_still_adds_no_keys(straight):
     stopping = Drive(DriverConfig(speed_mps=0.4, stop_at_m=2.0, stop_for_s=4.0))
     assert len(stopping.standing - {stopping.frames[0].stamp_ns, stopping.frames[-1].stamp_ns}) >= 35  # 4 s, 10 fps
-    keys = stopping.keys()
+    keys = stopping.key_images()
     assert sum(k.stamp_ns in stopping.standing for k in keys[1:]) <= 1  # at most the frame it leaves from
-    assert abs(len(keys) - len(straight.keys())) <= 1
+    assert abs(len(keys) - len(straight.key_images())) <= 1
 
 
 def test_build_memory_packs_the_keys_with_their_poses(straight):
-    memory = build_memory(straight.frames, SMALL, FrontendConfig(), MIN_SHARED, np.random.default_rng(0),
-                          odom=straight.odom, truth=straight.truth, build={"source": "test"},
-                          attachments={"world.yaml": b"x"})
+    memory = build_memory(
+        straight.frames,
+        SMALL,
+        FrontendConfig(),
+        MIN_SHARED,
+        np.random.default_rng(0),
+        odom=straight.odom,
+        truth=straight.truth,
+        build={"source": "test"},
+        attachments={"world.yaml": b"x"},
+    )
     assert memory.mode == "images" and len(memory) >= 6 and memory.profile is None
-    assert [k.stamp_ns for k in memory.keys] == [k.stamp_ns for k in straight.keys()]
+    assert [k.stamp_ns for k in memory.keys] == [k.stamp_ns for k in straight.key_images()]
     assert all(k.gray is not None and k.view.features is not None for k in memory.keys)
     truth = dict(zip(straight.truth[0].tolist(), map(tuple, straight.truth[1].tolist())))
     assert [k.true_pose for k in memory.keys] == [truth[k.stamp_ns] for k in memory.keys]
@@ -120,8 +130,18 @@ def test_build_memory_packs_the_keys_with_their_poses(straight):
     no_poses = build_memory(straight.frames, SMALL, FrontendConfig(), MIN_SHARED, np.random.default_rng(0))
     assert no_poses.poses("odom") is None and no_poses.spacing_m("true") is None
     late = (straight.odom[0][10:], straight.odom[1][10:])  # odometry that starts after the first key
-    assert build_memory(straight.frames, SMALL, FrontendConfig(), MIN_SHARED, np.random.default_rng(0),
-                        odom=late, truth=straight.truth).poses("odom") is None
+    assert (
+        build_memory(
+            straight.frames,
+            SMALL,
+            FrontendConfig(),
+            MIN_SHARED,
+            np.random.default_rng(0),
+            odom=late,
+            truth=straight.truth,
+        ).poses("odom")
+        is None
+    )
 
 
 def test_a_run_that_never_leaves_its_first_view_is_refused(straight):
@@ -210,7 +230,10 @@ def test_default_profile_takes_d_min_from_the_key_spacing_or_says_why_not():
     assert config.d_min == pytest.approx(0.8 * np.median(memory.spacing_m("true")[1:]))
     assert how.startswith(f"d_min {config.d_min:.2f} m (0.8 x the median key spacing, ")
     bare = replace(memory, keys=tuple(replace(k, true_pose=None) for k in memory.keys))
-    assert default_profile_config(bare) == (ProfileConfig(), "d_min 0.8 m (the memory has no key spacing to take it from)")
+    assert default_profile_config(bare) == (
+        ProfileConfig(),
+        "d_min 0.8 m (the memory has no key spacing to take it from)",
+    )
 
 
 def test_consecutive_keys_without_geometry_are_reported():
@@ -239,8 +262,9 @@ def test_points_memory_keys_are_projections_at_the_chosen_positions():
     assert len(i) > 0.9 * len(clean)  # a few points near the disk's edge left it
     assert 0.4 < np.std(moved.uv_px[j] - clean.uv_px[i]) < 0.6
     with pytest.raises(MemoryBuildError, match="no landmarks"):
-        points_memory(WorldSpec(name="empty", seed=0, ceiling_height_m=3.0), path, PAPER, 1.0, 0.0,
-                      np.random.default_rng(0))
+        points_memory(
+            WorldSpec(name="empty", seed=0, ceiling_height_m=3.0), path, PAPER, 1.0, 0.0, np.random.default_rng(0)
+        )
 
 
 def test_key_arc_lengths():

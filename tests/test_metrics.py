@@ -12,18 +12,36 @@ from visnav_cli.sim.paths import PathSpec, Segment, build_path
 
 STRAIGHT = build_path(PathSpec(start=(0.0, 0.0, 0.0), segments=(Segment("straight", length_m=5.0),), smoothing_m=0.0))
 #: A circle of radius 1 m closed to within 2 cm: its end is next to its start.
-LOOP = build_path(PathSpec(start=(0.0, 0.0, 0.0), smoothing_m=0.0,
-                           segments=(Segment("arc", radius_m=1.0, angle_deg=360 * (1 - 0.02 / (2 * math.pi))),)))
+LOOP = build_path(
+    PathSpec(
+        start=(0.0, 0.0, 0.0),
+        smoothing_m=0.0,
+        segments=(Segment("arc", radius_m=1.0, angle_deg=360 * (1 - 0.02 / (2 * math.pi))),),
+    )
+)
 
 
 def steps_table(pose_true: np.ndarray, omega: np.ndarray, key_index: np.ndarray, switched: np.ndarray) -> StepTable:
     n = len(pose_true)
     nan = np.full(n, np.nan)
     return StepTable(
-        stamp_ns=np.arange(n, dtype=np.int64) * 100_000_000, pose_true=pose_true, v=np.full(n, 0.3), omega=omega,
-        key_index=key_index, e_c=nan, e_d=nan, tracking_error=nan, omega_t=nan, omega_bar=nan, image_error_px=nan,
-        derotated_error_rad=nan, parallax_rad=nan, n_inliers=np.full(n, 50), guard=np.zeros(n, bool),
-        switched=switched, usable=np.ones(n, bool),
+        stamp_ns=np.arange(n, dtype=np.int64) * 100_000_000,
+        pose_true=pose_true,
+        v=np.full(n, 0.3),
+        omega=omega,
+        key_index=key_index,
+        e_c=nan,
+        e_d=nan,
+        tracking_error=nan,
+        omega_t=nan,
+        omega_bar=nan,
+        image_error_px=nan,
+        derotated_error_rad=nan,
+        parallax_rad=nan,
+        n_inliers=np.full(n, 50),
+        guard=np.zeros(n, bool),
+        switched=switched,
+        usable=np.ones(n, bool),
     )
 
 

@@ -124,8 +124,12 @@ def test_view_from_points_drops_invisible_points_and_sorts_ids():
 
 @pytest.mark.parametrize(
     "uv, ids, message",
-    [(np.full((3, 2), 300.0), np.array([1, 2, 2]), "unique"), (np.zeros((3, 2)), np.array([1, 2]), r"uv_px \(N, 2\)"),
-     (np.zeros((2, 3)), np.array([1, 2]), r"uv_px \(N, 2\)"), (np.zeros((2, 2)), np.array([0.5, 1.5]), "integers")],
+    [
+        (np.full((3, 2), 300.0), np.array([1, 2, 2]), "unique"),
+        (np.zeros((3, 2)), np.array([1, 2]), r"uv_px \(N, 2\)"),
+        (np.zeros((2, 3)), np.array([1, 2]), r"uv_px \(N, 2\)"),
+        (np.zeros((2, 2)), np.array([0.5, 1.5]), "integers"),
+    ],
 )
 def test_bad_points_raise(uv, ids, message):
     with pytest.raises(FeatureError, match=message):
@@ -170,8 +174,11 @@ def test_wrong_image_size_and_mixed_modes_raise(room_renderer):
 
 @pytest.mark.parametrize(
     "kwargs, message",
-    [({"estimator": "five-point"}, "estimator must be one of"), ({"n_hypotheses": 0}, "n_hypotheses must be >= 1"),
-     ({"threshold_rad": 0.0}, "threshold_rad must be > 0")],
+    [
+        ({"estimator": "five-point"}, "estimator must be one of"),
+        ({"n_hypotheses": 0}, "n_hypotheses must be >= 1"),
+        ({"threshold_rad": 0.0}, "threshold_rad must be > 0"),
+    ],
 )
 def test_bad_frontend_config(kwargs, message):
     with pytest.raises(ConfigError, match=message):

@@ -10,27 +10,33 @@ import pytest
 
 from visnav_cli.control import ControllerConfig, ProfileConfig
 from visnav_cli.errors import ConfigError
+from visnav_cli.faults import FaultConfig
 from visnav_cli.io.camera_files import read_camera
 from visnav_cli.io.config import build, load, resolve_preset
 from visnav_cli.memory import VisualMemory, points_memory, profile_memory
-from visnav_cli.replay import ReplayConfig, replay, signed_distance
-from visnav_cli.faults import FaultConfig
-from visnav_cli.replay import localise
+from visnav_cli.replay import ReplayConfig, localise, replay, signed_distance
+from visnav_cli.sim.paths import PathSpec, build_path
 from visnav_cli.sim.render import project_landmarks
 from visnav_cli.sim.robot import RobotConfig
-from visnav_cli.sim.paths import PathSpec, build_path
 from visnav_cli.sim.world import WorldSpec
 from visnav_cli.sim.worldgen import landmarks_around_path
 
 ROOM_LOOP = build_path(load(PathSpec, resolve_preset("room-loop", "paths")))
 #: The room world has no landmarks; points mode needs a world with some: the paper's layout
 #: (both sides of the path, 1.5-3.5 m away) around the room loop.
-WORLD = WorldSpec("room-points", 0, 2.6, landmarks=tuple(
-    map(tuple, landmarks_around_path(ROOM_LOOP, np.random.default_rng(0)).tolist())))
+WORLD = WorldSpec(
+    "room-points",
+    0,
+    2.6,
+    landmarks=tuple(map(tuple, landmarks_around_path(ROOM_LOOP, np.random.default_rng(0)).tolist())),
+)
 CAMERA = read_camera("paper-sim")
+
+
 def memory(spacing_m: float, d_min: float, world: WorldSpec = WORLD) -> VisualMemory:
-    m = points_memory(world, ROOM_LOOP, CAMERA, spacing_m, 0.0, np.random.default_rng(0),
-                      build={"camera_height_m": "1.0"})
+    m = points_memory(
+        world, ROOM_LOOP, CAMERA, spacing_m, 0.0, np.random.default_rng(0), build={"camera_height_m": "1.0"}
+    )
     return profile_memory(m, ProfileConfig(d_min=d_min), m.make_frontend(), np.random.default_rng(0))
 
 
@@ -81,8 +87,9 @@ def test_the_commands_are_saturated_at_the_robots_omega_max(sparse):
     start = (1.6, -1.6, -25.0)  # 25 deg off the path's heading: a large first correction
     free, _ = replay(sparse, WORLD, ROOM_LOOP, config("rt", start=start, max_time_s=3.0), 0)
     assert np.abs(free.steps.omega).max() > 0.15
-    limited, _ = replay(sparse, WORLD, ROOM_LOOP, config("rt", start=start, max_time_s=3.0,
-                                                         robot=RobotConfig(omega_max=0.15)), 0)
+    limited, _ = replay(
+        sparse, WORLD, ROOM_LOOP, config("rt", start=start, max_time_s=3.0, robot=RobotConfig(omega_max=0.15)), 0
+    )
     assert np.abs(limited.steps.omega).max() == pytest.approx(0.15)
 
 
@@ -108,7 +115,9 @@ def test_vanishing_landmarks_lose_tracking_and_stop_the_robot(sparse):
 def test_a_run_off_by_more_than_warn_rms_says_so_and_keeps_its_status(sparse):
     start = (1.6, -1.6, -5.0)
     for warn_rms_m, warned in ((0.10, False), (0.001, True)):
-        s = replay(sparse, WORLD, ROOM_LOOP, config("rt", start=start, max_time_s=7.0, warn_rms_m=warn_rms_m), 0)[0].summary
+        s = replay(sparse, WORLD, ROOM_LOOP, config("rt", start=start, max_time_s=7.0, warn_rms_m=warn_rms_m), 0)[
+            0
+        ].summary
         assert s.status == "timeout" and bool(s.warning) == warned
         assert s.end_reason.startswith("time ran out at key ") and "the last step was usable" in s.end_reason
     assert s.warning == f"lateral RMS {100 * s.lateral_rms_m:.1f} cm, above 0.1 cm"
@@ -133,14 +142,28 @@ def test_oracle_distance_is_the_signed_distance_to_the_key(sparse):
     key = (1.0, 2.0, np.radians(90.0))  # facing -x
     assert signed_distance((1.5, 2.0, 0.0), key) == pytest.approx(-0.5)  # the key is ahead: negative
     assert signed_distance((0.0, 2.0, 0.0), key) == pytest.approx(1.0)  # passed: positive
-    result, _ = replay(sparse, WORLD, ROOM_LOOP, ReplayConfig(
-        controller=ControllerConfig(kind="rt", distance="oracle"), max_time_s=6.0), 0)
+    result, _ = replay(
+        sparse,
+        WORLD,
+        ROOM_LOOP,
+        ReplayConfig(controller=ControllerConfig(kind="rt", distance="oracle"), max_time_s=6.0),
+        0,
+    )
     assert result.summary.keys_reached >= 3 and result.summary.lateral_max_m < 0.05
 
 
 def test_a_scenario_mapping_builds_the_config():
-    c = build(ReplayConfig, {"controller": {"kind": "rt", "distance": "ramp"}, "mode": "points",
-                             "start": [5.3, -5.0, -10.0], "noise_px": 0.5, "robot": {"omega_max": 1.0}}, "replay")
+    c = build(
+        ReplayConfig,
+        {
+            "controller": {"kind": "rt", "distance": "ramp"},
+            "mode": "points",
+            "start": [5.3, -5.0, -10.0],
+            "noise_px": 0.5,
+            "robot": {"omega_max": 1.0},
+        },
+        "replay",
+    )
     assert c.controller.kind == "rt" and c.start == (5.3, -5.0, -10.0) and c.robot.omega_max == 1.0
     with pytest.raises(ConfigError, match="replay: noise_px"):
         build(ReplayConfig, {"noise_px": -1.0}, "replay")
@@ -190,12 +213,23 @@ def test_bad_start_ups_are_refused(sparse):
     with pytest.raises(ConfigError, match=f"start_at_m is {beyond_m:g} m but path"):
         replay(sparse, WORLD, ROOM_LOOP, config(start_at_m=beyond_m), 0)
     replay(sparse, WORLD, ROOM_LOOP, config(start_at_m=ROOM_LOOP.length_m, max_time_s=0.2), 0)  # the end is on it
-    for bad in ({"start": (1.5, -1.6, 0.0), "start_at_m": 1.0}, {"start_at_m": -0.1},
-                {"start_offset": (float("inf"), 0.0)}):
+    for bad in (
+        {"start": (1.5, -1.6, 0.0), "start_at_m": 1.0},
+        {"start_at_m": -0.1},
+        {"start_offset": (float("inf"), 0.0)},
+    ):
         with pytest.raises(ConfigError, match="start"):
             ReplayConfig(**bad)
-    c = build(ReplayConfig, {"start_at_m": 2.0, "start_offset": [0.1, 5.0], "relocalise": True,
-                             "faults": {"drop_rate": 0.3, "patch_level": 50, "patch_center": [0.5, 0.5]}}, "replay")
+    c = build(
+        ReplayConfig,
+        {
+            "start_at_m": 2.0,
+            "start_offset": [0.1, 5.0],
+            "relocalise": True,
+            "faults": {"drop_rate": 0.3, "patch_level": 50, "patch_center": [0.5, 0.5]},
+        },
+        "replay",
+    )
     assert c.start_at_m == 2.0 and c.start_offset == (0.1, 5.0) and c.relocalise
     assert c.faults == FaultConfig(drop_rate=0.3, patch_level=50.0, patch_center=(0.5, 0.5))
     with pytest.raises(ConfigError, match="faults.drop_rate"):
@@ -205,8 +239,9 @@ def test_bad_start_ups_are_refused(sparse):
 @pytest.mark.parametrize("start_at_m", [None, 2.5, 3.6])  # the first key, on the first fillet, on a straight
 def test_start_offset_moves_the_start_left_of_the_heading_and_turns_it(sparse, start_at_m):
     left_m, turn_deg = 0.2, 10.0
-    result, _ = replay(sparse, WORLD, ROOM_LOOP, config(start_at_m=start_at_m, start_offset=(left_m, turn_deg),
-                                                          max_time_s=0.3), 0)
+    result, _ = replay(
+        sparse, WORLD, ROOM_LOOP, config(start_at_m=start_at_m, start_offset=(left_m, turn_deg), max_time_s=0.3), 0
+    )
     x, z, phi = sparse.keys[0].true_pose if start_at_m is None else ROOM_LOOP.poses_at(np.array([start_at_m]))[0]
     expected = (x - left_m * np.cos(phi), z - left_m * np.sin(phi), phi + np.radians(turn_deg))
     assert np.allclose(result.steps.pose_true[0], expected, atol=1e-12)
@@ -246,8 +281,10 @@ def test_no_faults_is_the_default_and_the_same_faults_repeat(sparse):
     default, _ = replay(sparse, WORLD, ROOM_LOOP, config(max_time_s=4.0, faults=FaultConfig()), 2)
     assert plain.steps.equals(default.steps) and repr(plain.summary) == repr(default.summary)
     faults = FaultConfig(drop_rate=0.2, starve_rate=0.1, occluder_width=0.3, outlier_fraction=0.1)
-    runs = [replay(sparse, WORLD, ROOM_LOOP, config(max_time_s=4.0, noise_px=0.3, faults=faults), seed)[0]
-            for seed in (2, 2, 3)]
+    runs = [
+        replay(sparse, WORLD, ROOM_LOOP, config(max_time_s=4.0, noise_px=0.3, faults=faults), seed)[0]
+        for seed in (2, 2, 3)
+    ]
     assert runs[0].steps.equals(runs[1].steps) and repr(runs[0].summary) == repr(runs[1].summary)
     assert not runs[0].steps.equals(runs[2].steps) and not runs[0].steps.equals(plain.steps)
     assert runs[0].settings["faults.drop_rate"] == "0.2" and plain.settings["faults.drop_rate"] == "0.0"
@@ -287,12 +324,22 @@ def test_the_loop_never_reads_the_truth(sparse):
     for the metrics): with the same start, the commands, key indices, switches and guard
     records are bit-identical. Only the figures measured against the truth may move."""
     rng = np.random.default_rng(3)
-    moved = replace(sparse, keys=tuple(
-        replace(k, true_pose=tuple(np.add(k.true_pose, rng.normal(0.0, 0.5, 3))),
-                odom_pose=tuple(rng.normal(0.0, 5.0, 3))) for k in sparse.keys))
+    moved = replace(
+        sparse,
+        keys=tuple(
+            replace(
+                k,
+                true_pose=tuple(np.add(k.true_pose, rng.normal(0.0, 0.5, 3))),
+                odom_pose=tuple(rng.normal(0.0, 5.0, 3)),
+            )
+            for k in sparse.keys
+        ),
+    )
     other_path = build_path(replace(load(PathSpec, resolve_preset("room-loop", "paths")), start=(1.0, 2.0, 30.0)))
-    start = tuple(float(v) for v in (sparse.keys[0].true_pose[0], sparse.keys[0].true_pose[1],
-                                     np.degrees(sparse.keys[0].true_pose[2])))
+    start = tuple(
+        float(v)
+        for v in (sparse.keys[0].true_pose[0], sparse.keys[0].true_pose[1], np.degrees(sparse.keys[0].true_pose[2]))
+    )
     cfg = config(noise_px=0.3, start=start, max_time_s=40.0)
     runs = [replay(m, WORLD, p, cfg, 7)[0] for m, p in ((sparse, ROOM_LOOP), (moved, other_path))]
     for name in ("v", "omega", "key_index", "switched", "guard", "usable", "e_c", "omega_t", "n_inliers", "pose_true"):

@@ -22,20 +22,46 @@ def synthetic_run(offset_m: float, controller: str, n_keys: int = 6, steps_per_k
     x = offset_m * np.exp(-t / 3)
     rows = []
     for k in range(n):
-        rows.append(dict(
-            stamp_ns=int(round(t[k] * 1e9)), pose_true=(x[k], z[k], 0.01 * np.sin(t[k])), v=0.3,
-            omega=0.05 * np.sin(t[k]), key_index=1 + k // steps_per_key, e_c=0.1 * np.exp(-t[k]),
-            e_d=0.1 * np.exp(-1.2 * t[k]), tracking_error=0.1 * (np.exp(-t[k]) - np.exp(-1.2 * t[k])),
-            omega_t=0.0, omega_bar=0.0, image_error_px=5.0 - (k % steps_per_key) * 0.2,
-            derotated_error_rad=0.01, parallax_rad=0.1, n_inliers=50, guard=False,
-            switched=(k % steps_per_key == steps_per_key - 1), usable=True))
+        rows.append(
+            {
+                "stamp_ns": int(round(t[k] * 1e9)),
+                "pose_true": (x[k], z[k], 0.01 * np.sin(t[k])),
+                "v": 0.3,
+                "omega": 0.05 * np.sin(t[k]),
+                "key_index": 1 + k // steps_per_key,
+                "e_c": 0.1 * np.exp(-t[k]),
+                "e_d": 0.1 * np.exp(-1.2 * t[k]),
+                "tracking_error": 0.1 * (np.exp(-t[k]) - np.exp(-1.2 * t[k])),
+                "omega_t": 0.0,
+                "omega_bar": 0.0,
+                "image_error_px": 5.0 - (k % steps_per_key) * 0.2,
+                "derotated_error_rad": 0.01,
+                "parallax_rad": 0.1,
+                "n_inliers": 50,
+                "guard": False,
+                "switched": (k % steps_per_key == steps_per_key - 1),
+                "usable": True,
+            }
+        )
     rows[3]["e_c"] = np.nan  # a step without a measurement
     key_z = np.arange(n_keys) * 0.3 * 0.1 * steps_per_key
     passage = tuple(float(offset_m * np.exp(-kz / 0.9)) for kz in key_z)
-    summary = RunSummary(status="completed", keys_reached=n_keys, n_keys=n_keys, lateral_mean_m=float(np.mean(x)),
-                         lateral_rms_m=float(np.sqrt(np.mean(x**2))), lateral_max_m=float(np.max(np.abs(x))),
-                         key_passage_error_m=passage, max_domega_switch=0.001, max_domega_elsewhere=0.002,
-                         max_abs_omega=0.05, duration_s=float(t[-1]), controller=controller, mode="points", seed=0)
+    summary = RunSummary(
+        status="completed",
+        keys_reached=n_keys,
+        n_keys=n_keys,
+        lateral_mean_m=float(np.mean(x)),
+        lateral_rms_m=float(np.sqrt(np.mean(x**2))),
+        lateral_max_m=float(np.max(np.abs(x))),
+        key_passage_error_m=passage,
+        max_domega_switch=0.001,
+        max_domega_elsewhere=0.002,
+        max_abs_omega=0.05,
+        duration_s=float(t[-1]),
+        controller=controller,
+        mode="points",
+        seed=0,
+    )
     taught = np.stack([np.zeros(50), np.linspace(0, z[-1], 50)], axis=1)
     keys = np.stack([np.zeros(n_keys), key_z, np.zeros(n_keys)], axis=1)
     return RunResult(StepTable.from_rows(rows), summary, taught, keys, {"controller": controller})
@@ -85,14 +111,13 @@ def test_top_view_is_in_the_map_frame_with_start_and_lost_markers_on_top(monkeyp
     whole-number key ticks; legends of the time series beside the plot."""
     import matplotlib.pyplot as plt
 
-    from visnav_cli import report
-
     figures = {}
     monkeypatch.setattr(plt, "close", lambda fig: figures.setdefault(len(figures), fig))
     ok = synthetic_run(0.2, "rt+")
     lost = synthetic_run(-0.1, "rt")
-    lost = RunResult(lost.steps, replace(lost.summary, status="lost"), lost.taught_xz, lost.key_poses_true,
-                     lost.settings)
+    lost = RunResult(
+        lost.steps, replace(lost.summary, status="lost"), lost.taught_xz, lost.key_poses_true, lost.settings
+    )
     write_report([("ok", ok), ("lost", lost)], tmp_path)
     top, *others = (figures[i] for i in range(len(FIGURES)))
     ax = top.axes[0]
@@ -101,8 +126,9 @@ def test_top_view_is_in_the_map_frame_with_start_and_lost_markers_on_top(monkeyp
     np.testing.assert_allclose(taught.get_ydata(), -ok.taught_xz[:, 0])  # y_map = -x
     assert ax.get_xlabel() == "x (m, map frame)" and ax.get_ylabel() == "y (m, map frame)"
     keys_z = max(c.get_zorder() for c in ax.collections)
-    markers = {line.get_marker(): line for line in ax.lines
-               if line.get_marker() in ("o", "X") and len(line.get_xdata())}
+    markers = {
+        line.get_marker(): line for line in ax.lines if line.get_marker() in ("o", "X") and len(line.get_xdata())
+    }
     assert set(markers) == {"o", "X"} and all(m.get_zorder() > keys_z for m in markers.values())
     end = lost.steps.pose_true[-1]
     assert (markers["X"].get_xdata()[0], markers["X"].get_ydata()[0]) == (end[1], -end[0])  # where it stopped

@@ -39,8 +39,19 @@ def test_every_bundled_scenario_loads_with_its_scene(path):
 
 def test_the_paper_scenarios_say_what_the_issue_asks():
     assert {p.stem for p in SCENARIOS} >= {
-        "sim1-rt", "sim1-rtplus", "sim1-rtplus-noise", "sim1-rt-none", "sim1-centroid", "sim1-pose",
-        "sim2-rt", "sim2-rtplus", "sim2-centroid", "sim2-pose", "sim1-images-rtplus", "room"}
+        "sim1-rt",
+        "sim1-rtplus",
+        "sim1-rtplus-noise",
+        "sim1-rt-none",
+        "sim1-centroid",
+        "sim1-pose",
+        "sim2-rt",
+        "sim2-rtplus",
+        "sim2-centroid",
+        "sim2-pose",
+        "sim1-images-rtplus",
+        "room",
+    }
     rt = scenario("sim1-rt")
     assert rt.points.spacing == 1.0 and rt.profile.d_min == 0.8 and (rt.profile.v_min, rt.profile.v_max) == (0.2, 0.4)
     assert rt.replay.controller.kind == "rt" and rt.replay.start == (4.7, -5.0, -10.0)
@@ -52,7 +63,9 @@ def test_the_paper_scenarios_say_what_the_issue_asks():
         assert s.replay.controller.kind == kind and s.profile.d_min == 1.40
         assert s.points.spacing == (1.40, 1.75) and s.points.noise_px == s.replay.noise_px == 0.5
     images = scenario("sim1-images-rtplus")
-    assert images.mode == "images" and images.camera == "fisheye-748x480" and images.sweep_seeds == 20  # the 20-seed completion target
+    assert (
+        images.mode == "images" and images.camera == "fisheye-748x480" and images.sweep_seeds == 20
+    )  # the 20-seed completion target
 
 
 GOOD = """
@@ -65,18 +78,24 @@ replay: {controller: {kind: rt}}
 """
 
 
-@pytest.mark.parametrize("change, message", [
-    (("replay: {controller: {kind: rt}}", "replay: {controler: {kind: rt}}"), "t.yaml.replay: unknown key 'controler'"),
-    (("spacing_m: 1.0", "spacing_m: one"), "t.yaml.points.spacing_m: expected a number"),
-    (("spacing_m: 1.0", "spacing_m: -1.0"), "t.yaml.points: key spacing must be > 0"),
-    (("kind: rt}", "kind: rtx}"), "t.yaml.replay.controller.kind: must be one of"),
-    (("landmarks: around-path", "landmarks: random"), "t.yaml.points.landmarks: must be one of world, around-path"),
-    (("name: t\n", ""), "t.yaml: missing required key 'name'"),
-    (("points: {spacing_m: 1.0, landmarks: around-path}", "points: {}\nimages: {}"), "exactly one memory recipe"),
-    (("points: {spacing_m: 1.0, landmarks: around-path}", ""), "exactly one memory recipe"),
-    (("{controller: {kind: rt}}", "{mode: images}"), "replay.mode is 'images' but the memory recipe is 'points'"),
-    (("name: t\n", "name: t\nsweep_seeds: 0\n"), "sweep_seeds must be >= 1"),
-])
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        (
+            ("replay: {controller: {kind: rt}}", "replay: {controler: {kind: rt}}"),
+            "t.yaml.replay: unknown key 'controler'",
+        ),
+        (("spacing_m: 1.0", "spacing_m: one"), "t.yaml.points.spacing_m: expected a number"),
+        (("spacing_m: 1.0", "spacing_m: -1.0"), "t.yaml.points: key spacing must be > 0"),
+        (("kind: rt}", "kind: rtx}"), "t.yaml.replay.controller.kind: must be one of"),
+        (("landmarks: around-path", "landmarks: random"), "t.yaml.points.landmarks: must be one of world, around-path"),
+        (("name: t\n", ""), "t.yaml: missing required key 'name'"),
+        (("points: {spacing_m: 1.0, landmarks: around-path}", "points: {}\nimages: {}"), "exactly one memory recipe"),
+        (("points: {spacing_m: 1.0, landmarks: around-path}", ""), "exactly one memory recipe"),
+        (("{controller: {kind: rt}}", "{mode: images}"), "replay.mode is 'images' but the memory recipe is 'points'"),
+        (("name: t\n", "name: t\nsweep_seeds: 0\n"), "sweep_seeds must be >= 1"),
+    ],
+)
 def test_a_bad_scenario_is_a_one_line_error_naming_the_key(change, message):
     text = GOOD.replace(*change)
     assert text != GOOD
@@ -139,16 +158,30 @@ def test_cache_key_follows_every_part():
 
 
 def summary(seed: int, status: str, rms: float, max_m: float, domega: float) -> RunSummary:
-    return RunSummary(status=status, keys_reached=3, n_keys=5, lateral_mean_m=rms / 2, lateral_rms_m=rms,
-                      lateral_max_m=max_m, key_passage_error_m=(0.0,) * 5, max_domega_switch=domega,
-                      max_domega_elsewhere=0.0, max_abs_omega=0.1, duration_s=10.0, controller="rt", mode="points",
-                      seed=seed)
+    return RunSummary(
+        status=status,
+        keys_reached=3,
+        n_keys=5,
+        lateral_mean_m=rms / 2,
+        lateral_rms_m=rms,
+        lateral_max_m=max_m,
+        key_passage_error_m=(0.0,) * 5,
+        max_domega_switch=domega,
+        max_domega_elsewhere=0.0,
+        max_abs_omega=0.1,
+        duration_s=10.0,
+        controller="rt",
+        mode="points",
+        seed=seed,
+    )
 
 
 def test_sweep_stats_completion_and_spread():
     rms = [0.01, 0.03, 0.02, 0.05, 0.04]
-    summaries = [summary(i, "lost" if i == 3 else "completed", r, 3 * r, float("nan") if i == 0 else r / 10)
-                 for i, r in enumerate(rms)]
+    summaries = [
+        summary(i, "lost" if i == 3 else "completed", r, 3 * r, float("nan") if i == 0 else r / 10)
+        for i, r in enumerate(rms)
+    ]
     stats = sweep_stats("t", range(5), summaries)
     assert stats.seeds == (0, 1, 2, 3, 4) and stats.n_completed == 4 and stats.completion_rate == 0.8
     assert stats.spread["lateral_rms_m"].median == 0.03 and stats.spread["lateral_rms_m"].max == 0.05

@@ -21,12 +21,21 @@ from pathlib import Path
 
 #: Each bundled path with the world it was drawn in (mixed-tight is a points-mode path: it
 #: crosses the corridor's walls, so only its drawn landmarks image it).
-IMAGES = [(world, path, camera)
-          for world, path in (("room", "room-loop"), ("corridor", "corridor-s"), ("paper-loop", "paper-loop"))
-          # paper-sim, the paper's point camera, images the world in a disc 160 px across: not an image camera
-          for camera in ("fisheye-748x480", "pinhole-640x480")]
-POINTS = [(world, path, "paper-sim") for world, path in (
-    ("room", "room-loop"), ("corridor", "corridor-s"), ("corridor", "mixed-tight"), ("paper-loop", "paper-loop"))]
+IMAGES = [
+    (world, path, camera)
+    for world, path in (("room", "room-loop"), ("corridor", "corridor-s"), ("paper-loop", "paper-loop"))
+    # paper-sim, the paper's point camera, images the world in a disc 160 px across: not an image camera
+    for camera in ("fisheye-748x480", "pinhole-640x480")
+]
+POINTS = [
+    (world, path, "paper-sim")
+    for world, path in (
+        ("room", "room-loop"),
+        ("corridor", "corridor-s"),
+        ("corridor", "mixed-tight"),
+        ("paper-loop", "paper-loop"),
+    )
+]
 #: The matrix's bar: every run completes with a lateral RMS of at most 5 cm.
 MAX_RMS_M = 0.05
 
@@ -59,8 +68,17 @@ def _row(mode: str, world: str, path: str, camera: str, run: Path, failed: subpr
         return Row(mode, world, path, camera, "failed", "-", float("nan"), float("nan"), last)
     s = json.loads(run.with_suffix(".json").read_text())
     note = s.get("end_reason", "") if s["status"] != "completed" else ""
-    return Row(mode, world, path, camera, s["status"], f"{s['keys_reached']}/{s['n_keys']}",
-               s["lateral_rms_m"], s["lateral_max_m"], note)
+    return Row(
+        mode,
+        world,
+        path,
+        camera,
+        s["status"],
+        f"{s['keys_reached']}/{s['n_keys']}",
+        s["lateral_rms_m"],
+        s["lateral_max_m"],
+        note,
+    )
 
 
 def _run(mode: str, world: str, path: str, camera: str, run: Path, commands: list[tuple]) -> Row:
@@ -79,26 +97,48 @@ def run_images(world: str, path: str, camera: str, out: Path, fps: float | None 
     out.mkdir(parents=True, exist_ok=True)
     teach, memory, run = out / "teach.mcap", out / "memory.mcap", out / "run.mcap"
     rate = [] if fps is None else ["--fps", fps]
-    return _run("images", world, path, camera, run, [
-        ("simulate", "teach", "--world", world, "--path", path, "--camera", camera, "-o", teach, *rate),
-        ("build-memory", teach, "-o", memory), ("profile", memory), ("replay", memory, "-o", run)])
+    return _run(
+        "images",
+        world,
+        path,
+        camera,
+        run,
+        [
+            ("simulate", "teach", "--world", world, "--path", path, "--camera", camera, "-o", teach, *rate),
+            ("build-memory", teach, "-o", memory),
+            ("profile", memory),
+            ("replay", memory, "-o", run),
+        ],
+    )
 
 
 def run_points(world: str, path: str, camera: str, out: Path) -> Row:
     """simulate memory, replay with their defaults, in ``out``."""
     out.mkdir(parents=True, exist_ok=True)
     memory, run = out / "memory.mcap", out / "run.mcap"
-    return _run("points", world, path, camera, run, [
-        ("simulate", "memory", "--world", world, "--path", path, "--camera", camera, "-o", memory),
-        ("replay", memory, "-o", run)])
+    return _run(
+        "points",
+        world,
+        path,
+        camera,
+        run,
+        [
+            ("simulate", "memory", "--world", world, "--path", path, "--camera", camera, "-o", memory),
+            ("replay", memory, "-o", run),
+        ],
+    )
 
 
 def table(rows: list[Row]) -> str:
-    lines = ["| mode | world, path | camera | status | keys | lateral RMS (cm) | max (cm) | note |",
-             "|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| mode | world, path | camera | status | keys | lateral RMS (cm) | max (cm) | note |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for r in rows:
-        lines.append(f"| {r.mode} | {r.world}, {r.path} | {r.camera} | {r.status} | {r.keys} | "
-                     f"{100 * r.rms_m:.2f} | {100 * r.max_m:.2f} | {r.note} |")
+        lines.append(
+            f"| {r.mode} | {r.world}, {r.path} | {r.camera} | {r.status} | {r.keys} | "
+            f"{100 * r.rms_m:.2f} | {100 * r.max_m:.2f} | {r.note} |"
+        )
     ok = sum(r.ok for r in rows)
     lines.append(f"\n{ok} of {len(rows)} runs complete with a lateral RMS of at most {100 * MAX_RMS_M:g} cm.")
     return "\n".join(lines)

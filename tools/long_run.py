@@ -34,20 +34,20 @@ from pathlib import Path
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # as the visnav entry point; must precede numpy
 
-import numpy as np  # noqa: E402
+import numpy as np
 
-from visnav_cli.errors import SimError, VisnavError  # noqa: E402
-from visnav_cli.io.atomic import atomic_path, check_output_path  # noqa: E402
-from visnav_cli.io.config import REPO_ROOT, load  # noqa: E402
-from visnav_cli.io.run_file import write_run  # noqa: E402
-from visnav_cli.io.scene import load_scene  # noqa: E402
-from visnav_cli.memory import VisualMemory  # noqa: E402
-from visnav_cli.metrics import lateral_errors  # noqa: E402
-from visnav_cli.replay import ReplayConfig, replay  # noqa: E402
-from visnav_cli.scenario import Scenario, make_points_memory, scenario_world  # noqa: E402
-from visnav_cli.sim.paths import Path as TaughtPath  # noqa: E402
-from visnav_cli.sim.paths import build_path  # noqa: E402
-from visnav_cli.sim.world import WorldSpec  # noqa: E402
+from visnav_cli.errors import SimError, VisnavError
+from visnav_cli.io.atomic import atomic_path, check_output_path
+from visnav_cli.io.config import REPO_ROOT, load
+from visnav_cli.io.run_file import write_run
+from visnav_cli.io.scene import load_scene
+from visnav_cli.memory import VisualMemory
+from visnav_cli.metrics import lateral_errors
+from visnav_cli.replay import ReplayConfig, replay
+from visnav_cli.scenario import Scenario, make_points_memory, scenario_world
+from visnav_cli.sim.paths import Path as TaughtPath
+from visnav_cli.sim.paths import build_path
+from visnav_cli.sim.world import WorldSpec
 
 DEFAULT_SCENARIO = REPO_ROOT / "configs" / "scenarios" / "sim1-rtplus.yaml"
 _PAGE_BYTES = os.sysconf("SC_PAGE_SIZE")
@@ -59,8 +59,9 @@ def rss_bytes() -> int:
         return int(f.read().split()[1]) * _PAGE_BYTES
 
 
-def long_run_inputs(scenario_file: Path, laps: int, seed: int
-                    ) -> tuple[ReplayConfig, VisualMemory, WorldSpec, TaughtPath]:
+def long_run_inputs(
+    scenario_file: Path, laps: int, seed: int
+) -> tuple[ReplayConfig, VisualMemory, WorldSpec, TaughtPath]:
     """The scenario's replay settings, and its profiled points memory, world and taught path
     with the path driven ``laps`` times (the memory seed of a run with ``seed``)."""
     scenario = load(Scenario, scenario_file, "scenario file")
@@ -76,8 +77,15 @@ def _slope(x: np.ndarray, y: np.ndarray) -> float:
     return float(np.polyfit(x, y, 1)[0]) if len(x) >= 2 else float("nan")
 
 
-def measure(memory: VisualMemory, world: WorldSpec, path: TaughtPath, config: ReplayConfig, seed: int,
-            laps: int, trace: bool = False) -> dict:
+def measure(
+    memory: VisualMemory,
+    world: WorldSpec,
+    path: TaughtPath,
+    config: ReplayConfig,
+    seed: int,
+    laps: int,
+    trace: bool = False,
+) -> dict:
     """Replay ``memory`` (``path`` driven ``laps`` times) with ``seed`` and measure the run, its
     memory use and its time per step (the module's docstring); a JSON-ready dict. ``trace``:
     also Python's traced allocations (tracemalloc, which makes the loop several times slower)."""
@@ -107,42 +115,73 @@ def measure(memory: VisualMemory, world: WorldSpec, path: TaughtPath, config: Re
     rss, blocks, traced = (np.array(col, dtype=float) for col in zip(*samples))
     memory_figures = {
         "samples": len(samples),
-        "rss_first_key_bytes": int(rss[0]), "rss_last_key_bytes": int(rss[-1]),
+        "rss_first_key_bytes": int(rss[0]),
+        "rss_last_key_bytes": int(rss[-1]),
         "rss_growth_per_step_bytes": _slope(at_step, rss),
-        "blocks_first_key": int(blocks[0]), "blocks_last_key": int(blocks[-1]),
+        "blocks_first_key": int(blocks[0]),
+        "blocks_last_key": int(blocks[-1]),
         "blocks_growth_per_step": _slope(at_step, blocks),
-        "output_step_arrays_bytes": step_bytes, "output_per_step_bytes": step_bytes / len(steps),
+        "output_step_arrays_bytes": step_bytes,
+        "output_per_step_bytes": step_bytes / len(steps),
         "output_run_mcap_bytes": mcap_bytes,
     }
     if trace:  # traced from the replay's start: what it holds on return is its output
-        memory_figures.update({
-            "traced_first_key_bytes": int(traced[0]), "traced_last_key_bytes": int(traced[-1]),
-            "traced_growth_per_step_bytes": _slope(at_step, traced),
-            "traced_after_run_bytes": traced_after, "traced_peak_bytes": traced_peak,
-        })
+        memory_figures.update(
+            {
+                "traced_first_key_bytes": int(traced[0]),
+                "traced_last_key_bytes": int(traced[-1]),
+                "traced_growth_per_step_bytes": _slope(at_step, traced),
+                "traced_after_run_bytes": traced_after,
+                "traced_peak_bytes": traced_peak,
+            }
+        )
 
     s_m, lateral = lateral_errors(steps, path, run.key_poses_true)
     lap = np.minimum((s_m // (path.length_m / laps)).astype(int), laps - 1)
     step_s = timing.render_s + timing.perception_s + timing.control_s
-    per_lap = [{"lap": k + 1, "steps": int(np.sum(lap == k)),
-                "lateral_rms_m": float(np.sqrt(np.mean(lateral[lap == k] ** 2))),
-                "lateral_max_m": float(np.max(np.abs(lateral[lap == k]))),
-                "step_median_s": float(np.median(step_s[lap == k])), "step_mean_s": float(np.mean(step_s[lap == k]))}
-               for k in range(laps) if np.any(lap == k)]
+    per_lap = [
+        {
+            "lap": k + 1,
+            "steps": int(np.sum(lap == k)),
+            "lateral_rms_m": float(np.sqrt(np.mean(lateral[lap == k] ** 2))),
+            "lateral_max_m": float(np.max(np.abs(lateral[lap == k]))),
+            "step_median_s": float(np.median(step_s[lap == k])),
+            "step_mean_s": float(np.mean(step_s[lap == k])),
+        }
+        for k in range(laps)
+        if np.any(lap == k)
+    ]
     median_s = float(np.median(step_s))
     first, last = per_lap[0]["step_median_s"], per_lap[-1]["step_median_s"]
     time_slope = _slope(np.arange(len(step_s)), step_s)
     lap_slope = _slope(np.array([lap["lap"] for lap in per_lap]), np.array([lap["step_median_s"] for lap in per_lap]))
     return {
-        "path": path.name, "path_length_m": path.length_m, "laps": laps, "seed": seed,
-        "controller": s.controller, "mode": s.mode, "status": s.status,
-        "keys_reached": s.keys_reached, "n_keys": s.n_keys, "duration_s": s.duration_s, "steps": len(steps),
-        "lateral_rms_m": s.lateral_rms_m, "lateral_max_m": s.lateral_max_m, "wall_s": wall_s, "traced": trace,
+        "path": path.name,
+        "path_length_m": path.length_m,
+        "laps": laps,
+        "seed": seed,
+        "controller": s.controller,
+        "mode": s.mode,
+        "status": s.status,
+        "keys_reached": s.keys_reached,
+        "n_keys": s.n_keys,
+        "duration_s": s.duration_s,
+        "steps": len(steps),
+        "lateral_rms_m": s.lateral_rms_m,
+        "lateral_max_m": s.lateral_max_m,
+        "wall_s": wall_s,
+        "traced": trace,
         "memory": memory_figures,
-        "time": {"step_median_s": median_s, "first_lap_median_s": first, "last_lap_median_s": last,
-                 "last_over_first": last / first, "slope_s_per_step": time_slope,
-                 "drift_over_run": time_slope * len(step_s) / median_s,
-                 "lap_median_slope_s_per_lap": lap_slope, "lap_median_drift_over_run": lap_slope * laps / median_s},
+        "time": {
+            "step_median_s": median_s,
+            "first_lap_median_s": first,
+            "last_lap_median_s": last,
+            "last_over_first": last / first,
+            "slope_s_per_step": time_slope,
+            "drift_over_run": time_slope * len(step_s) / median_s,
+            "lap_median_slope_s_per_lap": lap_slope,
+            "lap_median_drift_over_run": lap_slope * laps / median_s,
+        },
         "per_lap": per_lap,
     }
 
@@ -165,11 +204,13 @@ def report_lines(figures: dict) -> list[str]:
         f"{m['blocks_growth_per_step']:.1f} blocks/step",
     ]
     if figures["traced"]:
-        lines.append(f"memory, traced: {m['traced_first_key_bytes'] * mib:.2f} MiB at the first key, "
-                     f"{m['traced_last_key_bytes'] * mib:.2f} MiB at the last, "
-                     f"fit {m['traced_growth_per_step_bytes']:.0f} B/step; "
-                     f"{m['traced_after_run_bytes'] * mib:.2f} MiB held after the run, "
-                     f"peak {m['traced_peak_bytes'] * mib:.2f} MiB")
+        lines.append(
+            f"memory, traced: {m['traced_first_key_bytes'] * mib:.2f} MiB at the first key, "
+            f"{m['traced_last_key_bytes'] * mib:.2f} MiB at the last, "
+            f"fit {m['traced_growth_per_step_bytes']:.0f} B/step; "
+            f"{m['traced_after_run_bytes'] * mib:.2f} MiB held after the run, "
+            f"peak {m['traced_peak_bytes'] * mib:.2f} MiB"
+        )
     lines += [
         f"time per step: median {1e3 * t['step_median_s']:.3f} ms, first lap {1e3 * t['first_lap_median_s']:.3f} ms, "
         f"last lap {1e3 * t['last_lap_median_s']:.3f} ms (last / first {t['last_over_first']:.3f}); fit "
@@ -177,9 +218,11 @@ def report_lines(figures: dict) -> list[str]:
         f"fit of the lap medians {100 * t['lap_median_drift_over_run']:+.2f} % over the run",
         "lap  steps  lateral RMS cm  max cm  step median ms  mean ms",
     ]
-    lines += [f"{lap['lap']:3d}  {lap['steps']:5d}  {100 * lap['lateral_rms_m']:14.2f}  "
-              f"{100 * lap['lateral_max_m']:6.2f}  {1e3 * lap['step_median_s']:14.3f}  {1e3 * lap['step_mean_s']:7.3f}"
-              for lap in figures["per_lap"]]
+    lines += [
+        f"{lap['lap']:3d}  {lap['steps']:5d}  {100 * lap['lateral_rms_m']:14.2f}  "
+        f"{100 * lap['lateral_max_m']:6.2f}  {1e3 * lap['step_median_s']:14.3f}  {1e3 * lap['step_mean_s']:7.3f}"
+        for lap in figures["per_lap"]
+    ]
     return lines
 
 

@@ -25,16 +25,27 @@ import yaml
 
 #: Figure groups: folder under FIGURES, title, the runs overlaid (``make paper`` draws them).
 FIGURE_GROUPS = {
-    "sim1": ("Simulation 1: RT (off the path), RT+, and the centroid and pose baselines",
-             ("sim1-rt", "sim1-rtplus", "sim1-centroid", "sim1-pose")),
+    "sim1": (
+        "Simulation 1: RT (off the path), RT+, and the centroid and pose baselines",
+        ("sim1-rt", "sim1-rtplus", "sim1-centroid", "sim1-pose"),
+    ),
     "sim1-noise": ("Simulation 1, RT+ without and with 0.5 px noise", ("sim1-rtplus", "sim1-rtplus-noise")),
-    "sim2": ("Simulation 2: RT, RT+ and the baselines (random spacing, 0.5 px noise)",
-             ("sim2-rt", "sim2-rtplus", "sim2-centroid", "sim2-pose")),
-    "images": ("Simulation 1 in images mode (rendered world, fisheye camera)",
-               ("sim1-images-rtplus", "sim1-images-rt")),
+    "sim2": (
+        "Simulation 2: RT, RT+ and the baselines (random spacing, 0.5 px noise)",
+        ("sim2-rt", "sim2-rtplus", "sim2-centroid", "sim2-pose"),
+    ),
+    "images": (
+        "Simulation 1 in images mode (rendered world, fisheye camera)",
+        ("sim1-images-rtplus", "sim1-images-rt"),
+    ),
 }
-FIGURE_FILES = (("top_view.png", "top view"), ("velocities.png", "omega and v"), ("epipole.png", "e_c against e_d"),
-                ("image_error.png", "image error"), ("key_errors.png", "lateral error per key"))
+FIGURE_FILES = (
+    ("top_view.png", "top view"),
+    ("velocities.png", "omega and v"),
+    ("epipole.png", "e_c against e_d"),
+    ("image_error.png", "image error"),
+    ("key_errors.png", "lateral error per key"),
+)
 
 REPO = Path(__file__).resolve().parents[1]
 Runs = dict[str, dict]
@@ -53,6 +64,7 @@ def _passage(name: str, key: int) -> Measure:
     def measure(runs: Runs) -> float | None:
         errors = runs[name]["key_passage_error_m"] if name in runs else []
         return abs(errors[key]) if len(errors) > key and errors[key] is not None else None
+
     return measure
 
 
@@ -64,6 +76,7 @@ def _ratio(numerator: str, denominator: str, field: str) -> Measure:
         if a is None or b is None:
             return math.nan  # a run without switches: nothing to compare
         return a / b if b > 0 else math.nan  # no ratio over an exact 0
+
     return measure
 
 
@@ -92,47 +105,145 @@ class Target:
 
 
 TARGETS = (
-    Target("Simulation 1, RT+, no noise: lateral RMS", ("sim1-rtplus",), "lateral RMS",
-           _field("sim1-rtplus", "lateral_rms_m"), 0.015, "cm"),
-    Target("Simulation 1, RT+, no noise: lateral max", ("sim1-rtplus",), "lateral max",
-           _field("sim1-rtplus", "lateral_max_m"), 0.06, "cm"),
-    Target("Simulation 1, RT on the path, no noise: lateral RMS", ("sim1-rt-none",), "lateral RMS",
-           _field("sim1-rt-none", "lateral_rms_m"), 0.015, "cm"),
-    Target("RT from the off-path start: within 5 cm of the path by the third key", ("sim1-rt",),
-           "|lateral error| passing key 2 (the third; key 0 is the start)", _passage("sim1-rt", 2), 0.05, "cm"),
-    Target("Simulation 1, RT (off-path start), no noise: largest |delta omega| anywhere", ("sim1-rt",),
-           "max |delta omega| per 0.1 s", _field("sim1-rt", "max_domega"), 0.05, "rad/s"),
-    Target("Simulation 1, RT on the path, no noise: largest |delta omega| anywhere", ("sim1-rt-none",),
-           "max |delta omega| per 0.1 s", _field("sim1-rt-none", "max_domega"), 0.05, "rad/s"),
-    Target("Simulation 1, RT+, no noise: largest |delta omega| anywhere", ("sim1-rtplus",),
-           "max |delta omega| per 0.1 s", _field("sim1-rtplus", "max_domega"), 0.1, "rad/s"),
-    Target("Centroid baseline's largest |delta omega| at least 10 times RT's (both anywhere, Simulation 1)",
-           ("sim1-centroid", "sim1-rt"), "centroid / RT", _ratio("sim1-centroid", "sim1-rt", "max_domega"), 10.0, "x",
-           True),
-    Target("RT, distance none: |delta omega| at key switches", ("sim1-rt-none",), "max |delta omega| at switches",
-           _field("sim1-rt-none", "max_domega_switch"), 0.01, "rad/s"),
-    Target("Simulation 1, 0.5 px noise, RT+: lateral RMS", ("sim1-rtplus-noise",), "lateral RMS",
-           _field("sim1-rtplus-noise", "lateral_rms_m"), 0.03, "cm"),
+    Target(
+        "Simulation 1, RT+, no noise: lateral RMS",
+        ("sim1-rtplus",),
+        "lateral RMS",
+        _field("sim1-rtplus", "lateral_rms_m"),
+        0.015,
+        "cm",
+    ),
+    Target(
+        "Simulation 1, RT+, no noise: lateral max",
+        ("sim1-rtplus",),
+        "lateral max",
+        _field("sim1-rtplus", "lateral_max_m"),
+        0.06,
+        "cm",
+    ),
+    Target(
+        "Simulation 1, RT on the path, no noise: lateral RMS",
+        ("sim1-rt-none",),
+        "lateral RMS",
+        _field("sim1-rt-none", "lateral_rms_m"),
+        0.015,
+        "cm",
+    ),
+    Target(
+        "RT from the off-path start: within 5 cm of the path by the third key",
+        ("sim1-rt",),
+        "|lateral error| passing key 2 (the third; key 0 is the start)",
+        _passage("sim1-rt", 2),
+        0.05,
+        "cm",
+    ),
+    Target(
+        "Simulation 1, RT (off-path start), no noise: largest |delta omega| anywhere",
+        ("sim1-rt",),
+        "max |delta omega| per 0.1 s",
+        _field("sim1-rt", "max_domega"),
+        0.05,
+        "rad/s",
+    ),
+    Target(
+        "Simulation 1, RT on the path, no noise: largest |delta omega| anywhere",
+        ("sim1-rt-none",),
+        "max |delta omega| per 0.1 s",
+        _field("sim1-rt-none", "max_domega"),
+        0.05,
+        "rad/s",
+    ),
+    Target(
+        "Simulation 1, RT+, no noise: largest |delta omega| anywhere",
+        ("sim1-rtplus",),
+        "max |delta omega| per 0.1 s",
+        _field("sim1-rtplus", "max_domega"),
+        0.1,
+        "rad/s",
+    ),
+    Target(
+        "Centroid baseline's largest |delta omega| at least 10 times RT's (both anywhere, Simulation 1)",
+        ("sim1-centroid", "sim1-rt"),
+        "centroid / RT",
+        _ratio("sim1-centroid", "sim1-rt", "max_domega"),
+        10.0,
+        "x",
+        True,
+    ),
+    Target(
+        "RT, distance none: |delta omega| at key switches",
+        ("sim1-rt-none",),
+        "max |delta omega| at switches",
+        _field("sim1-rt-none", "max_domega_switch"),
+        0.01,
+        "rad/s",
+    ),
+    Target(
+        "Simulation 1, 0.5 px noise, RT+: lateral RMS",
+        ("sim1-rtplus-noise",),
+        "lateral RMS",
+        _field("sim1-rtplus-noise", "lateral_rms_m"),
+        0.03,
+        "cm",
+    ),
     Target("Simulation 2, RT: completes", ("sim2-rt",), "completed", _completed("sim2-rt"), 1.0, "yes/no", True),
-    Target("Simulation 2, RT: lateral RMS", ("sim2-rt",), "lateral RMS", _field("sim2-rt", "lateral_rms_m"), 0.05,
-           "cm"),
-    Target("Simulation 2, RT+: completes", ("sim2-rtplus",), "completed", _completed("sim2-rtplus"), 1.0, "yes/no",
-           True),
-    Target("Simulation 2, RT+: lateral RMS", ("sim2-rtplus",), "lateral RMS", _field("sim2-rtplus", "lateral_rms_m"),
-           0.05, "cm"),
-    Target("Paper: RT+ tracks better than RT at fixed spacing (Simulation 1, both on the path)",
-           ("sim1-rt-none", "sim1-rtplus"), "RT RMS / RT+ RMS", _ratio("sim1-rt-none", "sim1-rtplus", "lateral_rms_m"),
-           1.0, "x", True),
-    Target("Paper: RT+ is more sensitive to long random spacing (Simulation 2 against 1)",
-           ("sim2-rtplus", "sim2-rt", "sim1-rtplus", "sim1-rt-none"), "(RT+ / RT RMS, Sim 2) / (same, Sim 1)",
-           _sensitivity, 1.0, "x", True),
-    Target("Paper: v follows the curvature (Simulation 1, RT+: slower where the path ahead bends)",
-           ("sim1-rtplus",), "rank correlation of v with the |curvature| of the next metre",
-           _field("sim1-rtplus", "v_curvature_rho"), -0.5, "rho"),
-    Target("Images mode, RT+: completes", ("sim1-images-rtplus",), "completed", _completed("sim1-images-rtplus"), 1.0,
-           "yes/no", True),
-    Target("Images mode, RT+: lateral RMS", ("sim1-images-rtplus",), "lateral RMS",
-           _field("sim1-images-rtplus", "lateral_rms_m"), 0.06, "cm"),
+    Target(
+        "Simulation 2, RT: lateral RMS", ("sim2-rt",), "lateral RMS", _field("sim2-rt", "lateral_rms_m"), 0.05, "cm"
+    ),
+    Target(
+        "Simulation 2, RT+: completes", ("sim2-rtplus",), "completed", _completed("sim2-rtplus"), 1.0, "yes/no", True
+    ),
+    Target(
+        "Simulation 2, RT+: lateral RMS",
+        ("sim2-rtplus",),
+        "lateral RMS",
+        _field("sim2-rtplus", "lateral_rms_m"),
+        0.05,
+        "cm",
+    ),
+    Target(
+        "Paper: RT+ tracks better than RT at fixed spacing (Simulation 1, both on the path)",
+        ("sim1-rt-none", "sim1-rtplus"),
+        "RT RMS / RT+ RMS",
+        _ratio("sim1-rt-none", "sim1-rtplus", "lateral_rms_m"),
+        1.0,
+        "x",
+        True,
+    ),
+    Target(
+        "Paper: RT+ is more sensitive to long random spacing (Simulation 2 against 1)",
+        ("sim2-rtplus", "sim2-rt", "sim1-rtplus", "sim1-rt-none"),
+        "(RT+ / RT RMS, Sim 2) / (same, Sim 1)",
+        _sensitivity,
+        1.0,
+        "x",
+        True,
+    ),
+    Target(
+        "Paper: v follows the curvature (Simulation 1, RT+: slower where the path ahead bends)",
+        ("sim1-rtplus",),
+        "rank correlation of v with the |curvature| of the next metre",
+        _field("sim1-rtplus", "v_curvature_rho"),
+        -0.5,
+        "rho",
+    ),
+    Target(
+        "Images mode, RT+: completes",
+        ("sim1-images-rtplus",),
+        "completed",
+        _completed("sim1-images-rtplus"),
+        1.0,
+        "yes/no",
+        True,
+    ),
+    Target(
+        "Images mode, RT+: lateral RMS",
+        ("sim1-images-rtplus",),
+        "lateral RMS",
+        _field("sim1-images-rtplus", "lateral_rms_m"),
+        0.06,
+        "cm",
+    ),
 )
 #: Sweep completion target: every seed completes.
 SWEEP_COMPLETION = 1.0
@@ -140,8 +251,12 @@ SWEEP_SEEDS = 20
 #: Sweep targets beyond completion (issue 11): the median over the seeds of the lateral RMS (m)
 #: and of the largest |delta omega| anywhere (rad/s), None where the issue sets none.
 SWEEP_TARGETS = {
-    "sim1-rtplus-noise": (0.03, 0.15), "sim1-rt-noise": (0.03, 0.15), "sim2-rt": (0.05, None),
-    "sim2-rtplus": (0.05, None), "heldout-corridor-s": (0.04, None), "heldout-room-loop": (0.04, None),
+    "sim1-rtplus-noise": (0.03, 0.15),
+    "sim1-rt-noise": (0.03, 0.15),
+    "sim2-rt": (0.05, None),
+    "sim2-rtplus": (0.05, None),
+    "heldout-corridor-s": (0.04, None),
+    "heldout-room-loop": (0.04, None),
     "heldout-mixed-tight": (0.04, None),
 }
 
@@ -197,9 +312,9 @@ def v_curvature_correlation(run_file: Path, path_file: Path, ahead_m: float = 1.
     averaged over the ``ahead_m`` ahead of the robot's true position (what the profile (12)
     should slow down for), over the steps that drive (v > 0). The profile reads the memory's
     epipoles, not the path: a strongly negative value says the epipoles saw the curves."""
-    from visnav_cli.io.config import load  # noqa: PLC0415 (the package, only where a run is read)
-    from visnav_cli.io.run_file import read_run  # noqa: PLC0415
-    from visnav_cli.sim.paths import PathSpec, build_path  # noqa: PLC0415
+    from visnav_cli.io.config import load
+    from visnav_cli.io.run_file import read_run
+    from visnav_cli.sim.paths import PathSpec, build_path
 
     steps = read_run(run_file).steps
     path = build_path(load(PathSpec, path_file))
@@ -216,8 +331,11 @@ def load_results(results: Path) -> tuple[Runs, dict[str, dict]]:
     run_file, path_file = results / "sim1-rtplus" / "run.mcap", REPO / "configs" / "paths" / "paper-loop.yaml"
     if "sim1-rtplus" in runs and run_file.exists():
         runs["sim1-rtplus"]["v_curvature_rho"] = v_curvature_correlation(run_file, path_file)
-    sweeps = {p.parent.name: json.loads(p.read_text(encoding="utf-8"))
-              for folder in ("sweeps", "heldout") for p in sorted((results / folder).glob("*/sweep.json"))}
+    sweeps = {
+        p.parent.name: json.loads(p.read_text(encoding="utf-8"))
+        for folder in ("sweeps", "heldout")
+        for p in sorted((results / folder).glob("*/sweep.json"))
+    }
     return runs, sweeps
 
 
@@ -227,16 +345,32 @@ def _sweep_rows(name: str, sweep: dict) -> list[tuple[str, str, str, str, str]]:
     rate, n = sweep["completion_rate"], len(sweep["seeds"])
     enough = n >= SWEEP_SEEDS
     fewer = f" ({n} seeds, fewer than {SWEEP_SEEDS})" if not enough else ""
-    rows = [(f"{SWEEP_SEEDS} seeds: 100% completion{fewer}", name, f"{sweep['n_completed']}/{n} completed "
-             f"({100 * rate:.0f}%)", "100%", verdict(rate, SWEEP_COMPLETION, at_least=True) if enough else "NOT RUN")]
+    rows = [
+        (
+            f"{SWEEP_SEEDS} seeds: 100% completion{fewer}",
+            name,
+            f"{sweep['n_completed']}/{n} completed ({100 * rate:.0f}%)",
+            "100%",
+            verdict(rate, SWEEP_COMPLETION, at_least=True) if enough else "NOT RUN",
+        )
+    ]
     rms, domega = SWEEP_TARGETS.get(name, (None, None))
-    for field, limit, label, unit in (("lateral_rms_m", rms, "median lateral RMS", "cm"),
-                                      ("max_domega", domega, "median of the largest |delta omega|", "rad/s")):
+    for field, limit, label, unit in (
+        ("lateral_rms_m", rms, "median lateral RMS", "cm"),
+        ("max_domega", domega, "median of the largest |delta omega|", "rad/s"),
+    ):
         if limit is None:
             continue
         value = sweep["spread"].get(field, {}).get("median")
-        rows.append((f"{SWEEP_SEEDS} seeds: {label}{fewer}", name, f"{label}: {show(value, unit)}",
-                     f"<= {show(limit, unit)}", verdict(value, limit) if enough else "NOT RUN"))
+        rows.append(
+            (
+                f"{SWEEP_SEEDS} seeds: {label}{fewer}",
+                name,
+                f"{label}: {show(value, unit)}",
+                f"<= {show(limit, unit)}",
+                verdict(value, limit) if enough else "NOT RUN",
+            )
+        )
     return rows
 
 
@@ -273,51 +407,115 @@ def render(results: Path, figures: Path, scenarios: Path, output: Path) -> str:
         lines.append(_row(t.claim, ", ".join(t.runs), f"{t.quantity}: {show(value, t.unit)}", _limit(t), verdicts[-1]))
     for heldout in (False, True):
         if heldout:
-            lines += ["", "## Held-out scenarios (issue 11)", "",
-                      "Paths and worlds no default was chosen on (configs/scenarios/heldout/): RT+ with 0.5 px noise, "
-                      "landmarks drawn around each path.", "",
-                      _row("target", "scenario", "measured", "target", "result"), "|---|---|---|---|---|"]
+            lines += [
+                "",
+                "## Held-out scenarios (issue 11)",
+                "",
+                "Paths and worlds no default was chosen on (configs/scenarios/heldout/): RT+ with 0.5 px noise, "
+                "landmarks drawn around each path.",
+                "",
+                _row("target", "scenario", "measured", "target", "result"),
+                "|---|---|---|---|---|",
+            ]
         for name, sweep in sweeps.items():
             if name.startswith("heldout-") == heldout:
                 for row in _sweep_rows(name, sweep):
                     verdicts.append(row[-1])
                     lines.append(_row(*row))
     counts = {v: verdicts.count(v) for v in ("PASS", "MISS", "NOT RUN")}
-    lines += ["", f"**{counts['PASS']} of {len(verdicts)} targets met**; {counts['MISS']} missed, "
-              f"{counts['NOT RUN']} not run.", ""]
+    lines += [
+        "",
+        f"**{counts['PASS']} of {len(verdicts)} targets met**; {counts['MISS']} missed, {counts['NOT RUN']} not run.",
+        "",
+    ]
 
-    lines += ["## Runs (seed of the scenario file)", "",
-              "Lateral errors in cm (mean of |error|, RMS, max); |d omega| the largest change of omega between "
-              "consecutive control periods (0.1 s) anywhere, where the guard engages and at key switches (rad/s); "
-              "alpha that change over the period (rad/s^2), against the simulated robot's alpha_max of 2 rad/s^2.",
-              "", _row("scenario", "controller", "mode", "status", "keys", "mean", "RMS", "max", "at key 2",
-                       "|d omega| anywhere", "at the guard", "at switches", "max alpha", "max |omega|", "duration (s)"),
-              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines += [
+        "## Runs (seed of the scenario file)",
+        "",
+        "Lateral errors in cm (mean of |error|, RMS, max); |d omega| the largest change of omega between "
+        "consecutive control periods (0.1 s) anywhere, where the guard engages and at key switches (rad/s); "
+        "alpha that change over the period (rad/s^2), against the simulated robot's alpha_max of 2 rad/s^2.",
+        "",
+        _row(
+            "scenario",
+            "controller",
+            "mode",
+            "status",
+            "keys",
+            "mean",
+            "RMS",
+            "max",
+            "at key 2",
+            "|d omega| anywhere",
+            "at the guard",
+            "at switches",
+            "max alpha",
+            "max |omega|",
+            "duration (s)",
+        ),
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for name, r in runs.items():
         passage = r["key_passage_error_m"]
         at2 = abs(passage[2]) if len(passage) > 2 and passage[2] is not None else None
-        lines.append(_row(name, r["controller"], r["mode"], r["status"], f"{r['keys_reached']}/{r['n_keys']}",
-                          _cm(r["lateral_mean_m"]), _cm(r["lateral_rms_m"]), _cm(r["lateral_max_m"]), _cm(at2),
-                          _number(r.get("max_domega")), _number(r.get("max_domega_guard")),
-                          _number(r["max_domega_switch"]), _number(r.get("max_alpha_radps2")),
-                          _number(r["max_abs_omega"]), f"{r['duration_s']:.1f}"))
+        lines.append(
+            _row(
+                name,
+                r["controller"],
+                r["mode"],
+                r["status"],
+                f"{r['keys_reached']}/{r['n_keys']}",
+                _cm(r["lateral_mean_m"]),
+                _cm(r["lateral_rms_m"]),
+                _cm(r["lateral_max_m"]),
+                _cm(at2),
+                _number(r.get("max_domega")),
+                _number(r.get("max_domega_guard")),
+                _number(r["max_domega_switch"]),
+                _number(r.get("max_alpha_radps2")),
+                _number(r["max_abs_omega"]),
+                f"{r['duration_s']:.1f}",
+            )
+        )
 
-    lines += ["", "## Sweeps over seeds", "",
-              "Each seed draws its own memory (random spacing, key-point noise) and replay (noise, RANSAC), except "
-              "in images mode, where every seed replays one memory (one teach log). Without noise and at fixed "
-              "spacing (Simulation 1) the memory is the same for every seed and the points are exact, so the seeds "
-              "differ only in RANSAC's draws and may give identical runs. Spread: median / 90th percentile / max "
-              "over the seeds.", "",
-              _row("scenario", "seeds", "completed", "lateral RMS (cm)", "lateral max (cm)",
-                   "|d omega| anywhere (rad/s)", "|d omega| at switches (rad/s)"),
-              "|---|---|---|---|---|---|---|"]
+    lines += [
+        "",
+        "## Sweeps over seeds",
+        "",
+        "Each seed draws its own memory (random spacing, key-point noise) and replay (noise, RANSAC), except "
+        "in images mode, where every seed replays one memory (one teach log). Without noise and at fixed "
+        "spacing (Simulation 1) the memory is the same for every seed and the points are exact, so the seeds "
+        "differ only in RANSAC's draws and may give identical runs. Spread: median / 90th percentile / max "
+        "over the seeds.",
+        "",
+        _row(
+            "scenario",
+            "seeds",
+            "completed",
+            "lateral RMS (cm)",
+            "lateral max (cm)",
+            "|d omega| anywhere (rad/s)",
+            "|d omega| at switches (rad/s)",
+        ),
+        "|---|---|---|---|---|---|---|",
+    ]
     for name, s in sweeps.items():
+
         def spread(field: str, scale: float) -> str:
             v = s["spread"].get(field, {"median": None, "p90": None, "max": None})
             return " / ".join("-" if v[k] is None else f"{scale * v[k]:.3g}" for k in ("median", "p90", "max"))
-        lines.append(_row(name, len(s["seeds"]), f"{s['n_completed']} ({100 * s['completion_rate']:.0f}%)",
-                          spread("lateral_rms_m", 100), spread("lateral_max_m", 100), spread("max_domega", 1),
-                          spread("max_domega_switch", 1)))
+
+        lines.append(
+            _row(
+                name,
+                len(s["seeds"]),
+                f"{s['n_completed']} ({100 * s['completion_rate']:.0f}%)",
+                spread("lateral_rms_m", 100),
+                spread("lateral_max_m", 100),
+                spread("max_domega", 1),
+                spread("max_domega_switch", 1),
+            )
+        )
 
     lines += ["", "## Figures", ""]
     for group, (title, members) in FIGURE_GROUPS.items():

@@ -56,10 +56,12 @@ def faults_table(results: Path, scenarios: Path) -> str:
     """The markdown table of every fault scenario's sweep (a missing sweep is NOT RUN)."""
     files = sorted(scenarios.glob("*.yaml"))
     texts = {f.stem: yaml.safe_load(f.read_text(encoding="utf-8")) for f in files}
-    lines = [FAULTS_BEGIN,
-             "| scenario | fault | level | completed | lost | lateral RMS (cm) median / max "
-             "| lateral max (cm) median / max | max \\|Δω\\| anywhere (rad/s) |",
-             "|---|---|---|---|---|---|---|---|"]
+    lines = [
+        FAULTS_BEGIN,
+        "| scenario | fault | level | completed | lost | lateral RMS (cm) median / max "
+        "| lateral max (cm) median / max | max \\|Δω\\| anywhere (rad/s) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for name, scenario in texts.items():
         mode = "points" if "points" in scenario else "images"
         fault = scenario.get("description", "").split(": ", 1)[-1]
@@ -72,19 +74,29 @@ def faults_table(results: Path, scenarios: Path) -> str:
         n = len(runs)
         completed = sum(r["status"] == "completed" for r in runs)
         lost = sum(r["status"] == "lost" for r in runs)
-        domega = [v for r in runs for v in (r.get("max_domega"), r["max_domega_switch"], r["max_domega_elsewhere"])
-                  if v is not None]
+        domega = [
+            v
+            for r in runs
+            for v in (r.get("max_domega"), r["max_domega_switch"], r["max_domega_elsewhere"])
+            if v is not None
+        ]
         lines.append(
             f"| `{name}` | {fault} | {level} | {completed}/{n} | {lost}/{n} "
             f"| {_cm([r['lateral_rms_m'] for r in runs])} | {_cm([r['lateral_max_m'] for r in runs])} "
-            f"| {f'{max(domega):.2f}' if domega else '-'} |")
+            f"| {f'{max(domega):.2f}' if domega else '-'} |"
+        )
     return "\n".join([*lines, "", *target_rows(results), FAULTS_END])
 
 
 #: Issue 11's targets on the faults: (scenario, seeds asked, completions needed, median RMS (m) or None).
-TARGETS = (("points-outliers-30", 20, 20, 0.03), ("points-outliers-60", 20, 20, 0.05),
-           *((f"images-{f}", 10, 9, None) for f in ("none", "blur-5", "dark", "bright", "drop-30", "outliers-30",
-                                                     "occluder-30")))
+TARGETS = (
+    ("points-outliers-30", 20, 20, 0.03),
+    ("points-outliers-60", 20, 20, 0.05),
+    *(
+        (f"images-{f}", 10, 9, None)
+        for f in ("none", "blur-5", "dark", "bright", "drop-30", "outliers-30", "occluder-30")
+    ),
+)
 #: A lost run must stop within this lateral distance (m) of the path (its largest error before the stop).
 LOST_WITHIN_M = 0.5
 #: Runs that are not held to it: the ablation that starts part-way without relocalising.
@@ -98,32 +110,48 @@ def _verdict(ok: bool | None) -> str:
 def target_rows(results: Path) -> list[str]:
     """Issue 11's targets on the sweeps: completion and median RMS with the seeds asked (fewer
     seeds: NOT RUN), and where every lost run stopped."""
-    lines = ["Targets (issue 11); a target measured on fewer seeds than asked is NOT RUN:", "",
-             "| target | scenario | measured | result |", "|---|---|---|---|"]
-    sweeps = {p.parent.name: json.loads(p.read_text(encoding="utf-8"))["runs"]
-              for p in sorted((results / "sweeps").glob("*/sweep.json"))}
+    lines = [
+        "Targets (issue 11); a target measured on fewer seeds than asked is NOT RUN:",
+        "",
+        "| target | scenario | measured | result |",
+        "|---|---|---|---|",
+    ]
+    sweeps = {
+        p.parent.name: json.loads(p.read_text(encoding="utf-8"))["runs"]
+        for p in sorted((results / "sweeps").glob("*/sweep.json"))
+    }
     for name, seeds, needed, rms in TARGETS:
         runs = sweeps.get(name)
         enough = runs is not None and len(runs) >= seeds
         done = sum(r["status"] == "completed" for r in runs) if runs else 0
         measured = f"{done}/{len(runs)} completed" if runs else "-"
-        lines.append(f"| at least {needed} of {seeds} seeds complete | `{name}` | {measured} "
-                     f"| {_verdict(done >= needed if enough else None)} |")
+        lines.append(
+            f"| at least {needed} of {seeds} seeds complete | `{name}` | {measured} "
+            f"| {_verdict(done >= needed if enough else None)} |"
+        )
         if rms is not None:
             values = [r["lateral_rms_m"] for r in runs or [] if r["lateral_rms_m"] is not None]
             median = statistics.median(values) if values else None
-            lines.append(f"| median lateral RMS at most {100 * rms:g} cm | `{name}` "
-                         f"| {'-' if median is None else f'{100 * median:.2f} cm'} "
-                         f"| {_verdict(median <= rms if enough and median is not None else None)} |")
-    lost = [(name, r) for name, runs in sweeps.items() if name not in ABLATIONS for r in runs
-            if r["status"] != "completed"]
+            lines.append(
+                f"| median lateral RMS at most {100 * rms:g} cm | `{name}` "
+                f"| {'-' if median is None else f'{100 * median:.2f} cm'} "
+                f"| {_verdict(median <= rms if enough and median is not None else None)} |"
+            )
+    lost = [
+        (name, r) for name, runs in sweeps.items() if name not in ABLATIONS for r in runs if r["status"] != "completed"
+    ]
     worst = max((r["lateral_max_m"] or 0.0 for _, r in lost), default=None)
-    where = "" if worst is None else next(f" (`{n}` seed {r.get('seed', '?')})" for n, r in lost
-                                          if (r["lateral_max_m"] or 0.0) == worst)
-    lines.append(f"| every run that does not complete stops within {100 * LOST_WITHIN_M:g} cm of the path (its "
-                 f"largest lateral error; ablations {', '.join(ABLATIONS)} excepted) | all faults "
-                 f"| {len(lost)} such runs, worst {'-' if worst is None else f'{100 * worst:.1f} cm'}{where} "
-                 f"| {_verdict(None if not sweeps else (worst is None or worst <= LOST_WITHIN_M))} |")
+    where = (
+        ""
+        if worst is None
+        else next(f" (`{n}` seed {r.get('seed', '?')})" for n, r in lost if (r["lateral_max_m"] or 0.0) == worst)
+    )
+    lines.append(
+        f"| every run that does not complete stops within {100 * LOST_WITHIN_M:g} cm of the path (its "
+        f"largest lateral error; ablations {', '.join(ABLATIONS)} excepted) | all faults "
+        f"| {len(lost)} such runs, worst {'-' if worst is None else f'{100 * worst:.1f} cm'}{where} "
+        f"| {_verdict(None if not sweeps else (worst is None or worst <= LOST_WITHIN_M))} |"
+    )
     return lines + [""]
 
 
@@ -143,7 +171,7 @@ def replace_between(text: str, begin: str, end: str, block: str, source: Path) -
     i, j = text.find(begin), text.find(end)
     if i < 0 or j < i:
         sys.exit(f"{source}: the markers are missing:\n{begin}\n{end}")
-    return text[:i] + block + text[j + len(end):]
+    return text[:i] + block + text[j + len(end) :]
 
 
 def main() -> None:

@@ -31,7 +31,7 @@ def main() -> None:
     begin, end = text.find(rows.TABLE_BEGIN), text.find(rows.TABLE_END)
     if begin < 0 or end < begin:
         sys.exit(f"{DOC}: the table markers are missing:\n{rows.TABLE_BEGIN}\n{rows.TABLE_END}")
-    DOC.write_text(text[:begin] + rows.markdown_table() + text[end + len(rows.TABLE_END):], encoding="utf-8")
+    DOC.write_text(text[:begin] + rows.markdown_table() + text[end + len(rows.TABLE_END) :], encoding="utf-8")
     print(f"wrote {len(rows.ROWS)} rows into {DOC.relative_to(REPO)}")
 
 

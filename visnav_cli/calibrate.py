@@ -301,9 +301,11 @@ def coverage_image(result: CalibrationResult) -> np.ndarray:
 
 def coverage_figure(result: CalibrationResult) -> np.ndarray:
     """:func:`coverage_image` under a caption band: its title and legend, (H + band, W, 3) uint8."""
-    lines = [f"calibration coverage: {len(result.used)} views used, RMS {result.rms_px:.3f} px",
-             "dots and outline: the corners of one used view (one colour per view)",
-             f"red crosses: the corners of the {len(result.dropped)} dropped view(s); black: outside the lens' image"]
+    lines = [
+        f"calibration coverage: {len(result.used)} views used, RMS {result.rms_px:.3f} px",
+        "dots and outline: the corners of one used view (one colour per view)",
+        f"red crosses: the corners of the {len(result.dropped)} dropped view(s); black: outside the lens' image",
+    ]
     scale = max(0.3, min(0.45, 0.45 * result.camera.width / 720))  # fits 720 px; readable below
     band = np.full((18 * len(lines) + 8, result.camera.width, 3), 255, np.uint8)
     for i, line in enumerate(lines):

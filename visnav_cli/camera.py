@@ -142,9 +142,7 @@ class UnifiedCamera:
             m = xs[:, :2] / (xs[:, 2:3] + self.xi)
         m[~valid] = np.nan
         md = self.distort(m)
-        uv = np.stack(
-            [self.fx * md[:, 0] + self.skew * md[:, 1] + self.cx, self.fy * md[:, 1] + self.cy], axis=1
-        )
+        uv = np.stack([self.fx * md[:, 0] + self.skew * md[:, 1] + self.cx, self.fy * md[:, 1] + self.cy], axis=1)
         valid &= np.all(np.isfinite(uv), axis=1)
         uv[~valid] = np.nan
         return uv, valid

@@ -170,8 +170,9 @@ class Profile:
 MIN_KEY_DISTANCE_SHARE = 0.5
 
 
-def velocity_profile(e_m: np.ndarray, config: ProfileConfig, parallax_m: np.ndarray | None = None,
-                     spacing_m: np.ndarray | None = None) -> Profile:
+def velocity_profile(
+    e_m: np.ndarray, config: ProfileConfig, parallax_m: np.ndarray | None = None, spacing_m: np.ndarray | None = None
+) -> Profile:
     """Profile of a memory from its consecutive-key epipoles e_m (n,) (normalised x),
     de-rotated parallaxes ``parallax_m`` (n,) rad (the guard's reference; None: unknown) and,
     when the teach run's odometry gives it, the key spacing ``spacing_m`` (n,) m (NaN: unknown).
@@ -510,8 +511,9 @@ def _plausible(m: Measurement, e_m: float, config: ControllerConfig) -> bool:
     return m.key_ahead and abs(math.atan(m.e_c) - math.atan(e_m)) <= math.radians(config.max_epipole_deg)
 
 
-def _filtered_epipole(state: ControllerState, m: Measurement, usable: bool, starting: bool,
-                      config: ControllerConfig) -> float:
+def _filtered_epipole(
+    state: ControllerState, m: Measurement, usable: bool, starting: bool, config: ControllerConfig
+) -> float:
     """The epipole the law (10) uses: predicted from the last estimate with the robot's own
     last command (the rotational part of (7), de_c/dt = omega (1 + e_c^2), integrated over the
     period: the bearing arctan(e_c) turns by omega dt), corrected by the
@@ -563,16 +565,32 @@ def _stopped(state: ControllerState, status: Status, unusable: str = "") -> tupl
     nan = math.nan
     new_state = replace(state, status=status)
     telemetry = Telemetry(
-        key_index=state.key_index, t_ref_s=nan, e_c=nan, e_d=nan, de_d_dt=nan, tracking_error=nan,
-        omega_t=nan, omega_bar=nan, distance_m=nan, v=state.v, omega=state.omega, usable=False,
-        guard=state.weight < 1.0, weight=state.weight, switched=False, switch_reason="", status=status,
-        lost_steps=state.lost_steps, unusable=unusable,
+        key_index=state.key_index,
+        t_ref_s=nan,
+        e_c=nan,
+        e_d=nan,
+        de_d_dt=nan,
+        tracking_error=nan,
+        omega_t=nan,
+        omega_bar=nan,
+        distance_m=nan,
+        v=state.v,
+        omega=state.omega,
+        usable=False,
+        guard=state.weight < 1.0,
+        weight=state.weight,
+        switched=False,
+        switch_reason="",
+        status=status,
+        lost_steps=state.lost_steps,
+        unusable=unusable,
     )
     return new_state, Command(state.v, state.omega), telemetry
 
 
-def _decelerate(state: ControllerState, config: ControllerConfig, unusable: str = ""
-                ) -> tuple[ControllerState, Command, Telemetry]:
+def _decelerate(
+    state: ControllerState, config: ControllerConfig, unusable: str = ""
+) -> tuple[ControllerState, Command, Telemetry]:
     """One step of the stop after lost tracking: v ramps down with decel_mps2, omega in proportion."""
     v = max(state.v - config.decel_mps2 * config.control_period_s, 0.0)
     omega = state.omega * v / state.v if state.v > 0 else 0.0
@@ -603,7 +621,8 @@ def step(
 
     m = measurement
     v_i, tau_i, k_c_i, omega_bar_i, e_m_i, parallax_m_i = (
-        float(a[i]) for a in (profile.v, profile.tau, profile.k_c, profile.omega_bar, profile.e_m, profile.parallax_m))
+        float(a[i]) for a in (profile.v, profile.tau, profile.k_c, profile.omega_bar, profile.e_m, profile.parallax_m)
+    )
     unusable = _unusable(m, config)
     usable = not unusable
     epipolar = config.kind in ("rt", "rt+")
@@ -617,8 +636,13 @@ def step(
         behind, plausible = not m.key_ahead, _plausible(m, e_m_i, config)
         usable = plausible or weight < 1.0  # while the guard fades the law out, the hold still steers
         if not usable:
-            unusable = "the key behind the robot" if behind else (
-                f"an implausible epipole (the key more than {config.max_epipole_deg:g} deg from where the memory expects it)")
+            unusable = (
+                "the key behind the robot"
+                if behind
+                else (
+                    f"an implausible epipole (the key more than {config.max_epipole_deg:g} deg from where the memory expects it)"
+                )
+            )
     starting = state.ref_step is None
     ref_step = (0 if usable else None) if starting else state.ref_step + 1
     e_c0 = (m.e_c if plausible else e_m_i) if ref_step == 0 else state.e_c0  # a wild first epipole: the memory's
@@ -662,7 +686,7 @@ def step(
         v, omega = state.v, state.omega
     omega = min(max(omega, -omega_max), omega_max)
     if usable:
-        errors = (state.errors + (_signal(m, config),))[-(config.switch_confirm_increments + 1):]
+        errors = (state.errors + (_signal(m, config),))[-(config.switch_confirm_increments + 1) :]
         lost_steps, peak = 0, max(state.peak_inliers, m.n_inliers)
     else:
         errors, lost_steps, peak = state.errors, state.lost_steps + 1, state.peak_inliers
@@ -687,22 +711,50 @@ def step(
     elif reason:
         # what omega_t has not brought to 0 before the switch fades out after it: RT stays continuous
         carried = omega_t_state if epipolar else 0.0
-        new_state = ControllerState(key_index=i + 1, lost_steps=lost_steps, v=v, omega=omega, omega_t=omega_t_state,
-                                    carry=carried, law=carried)
+        new_state = ControllerState(
+            key_index=i + 1, lost_steps=lost_steps, v=v, omega=omega, omega_t=omega_t_state, carry=carried, law=carried
+        )
     else:
         new_state = replace(
-            state, ref_step=ref_step, e_c0=e_c0, errors=errors, peak_inliers=peak, weight=weight,
-            parallax0=parallax0, lost_steps=lost_steps, v=v, omega=omega, omega_t=omega_t_state,
-            hold_weight=hold_weight, e_c_hat=e_c if math.isfinite(e_c) else state.e_c_hat, law=law_state, carry=carry,
+            state,
+            ref_step=ref_step,
+            e_c0=e_c0,
+            errors=errors,
+            peak_inliers=peak,
+            weight=weight,
+            parallax0=parallax0,
+            lost_steps=lost_steps,
+            v=v,
+            omega=omega,
+            omega_t=omega_t_state,
+            hold_weight=hold_weight,
+            e_c_hat=e_c if math.isfinite(e_c) else state.e_c_hat,
+            law=law_state,
+            carry=carry,
             law_held=state.law_held or (epipolar and usable and not starting and state.weight == 1.0 and weight < 1.0),
         )
         if lost_steps >= config.lost_after_steps:
             return _decelerate(new_state, config, unusable)
 
     telemetry = Telemetry(
-        key_index=i, t_ref_s=t, e_c=m.e_c, e_d=e_d, de_d_dt=de_d_dt, tracking_error=m.e_c - e_d,
-        omega_t=omega_t, omega_bar=omega_bar_i, distance_m=nan if d is None else d, v=v, omega=omega,
-        usable=usable, guard=weight < 1.0, weight=weight, switched=bool(reason), switch_reason=reason, status=status,
-        lost_steps=lost_steps, unusable="" if usable else unusable,
+        key_index=i,
+        t_ref_s=t,
+        e_c=m.e_c,
+        e_d=e_d,
+        de_d_dt=de_d_dt,
+        tracking_error=m.e_c - e_d,
+        omega_t=omega_t,
+        omega_bar=omega_bar_i,
+        distance_m=nan if d is None else d,
+        v=v,
+        omega=omega,
+        usable=usable,
+        guard=weight < 1.0,
+        weight=weight,
+        switched=bool(reason),
+        switch_reason=reason,
+        status=status,
+        lost_steps=lost_steps,
+        unusable="" if usable else unusable,
     )
     return new_state, Command(v, omega), telemetry

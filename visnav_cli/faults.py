@@ -34,8 +34,12 @@ from visnav_cli.features import Features
 from visnav_cli.perception import View
 
 #: The settings that only shape a fault, and that fault.
-_SETTINGS_OF = {"starve_features": "starve_rate", "occluder_speed": "occluder_width", "patch_center": "patch_level",
-                "patch_sigma": "patch_level"}
+_SETTINGS_OF = {
+    "starve_features": "starve_rate",
+    "occluder_speed": "occluder_width",
+    "patch_center": "patch_level",
+    "patch_sigma": "patch_level",
+}
 #: Grey-level standard deviation and smoothing (px) of the occluder's texture.
 _OCCLUDER_CONTRAST, _OCCLUDER_GRAIN_PX = 60.0, 2.0
 
@@ -117,21 +121,23 @@ class FaultInjector:
         columns = np.flatnonzero(valid.any(axis=0))
         self._field_px = (int(columns[0]), int(columns[-1]) + 1) if columns.size else (0, w)
         grey = np.arange(256, dtype=np.float64) / 255.0
-        self._lut = np.clip(np.rint(255.0 * np.clip(config.gain * grey, 0.0, 1.0) ** config.gamma), 0, 255
-                            ).astype(np.uint8)
+        self._lut = np.clip(np.rint(255.0 * np.clip(config.gain * grey, 0.0, 1.0) ** config.gamma), 0, 255).astype(
+            np.uint8
+        )
         self._patch = None
         if config.patch_level > 0:
             u, v = np.meshgrid(np.arange(w) - config.patch_center[0] * w, np.arange(h) - config.patch_center[1] * h)
-            self._patch = (config.patch_level * np.exp(-(u * u + v * v) / (2.0 * (config.patch_sigma * w) ** 2))
-                           ).astype(np.float32)
+            self._patch = (
+                config.patch_level * np.exp(-(u * u + v * v) / (2.0 * (config.patch_sigma * w) ** 2))
+            ).astype(np.float32)
         self._band_px = round(config.occluder_width * (self._field_px[1] - self._field_px[0]))
         self._texture, self._phase_px = None, 0
         if self._band_px > 0:
             self._phase_px = int(rng.integers(self._field_px[1] - self._field_px[0] + self._band_px))
-            grain = cv2.GaussianBlur(rng.standard_normal((h, self._band_px), dtype=np.float32), (0, 0),
-                                     _OCCLUDER_GRAIN_PX)
-            self._texture = np.clip(np.rint(128.0 + _OCCLUDER_CONTRAST * grain / grain.std()), 0, 255
-                                    ).astype(np.uint8)
+            grain = cv2.GaussianBlur(
+                rng.standard_normal((h, self._band_px), dtype=np.float32), (0, 0), _OCCLUDER_GRAIN_PX
+            )
+            self._texture = np.clip(np.rint(128.0 + _OCCLUDER_CONTRAST * grain / grain.std()), 0, 255).astype(np.uint8)
 
     def dropped(self) -> bool:
         """Whether this control period's frame is lost (one draw per period)."""
@@ -140,12 +146,14 @@ class FaultInjector:
     def _band(self, stamp_ns: int) -> tuple[int, int]:
         """The occluder's columns [u0, u1) at the stamp."""
         left, right = self._field_px
-        travel = (self._phase_px + round(stamp_ns * 1e-9 * self.config.occluder_speed * (right - left))
-                  ) % (right - left + self._band_px)
+        travel = (self._phase_px + round(stamp_ns * 1e-9 * self.config.occluder_speed * (right - left))) % (
+            right - left + self._band_px
+        )
         return left + travel - self._band_px, left + travel
 
-    def image(self, gray: np.ndarray, stamp_ns: int, noise_std: float = 0.0,
-              noise_rng: np.random.Generator | None = None) -> np.ndarray:
+    def image(
+        self, gray: np.ndarray, stamp_ns: int, noise_std: float = 0.0, noise_rng: np.random.Generator | None = None
+    ) -> np.ndarray:
         """The noise-free rendered (H, W) uint8 image as the faulty repeat sees it: lighting,
         bright patch, occluder, blur, in that order (the scene, what stands in front of it, the
         camera's motion), then the camera's own Gaussian pixel noise of ``noise_std`` grey
@@ -157,7 +165,7 @@ class FaultInjector:
         if self._texture is not None:
             u0, u1 = self._band(stamp_ns)
             lo, hi = max(u0, 0), min(u1, self.camera.width)
-            out[:, lo:hi] = self._texture[:, lo - u0:hi - u0]
+            out[:, lo:hi] = self._texture[:, lo - u0 : hi - u0]
         length = round(c.blur_px)
         if length > 1:
             out = cv2.blur(out, (length, 1))
@@ -184,8 +192,11 @@ class FaultInjector:
             keep = np.sort(self._rng.choice(len(view), c.starve_features, replace=False))
             uv_px, bearings = uv_px[keep], bearings[keep]
             ids = None if ids is None else ids[keep]
-            features = None if features is None else Features(
-                features.kind, features.uv_px[keep], features.descriptors[keep], features.scores[keep])
+            features = (
+                None
+                if features is None
+                else Features(features.kind, features.uv_px[keep], features.descriptors[keep], features.scores[keep])
+            )
         if c.outlier_fraction > 0 and len(uv_px):
             moved = np.flatnonzero(self._rng.random(len(uv_px)) < c.outlier_fraction)
             flat = self._rng.choice(self._valid_flat, moved.size)

@@ -376,13 +376,18 @@ def _planar_entries(theta: float, phi: float) -> np.ndarray:
     t = (sin theta, 0, cos theta), R the rotation of :func:`_planar_rotation` by phi (row 0),
     and their derivatives by theta (row 1) and by phi (row 2)."""
     st, ct, sp, cp = math.sin(theta), math.cos(theta), math.sin(phi), math.cos(phi)
-    return np.array([[-ct, ct * cp + st * sp, ct * sp - st * cp, st],
-                     [st, ct * sp - st * cp, -st * sp - ct * cp, ct],
-                     [0.0, st * cp - ct * sp, ct * cp + st * sp, 0.0]])
+    return np.array(
+        [
+            [-ct, ct * cp + st * sp, ct * sp - st * cp, st],
+            [st, ct * sp - st * cp, -st * sp - ct * cp, ct],
+            [0.0, st * cp - ct * sp, ct * cp + st * sp, 0.0],
+        ]
+    )
 
 
-def _planar_residuals(products: np.ndarray, quad_t: np.ndarray, quad_c: np.ndarray, angles: np.ndarray
-                      ) -> tuple[np.ndarray, np.ndarray]:
+def _planar_residuals(
+    products: np.ndarray, quad_t: np.ndarray, quad_c: np.ndarray, angles: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """(N,) signed symmetric residuals of :func:`_residuals` for the planar E of ``angles``
     (theta, phi) and their (N, 2) Jacobian: r = alg (1/|E xt| + 1/|E^T xc|) / 2.
 
@@ -394,12 +399,22 @@ def _planar_residuals(products: np.ndarray, quad_t: np.ndarray, quad_c: np.ndarr
     """
     (a, b, c, d), *derivatives = _planar_entries(*angles)
     alg = products @ np.array([[a, b, c, d], *derivatives]).T  # (N, 3): the value, then d/dtheta, d/dphi
-    n2_t, n2_c = quad_t @ np.array([a * a + d * d, b * b, 2 * b * c, c * c]), quad_c @ np.array(
-        [b * b + c * c, a * a, 2 * a * d, d * d])
-    dn2_t = quad_t @ np.array([[2 * (a * da + d * dd), 2 * b * db, 2 * (db * c + b * dc), 2 * c * dc]
-                               for da, db, dc, dd in derivatives]).T
-    dn2_c = quad_c @ np.array([[2 * (b * db + c * dc), 2 * a * da, 2 * (da * d + a * dd), 2 * d * dd]
-                               for da, db, dc, dd in derivatives]).T
+    n2_t, n2_c = (
+        quad_t @ np.array([a * a + d * d, b * b, 2 * b * c, c * c]),
+        quad_c @ np.array([b * b + c * c, a * a, 2 * a * d, d * d]),
+    )
+    dn2_t = (
+        quad_t
+        @ np.array(
+            [[2 * (a * da + d * dd), 2 * b * db, 2 * (db * c + b * dc), 2 * c * dc] for da, db, dc, dd in derivatives]
+        ).T
+    )
+    dn2_c = (
+        quad_c
+        @ np.array(
+            [[2 * (b * db + c * dc), 2 * a * da, 2 * (da * d + a * dd), 2 * d * dd] for da, db, dc, dd in derivatives]
+        ).T
+    )
     inv_t, inv_c = 1.0 / np.sqrt(n2_t), 1.0 / np.sqrt(n2_c)
     scale = inv_t + inv_c
     d_scale = -0.5 * (dn2_t * (inv_t**3)[:, None] + dn2_c * (inv_c**3)[:, None])  # d(1/n) = -d(n^2) / (2 n^3)
@@ -485,9 +500,7 @@ def _planar_rotation(E: np.ndarray) -> np.ndarray:
     return np.array([[cos, 0.0, sin], [0.0, 1.0, 0.0], [-sin, 0.0, cos]])
 
 
-def _cheirality(
-    xc: np.ndarray, xt: np.ndarray, rotations: np.ndarray, t_unit: np.ndarray
-) -> tuple[np.ndarray, float]:
+def _cheirality(xc: np.ndarray, xt: np.ndarray, rotations: np.ndarray, t_unit: np.ndarray) -> tuple[np.ndarray, float]:
     """The (rotation, sign of t) that puts most triangulated inliers in front of both cameras.
 
     For ``lc xc = lt R xt + t`` (least squares, c = xc . R xt, 1 - c^2 >= 0):

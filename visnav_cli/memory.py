@@ -291,8 +291,9 @@ _PROFILE_RETRIES = 8
 _RETRY_BELOW = 0.9
 
 
-def consecutive_epipoles(memory: VisualMemory, frontend: Frontend, rng: np.random.Generator,
-                         progress: Callable[[int], None] | None = None) -> tuple[np.ndarray, np.ndarray]:
+def consecutive_epipoles(
+    memory: VisualMemory, frontend: Frontend, rng: np.random.Generator, progress: Callable[[int], None] | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """(e_m (n,), parallax_m (n,) rad): e_m[i] is e_cx with key i-1 as the current view and key
     i as the target, parallax_m[i] their de-rotated parallax (the guard's reference).
 
@@ -344,7 +345,10 @@ def default_profile_config(memory: VisualMemory) -> tuple[ProfileConfig, str]:
 
 
 def profile_memory(
-    memory: VisualMemory, config: ProfileConfig, frontend: Frontend, rng: np.random.Generator,
+    memory: VisualMemory,
+    config: ProfileConfig,
+    frontend: Frontend,
+    rng: np.random.Generator,
     progress: Callable[[int], None] | None = None,
 ) -> VisualMemory:
     """The memory with its profile: e_m, v (12), omega_bar (13), tau, k_c and parallax_m per key
@@ -357,9 +361,7 @@ def profile_memory(
 # --------------------------------------------------------------------------- points mode
 
 
-def key_arc_lengths(
-    length_m: float, spacing_m: float | tuple[float, float], rng: np.random.Generator
-) -> np.ndarray:
+def key_arc_lengths(length_m: float, spacing_m: float | tuple[float, float], rng: np.random.Generator) -> np.ndarray:
     """Arc lengths (n,) of the keys along a path: from 0 every ``spacing_m``, or at random
     spacings drawn uniformly from ``(low, high)``, while they stay on the path."""
     low, high = (spacing_m, spacing_m) if np.isscalar(spacing_m) else spacing_m
@@ -408,5 +410,6 @@ def points_memory(
         shared = frontend.relate(view, keys[-1].view, ransac_rng).n_shared if keys else 0
         true_pose = (float(pose[0]), float(pose[1]), float(pose[2]))
         keys.append(KeyImage(i, SIM_EPOCH_NS + i * POINTS_KEY_PERIOD_NS, view, true_pose=true_pose, shared=shared))
-    return VisualMemory(camera, "points", tuple(keys), frontend_config, dict(build or {}),
-                        attachments=dict(attachments or {}))
+    return VisualMemory(
+        camera, "points", tuple(keys), frontend_config, dict(build or {}), attachments=dict(attachments or {})
+    )

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from visnav_cli.run import RunSummary, StepTable, Status
+from visnav_cli.run import RunSummary, Status, StepTable
 from visnav_cli.sim.paths import Path
 
 #: Arc length (m) searched beyond the keys around a step (covers starts off the path).
@@ -21,8 +21,9 @@ WINDOW_MARGIN_M = 1.0
 _CHUNK = 256
 
 
-def project_in_windows(path: Path, xz: np.ndarray, s_low: np.ndarray, s_high: np.ndarray
-                       ) -> tuple[np.ndarray, np.ndarray]:
+def project_in_windows(
+    path: Path, xz: np.ndarray, s_low: np.ndarray, s_high: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Closest path point of each position within its own arc-length window.
 
     xz (M, 2) paper (x, z) in m; s_low, s_high (M,) window bounds in m (clipped to the path).
@@ -37,8 +38,10 @@ def project_in_windows(path: Path, xz: np.ndarray, s_low: np.ndarray, s_high: np
     for start in range(0, len(xz), _CHUNK):
         block = slice(start, start + _CHUNK)
         # only the table rows some window of the block covers (consecutive steps: a short stretch)
-        cols = slice(np.searchsorted(s_table, low[block].min() - 0.01),
-                     np.searchsorted(s_table, high[block].max() + 0.01, side="right"))
+        cols = slice(
+            np.searchsorted(s_table, low[block].min() - 0.01),
+            np.searchsorted(s_table, high[block].max() + 0.01, side="right"),
+        )
         d2 = np.sum((xz[block, None, :] - table[None, cols, :]) ** 2, axis=2)
         s_cols = s_table[cols]
         outside = (s_cols[None, :] < low[block, None] - 0.01) | (s_cols[None, :] > high[block, None] + 0.01)
@@ -83,8 +86,9 @@ def _max_or_nan(values: np.ndarray) -> float:
     return float(np.max(values)) if values.size else float("nan")
 
 
-def summarize(steps: StepTable, path: Path, key_poses: np.ndarray, status: Status, controller: str, mode: str,
-              seed: int) -> RunSummary:
+def summarize(
+    steps: StepTable, path: Path, key_poses: np.ndarray, status: Status, controller: str, mode: str, seed: int
+) -> RunSummary:
     """The RunSummary of a run's steps against the taught ``path`` and the keys' poses (n, 3).
 
     - keys reached: the keys up to the start (the key before the first target: key 0, or

@@ -37,6 +37,7 @@ from visnav_cli.geometry import (
     kabsch_rotation,
 )
 
+
 def _frozen(array: np.ndarray) -> np.ndarray:
     array.flags.writeable = False
     return array
@@ -225,8 +226,14 @@ class Frontend:
         c = self.config
         try:
             e = estimate_epipolar(
-                xc, xt, rng, threshold_rad=self.threshold_rad, estimator=c.estimator, n_hypotheses=c.n_hypotheses,
-                confidence=c.confidence, min_hypotheses=c.min_hypotheses,
+                xc,
+                xt,
+                rng,
+                threshold_rad=self.threshold_rad,
+                estimator=c.estimator,
+                n_hypotheses=c.n_hypotheses,
+                confidence=c.confidence,
+                min_hypotheses=c.min_hypotheses,
             )
         except GeometryError as error:
             nan = math.nan

@@ -7,11 +7,11 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt
 
-from visnav_cli.errors import MemoryBuildError  # noqa: E402
-from visnav_cli.io.atomic import atomic_path  # noqa: E402
-from visnav_cli.memory import VisualMemory  # noqa: E402
+from visnav_cli.errors import MemoryBuildError
+from visnav_cli.io.atomic import atomic_path
+from visnav_cli.memory import VisualMemory
 
 
 def plot_profile(memory: VisualMemory, path: Path) -> None:
@@ -36,8 +36,10 @@ def plot_profile(memory: VisualMemory, path: Path) -> None:
         axes[0].axhline(0.0, color="0.5", linewidth=0.5)
         axes[1].set_ylim(c.v_min - 0.02, c.v_max + 0.02)
         axes[2].set_xlabel("key index")
-        axes[0].set_title(f"velocity profile: v in [{c.v_min:g}, {c.v_max:g}] m/s, sigma {c.sigma:g}, "
-                          f"d_min {c.d_min:g} m, k_m {c.k_m:g}")
+        axes[0].set_title(
+            f"velocity profile: v in [{c.v_min:g}, {c.v_max:g}] m/s, sigma {c.sigma:g}, "
+            f"d_min {c.d_min:g} m, k_m {c.k_m:g}"
+        )
         with atomic_path(path) as tmp:
             fig.savefig(tmp, format="png", dpi=100, metadata={"Software": None})
     finally:

@@ -155,8 +155,9 @@ def _start_pose(memory: VisualMemory, path: Path, config: ReplayConfig) -> tuple
         pose = np.array([x, z, math.radians(phi_deg)], dtype=float)
     elif config.start_at_m is not None:
         if config.start_at_m > path.length_m:
-            raise ConfigError(f"start_at_m is {config.start_at_m:g} m but path {path.name!r} is "
-                              f"{path.length_m:.2f} m long")
+            raise ConfigError(
+                f"start_at_m is {config.start_at_m:g} m but path {path.name!r} is {path.length_m:.2f} m long"
+            )
         pose = path.poses_at(np.array([config.start_at_m]))[0]
     else:
         pose = _key_poses(memory)[0]
@@ -193,10 +194,17 @@ def signed_distance(pose: tuple[float, float, float], key_pose: np.ndarray) -> f
     return math.copysign(math.hypot(x, z), z)
 
 
-def _sensor(memory: VisualMemory, world: WorldSpec, mode: str, height: float, config: ReplayConfig,
-            frontend: Frontend, faults: FaultInjector, rng: np.random.Generator,
-            on_image: Callable[[int, np.ndarray], None] | None
-            ) -> tuple[Callable[[tuple[float, float, float], int], object], Callable[[object], View]]:
+def _sensor(
+    memory: VisualMemory,
+    world: WorldSpec,
+    mode: str,
+    height: float,
+    config: ReplayConfig,
+    frontend: Frontend,
+    faults: FaultInjector,
+    rng: np.random.Generator,
+    on_image: Callable[[int, np.ndarray], None] | None,
+) -> tuple[Callable[[tuple[float, float, float], int], object], Callable[[object], View]]:
     """(look, to_view): what the camera sees from a true pose at a stamp, and its view, faults
     included.
 
@@ -244,10 +252,15 @@ def end_reason(status: str, key: int, n_keys: int, duration_s: float, last: _Las
     if status == "completed":
         return ""
     guard = "latched" if last.weight == 0.0 else "fading" if last.weight < 1.0 else "off"
-    seen = ("no usable measurement at all" if last.stamp_ns is None else
-            f"the last usable measurement at {last.stamp_ns / 1e9:.1f} s had {last.n_inliers} inliers")
+    seen = (
+        "no usable measurement at all"
+        if last.stamp_ns is None
+        else f"the last usable measurement at {last.stamp_ns / 1e9:.1f} s had {last.n_inliers} inliers"
+    )
     why = f"the last step had {last.unusable}" if last.unusable else "the last step was usable"
-    head = ("tracking lost" if status == "lost" else "time ran out") + f" at key {key} of {n_keys} after {duration_s:.1f} s"
+    head = (
+        "tracking lost" if status == "lost" else "time ran out"
+    ) + f" at key {key} of {n_keys} after {duration_s:.1f} s"
     return f"{head}: {why}; {seen}; guard {guard}"
 
 
@@ -284,8 +297,9 @@ def replay(
     if mode == "points" and not world.landmarks:
         raise ConfigError(f"world {world.name!r} has no landmarks: points mode needs some")
     if mode == "points" and config.faults.image_only:
-        raise ConfigError(f"image faults ({', '.join(config.faults.image_only)}) need images mode: points mode "
-                          "renders no image")
+        raise ConfigError(
+            f"image faults ({', '.join(config.faults.image_only)}) need images mode: points mode renders no image"
+        )
     c = config.controller
     true_keys = memory.poses("true")
     if c.distance == "oracle" and true_keys is None:
@@ -331,13 +345,27 @@ def replay(
         if not done:
             robot = sim_robot.step(robot, (command.v, command.omega), dt, config.robot, robot_rng)
         t3 = time.perf_counter()
-        recorder.append({
-            "stamp_ns": epoch_ns + stamp_ns, "pose_true": pose, "v": command.v, "omega": command.omega,
-            "key_index": tel.key_index, "e_c": tel.e_c, "e_d": tel.e_d, "tracking_error": tel.tracking_error,
-            "omega_t": tel.omega_t, "omega_bar": tel.omega_bar, "image_error_px": m.image_error,
-            "derotated_error_rad": m.derotated_error, "parallax_rad": m.parallax_rad, "n_inliers": m.n_inliers,
-            "guard": tel.guard, "switched": tel.switched, "usable": tel.usable,
-        })
+        recorder.append(
+            {
+                "stamp_ns": epoch_ns + stamp_ns,
+                "pose_true": pose,
+                "v": command.v,
+                "omega": command.omega,
+                "key_index": tel.key_index,
+                "e_c": tel.e_c,
+                "e_d": tel.e_d,
+                "tracking_error": tel.tracking_error,
+                "omega_t": tel.omega_t,
+                "omega_bar": tel.omega_bar,
+                "image_error_px": m.image_error,
+                "derotated_error_rad": m.derotated_error,
+                "parallax_rad": m.parallax_rad,
+                "n_inliers": m.n_inliers,
+                "guard": tel.guard,
+                "switched": tel.switched,
+                "usable": tel.usable,
+            }
+        )
         times.extend((t1 - t0, t2 - t1, t3 - t2))
         if tel.status in ("running", "completed") or tel.unusable:  # braking steps measure nothing
             last.unusable, last.weight = tel.unusable, tel.weight
@@ -353,13 +381,21 @@ def replay(
     summary = summarize(steps, path, key_poses, status, c.kind, mode, seed)
     rms_high = summary.lateral_rms_m > config.warn_rms_m
     summary = replace(
-        summary, end_reason=end_reason(status, int(steps.key_index[-1]), len(memory), summary.duration_s, last),
-        warning=f"lateral RMS {100 * summary.lateral_rms_m:.1f} cm, above {100 * config.warn_rms_m:g} cm" if rms_high else "")
+        summary,
+        end_reason=end_reason(status, int(steps.key_index[-1]), len(memory), summary.duration_s, last),
+        warning=f"lateral RMS {100 * summary.lateral_rms_m:.1f} cm, above {100 * config.warn_rms_m:g} cm"
+        if rms_high
+        else "",
+    )
     settings: Mapping[str, str] = {
         **_settings(replace(config, mode=mode, max_time_s=max_time_s, camera_height_m=height)),
-        "start_pose": ",".join(repr(v) for v in start), "first_key": str(int(steps.key_index[0])), "seed": str(seed),
+        "start_pose": ",".join(repr(v) for v in start),
+        "first_key": str(int(steps.key_index[0])),
+        "seed": str(seed),
         "profile": profiled,
-        "n_keys": str(len(memory)), "world": world.name, "path": path.name,
+        "n_keys": str(len(memory)),
+        "world": world.name,
+        "path": path.name,
     }
     result = RunResult(steps, summary, path.sample(TAUGHT_PATH_SPACING_M)[:, :2], key_poses, dict(settings))
     render_s, perception_s, control_s = np.frombuffer(times, dtype=float).reshape(-1, 3).T.copy()

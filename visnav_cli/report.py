@@ -24,14 +24,14 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.ticker import MaxNLocator  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.ticker import MaxNLocator
 
-from visnav_cli.errors import ConfigError  # noqa: E402
-from visnav_cli.frames import paper2ros_xy  # noqa: E402
-from visnav_cli.io.atomic import atomic_path  # noqa: E402
-from visnav_cli.run import RunResult  # noqa: E402
+from visnav_cli.errors import ConfigError
+from visnav_cli.frames import paper2ros_xy
+from visnav_cli.io.atomic import atomic_path
+from visnav_cli.run import RunResult
 
 #: The figures :func:`write_report` writes, in order.
 FIGURES = ("top_view.png", "velocities.png", "epipole.png", "image_error.png", "key_errors.png")
@@ -60,8 +60,15 @@ def _top_view(fig, runs, colours) -> None:
         xy = np.stack(paper2ros_xy(run.steps.pose_true[:, 0], run.steps.pose_true[:, 1]), axis=1)
         ax.plot(xy[:, 0], xy[:, 1], color=colour, linewidth=1.1, label=f"{label} ({run.summary.status})")
         if len(xy):  # on top of the keys: the start, and where a lost run stopped
-            ax.plot(*xy[0], marker="o", markerfacecolor="none", markeredgecolor=colour, markersize=11,
-                    markeredgewidth=1.6, zorder=5)
+            ax.plot(
+                *xy[0],
+                marker="o",
+                markerfacecolor="none",
+                markeredgecolor=colour,
+                markersize=11,
+                markeredgewidth=1.6,
+                zorder=5,
+            )
             if run.summary.status == "lost":
                 ax.plot(*xy[-1], marker="X", color=colour, markeredgecolor="k", markersize=11, zorder=5)
         keys = run.key_poses_true
@@ -70,11 +77,20 @@ def _top_view(fig, runs, colours) -> None:
             key_xy = paper2ros_xy(keys[:, 0], keys[:, 1])
             ax.scatter(*key_xy, marker="^", s=36, color=colour, alpha=0.8, edgecolors="k", linewidths=0.4, zorder=3)
     ax.scatter([], [], marker="^", s=36, color="0.5", edgecolors="k", linewidths=0.4, label="key images (true)")
-    ax.plot([], [], marker="o", markerfacecolor="none", markeredgecolor="0.3", linestyle="none", markersize=11,
-            label="start")
+    ax.plot(
+        [],
+        [],
+        marker="o",
+        markerfacecolor="none",
+        markeredgecolor="0.3",
+        linestyle="none",
+        markersize=11,
+        label="start",
+    )
     if any(run.summary.status == "lost" for _, run in runs):
-        ax.plot([], [], marker="X", color="0.5", markeredgecolor="k", linestyle="none", markersize=11,
-                label="tracking lost")
+        ax.plot(
+            [], [], marker="X", color="0.5", markeredgecolor="k", linestyle="none", markersize=11, label="tracking lost"
+        )
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x (m, map frame)")
     ax.set_ylabel("y (m, map frame)")
@@ -144,8 +160,9 @@ def _key_errors(fig, runs, colours) -> None:
 _DRAW = dict(zip(FIGURES, (_top_view, _velocities, _epipole, _image_error, _key_errors)))
 
 
-def write_report(runs: Sequence[tuple[str, RunResult]], out_dir: Path,
-                 progress: Callable[[int], None] | None = None) -> list[Path]:
+def write_report(
+    runs: Sequence[tuple[str, RunResult]], out_dir: Path, progress: Callable[[int], None] | None = None
+) -> list[Path]:
     """Write the PNGs of :data:`FIGURES` into ``out_dir`` (an existing folder), each written
     atomically; ``runs`` are (label, run) pairs, overlaid in order. Returns the paths written."""
     if not runs:

@@ -58,7 +58,9 @@ class StepTable:
     def equals(self, other: StepTable) -> bool:
         """Field-by-field equality (NaN equal to NaN)."""
         return all(
-            np.array_equal(getattr(self, f.name), getattr(other, f.name), equal_nan=getattr(self, f.name).dtype.kind == "f")
+            np.array_equal(
+                getattr(self, f.name), getattr(other, f.name), equal_nan=getattr(self, f.name).dtype.kind == "f"
+            )
             for f in fields(self)
         )
 
@@ -72,8 +74,10 @@ class StepRecorder:
 
     def __init__(self, capacity: int = 1024) -> None:
         self._columns = {
-            f.name: np.empty((max(capacity, 1), 3) if f.name == "pose_true" else max(capacity, 1),
-                             dtype=np.int64 if f.name in _INT_FIELDS else bool if f.name in _BOOL_FIELDS else float)
+            f.name: np.empty(
+                (max(capacity, 1), 3) if f.name == "pose_true" else max(capacity, 1),
+                dtype=np.int64 if f.name in _INT_FIELDS else bool if f.name in _BOOL_FIELDS else float,
+            )
             for f in fields(StepTable)
         }
         self._n = 0

@@ -23,7 +23,7 @@ from __future__ import annotations
 import hashlib
 import json
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 from typing import Literal
 
 import numpy as np
@@ -40,8 +40,15 @@ from visnav_cli.sim.world import WorldSpec
 from visnav_cli.sim.worldgen import with_landmarks_around_path
 
 #: The figures of a sweep's spread: RunSummary fields.
-SPREAD_FIELDS = ("lateral_rms_m", "lateral_max_m", "max_domega_switch", "max_domega_elsewhere", "max_domega",
-                 "max_domega_guard", "max_alpha_radps2")
+SPREAD_FIELDS = (
+    "lateral_rms_m",
+    "lateral_max_m",
+    "max_domega_switch",
+    "max_domega_elsewhere",
+    "max_domega",
+    "max_domega_guard",
+    "max_alpha_radps2",
+)
 
 
 @dataclass(frozen=True)
@@ -162,11 +169,27 @@ def make_points_memory(
         raise ConfigError(f"scenario {scenario.name!r} has no points recipe")
     mseed = scenario.memory_seed_for(seed)
     rng = np.random.default_rng(mseed)  # as visnav simulate memory --seed mseed, then visnav profile --seed mseed
-    build = {"source": "simulation", "scenario": scenario.name, "world": world.name, "path": scenario.path,
-             "spacing_m": repr(recipe.spacing), "noise_px": repr(recipe.noise_px), "seed": str(mseed),
-             "camera_height_m": repr(recipe.camera_height_m)}
-    memory = points_memory(world, path, camera, recipe.spacing, recipe.noise_px, rng, recipe.camera_height_m,
-                           build=build, attachments=attachments)
+    build = {
+        "source": "simulation",
+        "scenario": scenario.name,
+        "world": world.name,
+        "path": scenario.path,
+        "spacing_m": repr(recipe.spacing),
+        "noise_px": repr(recipe.noise_px),
+        "seed": str(mseed),
+        "camera_height_m": repr(recipe.camera_height_m),
+    }
+    memory = points_memory(
+        world,
+        path,
+        camera,
+        recipe.spacing,
+        recipe.noise_px,
+        rng,
+        recipe.camera_height_m,
+        build=build,
+        attachments=attachments,
+    )
     return profile_memory(memory, scenario.profile, memory.make_frontend(), rng)
 
 

@@ -47,23 +47,32 @@ class Inputs:
         self.folder = root / "a-folder"
         self.folder.mkdir()
         self.camera = self._camera("camera.yaml", UnifiedCamera(160, 120, 1.2, 90.0, 90.0, 79.5, 59.5))
-        self.path = self._text("short.yaml", "name: short\nstart: [0.0, -1.0, 0.0]\nsegments:\n"
-                               "  - {kind: straight, length_m: 0.8}\n  - {kind: arc, radius_m: 1.5, angle_deg: 25}\n")
+        self.path = self._text(
+            "short.yaml",
+            "name: short\nstart: [0.0, -1.0, 0.0]\nsegments:\n"
+            "  - {kind: straight, length_m: 0.8}\n  - {kind: arc, radius_m: 1.5, angle_deg: 25}\n",
+        )
         self.straight = self._text("straight.yaml", "name: straight\nsegments:\n  - {kind: straight, length_m: 3.0}\n")
         rng = np.random.default_rng(0)
         landmarks = np.column_stack([rng.uniform(-4, 4, 400), -rng.uniform(0.1, 2.5, 400), rng.uniform(-1, 9, 400)])
-        self.points_world = self._text("points.yaml", yaml.safe_dump(
-            {"name": "points", "seed": 0, "ceiling_height_m": 3.0, "landmarks": np.round(landmarks, 3).tolist()}))
+        self.points_world = self._text(
+            "points.yaml",
+            yaml.safe_dump(
+                {"name": "points", "seed": 0, "ceiling_height_m": 3.0, "landmarks": np.round(landmarks, 3).tolist()}
+            ),
+        )
         # broken text files
         self.empty_yaml = self._text("empty.yaml", "")
         self.binary_yaml = self._bytes("binary.yaml", b"\x89PNG\r\n\x1a\n\xff\xfe\x00")
         self.syntax_yaml = self._text("syntax.yaml", "segments:\n  - {kind: straight, length_m: 0.8\n")
         good_cam = "cam0:\n  camera_model: omni\n  resolution: [160, 120]\n"
         self.cam_type = self._text("cam-type.yaml", good_cam + "  intrinsics: [1.2, 90, 90, 79.5, centre]\n")
-        self.cam_fraction = self._text("cam-fraction.yaml", good_cam.replace("160", "160.5")
-                                       + "  intrinsics: [1.2, 90, 90, 79.5, 59.5]\n")
-        self.cam_unknown = self._text("cam-unknown.yaml", good_cam + "  intrinsics: [1.2, 90, 90, 79.5, 59.5]\n"
-                                      "  colour: red\n")
+        self.cam_fraction = self._text(
+            "cam-fraction.yaml", good_cam.replace("160", "160.5") + "  intrinsics: [1.2, 90, 90, 79.5, 59.5]\n"
+        )
+        self.cam_unknown = self._text(
+            "cam-unknown.yaml", good_cam + "  intrinsics: [1.2, 90, 90, 79.5, 59.5]\n  colour: red\n"
+        )
         self.cam_xi = self._text("cam-xi.yaml", good_cam + "  intrinsics: [-0.5, 90, 90, 79.5, 59.5]\n")
         self.cam_other = self._text("cam-other.yaml", good_cam + "  intrinsics: [0.0, 120, 120, 79.5, 59.5]\n")
         self.world_type = self._text("world-type.yaml", "name: w\nseed: 0\nceiling_height_m: tall\n")
@@ -80,10 +89,34 @@ class Inputs:
         self.empty_png = self._bytes("empty.png", b"")
         self.text_png = self._text("notes.png", "not an image\n")
         # logs
-        self.teach = self._run_ok("teach.mcap", "simulate", "teach", "--world", "room", "--path", self.path,
-                                  "--camera", self.camera, "--fps", "5")
-        raw = self._run_ok("raw.mcap", "simulate", "teach", "--world", "room", "--path", self.path,
-                           "--camera", self.camera, "--fps", "10", "--image-encoding", "mono8")
+        self.teach = self._run_ok(
+            "teach.mcap",
+            "simulate",
+            "teach",
+            "--world",
+            "room",
+            "--path",
+            self.path,
+            "--camera",
+            self.camera,
+            "--fps",
+            "5",
+        )
+        raw = self._run_ok(
+            "raw.mcap",
+            "simulate",
+            "teach",
+            "--world",
+            "room",
+            "--path",
+            self.path,
+            "--camera",
+            self.camera,
+            "--fps",
+            "10",
+            "--image-encoding",
+            "mono8",
+        )
         self.teach_cut = self._bytes("teach-cut.mcap", self.teach.read_bytes()[:100_000])  # inside its one chunk
         self.raw_cut = self._bytes("raw-cut.mcap", raw.read_bytes()[: raw.stat().st_size * 9 // 10])  # 2nd chunk
         grays = [f.gray for f in iter_images(self.teach)]
@@ -95,21 +128,42 @@ class Inputs:
         self.two_topics = root / "two-topics.mcap"
         with Ros2McapWriter(self.two_topics) as w:
             for topic in ("/left/compressed", "/right\nnow"):  # a line break in a name read from the file
-                w.write(topic, COMPRESSED_IMAGE, compressed_image(0, cv2.imencode(".png", grays[0])[1].tobytes(), "png"), 0)
+                w.write(
+                    topic, COMPRESSED_IMAGE, compressed_image(0, cv2.imencode(".png", grays[0])[1].tobytes(), "png"), 0
+                )
         self.depth = root / "depth.mcap"
         with Ros2McapWriter(self.depth) as w:
-            msg = {"header": header(0, "cam"), "height": 120, "width": 160, "encoding": "16UC1", "step": 320,
-                   "data": bytes(320 * 120)}
+            msg = {
+                "header": header(0, "cam"),
+                "height": 120,
+                "width": 160,
+                "encoding": "16UC1",
+                "step": 320,
+                "data": bytes(320 * 120),
+            }
             w.write("/depth", IMAGE, msg, 0)
-        self.memory = self._run_ok("memory.mcap", "simulate", "memory", "--world", self.points_world,
-                                   "--path", self.straight, "--camera", "paper-sim")
+        self.memory = self._run_ok(
+            "memory.mcap",
+            "simulate",
+            "memory",
+            "--world",
+            self.points_world,
+            "--path",
+            self.straight,
+            "--camera",
+            "paper-sim",
+        )
         self.memory_cut = self._bytes("memory-cut.mcap", self.memory.read_bytes()[: self.memory.stat().st_size // 2])
         self.profiled = self._bytes("profiled.mcap", self.memory.read_bytes())
         assert invoke("profile", self.profiled, "--d-min", "0.5", "--plot", root / "profiled.png").exit_code == 0
         # chessboard views through the small camera: a 5x4 board of 0.1 m squares
         self.views = root / "views"
-        assert invoke("simulate", "calibration", "--camera", self.camera, "-o", self.views, "--views", "6",
-                      *BOARD).exit_code == 0
+        assert (
+            invoke(
+                "simulate", "calibration", "--camera", self.camera, "-o", self.views, "--views", "6", *BOARD
+            ).exit_code
+            == 0
+        )
         self.view_glob = str(self.views / "view_*.png")
         self.first_view = self.views / "view_00.png"
         views = [cv2.imread(str(p), cv2.IMREAD_GRAYSCALE) for p in sorted(self.views.glob("view_*.png"))]
@@ -130,8 +184,10 @@ class Inputs:
         self.sc_list = self._text("sc-list.yaml", "- tiny\n")
         self.sc_type = self._scenario("sc-type.yaml", points={"spacing_m": "wide"})
         self.sc_unknown = self._scenario("sc-unknown.yaml", points={"spacng_m": 1.0})
-        self.sc_duplicate = self._text("sc-duplicate.yaml", self._scenario("sc-duplicate.yaml").read_text()
-                                       + "replay:\n  noise_px: 0.5\n  noise_px: 1.0\n")
+        self.sc_duplicate = self._text(
+            "sc-duplicate.yaml",
+            self._scenario("sc-duplicate.yaml").read_text() + "replay:\n  noise_px: 0.5\n  noise_px: 1.0\n",
+        )
         self.sc_missing_key = self._scenario("sc-missing-key.yaml", name=None)
         self.sc_spacing = self._scenario("sc-spacing.yaml", points={"spacing_m": -1.0})
         self.sc_period = self._scenario("sc-period.yaml", replay={"controller": {"control_period_s": 0}})
@@ -155,8 +211,16 @@ class Inputs:
 
     def _scenario(self, file_name: str, **changes: object) -> Path:
         """The 3 m points scenario with the keys ``changes`` set (None: removed), as ``file_name``."""
-        keys = {"name": "tiny", "world": str(self.points_world), "path": str(self.straight), "camera": "paper-sim",
-                "points": {"spacing_m": 1.0}, "memory_seed": 0, "sweep_seeds": 2, **changes}
+        keys = {
+            "name": "tiny",
+            "world": str(self.points_world),
+            "path": str(self.straight),
+            "camera": "paper-sim",
+            "points": {"spacing_m": 1.0},
+            "memory_seed": 0,
+            "sweep_seeds": 2,
+            **changes,
+        }
         return self._text(file_name, yaml.safe_dump({k: v for k, v in keys.items() if v is not None}, sort_keys=False))
 
     def _camera(self, name: str, camera: UnifiedCamera) -> Path:
@@ -204,38 +268,46 @@ def cmd(*parts: object) -> Args:
 
 def old(*names: str) -> Setup:
     """Set-up: existing outputs ``names`` in the work folder."""
+
     def setup(_: Inputs, work: Path) -> None:
         for name in names:
             (work / name).parent.mkdir(exist_ok=True)
             (work / name).write_bytes(OLD)
+
     return setup
 
 
 def copy_memory(*existing: str) -> Setup:
     """Set-up for ``profile``, which updates its memory in place: a copy in the work folder
     (and existing outputs ``existing``)."""
+
     def setup(i: Inputs, work: Path) -> None:
         shutil.copy(i.memory, work / "memory.mcap")
         old(*existing)(i, work)
+
     return setup
 
 
 def copy(name: str, to: str) -> Setup:
     """Set-up: the input file ``inputs.name`` copied into the work folder as ``to``."""
+
     def setup(i: Inputs, work: Path) -> None:
         (work / to).parent.mkdir(exist_ok=True)
         shutil.copy(getattr(i, name), work / to)
+
     return setup
 
 
 def link(name: str, to: str, link_name: str, hard: bool = False) -> Setup:
     """Set-up: ``inputs.name`` copied as ``to``, and ``link_name`` a symbolic (or hard) link to it."""
+
     def setup(i: Inputs, work: Path) -> None:
         copy(name, to)(i, work)
         if hard:
             (work / link_name).hardlink_to(work / to)
         else:
             (work / link_name).symlink_to(to)
+
     return setup
 
 
@@ -255,13 +327,21 @@ class Row:
     writes: tuple[str, ...] = ()
 
 
-def teach(*extra: object, world: object = "room", path: object = F.path, camera: object = F.camera,
-          out: object = W("teach.mcap")) -> Args:
-    return cmd("simulate", "teach", "--world", world, "--path", path, "--camera", camera, "-o", out, "--fps", "5", *extra)
+def teach(
+    *extra: object,
+    world: object = "room",
+    path: object = F.path,
+    camera: object = F.camera,
+    out: object = W("teach.mcap"),
+) -> Args:
+    return cmd(
+        "simulate", "teach", "--world", world, "--path", path, "--camera", camera, "-o", out, "--fps", "5", *extra
+    )
 
 
-def sim_memory(*extra: object, world: object = F.points_world, camera: object = "paper-sim",
-               out: object = W("memory.mcap")) -> Args:
+def sim_memory(
+    *extra: object, world: object = F.points_world, camera: object = "paper-sim", out: object = W("memory.mcap")
+) -> Args:
     return cmd("simulate", "memory", "--world", world, "--path", F.straight, "--camera", camera, "-o", out, *extra)
 
 
@@ -289,8 +369,9 @@ def report(*runs: object, out: object = W("figures")) -> Args:
     return cmd("report", *(runs or (F.run,)), "-o", out)
 
 
-def scenario_run(*extra: object, scenario: object = F.scenario, out: object = W("out"),
-                 cache: object = F.cache) -> Args:
+def scenario_run(
+    *extra: object, scenario: object = F.scenario, out: object = W("out"), cache: object = F.cache
+) -> Args:
     """``--cache`` the inputs' (where the scenario's memory is), or None: the default DIR/cache."""
     return cmd("scenario", "run", scenario, "-o", out, *(("--cache", cache) if cache else ()), *extra)
 
@@ -312,397 +393,1275 @@ SWEEP_OUT = ("out/sweep.json", "out/runs/seed-0.json", "out/runs/seed-1.json")
 ROWS: tuple[Row, ...] = (
     # ---- inspect FILE ---------------------------------------------------------------------------
     Row("inspect", "missing file", "FILE does not exist", cmd("inspect", W("missing.mcap")), "no such file"),
-    Row("inspect", "directory for a file", "FILE is a folder", cmd("inspect", F.folder),
-        "is a directory, expected an MCAP file"),
+    Row(
+        "inspect",
+        "directory for a file",
+        "FILE is a folder",
+        cmd("inspect", F.folder),
+        "is a directory, expected an MCAP file",
+    ),
     Row("inspect", "empty file", "FILE has 0 bytes", cmd("inspect", F.empty_file), "is empty"),
     Row("inspect", "not MCAP", "FILE is text", cmd("inspect", F.text_file), "is not an MCAP file"),
-    Row("inspect", "not MCAP", "the MCAP magic, then random bytes", cmd("inspect", F.magic_garbage),
-        "is not a readable MCAP file"),
-    Row("inspect", "truncated MCAP", "a log cut inside its only chunk: what precedes is shown",
-        cmd("inspect", F.teach_cut), "is truncated or damaged near byte", exit_code=0),
+    Row(
+        "inspect",
+        "not MCAP",
+        "the MCAP magic, then random bytes",
+        cmd("inspect", F.magic_garbage),
+        "is not a readable MCAP file",
+    ),
+    Row(
+        "inspect",
+        "truncated MCAP",
+        "a log cut inside its only chunk: what precedes is shown",
+        cmd("inspect", F.teach_cut),
+        "is truncated or damaged near byte",
+        exit_code=0,
+    ),
     # ---- simulate teach -------------------------------------------------------------------------
-    Row("simulate teach", "missing file", "--camera file does not exist", teach(camera=MISSING), "camera file not found"),
-    Row("simulate teach", "missing file", "--world names no file or preset", teach(world="nowhere"),
-        "no world file or preset named 'nowhere'"),
-    Row("simulate teach", "directory for a file", "--path is a folder", teach(path=F.folder), "path file is a directory"),
+    Row(
+        "simulate teach", "missing file", "--camera file does not exist", teach(camera=MISSING), "camera file not found"
+    ),
+    Row(
+        "simulate teach",
+        "missing file",
+        "--world names no file or preset",
+        teach(world="nowhere"),
+        "no world file or preset named 'nowhere'",
+    ),
+    Row(
+        "simulate teach", "directory for a file", "--path is a folder", teach(path=F.folder), "path file is a directory"
+    ),
     Row("simulate teach", "empty file", "--world file is empty", teach(world=F.empty_yaml), "file is empty"),
     Row("simulate teach", "not YAML", "--camera file is binary", teach(camera=F.binary_yaml), "is not UTF-8 text"),
-    Row("simulate teach", "YAML syntax error", "--path file with an unclosed `{`", teach(path=F.syntax_yaml),
-        "invalid YAML at line 3, column 1"),
-    Row("simulate teach", "wrong type", "--world `ceiling_height_m: tall`", teach(world=F.world_type),
-        "ceiling_height_m: expected a number, got str 'tall'"),
-    Row("simulate teach", "wrong type", "--path `length_m: long`", teach(path=F.path_type),
-        "segments[0].length_m: expected a number"),
-    Row("simulate teach", "wrong type", "--camera intrinsics with a word", teach(camera=F.cam_type),
-        "intrinsics must be a list of 5 numbers"),
-    Row("simulate teach", "wrong type", "--camera `resolution: [160.5, 120]`", teach(camera=F.cam_fraction),
-        "the resolution must be whole pixels, got 160.5x120"),
+    Row(
+        "simulate teach",
+        "YAML syntax error",
+        "--path file with an unclosed `{`",
+        teach(path=F.syntax_yaml),
+        "invalid YAML at line 3, column 1",
+    ),
+    Row(
+        "simulate teach",
+        "wrong type",
+        "--world `ceiling_height_m: tall`",
+        teach(world=F.world_type),
+        "ceiling_height_m: expected a number, got str 'tall'",
+    ),
+    Row(
+        "simulate teach",
+        "wrong type",
+        "--path `length_m: long`",
+        teach(path=F.path_type),
+        "segments[0].length_m: expected a number",
+    ),
+    Row(
+        "simulate teach",
+        "wrong type",
+        "--camera intrinsics with a word",
+        teach(camera=F.cam_type),
+        "intrinsics must be a list of 5 numbers",
+    ),
+    Row(
+        "simulate teach",
+        "wrong type",
+        "--camera `resolution: [160.5, 120]`",
+        teach(camera=F.cam_fraction),
+        "the resolution must be whole pixels, got 160.5x120",
+    ),
     Row("simulate teach", "unknown key", "--path key `segmnts`", teach(path=F.path_unknown), "unknown key 'segmnts'"),
     Row("simulate teach", "unknown key", "--world key `wals`", teach(world=F.world_unknown), "unknown key 'wals'"),
-    Row("simulate teach", "unknown key", "--camera key `colour`", teach(camera=F.cam_unknown),
-        "unknown key 'colour' in camera"),
-    Row("simulate teach", "out-of-range value", "--speed -0.3", teach("--speed", "-0.3"), "speed must be > 0, got -0.3"),
+    Row(
+        "simulate teach",
+        "unknown key",
+        "--camera key `colour`",
+        teach(camera=F.cam_unknown),
+        "unknown key 'colour' in camera",
+    ),
+    Row(
+        "simulate teach", "out-of-range value", "--speed -0.3", teach("--speed", "-0.3"), "speed must be > 0, got -0.3"
+    ),
     Row("simulate teach", "out-of-range value", "--fps 0", teach("--fps", "0"), "fps must be in (0, "),
-    Row("simulate teach", "out-of-range value", "--camera with xi -0.5", teach(camera=F.cam_xi),
-        "xi must be >= 0, got -0.5"),
-    Row("simulate teach", "out-of-range value", "--path `length_m: -1`", teach(path=F.path_range),
-        "a straight segment needs length_m > 0"),
-    Row("simulate teach", "out-of-range value", "--world `ceiling_height_m: -2.5`", teach(world=F.world_range),
-        "ceiling_height_m: must be > 0"),
-    Row("simulate teach", "out-of-range value", "--path `length_m: .inf`", teach(path=F.path_infinite),
-        "segments[0].length_m: expected a finite number, got inf"),
-    Row("simulate teach", "unwritable output", "-o in a folder that is a file", teach(out=W("notes/teach.mcap")),
-        "output folder is a file, not a folder", setup=old("notes")),
-    Row("simulate teach", "unwritable output", "-o in a folder that does not exist", teach(out=W("none/teach.mcap")),
-        "output folder does not exist"),
-    Row("simulate teach", "unwritable output", "-o /proc/teach.mcap", teach(out=PROC / "teach.mcap"),
-        "output folder is not writable: /proc"),
-    Row("simulate teach", "unwritable output", "-o names a folder", teach(out=W("sub")), "output is a directory",
-        setup=lambda i, w: (w / "sub").mkdir()),
-    Row("simulate teach", "output exists", "a failing run (--speed 0): the old log is kept", teach("--speed", "0"),
-        "speed must be > 0", setup=old(*TEACH_OUT)),
-    Row("simulate teach", "output exists", "a successful run", teach(), "", exit_code=0, setup=old(*TEACH_OUT),
-        writes=TEACH_OUT),
-    Row("simulate teach", "output is the input", "-o the --path file", teach(path=W("short.yaml"), out=W("short.yaml")),
-        "--output would overwrite the input --path (output is the input)", setup=copy("path", "short.yaml")),
-    Row("simulate teach", "output is the input", "-o a symbolic link to the --camera file",
-        teach(camera=W("camera.yaml"), out=W("link.yaml")), "--output would overwrite the input --camera (output is the input)",
-        setup=link("camera", "camera.yaml", "link.yaml")),
+    Row(
+        "simulate teach",
+        "out-of-range value",
+        "--camera with xi -0.5",
+        teach(camera=F.cam_xi),
+        "xi must be >= 0, got -0.5",
+    ),
+    Row(
+        "simulate teach",
+        "out-of-range value",
+        "--path `length_m: -1`",
+        teach(path=F.path_range),
+        "a straight segment needs length_m > 0",
+    ),
+    Row(
+        "simulate teach",
+        "out-of-range value",
+        "--world `ceiling_height_m: -2.5`",
+        teach(world=F.world_range),
+        "ceiling_height_m: must be > 0",
+    ),
+    Row(
+        "simulate teach",
+        "out-of-range value",
+        "--path `length_m: .inf`",
+        teach(path=F.path_infinite),
+        "segments[0].length_m: expected a finite number, got inf",
+    ),
+    Row(
+        "simulate teach",
+        "unwritable output",
+        "-o in a folder that is a file",
+        teach(out=W("notes/teach.mcap")),
+        "output folder is a file, not a folder",
+        setup=old("notes"),
+    ),
+    Row(
+        "simulate teach",
+        "unwritable output",
+        "-o in a folder that does not exist",
+        teach(out=W("none/teach.mcap")),
+        "output folder does not exist",
+    ),
+    Row(
+        "simulate teach",
+        "unwritable output",
+        "-o /proc/teach.mcap",
+        teach(out=PROC / "teach.mcap"),
+        "output folder is not writable: /proc",
+    ),
+    Row(
+        "simulate teach",
+        "unwritable output",
+        "-o names a folder",
+        teach(out=W("sub")),
+        "output is a directory",
+        setup=lambda i, w: (w / "sub").mkdir(),
+    ),
+    Row(
+        "simulate teach",
+        "output exists",
+        "a failing run (--speed 0): the old log is kept",
+        teach("--speed", "0"),
+        "speed must be > 0",
+        setup=old(*TEACH_OUT),
+    ),
+    Row(
+        "simulate teach",
+        "output exists",
+        "a successful run",
+        teach(),
+        "",
+        exit_code=0,
+        setup=old(*TEACH_OUT),
+        writes=TEACH_OUT,
+    ),
+    Row(
+        "simulate teach",
+        "output is the input",
+        "-o the --path file",
+        teach(path=W("short.yaml"), out=W("short.yaml")),
+        "--output would overwrite the input --path (output is the input)",
+        setup=copy("path", "short.yaml"),
+    ),
+    Row(
+        "simulate teach",
+        "output is the input",
+        "-o a symbolic link to the --camera file",
+        teach(camera=W("camera.yaml"), out=W("link.yaml")),
+        "--output would overwrite the input --camera (output is the input)",
+        setup=link("camera", "camera.yaml", "link.yaml"),
+    ),
     # ---- simulate memory ------------------------------------------------------------------------
-    Row("simulate memory", "missing file", "--world file does not exist", sim_memory(world=MISSING),
-        "world file not found"),
-    Row("simulate memory", "YAML syntax error", "--world file with an unclosed `{`", sim_memory(world=F.syntax_yaml),
-        "invalid YAML at line 3"),
-    Row("simulate memory", "wrong type", "--random-spacing 1.4", sim_memory("--random-spacing", "1.4"),
-        "--random-spacing must be LOW,HIGH"),
-    Row("simulate memory", "unknown key", "--camera key `colour`", sim_memory(camera=F.cam_unknown),
-        "unknown key 'colour' in camera"),
+    Row(
+        "simulate memory",
+        "missing file",
+        "--world file does not exist",
+        sim_memory(world=MISSING),
+        "world file not found",
+    ),
+    Row(
+        "simulate memory",
+        "YAML syntax error",
+        "--world file with an unclosed `{`",
+        sim_memory(world=F.syntax_yaml),
+        "invalid YAML at line 3",
+    ),
+    Row(
+        "simulate memory",
+        "wrong type",
+        "--random-spacing 1.4",
+        sim_memory("--random-spacing", "1.4"),
+        "--random-spacing must be LOW,HIGH",
+    ),
+    Row(
+        "simulate memory",
+        "unknown key",
+        "--camera key `colour`",
+        sim_memory(camera=F.cam_unknown),
+        "unknown key 'colour' in camera",
+    ),
     Row("simulate memory", "out-of-range value", "--spacing -1", sim_memory("--spacing", "-1"), "spacing must be > 0"),
-    Row("simulate memory", "out-of-range value", "--noise-px -1", sim_memory("--noise-px", "-1"),
-        "pixel noise must be >= 0"),
-    Row("simulate memory", "out-of-range value", "--camera with xi -0.5", sim_memory(camera=F.cam_xi), "xi must be >= 0"),
-    Row("simulate memory", "no landmarks", "--world room (walls only) --landmarks world",
-        sim_memory("--landmarks", "world", world="room"), "world 'room' has no landmarks: use --landmarks around-path"),
-    Row("simulate memory", "unwritable output", "-o /proc/memory.mcap", sim_memory(out=PROC / "memory.mcap"),
-        "output folder is not writable: /proc"),
-    Row("simulate memory", "output exists", "a failing run (--noise-px -1): the old memory is kept",
-        sim_memory("--noise-px", "-1"), "pixel noise must be >= 0", setup=old("memory.mcap")),
-    Row("simulate memory", "output exists", "a successful run", sim_memory(), "", exit_code=0,
-        setup=old("memory.mcap"), writes=("memory.mcap",)),
-    Row("simulate memory", "output is the input", "-o the --camera file",
-        sim_memory(camera=W("camera.yaml"), out=W("camera.yaml")), "--output would overwrite the input --camera (output is the input)",
-        setup=copy("camera", "camera.yaml")),
+    Row(
+        "simulate memory",
+        "out-of-range value",
+        "--noise-px -1",
+        sim_memory("--noise-px", "-1"),
+        "pixel noise must be >= 0",
+    ),
+    Row(
+        "simulate memory", "out-of-range value", "--camera with xi -0.5", sim_memory(camera=F.cam_xi), "xi must be >= 0"
+    ),
+    Row(
+        "simulate memory",
+        "no landmarks",
+        "--world room (walls only) --landmarks world",
+        sim_memory("--landmarks", "world", world="room"),
+        "world 'room' has no landmarks: use --landmarks around-path",
+    ),
+    Row(
+        "simulate memory",
+        "unwritable output",
+        "-o /proc/memory.mcap",
+        sim_memory(out=PROC / "memory.mcap"),
+        "output folder is not writable: /proc",
+    ),
+    Row(
+        "simulate memory",
+        "output exists",
+        "a failing run (--noise-px -1): the old memory is kept",
+        sim_memory("--noise-px", "-1"),
+        "pixel noise must be >= 0",
+        setup=old("memory.mcap"),
+    ),
+    Row(
+        "simulate memory",
+        "output exists",
+        "a successful run",
+        sim_memory(),
+        "",
+        exit_code=0,
+        setup=old("memory.mcap"),
+        writes=("memory.mcap",),
+    ),
+    Row(
+        "simulate memory",
+        "output is the input",
+        "-o the --camera file",
+        sim_memory(camera=W("camera.yaml"), out=W("camera.yaml")),
+        "--output would overwrite the input --camera (output is the input)",
+        setup=copy("camera", "camera.yaml"),
+    ),
     # ---- simulate calibration -------------------------------------------------------------------
-    Row("simulate calibration", "missing file", "--camera file does not exist", sim_calibration(camera=MISSING),
-        "camera file not found"),
-    Row("simulate calibration", "empty file", "--camera file is empty", sim_calibration(camera=F.empty_yaml),
-        "file is empty"),
-    Row("simulate calibration", "YAML syntax error", "--camera file with an unclosed `{`",
-        sim_calibration(camera=F.syntax_yaml), "invalid YAML at line 3"),
-    Row("simulate calibration", "wrong type", "--pattern 8by6", sim_calibration("--pattern", "8by6"),
-        "--pattern must be COLUMNSxROWS"),
-    Row("simulate calibration", "out-of-range value", "--views 0", sim_calibration("--views", "0"),
-        "the number of views must be at least 1"),
-    Row("simulate calibration", "out-of-range value", "--square 0", sim_calibration("--square", "0"),
-        "the square size must be a positive number"),
-    Row("simulate calibration", "out-of-range value", "--camera with xi -0.5", sim_calibration(camera=F.cam_xi),
-        "xi must be >= 0"),
-    Row("simulate calibration", "unwritable output", "-o in a folder that is a file", sim_calibration(out=W("notes/v")),
-        "output folder is a file, not a folder", setup=old("notes")),
-    Row("simulate calibration", "unwritable output", "-o /proc/views", sim_calibration(out=PROC / "views"),
-        "output folder is not writable: /proc"),
-    Row("simulate calibration", "output exists", "-o is a folder with files (never merged into)", sim_calibration(),
+    Row(
+        "simulate calibration",
+        "missing file",
+        "--camera file does not exist",
+        sim_calibration(camera=MISSING),
+        "camera file not found",
+    ),
+    Row(
+        "simulate calibration",
+        "empty file",
+        "--camera file is empty",
+        sim_calibration(camera=F.empty_yaml),
+        "file is empty",
+    ),
+    Row(
+        "simulate calibration",
+        "YAML syntax error",
+        "--camera file with an unclosed `{`",
+        sim_calibration(camera=F.syntax_yaml),
+        "invalid YAML at line 3",
+    ),
+    Row(
+        "simulate calibration",
+        "wrong type",
+        "--pattern 8by6",
+        sim_calibration("--pattern", "8by6"),
+        "--pattern must be COLUMNSxROWS",
+    ),
+    Row(
+        "simulate calibration",
+        "out-of-range value",
+        "--views 0",
+        sim_calibration("--views", "0"),
+        "the number of views must be at least 1",
+    ),
+    Row(
+        "simulate calibration",
+        "out-of-range value",
+        "--square 0",
+        sim_calibration("--square", "0"),
+        "the square size must be a positive number",
+    ),
+    Row(
+        "simulate calibration",
+        "out-of-range value",
+        "--camera with xi -0.5",
+        sim_calibration(camera=F.cam_xi),
+        "xi must be >= 0",
+    ),
+    Row(
+        "simulate calibration",
+        "unwritable output",
+        "-o in a folder that is a file",
+        sim_calibration(out=W("notes/v")),
+        "output folder is a file, not a folder",
+        setup=old("notes"),
+    ),
+    Row(
+        "simulate calibration",
+        "unwritable output",
+        "-o /proc/views",
+        sim_calibration(out=PROC / "views"),
+        "output folder is not writable: /proc",
+    ),
+    Row(
+        "simulate calibration",
+        "output exists",
+        "-o is a folder with files (never merged into)",
+        sim_calibration(),
         "views exists and is not an empty folder",
-        setup=lambda i, w: ((w / "views").mkdir(), (w / "views" / "keep.txt").write_bytes(OLD))),
-    Row("simulate calibration", "output exists", "-o is a file", sim_calibration(), "views exists and is not an empty folder",
-        setup=old("views")),
-    Row("simulate calibration", "output is the input", "-o the --camera file",
-        sim_calibration(camera=W("camera.yaml"), out=W("camera.yaml")), "--output would overwrite the input --camera (output is the input)",
-        setup=copy("camera", "camera.yaml")),
+        setup=lambda i, w: ((w / "views").mkdir(), (w / "views" / "keep.txt").write_bytes(OLD)),
+    ),
+    Row(
+        "simulate calibration",
+        "output exists",
+        "-o is a file",
+        sim_calibration(),
+        "views exists and is not an empty folder",
+        setup=old("views"),
+    ),
+    Row(
+        "simulate calibration",
+        "output is the input",
+        "-o the --camera file",
+        sim_calibration(camera=W("camera.yaml"), out=W("camera.yaml")),
+        "--output would overwrite the input --camera (output is the input)",
+        setup=copy("camera", "camera.yaml"),
+    ),
     # ---- build-memory TEACH ---------------------------------------------------------------------
     Row("build-memory", "missing file", "TEACH does not exist", build_memory(W("missing.mcap")), "no such file"),
     Row("build-memory", "directory for a file", "TEACH is a folder", build_memory(F.folder), "is a directory"),
     Row("build-memory", "empty file", "TEACH has 0 bytes", build_memory(F.empty_file), "is empty"),
-    Row("build-memory", "not a teach log", "TEACH is a memory", build_memory(F.memory),
-        "memory.mcap is a visnav memory, not a teach log: profile it with 'visnav profile'"),
+    Row(
+        "build-memory",
+        "not a teach log",
+        "TEACH is a memory",
+        build_memory(F.memory),
+        "memory.mcap is a visnav memory, not a teach log: profile it with 'visnav profile'",
+    ),
     Row("build-memory", "not MCAP", "TEACH is text", build_memory(F.text_file), "is not an MCAP file"),
-    Row("build-memory", "not MCAP", "the MCAP magic, then random bytes", build_memory(F.magic_garbage),
-        "is not a readable MCAP file"),
-    Row("build-memory", "truncated MCAP", "a 2-chunk log cut in its 2nd chunk: the frames before are used",
-        build_memory(F.raw_cut), "is truncated or damaged near byte", exit_code=0, writes=("memory.mcap",)),
-    Row("build-memory", "truncated MCAP", "a log cut inside its only chunk", build_memory(F.teach_cut),
-        "has no image topic"),
-    Row("build-memory", "MCAP without images", "a log of /cmd_vel only", build_memory(F.no_images), "has no image topic"),
-    Row("build-memory", "ambiguous input", "two image topics, one named with a line break: escaped",
-        build_memory(F.two_topics, "--camera", F.camera), "several image topics, choose one: /left/compressed, /right\\nnow"),
-    Row("build-memory", "unsupported image encoding", "a 16UC1 depth image", build_memory(F.depth, "--camera", F.camera),
-        "unsupported encoding '16UC1' on /depth"),
-    Row("build-memory", "corrupt image frame", "one frame is not a png: skipped", build_memory(F.corrupt, "--camera", F.camera),
-        "skipped 1 undecodable message(s)", exit_code=0, writes=("memory.mcap",)),
-    Row("build-memory", "corrupt image frame", "no frame is a png", build_memory(F.all_corrupt, "--camera", F.camera),
-        "no readable image on /cam/compressed"),
-    Row("build-memory", "YAML syntax error", "--camera file with an unclosed `{`",
-        build_memory(F.teach, "--camera", F.syntax_yaml), "invalid YAML at line 3"),
-    Row("build-memory", "out-of-range value", "--camera with xi -0.5", build_memory(F.teach, "--camera", F.cam_xi),
-        "xi must be >= 0"),
-    Row("build-memory", "out-of-range value", "--min-shared 2", build_memory(F.teach, "--min-shared", "2"),
-        "--min-shared must be at least 3"),
-    Row("build-memory", "wrong camera", "--camera paper-sim (640x480) for 160x120 images",
-        build_memory(F.teach, "--camera", "paper-sim"), "teach.mcap was recorded by a 160x120 camera"),
-    Row("build-memory", "wrong camera", "--camera of the same size, other intrinsics than the log's camera.yaml",
-        build_memory(F.teach, "--camera", F.cam_other), "teach.mcap was recorded with: it puts the same rays"),
-    Row("build-memory", "unwritable output", "-o /proc/memory.mcap", build_memory(F.teach, out=PROC / "memory.mcap"),
-        "output folder is not writable: /proc"),
-    Row("build-memory", "output exists", "a failing run (--min-shared 2): the old memory is kept",
-        build_memory(F.teach, "--min-shared", "2"), "--min-shared must be at least 3", setup=old("memory.mcap")),
-    Row("build-memory", "output exists", "a successful run", build_memory(F.teach), "", exit_code=0,
-        setup=old("memory.mcap"), writes=("memory.mcap",)),
-    Row("build-memory", "output is the input", "-o TEACH", build_memory(W("teach.mcap"), out=W("teach.mcap")),
-        "--output would overwrite the input TEACH (output is the input)", setup=copy("teach", "teach.mcap")),
-    Row("build-memory", "output is the input", "-o a symbolic link to TEACH",
-        build_memory(W("teach.mcap"), out=W("link.mcap")), "--output would overwrite the input TEACH (output is the input)",
-        setup=link("teach", "teach.mcap", "link.mcap")),
-    Row("build-memory", "output is the input", "-o the --camera file",
-        build_memory(F.teach, "--camera", W("camera.yaml"), out=W("camera.yaml")), "--output would overwrite the input --camera (output is the input)",
-        setup=copy("camera", "camera.yaml")),
+    Row(
+        "build-memory",
+        "not MCAP",
+        "the MCAP magic, then random bytes",
+        build_memory(F.magic_garbage),
+        "is not a readable MCAP file",
+    ),
+    Row(
+        "build-memory",
+        "truncated MCAP",
+        "a 2-chunk log cut in its 2nd chunk: the frames before are used",
+        build_memory(F.raw_cut),
+        "is truncated or damaged near byte",
+        exit_code=0,
+        writes=("memory.mcap",),
+    ),
+    Row(
+        "build-memory",
+        "truncated MCAP",
+        "a log cut inside its only chunk",
+        build_memory(F.teach_cut),
+        "has no image topic",
+    ),
+    Row(
+        "build-memory", "MCAP without images", "a log of /cmd_vel only", build_memory(F.no_images), "has no image topic"
+    ),
+    Row(
+        "build-memory",
+        "ambiguous input",
+        "two image topics, one named with a line break: escaped",
+        build_memory(F.two_topics, "--camera", F.camera),
+        "several image topics, choose one: /left/compressed, /right\\nnow",
+    ),
+    Row(
+        "build-memory",
+        "unsupported image encoding",
+        "a 16UC1 depth image",
+        build_memory(F.depth, "--camera", F.camera),
+        "unsupported encoding '16UC1' on /depth",
+    ),
+    Row(
+        "build-memory",
+        "corrupt image frame",
+        "one frame is not a png: skipped",
+        build_memory(F.corrupt, "--camera", F.camera),
+        "skipped 1 undecodable message(s)",
+        exit_code=0,
+        writes=("memory.mcap",),
+    ),
+    Row(
+        "build-memory",
+        "corrupt image frame",
+        "no frame is a png",
+        build_memory(F.all_corrupt, "--camera", F.camera),
+        "no readable image on /cam/compressed",
+    ),
+    Row(
+        "build-memory",
+        "YAML syntax error",
+        "--camera file with an unclosed `{`",
+        build_memory(F.teach, "--camera", F.syntax_yaml),
+        "invalid YAML at line 3",
+    ),
+    Row(
+        "build-memory",
+        "out-of-range value",
+        "--camera with xi -0.5",
+        build_memory(F.teach, "--camera", F.cam_xi),
+        "xi must be >= 0",
+    ),
+    Row(
+        "build-memory",
+        "out-of-range value",
+        "--min-shared 2",
+        build_memory(F.teach, "--min-shared", "2"),
+        "--min-shared must be at least 3",
+    ),
+    Row(
+        "build-memory",
+        "wrong camera",
+        "--camera paper-sim (640x480) for 160x120 images",
+        build_memory(F.teach, "--camera", "paper-sim"),
+        "teach.mcap was recorded by a 160x120 camera",
+    ),
+    Row(
+        "build-memory",
+        "wrong camera",
+        "--camera of the same size, other intrinsics than the log's camera.yaml",
+        build_memory(F.teach, "--camera", F.cam_other),
+        "teach.mcap was recorded with: it puts the same rays",
+    ),
+    Row(
+        "build-memory",
+        "unwritable output",
+        "-o /proc/memory.mcap",
+        build_memory(F.teach, out=PROC / "memory.mcap"),
+        "output folder is not writable: /proc",
+    ),
+    Row(
+        "build-memory",
+        "output exists",
+        "a failing run (--min-shared 2): the old memory is kept",
+        build_memory(F.teach, "--min-shared", "2"),
+        "--min-shared must be at least 3",
+        setup=old("memory.mcap"),
+    ),
+    Row(
+        "build-memory",
+        "output exists",
+        "a successful run",
+        build_memory(F.teach),
+        "",
+        exit_code=0,
+        setup=old("memory.mcap"),
+        writes=("memory.mcap",),
+    ),
+    Row(
+        "build-memory",
+        "output is the input",
+        "-o TEACH",
+        build_memory(W("teach.mcap"), out=W("teach.mcap")),
+        "--output would overwrite the input TEACH (output is the input)",
+        setup=copy("teach", "teach.mcap"),
+    ),
+    Row(
+        "build-memory",
+        "output is the input",
+        "-o a symbolic link to TEACH",
+        build_memory(W("teach.mcap"), out=W("link.mcap")),
+        "--output would overwrite the input TEACH (output is the input)",
+        setup=link("teach", "teach.mcap", "link.mcap"),
+    ),
+    Row(
+        "build-memory",
+        "output is the input",
+        "-o the --camera file",
+        build_memory(F.teach, "--camera", W("camera.yaml"), out=W("camera.yaml")),
+        "--output would overwrite the input --camera (output is the input)",
+        setup=copy("camera", "camera.yaml"),
+    ),
     # ---- profile MEMORY -------------------------------------------------------------------------
     Row("profile", "missing file", "MEMORY does not exist", profile(), "no such file"),
     Row("profile", "directory for a file", "MEMORY is a folder", profile(memory=F.folder), "is a directory"),
     Row("profile", "empty file", "MEMORY has 0 bytes", profile(memory=F.empty_file), "is empty"),
     Row("profile", "not MCAP", "MEMORY is text", profile(memory=F.text_file), "is not an MCAP file"),
-    Row("profile", "truncated MCAP", "a memory cut in half (a memory is never used in part)",
-        profile(memory=F.memory_cut), "is a damaged memory"),
-    Row("profile", "not a memory", "a teach log", profile(memory=F.teach),
-        "is a log of images, not a memory: build one with 'visnav build-memory"),
-    Row("profile", "out-of-range value", "--sigma 0", profile("--sigma", "0"), "--sigma must be > 0", setup=copy_memory()),
-    Row("profile", "out-of-range value", "--v-min -0.2", profile("--v-min", "-0.2"), "--v-min must be > 0",
-        setup=copy_memory()),
+    Row(
+        "profile",
+        "truncated MCAP",
+        "a memory cut in half (a memory is never used in part)",
+        profile(memory=F.memory_cut),
+        "is a damaged memory",
+    ),
+    Row(
+        "profile",
+        "not a memory",
+        "a teach log",
+        profile(memory=F.teach),
+        "is a log of images, not a memory: build one with 'visnav build-memory",
+    ),
+    Row(
+        "profile",
+        "out-of-range value",
+        "--sigma 0",
+        profile("--sigma", "0"),
+        "--sigma must be > 0",
+        setup=copy_memory(),
+    ),
+    Row(
+        "profile",
+        "out-of-range value",
+        "--v-min -0.2",
+        profile("--v-min", "-0.2"),
+        "--v-min must be > 0",
+        setup=copy_memory(),
+    ),
     Row("profile", "out-of-range value", "--k-m 1", profile("--k-m", "1"), "--k-m must be < 0", setup=copy_memory()),
-    Row("profile", "wrong type", "-o profile.txt", profile("-o", W("profile.txt")), "must be .csv, .yaml or .yml",
-        setup=copy_memory()),
-    Row("profile", "unwritable output", "-o /proc/profile.csv", profile("-o", PROC / "profile.csv"),
-        "output folder is not writable: /proc", setup=copy_memory()),
-    Row("profile", "unwritable output", "--plot in a folder that is a file", profile("--plot", W("notes/p.png")),
-        "output folder is a file, not a folder", setup=copy_memory("notes")),
-    Row("profile", "output exists", "a failing run (--sigma 0): memory, table and plot are kept",
-        profile("--sigma", "0", "-o", W("profile.csv")), "--sigma must be > 0",
-        setup=copy_memory(*PROFILE_OUT[1:])),
-    Row("profile", "output exists", "a successful run", profile("-o", W("profile.csv")), "", exit_code=0,
-        setup=copy_memory(*PROFILE_OUT[1:]), writes=PROFILE_OUT),
-    Row("profile", "output is the input", "-o MEMORY (the table over the memory)", profile("-o", W("memory.mcap")),
-        "--output would overwrite the input MEMORY (output is the input)", setup=copy_memory()),
-    Row("profile", "output is the input", "--plot MEMORY", profile("--plot", W("memory.mcap")),
-        "--plot would overwrite the input MEMORY (output is the input)", setup=copy_memory()),
+    Row(
+        "profile",
+        "wrong type",
+        "-o profile.txt",
+        profile("-o", W("profile.txt")),
+        "must be .csv, .yaml or .yml",
+        setup=copy_memory(),
+    ),
+    Row(
+        "profile",
+        "unwritable output",
+        "-o /proc/profile.csv",
+        profile("-o", PROC / "profile.csv"),
+        "output folder is not writable: /proc",
+        setup=copy_memory(),
+    ),
+    Row(
+        "profile",
+        "unwritable output",
+        "--plot in a folder that is a file",
+        profile("--plot", W("notes/p.png")),
+        "output folder is a file, not a folder",
+        setup=copy_memory("notes"),
+    ),
+    Row(
+        "profile",
+        "output exists",
+        "a failing run (--sigma 0): memory, table and plot are kept",
+        profile("--sigma", "0", "-o", W("profile.csv")),
+        "--sigma must be > 0",
+        setup=copy_memory(*PROFILE_OUT[1:]),
+    ),
+    Row(
+        "profile",
+        "output exists",
+        "a successful run",
+        profile("-o", W("profile.csv")),
+        "",
+        exit_code=0,
+        setup=copy_memory(*PROFILE_OUT[1:]),
+        writes=PROFILE_OUT,
+    ),
+    Row(
+        "profile",
+        "output is the input",
+        "-o MEMORY (the table over the memory)",
+        profile("-o", W("memory.mcap")),
+        "--output would overwrite the input MEMORY (output is the input)",
+        setup=copy_memory(),
+    ),
+    Row(
+        "profile",
+        "output is the input",
+        "--plot MEMORY",
+        profile("--plot", W("memory.mcap")),
+        "--plot would overwrite the input MEMORY (output is the input)",
+        setup=copy_memory(),
+    ),
     # ---- replay MEMORY -------------------------------------------------------------------------
     Row("replay", "missing file", "MEMORY does not exist", replay(memory=W("missing.mcap")), "no such file"),
     Row("replay", "directory for a file", "MEMORY is a folder", replay(memory=F.folder), "is a directory"),
     Row("replay", "empty file", "MEMORY has 0 bytes", replay(memory=F.empty_file), "is empty"),
     Row("replay", "not MCAP", "MEMORY is text", replay(memory=F.text_file), "is not an MCAP file"),
-    Row("replay", "truncated MCAP", "a memory cut in half (a memory is never used in part)",
-        replay(memory=F.memory_cut), "is a damaged memory"),
-    Row("replay", "not a memory", "a teach log", replay(memory=F.teach),
-        "is a log of images, not a memory: build one with 'visnav build-memory"),
-    Row("replay", "partial input", "a memory without a profile: profiled with the defaults", replay(memory=F.memory),
-        "has no profile: profiling it with the defaults", exit_code=0, writes=RUN_OUT),
-    Row("replay", "YAML syntax error", "--world file with an unclosed `{`", replay("--world", F.syntax_yaml),
-        "invalid YAML at line 3"),
+    Row(
+        "replay",
+        "truncated MCAP",
+        "a memory cut in half (a memory is never used in part)",
+        replay(memory=F.memory_cut),
+        "is a damaged memory",
+    ),
+    Row(
+        "replay",
+        "not a memory",
+        "a teach log",
+        replay(memory=F.teach),
+        "is a log of images, not a memory: build one with 'visnav build-memory",
+    ),
+    Row(
+        "replay",
+        "partial input",
+        "a memory without a profile: profiled with the defaults",
+        replay(memory=F.memory),
+        "has no profile: profiling it with the defaults",
+        exit_code=0,
+        writes=RUN_OUT,
+    ),
+    Row(
+        "replay",
+        "YAML syntax error",
+        "--world file with an unclosed `{`",
+        replay("--world", F.syntax_yaml),
+        "invalid YAML at line 3",
+    ),
     Row("replay", "wrong type", "--start 1,2", replay("--start", "1,2"), "--start must be X,Z,DEG"),
     Row("replay", "wrong type", "--controller pid", replay("--controller", "pid"), "--controller must be one of"),
-    Row("replay", "wrong type", "--mode images for a points memory", replay("--mode", "images"),
-        "a points-mode memory (its keys are landmark ids) cannot be replayed in images mode"),
-    Row("replay", "out-of-range value", "--control-period 0", replay("--control-period", "0"),
-        "--control-period must be > 0, got 0.0"),
+    Row(
+        "replay",
+        "wrong type",
+        "--mode images for a points memory",
+        replay("--mode", "images"),
+        "a points-mode memory (its keys are landmark ids) cannot be replayed in images mode",
+    ),
+    Row(
+        "replay",
+        "out-of-range value",
+        "--control-period 0",
+        replay("--control-period", "0"),
+        "--control-period must be > 0, got 0.0",
+    ),
     Row("replay", "out-of-range value", "--noise-px -1", replay("--noise-px", "-1"), "--noise-px must be >= 0"),
     Row("replay", "out-of-range value", "--max-time 0", replay("--max-time", "0"), "--max-time must be > 0"),
-    Row("replay", "out-of-range value", "--path `length_m: .inf`", replay("--path", F.path_infinite),
-        "expected a finite number, got inf"),
-    Row("replay", "wrong type", "--fault drop_rate (no value)", replay("--fault", "drop_rate"),
-        "--fault must be NAME=VALUE"),
+    Row(
+        "replay",
+        "out-of-range value",
+        "--path `length_m: .inf`",
+        replay("--path", F.path_infinite),
+        "expected a finite number, got inf",
+    ),
+    Row(
+        "replay",
+        "wrong type",
+        "--fault drop_rate (no value)",
+        replay("--fault", "drop_rate"),
+        "--fault must be NAME=VALUE",
+    ),
     Row("replay", "unknown key", "--fault bogus=1", replay("--fault", "bogus=1"), "--fault: unknown key 'bogus'"),
-    Row("replay", "wrong type", "--fault drop_rate=[ (a YAML syntax error)", replay("--fault", "drop_rate=["),
-        "--fault drop_rate: invalid YAML"),
-    Row("replay", "wrong type", "--fault drop_rate=0.1 --fault drop_rate=0.2",
-        replay("--fault", "drop_rate=0.1", "--fault", "drop_rate=0.2"), "--fault drop_rate is given twice"),
-    Row("replay", "out-of-range value", "--fault drop_rate=2", replay("--fault", "drop_rate=2"),
-        "faults.drop_rate must be in [0, 1]"),
-    Row("replay", "wrong type", "--fault starve_features=3 without starve_rate", replay("--fault", "starve_features=3"),
-        "faults.starve_features has no effect without faults.starve_rate"),
-    Row("replay", "wrong type", "--fault gain=0.5 for a points memory", replay("--fault", "gain=0.5"),
-        "image faults (gain) need images mode"),
+    Row(
+        "replay",
+        "wrong type",
+        "--fault drop_rate=[ (a YAML syntax error)",
+        replay("--fault", "drop_rate=["),
+        "--fault drop_rate: invalid YAML",
+    ),
+    Row(
+        "replay",
+        "wrong type",
+        "--fault drop_rate=0.1 --fault drop_rate=0.2",
+        replay("--fault", "drop_rate=0.1", "--fault", "drop_rate=0.2"),
+        "--fault drop_rate is given twice",
+    ),
+    Row(
+        "replay",
+        "out-of-range value",
+        "--fault drop_rate=2",
+        replay("--fault", "drop_rate=2"),
+        "faults.drop_rate must be in [0, 1]",
+    ),
+    Row(
+        "replay",
+        "wrong type",
+        "--fault starve_features=3 without starve_rate",
+        replay("--fault", "starve_features=3"),
+        "faults.starve_features has no effect without faults.starve_rate",
+    ),
+    Row(
+        "replay",
+        "wrong type",
+        "--fault gain=0.5 for a points memory",
+        replay("--fault", "gain=0.5"),
+        "image faults (gain) need images mode",
+    ),
     Row("replay", "wrong type", "--start-offset 1", replay("--start-offset", "1"), "--start-offset must be LEFT,DEG"),
-    Row("replay", "out-of-range value", "--start-at 1000 (beyond the path)", replay("--start-at", "1000"),
-        "--start-at is 1000 m but path"),
+    Row(
+        "replay",
+        "out-of-range value",
+        "--start-at 1000 (beyond the path)",
+        replay("--start-at", "1000"),
+        "--start-at is 1000 m but path",
+    ),
     Row("replay", "out-of-range value", "--start-at -1", replay("--start-at", "-1"), "--start-at must be >= 0"),
-    Row("replay", "wrong type", "--start-at with --start", replay("--start-at", "1", "--start", "0,0,0"),
-        "give --start (a pose) or --start-at"),
+    Row(
+        "replay",
+        "wrong type",
+        "--start-at with --start",
+        replay("--start-at", "1", "--start", "0,0,0"),
+        "give --start (a pose) or --start-at",
+    ),
     Row("replay", "out-of-range value", "--slip 1", replay("--slip", "1"), "--slip must be in [0, 1), got 1.0"),
-    Row("replay", "no landmarks", "--world room (walls only)", replay("--world", "room"),
-        "world 'room' has no landmarks"),
-    Row("replay", "unwritable output", "-o /proc/run.mcap", replay(out=PROC / "run.mcap"),
-        "output folder is not writable: /proc"),
-    Row("replay", "unwritable output", "-o in a folder that is a file", replay(out=W("notes/run.mcap")),
-        "output folder is a file, not a folder", setup=old("notes")),
+    Row(
+        "replay",
+        "no landmarks",
+        "--world room (walls only)",
+        replay("--world", "room"),
+        "world 'room' has no landmarks",
+    ),
+    Row(
+        "replay",
+        "unwritable output",
+        "-o /proc/run.mcap",
+        replay(out=PROC / "run.mcap"),
+        "output folder is not writable: /proc",
+    ),
+    Row(
+        "replay",
+        "unwritable output",
+        "-o in a folder that is a file",
+        replay(out=W("notes/run.mcap")),
+        "output folder is a file, not a folder",
+        setup=old("notes"),
+    ),
     Row("replay", "wrong type", "-o run.txt", replay(out=W("run.txt")), "the run file must end in .mcap"),
-    Row("replay", "output exists", "a failing run (--control-period 0): run and summary are kept",
-        replay("--control-period", "0"), "--control-period must be > 0", setup=old(*RUN_OUT)),
+    Row(
+        "replay",
+        "output exists",
+        "a failing run (--control-period 0): run and summary are kept",
+        replay("--control-period", "0"),
+        "--control-period must be > 0",
+        setup=old(*RUN_OUT),
+    ),
     Row("replay", "output exists", "a successful run", replay(), "", exit_code=0, setup=old(*RUN_OUT), writes=RUN_OUT),
-    Row("replay", "output is the input", "-o MEMORY", replay(memory=W("memory.mcap"), out=W("memory.mcap")),
-        "--output would overwrite the input MEMORY (output is the input)", setup=copy("profiled", "memory.mcap")),
-    Row("replay", "output is the input", "-o a hard link to MEMORY", replay(memory=W("memory.mcap"), out=W("hard.mcap")),
-        "--output would overwrite the input MEMORY (output is the input)", setup=link("profiled", "memory.mcap", "hard.mcap", hard=True)),
-    Row("replay", "output is the input", "-o run.mcap with --path run.json (the summary's name)",
-        replay("--path", W("run.json")), "--output's summary would overwrite the input --path (output is the input)", setup=copy("straight", "run.json")),
+    Row(
+        "replay",
+        "output is the input",
+        "-o MEMORY",
+        replay(memory=W("memory.mcap"), out=W("memory.mcap")),
+        "--output would overwrite the input MEMORY (output is the input)",
+        setup=copy("profiled", "memory.mcap"),
+    ),
+    Row(
+        "replay",
+        "output is the input",
+        "-o a hard link to MEMORY",
+        replay(memory=W("memory.mcap"), out=W("hard.mcap")),
+        "--output would overwrite the input MEMORY (output is the input)",
+        setup=link("profiled", "memory.mcap", "hard.mcap", hard=True),
+    ),
+    Row(
+        "replay",
+        "output is the input",
+        "-o run.mcap with --path run.json (the summary's name)",
+        replay("--path", W("run.json")),
+        "--output's summary would overwrite the input --path (output is the input)",
+        setup=copy("straight", "run.json"),
+    ),
     # ---- calibrate IMAGES... / --mcap LOG -------------------------------------------------------
-    Row("calibrate", "missing file", "an image that does not exist", calibrate(W("missing.png")), "no such image or video"),
+    Row(
+        "calibrate",
+        "missing file",
+        "an image that does not exist",
+        calibrate(W("missing.png")),
+        "no such image or video",
+    ),
     Row("calibrate", "missing file", "a glob matching nothing", calibrate(W("none-*.png")), "no file matches"),
     Row("calibrate", "missing file", "--mcap does not exist", calibrate("--mcap", W("missing.mcap")), "no such file"),
-    Row("calibrate", "directory for a file", "an image that is a folder", calibrate(F.folder),
-        "is a directory; give image files"),
-    Row("calibrate", "empty file", "an image of 0 bytes", calibrate(F.empty_png), "no readable image among the 1 inputs"),
+    Row(
+        "calibrate",
+        "directory for a file",
+        "an image that is a folder",
+        calibrate(F.folder),
+        "is a directory; give image files",
+    ),
+    Row(
+        "calibrate", "empty file", "an image of 0 bytes", calibrate(F.empty_png), "no readable image among the 1 inputs"
+    ),
     Row("calibrate", "empty file", "--mcap of 0 bytes", calibrate("--mcap", F.empty_file), "is empty"),
-    Row("calibrate", "not an image", "an image file that is text", calibrate(F.text_png),
-        "no readable image among the 1 inputs"),
+    Row(
+        "calibrate",
+        "not an image",
+        "an image file that is text",
+        calibrate(F.text_png),
+        "no readable image among the 1 inputs",
+    ),
     Row("calibrate", "not MCAP", "--mcap is text", calibrate("--mcap", F.text_file), "is not an MCAP file"),
-    Row("calibrate", "truncated MCAP", "--mcap cut inside its only chunk", calibrate("--mcap", F.teach_cut),
-        "has no image topic"),
-    Row("calibrate", "MCAP without images", "--mcap of /cmd_vel only", calibrate("--mcap", F.no_images),
-        "has no image topic"),
-    Row("calibrate", "unsupported image encoding", "--mcap of 16UC1 depth images", calibrate("--mcap", F.depth),
-        "unsupported encoding '16UC1' on /depth"),
-    Row("calibrate", "corrupt image frame", "--mcap with a frame cut short: skipped", calibrate("--mcap", F.views_corrupt),
-        "skipped 1 undecodable message(s), used 5", exit_code=0, writes=CALIBRATE_OUT),
-    Row("calibrate", "wrong type", "--pattern 8by6", calibrate(F.view_glob, "--pattern", "8by6"),
-        "--pattern must be COLUMNSxROWS"),
-    Row("calibrate", "wrong type", "--model kannala", calibrate(F.view_glob, "--model", "kannala"),
-        "unknown camera model 'kannala'"),
-    Row("calibrate", "out-of-range value", "--square -1", calibrate(F.view_glob, "--square", "-1"),
-        "the square size must be a positive number"),
-    Row("calibrate", "out-of-range value", "--every 0", calibrate(F.view_glob, "--every", "0"),
-        "--every must be at least 1"),
-    Row("calibrate", "unwritable output", "-o /proc/camera.yaml", calibrate(F.view_glob, out=PROC / "camera.yaml"),
-        "output folder is not writable: /proc"),
-    Row("calibrate", "unwritable output", "-o in a folder that is a file", calibrate(F.view_glob, out=W("notes/c.yaml")),
-        "output folder is a file, not a folder", setup=old("notes")),
-    Row("calibrate", "output exists", "a failing run (an unreadable image): camera and map are kept",
-        calibrate(F.text_png), "no readable image", setup=old(*CALIBRATE_OUT)),
-    Row("calibrate", "output exists", "a successful run", calibrate(F.view_glob), "", exit_code=0,
-        setup=old(*CALIBRATE_OUT), writes=CALIBRATE_OUT),
-    Row("calibrate", "output is the input", "-o one of the images", calibrate(W("view.png"), out=W("view.png")),
-        "--output would overwrite the input IMAGES (output is the input)", setup=copy("first_view", "view.png")),
-    Row("calibrate", "output is the input", "-o camera.yaml with an image camera.coverage.png (the map's name)",
-        calibrate(W("camera.coverage.png")), "--output's coverage map would overwrite the input IMAGES (output is the input)",
-        setup=copy("first_view", "camera.coverage.png")),
-    Row("calibrate", "output is the input", "-o the --mcap log", calibrate("--mcap", W("views.mcap"), out=W("views.mcap")),
-        "--output would overwrite the input --mcap (output is the input)", setup=copy("views_corrupt", "views.mcap")),
+    Row(
+        "calibrate",
+        "truncated MCAP",
+        "--mcap cut inside its only chunk",
+        calibrate("--mcap", F.teach_cut),
+        "has no image topic",
+    ),
+    Row(
+        "calibrate",
+        "MCAP without images",
+        "--mcap of /cmd_vel only",
+        calibrate("--mcap", F.no_images),
+        "has no image topic",
+    ),
+    Row(
+        "calibrate",
+        "unsupported image encoding",
+        "--mcap of 16UC1 depth images",
+        calibrate("--mcap", F.depth),
+        "unsupported encoding '16UC1' on /depth",
+    ),
+    Row(
+        "calibrate",
+        "corrupt image frame",
+        "--mcap with a frame cut short: skipped",
+        calibrate("--mcap", F.views_corrupt),
+        "skipped 1 undecodable message(s), used 5",
+        exit_code=0,
+        writes=CALIBRATE_OUT,
+    ),
+    Row(
+        "calibrate",
+        "wrong type",
+        "--pattern 8by6",
+        calibrate(F.view_glob, "--pattern", "8by6"),
+        "--pattern must be COLUMNSxROWS",
+    ),
+    Row(
+        "calibrate",
+        "wrong type",
+        "--model kannala",
+        calibrate(F.view_glob, "--model", "kannala"),
+        "unknown camera model 'kannala'",
+    ),
+    Row(
+        "calibrate",
+        "out-of-range value",
+        "--square -1",
+        calibrate(F.view_glob, "--square", "-1"),
+        "the square size must be a positive number",
+    ),
+    Row(
+        "calibrate",
+        "out-of-range value",
+        "--every 0",
+        calibrate(F.view_glob, "--every", "0"),
+        "--every must be at least 1",
+    ),
+    Row(
+        "calibrate",
+        "unwritable output",
+        "-o /proc/camera.yaml",
+        calibrate(F.view_glob, out=PROC / "camera.yaml"),
+        "output folder is not writable: /proc",
+    ),
+    Row(
+        "calibrate",
+        "unwritable output",
+        "-o in a folder that is a file",
+        calibrate(F.view_glob, out=W("notes/c.yaml")),
+        "output folder is a file, not a folder",
+        setup=old("notes"),
+    ),
+    Row(
+        "calibrate",
+        "output exists",
+        "a failing run (an unreadable image): camera and map are kept",
+        calibrate(F.text_png),
+        "no readable image",
+        setup=old(*CALIBRATE_OUT),
+    ),
+    Row(
+        "calibrate",
+        "output exists",
+        "a successful run",
+        calibrate(F.view_glob),
+        "",
+        exit_code=0,
+        setup=old(*CALIBRATE_OUT),
+        writes=CALIBRATE_OUT,
+    ),
+    Row(
+        "calibrate",
+        "output is the input",
+        "-o one of the images",
+        calibrate(W("view.png"), out=W("view.png")),
+        "--output would overwrite the input IMAGES (output is the input)",
+        setup=copy("first_view", "view.png"),
+    ),
+    Row(
+        "calibrate",
+        "output is the input",
+        "-o camera.yaml with an image camera.coverage.png (the map's name)",
+        calibrate(W("camera.coverage.png")),
+        "--output's coverage map would overwrite the input IMAGES (output is the input)",
+        setup=copy("first_view", "camera.coverage.png"),
+    ),
+    Row(
+        "calibrate",
+        "output is the input",
+        "-o the --mcap log",
+        calibrate("--mcap", W("views.mcap"), out=W("views.mcap")),
+        "--output would overwrite the input --mcap (output is the input)",
+        setup=copy("views_corrupt", "views.mcap"),
+    ),
     # ---- report RUN... -o DIR -------------------------------------------------------------------
     Row("report", "missing file", "RUN does not exist", report(W("missing.mcap")), "no such file"),
     Row("report", "directory for a file", "RUN is a folder", report(F.folder), "is a directory, expected an MCAP file"),
     Row("report", "empty file", "RUN has 0 bytes", report(F.empty_file), "is empty"),
     Row("report", "not MCAP", "RUN is text", report(F.text_file), "is not an MCAP file"),
-    Row("report", "not MCAP", "the MCAP magic, then random bytes", report(F.magic_garbage),
-        "is not a readable MCAP file"),
-    Row("report", "truncated MCAP", "a run cut in half (a run is never used in part)", report(F.run_cut),
-        "run-cut.mcap is a damaged run ("),
-    Row("report", "truncated MCAP", "the second of two runs cut in half: nothing is drawn", report(F.run, F.run_cut),
-        "is truncated or damaged near byte"),
+    Row(
+        "report",
+        "not MCAP",
+        "the MCAP magic, then random bytes",
+        report(F.magic_garbage),
+        "is not a readable MCAP file",
+    ),
+    Row(
+        "report",
+        "truncated MCAP",
+        "a run cut in half (a run is never used in part)",
+        report(F.run_cut),
+        "run-cut.mcap is a damaged run (",
+    ),
+    Row(
+        "report",
+        "truncated MCAP",
+        "the second of two runs cut in half: nothing is drawn",
+        report(F.run, F.run_cut),
+        "is truncated or damaged near byte",
+    ),
     Row("report", "not a run", "a teach log", report(F.teach), "teach.mcap is not a visnav run"),
     Row("report", "not a run", "a memory", report(F.memory), "memory.mcap is not a visnav run"),
-    Row("report", "unwritable output", "-o /proc/figures", report(out=PROC / "figures"),
-        "output folder is not writable: /proc"),
-    Row("report", "unwritable output", "-o in a folder that is a file", report(out=W("notes/figures")),
-        "output folder is a file, not a folder", setup=old("notes")),
-    Row("report", "unwritable output", "-o in a folder that does not exist", report(out=W("none/figures")),
-        "output folder's parent does not exist"),
-    Row("report", "unwritable output", "-o is a file", report(out=W("notes")), "output exists and is not a folder",
-        setup=old("notes")),
-    Row("report", "output exists", "a failing run (a truncated run): the old figures are kept", report(F.run_cut),
-        "is a damaged run", setup=old(*REPORT_OUT)),
-    Row("report", "output exists", "a successful run", report(), "", exit_code=0, setup=old(*REPORT_OUT),
-        writes=REPORT_OUT),
-    Row("report", "output is the input", "-o RUN", report(W("run.mcap"), out=W("run.mcap")),
-        "--output would overwrite the input RUN (output is the input)", setup=copy("run", "run.mcap")),
+    Row(
+        "report",
+        "unwritable output",
+        "-o /proc/figures",
+        report(out=PROC / "figures"),
+        "output folder is not writable: /proc",
+    ),
+    Row(
+        "report",
+        "unwritable output",
+        "-o in a folder that is a file",
+        report(out=W("notes/figures")),
+        "output folder is a file, not a folder",
+        setup=old("notes"),
+    ),
+    Row(
+        "report",
+        "unwritable output",
+        "-o in a folder that does not exist",
+        report(out=W("none/figures")),
+        "output folder's parent does not exist",
+    ),
+    Row(
+        "report",
+        "unwritable output",
+        "-o is a file",
+        report(out=W("notes")),
+        "output exists and is not a folder",
+        setup=old("notes"),
+    ),
+    Row(
+        "report",
+        "output exists",
+        "a failing run (a truncated run): the old figures are kept",
+        report(F.run_cut),
+        "is a damaged run",
+        setup=old(*REPORT_OUT),
+    ),
+    Row(
+        "report",
+        "output exists",
+        "a successful run",
+        report(),
+        "",
+        exit_code=0,
+        setup=old(*REPORT_OUT),
+        writes=REPORT_OUT,
+    ),
+    Row(
+        "report",
+        "output is the input",
+        "-o RUN",
+        report(W("run.mcap"), out=W("run.mcap")),
+        "--output would overwrite the input RUN (output is the input)",
+        setup=copy("run", "run.mcap"),
+    ),
     # ---- scenario run SCENARIO -o DIR ------------------------------------------------------------
-    Row("scenario run", "missing file", "SCENARIO does not exist", scenario_run(scenario=MISSING),
-        "scenario file not found"),
-    Row("scenario run", "directory for a file", "SCENARIO is a folder", scenario_run(scenario=F.folder),
-        "scenario file is a directory"),
+    Row(
+        "scenario run",
+        "missing file",
+        "SCENARIO does not exist",
+        scenario_run(scenario=MISSING),
+        "scenario file not found",
+    ),
+    Row(
+        "scenario run",
+        "directory for a file",
+        "SCENARIO is a folder",
+        scenario_run(scenario=F.folder),
+        "scenario file is a directory",
+    ),
     Row("scenario run", "empty file", "SCENARIO is empty", scenario_run(scenario=F.empty_yaml), "file is empty"),
     Row("scenario run", "not YAML", "SCENARIO is binary", scenario_run(scenario=F.binary_yaml), "is not UTF-8 text"),
-    Row("scenario run", "YAML syntax error", "SCENARIO with an unclosed `{`", scenario_run(scenario=F.syntax_yaml),
-        "invalid YAML at line 3, column 1"),
-    Row("scenario run", "wrong type", "SCENARIO is a list", scenario_run(scenario=F.sc_list),
-        "sc-list.yaml: expected a mapping, got list"),
-    Row("scenario run", "wrong type", "`points: {spacing_m: wide}`", scenario_run(scenario=F.sc_type),
-        "points.spacing_m: expected a number, got str 'wide'"),
-    Row("scenario run", "unknown key", "`points: {spacng_m: 1.0}`", scenario_run(scenario=F.sc_unknown),
-        "sc-unknown.yaml.points: unknown key 'spacng_m'"),
-    Row("scenario run", "duplicate key", "`noise_px` twice under `replay`", scenario_run(scenario=F.sc_duplicate),
-        "sc-duplicate.yaml: invalid YAML at line 11, column 3: duplicate key 'noise_px'"),
-    Row("scenario run", "missing key", "no `name`", scenario_run(scenario=F.sc_missing_key),
-        "missing required key 'name'"),
-    Row("scenario run", "out-of-range value", "`points: {spacing_m: -1}`", scenario_run(scenario=F.sc_spacing),
-        "sc-spacing.yaml.points: key spacing must be > 0"),
-    Row("scenario run", "out-of-range value", "`replay: {controller: {control_period_s: 0}}`",
-        scenario_run(scenario=F.sc_period), "replay.controller: control_period_s must be > 0, got 0.0"),
+    Row(
+        "scenario run",
+        "YAML syntax error",
+        "SCENARIO with an unclosed `{`",
+        scenario_run(scenario=F.syntax_yaml),
+        "invalid YAML at line 3, column 1",
+    ),
+    Row(
+        "scenario run",
+        "wrong type",
+        "SCENARIO is a list",
+        scenario_run(scenario=F.sc_list),
+        "sc-list.yaml: expected a mapping, got list",
+    ),
+    Row(
+        "scenario run",
+        "wrong type",
+        "`points: {spacing_m: wide}`",
+        scenario_run(scenario=F.sc_type),
+        "points.spacing_m: expected a number, got str 'wide'",
+    ),
+    Row(
+        "scenario run",
+        "unknown key",
+        "`points: {spacng_m: 1.0}`",
+        scenario_run(scenario=F.sc_unknown),
+        "sc-unknown.yaml.points: unknown key 'spacng_m'",
+    ),
+    Row(
+        "scenario run",
+        "duplicate key",
+        "`noise_px` twice under `replay`",
+        scenario_run(scenario=F.sc_duplicate),
+        "sc-duplicate.yaml: invalid YAML at line 11, column 3: duplicate key 'noise_px'",
+    ),
+    Row(
+        "scenario run",
+        "missing key",
+        "no `name`",
+        scenario_run(scenario=F.sc_missing_key),
+        "missing required key 'name'",
+    ),
+    Row(
+        "scenario run",
+        "out-of-range value",
+        "`points: {spacing_m: -1}`",
+        scenario_run(scenario=F.sc_spacing),
+        "sc-spacing.yaml.points: key spacing must be > 0",
+    ),
+    Row(
+        "scenario run",
+        "out-of-range value",
+        "`replay: {controller: {control_period_s: 0}}`",
+        scenario_run(scenario=F.sc_period),
+        "replay.controller: control_period_s must be > 0, got 0.0",
+    ),
     Row("scenario run", "out-of-range value", "--seed -1", scenario_run("--seed", "-1"), "--seed must be >= 0, got -1"),
-    Row("scenario run", "missing file", "`world: nowhere` (no file or preset)", scenario_run(scenario=F.sc_world),
-        "sc-world.yaml: no world file or preset named 'nowhere'"),
-    Row("scenario run", "missing file", "`path: nowhere`", scenario_run(scenario=F.sc_path),
-        "sc-path.yaml: no path file or preset named 'nowhere'"),
-    Row("scenario run", "missing file", "`camera: nowhere`", scenario_run(scenario=F.sc_camera),
-        "sc-camera.yaml: no camera file or preset named 'nowhere'"),
-    Row("scenario run", "ambiguous input", "both memory recipes, `points` and `images`",
-        scenario_run(scenario=F.sc_both), "a scenario needs exactly one memory recipe, 'points' or 'images'"),
-    Row("scenario run", "missing key", "no memory recipe", scenario_run(scenario=F.sc_neither),
-        "a scenario needs exactly one memory recipe"),
-    Row("scenario run", "no landmarks", "points in world room (walls only): DIR and DIR/cache are removed",
-        scenario_run(scenario=F.sc_no_landmarks, cache=None), "world 'room' has no landmarks"),
-    Row("scenario run", "unwritable output", "-o /proc/out", scenario_run(out=PROC / "out"),
-        "output folder is not writable: /proc"),
-    Row("scenario run", "unwritable output", "-o in a folder that is a file", scenario_run(out=W("notes/out")),
-        "output folder is a file, not a folder", setup=old("notes")),
-    Row("scenario run", "unwritable output", "-o is a file", scenario_run(out=W("notes")),
-        "output exists and is not a folder", setup=old("notes")),
-    Row("scenario run", "unwritable output", "--cache /proc/cache: DIR is removed", scenario_run(cache=PROC / "cache"),
-        "output folder is not writable: /proc"),
-    Row("scenario run", "output exists", "a failing run (no landmarks): run, summary and figures are kept",
-        scenario_run(scenario=F.sc_no_landmarks), "world 'room' has no landmarks", setup=old(*SCENARIO_OUT)),
-    Row("scenario run", "output exists", "a successful run", scenario_run(), "", exit_code=0, setup=old(*SCENARIO_OUT),
-        writes=SCENARIO_OUT),
-    Row("scenario run", "output is the input", "-o SCENARIO", scenario_run(scenario=W("s.yaml"), out=W("s.yaml")),
-        "--output would overwrite the input SCENARIO (output is the input)", setup=copy("scenario", "s.yaml")),
-    Row("scenario run", "output is the input", "--cache SCENARIO",
-        scenario_run(scenario=W("s.yaml"), cache=W("s.yaml")), "--cache would overwrite the input SCENARIO (output is the input)",
-        setup=copy("scenario", "s.yaml")),
-    Row("scenario run", "output is the input", "SCENARIO is DIR/run.json", scenario_run(scenario=W("out/run.json")),
-        "--output's run.json would overwrite the input SCENARIO (output is the input)", setup=copy("scenario", "out/run.json")),
+    Row(
+        "scenario run",
+        "missing file",
+        "`world: nowhere` (no file or preset)",
+        scenario_run(scenario=F.sc_world),
+        "sc-world.yaml: no world file or preset named 'nowhere'",
+    ),
+    Row(
+        "scenario run",
+        "missing file",
+        "`path: nowhere`",
+        scenario_run(scenario=F.sc_path),
+        "sc-path.yaml: no path file or preset named 'nowhere'",
+    ),
+    Row(
+        "scenario run",
+        "missing file",
+        "`camera: nowhere`",
+        scenario_run(scenario=F.sc_camera),
+        "sc-camera.yaml: no camera file or preset named 'nowhere'",
+    ),
+    Row(
+        "scenario run",
+        "ambiguous input",
+        "both memory recipes, `points` and `images`",
+        scenario_run(scenario=F.sc_both),
+        "a scenario needs exactly one memory recipe, 'points' or 'images'",
+    ),
+    Row(
+        "scenario run",
+        "missing key",
+        "no memory recipe",
+        scenario_run(scenario=F.sc_neither),
+        "a scenario needs exactly one memory recipe",
+    ),
+    Row(
+        "scenario run",
+        "no landmarks",
+        "points in world room (walls only): DIR and DIR/cache are removed",
+        scenario_run(scenario=F.sc_no_landmarks, cache=None),
+        "world 'room' has no landmarks",
+    ),
+    Row(
+        "scenario run",
+        "unwritable output",
+        "-o /proc/out",
+        scenario_run(out=PROC / "out"),
+        "output folder is not writable: /proc",
+    ),
+    Row(
+        "scenario run",
+        "unwritable output",
+        "-o in a folder that is a file",
+        scenario_run(out=W("notes/out")),
+        "output folder is a file, not a folder",
+        setup=old("notes"),
+    ),
+    Row(
+        "scenario run",
+        "unwritable output",
+        "-o is a file",
+        scenario_run(out=W("notes")),
+        "output exists and is not a folder",
+        setup=old("notes"),
+    ),
+    Row(
+        "scenario run",
+        "unwritable output",
+        "--cache /proc/cache: DIR is removed",
+        scenario_run(cache=PROC / "cache"),
+        "output folder is not writable: /proc",
+    ),
+    Row(
+        "scenario run",
+        "output exists",
+        "a failing run (no landmarks): run, summary and figures are kept",
+        scenario_run(scenario=F.sc_no_landmarks),
+        "world 'room' has no landmarks",
+        setup=old(*SCENARIO_OUT),
+    ),
+    Row(
+        "scenario run",
+        "output exists",
+        "a successful run",
+        scenario_run(),
+        "",
+        exit_code=0,
+        setup=old(*SCENARIO_OUT),
+        writes=SCENARIO_OUT,
+    ),
+    Row(
+        "scenario run",
+        "output is the input",
+        "-o SCENARIO",
+        scenario_run(scenario=W("s.yaml"), out=W("s.yaml")),
+        "--output would overwrite the input SCENARIO (output is the input)",
+        setup=copy("scenario", "s.yaml"),
+    ),
+    Row(
+        "scenario run",
+        "output is the input",
+        "--cache SCENARIO",
+        scenario_run(scenario=W("s.yaml"), cache=W("s.yaml")),
+        "--cache would overwrite the input SCENARIO (output is the input)",
+        setup=copy("scenario", "s.yaml"),
+    ),
+    Row(
+        "scenario run",
+        "output is the input",
+        "SCENARIO is DIR/run.json",
+        scenario_run(scenario=W("out/run.json")),
+        "--output's run.json would overwrite the input SCENARIO (output is the input)",
+        setup=copy("scenario", "out/run.json"),
+    ),
     # ---- sweep SCENARIO -o DIR -------------------------------------------------------------------
     Row("sweep", "missing file", "SCENARIO does not exist", sweep(scenario=MISSING), "scenario file not found"),
-    Row("sweep", "YAML syntax error", "SCENARIO with an unclosed `{`", sweep(scenario=F.syntax_yaml),
-        "invalid YAML at line 3"),
+    Row(
+        "sweep",
+        "YAML syntax error",
+        "SCENARIO with an unclosed `{`",
+        sweep(scenario=F.syntax_yaml),
+        "invalid YAML at line 3",
+    ),
     Row("sweep", "unknown key", "`points: {spacng_m: 1.0}`", sweep(scenario=F.sc_unknown), "unknown key 'spacng_m'"),
-    Row("sweep", "missing file", "`world: nowhere` (no file or preset)", sweep(scenario=F.sc_world),
-        "sc-world.yaml: no world file or preset named 'nowhere'"),
-    Row("sweep", "out-of-range value", "`sweep_seeds: 0`", sweep(scenario=F.sc_sweep_seeds),
-        "sweep_seeds must be >= 1, got 0"),
+    Row(
+        "sweep",
+        "missing file",
+        "`world: nowhere` (no file or preset)",
+        sweep(scenario=F.sc_world),
+        "sc-world.yaml: no world file or preset named 'nowhere'",
+    ),
+    Row(
+        "sweep",
+        "out-of-range value",
+        "`sweep_seeds: 0`",
+        sweep(scenario=F.sc_sweep_seeds),
+        "sweep_seeds must be >= 1, got 0",
+    ),
     Row("sweep", "out-of-range value", "--seeds 0", sweep("--seeds", "0"), "--seeds must be at least 1, got 0"),
-    Row("sweep", "out-of-range value", "--first-seed -1", sweep("--first-seed", "-1"),
-        "--first-seed must be >= 0, got -1"),
-    Row("sweep", "no landmarks", "points in world room (walls only): DIR and DIR/cache are removed",
-        sweep(scenario=F.sc_no_landmarks, cache=None), "world 'room' has no landmarks"),
-    Row("sweep", "bad seed", "seed 1's memory has one key (random spacing): no seed's summary is written",
-        sweep(scenario=F.sc_random), "a visual memory needs at least 2 key images, got 1"),
+    Row(
+        "sweep",
+        "out-of-range value",
+        "--first-seed -1",
+        sweep("--first-seed", "-1"),
+        "--first-seed must be >= 0, got -1",
+    ),
+    Row(
+        "sweep",
+        "no landmarks",
+        "points in world room (walls only): DIR and DIR/cache are removed",
+        sweep(scenario=F.sc_no_landmarks, cache=None),
+        "world 'room' has no landmarks",
+    ),
+    Row(
+        "sweep",
+        "bad seed",
+        "seed 1's memory has one key (random spacing): no seed's summary is written",
+        sweep(scenario=F.sc_random),
+        "a visual memory needs at least 2 key images, got 1",
+    ),
     Row("sweep", "unwritable output", "-o /proc/out", sweep(out=PROC / "out"), "output folder is not writable: /proc"),
-    Row("sweep", "unwritable output", "-o is a file", sweep(out=W("notes")), "output exists and is not a folder",
-        setup=old("notes")),
-    Row("sweep", "output is the input", "-o SCENARIO", sweep(scenario=W("s.yaml"), out=W("s.yaml")),
-        "--output would overwrite the input SCENARIO (output is the input)", setup=copy("scenario", "s.yaml")),
-    Row("sweep", "output is the input", "SCENARIO is DIR/sweep.json", sweep(scenario=W("out/sweep.json")),
-        "--output's sweep.json would overwrite the input SCENARIO (output is the input)", setup=copy("scenario", "out/sweep.json")),
-    Row("sweep", "output exists", "a failing run (no landmarks): sweep and seed summaries are kept",
-        sweep(scenario=F.sc_no_landmarks), "world 'room' has no landmarks", setup=old(*SWEEP_OUT)),
-    Row("sweep", "output exists", "a successful run", sweep(), "", exit_code=0, setup=old(*SWEEP_OUT),
-        writes=SWEEP_OUT),
+    Row(
+        "sweep",
+        "unwritable output",
+        "-o is a file",
+        sweep(out=W("notes")),
+        "output exists and is not a folder",
+        setup=old("notes"),
+    ),
+    Row(
+        "sweep",
+        "output is the input",
+        "-o SCENARIO",
+        sweep(scenario=W("s.yaml"), out=W("s.yaml")),
+        "--output would overwrite the input SCENARIO (output is the input)",
+        setup=copy("scenario", "s.yaml"),
+    ),
+    Row(
+        "sweep",
+        "output is the input",
+        "SCENARIO is DIR/sweep.json",
+        sweep(scenario=W("out/sweep.json")),
+        "--output's sweep.json would overwrite the input SCENARIO (output is the input)",
+        setup=copy("scenario", "out/sweep.json"),
+    ),
+    Row(
+        "sweep",
+        "output exists",
+        "a failing run (no landmarks): sweep and seed summaries are kept",
+        sweep(scenario=F.sc_no_landmarks),
+        "world 'room' has no landmarks",
+        setup=old(*SWEEP_OUT),
+    ),
+    Row(
+        "sweep", "output exists", "a successful run", sweep(), "", exit_code=0, setup=old(*SWEEP_OUT), writes=SWEEP_OUT
+    ),
 )
 
 
@@ -766,6 +1725,7 @@ TABLE_END = "<!-- end of bad-input table -->"
 
 def markdown_table(rows: Sequence[Row] = ROWS) -> str:
     """The rows as a Markdown table: command, fault, input, exit code, message."""
+
     def cell(text: str) -> str:
         return text.replace("|", "\\|")
 
@@ -794,8 +1754,11 @@ def test_profile_does_not_warn_when_d_min_equals_the_key_spacing(inputs, tmp_pat
     assert "exceeds the smallest key spacing" in invoke("profile", tmp_path / "memory.mcap", "--d-min", "1.01").stderr
 
 
-@pytest.mark.xfail(strict=True, reason="core: PathSpec has no upper bound on length; build_path allocates a sample "
-                   "per millimetre (745 GiB here) and dies with MemoryError, exit 1 (sim/paths.py)")
+@pytest.mark.xfail(
+    strict=True,
+    reason="core: PathSpec has no upper bound on length; build_path allocates a sample "
+    "per millimetre (745 GiB here) and dies with MemoryError, exit 1 (sim/paths.py)",
+)
 def test_a_path_of_a_hundred_thousand_kilometres_is_one_line(inputs, tmp_path):
     huge = tmp_path / "huge.yaml"
     huge.write_text("segments:\n  - {kind: straight, length_m: 1.0e+8}\n")

@@ -95,18 +95,40 @@ def test_help_shows_the_choices(command, option, choices):
 
 
 USAGE_ERRORS = [
-    (("simulate", "teach", "--world", "room", "--path", "p", "--camera", "c", "-o", "t.mcap", "--image-encoding",
-      "jpg"), "--image-encoding must be one of jpeg, png, mono8, got 'jpg'"),
-    (("replay", "m.mcap", "-o", "r.mcap", "--controller", "pid"),
-     "--controller must be one of rt, rt+, centroid, pose, got 'pid'"),
-    (("build-memory", "t.mcap", "-o", "m.mcap", "--features", "sift"),
-     "--features must be one of harris-zncc, orb, got 'sift'"),
+    (
+        (
+            "simulate",
+            "teach",
+            "--world",
+            "room",
+            "--path",
+            "p",
+            "--camera",
+            "c",
+            "-o",
+            "t.mcap",
+            "--image-encoding",
+            "jpg",
+        ),
+        "--image-encoding must be one of jpeg, png, mono8, got 'jpg'",
+    ),
+    (
+        ("replay", "m.mcap", "-o", "r.mcap", "--controller", "pid"),
+        "--controller must be one of rt, rt+, centroid, pose, got 'pid'",
+    ),
+    (
+        ("build-memory", "t.mcap", "-o", "m.mcap", "--features", "sift"),
+        "--features must be one of harris-zncc, orb, got 'sift'",
+    ),
     (("replay",), "missing argument MEMORY"),
     (("replay", "m.mcap"), "missing option --output"),
     (("calibrate",), "missing option --output"),
     (("replay", "m.mcap", "-o", "r.mcap", "--seed", "x"), "--seed: "),
     (("simulate", "teach", "--fps", "fast"), "--fps: "),
-    (("replay", "m.mcap", "--contrller", "rt"), "no such option: --contrller (did you mean --control-period, --controller?)"),
+    (
+        ("replay", "m.mcap", "--contrller", "rt"),
+        "no such option: --contrller (did you mean --control-period, --controller?)",
+    ),
     (("replay", "m.mcap", "--output"), "option '--output' requires an argument"),
     (("nosuch",), "no such command 'nosuch'"),
     (("scenario", "walk"), "no such command 'walk'"),
@@ -123,16 +145,21 @@ def test_a_usage_error_is_one_line(args, message):
     assert message in result.stderr
 
 
-@pytest.mark.parametrize(("args", "message"), [
-    (("replay", "M", "-o", "R", "--camera-height", "0"), "--camera-height must be > 0, got 0.0"),
-    (("profile", "M", "--d-min", "0"), "--d-min must be > 0, got 0.0"),
-    (("profile", "M", "--v-max", "0.1"), "--v-max must be"),
-], ids=lambda v: " ".join(v) if isinstance(v, tuple) else None)
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (("replay", "M", "-o", "R", "--camera-height", "0"), "--camera-height must be > 0, got 0.0"),
+        (("profile", "M", "--d-min", "0"), "--d-min must be > 0, got 0.0"),
+        (("profile", "M", "--v-max", "0.1"), "--v-max must be"),
+    ],
+    ids=lambda v: " ".join(v) if isinstance(v, tuple) else None,
+)
 def test_config_errors_name_the_flag(args, message, tmp_path):
     args = [str(tmp_path / "m.mcap") if a == "M" else str(tmp_path / "r.mcap") if a == "R" else a for a in args]
     result = invoke(*args)
     assert result.exit_code == 2 and result.stderr.startswith("visnav: error: ") and message in result.stderr, (
-        result.stderr)
+        result.stderr
+    )
     assert "_m " not in result.stderr and "_max" not in result.stderr and "_min" not in result.stderr
 
 

@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import json
+from pathlib import Path
 
 import numpy as np
 from typer.testing import CliRunner
@@ -50,7 +49,7 @@ def test_inspect_prints_topics_span_attachments_metadata(tmp_path):
     assert rows == {"/camera/image_raw": [IMAGE, "21", "10.00"], "/cmd_vel": [TWIST, "3", "1.00"]}
     assert "camera.yaml  text/yaml  19 bytes" in result.stdout
     at = lines.index("  run:")  # metadata: one key: value per line
-    assert lines[at + 1:at + 3] == ["    seed: 3", "    preset: paper-sim"]
+    assert lines[at + 1 : at + 3] == ["    seed: 3", "    preset: paper-sim"]
 
 
 def test_inspect_truncated_file_warns_and_shows_what_is_readable(tmp_path):
@@ -110,7 +109,7 @@ def test_inspect_wraps_long_metadata_values():
     lines = format_summary("memory.mcap", summary).splitlines()
     at = lines.index("  visnav_frontend:")
     assert lines[at + 1] == "    config:"
-    wrapped = lines[at + 2:-1]
+    wrapped = lines[at + 2 : -1]
     assert len(wrapped) > 10 and all(line.startswith(" " * 8) and len(line) <= 100 for line in wrapped)
     assert " ".join(line.strip() for line in wrapped) == long
     assert lines[-1] == "    mode: points"

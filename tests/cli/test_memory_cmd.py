@@ -11,6 +11,7 @@ import cv2
 import numpy as np
 import pytest
 import yaml
+from cli_asserts import assert_one_line_error
 from mcap.reader import make_reader
 from mcap.records import Attachment, Channel, Header, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
@@ -22,9 +23,8 @@ from visnav_cli.cli.main import app
 from visnav_cli.io.mcap_read import iter_images
 from visnav_cli.io.mcap_write import Ros2McapWriter, compressed_image, header, twist
 from visnav_cli.io.memory_file import read_memory
-from visnav_cli.memory import MIN_KEY_SHARED
 from visnav_cli.io.ros_msgs import COMPRESSED_IMAGE, IMAGE, TWIST
-from cli_asserts import assert_one_line_error
+from visnav_cli.memory import MIN_KEY_SHARED
 
 runner = CliRunner()
 NS = 1_000_000_000
@@ -57,8 +57,9 @@ def first_chunk_offset(path: Path) -> int:
         return min(c.chunk_start_offset for c in make_reader(stream).get_summary().chunk_indexes)
 
 
-def images_log(path: Path, grays: list[np.ndarray], topic: str = "/cam/compressed", corrupt_at: int | None = None
-               ) -> Path:
+def images_log(
+    path: Path, grays: list[np.ndarray], topic: str = "/cam/compressed", corrupt_at: int | None = None
+) -> Path:
     """A ROS 2 log of png CompressedImage frames at 5 Hz (one of them garbage when asked)."""
     with Ros2McapWriter(path) as out:
         for i, gray in enumerate(grays):
@@ -117,8 +118,12 @@ def test_frames_too_far_apart_for_the_rule_are_one_warning(tmp_path, small_camer
     with Ros2McapWriter(log) as w:
         for i in range(4):
             gray = cv2.GaussianBlur(rng.integers(0, 256, (120, 160), dtype=np.uint8), (5, 5), 1.5)
-            w.write("/cam/compressed", COMPRESSED_IMAGE,
-                    compressed_image(i * NS, cv2.imencode(".png", gray)[1].tobytes(), "png"), i * NS)
+            w.write(
+                "/cam/compressed",
+                COMPRESSED_IMAGE,
+                compressed_image(i * NS, cv2.imencode(".png", gray)[1].tobytes(), "png"),
+                i * NS,
+            )
     result = visnav("build-memory", log, "--camera", small_camera, "-o", out)
     assert result.exit_code == 0, result.output
     memory = read_memory(out)
@@ -138,15 +143,20 @@ def test_build_memory_from_a_foxglove_log_with_orb(tmp_path, teach_log, small_ca
         writer.start(profile="", library="another tool")
         schema = writer.register_schema("foxglove.CompressedImage", "jsonschema", b'{"type": "object"}')
         channel = writer.register_channel("/fox/image", "json", schema)
-        for i, frame in enumerate(iter_images(teach_log)):
+        for frame in iter_images(teach_log):
             sec, nsec = divmod(frame.stamp_ns, NS)
-            payload = {"timestamp": {"sec": sec, "nsec": nsec}, "frame_id": "cam", "format": "png",
-                       "data": base64.b64encode(cv2.imencode(".png", frame.gray)[1].tobytes()).decode()}
+            payload = {
+                "timestamp": {"sec": sec, "nsec": nsec},
+                "frame_id": "cam",
+                "format": "png",
+                "data": base64.b64encode(cv2.imencode(".png", frame.gray)[1].tobytes()).decode(),
+            }
             writer.add_message(channel, frame.stamp_ns, json.dumps(payload).encode(), frame.stamp_ns)
         writer.finish()
     out = tmp_path / "memory.mcap"
-    result = visnav("build-memory", path, "--camera", small_camera, "-o", out, "--min-shared", "30",
-                    "--features", "orb")
+    result = visnav(
+        "build-memory", path, "--camera", small_camera, "-o", out, "--min-shared", "30", "--features", "orb"
+    )
     assert result.exit_code == 0, result.output
     memory = read_memory(out)
     assert memory.frontend.features.kind == "orb" and memory.poses("odom") is None and len(memory) >= 2
@@ -193,13 +203,19 @@ def _with_attachment(source: Path, target: Path, name: str, data: bytes) -> Path
             elif isinstance(record, Schema):
                 schemas[record.id] = writer.register_schema(record.name, record.encoding, record.data)
             elif isinstance(record, Channel):
-                channels[record.id] = writer.register_channel(record.topic, record.message_encoding,
-                                                              schemas[record.schema_id], record.metadata)
+                channels[record.id] = writer.register_channel(
+                    record.topic, record.message_encoding, schemas[record.schema_id], record.metadata
+                )
             elif isinstance(record, Message):
                 writer.add_message(channels[record.channel_id], record.log_time, record.data, record.publish_time)
             elif isinstance(record, Attachment):
-                writer.add_attachment(record.log_time, record.create_time, record.name, record.media_type,
-                                      data if record.name == name else record.data)
+                writer.add_attachment(
+                    record.log_time,
+                    record.create_time,
+                    record.name,
+                    record.media_type,
+                    data if record.name == name else record.data,
+                )
             elif isinstance(record, Metadata):
                 writer.add_metadata(record.name, record.metadata)
         writer.finish()
@@ -221,8 +237,9 @@ def test_bad_logs_are_one_line_errors(tmp_path, small_camera):
     no_images = tmp_path / "twist.mcap"
     with Ros2McapWriter(no_images) as w:
         w.write("/cmd_vel", TWIST, twist(0.1, 0.0), 0)
-    assert_one_line_error(visnav("build-memory", no_images, "--camera", small_camera, "-o", out),
-                          "has no image topic", out)
+    assert_one_line_error(
+        visnav("build-memory", no_images, "--camera", small_camera, "-o", out), "has no image topic", out
+    )
 
     two = tmp_path / "two.mcap"
     with Ros2McapWriter(two) as w:
@@ -235,21 +252,35 @@ def test_bad_logs_are_one_line_errors(tmp_path, small_camera):
 
     depth = tmp_path / "depth.mcap"
     with Ros2McapWriter(depth) as w:
-        msg = {"header": header(0, "cam"), "height": 120, "width": 160, "encoding": "16UC1", "step": 320,
-               "data": bytes(320 * 120)}
+        msg = {
+            "header": header(0, "cam"),
+            "height": 120,
+            "width": 160,
+            "encoding": "16UC1",
+            "step": 320,
+            "data": bytes(320 * 120),
+        }
         w.write("/depth", IMAGE, msg, 0)
-    assert_one_line_error(visnav("build-memory", depth, "--camera", small_camera, "-o", out),
-                          "unsupported encoding '16UC1' on /depth", out)
+    assert_one_line_error(
+        visnav("build-memory", depth, "--camera", small_camera, "-o", out),
+        "unsupported encoding '16UC1' on /depth",
+        out,
+    )
 
     plain = images_log(tmp_path / "plain.mcap", [gray, gray])
     assert_one_line_error(visnav("build-memory", plain, "-o", out), "has no camera.yaml attachment: pass --camera", out)
-    assert_one_line_error(visnav("build-memory", plain, "--camera", "paper-sim", "-o", out),
-                          "the images are 160x120 but the camera is 640x480", out)
-    assert_one_line_error(visnav("build-memory", plain, "--camera", small_camera, "-o", out),
-                          "a single key image", out)
+    assert_one_line_error(
+        visnav("build-memory", plain, "--camera", "paper-sim", "-o", out),
+        "the images are 160x120 but the camera is 640x480",
+        out,
+    )
+    assert_one_line_error(visnav("build-memory", plain, "--camera", small_camera, "-o", out), "a single key image", out)
     assert_one_line_error(visnav("build-memory", tmp_path / "none.mcap", "-o", out), "no such file", out)
-    assert_one_line_error(visnav("build-memory", plain, "--camera", small_camera, "--min-shared", "2", "-o", out),
-                          "--min-shared must be at least 3", out)
+    assert_one_line_error(
+        visnav("build-memory", plain, "--camera", small_camera, "--min-shared", "2", "-o", out),
+        "--min-shared must be at least 3",
+        out,
+    )
 
 
 # --- profile ------------------------------------------------------------------------------
@@ -270,8 +301,9 @@ def test_profile_is_stored_exported_and_drawn(tmp_path, teach_log):
     assert table[0].split() == ["key", "e_m", "v", "omega_bar", "tau", "k_c"]
     assert [float(line.split()[2]) for line in table[1 : 1 + len(memory)]] == pytest.approx(p.v, abs=5e-4)
     # again, into YAML and another plot: the stored profile is replaced
-    result = visnav("profile", memory_path, "-o", tmp_path / "profile.yaml", "--plot", tmp_path / "p.png",
-                    "--v-max", "0.3")
+    result = visnav(
+        "profile", memory_path, "-o", tmp_path / "profile.yaml", "--plot", tmp_path / "p.png", "--v-max", "0.3"
+    )
     assert result.exit_code == 0, result.output
     assert read_memory(memory_path).profile_config.v_max == 0.3 and (tmp_path / "p.png").exists()
     assert yaml.safe_load((tmp_path / "profile.yaml").read_text())["profile_config"]["v_max"] == 0.3
@@ -322,8 +354,11 @@ def points_world(tmp_path) -> Path:
     rng = np.random.default_rng(0)
     points = np.column_stack([rng.uniform(-4, 4, 400), -rng.uniform(0.1, 2.5, 400), rng.uniform(-1, 9, 400)])
     path = tmp_path / "points.yaml"
-    path.write_text(yaml.safe_dump({"name": "points", "seed": 0, "ceiling_height_m": 3.0,
-                                    "landmarks": np.round(points, 3).tolist()}))
+    path.write_text(
+        yaml.safe_dump(
+            {"name": "points", "seed": 0, "ceiling_height_m": 3.0, "landmarks": np.round(points, 3).tolist()}
+        )
+    )
     return path
 
 
@@ -368,21 +403,44 @@ def test_simulate_memory_draws_landmarks_around_the_path_where_the_world_has_non
     assert replayed.exit_code == 4 and "no landmarks" not in replayed.output  # ran (out of time), with its points
 
 
-def test_a_memory_a_teach_log_and_a_run_are_told_apart_with_the_command_to_use(tmp_path, teach_log, points_world,
-                                                                                straight_path):
+def test_a_memory_a_teach_log_and_a_run_are_told_apart_with_the_command_to_use(
+    tmp_path, teach_log, points_world, straight_path
+):
     memory = tmp_path / "memory.mcap"
-    assert visnav("simulate", "memory", "--world", points_world, "--path", straight_path, "--camera", "paper-sim",
-                  "-o", memory).exit_code == 0
+    assert (
+        visnav(
+            "simulate",
+            "memory",
+            "--world",
+            points_world,
+            "--path",
+            straight_path,
+            "--camera",
+            "paper-sim",
+            "-o",
+            memory,
+        ).exit_code
+        == 0
+    )
     run = tmp_path / "run.mcap"
     assert visnav("replay", memory, "-o", run, "--max-time", "1").exit_code == 4
     out = tmp_path / "out.mcap"
-    assert_one_line_error(visnav("build-memory", memory, "-o", out),
-                          f"{memory} is a visnav memory, not a teach log: profile it with 'visnav profile'", out)
-    assert_one_line_error(visnav("build-memory", run, "-o", out),
-                          f"{run} is a visnav run, not a teach log: draw it with 'visnav report'", out)
+    assert_one_line_error(
+        visnav("build-memory", memory, "-o", out),
+        f"{memory} is a visnav memory, not a teach log: profile it with 'visnav profile'",
+        out,
+    )
+    assert_one_line_error(
+        visnav("build-memory", run, "-o", out),
+        f"{run} is a visnav run, not a teach log: draw it with 'visnav report'",
+        out,
+    )
     before = teach_log.read_bytes()
-    assert_one_line_error(visnav("profile", teach_log), f"{teach_log} is a log of images, not a memory: build one "
-                          f"with 'visnav build-memory {teach_log} -o MEMORY.mcap'")
+    assert_one_line_error(
+        visnav("profile", teach_log),
+        f"{teach_log} is a log of images, not a memory: build one "
+        f"with 'visnav build-memory {teach_log} -o MEMORY.mcap'",
+    )
     assert_one_line_error(visnav("profile", run), f"{run} is a visnav run, not a memory: draw it with 'visnav report")
     assert teach_log.read_bytes() == before
 
@@ -390,12 +448,20 @@ def test_a_memory_a_teach_log_and_a_run_are_told_apart_with_the_command_to_use(t
 def test_simulate_memory_errors(tmp_path, points_world, straight_path):
     out = tmp_path / "memory.mcap"
     args = ["simulate", "memory", "--path", straight_path, "--camera", "paper-sim", "-o", out]
-    assert_one_line_error(visnav(*args, "--world", points_world, "--spacing", "1", "--random-spacing", "1,2"),
-                          "give --spacing or --random-spacing, not both", out)
-    assert_one_line_error(visnav(*args, "--world", points_world, "--random-spacing", "1.4"),
-                          "--random-spacing must be LOW,HIGH", out)
-    assert_one_line_error(visnav(*args, "--world", points_world, "--random-spacing", "2,1"),
-                          "key spacing must be > 0", out)
-    assert_one_line_error(visnav(*args, "--world", "room", "--landmarks", "world"),
-                          "world 'room' has no landmarks: use --landmarks around-path", out)
+    assert_one_line_error(
+        visnav(*args, "--world", points_world, "--spacing", "1", "--random-spacing", "1,2"),
+        "give --spacing or --random-spacing, not both",
+        out,
+    )
+    assert_one_line_error(
+        visnav(*args, "--world", points_world, "--random-spacing", "1.4"), "--random-spacing must be LOW,HIGH", out
+    )
+    assert_one_line_error(
+        visnav(*args, "--world", points_world, "--random-spacing", "2,1"), "key spacing must be > 0", out
+    )
+    assert_one_line_error(
+        visnav(*args, "--world", "room", "--landmarks", "world"),
+        "world 'room' has no landmarks: use --landmarks around-path",
+        out,
+    )
     assert_one_line_error(visnav(*args, "--world", points_world, "--noise-px", "-1"), "pixel noise must be >= 0", out)

@@ -34,7 +34,9 @@ def test_a_link_to_the_input_is_refused_and_says_what_it_is(tmp_path):
 def test_other_files_missing_inputs_and_preset_names_pass(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     (tmp_path / "teach.mcap").write_bytes(b"log")
-    check_not_input([("--output", Path("memory.mcap")), ("--plot", None)], [("TEACH", Path("teach.mcap")), ("--camera", None)])
+    check_not_input(
+        [("--output", Path("memory.mcap")), ("--plot", None)], [("TEACH", Path("teach.mcap")), ("--camera", None)]
+    )
     # '--world room' is the preset configs/worlds/room.yaml, not a file 'room' here
     world = preset_file("room", "worlds")
     assert world is not None and world.name == "room.yaml"

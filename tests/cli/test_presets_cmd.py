@@ -6,9 +6,9 @@ import shutil
 
 from typer.testing import CliRunner
 
+from tests.cli.cli_asserts import assert_one_line_error
 from visnav_cli.cli.main import app
 from visnav_cli.io.config import PRESET_KINDS, preset_names, presets_dir
-from tests.cli.cli_asserts import assert_one_line_error
 
 
 def visnav(*args: object):
@@ -27,15 +27,32 @@ def test_presets_lists_every_bundled_file_by_kind():
 
 def test_a_scenario_that_is_neither_a_file_nor_a_preset_is_one_line(tmp_path):
     out = tmp_path / "out"
-    assert_one_line_error(visnav("scenario", "run", "nonesuch", "-o", out),
-                          "no scenario file or preset named 'nonesuch' (presets: faults/", out)
+    assert_one_line_error(
+        visnav("scenario", "run", "nonesuch", "-o", out),
+        "no scenario file or preset named 'nonesuch' (presets: faults/",
+        out,
+    )
 
 
 def test_a_file_named_like_a_preset_wins_with_a_warning(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     shutil.copy(presets_dir("cameras") / "pinhole-640x480.yaml", tmp_path / "paper-sim")
-    result = visnav("simulate", "memory", "--world", "paper-loop", "--path", "paper-loop", "--camera", "paper-sim",
-                    "-o", "memory.mcap")
+    result = visnav(
+        "simulate",
+        "memory",
+        "--world",
+        "paper-loop",
+        "--path",
+        "paper-loop",
+        "--camera",
+        "paper-sim",
+        "-o",
+        "memory.mcap",
+    )
     assert result.exit_code == 0, result.output
-    assert result.stderr.count("visnav: warning: paper-sim is a file here, used instead of the bundled camera "
-                               "preset of that name\n") == 1, result.stderr
+    assert (
+        result.stderr.count(
+            "visnav: warning: paper-sim is a file here, used instead of the bundled camera preset of that name\n"
+        )
+        == 1
+    ), result.stderr

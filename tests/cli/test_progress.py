@@ -66,8 +66,9 @@ def test_calibrate_shows_a_bar_over_its_inputs(tmp_path, bars):
     views = tmp_path / "views"
     assert visnav("simulate", "calibration", "--camera", "pinhole-640x480", "-o", views, "--views", "4").exit_code == 0
     images = sorted(Path(views).glob("*.png"))
-    result = visnav("calibrate", *images, "--pattern", "8x6", "--square", "0.117", "--model", "pinhole",
-                    "-o", tmp_path / "cam.yaml")
+    result = visnav(
+        "calibrate", *images, "--pattern", "8x6", "--square", "0.117", "--model", "pinhole", "-o", tmp_path / "cam.yaml"
+    )
     assert result.exit_code == 0, result.output
     (bar,) = [b for b in bars if b.label == "calibrate"]
     assert bar.length == len(images) == bar.done

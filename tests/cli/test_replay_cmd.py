@@ -9,11 +9,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from cli_asserts import assert_one_line_error
 from rosbags.highlevel import AnyReader
 from typer.testing import CliRunner
 
-import visnav_cli.cli.memory_cmd  # noqa: F401  (registers the commands)
-import visnav_cli.cli.replay_cmd  # noqa: F401
+import visnav_cli.cli.memory_cmd
+import visnav_cli.cli.replay_cmd
 import visnav_cli.cli.simulate_cmd  # noqa: F401
 from visnav_cli.cli.main import app
 from visnav_cli.io.config import load, resolve_preset, to_plain
@@ -23,7 +24,6 @@ from visnav_cli.sim.paths import PathSpec, build_path
 from visnav_cli.sim.teach import SIM_EPOCH_NS
 from visnav_cli.sim.world import WorldSpec
 from visnav_cli.sim.worldgen import landmarks_around_path
-from cli_asserts import assert_one_line_error
 
 runner = CliRunner()
 
@@ -72,8 +72,20 @@ def test_replay_writes_the_run_and_its_summary(tmp_path, memories):
 def test_same_command_same_bytes(tmp_path, memories):
     for name in ("a", "b"):
         (tmp_path / name).mkdir()
-        result = visnav("replay", memories["profiled"], "-o", tmp_path / name / "run.mcap", "--noise-px", "0.5",
-                        "--seed", "3", "--controller", "rt", "--max-time", "6")
+        result = visnav(
+            "replay",
+            memories["profiled"],
+            "-o",
+            tmp_path / name / "run.mcap",
+            "--noise-px",
+            "0.5",
+            "--seed",
+            "3",
+            "--controller",
+            "rt",
+            "--max-time",
+            "6",
+        )
         assert result.exit_code in (0, 4), result.output
     for suffix in (".mcap", ".json"):
         assert (tmp_path / "a" / f"run{suffix}").read_bytes() == (tmp_path / "b" / f"run{suffix}").read_bytes()
@@ -116,8 +128,10 @@ def test_a_world_or_path_other_than_the_memorys_warns(tmp_path, memories):
     assert same.exit_code == 4 and "warning" not in same.stderr  # the memory's own: no word
     other = visnav(*args, "--path", "paper-loop")
     assert other.exit_code == 4
-    assert ("visnav: warning: --path paper-loop is not the path the memory was made in ('room-loop', its path.yaml "
-            "attachment): the replay ran in 'paper-loop'") in other.stderr
+    assert (
+        "visnav: warning: --path paper-loop is not the path the memory was made in ('room-loop', its path.yaml "
+        "attachment): the replay ran in 'paper-loop'"
+    ) in other.stderr
 
 
 def test_a_world_option_replaces_an_attachment_that_does_not_read(tmp_path, memories):
@@ -145,43 +159,62 @@ def test_a_memory_without_profile_is_profiled_with_the_defaults_saying_so(tmp_pa
     assert read_run(tmp_path / "run.mcap").settings["profile"] == "default"
 
 
-@pytest.mark.parametrize(("args", "message"), [
-    (["--start", "1,2"], "--start must be X,Z,DEG"),
-    (["--start", "a,b,c"], "--start must be X,Z,DEG"),
-    (["--start", "1,2,nan"], "--start must be X,Z,DEG"),
-    (["--controller", "pid"], "--controller must be one of rt, rt+, centroid, pose, got 'pid'"),
-    (["--distance", "far"], "--distance must be one of"),
-    (["--mode", "images"], "cannot be replayed in images mode"),
-    (["--noise-px", "-1"], "--noise-px must be >= 0"),
-    (["--control-period", "0"], "--control-period must be > 0"),
-    (["--world", "no-such-world"], "no world file or preset named 'no-such-world'"),
-])
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--start", "1,2"], "--start must be X,Z,DEG"),
+        (["--start", "a,b,c"], "--start must be X,Z,DEG"),
+        (["--start", "1,2,nan"], "--start must be X,Z,DEG"),
+        (["--controller", "pid"], "--controller must be one of rt, rt+, centroid, pose, got 'pid'"),
+        (["--distance", "far"], "--distance must be one of"),
+        (["--mode", "images"], "cannot be replayed in images mode"),
+        (["--noise-px", "-1"], "--noise-px must be >= 0"),
+        (["--control-period", "0"], "--control-period must be > 0"),
+        (["--world", "no-such-world"], "no world file or preset named 'no-such-world'"),
+    ],
+)
 def test_bad_options_are_one_line_errors_without_output(tmp_path, memories, args, message):
     out = tmp_path / "run.mcap"
-    assert_one_line_error(visnav("replay", memories["profiled"], "-o", out, *args), message, out,
-                          tmp_path / "run.json")
+    assert_one_line_error(visnav("replay", memories["profiled"], "-o", out, *args), message, out, tmp_path / "run.json")
 
 
 def test_bad_inputs_are_one_line_errors_without_output(tmp_path, memories):
     out = tmp_path / "run.mcap"
     assert_one_line_error(visnav("replay", tmp_path / "missing.mcap", "-o", out), "no such file", out)
-    assert_one_line_error(visnav("replay", memories["profiled"], "-o", tmp_path / "run.bag"), "must end in .mcap",
-                          tmp_path / "run.bag")
-    assert_one_line_error(visnav("replay", memories["profiled"], "-o", tmp_path / "no" / "run.mcap"),
-                          "output folder does not exist")
+    assert_one_line_error(
+        visnav("replay", memories["profiled"], "-o", tmp_path / "run.bag"), "must end in .mcap", tmp_path / "run.bag"
+    )
+    assert_one_line_error(
+        visnav("replay", memories["profiled"], "-o", tmp_path / "no" / "run.mcap"), "output folder does not exist"
+    )
     homeless = tmp_path / "homeless.mcap"
     memory = read_memory(memories["profiled"])
     write_memory(replace(memory, attachments={}), homeless)
     assert_one_line_error(visnav("replay", homeless, "-o", out), "has no world.yaml attachment: pass --world", out)
-    assert_one_line_error(visnav("replay", homeless, "-o", out, "--world", memories["world"]),
-                          "has no path.yaml attachment: pass --path", out)
+    assert_one_line_error(
+        visnav("replay", homeless, "-o", out, "--world", memories["world"]),
+        "has no path.yaml attachment: pass --path",
+        out,
+    )
 
 
 def test_an_images_replay_completes(tmp_path, small_camera, short_path):
     teach, memory, out = tmp_path / "teach.mcap", tmp_path / "memory.mcap", tmp_path / "run.mcap"
     steps = [
-        ("simulate", "teach", "--world", "room", "--path", short_path, "--camera", small_camera, "-o", teach,
-         "--fps", "5"),
+        (
+            "simulate",
+            "teach",
+            "--world",
+            "room",
+            "--path",
+            short_path,
+            "--camera",
+            small_camera,
+            "-o",
+            teach,
+            "--fps",
+            "5",
+        ),
         ("build-memory", teach, "-o", memory, "--min-shared", "20"),  # keys about 0.4 m apart
         ("profile", memory, "--d-min", "0.3"),
     ]
@@ -201,8 +234,23 @@ def test_faults_and_start_up_options_reach_the_run(tmp_path, memories):
     """A start 4 m along the room loop, relocalised, with a few dropped frames and outliers and
     a little slip: the options are recorded in the run's settings and the run completes."""
     out = tmp_path / "run.mcap"
-    result = visnav("replay", memories["profiled"], "-o", out, "--start-at", 4, "--relocalise", "--start-offset",
-                    "0.02,1", "--fault", "drop_rate=0.05", "--fault", "outlier_fraction=0.05", "--slip", 0.02)
+    result = visnav(
+        "replay",
+        memories["profiled"],
+        "-o",
+        out,
+        "--start-at",
+        4,
+        "--relocalise",
+        "--start-offset",
+        "0.02,1",
+        "--fault",
+        "drop_rate=0.05",
+        "--fault",
+        "outlier_fraction=0.05",
+        "--slip",
+        0.02,
+    )
     assert result.exit_code == 0, result.output
     settings = read_run(out).settings
     assert settings["start_at_m"] == "4.0" and settings["relocalise"] == "True"

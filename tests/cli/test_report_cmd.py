@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-import visnav_cli.cli.report_cmd  # noqa: F401  (registers the commands)
+import visnav_cli.cli.report_cmd
 import visnav_cli.cli.scenario_cmd  # noqa: F401
 from visnav_cli.cli.main import app
 from visnav_cli.cli.report_cmd import run_labels
@@ -30,8 +30,17 @@ def runs(tmp_path_factory) -> list[Path]:
     out = []
     for seed in (0, 1):
         folder = root / f"seed{seed}"
-        result = visnav("scenario", "run", REPO_ROOT / "configs" / "scenarios" / "room.yaml", "-o", folder,
-                        "--seed", seed, "--cache", root)
+        result = visnav(
+            "scenario",
+            "run",
+            REPO_ROOT / "configs" / "scenarios" / "room.yaml",
+            "-o",
+            folder,
+            "--seed",
+            seed,
+            "--cache",
+            root,
+        )
         assert result.exit_code == 0, result.output
         out.append(folder / "run.mcap")
     return out

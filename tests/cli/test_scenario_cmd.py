@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 
 import pytest
+from cli_asserts import assert_one_line_error
 from typer.testing import CliRunner
 
 import visnav_cli.cli.scenario_cmd  # noqa: F401  (registers the commands)
@@ -15,7 +16,6 @@ from visnav_cli.io.config import REPO_ROOT
 from visnav_cli.io.memory_file import read_memory
 from visnav_cli.io.run_file import read_run
 from visnav_cli.report import FIGURES
-from cli_asserts import assert_one_line_error
 
 runner = CliRunner()
 ROOM = REPO_ROOT / "configs" / "scenarios" / "room.yaml"
@@ -82,8 +82,10 @@ def test_sweep_reports_the_completion_rate_and_the_spread(room_run, tmp_path):
 
 def test_an_images_scenario_runs_teach_and_build_memory_once(tmp_path, small_camera, short_path):
     scenario = tmp_path / "tiny.yaml"
-    scenario.write_text(f"name: tiny\nworld: room\npath: {short_path}\ncamera: {small_camera}\n"
-                        "images: {fps: 5.0, min_shared: 40}\nprofile: {d_min: 0.1}\nmemory_seed: 0\n")
+    scenario.write_text(
+        f"name: tiny\nworld: room\npath: {short_path}\ncamera: {small_camera}\n"
+        "images: {fps: 5.0, min_shared: 40}\nprofile: {d_min: 0.1}\nmemory_seed: 0\n"
+    )
     out = tmp_path / "out"
     result = visnav("scenario", "run", scenario, "-o", out)
     assert result.exit_code == 0, result.output

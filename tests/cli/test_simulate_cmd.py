@@ -18,8 +18,21 @@ runner = CliRunner()
 
 
 def teach(tmp_path: Path, camera: Path, path: Path, *extra: str, out: str = "teach.mcap"):
-    args = ["simulate", "teach", "--world", "room", "--path", str(path), "--camera", str(camera),
-            "-o", str(tmp_path / out), "--fps", "5", *extra]
+    args = [
+        "simulate",
+        "teach",
+        "--world",
+        "room",
+        "--path",
+        str(path),
+        "--camera",
+        str(camera),
+        "-o",
+        str(tmp_path / out),
+        "--fps",
+        "5",
+        *extra,
+    ]
     return runner.invoke(app, args)
 
 
@@ -88,7 +101,10 @@ def test_lossless_encodings_keep_the_rendered_pixels(tmp_path, small_camera, sho
         (lambda p: p.unlink(), "path file not found"),
         (lambda p: p.write_text("start: [0, 0\n"), "invalid YAML at line"),
         (lambda p: p.write_text("start: [0, 0, 0]\nsegmnts: []\n"), "unknown key 'segmnts'"),
-        (lambda p: p.write_text("segments:\n  - {kind: straight, length_m: long}\n"), r"segments\[0\].length_m: expected a number"),
+        (
+            lambda p: p.write_text("segments:\n  - {kind: straight, length_m: long}\n"),
+            r"segments\[0\].length_m: expected a number",
+        ),
         (lambda p: p.write_text("segments:\n  - {kind: straight, length_m: -1}\n"), "length_m > 0"),
     ],
 )
@@ -97,7 +113,9 @@ def test_bad_path_file_is_one_line_and_leaves_no_output(tmp_path, small_camera, 
     result = teach(tmp_path, small_camera, short_path)
     assert result.exit_code == 2
     lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("visnav: error:") and message.split("'")[0].split("\\")[0] in lines[0]
+    assert (
+        len(lines) == 1 and lines[0].startswith("visnav: error:") and message.split("'")[0].split("\\")[0] in lines[0]
+    )
     assert not (tmp_path / "teach.mcap").exists()
 
 
@@ -109,7 +127,9 @@ def test_bad_camera_world_and_options(tmp_path, small_camera, short_path):
     assert result.exit_code == 2 and "camera file not found" in result.stderr
     result = runner.invoke(app, [*args, "--world", "room", "--camera", str(small_camera), "--fps", "0"])
     assert result.exit_code == 2 and "fps must be in" in result.stderr
-    result = runner.invoke(app, [*args[:-1], str(tmp_path / "no" / "t.mcap"), "--world", "room", "--camera", str(small_camera)])
+    result = runner.invoke(
+        app, [*args[:-1], str(tmp_path / "no" / "t.mcap"), "--world", "room", "--camera", str(small_camera)]
+    )
     assert result.exit_code == 2 and "output folder does not exist" in result.stderr
     assert not list(tmp_path.glob("*.mcap"))
 

@@ -16,10 +16,9 @@ def test_success_renames_and_failure_keeps_the_old_file(tmp_path):
         assert tmp.parent == tmp_path and tmp.suffix == ".txt"
         tmp.write_text("first")
     assert target.read_text() == "first"
-    with pytest.raises(RuntimeError):
-        with atomic_path(target) as tmp:
-            tmp.write_text("half")
-            raise RuntimeError("boom")
+    with pytest.raises(RuntimeError), atomic_path(target) as tmp:
+        tmp.write_text("half")
+        raise RuntimeError("boom")
     assert target.read_text() == "first"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out.txt"]
 

@@ -55,7 +55,10 @@ def test_kalibr_pinhole_and_extra_keys():
         ("foo: 1\n", "no 'cam0' entry"),
         ("cam0:\n  camera_model: omni\n  resolution: [640, 480]\n", "missing required key 'intrinsics'"),
         ("cam0:\n  camera_model: ds\n  intrinsics: [1]\n  resolution: [1, 1]\n", "unsupported camera_model 'ds'"),
-        ("cam0:\n  camera_model: omni\n  intrinsics: [1, 2]\n  resolution: [640, 480]\n", "intrinsics must be a list of 5"),
+        (
+            "cam0:\n  camera_model: omni\n  intrinsics: [1, 2]\n  resolution: [640, 480]\n",
+            "intrinsics must be a list of 5",
+        ),
         (
             "cam0:\n  camera_model: omni\n  intrinsics: [-1, 300, 300, 320, 240]\n  resolution: [640, 480]\n",
             "xi must be >= 0",
@@ -70,7 +73,10 @@ def test_kalibr_pinhole_and_extra_keys():
             "unknown key 'colour'",
         ),
         ("cam0: [1, 2\n", "invalid YAML"),
-        ("%YAML:1.0\n---\nK: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [1,0,0,0,1,0,0,0,1]\n", "missing required key 'xi'"),
+        (
+            "%YAML:1.0\n---\nK: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [1,0,0,0,1,0,0,0,1]\n",
+            "missing required key 'xi'",
+        ),
     ],
 )
 def test_bad_camera_files(text, message):

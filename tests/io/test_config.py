@@ -35,8 +35,15 @@ class Outer:
 
 
 def test_build_converts_nested_values():
-    data = {"name": "x", "count": 2, "ratio": 1, "point": [1, 2], "values": [1, 2.5], "inner": {"mode": "b"},
-            "items": [{"gain": 2}]}
+    data = {
+        "name": "x",
+        "count": 2,
+        "ratio": 1,
+        "point": [1, 2],
+        "values": [1, 2.5],
+        "inner": {"mode": "b"},
+        "items": [{"gain": 2}],
+    }
     outer = build(Outer, data, "f.yaml")
     assert outer == Outer("x", 2, 1.0, True, (1.0, 2.0), (1.0, 2.5), Inner(1.0, "b"), (Inner(2.0),))
     assert isinstance(outer.ratio, float)
@@ -102,4 +109,6 @@ def test_resolve_preset_finds_a_sub_folder_preset_and_lets_a_file_win(tmp_path, 
     (tmp_path / "paper-sim").write_text("mine")
     with pytest.warns(VisnavWarning, match="paper-sim is a file here, used instead of the bundled camera preset"):
         assert resolve_preset("paper-sim", "cameras") == Path("paper-sim")
-    assert resolve_preset(tmp_path / "other.yaml", "cameras") == tmp_path / "other.yaml"  # reading it says it is missing
+    assert (
+        resolve_preset(tmp_path / "other.yaml", "cameras") == tmp_path / "other.yaml"
+    )  # reading it says it is missing

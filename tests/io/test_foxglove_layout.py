@@ -6,12 +6,11 @@ import json
 
 import numpy as np
 from rosbags.highlevel import AnyReader
+from test_run_file import make_run
 
 from visnav_cli.camera import UnifiedCamera
 from visnav_cli.io.config import REPO_ROOT
 from visnav_cli.io.run_file import encode_image, write_run
-
-from test_run_file import make_run
 
 LAYOUT = REPO_ROOT / "configs" / "foxglove" / "visnav-run.json"
 
@@ -25,8 +24,12 @@ def test_the_layout_draws_only_what_a_run_writes(tmp_path):
     panels = layout["configById"]
     assert sorted(_panels_in(layout["layout"])) == sorted(panels)  # every panel placed, none missing
     run = make_run(6)
-    write_run(tmp_path / "run.mcap", run, [(0, encode_image(np.zeros((8, 8), np.uint8)))],
-              UnifiedCamera(8, 8, 1.0, 4.0, 4.0, 3.5, 3.5))
+    write_run(
+        tmp_path / "run.mcap",
+        run,
+        [(0, encode_image(np.zeros((8, 8), np.uint8)))],
+        UnifiedCamera(8, 8, 1.0, 4.0, 4.0, 3.5, 3.5),
+    )
     first: dict[str, object] = {}
     with AnyReader([tmp_path / "run.mcap"]) as reader:
         for connection, _, raw in reader.messages():

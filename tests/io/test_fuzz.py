@@ -91,8 +91,9 @@ def _remux_unchunked(source: Path, target: Path, schemas_data: dict[str, bytes] 
                     record.topic, record.message_encoding, schemas[record.schema_id], record.metadata
                 )
             elif isinstance(record, Message):
-                writer.add_message(channels[record.channel_id], record.log_time, record.data, record.publish_time,
-                                   record.sequence)
+                writer.add_message(
+                    channels[record.channel_id], record.log_time, record.data, record.publish_time, record.sequence
+                )
             elif isinstance(record, Attachment):
                 writer.add_attachment(record.log_time, record.create_time, record.name, record.media_type, record.data)
             elif isinstance(record, Metadata):
@@ -108,11 +109,15 @@ def _foxglove_log(target: Path, teach: Path) -> Path:
         writer.start(profile="", library="fuzz")
         schema = writer.register_schema("foxglove.CompressedImage", "jsonschema", b'{"type": "object"}')
         channel = writer.register_channel("/fox/image", "json", schema)
-        for i, frame in zip(range(3), iter_images(teach)):
+        for _, frame in zip(range(3), iter_images(teach)):
             sec, nsec = divmod(frame.stamp_ns, NS)
             png = cv2.imencode(".png", frame.gray[::4, ::4])[1].tobytes()
-            payload = {"timestamp": {"sec": sec, "nsec": nsec}, "frame_id": "cam", "format": "png",
-                       "data": base64.b64encode(png).decode()}
+            payload = {
+                "timestamp": {"sec": sec, "nsec": nsec},
+                "frame_id": "cam",
+                "format": "png",
+                "data": base64.b64encode(png).decode(),
+            }
             writer.add_message(channel, frame.stamp_ns, json.dumps(payload).encode(), frame.stamp_ns)
         writer.finish()
     return target
@@ -121,8 +126,10 @@ def _foxglove_log(target: Path, teach: Path) -> Path:
 def _raw_log(target: Path, teach: Path) -> Path:
     """Three quarter-size frames of ``teach`` as mono8 sensor_msgs/msg/Image."""
     with Ros2McapWriter(target) as out:
-        for i, frame in zip(range(3), iter_images(teach)):
-            out.write("/camera/image_raw", IMAGE, mono8_image(frame.stamp_ns, frame.gray[::4, ::4].copy()), frame.stamp_ns)
+        for _, frame in zip(range(3), iter_images(teach)):
+            out.write(
+                "/camera/image_raw", IMAGE, mono8_image(frame.stamp_ns, frame.gray[::4, ::4].copy()), frame.stamp_ns
+            )
     return target
 
 
@@ -133,22 +140,38 @@ def seeds(tmp_path_factory) -> dict[str, bytes]:
     write_camera(UnifiedCamera(160, 120, 1.2, 90.0, 90.0, 79.5, 59.5), camera)
     write_camera(UnifiedCamera(160, 120, 1.2, 90.0, 91.0, 79.5, 59.5, 0.5, -0.1, 0.01), root / "opencv.yaml", "opencv")
     path = root / "short.yaml"
-    path.write_text("name: short\nstart: [0.0, -1.0, 0.0]\nsegments:\n"
-                    "  - {kind: straight, length_m: 0.6}\n  - {kind: arc, radius_m: 1.5, angle_deg: 25}\n")
+    path.write_text(
+        "name: short\nstart: [0.0, -1.0, 0.0]\nsegments:\n"
+        "  - {kind: straight, length_m: 0.6}\n  - {kind: arc, radius_m: 1.5, angle_deg: 25}\n"
+    )
     (root / "straight.yaml").write_text("name: straight\nsegments:\n  - {kind: straight, length_m: 2.0}\n")
     rng = np.random.default_rng(0)
     landmarks = np.column_stack([rng.uniform(-4, 4, 60), -rng.uniform(0.1, 2.5, 60), rng.uniform(-1, 6, 60)])
     world = root / "points.yaml"
-    world.write_text("name: points\nseed: 0\nceiling_height_m: 3.0\nwalls:\n"
-                     "  - {points: [[-2, 0], [-2, 4], [2, 4]], height_m: 2.5, texture_seed: 1, style: bricks}\n"
-                     "landmarks:\n" + "".join(f"  - [{x:.2f}, {y:.2f}, {z:.2f}]\n" for x, y, z in landmarks))
+    world.write_text(
+        "name: points\nseed: 0\nceiling_height_m: 3.0\nwalls:\n"
+        "  - {points: [[-2, 0], [-2, 4], [2, 4]], height_m: 2.5, texture_seed: 1, style: bricks}\n"
+        "landmarks:\n" + "".join(f"  - [{x:.2f}, {y:.2f}, {z:.2f}]\n" for x, y, z in landmarks)
+    )
     teach = root / "teach.mcap"
     _visnav("simulate", "teach", "--world", "room", "--path", path, "--camera", camera, "--fps", "2", "-o", teach)
     images_memory = root / "images-memory.mcap"
     _visnav("build-memory", teach, "--min-shared", "10", "-o", images_memory)
     points_memory = root / "points-memory.mcap"
-    _visnav("simulate", "memory", "--world", world, "--path", root / "straight.yaml", "--camera", camera,
-            "--spacing", "0.7", "-o", points_memory)
+    _visnav(
+        "simulate",
+        "memory",
+        "--world",
+        world,
+        "--path",
+        root / "straight.yaml",
+        "--camera",
+        camera,
+        "--spacing",
+        "0.7",
+        "-o",
+        points_memory,
+    )
     _visnav("profile", points_memory, "--d-min", "0.5", "--plot", root / "profile.png")
     files = {
         "teach": teach,
@@ -209,7 +232,11 @@ def mutated_text(draw, text: str) -> bytes:
             elif chars and i < len(chars):
                 chars[i : i + 1] = [c] if op == "replace" else []
         return "".join(chars).encode("utf-8")
-    return draw(mutated(text.encode("utf-8"))) if kind == "flip" else text.encode("utf-8")[: draw(st.integers(0, len(text)))]
+    return (
+        draw(mutated(text.encode("utf-8")))
+        if kind == "flip"
+        else text.encode("utf-8")[: draw(st.integers(0, len(text)))]
+    )
 
 
 def _outcome(read: Callable[[Path], object], path: Path, data: bytes) -> None:
@@ -242,12 +269,13 @@ def _text(data: bytes) -> st.SearchStrategy[bytes]:
 
 #: seed -> (what reads it, how it is mutated)
 TARGETS: dict[str, tuple[Callable[[Path], object], Callable[[bytes], st.SearchStrategy[bytes]]]] = {
-    **{log: (_read_log, mutated) for log in ("teach", "teach-unchunked", "foxglove", "raw-unchunked")},
-    **{memory: (read_memory, mutated) for memory in
-       ("images-memory", "images-memory-unchunked", "points-memory", "points-memory-unchunked")},
+    **dict.fromkeys(("teach", "teach-unchunked", "foxglove", "raw-unchunked"), (_read_log, mutated)),
+    **dict.fromkeys(
+        ("images-memory", "images-memory-unchunked", "points-memory", "points-memory-unchunked"), (read_memory, mutated)
+    ),
     **{world: (lambda p: load(WorldSpec, p), _text) for world in ("world", "room")},
     "path": (lambda p: load(PathSpec, p), _text),
-    **{camera: (read_camera, _text) for camera in ("kalibr", "opencv")},
+    **dict.fromkeys(("kalibr", "opencv"), (read_camera, _text)),
 }
 
 

@@ -53,8 +53,14 @@ def raw_image(stamp_ns: int, pixels: np.ndarray, encoding: str, step: int | None
     step = row_bytes.shape[1] if step is None else step
     padded = np.zeros((height, step), np.uint8)
     padded[:, : row_bytes.shape[1]] = row_bytes
-    return {"header": header(stamp_ns, "camera_optical"), "height": height, "width": width, "encoding": encoding,
-            "step": step, "data": padded.tobytes()}
+    return {
+        "header": header(stamp_ns, "camera_optical"),
+        "height": height,
+        "width": width,
+        "encoding": encoding,
+        "step": step,
+        "data": padded.tobytes(),
+    }
 
 
 def write_images(path: Path, topic: str, frames: list[tuple[str, dict]]) -> Path:
@@ -65,8 +71,14 @@ def write_images(path: Path, topic: str, frames: list[tuple[str, dict]]) -> Path
     return path
 
 
-def write_plain(path: Path, topic: str, schema: tuple[str, str, bytes], message_encoding: str, payloads: list[bytes],
-                profile: str = "") -> Path:
+def write_plain(
+    path: Path,
+    topic: str,
+    schema: tuple[str, str, bytes],
+    message_encoding: str,
+    payloads: list[bytes],
+    profile: str = "",
+) -> Path:
     """An MCAP written with the plain mcap writer (any encoding): payloads at log times 1 s, 2 s, ..."""
     with open(path, "wb") as stream:
         writer = McapWriter(stream)
@@ -99,8 +111,11 @@ def test_ros2_compressed_images(tmp_path, ext, fmt):
     grays = [textured(i) for i in range(3)]
     data = [encode(g, ext) for g in grays]
     stamps = [5 * NS + 7, 6 * NS + 7, 0]  # the last header has no stamp: the log time stands in
-    path = write_images(tmp_path / "c.mcap", "/cam/compressed",
-                        [(COMPRESSED_IMAGE, compressed_image(t, d, fmt)) for t, d in zip(stamps, data)])
+    path = write_images(
+        tmp_path / "c.mcap",
+        "/cam/compressed",
+        [(COMPRESSED_IMAGE, compressed_image(t, d, fmt)) for t, d in zip(stamps, data)],
+    )
     frames, stats = images(path)
     assert [f.stamp_ns for f in frames] == [5 * NS + 7, 6 * NS + 7, 3 * NS]
     assert [f.log_time_ns for f in frames] == [NS, 2 * NS, 3 * NS]
@@ -174,14 +189,18 @@ def test_no_image_topic(tmp_path):
 # --- Foxglove schemas ------------------------------------------------------------------
 def foxglove_json(stamp_ns: int, **fields) -> bytes:
     fields["data"] = base64.b64encode(fields["data"]).decode()
-    return json.dumps({"timestamp": {"sec": stamp_ns // NS, "nsec": stamp_ns % NS}, "frame_id": "cam", **fields}).encode()
+    return json.dumps(
+        {"timestamp": {"sec": stamp_ns // NS, "nsec": stamp_ns % NS}, "frame_id": "cam", **fields}
+    ).encode()
 
 
 def test_foxglove_json_images(tmp_path):
     schema = json.dumps({"type": "object", "title": "foxglove.CompressedImage"}).encode()
     grays = [textured(i) for i in range(2)]
     payloads = [foxglove_json(7 * NS + i, format="png", data=encode(g, ".png")) for i, g in enumerate(grays)]
-    path = write_plain(tmp_path / "fc.mcap", "/fox", ("foxglove.CompressedImage", "jsonschema", schema), "json", payloads)
+    path = write_plain(
+        tmp_path / "fc.mcap", "/fox", ("foxglove.CompressedImage", "jsonschema", schema), "json", payloads
+    )
     frames, _ = images(path)
     assert [f.stamp_ns for f in frames] == [7 * NS, 7 * NS + 1]
     for frame, gray in zip(frames, grays):
@@ -202,7 +221,9 @@ def foxglove_protobuf_schema():
     timestamp_file = descriptor_pb2.FileDescriptorProto()
     timestamp_pb2.DESCRIPTOR.CopyToProto(timestamp_file)
     image_file = descriptor_pb2.FileDescriptorProto(
-        name="foxglove/CompressedImage.proto", package="foxglove", syntax="proto3",
+        name="foxglove/CompressedImage.proto",
+        package="foxglove",
+        syntax="proto3",
         dependency=["google/protobuf/timestamp.proto"],
     )
     fields = descriptor_pb2.FieldDescriptorProto
@@ -215,7 +236,9 @@ def foxglove_protobuf_schema():
     pool = descriptor_pool.DescriptorPool()
     for file in file_set.file:
         pool.Add(file)
-    return file_set.SerializeToString(), message_factory.GetMessageClass(pool.FindMessageTypeByName("foxglove.CompressedImage"))
+    return file_set.SerializeToString(), message_factory.GetMessageClass(
+        pool.FindMessageTypeByName("foxglove.CompressedImage")
+    )
 
 
 def test_foxglove_protobuf_images(tmp_path):
@@ -228,7 +251,9 @@ def test_foxglove_protobuf_images(tmp_path):
         m.timestamp.seconds, m.timestamp.nanos = 4 + i, 9
         payloads.append(m.SerializeToString())
     payloads[1] = b"\xff\xff\xff"  # not a protobuf message: skipped
-    path = write_plain(tmp_path / "pb.mcap", "/pb", ("foxglove.CompressedImage", "protobuf", schema), "protobuf", payloads)
+    path = write_plain(
+        tmp_path / "pb.mcap", "/pb", ("foxglove.CompressedImage", "protobuf", schema), "protobuf", payloads
+    )
     frames, stats = images(path)
     assert [f.stamp_ns for f in frames] == [4 * NS + 9, 6 * NS + 9]
     np.testing.assert_array_equal(frames[1].gray, grays[2])
@@ -237,7 +262,9 @@ def test_foxglove_protobuf_images(tmp_path):
 
 def test_protobuf_without_the_protobuf_package(tmp_path, monkeypatch):
     monkeypatch.setitem(sys.modules, "google.protobuf", None)  # import fails as if not installed
-    path = write_plain(tmp_path / "pb.mcap", "/pb", ("foxglove.CompressedImage", "protobuf", b"\x00"), "protobuf", [b"x"])
+    path = write_plain(
+        tmp_path / "pb.mcap", "/pb", ("foxglove.CompressedImage", "protobuf", b"\x00"), "protobuf", [b"x"]
+    )
     with pytest.raises(McapError, match="install the 'protobuf' package"):
         images(path)
 
@@ -271,7 +298,9 @@ def test_corrupt_cdr_and_short_raw_frames_are_skipped(tmp_path):
     short = mono8_image(9, textured(9, (8, 10))) | {"height": 50}  # data shorter than step * height
     payloads = cdr_payloads(tmp_path, IMAGE, [good[0], short, good[1], good[2]])
     payloads[2] = payloads[2][:20]  # truncated CDR
-    path = write_plain(tmp_path / "cdr.mcap", "/cam", (IMAGE, "ros2msg", msgdef(IMAGE).encode()), "cdr", payloads, "ros2")
+    path = write_plain(
+        tmp_path / "cdr.mcap", "/cam", (IMAGE, "ros2msg", msgdef(IMAGE).encode()), "cdr", payloads, "ros2"
+    )
     frames, stats = images(path)
     assert [f.stamp_ns for f in frames] == [1, 3]
     assert (stats.decoded, stats.skipped) == (2, 2)
@@ -343,10 +372,13 @@ def test_summary_without_the_summary_section_matches_the_full_one(tmp_path):
     assert partial.metadata == whole.metadata
 
 
-@pytest.mark.parametrize(("index_types", "why"), [
-    (IndexType.CHUNK | IndexType.ATTACHMENT | IndexType.METADATA, "its chunks have no message indexes"),
-    (IndexType.NONE, "it has no chunk indexes"),
-])
+@pytest.mark.parametrize(
+    ("index_types", "why"),
+    [
+        (IndexType.CHUNK | IndexType.ATTACHMENT | IndexType.METADATA, "its chunks have no message indexes"),
+        (IndexType.NONE, "it has no chunk indexes"),
+    ],
+)
 def test_a_summary_without_message_indexes_is_read_linearly_and_says_so(tmp_path, index_types, why):
     full = tmp_path / "full.mcap"
     write_long_log(full, n=3)
@@ -358,8 +390,11 @@ def test_a_summary_without_message_indexes_is_read_linearly_and_says_so(tmp_path
         ids = {}
         for schema, channel, message in reader.iter_messages(log_time_order=False):
             if channel.id not in ids:
-                ids[channel.id] = writer.register_channel(channel.topic, channel.message_encoding,
-                                                          writer.register_schema(schema.name, schema.encoding, schema.data))
+                ids[channel.id] = writer.register_channel(
+                    channel.topic,
+                    channel.message_encoding,
+                    writer.register_schema(schema.name, schema.encoding, schema.data),
+                )
             writer.add_message(ids[channel.id], message.log_time, message.data, message.publish_time)
         for m in reader.iter_metadata():
             writer.add_metadata(m.name, m.metadata)
@@ -384,11 +419,14 @@ def test_summary_values(tmp_path):
     s = summarize(path)
     assert (s.profile, s.damage, s.message_count) == ("ros2", None, 14)
     assert [(t.topic, t.msgtype, t.encoding, t.count) for t in s.topics] == [
-        ("/cam", IMAGE, "cdr", 3), ("/cmd_vel", TWIST, "cdr", 11)
+        ("/cam", IMAGE, "cdr", 3),
+        ("/cmd_vel", TWIST, "cdr", 11),
     ]
     assert s.topics[1].rate_hz == pytest.approx(10.0) and s.topics[0].rate_hz == pytest.approx(2.0)
     assert (s.start_ns, s.end_ns, s.duration_ns) == (2 * NS, 4 * NS, 2 * NS)
-    assert [(a.name, a.media_type, a.size, a.log_time_ns) for a in s.attachments] == [("camera.yaml", "text/yaml", 6, 5)]
+    assert [(a.name, a.media_type, a.size, a.log_time_ns) for a in s.attachments] == [
+        ("camera.yaml", "text/yaml", 6, 5)
+    ]
     assert s.metadata == {"run": {"a": "1", "b": "2"}}
 
 
@@ -437,8 +475,14 @@ def test_iter_messages_refuses_non_ros2_topics_and_skips_corrupt_ones(tmp_path):
     with pytest.raises(McapError, match="/fox is not ROS 2"):
         iter_messages(path, ["/fox"])
     payloads = cdr_payloads(tmp_path, TWIST, [twist(1.0, 0.0), twist(2.0, 0.0)])
-    path = write_plain(tmp_path / "t.mcap", "/cmd_vel", (TWIST, "ros2msg", msgdef(TWIST).encode()), "cdr",
-                       [payloads[0], b"\x00\x01", payloads[1]], "ros2")
+    path = write_plain(
+        tmp_path / "t.mcap",
+        "/cmd_vel",
+        (TWIST, "ros2msg", msgdef(TWIST).encode()),
+        "cdr",
+        [payloads[0], b"\x00\x01", payloads[1]],
+        "ros2",
+    )
     stats = ReadStats()
     assert [m.msg.linear.x for m in iter_messages(path, ["/cmd_vel"], stats)] == [1.0, 2.0]
     assert (stats.decoded, stats.skipped) == (2, 1)

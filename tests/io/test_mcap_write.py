@@ -41,7 +41,9 @@ from visnav_cli.io.ros_msgs import (
     register_msg,
 )
 
-SKEWED = UnifiedCamera(320, 240, xi=1.2, fx=210.5, fy=209.25, cx=161.5, cy=119.75, skew=0.5, k1=-0.1, k2=0.02, p1=1e-3, p2=-2e-3)
+SKEWED = UnifiedCamera(
+    320, 240, xi=1.2, fx=210.5, fy=209.25, cx=161.5, cy=119.75, skew=0.5, k1=-0.1, k2=0.02, p1=1e-3, p2=-2e-3
+)
 
 
 def gray_image(seed: int, shape: tuple[int, int] = (30, 40)) -> np.ndarray:
@@ -193,10 +195,9 @@ def test_output_is_byte_deterministic(tmp_path):
 
 def test_exception_inside_the_writer_leaves_no_file(tmp_path):
     path = tmp_path / "out.mcap"
-    with pytest.raises(RuntimeError, match="boom"):
-        with Ros2McapWriter(path) as out:
-            out.write("/cmd_vel", TWIST, twist(1.0, 0.0), 0)
-            raise RuntimeError("boom")
+    with pytest.raises(RuntimeError, match="boom"), Ros2McapWriter(path) as out:
+        out.write("/cmd_vel", TWIST, twist(1.0, 0.0), 0)
+        raise RuntimeError("boom")
     assert list(tmp_path.iterdir()) == []
 
 
@@ -204,9 +205,8 @@ def test_exception_inside_the_writer_keeps_the_old_file(tmp_path):
     path = tmp_path / "out.mcap"
     write_sample(path)
     before = path.read_bytes()
-    with pytest.raises(ValueError):
-        with Ros2McapWriter(path) as out:
-            out.write("/cmd_vel", TWIST, {"linaer": {"x": 1.0}}, 0)
+    with pytest.raises(ValueError), Ros2McapWriter(path) as out:
+        out.write("/cmd_vel", TWIST, {"linaer": {"x": 1.0}}, 0)
     assert path.read_bytes() == before
     assert list(tmp_path.iterdir()) == [path]
 
@@ -225,22 +225,22 @@ def test_output_folder_must_exist(tmp_path):
     ],
 )
 def test_misspelt_fields_are_refused(tmp_path, msgtype, msg, bad):
-    with pytest.raises(ValueError, match=bad):
-        with Ros2McapWriter(tmp_path / "out.mcap") as out:
-            out.write("/x", msgtype, msg, 0)
+    with pytest.raises(ValueError, match=bad), Ros2McapWriter(tmp_path / "out.mcap") as out:
+        out.write("/x", msgtype, msg, 0)
 
 
 def test_one_type_per_topic(tmp_path):
-    with pytest.raises(ValueError, match="carries geometry_msgs/msg/Twist"):
-        with Ros2McapWriter(tmp_path / "out.mcap") as out:
-            out.write("/x", TWIST, twist(1.0, 0.0), 0)
-            out.write("/x", POSE_STAMPED, pose_stamped(0, 0.0, 0.0, 0.0), 1)
+    with (
+        pytest.raises(ValueError, match="carries geometry_msgs/msg/Twist"),
+        Ros2McapWriter(tmp_path / "out.mcap") as out,
+    ):
+        out.write("/x", TWIST, twist(1.0, 0.0), 0)
+        out.write("/x", POSE_STAMPED, pose_stamped(0, 0.0, 0.0, 0.0), 1)
 
 
 def test_metadata_values_must_be_strings(tmp_path):
-    with pytest.raises(TypeError, match="must be str"):
-        with Ros2McapWriter(tmp_path / "out.mcap") as out:
-            out.metadata("run", {"seed": 0})  # type: ignore[dict-item]
+    with pytest.raises(TypeError, match="must be str"), Ros2McapWriter(tmp_path / "out.mcap") as out:
+        out.metadata("run", {"seed": 0})  # type: ignore[dict-item]
 
 
 def test_builders_refuse_what_they_cannot_encode():
@@ -259,7 +259,12 @@ def test_custom_message_type_reads_back_with_rosbags(tmp_path):
     path = tmp_path / "custom.mcap"
     keys = pose_array(0, [1.0, 2.0], [3.0, 4.0], [0.0, 0.5])["poses"]
     with Ros2McapWriter(path) as out:
-        out.write("/probe", "visnav_test/msg/Probe", {"header": {"frame_id": "map"}, "d_signed": -0.75, "mode": 1, "keys": keys}, 3)
+        out.write(
+            "/probe",
+            "visnav_test/msg/Probe",
+            {"header": {"frame_id": "map"}, "d_signed": -0.75, "mode": 1, "keys": keys},
+            3,
+        )
     [(t, m)] = rosbags_read(path)[1]["/probe"]
     assert t == 3 and m.header.frame_id == "map" and m.d_signed == -0.75 and m.mode == m.MODE_TEACH == 1
     assert [(k.position.x, k.position.y) for k in m.keys] == [(1.0, 3.0), (2.0, 4.0)]

@@ -49,10 +49,19 @@ def images_memory() -> VisualMemory:
     for i, pose in enumerate([(0.0, 0.3, 3.0), (0.05, 0.0, 3.1), (0.15, -0.3, 3.3)]):
         gray = renderer.render(pose, 1.0, 1.0, rng)
         odom = (pose[0] + 0.01, pose[1] - 0.02, pose[2] + 0.003)
-        keys.append(KeyImage(i, 1_700_000_000_000_000_000 + i * 333_333_333, frontend.view_from_image(gray), gray,
-                             odom, pose, 40 + i))
-    memory = VisualMemory(SMALL, "images", tuple(keys), config, {"source": "test.mcap", "min_shared": "40"},
-                          attachments={"world.yaml": b"name: room\n", "notes.bin": b"\x00\x01"})
+        keys.append(
+            KeyImage(
+                i, 1_700_000_000_000_000_000 + i * 333_333_333, frontend.view_from_image(gray), gray, odom, pose, 40 + i
+            )
+        )
+    memory = VisualMemory(
+        SMALL,
+        "images",
+        tuple(keys),
+        config,
+        {"source": "test.mcap", "min_shared": "40"},
+        attachments={"world.yaml": b"name: room\n", "notes.bin": b"\x00\x01"},
+    )
     return profile_memory(memory, ProfileConfig(d_min=0.3), frontend, np.random.default_rng(1))
 
 
@@ -196,8 +205,11 @@ def test_memories_of_other_formats_settings_or_features_are_refused(tmp_path, im
     bare = memory_metadata(tmp_path / "bare.mcap", visnav={"kind": "memory", "format": "1"})
     with pytest.raises(MemoryBuildError, match="unreadable memory settings"):
         read_memory(bare)
-    empty = memory_metadata(tmp_path / "empty.mcap", visnav={"kind": "memory", "format": "1", "mode": "images"},
-                            visnav_frontend={"config": "{estimator: planar}"})
+    empty = memory_metadata(
+        tmp_path / "empty.mcap",
+        visnav={"kind": "memory", "format": "1", "mode": "images"},
+        visnav_frontend={"config": "{estimator: planar}"},
+    )
     with pytest.raises(MemoryBuildError, match="incomplete memory \\(no camera or no key features\\)"):
         read_memory(empty)
     keys = list(images_memory.keys)

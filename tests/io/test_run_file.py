@@ -32,20 +32,42 @@ def make_run(n_steps: int = 40, seed: int = 0) -> RunResult:
     for k in range(n_steps):
         usable = k % 7 != 3
         nan_or = (lambda v: float(v)) if usable else (lambda v: math.nan)
-        rows.append({
-            "stamp_ns": k * 100_000_000, "pose_true": (float(rng.normal()), 0.1 * k, 0.2 * k - 1.0),
-            "v": float(rng.uniform(0.2, 0.4)), "omega": float(rng.normal(0, 0.1)), "key_index": 1 + k // 10,
-            "e_c": nan_or(rng.normal()), "e_d": nan_or(rng.normal()), "tracking_error": nan_or(rng.normal()),
-            "omega_t": nan_or(rng.normal()), "omega_bar": float(rng.normal()),
-            "image_error_px": nan_or(rng.uniform(0, 9)), "derotated_error_rad": nan_or(rng.uniform(0, 0.1)),
-            "parallax_rad": nan_or(rng.uniform(0, 0.2)), "n_inliers": int(rng.integers(0, 90)) if usable else 0,
-            "guard": k % 10 > 7, "switched": k % 10 == 9, "usable": usable,
-        })
+        rows.append(
+            {
+                "stamp_ns": k * 100_000_000,
+                "pose_true": (float(rng.normal()), 0.1 * k, 0.2 * k - 1.0),
+                "v": float(rng.uniform(0.2, 0.4)),
+                "omega": float(rng.normal(0, 0.1)),
+                "key_index": 1 + k // 10,
+                "e_c": nan_or(rng.normal()),
+                "e_d": nan_or(rng.normal()),
+                "tracking_error": nan_or(rng.normal()),
+                "omega_t": nan_or(rng.normal()),
+                "omega_bar": float(rng.normal()),
+                "image_error_px": nan_or(rng.uniform(0, 9)),
+                "derotated_error_rad": nan_or(rng.uniform(0, 0.1)),
+                "parallax_rad": nan_or(rng.uniform(0, 0.2)),
+                "n_inliers": int(rng.integers(0, 90)) if usable else 0,
+                "guard": k % 10 > 7,
+                "switched": k % 10 == 9,
+                "usable": usable,
+            }
+        )
     summary = RunSummary(
-        status="lost", keys_reached=4, n_keys=6, lateral_mean_m=0.012345678901, lateral_rms_m=1 / 3,
-        lateral_max_m=0.0456, key_passage_error_m=(0.0, 1e-9, -0.02, math.nan, math.nan, math.nan),
-        max_domega_switch=2e-17, max_domega_elsewhere=0.25, max_abs_omega=0.7, duration_s=3.9, controller="rt+",
-        mode="points", seed=seed,
+        status="lost",
+        keys_reached=4,
+        n_keys=6,
+        lateral_mean_m=0.012345678901,
+        lateral_rms_m=1 / 3,
+        lateral_max_m=0.0456,
+        key_passage_error_m=(0.0, 1e-9, -0.02, math.nan, math.nan, math.nan),
+        max_domega_switch=2e-17,
+        max_domega_elsewhere=0.25,
+        max_abs_omega=0.7,
+        duration_s=3.9,
+        controller="rt+",
+        mode="points",
+        seed=seed,
     )
     s = np.linspace(0, 5, 101)
     taught = np.stack([np.sin(s) - 0.3, s], axis=1)
@@ -107,12 +129,25 @@ def test_every_message_decodes_with_rosbags(tmp_path):
             if connection.topic == "/tf_static":  # the camera on the robot, at the replay's height
                 (tf,) = msg.transforms
                 assert (tf.header.frame_id, tf.child_frame_id, tf.transform.translation.z) == (
-                    "base_link", "camera_optical", 0.3)
+                    "base_link",
+                    "camera_optical",
+                    0.3,
+                )
     assert types["/visnav/state"] == "visnav/msg/State" and types["/taught_path"] == "nav_msgs/msg/Path"
     assert types["/visnav/key_poses"] == "geometry_msgs/msg/PoseArray" and types["/tf"] == "tf2_msgs/msg/TFMessage"
-    assert counts == {"/robot/pose": 12, "/tf": 12, "/cmd_vel": 12, "/visnav/state": 12, "/taught_path": 1,
-                      "/robot/path": 1, "/tf_static": 1, "/visnav/key_poses": 1, "/visnav/keys": 1,
-                      "/camera/image/compressed": 1, "/camera/camera_info": 1}
+    assert counts == {
+        "/robot/pose": 12,
+        "/tf": 12,
+        "/cmd_vel": 12,
+        "/visnav/state": 12,
+        "/taught_path": 1,
+        "/robot/path": 1,
+        "/tf_static": 1,
+        "/visnav/key_poses": 1,
+        "/visnav/keys": 1,
+        "/camera/image/compressed": 1,
+        "/camera/camera_info": 1,
+    }
 
 
 @pytest.mark.parametrize("height", ["none", "nan", "low"])

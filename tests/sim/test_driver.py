@@ -68,7 +68,7 @@ def test_commands_ramp_and_the_robot_limits_hold(runs):
     dt = DT_NS * 1e-9
     assert cmd_v[0] == pytest.approx(DriverConfig().accel_mps2 * dt)  # from standstill
     assert np.all(np.diff(cmd_v) <= DriverConfig().accel_mps2 * dt + 1e-12)
-    assert np.all((0 <= cmd_v) & (cmd_v <= 0.3 + 1e-12))
+    assert np.all((cmd_v >= 0) & (cmd_v <= 0.3 + 1e-12))
     assert np.abs(np.diff(applied[:, 0], prepend=0.0)).max() <= ROBOT.a_max * dt + 1e-12
     assert np.abs(np.diff(applied[:, 1], prepend=0.0)).max() <= ROBOT.alpha_max * dt + 1e-12
     assert np.abs(applied[:, 1]).max() <= ROBOT.omega_max

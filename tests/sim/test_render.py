@@ -15,8 +15,13 @@ from visnav_cli.sim.render import Renderer, project_landmarks
 from visnav_cli.sim.texture import build_atlas, surface_texture
 from visnav_cli.sim.world import Wall, WorldSpec
 
-ROOM = Wall(points=((-4.0, -4.0), (4.0, -4.0), (4.0, 5.0), (-4.0, 5.0)), height_m=2.5, texture_seed=1,
-            closed=True, style="posters")
+ROOM = Wall(
+    points=((-4.0, -4.0), (4.0, -4.0), (4.0, 5.0), (-4.0, 5.0)),
+    height_m=2.5,
+    texture_seed=1,
+    closed=True,
+    style="posters",
+)
 PINHOLE = UnifiedCamera(width=160, height=120, xi=0.0, fx=100.0, fy=100.0, cx=79.5, cy=59.5)
 
 
@@ -104,8 +109,7 @@ def test_lid_of_a_box_shows_its_top_surface():
     # to 0.5 m, i.e. what a camera 0.5 m above an empty floor sees through the same pixels.
     # (A narrow camera, so that both use the finest texture level: lids take the level of
     # the floor behind them.)
-    box = Wall(points=((-0.4, 1.6), (0.4, 1.6), (0.4, 2.2), (-0.4, 2.2)), height_m=0.5, texture_seed=3,
-               closed=True)
+    box = Wall(points=((-0.4, 1.6), (0.4, 1.6), (0.4, 2.2), (-0.4, 2.2)), height_m=0.5, texture_seed=3, closed=True)
     camera = UnifiedCamera(width=240, height=400, xi=0.0, fx=600.0, fy=600.0, cx=119.5, cy=199.5)
     lidded = Renderer(room_with(box), camera).render((0.0, 0.0, 0.0))
     floor = Renderer(room_with(), camera, camera_height_m=0.5).render((0.0, 0.0, 0.0))
@@ -130,8 +134,9 @@ def test_same_world_same_bytes_other_seed_other_image(fisheye):
     b = Renderer(world, fisheye).render(pose)
     assert a.dtype == np.uint8 and a.shape == (480, 748)
     assert a.tobytes() == b.tobytes()
-    other = Renderer(room_with(Wall(points=((1.0, 2.0), (2.0, 3.0)), height_m=1.0, texture_seed=9), seed=8),
-                     fisheye).render(pose)
+    other = Renderer(
+        room_with(Wall(points=((1.0, 2.0), (2.0, 3.0)), height_m=1.0, texture_seed=9), seed=8), fisheye
+    ).render(pose)
     assert np.mean(np.abs(other.astype(int) - a.astype(int))) > 20
 
 
@@ -182,11 +187,14 @@ def test_gain_noise_and_mask():
         renderer.render(pose, gain=-1.0)
 
 
-@pytest.mark.parametrize(("kwargs", "message"), [
-    ({"camera_height_m": 2.5}, "between the floor and the ceiling"),
-    ({"camera_height_m": 0.0}, "between the floor and the ceiling"),
-    ({"max_layers": 0}, "max_layers >= 1"),
-])
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"camera_height_m": 2.5}, "between the floor and the ceiling"),
+        ({"camera_height_m": 0.0}, "between the floor and the ceiling"),
+        ({"max_layers": 0}, "max_layers >= 1"),
+    ],
+)
 def test_bad_renderer_arguments(kwargs, message):
     with pytest.raises(SimError, match=message):
         Renderer(room_with(), PINHOLE, **kwargs)

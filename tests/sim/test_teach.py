@@ -52,8 +52,13 @@ def test_same_seed_same_bytes_and_image_noise_does_not_move_the_robot(room):
 
 @pytest.mark.parametrize(
     "kwargs, message",
-    [({"fps": 0.0}, "fps must be in"), ({"fps": 100.0}, "fps must be in"), ({"speed_mps": -0.1}, "speed must be > 0"),
-     ({"image_noise_std": -1.0}, "noise must be >= 0"), ({"gain": 0.0}, "gain > 0")],
+    [
+        ({"fps": 0.0}, "fps must be in"),
+        ({"fps": 100.0}, "fps must be in"),
+        ({"speed_mps": -0.1}, "speed must be > 0"),
+        ({"image_noise_std": -1.0}, "noise must be >= 0"),
+        ({"gain": 0.0}, "gain > 0"),
+    ],
 )
 def test_bad_teach_settings(kwargs, message):
     with pytest.raises(ConfigError, match=message):

@@ -26,8 +26,12 @@ def path(name: str):
 def wall_points(w: Wall, step_m: float = 0.05) -> np.ndarray:
     """Points every ``step_m`` along a wall's polyline, (M, 2)."""
     line = w.polyline()
-    return np.vstack([a + np.linspace(0, 1, max(2, int(np.linalg.norm(b - a) / step_m)))[:, None] * (b - a)
-                      for a, b in zip(line[:-1], line[1:])])
+    return np.vstack(
+        [
+            a + np.linspace(0, 1, max(2, int(np.linalg.norm(b - a) / step_m)))[:, None] * (b - a)
+            for a, b in zip(line[:-1], line[1:])
+        ]
+    )
 
 
 def distance_to_path(p, xz: np.ndarray) -> np.ndarray:
@@ -144,8 +148,11 @@ landmarks: [[0.0, -1.0, 2.0]]
         ("[[0, 0], [1, 0]]", "[[0, 0], [0, 0]]", "consecutive points must be at least 1 mm apart"),
         ("[[0, 0], [1, 0]]", "[[0, 0, 1], [1, 0, 1]]", "points[0]: expected a list of 2 values"),
         ("texture_seed: 1}", "texture_seed: 1, style: marble}", "style: must be one of collage, bricks, posters"),
-        ("texture_seed: 1}", "texture_seed: 1}\n  - {points: [[2, 0], [3, 0]], height_m: 1.0, texture_seed: 1}",
-         "texture_seed must differ between walls"),
+        (
+            "texture_seed: 1}",
+            "texture_seed: 1}\n  - {points: [[2, 0], [3, 0]], height_m: 1.0, texture_seed: 1}",
+            "texture_seed must differ between walls",
+        ),
         ("[[0.0, -1.0, 2.0]]", "[[0.0, -1.0]]", "landmarks[0]: expected a list of 3 values"),
         ("name: t\n", "", "missing required key 'name'"),
     ],

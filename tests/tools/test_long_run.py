@@ -62,10 +62,13 @@ def test_figures_of_a_short_run_add_up(tmp_path, capsys):
     assert m["output_run_mcap_bytes"] > 0 and m["rss_last_key_bytes"] > 0
 
 
-@pytest.mark.parametrize(("where", "laps", "message"), [
-    ("missing/long-run.json", "1", "output folder does not exist: .*missing"),
-    ("long-run.json", "0", "laps must be >= 1, got 0"),
-])
+@pytest.mark.parametrize(
+    ("where", "laps", "message"),
+    [
+        ("missing/long-run.json", "1", "output folder does not exist: .*missing"),
+        ("long-run.json", "0", "laps must be >= 1, got 0"),
+    ],
+)
 def test_bad_input_is_one_line_and_writes_nothing(tmp_path, where, laps, message):
     with pytest.raises(SystemExit, match=f"^long_run: {message}$"):
         long_run.main(["-o", str(tmp_path / where), "--laps", laps])

@@ -16,26 +16,44 @@ HEAD = "world: w\npath: p\ncamera: c\npoints: {spacing_m: 1.0}\n"
 
 
 def run(status, rms, max_m, switch, elsewhere):
-    return {"status": status, "lateral_rms_m": rms, "lateral_max_m": max_m, "max_domega_switch": switch,
-            "max_domega_elsewhere": elsewhere}
+    return {
+        "status": status,
+        "lateral_rms_m": rms,
+        "lateral_max_m": max_m,
+        "max_domega_switch": switch,
+        "max_domega_elsewhere": elsewhere,
+    }
 
 
 def test_the_table_counts_the_runs_and_names_the_level(tmp_path):
     scenarios, results = tmp_path / "faults", tmp_path / "out"
     scenarios.mkdir()
-    (scenarios / "points-none.yaml").write_text(HEAD + 'name: points-none\ndescription: "points mode: no fault"\n'
-                                                "replay:\n  controller: {kind: rt+}\n")
-    (scenarios / "points-drop.yaml").write_text(HEAD + 'name: points-drop\ndescription: "points mode: dropped frames"\n'
-                                                "replay:\n  controller: {kind: rt+}\n  faults: {drop_rate: 0.3}\n")
+    (scenarios / "points-none.yaml").write_text(
+        HEAD + 'name: points-none\ndescription: "points mode: no fault"\nreplay:\n  controller: {kind: rt+}\n'
+    )
+    (scenarios / "points-drop.yaml").write_text(
+        HEAD + 'name: points-drop\ndescription: "points mode: dropped frames"\n'
+        "replay:\n  controller: {kind: rt+}\n  faults: {drop_rate: 0.3}\n"
+    )
     sweep = results / "sweeps" / "points-drop" / "sweep.json"
     sweep.parent.mkdir(parents=True)
-    sweep.write_text(json.dumps({"runs": [run("completed", 0.02, 0.10, 0.1, 0.5), run("lost", 0.04, 0.30, None, 0.7),
-                                          run("completed", 0.03, 0.20, 0.2, 0.3)]}))
+    sweep.write_text(
+        json.dumps(
+            {
+                "runs": [
+                    run("completed", 0.02, 0.10, 0.1, 0.5),
+                    run("lost", 0.04, 0.30, None, 0.7),
+                    run("completed", 0.03, 0.20, 0.2, 0.3),
+                ]
+            }
+        )
+    )
     table = robustness_results.faults_table(results, scenarios).splitlines()
     assert table[0] == robustness_results.FAULTS_BEGIN and table[-1] == robustness_results.FAULTS_END
     drop = next(line for line in table if line.startswith("| `points-drop`"))
-    assert drop == ("| `points-drop` | dropped frames | faults.drop_rate 0.3 | 2/3 | 1/3 | 3.0 / 4.0 | 20.0 / 30.0 "
-                    "| 0.70 |")
+    assert drop == (
+        "| `points-drop` | dropped frames | faults.drop_rate 0.3 | 2/3 | 1/3 | 3.0 / 4.0 | 20.0 / 30.0 | 0.70 |"
+    )
     none = next(line for line in table if line.startswith("| `points-none`"))
     assert "| (none) | NOT RUN |" in none
 
@@ -46,8 +64,9 @@ def test_main_replaces_only_the_marked_blocks(tmp_path, monkeypatch):
     doc.write_text(f"intro\n{r.FAULTS_BEGIN}\nold\n{r.FAULTS_END}\nmiddle\n{r.LONG_BEGIN}\nold\n{r.LONG_END}\nend\n")
     empty = tmp_path / "faults"
     empty.mkdir()
-    monkeypatch.setattr(sys, "argv", ["robustness_results.py", str(tmp_path / "out"), "--scenarios", str(empty),
-                                      "-o", str(doc)])
+    monkeypatch.setattr(
+        sys, "argv", ["robustness_results.py", str(tmp_path / "out"), "--scenarios", str(empty), "-o", str(doc)]
+    )
     r.main()
     text = doc.read_text()
     assert text.startswith("intro\n") and "\nmiddle\n" in text and text.endswith("end\n") and "old" not in text

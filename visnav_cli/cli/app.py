@@ -68,8 +68,14 @@ def _show_warning(shown: Any, said: set[str], message: Warning | str, category: 
 class VisnavGroup(TyperGroup):
     """The top-level group: click errors as one line of ours, exit codes passed through."""
 
-    def main(self, args: Any = None, prog_name: str | None = None, complete_var: str | None = None,
-             standalone_mode: bool = True, **extra: Any) -> Any:
+    def main(
+        self,
+        args: Any = None,
+        prog_name: str | None = None,
+        complete_var: str | None = None,
+        standalone_mode: bool = True,
+        **extra: Any,
+    ) -> Any:
         try:
             with warnings.catch_warnings():  # a VisnavWarning is one "visnav: warning:" line
                 warnings.simplefilter("always", VisnavWarning)
@@ -93,7 +99,7 @@ class VisnavGroup(TyperGroup):
 app = typer.Typer(
     name="visnav",
     help="Visual-memory (teach and repeat) navigation with wide field-of-view cameras.\n\n"
-         "Run 'visnav COMMAND -h' for a command's options and an example.",
+    "Run 'visnav COMMAND -h' for a command's options and an example.",
     cls=VisnavGroup,
     context_settings=CONTEXT,
     no_args_is_help=True,
@@ -101,8 +107,9 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
     rich_markup_mode=None,
 )
-simulate_app = typer.Typer(help="Generate synthetic datasets.", no_args_is_help=True, rich_markup_mode=None,
-                           context_settings=CONTEXT)
+simulate_app = typer.Typer(
+    help="Generate synthetic datasets.", no_args_is_help=True, rich_markup_mode=None, context_settings=CONTEXT
+)
 app.add_typer(simulate_app, name="simulate")
 
 
@@ -123,7 +130,8 @@ def _print_version(value: bool) -> None:
 
 @app.callback()
 def _top(
-    show_version: Annotated[bool, typer.Option("--version", is_eager=True, callback=_print_version,
-                                               help="Print the version and exit.")] = False,
+    show_version: Annotated[
+        bool, typer.Option("--version", is_eager=True, callback=_print_version, help="Print the version and exit.")
+    ] = False,
 ) -> None:
     """Visual-memory (teach and repeat) navigation with wide field-of-view cameras."""

@@ -154,11 +154,20 @@ def _check_format(fmt: str) -> None:
 @reports_errors
 def calibrate_command(
     output: Annotated[Path, typer.Option("--output", "-o", help="Camera file to write.", show_default=False)],
-    pattern: Annotated[str, typer.Option(metavar="COLSxROWS", help="Inner corners of the chessboard, COLUMNSxROWS.")] = "8x6",
+    pattern: Annotated[
+        str, typer.Option(metavar="COLSxROWS", help="Inner corners of the chessboard, COLUMNSxROWS.")
+    ] = "8x6",
     square: Annotated[float, typer.Option(help="Side of a square (m).")] = 0.117,
-    model: Annotated[str, typer.Option(metavar="<" + "|".join(MODELS) + ">", help="omni (unified model, cv2.omnidir) or pinhole.")] = "omni",
+    model: Annotated[
+        str, typer.Option(metavar="<" + "|".join(MODELS) + ">", help="omni (unified model, cv2.omnidir) or pinhole.")
+    ] = "omni",
     fmt: Annotated[
-        str, typer.Option("--format", metavar="<" + "|".join(get_args(CameraFormat)) + ">", help="kalibr (no skew: skew fixed at 0) or opencv (skew estimated).")
+        str,
+        typer.Option(
+            "--format",
+            metavar="<" + "|".join(get_args(CameraFormat)) + ">",
+            help="kalibr (no skew: skew fixed at 0) or opencv (skew estimated).",
+        ),
     ] = "kalibr",
     distortion: Annotated[
         bool, typer.Option(help="Fit k1, k2, p1, p2 (--no-distortion keeps them 0, e.g. for catadioptric cameras).")
@@ -167,7 +176,10 @@ def calibrate_command(
     topic: Annotated[str | None, typer.Option(help="Image topic of --mcap (default: its only image topic).")] = None,
     every: Annotated[int, typer.Option(help="Use every N-th frame of videos and of --mcap.")] = 1,
     images: Annotated[
-        list[str] | None, typer.Argument(metavar="IMAGES...", help="Image files, globs ('dir/*.png') or video files.", show_default=False)
+        list[str] | None,
+        typer.Argument(
+            metavar="IMAGES...", help="Image files, globs ('dir/*.png') or video files.", show_default=False
+        ),
     ] = None,
 ) -> None:
     """Calibrate a camera from chessboard images.
@@ -189,8 +201,10 @@ def calibrate_command(
         raise ConfigError("--topic needs --mcap LOG")
     coverage = output.with_name(f"{output.stem}.coverage.png")
     paths = _expand(images or [])
-    check_not_input([("--output", output), ("--output's coverage map", coverage)],
-                    [*(("IMAGES", path) for path in paths), ("--mcap", mcap)])
+    check_not_input(
+        [("--output", output), ("--output's coverage map", coverage)],
+        [*(("IMAGES", path) for path in paths), ("--mcap", mcap)],
+    )
     check_output_path(output)
     check_output_path(coverage)
     if not paths and mcap is None:
@@ -216,7 +230,9 @@ def simulate_calibration(
     output: Annotated[Path, typer.Option("--output", "-o", help="Folder to create (or an empty one).")],
     views: Annotated[int, typer.Option(help="Number of board views.")] = 20,
     seed: Annotated[int, typer.Option(help="Seed of the board poses.")] = 0,
-    pattern: Annotated[str, typer.Option(metavar="COLSxROWS", help="Inner corners of the chessboard, COLUMNSxROWS.")] = "8x6",
+    pattern: Annotated[
+        str, typer.Option(metavar="COLSxROWS", help="Inner corners of the chessboard, COLUMNSxROWS.")
+    ] = "8x6",
     square: Annotated[float, typer.Option(help="Side of a square (m).")] = 0.117,
 ) -> None:
     """Render chessboard views through a known camera.

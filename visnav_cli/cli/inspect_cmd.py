@@ -23,7 +23,9 @@ def _table(rows: list[tuple[str, ...]], right: set[int]) -> list[str]:
     """Rows as aligned columns (columns in ``right`` right-aligned), two spaces apart."""
     widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
     return [
-        "  ".join(cell.rjust(w) if i in right else cell.ljust(w) for i, (cell, w) in enumerate(zip(row, widths))).rstrip()
+        "  ".join(
+            cell.rjust(w) if i in right else cell.ljust(w) for i, (cell, w) in enumerate(zip(row, widths))
+        ).rstrip()
         for row in rows
     ]
 
@@ -61,18 +63,26 @@ def _key_value(key: str, value: str, width: int = 100) -> list[str]:
     parts = value.splitlines() or [""]
     if len(parts) == 1 and len(key) + len(value) + 6 <= width:
         return [f"    {key}: {one_line(value)}"]
-    return [f"    {key}:"] + [textwrap.fill(one_line(part), width, initial_indent=" " * 8, subsequent_indent=" " * 8)
-                              or " " * 8 for part in parts]
+    return [f"    {key}:"] + [
+        textwrap.fill(one_line(part), width, initial_indent=" " * 8, subsequent_indent=" " * 8) or " " * 8
+        for part in parts
+    ]
 
 
 def summary_document(name: str, s: McapSummary) -> dict:
     """The summary as plain data: what ``--json`` prints."""
     return {
-        "file": name, "profile": s.profile, "library": s.library, "message_count": s.message_count,
-        "start_ns": s.start_ns, "end_ns": s.end_ns, "duration_s": s.duration_ns / 1e9,
+        "file": name,
+        "profile": s.profile,
+        "library": s.library,
+        "message_count": s.message_count,
+        "start_ns": s.start_ns,
+        "end_ns": s.end_ns,
+        "duration_s": s.duration_ns / 1e9,
         "topics": [{**asdict(t), "rate_hz": t.rate_hz} for t in s.topics],
         "attachments": [asdict(a) for a in s.attachments],
-        "metadata": {k: dict(v) for k, v in s.metadata.items()}, "damage": s.damage,
+        "metadata": {k: dict(v) for k, v in s.metadata.items()},
+        "damage": s.damage,
         "scanned": s.scanned,
     }
 

@@ -10,6 +10,7 @@ from typing import Annotated, Literal
 import numpy as np
 import typer
 
+from visnav_cli.camera import UnifiedCamera, ray_disagreement_px
 from visnav_cli.cli.app import app, simulate_app
 from visnav_cli.cli.common import (
     CameraOption,
@@ -22,14 +23,12 @@ from visnav_cli.cli.common import (
     reports_errors,
     warn,
 )
-from visnav_cli.camera import UnifiedCamera, ray_disagreement_px
 from visnav_cli.control import Profile, ProfileConfig
 from visnav_cli.errors import CameraError, ConfigError
 from visnav_cli.features import FeatureConfig
 from visnav_cli.io.atomic import atomic_path, check_output_path
 from visnav_cli.io.camera_files import load_camera, parse_camera
 from visnav_cli.io.mcap_read import ReadStats
-from visnav_cli.io.scene import load_scene, world_text
 from visnav_cli.io.memory_file import (
     check_profile_path,
     open_teach_log,
@@ -38,6 +37,7 @@ from visnav_cli.io.memory_file import (
     write_memory,
     write_profile_table,
 )
+from visnav_cli.io.scene import load_scene, world_text
 from visnav_cli.memory import (
     KEY_SHARE_RATIO,
     MIN_KEY_SHARED,
@@ -86,13 +86,17 @@ def _check_camera_agrees(cam: UnifiedCamera, logged: UnifiedCamera | None, camer
     if logged is None:
         return
     if (cam.width, cam.height) != (logged.width, logged.height):
-        raise CameraError(f"--camera {camera} is {cam.width}x{cam.height}, but {teach} was recorded by a "
-                          f"{logged.width}x{logged.height} camera (its camera.yaml attachment)")
+        raise CameraError(
+            f"--camera {camera} is {cam.width}x{cam.height}, but {teach} was recorded by a "
+            f"{logged.width}x{logged.height} camera (its camera.yaml attachment)"
+        )
     apart = ray_disagreement_px(logged, cam)
     if apart > MAX_CAMERA_DISAGREEMENT_PX:
-        raise CameraError(f"--camera {camera} is not the camera {teach} was recorded with: it puts the same rays "
-                          f"{apart:.1f} px from where the log's camera.yaml does (median over the image); omit "
-                          "--camera to use the log's camera")
+        raise CameraError(
+            f"--camera {camera} is not the camera {teach} was recorded with: it puts the same rays "
+            f"{apart:.1f} px from where the log's camera.yaml does (median over the image); omit "
+            "--camera to use the log's camera"
+        )
 
 
 @app.command("build-memory")
@@ -104,10 +108,14 @@ def build_memory_cmd(
         str | None, typer.Option(help="Camera file (Kalibr or OpenCV YAML) or preset; default: the log's camera.yaml.")
     ] = None,
     topic: Annotated[str | None, typer.Option(help="Image topic (needed when the log has several).")] = None,
-    min_shared: Annotated[int | None, typer.Option(
-        help="N_min: a new key when the next frame would share fewer RANSAC inliers [default: 80, lowered "
-             "where the frames share fewer: half of what a key shares with the frame after it, at least 20]; "
-             "given, it is kept fixed (the paper's rule).")] = None,
+    min_shared: Annotated[
+        int | None,
+        typer.Option(
+            help="N_min: a new key when the next frame would share fewer RANSAC inliers [default: 80, lowered "
+            "where the frames share fewer: half of what a key shares with the frame after it, at least 20]; "
+            "given, it is kept fixed (the paper's rule)."
+        ),
+    ] = None,
     features: Annotated[
         Literal["harris-zncc", "orb"], typer.Option(help="harris-zncc (the paper's) or orb.")
     ] = "harris-zncc",
@@ -144,14 +152,29 @@ def build_memory_cmd(
     stats = ReadStats()
     adaptive = min_shared is None
     min_shared = DEFAULT_MIN_SHARED if adaptive else min_shared
-    build = {"source": teach.name, "topic": log.topic, "min_shared": str(min_shared),
-             "key_rule": "adaptive" if adaptive else "fixed", "seed": str(seed),
-             **{f"teach_{k}": v for k, v in log.metadata.get("visnav", {}).items()}}
+    build = {
+        "source": teach.name,
+        "topic": log.topic,
+        "min_shared": str(min_shared),
+        "key_rule": "adaptive" if adaptive else "fixed",
+        "seed": str(seed),
+        **{f"teach_{k}": v for k, v in log.metadata.get("visnav", {}).items()},
+    }
     attachments = {**log.attachments, "camera.yaml": camera_text.encode("utf-8")}
     with progress(log.n_images, "build-memory") as advance, flag_names({"min_shared": "--min-shared"}):
-        memory = build_memory(teach_frames(log, stats), cam, frontend, min_shared, np.random.default_rng(seed),
-                              advance, log.odom, log.truth, build, attachments,
-                              KEY_SHARE_RATIO if adaptive else None)
+        memory = build_memory(
+            teach_frames(log, stats),
+            cam,
+            frontend,
+            min_shared,
+            np.random.default_rng(seed),
+            advance,
+            log.odom,
+            log.truth,
+            build,
+            attachments,
+            KEY_SHARE_RATIO if adaptive else None,
+        )
     for line in stats.warnings():
         warn(line)
     floor = min(min_shared, MIN_KEY_SHARED) if adaptive else min_shared
@@ -160,14 +183,18 @@ def build_memory_cmd(
     if sudden:
         worst = min(sudden, key=lambda k: k.shared)
         lower = "" if adaptive else "lower --min-shared or "
-        warn(f"{len(sudden)} key(s) share fewer than {floor} features with the previous one, the fewest "
-             f"{worst.shared} (keys {worst.index - 1}-{worst.index}): the view changes faster than the frame rate "
-             f"there; {lower}record more frames per metre")
+        warn(
+            f"{len(sudden)} key(s) share fewer than {floor} features with the previous one, the fewest "
+            f"{worst.shared} (keys {worst.index - 1}-{worst.index}): the view changes faster than the frame rate "
+            f"there; {lower}record more frames per metre"
+        )
     if lowered:
         worst = min(lowered, key=lambda k: k.shared)
-        warn(f"{len(lowered)} key(s) share fewer than --min-shared {min_shared} features with the previous one, "
-             f"the fewest {worst.shared} (keys {worst.index - 1}-{worst.index}): the frames share fewer, so those "
-             "keys were placed where half of what the key shared with the next frame was lost")
+        warn(
+            f"{len(lowered)} key(s) share fewer than --min-shared {min_shared} features with the previous one, "
+            f"the fewest {worst.shared} (keys {worst.index - 1}-{worst.index}): the frames share fewer, so those "
+            "keys were placed where half of what the key shared with the next frame was lost"
+        )
     write_memory(memory, output)
     _print_keys(memory)
     typer.echo(f"wrote {output}: {len(memory)} key images from {stats.decoded} frames of {log.topic}")
@@ -180,9 +207,13 @@ def profile_cmd(
     v_min: Annotated[float, typer.Option(help="Lowest translational velocity (m/s).")] = 0.2,
     v_max: Annotated[float, typer.Option(help="Highest translational velocity (m/s).")] = 0.4,
     sigma: Annotated[float, typer.Option(help="Spread of the velocity mapping (12).")] = 0.15,
-    d_min: Annotated[float | None, typer.Option(
-        help="Minimum distance between key images (m) [default: 0.8 x the median key spacing, from the odometry "
-             "or the keys' recorded poses; 0.8 m without either].")] = None,
+    d_min: Annotated[
+        float | None,
+        typer.Option(
+            help="Minimum distance between key images (m) [default: 0.8 x the median key spacing, from the odometry "
+            "or the keys' recorded poses; 0.8 m without either]."
+        ),
+    ] = None,
     k_m: Annotated[float, typer.Option(help="Gain of the nominal rotational velocity (13), < 0.")] = -1.0,
     output: Annotated[Path | None, typer.Option("--output", "-o", help="Profile table, .csv or .yaml.")] = None,
     plot: Annotated[Path | None, typer.Option(help="PNG of the profile [default: MEMORY-profile.png].")] = None,
@@ -200,8 +231,9 @@ def profile_cmd(
     plot = plot or memory_path.with_name(f"{memory_path.stem}-profile.png")
     check_not_input([("--output", output), ("--plot", plot)], [("MEMORY", memory_path)])
     with flag_names({name: "--" + name.replace("_", "-") for name in ("v_min", "v_max", "sigma", "d_min", "k_m")}):
-        config = ProfileConfig(v_min=v_min, v_max=v_max, sigma=sigma, k_m=k_m,
-                               d_min=ProfileConfig.d_min if d_min is None else d_min)
+        config = ProfileConfig(
+            v_min=v_min, v_max=v_max, sigma=sigma, k_m=k_m, d_min=ProfileConfig.d_min if d_min is None else d_min
+        )
     if output is not None:
         check_profile_path(output)
     plot = check_output_path(plot)
@@ -215,7 +247,7 @@ def profile_cmd(
     from visnav_cli.plots import plot_profile  # matplotlib: imported only by the command that draws
 
     # Every output is staged first; the memory is replaced last, only when the others are ready.
-    with atomic_path(plot) as plot_tmp, (nullcontext() if output is None else atomic_path(output)) as table_tmp:
+    with atomic_path(plot) as plot_tmp, nullcontext() if output is None else atomic_path(output) as table_tmp:
         plot_profile(memory, plot_tmp)
         if table_tmp is not None:
             write_profile_table(memory, table_tmp)
@@ -236,12 +268,16 @@ def profile_cmd(
 def _warn_beyond_robot(profile: Profile, robot: RobotConfig = RobotConfig()) -> None:
     """Warn where the profile asks for more than the simulated robot can do (the replay clips it)."""
     if np.max(profile.v) > robot.v_max:
-        warn(f"v reaches {np.max(profile.v):.2f} m/s, above the simulated robot's v_max {robot.v_max:g} m/s: "
-             "the replay clips it; lower --v-max")
+        warn(
+            f"v reaches {np.max(profile.v):.2f} m/s, above the simulated robot's v_max {robot.v_max:g} m/s: "
+            "the replay clips it; lower --v-max"
+        )
     peak = int(np.argmax(np.abs(profile.omega_bar)))
     if abs(profile.omega_bar[peak]) > robot.omega_max:
-        warn(f"omega_bar reaches {abs(profile.omega_bar[peak]):.2f} rad/s at key {peak}, above the simulated robot's "
-             f"omega_max {robot.omega_max:g} rad/s: the replay clips it; lower --v-max or |--k-m|, or raise --d-min")
+        warn(
+            f"omega_bar reaches {abs(profile.omega_bar[peak]):.2f} rad/s at key {peak}, above the simulated robot's "
+            f"omega_max {robot.omega_max:g} rad/s: the replay clips it; lower --v-max or |--k-m|, or raise --d-min"
+        )
 
 
 def _parse_spacing(spacing: float | None, random_spacing: str | None) -> float | tuple[float, float]:
@@ -270,9 +306,12 @@ def simulate_memory_cmd(
         str | None, typer.Option(metavar="LOW,HIGH", help="Random key spacing LOW,HIGH (m), uniform, e.g. 1.40,1.95.")
     ] = None,
     noise_px: Annotated[float, typer.Option(help="Gaussian noise of the key points (px).")] = 0.0,
-    landmarks: Annotated[Landmarks | None, typer.Option(
-        help="The points: the world file's, or drawn around the path as in the paper (15 per metre on each side, "
-             "1.5-3.5 m from it) with the world's seed [default: world when it has landmarks, else around-path].")
+    landmarks: Annotated[
+        Landmarks | None,
+        typer.Option(
+            help="The points: the world file's, or drawn around the path as in the paper (15 per metre on each side, "
+            "1.5-3.5 m from it) with the world's seed [default: world when it has landmarks, else around-path]."
+        ),
     ] = None,
     seed: SeedOption = 0,
 ) -> None:
@@ -285,9 +324,14 @@ def simulate_memory_cmd(
     Example:
       visnav simulate memory --world paper-loop --path paper-loop --camera paper-sim -o memory.mcap
     """
-    check_not_input([("--output", output)], [("--world", preset_file(world, "worlds")),
-                                             ("--path", preset_file(path, "paths")),
-                                             ("--camera", preset_file(camera, "cameras"))])
+    check_not_input(
+        [("--output", output)],
+        [
+            ("--world", preset_file(world, "worlds")),
+            ("--path", preset_file(path, "paths")),
+            ("--camera", preset_file(camera, "cameras")),
+        ],
+    )
     check_output_path(output)
     key_spacing = _parse_spacing(spacing, random_spacing)
     scene = load_scene(world, path, camera)
@@ -302,12 +346,27 @@ def simulate_memory_cmd(
     if drawn:
         world_spec = with_landmarks_around_path(world_spec, taught)
         attachments["world.yaml"] = world_text(world_spec).encode("utf-8")
-    build = {"source": "simulation", "world": world_spec.name, "path": path_spec.name or path,
-             "spacing_m": repr(key_spacing), "noise_px": repr(noise_px), "seed": str(seed),
-             "landmarks": "around-path" if drawn else "world",
-             "camera_height_m": repr(POINTS_CAMERA_HEIGHT_M)}
-    memory = points_memory(world_spec, taught, cam, key_spacing, noise_px, np.random.default_rng(seed),
-                           POINTS_CAMERA_HEIGHT_M, build=build, attachments=attachments)
+    build = {
+        "source": "simulation",
+        "world": world_spec.name,
+        "path": path_spec.name or path,
+        "spacing_m": repr(key_spacing),
+        "noise_px": repr(noise_px),
+        "seed": str(seed),
+        "landmarks": "around-path" if drawn else "world",
+        "camera_height_m": repr(POINTS_CAMERA_HEIGHT_M),
+    }
+    memory = points_memory(
+        world_spec,
+        taught,
+        cam,
+        key_spacing,
+        noise_px,
+        np.random.default_rng(seed),
+        POINTS_CAMERA_HEIGHT_M,
+        build=build,
+        attachments=attachments,
+    )
     write_memory(memory, output)
     _print_keys(memory)
     typer.echo(f"wrote {output}: {len(memory)} key point sets")

@@ -32,9 +32,15 @@ from visnav_cli.sim.world import WorldSpec
 #: Exit code of a run that ran out of time (3, tracking lost, is errors.py's).
 EXIT_LOST, EXIT_TIMEOUT = 3, 4
 #: The flags that set ReplayConfig's and its parts' fields: errors name the flag.
-FLAGS = {"control_period_s": "--control-period", "max_time_s": "--max-time", "start_at_m": "--start-at",
-         "noise_px": "--noise-px", "camera_height_m": "--camera-height", "robot slip_fraction": "--slip",
-         "slip_fraction": "--slip"}
+FLAGS = {
+    "control_period_s": "--control-period",
+    "max_time_s": "--max-time",
+    "start_at_m": "--start-at",
+    "noise_px": "--noise-px",
+    "camera_height_m": "--camera-height",
+    "robot slip_fraction": "--slip",
+    "slip_fraction": "--slip",
+}
 
 
 def parse_floats(text: str, n: int, option: str, form: str, example: str) -> tuple[float, ...]:
@@ -66,8 +72,9 @@ def parse_faults(items: list[str]) -> FaultConfig:
     return build(FaultConfig, data, "--fault")
 
 
-def _from_memory(cls: type, given: str | None, kind: str, memory: VisualMemory, memory_path: Path, option: str,
-                 warnings: list[str]):
+def _from_memory(
+    cls: type, given: str | None, kind: str, memory: VisualMemory, memory_path: Path, option: str, warnings: list[str]
+):
     """A world or path spec from the option (file or preset), else from the memory's attachment;
     an option that differs from the attachment (the memory was made elsewhere) adds a warning
     (printed once the replay has run: bad input stays a one-line error)."""
@@ -89,8 +96,10 @@ def _from_memory(cls: type, given: str | None, kind: str, memory: VisualMemory, 
         made_in = spec
     if spec != made_in:
         other = f"{made_in.name!r}" if made_in.name != spec.name else f"also {spec.name!r}, but other contents"
-        warnings.append(f"{option} {given} is not the {kind[:-1]} the memory was made in ({other}, its {name} "
-                        f"attachment): the replay ran in {spec.name!r}, and its errors are against this {kind[:-1]}")
+        warnings.append(
+            f"{option} {given} is not the {kind[:-1]} the memory was made in ({other}, its {name} "
+            f"attachment): the replay ran in {spec.name!r}, and its errors are against this {kind[:-1]}"
+        )
     return spec
 
 
@@ -100,8 +109,10 @@ def _print_summary(result: RunResult, outputs: list[Path]) -> None:
     rows = [
         ("status", s.status),
         ("keys reached", f"{s.keys_reached} / {s.n_keys}"),
-        ("lateral error (cm)", f"mean {s.lateral_mean_m * cm:.2f}  RMS {s.lateral_rms_m * cm:.2f}  "
-                               f"max {s.lateral_max_m * cm:.2f}"),
+        (
+            "lateral error (cm)",
+            f"mean {s.lateral_mean_m * cm:.2f}  RMS {s.lateral_rms_m * cm:.2f}  max {s.lateral_max_m * cm:.2f}",
+        ),
         ("max |d omega| (rad/s)", f"at switches {s.max_domega_switch:.4f}  elsewhere {s.max_domega_elsewhere:.4f}"),
         ("max |omega| (rad/s)", f"{s.max_abs_omega:.4f}"),
         ("duration (s)", f"{s.duration_s:.1f}"),
@@ -112,7 +123,7 @@ def _print_summary(result: RunResult, outputs: list[Path]) -> None:
     typer.echo("lateral error at each key passage (cm, + left):")
     passages = [f"{e * cm:6.2f}" for e in s.key_passage_error_m]
     for start in range(0, len(passages), 10):
-        typer.echo(f"  {start:>3}: {' '.join(passages[start:start + 10])}")
+        typer.echo(f"  {start:>3}: {' '.join(passages[start : start + 10])}")
     typer.echo(f"wrote {', '.join(map(str, outputs))}")
 
 
@@ -120,40 +131,68 @@ def _print_summary(result: RunResult, outputs: list[Path]) -> None:
 @reports_errors
 def replay_cmd(
     memory_path: Annotated[Path, typer.Argument(metavar="MEMORY", help="The memory MCAP to repeat.")],
-    output: Annotated[Path, typer.Option("--output", "-o", help="The run MCAP to write (the summary goes beside it "
-                                                                "as .json).")],
-    controller: Annotated[Kind, typer.Option(help="The controller: rt, rt+ (the paper's), centroid or pose.")
-                          ] = "rt+",
-    mode: Annotated[Mode | None, typer.Option(help="Images or points [default: the memory's; no other is "
-                                                           "possible].")] = None,
-    world: Annotated[str | None, typer.Option(help="World file or preset [default: the memory's world.yaml].")
-                     ] = None,
-    path: Annotated[str | None, typer.Option(help="Taught path file or preset, for the metrics [default: the "
-                                                  "memory's path.yaml].")] = None,
-    start: Annotated[str | None, typer.Option(metavar="X,Z,DEG", help="Start pose X,Z,DEG in the paper's frame [default: the first "
-                                                   "key's pose].")] = None,
+    output: Annotated[
+        Path, typer.Option("--output", "-o", help="The run MCAP to write (the summary goes beside it as .json).")
+    ],
+    controller: Annotated[Kind, typer.Option(help="The controller: rt, rt+ (the paper's), centroid or pose.")] = "rt+",
+    mode: Annotated[
+        Mode | None, typer.Option(help="Images or points [default: the memory's; no other is possible].")
+    ] = None,
+    world: Annotated[str | None, typer.Option(help="World file or preset [default: the memory's world.yaml].")] = None,
+    path: Annotated[
+        str | None, typer.Option(help="Taught path file or preset, for the metrics [default: the memory's path.yaml].")
+    ] = None,
+    start: Annotated[
+        str | None,
+        typer.Option(
+            metavar="X,Z,DEG", help="Start pose X,Z,DEG in the paper's frame [default: the first key's pose]."
+        ),
+    ] = None,
     noise_px: Annotated[float, typer.Option(help="Gaussian noise of the projected points (px), points mode.")] = 0.0,
     seed: Annotated[int, typer.Option(help="Seed of every random draw.")] = 0,
     control_period: Annotated[float, typer.Option(help="Control period (s).")] = 0.1,
-    distance: Annotated[Distance, typer.Option(
-        help="The distance to the key in RT's law, d in (10): none (drop that term), ramp (shrinking with time), or "
-             "oracle (ablation: the simulator's true distance).")] = "none",
-    switching: Annotated[Switching, typer.Option(
-        help="When to switch keys: derotated (the rotation-free image error) or image-error (the paper's, (14)).")
-                         ] = "derotated",
-    max_time: Annotated[float | None, typer.Option(help="Time limit (s) [default: 3 x the profile's time + 30 s].")
-                        ] = None,
+    distance: Annotated[
+        Distance,
+        typer.Option(
+            help="The distance to the key in RT's law, d in (10): none (drop that term), ramp (shrinking with time), or "
+            "oracle (ablation: the simulator's true distance)."
+        ),
+    ] = "none",
+    switching: Annotated[
+        Switching,
+        typer.Option(
+            help="When to switch keys: derotated (the rotation-free image error) or image-error (the paper's, (14))."
+        ),
+    ] = "derotated",
+    max_time: Annotated[
+        float | None, typer.Option(help="Time limit (s) [default: 3 x the profile's time + 30 s].")
+    ] = None,
     camera_height: Annotated[float | None, typer.Option(help="Camera height (m) [default: the memory's].")] = None,
-    record_images: Annotated[bool, typer.Option("--record-images", help="Write the rendered views (images mode).")
-                             ] = False,
-    start_at: Annotated[float | None, typer.Option(help="Start on the taught path this far along it (m), instead "
-                                                        "of --start.")] = None,
-    start_offset: Annotated[str | None, typer.Option(metavar="LEFT,DEG", help="Move the start LEFT,DEG: metres to the left of the "
-                                                          "heading, degrees turned left.")] = None,
-    relocalise: Annotated[bool, typer.Option("--relocalise", help="Find the first key from the first view "
-                                                                  "(for a start part-way along the path).")] = False,
-    fault: Annotated[list[str] | None, typer.Option(metavar="NAME=VALUE", help="A fault NAME=VALUE (repeatable), e.g. drop_rate=0.3, "
-                                                         "gain=0.6; see docs/robustness.md.")] = None,
+    record_images: Annotated[
+        bool, typer.Option("--record-images", help="Write the rendered views (images mode).")
+    ] = False,
+    start_at: Annotated[
+        float | None, typer.Option(help="Start on the taught path this far along it (m), instead of --start.")
+    ] = None,
+    start_offset: Annotated[
+        str | None,
+        typer.Option(
+            metavar="LEFT,DEG", help="Move the start LEFT,DEG: metres to the left of the heading, degrees turned left."
+        ),
+    ] = None,
+    relocalise: Annotated[
+        bool,
+        typer.Option(
+            "--relocalise", help="Find the first key from the first view (for a start part-way along the path)."
+        ),
+    ] = False,
+    fault: Annotated[
+        list[str] | None,
+        typer.Option(
+            metavar="NAME=VALUE",
+            help="A fault NAME=VALUE (repeatable), e.g. drop_rate=0.3, gain=0.6; see docs/robustness.md.",
+        ),
+    ] = None,
     slip: Annotated[float, typer.Option(help="Wheel slip: the share of the wheel motion the body loses.")] = 0.0,
 ) -> None:
     """Repeat a memory in closed loop against the simulated robot.
@@ -167,22 +206,35 @@ def replay_cmd(
       visnav replay memory.mcap --start-at 20 --relocalise --fault drop_rate=0.3 -o faulty.mcap
     """
     outputs = [output, output.with_suffix(".json")]
-    check_not_input([("--output", output), ("--output's summary", outputs[1])],
-                    [("MEMORY", memory_path), ("--world", preset_file(world, "worlds")),
-                     ("--path", preset_file(path, "paths"))])
+    check_not_input(
+        [("--output", output), ("--output's summary", outputs[1])],
+        [("MEMORY", memory_path), ("--world", preset_file(world, "worlds")), ("--path", preset_file(path, "paths"))],
+    )
     if output.suffix != ".mcap":
         raise OutputError(f"the run file must end in .mcap, got {output.name}")
     if start is not None and start_at is not None:
         raise ConfigError("give --start (a pose) or --start-at (a distance along the path), not both")
-    offset = (0.0, 0.0) if start_offset is None else parse_floats(start_offset, 2, "--start-offset",
-                                                                  "LEFT,DEG (metres, degrees)", "0.5,20")
+    offset = (
+        (0.0, 0.0)
+        if start_offset is None
+        else parse_floats(start_offset, 2, "--start-offset", "LEFT,DEG (metres, degrees)", "0.5,20")
+    )
     with flag_names(FLAGS):
         cc = ControllerConfig(kind=controller, distance=distance, switching=switching, control_period_s=control_period)
-        config = ReplayConfig(controller=cc, mode=mode, start=None if start is None else parse_start(start),
-                              noise_px=noise_px, max_time_s=max_time, camera_height_m=camera_height,
-                              record_images=record_images, start_at_m=start_at, start_offset=offset,
-                              relocalise=relocalise, faults=parse_faults(fault or []),
-                              robot=RobotConfig(slip_fraction=slip))
+        config = ReplayConfig(
+            controller=cc,
+            mode=mode,
+            start=None if start is None else parse_start(start),
+            noise_px=noise_px,
+            max_time_s=max_time,
+            camera_height_m=camera_height,
+            record_images=record_images,
+            start_at_m=start_at,
+            start_offset=offset,
+            relocalise=relocalise,
+            faults=parse_faults(fault or []),
+            robot=RobotConfig(slip_fraction=slip),
+        )
     for out in outputs:
         check_output_path(out)
     memory = read_memory(memory_path)
@@ -191,12 +243,21 @@ def replay_cmd(
     taught = build_path(_from_memory(PathSpec, path, "paths", memory, memory_path, "--path", mismatches))
     if memory.profile is None:
         p, how = default_profile_config(memory)
-        warn(f"{memory_path} has no profile: profiling it with the defaults ({how}; v {p.v_min:g} to "
-             f"{p.v_max:g} m/s); run 'visnav profile' to choose them")
+        warn(
+            f"{memory_path} has no profile: profiling it with the defaults ({how}; v {p.v_min:g} to "
+            f"{p.v_max:g} m/s); run 'visnav profile' to choose them"
+        )
     images: list[tuple[int, bytes]] = []
     with progress(len(memory) - 1, "replay") as advance, flag_names(FLAGS):
-        result, _ = replay(memory, world_spec, taught, config, seed, advance,
-                           lambda stamp_ns, gray: images.append((stamp_ns, encode_image(gray))))
+        result, _ = replay(
+            memory,
+            world_spec,
+            taught,
+            config,
+            seed,
+            advance,
+            lambda stamp_ns, gray: images.append((stamp_ns, encode_image(gray))),
+        )
     for line in mismatches:
         warn(line)
     result = replace(result, settings={**result.settings, "memory": memory_path.name})

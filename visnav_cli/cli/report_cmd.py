@@ -59,8 +59,10 @@ def report_cmd(
     """
     from visnav_cli.report import FIGURES, write_report  # matplotlib: imported only by the commands that draw
 
-    check_not_input([("--output", output), *((f"--output's {name}", output / name) for name in FIGURES)],
-                    [("RUN", path) for path in runs])
+    check_not_input(
+        [("--output", output), *((f"--output's {name}", output / name) for name in FIGURES)],
+        [("RUN", path) for path in runs],
+    )
 
     with progress(len(runs) + len(FIGURES), "report") as advance:
         records = []
@@ -71,6 +73,8 @@ def report_cmd(
         written = write_report(list(zip(labels, records)), output_folder(output), advance)
     for label, record in zip(labels, records):
         s = record.summary
-        typer.echo(f"{label}: {s.controller} {s.mode}, {s.status}, keys {s.keys_reached}/{s.n_keys}, "
-                   f"lateral RMS {100 * s.lateral_rms_m:.2f} cm, max {100 * s.lateral_max_m:.2f} cm")
+        typer.echo(
+            f"{label}: {s.controller} {s.mode}, {s.status}, keys {s.keys_reached}/{s.n_keys}, "
+            f"lateral RMS {100 * s.lateral_rms_m:.2f} cm, max {100 * s.lateral_max_m:.2f} cm"
+        )
     typer.echo(f"wrote {len(written)} figures to {output}/: {', '.join(p.name for p in written)}")

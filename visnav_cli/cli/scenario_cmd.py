@@ -52,12 +52,17 @@ from visnav_cli.sim.paths import Path as TaughtPath
 from visnav_cli.sim.paths import build_path
 from visnav_cli.sim.world import WorldSpec
 
-scenario_app = typer.Typer(help="Run the experiments of configs/scenarios/.", no_args_is_help=True,
-                           rich_markup_mode=None, context_settings=CONTEXT)
+scenario_app = typer.Typer(
+    help="Run the experiments of configs/scenarios/.",
+    no_args_is_help=True,
+    rich_markup_mode=None,
+    context_settings=CONTEXT,
+)
 app.add_typer(scenario_app, name="scenario")
 
-ScenarioArg = Annotated[Path, typer.Argument(metavar="SCENARIO", help="Scenario file, or the name of a bundled one "
-                                                                      "('visnav presets').")]
+ScenarioArg = Annotated[
+    Path, typer.Argument(metavar="SCENARIO", help="Scenario file, or the name of a bundled one ('visnav presets').")
+]
 CacheOpt = Annotated[Path | None, typer.Option(help="Folder of cached teach logs and memories [default: DIR/cache].")]
 
 
@@ -75,24 +80,40 @@ def _images_memory(scenario: Scenario, scene: Scene, cache: Path, seed: int) -> 
     """The profiled images-mode memory: the teach log and the memory through the commands
     ``visnav simulate teach`` and ``visnav build-memory``, each cached."""
     recipe, mseed = scenario.images, scenario.memory_seed_for(seed)
-    teach_key = cache_key("teach", scene.texts, recipe.fps, recipe.speed_mps, recipe.image_noise,
-                          recipe.image_encoding, mseed, code_digest())
+    teach_key = cache_key(
+        "teach",
+        scene.texts,
+        recipe.fps,
+        recipe.speed_mps,
+        recipe.image_noise,
+        recipe.image_encoding,
+        mseed,
+        code_digest(),
+    )
     teach = cache / f"teach-{teach_key}.mcap"
     if not teach.exists():
-        teach_cmd(world=scenario.world, path=scenario.path, camera=scenario.camera, output=teach, fps=recipe.fps,
-                  speed=recipe.speed_mps, seed=mseed, image_encoding=recipe.image_encoding,
-                  image_noise=recipe.image_noise)
+        teach_cmd(
+            world=scenario.world,
+            path=scenario.path,
+            camera=scenario.camera,
+            output=teach,
+            fps=recipe.fps,
+            speed=recipe.speed_mps,
+            seed=mseed,
+            image_encoding=recipe.image_encoding,
+            image_noise=recipe.image_noise,
+        )
     keys_key = cache_key("keys", teach.name, recipe.min_shared, recipe.features, mseed, code_digest())
     built = cache / f"keys-{keys_key}.mcap"
     if not built.exists():
-        build_memory_cmd(teach=teach, output=built, min_shared=recipe.min_shared, features=recipe.features,
-                         seed=mseed)
+        build_memory_cmd(teach=teach, output=built, min_shared=recipe.min_shared, features=recipe.features, seed=mseed)
     memory = read_memory(built)
     return profile_memory(memory, scenario.profile, memory.make_frontend(), np.random.default_rng(mseed))
 
 
-def scenario_inputs(scenario: Scenario, scene: Scene, cache: Path, seed: int
-                    ) -> tuple[VisualMemory, WorldSpec, TaughtPath]:
+def scenario_inputs(
+    scenario: Scenario, scene: Scene, cache: Path, seed: int
+) -> tuple[VisualMemory, WorldSpec, TaughtPath]:
     """The profiled memory of a run with ``seed`` (from the cache, made and cached first when
     it is not there), the world and the taught path."""
     path = build_path(scene.path)
@@ -136,8 +157,10 @@ def _prepared(scenario_file: Path, output: Path, cache: Path | None) -> Iterator
 
 def _check_outputs(scenario_file: Path, output: Path, cache: Path | None, names: tuple[str, ...]) -> None:
     """No output folder, cache folder or file written into them (``names``) is the scenario file."""
-    check_not_input([("--output", output), ("--cache", cache), *((f"--output's {name}", output / name) for name in names)],
-                    [("SCENARIO", scenario_file)])
+    check_not_input(
+        [("--output", output), ("--cache", cache), *((f"--output's {name}", output / name) for name in names)],
+        [("SCENARIO", scenario_file)],
+    )
 
 
 def _replay(scenario: Scenario, scene: Scene, cache: Path, seed: int) -> RunResult:
@@ -147,11 +170,13 @@ def _replay(scenario: Scenario, scene: Scene, cache: Path, seed: int) -> RunResu
 
 
 def _summary_line(name: str, s: RunSummary) -> str:
-    return (f"{name} seed {s.seed}: {s.controller} {s.mode}, {s.status}, keys {s.keys_reached}/{s.n_keys}, "
-            f"lateral mean {100 * s.lateral_mean_m:.2f} cm, RMS {100 * s.lateral_rms_m:.2f} cm, "
-            f"max {100 * s.lateral_max_m:.2f} cm, |d omega| at switches {s.max_domega_switch:.4f} rad/s "
-            f"(elsewhere {s.max_domega_elsewhere:.4f}), {s.duration_s:.1f} s"
-            + "".join(f"; {text}" for text in (s.end_reason, s.warning and f"warning: {s.warning}") if text))
+    return (
+        f"{name} seed {s.seed}: {s.controller} {s.mode}, {s.status}, keys {s.keys_reached}/{s.n_keys}, "
+        f"lateral mean {100 * s.lateral_mean_m:.2f} cm, RMS {100 * s.lateral_rms_m:.2f} cm, "
+        f"max {100 * s.lateral_max_m:.2f} cm, |d omega| at switches {s.max_domega_switch:.4f} rad/s "
+        f"(elsewhere {s.max_domega_elsewhere:.4f}), {s.duration_s:.1f} s"
+        + "".join(f"; {text}" for text in (s.end_reason, s.warning and f"warning: {s.warning}") if text)
+    )
 
 
 @scenario_app.command("run")
@@ -201,20 +226,41 @@ def _plain(value: object) -> object:
 
 def sweep_document(scenario: Scenario, stats: SweepStats, summaries: list[RunSummary]) -> dict:
     """The content of sweep.json (read by tools/paper_results.py)."""
-    runs = [{"seed": s.seed, "status": s.status, "keys_reached": s.keys_reached, "n_keys": s.n_keys,
-             **{name: getattr(s, name) for name in SPREAD_FIELDS}} for s in summaries]
-    return _plain({"scenario": scenario.name, "mode": scenario.mode, "controller": scenario.replay.controller.kind,
-                   "seeds": list(stats.seeds), "n_completed": stats.n_completed,
-                   "completion_rate": stats.completion_rate,
-                   "spread": {name: asdict(spread) for name, spread in stats.spread.items()}, "runs": runs})
+    runs = [
+        {
+            "seed": s.seed,
+            "status": s.status,
+            "keys_reached": s.keys_reached,
+            "n_keys": s.n_keys,
+            **{name: getattr(s, name) for name in SPREAD_FIELDS},
+        }
+        for s in summaries
+    ]
+    return _plain(
+        {
+            "scenario": scenario.name,
+            "mode": scenario.mode,
+            "controller": scenario.replay.controller.kind,
+            "seeds": list(stats.seeds),
+            "n_completed": stats.n_completed,
+            "completion_rate": stats.completion_rate,
+            "spread": {name: asdict(spread) for name, spread in stats.spread.items()},
+            "runs": runs,
+        }
+    )
 
 
 def _print_sweep(stats: SweepStats) -> None:
-    typer.echo(f"sweep {stats.scenario}: {len(stats.seeds)} seeds, {stats.n_completed} completed "
-               f"({100 * stats.completion_rate:.0f}%)")
+    typer.echo(
+        f"sweep {stats.scenario}: {len(stats.seeds)} seeds, {stats.n_completed} completed "
+        f"({100 * stats.completion_rate:.0f}%)"
+    )
     typer.echo(f"{'figure':<32}{'median':>10}{'p90':>10}{'max':>10}")
-    for name, label, scale in (("lateral_rms_m", "lateral RMS (cm)", 100), ("lateral_max_m", "lateral max (cm)", 100),
-                               ("max_domega_switch", "|d omega| at switches (rad/s)", 1)):
+    for name, label, scale in (
+        ("lateral_rms_m", "lateral RMS (cm)", 100),
+        ("lateral_max_m", "lateral max (cm)", 100),
+        ("max_domega_switch", "|d omega| at switches (rad/s)", 1),
+    ):
         s = stats.spread[name]
         typer.echo(f"{label:<32}" + "".join(f"{scale * v:>10.4g}" for v in (s.median, s.p90, s.max)))
 

@@ -37,7 +37,9 @@ def teach(
     fps: Annotated[float, typer.Option(help="Camera frame rate (Hz).")] = 10.0,
     speed: Annotated[float, typer.Option(help="Driving speed (m/s).")] = 0.3,
     seed: SeedOption = 0,
-    image_encoding: Annotated[ImageEncoding, typer.Option(help="jpeg or png (CompressedImage), mono8 (Image).")] = "jpeg",
+    image_encoding: Annotated[
+        ImageEncoding, typer.Option(help="jpeg or png (CompressedImage), mono8 (Image).")
+    ] = "jpeg",
     image_noise: Annotated[float, typer.Option(help="Gaussian pixel noise (grey levels).")] = 1.0,
 ) -> None:
     """Record a teach run of the simulated robot.
@@ -49,9 +51,14 @@ def teach(
     Example:
       visnav simulate teach --world paper-loop --path paper-loop --camera fisheye-748x480 -o teach.mcap
     """
-    check_not_input([("--output", output)], [("--world", preset_file(world, "worlds")),
-                                             ("--path", preset_file(path, "paths")),
-                                             ("--camera", preset_file(camera, "cameras"))])
+    check_not_input(
+        [("--output", output)],
+        [
+            ("--world", preset_file(world, "worlds")),
+            ("--path", preset_file(path, "paths")),
+            ("--camera", preset_file(camera, "cameras")),
+        ],
+    )
     check_output_path(output)
     scene = load_scene(world, path, camera)
     world_spec, path_spec, cam = scene.world, scene.path, scene.camera
@@ -59,9 +66,16 @@ def teach(
     route = build_path(path_spec)
     steps = simulate_teach(world_spec, route, cam, config, np.random.default_rng(seed))
     metadata = {
-        "kind": "teach", "visnav_version": __version__, "world": world_spec.name, "path": path_spec.name or path,
-        "fps": repr(fps), "speed_mps": repr(speed), "seed": str(seed), "image_encoding": image_encoding,
-        "camera_height_m": repr(config.camera_height_m), "image_noise_std": repr(image_noise),
+        "kind": "teach",
+        "visnav_version": __version__,
+        "world": world_spec.name,
+        "path": path_spec.name or path,
+        "fps": repr(fps),
+        "speed_mps": repr(speed),
+        "seed": str(seed),
+        "image_encoding": image_encoding,
+        "camera_height_m": repr(config.camera_height_m),
+        "image_noise_std": repr(image_noise),
     }
     with progress(int(route.length_m * 100), "teach") as advance:
 

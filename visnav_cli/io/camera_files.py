@@ -63,7 +63,9 @@ def camera_from_kalibr(data: Any, source: str) -> UnifiedCamera:
         raise CameraError(f"{source}: expected a mapping for the camera")
     unknown = sorted(set(data) - _KALIBR_KEYS - _KALIBR_EXTRA)
     if unknown:
-        raise CameraError(f"{source}: unknown key {unknown[0]!r} in camera (expected {', '.join(sorted(_KALIBR_KEYS))})")
+        raise CameraError(
+            f"{source}: unknown key {unknown[0]!r} in camera (expected {', '.join(sorted(_KALIBR_KEYS))})"
+        )
     for key in ("camera_model", "intrinsics", "resolution"):
         if key not in data:
             raise CameraError(f"{source}: missing required key {key!r}")

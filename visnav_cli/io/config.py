@@ -104,8 +104,11 @@ def resolve_preset(name_or_path: str | Path, kind: str) -> Path:
     preset = presets_dir(kind) / f"{name_or_path}.yaml"
     if path.exists():
         if path.suffix not in (".yaml", ".yml") and preset.is_file():
-            warnings.warn(f"{name_or_path!s} is a file here, used instead of the bundled {kind[:-1]} preset of "
-                          f"that name", VisnavWarning, stacklevel=2)
+            warnings.warn(
+                f"{name_or_path!s} is a file here, used instead of the bundled {kind[:-1]} preset of that name",
+                VisnavWarning,
+                stacklevel=2,
+            )
         return path
     if path.suffix in (".yaml", ".yml") or not preset.is_file():
         if path.suffix in (".yaml", ".yml") or path.is_absolute():

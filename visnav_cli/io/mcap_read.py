@@ -65,8 +65,9 @@ class ReadStats:
 
     def problems(self) -> list[str]:
         """What was wrong with the file (empty when it was read whole and every message decoded)."""
-        return ([self.damage] if self.damage else []) + ([f"{self.skipped} undecodable message(s)"] if self.skipped
-                                                         else [])
+        return ([self.damage] if self.damage else []) + (
+            [f"{self.skipped} undecodable message(s)"] if self.skipped else []
+        )
 
     def warnings(self) -> list[str]:
         """Warning lines for a reader that uses what it could read."""
@@ -256,7 +257,9 @@ def _ros2_decoder(schema: Schema | None, channel: Channel) -> Callable[[bytes], 
         raise McapError(f"cannot parse the message definition of {channel.topic}: {e}") from None
     if decoder is None:
         kind = f"{schema.encoding!r} schema {schema.name!r}" if schema else "no schema"
-        raise McapError(f"{channel.topic} is not ROS 2 (cdr messages, ros2msg schema): {channel.message_encoding!r}, {kind}")
+        raise McapError(
+            f"{channel.topic} is not ROS 2 (cdr messages, ros2msg schema): {channel.message_encoding!r}, {kind}"
+        )
     return decoder
 
 
@@ -329,7 +332,9 @@ def _to_gray(m: Any, compressed: bool, topic: str) -> np.ndarray | None:
 # --- public API -------------------------------------------------------------------------
 def list_image_topics(path: Path) -> dict[str, str]:
     """Image topics of the log -> their message type, sorted by topic."""
-    found = {ch.topic: schema.name for ch, schema in _channels(path) if schema is not None and schema.name in IMAGE_TYPES}
+    found = {
+        ch.topic: schema.name for ch, schema in _channels(path) if schema is not None and schema.name in IMAGE_TYPES
+    }
     return dict(sorted(found.items()))
 
 
@@ -380,8 +385,9 @@ def _iter_images(path: Path, topic: str, stats: ReadStats) -> Iterator[ImageFram
         raise McapError(f"no readable image on {topic} in {path}" + (f" ({'; '.join(problems)})" if problems else ""))
 
 
-def iter_messages(path: Path, topics: Collection[str], stats: ReadStats | None = None,
-                  attachments: dict[str, bytes] | None = None) -> Iterator[Ros2Message]:
+def iter_messages(
+    path: Path, topics: Collection[str], stats: ReadStats | None = None, attachments: dict[str, bytes] | None = None
+) -> Iterator[Ros2Message]:
     """Decoded ROS 2 messages of ``topics`` in file order (topics are checked now);
     ``attachments``, when given, is filled with the log's attachments in the same pass."""
     path = check_mcap_file(path)
@@ -394,8 +400,9 @@ def iter_messages(path: Path, topics: Collection[str], stats: ReadStats | None =
     return _iter_messages(path, set(topics), ReadStats() if stats is None else stats, attachments)
 
 
-def _iter_messages(path: Path, topics: set[str], stats: ReadStats,
-                   attachments: dict[str, bytes] | None) -> Iterator[Ros2Message]:
+def _iter_messages(
+    path: Path, topics: set[str], stats: ReadStats, attachments: dict[str, bytes] | None
+) -> Iterator[Ros2Message]:
     decoders: dict[int, Callable[[bytes], Any]] = {}
     for schema, channel, message in _messages(path, stats, topics, attachments):
         if channel.id not in decoders:
@@ -446,18 +453,25 @@ def read_metadata(path: Path, stats: ReadStats | None = None) -> dict[str, dict[
     return {r.name: dict(r.metadata) for r in _records_of(path, Metadata, stats)}
 
 
-def _topic_summaries(channels: Mapping[int, Channel], schemas: Mapping[int, Schema], counts: Mapping[int, int],
-                     spans: Mapping[int, tuple[int, int]]) -> tuple[TopicSummary, ...]:
+def _topic_summaries(
+    channels: Mapping[int, Channel],
+    schemas: Mapping[int, Schema],
+    counts: Mapping[int, int],
+    spans: Mapping[int, tuple[int, int]],
+) -> tuple[TopicSummary, ...]:
     topics = []
     for i, ch in sorted(channels.items(), key=lambda item: (item[1].topic, item[0])):
         schema = schemas.get(ch.schema_id)
         first, last = spans.get(i, (None, None))
-        topics.append(TopicSummary(ch.topic, schema.name if schema else "", ch.message_encoding, counts.get(i, 0), first, last))
+        topics.append(
+            TopicSummary(ch.topic, schema.name if schema else "", ch.message_encoding, counts.get(i, 0), first, last)
+        )
     return tuple(topics)
 
 
-def _count(counts: dict[int, int], spans: dict[int, tuple[int, int]], channel_id: int, n: int, first: int,
-           last: int) -> None:
+def _count(
+    counts: dict[int, int], spans: dict[int, tuple[int, int]], channel_id: int, n: int, first: int, last: int
+) -> None:
     """Add ``n`` messages logged from ``first`` to ``last`` (ns) to a channel's count and span."""
     if n:
         counts[channel_id] = counts.get(channel_id, 0) + n
@@ -508,14 +522,24 @@ def _indexed_summary(path: Path) -> McapSummary | str:
                 return f"its message indexes hold {indexed} of its {summary.statistics.message_count} messages"
             stats = summary.statistics
             if stats is None or (stats.attachment_count, stats.metadata_count) != (
-                    len(summary.attachment_indexes), len(summary.metadata_indexes)):
+                len(summary.attachment_indexes),
+                len(summary.metadata_indexes),
+            ):
                 return "it has no statistics, or its attachment or metadata index is incomplete"
             metadata = {r.name: dict(r.metadata) for r in reader.iter_metadata()}
         except (*_DAMAGE, OSError):
             return "its summary section cannot be read"
-    attachments = tuple(AttachmentInfo(a.name, a.media_type, a.data_size, a.log_time) for a in summary.attachment_indexes)
-    return McapSummary(header.profile, header.library, _topic_summaries(summary.channels, summary.schemas, counts, spans),
-                       attachments, metadata, None)
+    attachments = tuple(
+        AttachmentInfo(a.name, a.media_type, a.data_size, a.log_time) for a in summary.attachment_indexes
+    )
+    return McapSummary(
+        header.profile,
+        header.library,
+        _topic_summaries(summary.channels, summary.schemas, counts, spans),
+        attachments,
+        metadata,
+        None,
+    )
 
 
 def summarize(path: Path) -> McapSummary:
@@ -545,8 +569,15 @@ def summarize(path: Path) -> McapSummary:
             attachments.append(AttachmentInfo(record.name, record.media_type, len(record.data), record.log_time))
         elif isinstance(record, Metadata):
             metadata[record.name] = dict(record.metadata)
-    return McapSummary(header.profile, header.library, _topic_summaries(channels, schemas, counts, spans),
-                       tuple(attachments), metadata, stats.damage, f"read linearly: {indexed}")
+    return McapSummary(
+        header.profile,
+        header.library,
+        _topic_summaries(channels, schemas, counts, spans),
+        tuple(attachments),
+        metadata,
+        stats.damage,
+        f"read linearly: {indexed}",
+    )
 
 
 def camera_from_camera_info(msg: Any) -> UnifiedCamera:
@@ -560,6 +591,16 @@ def camera_from_camera_info(msg: Any) -> UnifiedCamera:
     k = [float(v) for v in msg.k]
     k1, k2, p1, p2, xi = d
     return UnifiedCamera(
-        width=int(msg.width), height=int(msg.height), xi=xi, fx=k[0], fy=k[4], cx=k[2], cy=k[5], skew=k[1],
-        k1=k1, k2=k2, p1=p1, p2=p2,
+        width=int(msg.width),
+        height=int(msg.height),
+        xi=xi,
+        fx=k[0],
+        fy=k[4],
+        cx=k[2],
+        cy=k[5],
+        skew=k[1],
+        k1=k1,
+        k2=k2,
+        p1=p1,
+        p2=p2,
     )

@@ -76,7 +76,9 @@ class Ros2McapWriter:
             self._schemas[msgtype] = self._writer.register_msgdef(msgtype, msgdef(msgtype))
         log_time_ns = int(log_time_ns)
         publish_time_ns = log_time_ns if publish_time_ns is None else int(publish_time_ns)
-        self._writer.write_message(topic, self._schemas[msgtype], msg, log_time=log_time_ns, publish_time=publish_time_ns)
+        self._writer.write_message(
+            topic, self._schemas[msgtype], msg, log_time=log_time_ns, publish_time=publish_time_ns
+        )
 
     def attach(self, name: str, data: bytes, media_type: str, log_time_ns: int) -> None:
         """Store a file (e.g. ``camera.yaml``, ``text/yaml``) in the log."""
@@ -180,9 +182,7 @@ def tf_message(stamp_ns: int, transforms: list[tuple[str, str, tuple[float, floa
     }
 
 
-def compressed_image(
-    stamp_ns: int, data: bytes, fmt: Literal["jpeg", "png"], frame_id: str = "camera_optical"
-) -> Msg:
+def compressed_image(stamp_ns: int, data: bytes, fmt: Literal["jpeg", "png"], frame_id: str = "camera_optical") -> Msg:
     """``sensor_msgs/msg/CompressedImage`` of already encoded ``data``."""
     if fmt not in ("jpeg", "png"):
         raise ValueError(f"image format must be 'jpeg' or 'png', got {fmt!r}")

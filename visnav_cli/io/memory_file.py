@@ -108,8 +108,16 @@ def write_memory(memory: VisualMemory, path: Path) -> None:
     with mw.Ros2McapWriter(path) as out:
         for name, data in sorted(memory.attachments.items()):
             out.attach(name, data, _media_type(name), first)
-        out.metadata("visnav", {"kind": "memory", "format": FORMAT_VERSION, "mode": memory.mode,
-                                "keys": str(len(memory)), "visnav_version": __version__})
+        out.metadata(
+            "visnav",
+            {
+                "kind": "memory",
+                "format": FORMAT_VERSION,
+                "mode": memory.mode,
+                "keys": str(len(memory)),
+                "visnav_version": __version__,
+            },
+        )
         out.metadata("visnav_frontend", {"config": _flow_yaml(memory.frontend)})
         out.metadata("visnav_build", dict(memory.build))
         if memory.profile_config is not None:
@@ -123,11 +131,19 @@ def write_memory(memory: VisualMemory, path: Path) -> None:
                     raise OutputError("cannot encode a key image as png")
                 out.write(KEY_IMAGE_TOPIC, ros_msgs.COMPRESSED_IMAGE, mw.compressed_image(t, png.tobytes(), "png"), t)
             view = key.view
-            out.write(KEY_FEATURES_TOPIC, KEY_FEATURES, {
-                "header": mw.header(t, "camera_optical"), "key_index": key.index, "shared": key.shared,
-                "u": view.uv_px[:, 0].tolist(), "v": view.uv_px[:, 1].tolist(),
-                "ids": [] if view.ids is None else view.ids.tolist(),
-            }, t)
+            out.write(
+                KEY_FEATURES_TOPIC,
+                KEY_FEATURES,
+                {
+                    "header": mw.header(t, "camera_optical"),
+                    "key_index": key.index,
+                    "shared": key.shared,
+                    "u": view.uv_px[:, 0].tolist(),
+                    "v": view.uv_px[:, 1].tolist(),
+                    "ids": [] if view.ids is None else view.ids.tolist(),
+                },
+                t,
+            )
             poses = ((KEY_POSE_TOPIC, key.odom_pose, "odom"), (TRUE_KEY_POSE_TOPIC, key.true_pose, "map"))
             for topic, pose, frame_id in poses:
                 if pose is not None:
@@ -135,10 +151,16 @@ def write_memory(memory: VisualMemory, path: Path) -> None:
                     out.write(topic, ros_msgs.POSE_STAMPED, mw.pose_stamped(t, x_ros, y_ros, pose[2], frame_id), t)
             if memory.profile is not None:
                 p, i = memory.profile, key.index
-                out.write(KEY_PROFILE_TOPIC, KEY_PROFILE, {
-                    "header": mw.header(t, "camera_optical"), "key_index": i,
-                    **{name: float(getattr(p, name)[i]) for name in PROFILE_COLUMNS[2:]},
-                }, t)
+                out.write(
+                    KEY_PROFILE_TOPIC,
+                    KEY_PROFILE,
+                    {
+                        "header": mw.header(t, "camera_optical"),
+                        "key_index": i,
+                        **{name: float(getattr(p, name)[i]) for name in PROFILE_COLUMNS[2:]},
+                    },
+                    t,
+                )
         for topic, poses, frame_id in ((KEY_POSES_TOPIC, odom, "odom"), (TRUE_KEY_POSES_TOPIC, truth, "map")):
             if poses is not None:
                 x_ros, y_ros = paper2ros_xy(poses[:, 0], poses[:, 1])
@@ -170,14 +192,16 @@ def _settings(path: Path, metadata: dict[str, dict[str, str]]) -> tuple[str, Fro
     if meta.get("kind") == "run":
         raise MemoryBuildError(f"{path} is a visnav run, not a memory: draw it with 'visnav report {path}'")
     if meta.get("kind") != "memory" and list_image_topics(path):
-        raise MemoryBuildError(f"{path} is a log of images, not a memory: build one with "
-                               f"'visnav build-memory {path} -o MEMORY.mcap'")
+        raise MemoryBuildError(
+            f"{path} is a log of images, not a memory: build one with 'visnav build-memory {path} -o MEMORY.mcap'"
+        )
     if meta.get("kind") != "memory":
         raise MemoryBuildError(f"{path} is not a visnav memory (no 'visnav' metadata of kind memory)")
     if meta.get("format") != FORMAT_VERSION:
         raise MemoryBuildError(
             f"{path} is a memory of format {meta.get('format')!r}; this visnav reads {FORMAT_VERSION}"
         )
+
     def config(cls: type, name: str):
         return build(cls, parse_yaml(metadata[name]["config"], f"{path} {name}"), name)
 
@@ -233,21 +257,39 @@ def read_memory(path: Path) -> VisualMemory:
                 gray = cv2.imdecode(np.frombuffer(image.data, np.uint8), cv2.IMREAD_UNCHANGED)
                 view = frontend.view_from_image(gray)
                 if not np.array_equal(view.uv_px, uv_px):
-                    raise MemoryBuildError(f"{path}: key {f.key_index}'s image no longer gives its stored features "
-                                           "(built by another version?): build it again")
-            keys.append(KeyImage(
-                int(f.key_index), _stamp_ns(f.header), view, gray, None if odom_pose is None else _pose(odom_pose.pose),
-                None if true_pose is None else _pose(true_pose.pose), int(f.shared),
-            ))
+                    raise MemoryBuildError(
+                        f"{path}: key {f.key_index}'s image no longer gives its stored features "
+                        "(built by another version?): build it again"
+                    )
+            keys.append(
+                KeyImage(
+                    int(f.key_index),
+                    _stamp_ns(f.header),
+                    view,
+                    gray,
+                    None if odom_pose is None else _pose(odom_pose.pose),
+                    None if true_pose is None else _pose(true_pose.pose),
+                    int(f.shared),
+                )
+            )
         profile = None
         if profile_config is not None:
             rows = by_topic[KEY_PROFILE_TOPIC]
             profile = Profile(*(np.array([getattr(r, c, np.nan) for r in rows]) for c in PROFILE_COLUMNS[2:]))
     except (AttributeError, TypeError, ValueError, IndexError, cv2.error) as e:
-        raise MemoryBuildError(f"{path} is a damaged memory (its key messages do not make keys: "
-                               f"{type(e).__name__}): build it again") from None
-    return VisualMemory(camera, mode, tuple(keys), frontend_config, metadata.get("visnav_build", {}), profile,
-                        profile_config, attachments)
+        raise MemoryBuildError(
+            f"{path} is a damaged memory (its key messages do not make keys: {type(e).__name__}): build it again"
+        ) from None
+    return VisualMemory(
+        camera,
+        mode,
+        tuple(keys),
+        frontend_config,
+        metadata.get("visnav_build", {}),
+        profile,
+        profile_config,
+        attachments,
+    )
 
 
 # --------------------------------------------------------------------------- profile table
@@ -334,16 +376,26 @@ def open_teach_log(path: Path, topic: str | None = None) -> TeachLog:
     metadata = read_metadata(check_mcap_file(path), ReadStats())
     kind = metadata.get("visnav", {}).get("kind")
     if kind in ("memory", "run"):
-        use = "profile it with 'visnav profile' or replay it with 'visnav replay'" if kind == "memory" else (
-            "draw it with 'visnav report'")
+        use = (
+            "profile it with 'visnav profile' or replay it with 'visnav replay'"
+            if kind == "memory"
+            else ("draw it with 'visnav report'")
+        )
         raise McapError(f"{path} is a visnav {kind}, not a teach log: {use}")
     topic = select_image_topic(path, topic)
     summary = summarize(path)
     types = {t.topic: t.msgtype for t in summary.topics}
     count = sum(t.count for t in summary.topics if t.topic == topic)
     tables = _pose_tables(path, types)
-    return TeachLog(path, topic, count, read_attachments(path, ReadStats()), metadata,
-                    tables.get(ODOM_TOPIC), tables.get(TRUTH_TOPIC))
+    return TeachLog(
+        path,
+        topic,
+        count,
+        read_attachments(path, ReadStats()),
+        metadata,
+        tables.get(ODOM_TOPIC),
+        tables.get(TRUTH_TOPIC),
+    )
 
 
 def teach_frames(log: TeachLog, stats: ReadStats) -> Iterator[Frame]:

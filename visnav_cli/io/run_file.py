@@ -73,10 +73,21 @@ KEY_POSES = "visnav/msg/KeyPoses"
 #: the REP-103 map frame as /robot/pose has it (map_x_m, map_y_m; yaw_rad, continuous: the paper's
 #: phi), exact in both frames (map_x_m = z_paper, map_y_m = -x_paper).
 _STATE_FIELDS = {
-    "key_index": "uint32", "e_c": "float64", "e_d": "float64", "tracking_error": "float64", "omega_t": "float64",
-    "omega_bar": "float64", "v": "float64", "omega": "float64", "image_error_px": "float64",
-    "derotated_error_rad": "float64", "parallax_rad": "float64", "n_inliers": "int32", "guard": "bool",
-    "switched": "bool", "usable": "bool",
+    "key_index": "uint32",
+    "e_c": "float64",
+    "e_d": "float64",
+    "tracking_error": "float64",
+    "omega_t": "float64",
+    "omega_bar": "float64",
+    "v": "float64",
+    "omega": "float64",
+    "image_error_px": "float64",
+    "derotated_error_rad": "float64",
+    "parallax_rad": "float64",
+    "n_inliers": "int32",
+    "guard": "bool",
+    "switched": "bool",
+    "usable": "bool",
 }
 _DTYPES = {"uint32": np.int64, "int32": np.int64, "float64": np.float64, "bool": np.bool_}
 ros_msgs.register_msg(
@@ -160,8 +171,9 @@ def _headings(xz: np.ndarray) -> np.ndarray:
     return np.arctan2(-d[:, 0], d[:, 1])
 
 
-def write_run(path: Path, run: RunResult, images: Sequence[tuple[int, bytes]] | None = None,
-              camera: UnifiedCamera | None = None) -> None:
+def write_run(
+    path: Path, run: RunResult, images: Sequence[tuple[int, bytes]] | None = None, camera: UnifiedCamera | None = None
+) -> None:
     """Write ``run`` to ``path`` atomically; ``images`` are (stamp_ns, jpeg bytes) of the views
     (see :func:`encode_image`), written on ``/camera/image/compressed``, each with ``camera`` on
     ``/camera/camera_info`` when given."""
@@ -185,8 +197,17 @@ def write_run(path: Path, run: RunResult, images: Sequence[tuple[int, bytes]] | 
         keys = np.asarray(run.key_poses_true, dtype=float).reshape(-1, 3)
         x_ros, y_ros = paper2ros_xy(keys[:, 0], keys[:, 1])
         out.write(KEY_POSES_TOPIC, ros_msgs.POSE_ARRAY, mw.pose_array(first, x_ros, y_ros, keys[:, 2]), first)
-        out.write(KEYS_TOPIC, KEY_POSES, {"header": mw.header(first, "map"), "x_m": keys[:, 0].tolist(),
-                                          "z_m": keys[:, 1].tolist(), "phi_rad": keys[:, 2].tolist()}, first)
+        out.write(
+            KEYS_TOPIC,
+            KEY_POSES,
+            {
+                "header": mw.header(first, "map"),
+                "x_m": keys[:, 0].tolist(),
+                "z_m": keys[:, 1].tolist(),
+                "phi_rad": keys[:, 2].tolist(),
+            },
+            first,
+        )
         columns = {name: getattr(steps, name).tolist() for name in _STATE_FIELDS}
         for k, t in enumerate(steps.stamp_ns.tolist()):
             x, z, phi = (float(a) for a in steps.pose_true[k])
@@ -197,8 +218,12 @@ def write_run(path: Path, run: RunResult, images: Sequence[tuple[int, bytes]] | 
             out.write(TF_TOPIC, ros_msgs.TF_MESSAGE, mw.tf_message(t, [base]), t)
             out.write(CMD_TOPIC, ros_msgs.TWIST, mw.twist(columns["v"][k], columns["omega"][k]), t)
             state = {name: values[k] for name, values in columns.items()}
-            out.write(STATE_TOPIC, STATE, {"header": mw.header(t, "map"), "map_x_m": x_ros, "map_y_m": y_ros,
-                                           "yaw_rad": phi, **state}, t)
+            out.write(
+                STATE_TOPIC,
+                STATE,
+                {"header": mw.header(t, "map"), "map_x_m": x_ros, "map_y_m": y_ros, "yaw_rad": phi, **state},
+                t,
+            )
             if t in by_stamp:
                 out.write(IMAGE_TOPIC, ros_msgs.COMPRESSED_IMAGE, mw.compressed_image(t, by_stamp[t], "jpeg"), t)
                 if camera is not None:
@@ -206,8 +231,12 @@ def write_run(path: Path, run: RunResult, images: Sequence[tuple[int, bytes]] | 
         if len(steps):  # the replayed trajectory as one path, for the 3D view beside /taught_path
             last = int(steps.stamp_ns[-1])
             x_ros, y_ros = paper2ros_xy(steps.pose_true[:, 0], steps.pose_true[:, 1])
-            out.write(ROBOT_PATH_TOPIC, ros_msgs.PATH, mw.path_msg(last, x_ros, y_ros, steps.pose_true[:, 2],
-                                                                   stamps_ns=steps.stamp_ns), last)
+            out.write(
+                ROBOT_PATH_TOPIC,
+                ros_msgs.PATH,
+                mw.path_msg(last, x_ros, y_ros, steps.pose_true[:, 2], stamps_ns=steps.stamp_ns),
+                last,
+            )
 
 
 # --------------------------------------------------------------------------- reading
@@ -239,8 +268,9 @@ def read_run(path: Path) -> RunResult:
     if meta.get("kind") != "run":
         raise McapError(f"{path} is not a visnav run (no 'visnav' metadata of kind run)")
     if meta.get("format") != FORMAT_VERSION:
-        raise McapError(f"{path} is a run of format {meta.get('format')!r}; this visnav reads {FORMAT_VERSION} "
-                       "(replay it again)")
+        raise McapError(
+            f"{path} is a run of format {meta.get('format')!r}; this visnav reads {FORMAT_VERSION} (replay it again)"
+        )
     _refuse_damage(path, stats)  # the metadata pass read the whole file: a cut one lacks topics, say why
     if "visnav_summary" not in metadata or "visnav_run" not in metadata:
         raise McapError(f"{path} is an incomplete run (no summary or settings)")
@@ -256,15 +286,20 @@ def read_run(path: Path) -> RunResult:
         name: np.array([getattr(s, name) for s in states], dtype=_DTYPES[t]) for name, t in _STATE_FIELDS.items()
     }
     steps = StepTable(
-        stamp_ns=np.array([s.header.stamp.sec * 1_000_000_000 + s.header.stamp.nanosec for s in states],
-                          dtype=np.int64),
+        stamp_ns=np.array(
+            [s.header.stamp.sec * 1_000_000_000 + s.header.stamp.nanosec for s in states], dtype=np.int64
+        ),
         pose_true=_state_poses(states),
         **columns,
     )
     poses = by_topic[TAUGHT_PATH_TOPIC][0].poses
-    taught_x, taught_z = ros2paper_xy(np.array([p.pose.position.x for p in poses], dtype=float),
-                                      np.array([p.pose.position.y for p in poses], dtype=float))
+    taught_x, taught_z = ros2paper_xy(
+        np.array([p.pose.position.x for p in poses], dtype=float),
+        np.array([p.pose.position.y for p in poses], dtype=float),
+    )
     keys = by_topic[KEYS_TOPIC][0]
-    key_poses = np.stack([np.asarray(keys.x_m, dtype=float), np.asarray(keys.z_m, dtype=float),
-                          np.asarray(keys.phi_rad, dtype=float)], axis=1)
+    key_poses = np.stack(
+        [np.asarray(keys.x_m, dtype=float), np.asarray(keys.z_m, dtype=float), np.asarray(keys.phi_rad, dtype=float)],
+        axis=1,
+    )
     return RunResult(steps, summary, np.stack([taught_x, taught_z], axis=1), key_poses, dict(metadata["visnav_run"]))

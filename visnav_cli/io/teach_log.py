@@ -73,8 +73,10 @@ def write_teach_log(
         for name, text in attachments.items():
             out.attach(name, text.encode("utf-8"), YAML_MEDIA_TYPE, SIM_EPOCH_NS)
         out.metadata("visnav", metadata)
-        static = [("map", "odom", (0.0, 0.0, 0.0), IDENTITY_XYZW),
-                  ("base_link", "camera_optical", (0.0, 0.0, camera_height_m), BASE2OPTICAL_XYZW)]
+        static = [
+            ("map", "odom", (0.0, 0.0, 0.0), IDENTITY_XYZW),
+            ("base_link", "camera_optical", (0.0, 0.0, camera_height_m), BASE2OPTICAL_XYZW),
+        ]
         for k, step in enumerate(steps):
             t = step.stamp_ns
             if k == 0:  # at the log's first stamp, not at 1970
@@ -93,6 +95,8 @@ def write_teach_log(
             base = ("odom", "base_link", (x_ros, y_ros, 0.0), yaw_to_quaternion(step.odom_pose[2]))
             out.write("/tf", ros_msgs.TF_MESSAGE, mw.tf_message(t, [base]), t)
             x_ros, y_ros = paper2ros_xy(*step.pose_true[:2])
-            out.write("/ground_truth/pose", ros_msgs.POSE_STAMPED, mw.pose_stamped(t, x_ros, y_ros, step.pose_true[2]), t)
+            out.write(
+                "/ground_truth/pose", ros_msgs.POSE_STAMPED, mw.pose_stamped(t, x_ros, y_ros, step.pose_true[2]), t
+            )
             out.write("/cmd_vel", ros_msgs.TWIST, mw.twist(*step.cmd), t)
     return frames

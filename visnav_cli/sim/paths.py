@@ -39,7 +39,9 @@ class Segment:
         if self.kind == "straight" and not self.length_m > 0:
             raise ConfigError(f"a straight segment needs length_m > 0, got {self.length_m}")
         if self.kind == "arc" and (not self.radius_m > 0 or self.angle_deg == 0):
-            raise ConfigError(f"an arc needs radius_m > 0 and a non-zero angle_deg, got {self.radius_m}, {self.angle_deg}")
+            raise ConfigError(
+                f"an arc needs radius_m > 0 and a non-zero angle_deg, got {self.radius_m}, {self.angle_deg}"
+            )
 
     @property
     def length(self) -> float:

@@ -71,11 +71,19 @@ class Renderer:
             camera sees nothing, or the arguments are out of range.
     """
 
-    def __init__(self, world: WorldSpec, camera: UnifiedCamera, camera_height_m: float = CAMERA_HEIGHT_M,
-                 azimuth_bins: int | None = None, max_layers: int = _DEFAULT_LAYERS) -> None:
+    def __init__(
+        self,
+        world: WorldSpec,
+        camera: UnifiedCamera,
+        camera_height_m: float = CAMERA_HEIGHT_M,
+        azimuth_bins: int | None = None,
+        max_layers: int = _DEFAULT_LAYERS,
+    ) -> None:
         if not 0.0 < camera_height_m < world.ceiling_height_m:
-            raise SimError(f"camera height {camera_height_m} m must be between the floor and the ceiling "
-                           f"({world.ceiling_height_m} m)")
+            raise SimError(
+                f"camera height {camera_height_m} m must be between the floor and the ceiling "
+                f"({world.ceiling_height_m} m)"
+            )
         if max_layers < 1 or (azimuth_bins is not None and azimuth_bins < 8):
             raise SimError(f"need max_layers >= 1 and azimuth_bins >= 8, got {max_layers}, {azimuth_bins}")
         self.world, self.camera, self.camera_height_m = world, camera, float(camera_height_m)
@@ -91,8 +99,9 @@ class Renderer:
         self._edge_len = np.linalg.norm(self._edge, axis=1)
         self._seg_wall, self._seg_s0 = seg.wall, seg.s0_m
         self._top = np.array([w.height_m for w in world.walls] + [0.0])  # index -1: no wall
-        self._lidded = np.array([w.closed and w.height_m < world.ceiling_height_m - 1e-9 for w in world.walls]
-                                + [False])
+        self._lidded = np.array(
+            [w.closed and w.height_m < world.ceiling_height_m - 1e-9 for w in world.walls] + [False]
+        )
         self._setup_pixels(azimuth_bins)
 
     # --- per-camera tables ----------------------------------------------------------------
@@ -135,7 +144,7 @@ class Renderer:
         drop = np.where(ceiling, h - self.world.ceiling_height_m, h)
         footprint = angle * np.abs(drop / by) / np.sqrt(np.abs(by)) * TEXELS_PER_M
         level = np.clip(np.floor(np.log2(np.maximum(footprint, 1.0))), 0, LEVELS - 1).astype(int)
-        scale = TEXELS_PER_M * 2.0 ** -level
+        scale = TEXELS_PER_M * 2.0**-level
         atlas = self._atlas
         q = np.clip(b[:, [0, 2]] / by[:, None], -1e4, 1e4)
         self._plane_qx = (q[:, 0] * scale).astype(np.float32)
@@ -201,7 +210,8 @@ class Renderer:
         p1, p2 = self._p1, self._p1 + self._edge
         with np.errstate(divide="ignore", invalid="ignore"):
             cross = ((p1[:, 1] > z) != (p2[:, 1] > z)) & (
-                x < p1[:, 0] + (z - p1[:, 1]) * self._edge[:, 0] / self._edge[:, 1])
+                x < p1[:, 0] + (z - p1[:, 1]) * self._edge[:, 0] / self._edge[:, 1]
+            )
         counts = np.bincount(self._seg_wall[cross], minlength=len(self._top))
         return counts % 2 == 1
 
@@ -278,8 +288,7 @@ class Renderer:
         pos[finite] = np.searchsorted(self._key, (np.arange(n_bins)[:, None] + _slope_key(bp))[finite])
         bounds = np.concatenate([self._bin_start[:-1, None], pos, self._bin_start[1:, None]], axis=1)
         lengths = np.diff(bounds, axis=1).ravel()
-        return (wall_u.ravel(), wall_a.ravel(), wall_b.ravel(), (~on_wall).ravel().astype(float),
-                drop.ravel(), lengths)
+        return (wall_u.ravel(), wall_a.ravel(), wall_b.ravel(), (~on_wall).ravel().astype(float), drop.ravel(), lengths)
 
     # --- images ---------------------------------------------------------------------------
     def _texture_coordinates(self, pose_xzphi) -> tuple[np.ndarray, np.ndarray]:
@@ -309,8 +318,9 @@ class Renderer:
         v += wall_b
         return u, v
 
-    def render(self, pose_xzphi, gain: float = 1.0, noise_std: float = 0.0,
-               rng: np.random.Generator | None = None) -> np.ndarray:
+    def render(
+        self, pose_xzphi, gain: float = 1.0, noise_std: float = 0.0, rng: np.random.Generator | None = None
+    ) -> np.ndarray:
         """The image seen from pose (x m, z m, phi rad), uint8 (H, W); 0 outside the mask.
 
         ``gain`` scales the intensities (exposure); ``noise_std`` > 0 adds Gaussian pixel
@@ -327,8 +337,9 @@ class Renderer:
         pad = self._map_shape[0] * self._map_shape[1] - self._n_pixels
         map_u = np.concatenate([u, np.full(pad, -10.0, np.float32)]).reshape(self._map_shape)
         map_v = np.concatenate([v, np.full(pad, -10.0, np.float32)]).reshape(self._map_shape)
-        values = cv2.remap(self._atlas.image, map_u, map_v, cv2.INTER_LINEAR,
-                           borderMode=cv2.BORDER_CONSTANT).ravel()[: self._n_pixels]
+        values = cv2.remap(self._atlas.image, map_u, map_v, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT).ravel()[
+            : self._n_pixels
+        ]
         if noise_std > 0:  # one draw per valid pixel, in the renderer's pixel order
             noisy = values.astype(np.float32) * gain + rng.standard_normal(self._n_pixels, dtype=np.float32) * noise_std
             values = np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
@@ -347,8 +358,13 @@ def world_to_camera(points_world: np.ndarray, pose_xzphi, camera_height_m: float
     return np.stack([c * d[:, 0] + s * d[:, 2], d[:, 1], -s * d[:, 0] + c * d[:, 2]], axis=1)
 
 
-def project_landmarks(world: WorldSpec, pose_xzphi, camera: UnifiedCamera, camera_height_m: float = CAMERA_HEIGHT_M,
-                      occlusion: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def project_landmarks(
+    world: WorldSpec,
+    pose_xzphi,
+    camera: UnifiedCamera,
+    camera_height_m: float = CAMERA_HEIGHT_M,
+    occlusion: bool = False,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The world's landmarks seen from a pose, for points mode.
 
     Returns ``uv_px`` (N, 2) pixels (NaN where not visible), ``ids`` (N,) the landmark
@@ -383,5 +399,6 @@ def _occluded(world: WorldSpec, points: np.ndarray, pose_xzphi, camera_height_m:
             mu = (d[..., 0] * sight[:, None, 1] - d[..., 1] * sight[:, None, 0]) / den  # along the wall
         height = camera_height_m - lam * (p[:, None, 1] + camera_height_m)  # -Y along the line
         hidden[start : start + 256] = np.any(
-            (lam > 1e-9) & (lam < 1 - 1e-9) & (mu >= 0) & (mu <= 1) & (height >= 0) & (height <= top[None]), axis=1)
+            (lam > 1e-9) & (lam < 1 - 1e-9) & (mu >= 0) & (mu <= 1) & (height >= 0) & (height <= top[None]), axis=1
+        )
     return hidden

@@ -63,8 +63,15 @@ class RobotConfig:
             (("v_max", "omega_max", "slip_episode_s"), lambda v: 0 < v < math.inf, "> 0 and finite"),
             (("a_max", "alpha_max"), lambda v: v > 0, "> 0"),
             (
-                ("v_noise_rel", "v_noise_mps", "omega_noise_rel", "omega_noise_radps", "slip_episode_rate_hz",
-                 "odom_v_noise_mps", "odom_omega_noise_radps"),
+                (
+                    "v_noise_rel",
+                    "v_noise_mps",
+                    "omega_noise_rel",
+                    "omega_noise_radps",
+                    "slip_episode_rate_hz",
+                    "odom_v_noise_mps",
+                    "odom_omega_noise_radps",
+                ),
                 lambda v: 0 <= v < math.inf,
                 ">= 0 and finite",
             ),

@@ -53,8 +53,9 @@ def _block_noise(rng: np.random.Generator, shape: tuple[int, int], cell_px: floa
     return big[dy : dy + h, dx : dx + w]
 
 
-def _rectangles(img: np.ndarray, rng: np.random.Generator, size_px: tuple[float, float], cover: float,
-                outline: float = 0.0) -> None:
+def _rectangles(
+    img: np.ndarray, rng: np.random.Generator, size_px: tuple[float, float], cover: float, outline: float = 0.0
+) -> None:
     """Random axis-aligned rectangles of log-uniform sides in ``size_px`` until they cover about
     ``cover`` times the image area; a fraction ``outline`` are drawn as outlines."""
     h, w = img.shape
@@ -131,8 +132,9 @@ def _tiles(img: np.ndarray, rng: np.random.Generator, tpm: float) -> None:
     img[:] = np.minimum(int(rng.integers(30, 80)), _block_noise(rng, img.shape, 0.03 * tpm, 20, 110))  # grout
     for y in np.arange(0.0, h, tile):
         for x in np.arange(0.0, w, tile):
-            cv2.rectangle(img, (int(x) + grout, int(y) + grout), (int(x + tile), int(y + tile)),
-                          int(rng.integers(90, 235)), -1)
+            cv2.rectangle(
+                img, (int(x) + grout, int(y) + grout), (int(x + tile), int(y + tile)), int(rng.integers(90, 235)), -1
+            )
     _rectangles(img, rng, (0.04 * tpm, 0.18 * tpm), 0.15, outline=0.25)
     _rectangles(img, rng, (0.4 * tpm, 1.5 * tpm), 0.08, outline=1.0)  # rugs' edges
 
@@ -144,8 +146,13 @@ def _panels(img: np.ndarray, rng: np.random.Generator, tpm: float) -> None:
     img[:] = int(rng.integers(40, 90))
     for y in np.arange(0.0, h, 2 * panel):
         for x in np.arange(0.0, w, panel):
-            cv2.rectangle(img, (int(x) + frame, int(y) + frame), (int(x + panel), int(y + 2 * panel)),
-                          int(rng.integers(120, 220)), -1)
+            cv2.rectangle(
+                img,
+                (int(x) + frame, int(y) + frame),
+                (int(x + panel), int(y + 2 * panel)),
+                int(rng.integers(120, 220)),
+                -1,
+            )
     fissures = _block_noise(rng, img.shape, 0.04 * tpm, 0, 50).astype(np.int16) - 25  # acoustic tiles
     img[:] = np.clip(img + fissures, 0, 255)
     _rectangles(img, rng, (0.03 * tpm, 0.12 * tpm), 0.12)  # vents, sprinklers, stains
@@ -234,14 +241,20 @@ def build_atlas(world: WorldSpec) -> Atlas:
         SimError: the floor plan or the total wall area is too large for one atlas.
     """
     x0, z0, x1, z1 = plane_extent(world)
-    plane_shape = (int(np.ceil((z1 - z0) * TEXELS_PER_M)) + 2 * PAD,
-                   int(np.ceil((x1 - x0) * TEXELS_PER_M)) + 2 * PAD)
+    plane_shape = (int(np.ceil((z1 - z0) * TEXELS_PER_M)) + 2 * PAD, int(np.ceil((x1 - x0) * TEXELS_PER_M)) + 2 * PAD)
     if max(plane_shape) > ATLAS_WIDTH:
-        raise SimError(f"world {world.name!r} is too large to texture: its floor plan spans "
-                       f"{x1 - x0:.0f} x {z1 - z0:.0f} m (at most {ATLAS_WIDTH / TEXELS_PER_M:.0f} m a side)")
-    surfaces = [(_rng(world.seed, 0, w.texture_seed), w.style,
-                 (int(np.ceil(w.height_m * TEXELS_PER_M)) + 2 * PAD, int(np.ceil(w.length_m * TEXELS_PER_M)) + 2 * PAD))
-                for w in world.walls]
+        raise SimError(
+            f"world {world.name!r} is too large to texture: its floor plan spans "
+            f"{x1 - x0:.0f} x {z1 - z0:.0f} m (at most {ATLAS_WIDTH / TEXELS_PER_M:.0f} m a side)"
+        )
+    surfaces = [
+        (
+            _rng(world.seed, 0, w.texture_seed),
+            w.style,
+            (int(np.ceil(w.height_m * TEXELS_PER_M)) + 2 * PAD, int(np.ceil(w.length_m * TEXELS_PER_M)) + 2 * PAD),
+        )
+        for w in world.walls
+    ]
     surfaces += [(_rng(world.seed, 1, 0), "tiles", plane_shape), (_rng(world.seed, 2, 0), "panels", plane_shape)]
     n_walls = len(world.walls)
     chunk_m = CHUNK_TEXELS / TEXELS_PER_M
@@ -278,8 +291,14 @@ def build_atlas(world: WorldSpec) -> Atlas:
     uv0 = corners + (PAD - 0.5) * 2.0 ** -info[:, :1] - np.stack([info[:, 1], np.zeros(len(tiles))], axis=1)
     first = np.concatenate([[0], np.cumsum(np.array(wall_chunks, dtype=int) * LEVELS)])
     plane = slice(first[-1], None)
-    box = np.column_stack([corners[plane, 0], corners[plane, 0] + np.array(sizes)[plane, 0] - 1,
-                           corners[plane, 1], corners[plane, 1] + np.array(sizes)[plane, 1] - 1])
+    box = np.column_stack(
+        [
+            corners[plane, 0],
+            corners[plane, 0] + np.array(sizes)[plane, 0] - 1,
+            corners[plane, 1],
+            corners[plane, 1] + np.array(sizes)[plane, 1] - 1,
+        ]
+    )
     return Atlas(
         image=image,
         wall_first_tile=first[:-1],

@@ -38,8 +38,10 @@ class Wall:
 
     def __post_init__(self) -> None:
         if len(self.points) < (3 if self.closed else 2):
-            raise ConfigError(f"points: {'a closed' if self.closed else 'an open'} wall needs at least "
-                              f"{3 if self.closed else 2} points, got {len(self.points)}")
+            raise ConfigError(
+                f"points: {'a closed' if self.closed else 'an open'} wall needs at least "
+                f"{3 if self.closed else 2} points, got {len(self.points)}"
+            )
         xz = np.asarray(self.points, dtype=float)
         if not np.all(np.isfinite(xz)):
             raise ConfigError("points: coordinates must be finite")
@@ -80,8 +82,9 @@ class WorldSpec:
             raise ConfigError(f"ceiling_height_m: must be > 0, got {self.ceiling_height_m}")
         for i, wall in enumerate(self.walls):
             if wall.height_m > self.ceiling_height_m + 1e-9:
-                raise ConfigError(f"walls[{i}].height_m: {wall.height_m} is above the ceiling "
-                                  f"({self.ceiling_height_m})")
+                raise ConfigError(
+                    f"walls[{i}].height_m: {wall.height_m} is above the ceiling ({self.ceiling_height_m})"
+                )
         seeds = [wall.texture_seed for wall in self.walls]
         if len(set(seeds)) != len(seeds):
             raise ConfigError("walls: texture_seed must differ between walls (no two walls alike)")

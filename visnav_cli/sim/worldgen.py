@@ -123,8 +123,15 @@ class _Walls:
 
     def add(self, points: np.ndarray, height_m: float, closed: bool = False) -> None:
         style = _STYLES[int(self.rng.integers(len(_STYLES)))]
-        self.walls.append(Wall(points=_mm(points), height_m=round(float(height_m), 3),
-                               texture_seed=len(self.walls) + 1, closed=closed, style=style))
+        self.walls.append(
+            Wall(
+                points=_mm(points),
+                height_m=round(float(height_m), 3),
+                texture_seed=len(self.walls) + 1,
+                closed=closed,
+                style=style,
+            )
+        )
 
 
 def _box(centre: np.ndarray, heading: float, width_m: float, depth_m: float) -> np.ndarray:
@@ -136,13 +143,23 @@ def _box(centre: np.ndarray, heading: float, width_m: float, depth_m: float) -> 
 
 def _perimeter(corners: np.ndarray, step_m: float = 0.05) -> np.ndarray:
     ring = np.vstack([corners, corners[:1]])
-    pieces = [a + np.linspace(0, 1, max(2, int(np.linalg.norm(b - a) / step_m)), endpoint=False)[:, None] * (b - a)
-              for a, b in zip(ring[:-1], ring[1:])]
+    pieces = [
+        a + np.linspace(0, 1, max(2, int(np.linalg.norm(b - a) / step_m)), endpoint=False)[:, None] * (b - a)
+        for a, b in zip(ring[:-1], ring[1:])
+    ]
     return np.vstack(pieces)
 
 
-def _place_boxes(path: Path, band: _Band, offsets: np.ndarray, walls: _Walls, rng: np.random.Generator,
-                 near_m: float, clearance_m: float, height_m: tuple[float, float]) -> None:
+def _place_boxes(
+    path: Path,
+    band: _Band,
+    offsets: np.ndarray,
+    walls: _Walls,
+    rng: np.random.Generator,
+    near_m: float,
+    clearance_m: float,
+    height_m: tuple[float, float],
+) -> None:
     """Boxes along both sides: their outline at least ``near_m`` from the path and
     ``clearance_m`` inside the walls, apart from each other."""
     taken = np.zeros(band.dist_m.shape, dtype=np.uint8)
@@ -158,17 +175,23 @@ def _place_boxes(path: Path, band: _Band, offsets: np.ndarray, walls: _Walls, rn
             cells = np.round((corners - (band.x0, band.z0)) / _CELL_M).astype(np.int32)
             footprint = cv2.fillPoly(np.zeros_like(taken), [cells], 1)
             footprint = cv2.dilate(footprint, np.ones((9, 9), np.uint8))  # keep boxes 0.16 m apart
-            if (band.dist_m[rc].min() >= near_m + _CELL_M
-                    and np.all(offsets[rc] - band.dist_m[rc] >= clearance_m)
-                    and not np.any(taken & footprint)):
+            if (
+                band.dist_m[rc].min() >= near_m + _CELL_M
+                and np.all(offsets[rc] - band.dist_m[rc] >= clearance_m)
+                and not np.any(taken & footprint)
+            ):
                 walls.add(corners, rng.uniform(*height_m), closed=True)
                 taken |= footprint
             s += width + rng.uniform(0.8, 3.0)
 
 
-def landmarks_around_path(path: Path, rng: np.random.Generator, per_m_per_side: float = 15.0,
-                          lateral_m: tuple[float, float] = (1.5, 3.5),
-                          y_m: tuple[float, float] = (-3.0, 0.0)) -> np.ndarray:
+def landmarks_around_path(
+    path: Path,
+    rng: np.random.Generator,
+    per_m_per_side: float = 15.0,
+    lateral_m: tuple[float, float] = (1.5, 3.5),
+    y_m: tuple[float, float] = (-3.0, 0.0),
+) -> np.ndarray:
     """Points (N, 3) as in the paper's simulation: ``per_m_per_side`` per metre of path on each
     side, at a distance from the path within ``lateral_m`` and Y within ``y_m`` (rejection
     sampling against the whole path, so tight turns do not bring points closer)."""
@@ -198,8 +221,16 @@ def with_landmarks_around_path(world: WorldSpec, path: Path) -> WorldSpec:
     return replace(world, landmarks=tuple(map(tuple, np.round(points, 3).tolist())))
 
 
-def path_world(name: str, path: Path, seed: int, ceiling_height_m: float, left_m: tuple[float, float],
-               right_m: tuple[float, float], boxes: bool, landmarks: bool) -> WorldSpec:
+def path_world(
+    name: str,
+    path: Path,
+    seed: int,
+    ceiling_height_m: float,
+    left_m: tuple[float, float],
+    right_m: tuple[float, float],
+    boxes: bool,
+    landmarks: bool,
+) -> WorldSpec:
     """Walls at a piecewise-constant distance in ``left_m`` / ``right_m`` either side of the
     path (steps every 1.5 to 5 m make alcoves; around the ends of an open path they close
     it), full height; optional boxes 0.5 to 1.5 m high between path and walls, at least 1.5 m
@@ -214,21 +245,20 @@ def path_world(name: str, path: Path, seed: int, ceiling_height_m: float, left_m
     if boxes:
         _place_boxes(path, band, offsets, walls, rng, near_m=1.5, clearance_m=0.15, height_m=(0.5, 1.5))
     points = landmarks_around_path(path, rng) if landmarks else np.zeros((0, 3))
-    return WorldSpec(name=name, seed=seed, ceiling_height_m=ceiling_height_m, walls=tuple(walls.walls),
-                     landmarks=_mm(points))
+    return WorldSpec(
+        name=name, seed=seed, ceiling_height_m=ceiling_height_m, walls=tuple(walls.walls), landmarks=_mm(points)
+    )
 
 
 def paper_loop_world(path: Path, seed: int = 1) -> WorldSpec:
     """The paper-loop world: walls 2.4-3.4 m outside and 2.2-2.9 m inside the loop, boxes
     1.5 m or more from the path, about 15 landmarks per metre per side."""
-    return path_world("paper-loop", path, seed, 3.0, left_m=(2.2, 2.9), right_m=(2.4, 3.4), boxes=True,
-                      landmarks=True)
+    return path_world("paper-loop", path, seed, 3.0, left_m=(2.2, 2.9), right_m=(2.4, 3.4), boxes=True, landmarks=True)
 
 
 def corridor_world(path: Path, seed: int = 3) -> WorldSpec:
     """A corridor 1.5-2 m either side of the path, closed around its ends."""
-    return path_world("corridor", path, seed, 2.7, left_m=(1.5, 2.0), right_m=(1.5, 2.0), boxes=False,
-                      landmarks=False)
+    return path_world("corridor", path, seed, 2.7, left_m=(1.5, 2.0), right_m=(1.5, 2.0), boxes=False, landmarks=False)
 
 
 def room_world(seed: int = 2) -> WorldSpec:
