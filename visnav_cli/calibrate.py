@@ -17,7 +17,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Literal, get_args
+from typing import Literal, cast, get_args
 
 import cv2
 import numpy as np
@@ -184,7 +184,8 @@ def _fit(
     try:
         if model == "omni":
             flags = (cv2.omnidir.CALIB_FIX_SKEW if fix_skew else 0) | (0 if distortion else _OMNI_NO_DISTORTION)
-            _, K, xi, D, rvecs, tvecs, idx = cv2.omnidir.calibrate(
+            # the cv2 stubs want arrays for K, xi and D; None (no initial guess) is what omnidir takes
+            _, K, xi, D, rvecs, tvecs, idx = cv2.omnidir.calibrate(  # type: ignore[call-overload]
                 [obj.reshape(1, -1, 3)] * len(corners),
                 [c.reshape(1, -1, 2) for c in corners],
                 size, None, None, None, flags, _FIT_CRITERIA,
@@ -251,7 +252,7 @@ def calibrate(
             f"only {len(views)} of {len(detections)} images show the {board.size} board; "
             f"need at least {MIN_VIEWS} views"
         )
-    corners = [detections[i].corners_uv_px for i in views]
+    corners = cast(list[np.ndarray], [detections[i].corners_uv_px for i in views])  # found: not None
     candidates = np.arange(len(views))  # positions in ``views`` of the next fit's views
     dropped: list[tuple[int, str]] = []
     while True:  # fit; drop the worst view if it is far above the median; fit again
@@ -286,15 +287,17 @@ def coverage_image(result: CalibrationResult) -> np.ndarray:
     image = np.where(result.camera.valid_mask()[:, :, None], np.uint8(64), np.uint8(0)).repeat(3, axis=2)
     rows, columns = result.board.rows, result.board.columns
     for n, view in enumerate(result.used):
-        grid = np.round(result.detections[view].corners_uv_px).astype(np.int32).reshape(rows, columns, 2)
+        corners_uv_px = cast(np.ndarray, result.detections[view].corners_uv_px)  # a used view's: found
+        grid = np.round(corners_uv_px).astype(np.int32).reshape(rows, columns, 2)
         outline = np.concatenate([grid[0, :], grid[1:, -1], grid[-1, -2::-1], grid[-2:0:-1, 0]])
         hue = 180 * n // len(result.used)
-        colour = cv2.cvtColor(np.uint8([[[hue, 200, 255]]]), cv2.COLOR_HSV2BGR)[0, 0].tolist()
+        # numpy's stubs take np.uint8 of a nested list for a scalar; it is a (1, 1, 3) array
+        colour = cv2.cvtColor(np.uint8([[[hue, 200, 255]]]), cv2.COLOR_HSV2BGR)[0, 0].tolist()  # type: ignore[arg-type, call-overload]
         cv2.polylines(image, [outline.reshape(-1, 1, 2)], True, colour, 1, cv2.LINE_AA)
         for u, v in grid.reshape(-1, 2):
             cv2.circle(image, (int(u), int(v)), 2, colour, -1, cv2.LINE_AA)
     for view, _ in result.dropped:
-        for u, v in np.round(result.detections[view].corners_uv_px).astype(int):
+        for u, v in np.round(cast(np.ndarray, result.detections[view].corners_uv_px)).astype(int):  # found
             cv2.drawMarker(image, (int(u), int(v)), (0, 0, 255), cv2.MARKER_TILTED_CROSS, 6, 1)
     return image
 

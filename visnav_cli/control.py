@@ -94,6 +94,7 @@ from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
+import numpy.typing as npt
 
 from visnav_cli.errors import ConfigError, MemoryBuildError
 
@@ -113,7 +114,7 @@ _WEIGHT_ZERO = 1e-9
 _MAX_BEARING_RAD = 1.5
 
 
-def _require(ok: bool, name: str, rule: str, value) -> None:
+def _require(ok: bool, name: str, rule: str, value: object) -> None:
     """Raise ConfigError unless ok; callers write ``ok`` so that NaN fails every range check."""
     if not ok:
         raise ConfigError(f"{name} must be {rule}, got {value!r}")
@@ -204,7 +205,7 @@ def velocity_profile(
 # --------------------------------------------------------------------------- laws (8), (10)
 
 
-def reference(e_c0, t, tau) -> tuple[np.ndarray, np.ndarray]:
+def reference(e_c0: npt.ArrayLike, t: npt.ArrayLike, tau: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """Reference (8) and its analytic time derivative, broadcast over e_c0, t (s), tau (s).
 
     e_d = e_c0 / 2 (1 + cos(pi t / tau)) for t <= tau, 0 after;
@@ -237,7 +238,14 @@ def _carried_reference(e_c0: float, carry: float, t: float, tau: float, fade_s: 
     return float(e_d), float(de_d_dt + gain * rate * shape)
 
 
-def tracking_omega(e_c, e_d, de_d_dt, k_c, v=0.0, d=None):
+def tracking_omega(
+    e_c: npt.ArrayLike,
+    e_d: float | np.ndarray,
+    de_d_dt: float | np.ndarray,
+    k_c: float | np.ndarray,
+    v: float | np.ndarray = 0.0,
+    d: float | np.ndarray | None = None,
+) -> np.ndarray:
     """RT (10), alpha_x = 1: omega_t = sin(phi-psi)/d v + cos^2(phi-psi) (de_d/dt - k_c (e_c - e_d)).
 
     phi - psi = arctan(e_c) (5). ``d`` is the SIGNED distance to the key (negative while
@@ -620,6 +628,7 @@ def step(
         return _decelerate(state, config)
 
     m = measurement
+    assert profile.parallax_m is not None  # Profile.__post_init__ fills it
     v_i, tau_i, k_c_i, omega_bar_i, e_m_i, parallax_m_i = (
         float(a[i]) for a in (profile.v, profile.tau, profile.k_c, profile.omega_bar, profile.e_m, profile.parallax_m)
     )
@@ -644,7 +653,7 @@ def step(
                 )
             )
     starting = state.ref_step is None
-    ref_step = (0 if usable else None) if starting else state.ref_step + 1
+    ref_step = (0 if usable else None) if state.ref_step is None else state.ref_step + 1  # None: starting
     e_c0 = (m.e_c if plausible else e_m_i) if ref_step == 0 else state.e_c0  # a wild first epipole: the memory's
     nan = math.nan
     e_c = _filtered_epipole(state, m, usable and plausible, starting, config) if epipolar else nan

@@ -170,6 +170,7 @@ class FaultInjector:
         if length > 1:
             out = cv2.blur(out, (length, 1))
         if noise_std > 0:
+            assert noise_rng is not None  # the caller's generator (replay's)
             flat = out.ravel()  # a copy made above, or the LUT's output
             noisy = flat[self._valid_flat] + noise_rng.standard_normal(self._valid_flat.size) * noise_std
             flat[self._valid_flat] = np.clip(np.rint(noisy), 0, 255)

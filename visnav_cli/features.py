@@ -20,7 +20,7 @@ matched against many frames with :func:`match`.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, cast
 
 import cv2
 import numpy as np
@@ -149,7 +149,7 @@ def normalise_patches(patches: np.ndarray) -> np.ndarray:
     norms = np.linalg.norm(vectors, axis=1, keepdims=True)
     # rounding leaves a constant patch a residual of ~1e-16 of its own norm
     degenerate = norms <= 1e-12 * np.linalg.norm(raw, axis=1, keepdims=True)
-    return np.divide(vectors, norms, out=np.zeros_like(vectors), where=~degenerate).astype(np.float32)
+    return cast(np.ndarray, np.divide(vectors, norms, out=np.zeros_like(vectors), where=~degenerate).astype(np.float32))
 
 
 def _detect_harris(gray: np.ndarray, mask: np.ndarray, config: FeatureConfig) -> Features:
@@ -187,7 +187,8 @@ def _detect_orb(gray: np.ndarray, mask: np.ndarray, config: FeatureConfig) -> Fe
     empty = _features(config.kind, np.empty((0, 2)), np.empty((0, _ORB_BITS // 8), np.uint8), np.empty(0))
     if min(gray.shape) < _ORB_PATCH_PX:
         return empty
-    orb = cv2.ORB_create(nfeatures=config.max_features, patchSize=_ORB_PATCH_PX, edgeThreshold=_ORB_PATCH_PX)
+    # the cv2 stubs declare only cv2.ORB.create; cv2.ORB_create is the same factory
+    orb = cv2.ORB_create(nfeatures=config.max_features, patchSize=_ORB_PATCH_PX, edgeThreshold=_ORB_PATCH_PX)  # type: ignore[attr-defined]
     keypoints, descriptors = orb.detectAndCompute(gray, _inner_mask(mask, _ORB_PATCH_PX))
     if descriptors is None or not keypoints:
         return empty
@@ -224,7 +225,8 @@ def _product(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     cv2.gemm rather than numpy's BLAS: OpenBLAS threads left spinning after a numpy
     product slow the next OpenCV calls (Harris on the next frame) by ~15 ms on 2 cores.
     """
-    return cv2.gemm(x, y, 1.0, None, 0.0, flags=cv2.GEMM_2_T)
+    # the cv2 stubs require src3, but None (with beta 0) is what cv2.gemm documents for "no C"
+    return cast(np.ndarray, cv2.gemm(x, y, 1.0, None, 0.0, flags=cv2.GEMM_2_T))  # type: ignore[call-overload]
 
 
 def _similarity(a: Features, b: Features) -> np.ndarray:
@@ -235,7 +237,7 @@ def _similarity(a: Features, b: Features) -> np.ndarray:
     bits_b = np.unpackbits(b.descriptors, axis=1).astype(np.float32)
     # hamming = |x| + |y| - 2 x.y for 0/1 vectors (exact in float32)
     hamming = bits_a.sum(axis=1)[:, None] + bits_b.sum(axis=1)[None, :] - 2.0 * _product(bits_a, bits_b)
-    return 1.0 - hamming / np.float32(_ORB_BITS)
+    return cast(np.ndarray, 1.0 - hamming / np.float32(_ORB_BITS))
 
 
 def match(a: Features, b: Features, config: FeatureConfig) -> Matches:

@@ -14,43 +14,46 @@ Quaternions are ``(..., 4)`` arrays in ROS order ``(x, y, z, w)``.
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
+import numpy.typing as npt
 
 #: base_link (x forward, y left, z up) -> camera_optical (x right, y down, z forward), xyzw.
 BASE2OPTICAL_XYZW = np.array([-0.5, 0.5, -0.5, 0.5])
 BASE2OPTICAL_XYZW.flags.writeable = False
 
 
-def paper2ros_xy(x: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def paper2ros_xy(x: npt.ArrayLike, z: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """Paper ground coordinates (x, z) in metres, any shape -> (x_ros, y_ros) = (z, -x)."""
     return np.asarray(z, dtype=float), -np.asarray(x, dtype=float)
 
 
-def ros2paper_xy(x_ros: np.ndarray, y_ros: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def ros2paper_xy(x_ros: npt.ArrayLike, y_ros: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """Inverse of :func:`paper2ros_xy`: (x_ros, y_ros) -> (x, z) = (-y_ros, x_ros)."""
     return -np.asarray(y_ros, dtype=float), np.asarray(x_ros, dtype=float)
 
 
-def paper2ros_points(p_world: np.ndarray) -> np.ndarray:
+def paper2ros_points(p_world: npt.ArrayLike) -> np.ndarray:
     """Paper world points (X, Y, Z), shape (..., 3) -> ROS map points (Z, -X, -Y), (..., 3)."""
     p_world = np.asarray(p_world, dtype=float)
     return np.stack([p_world[..., 2], -p_world[..., 0], -p_world[..., 1]], axis=-1)
 
 
-def yaw_to_quaternion(yaw: np.ndarray) -> np.ndarray:
+def yaw_to_quaternion(yaw: npt.ArrayLike) -> np.ndarray:
     """Rotation by ``yaw`` rad about z_ros, any shape (...) -> unit quaternion (..., 4) xyzw."""
     half = 0.5 * np.asarray(yaw, dtype=float)
     zeros = np.zeros_like(half)
     return np.stack([zeros, zeros, np.sin(half), np.cos(half)], axis=-1)
 
 
-def quaternion_to_yaw(q_xyzw: np.ndarray) -> np.ndarray:
+def quaternion_to_yaw(q_xyzw: npt.ArrayLike) -> np.ndarray:
     """Yaw in (-pi, pi] of quaternions (..., 4) xyzw (any norm) -> (...)."""
     x, y, z, w = np.moveaxis(np.asarray(q_xyzw, dtype=float), -1, 0)
-    return np.arctan2(2.0 * (w * z + x * y), w * w + x * x - y * y - z * z)
+    return cast(np.ndarray, np.arctan2(2.0 * (w * z + x * y), w * w + x * x - y * y - z * z))
 
 
-def cam2world_rotation(phi: np.ndarray) -> np.ndarray:
+def cam2world_rotation(phi: npt.ArrayLike) -> np.ndarray:
     """Camera-to-world rotation for heading ``phi`` rad, any shape (...) -> (..., 3, 3).
 
     ``R = [[cos phi, 0, -sin phi], [0, 1, 0], [sin phi, 0, cos phi]]``: the optical axis

@@ -43,7 +43,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
-from typing import Literal
+from typing import Literal, cast
 
 import numpy as np
 
@@ -185,6 +185,7 @@ def estimate_epipolar(
     # Scored in float32: only the ranking and the inlier set matter, and it is 2-3x faster.
     terms32 = tuple(term.astype(np.float32) for term in terms)
     limit = np.float32(threshold_rad)
+    needed: float  # n_hypotheses, then _hypotheses_needed's count (inf without inliers)
     best_cost, inliers, drawn, needed = np.inf, None, 0, n_hypotheses
     while drawn < min(max(needed, min_hypotheses), n_hypotheses):
         count = min(_RANSAC_BATCH if drawn else min_hypotheses, n_hypotheses - drawn)
@@ -202,6 +203,7 @@ def estimate_epipolar(
     # Local optimisation: least-squares refits on the inliers and re-scores, until the inliers settle.
     for _ in range(_MAX_REFITS):
         _consensus(inliers, m)
+        assert inliers is not None  # _consensus raised otherwise (no inliers)
         E = _refit(design[inliers], estimator)
         residual = _residuals(terms, E[None])[:, 0]
         settled = np.array_equal(residual < threshold_rad, inliers)
@@ -209,6 +211,7 @@ def estimate_epipolar(
         if settled:
             break
     n_inliers = _consensus(inliers, m)
+    assert inliers is not None  # _consensus raised otherwise (no inliers)
     if estimator == "planar":  # the linear refit is biased under noise: minimise the residual itself
         E = _refine_planar(xc[inliers], xt[inliers], E)
         residual = _residuals(terms, E[None])[:, 0]
@@ -264,7 +267,7 @@ def kabsch_rotation(xc: np.ndarray, xt: np.ndarray) -> np.ndarray:
     if s[1] <= _PARALLEL_RATIO * s[0]:
         raise GeometryError("all bearings are parallel: the rotation between the views is undetermined")
     d = np.sign(np.linalg.det(u @ vt))
-    return (u * np.array([1.0, 1.0, d])) @ vt
+    return cast(np.ndarray, (u * np.array([1.0, 1.0, d])) @ vt)
 
 
 def derotated_error(xc: np.ndarray, xt: np.ndarray, R_cur_from_target: np.ndarray) -> float:
@@ -322,7 +325,7 @@ def _to_essential(params: np.ndarray, estimator: str) -> np.ndarray:
         return flat.reshape(-1, 3, 3)
     u, s, vt = np.linalg.svd(params.reshape(-1, 3, 3))
     s[:, 2] = 0.0
-    return (u * s[:, None, :]) @ vt
+    return cast(np.ndarray, (u * s[:, None, :]) @ vt)
 
 
 def _hypotheses_needed(inlier_ratio: float, m: int, confidence: float) -> float:
@@ -335,9 +338,9 @@ def _hypotheses_needed(inlier_ratio: float, m: int, confidence: float) -> float:
     return math.log(1.0 - confidence) / math.log1p(-all_inliers)
 
 
-def _consensus(inliers: np.ndarray, m: int) -> int:
-    """The number of inliers; GeometryError below the minimal sample ``m``."""
-    n_inliers = int(np.count_nonzero(inliers))
+def _consensus(inliers: np.ndarray | None, m: int) -> int:
+    """The number of inliers (None: none); GeometryError below the minimal sample ``m``."""
+    n_inliers = 0 if inliers is None else int(np.count_nonzero(inliers))  # (np.count_nonzero(None) is 0 too)
     if n_inliers < m:
         raise GeometryError(f"only {n_inliers} matches agree on an essential matrix; need at least {m}")
     return n_inliers
@@ -356,7 +359,7 @@ def _refit(rows: np.ndarray, estimator: str) -> np.ndarray:
             f"degenerate matches: they do not determine the {estimator} essential matrix "
             "(no baseline, or all points on one line or plane)"
         )
-    return _to_essential(vt[-1][None], estimator)[0]
+    return cast(np.ndarray, _to_essential(vt[-1][None], estimator)[0])
 
 
 def _denoised(parallax_rad: float, median_residual_rad: float) -> float:
@@ -467,7 +470,7 @@ def _quadratic(x: np.ndarray) -> np.ndarray:
     )
 
 
-def _residuals(terms: tuple[np.ndarray, np.ndarray, np.ndarray], E: np.ndarray) -> np.ndarray:
+def _residuals(terms: tuple[np.ndarray, ...], E: np.ndarray) -> np.ndarray:
     """(N, H) symmetric residuals of H essential matrices (H, 3, 3); ``terms`` from :func:`_terms`.
 
     ``|Xc^T E Xt| / |E Xt|`` is the sine of the angle between Xc and the epipolar plane of Xt
@@ -478,7 +481,7 @@ def _residuals(terms: tuple[np.ndarray, np.ndarray, np.ndarray], E: np.ndarray) 
     design, quad_c, quad_t = terms
     tiny = np.finfo(design.dtype).tiny
     algebraic = np.abs(design @ E.reshape(-1, 9).T)
-    norm_t = quad_t @ (E.transpose(0, 2, 1) @ E).reshape(-1, 9)[:, _QUAD_ENTRIES].T
+    norm_t: np.ndarray = quad_t @ (E.transpose(0, 2, 1) @ E).reshape(-1, 9)[:, _QUAD_ENTRIES].T
     norm_c = quad_c @ (E @ E.transpose(0, 2, 1)).reshape(-1, 9)[:, _QUAD_ENTRIES].T
     for norm in (norm_t, norm_c):
         np.sqrt(np.maximum(norm, tiny, out=norm), out=norm)

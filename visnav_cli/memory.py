@@ -22,7 +22,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field, replace
-from typing import Literal
+from typing import Literal, cast
 
 import numpy as np
 
@@ -136,7 +136,11 @@ class VisualMemory:
         """The key spacing (n,) m (NaN for key 0) and where it comes from: the wheel odometry, else
         the keys' recorded poses (a teach log's pose topic; a simulation's are the simulator's);
         None without either."""
-        for source, label in (("odom", "odometry"), ("true", "the keys' recorded poses")):
+        sources: tuple[tuple[Literal["odom", "true"], str], ...] = (
+            ("odom", "odometry"),
+            ("true", "the keys' recorded poses"),
+        )
+        for source, label in sources:
             spacing = self.spacing_m(source)
             if spacing is not None:
                 return spacing, label
@@ -338,6 +342,7 @@ def default_profile_config(memory: VisualMemory) -> tuple[ProfileConfig, str]:
     if not median > 0:
         config = ProfileConfig()
         return config, f"d_min {config.d_min:g} m (the memory has no key spacing to take it from)"
+    assert known is not None  # else the median is 0
     label = known[1]
     config = ProfileConfig(d_min=D_MIN_PER_SPACING * median)
     share = f"{D_MIN_PER_SPACING:g} x the median key spacing, {median:.2f} m, from {label}"
@@ -364,7 +369,7 @@ def profile_memory(
 def key_arc_lengths(length_m: float, spacing_m: float | tuple[float, float], rng: np.random.Generator) -> np.ndarray:
     """Arc lengths (n,) of the keys along a path: from 0 every ``spacing_m``, or at random
     spacings drawn uniformly from ``(low, high)``, while they stay on the path."""
-    low, high = (spacing_m, spacing_m) if np.isscalar(spacing_m) else spacing_m
+    low, high = cast(tuple[float, float], (spacing_m, spacing_m) if np.isscalar(spacing_m) else spacing_m)
     if not 0 < low <= high:
         raise ConfigError(f"key spacing must be > 0 (and low <= high for a random spacing), got {spacing_m}")
     s = [0.0]

@@ -255,7 +255,9 @@ class Frontend:
         if current.mode != key.mode:
             raise FeatureError(f"cannot relate a view of {current.mode} with a view of {key.mode}")
         if current.ids is None:
+            assert current.features is not None and key.features is not None  # images mode: views have features
             return match(current.features, key.features, self.config.features).pairs
+        assert key.ids is not None  # points mode, like the current view
         _, in_current, in_key = np.intersect1d(current.ids, key.ids, assume_unique=True, return_indices=True)
         return _frozen(np.stack([in_current, in_key], axis=1).astype(np.int64))
 

@@ -22,6 +22,7 @@ def plot_profile(memory: VisualMemory, path: Path) -> None:
     if memory.profile is None:
         raise MemoryBuildError("the memory has no profile yet")
     p, c = memory.profile, memory.profile_config
+    assert c is not None  # a memory's profile comes with its configuration (VisualMemory checks it)
     keys = range(len(memory))
     fig, axes = plt.subplots(3, 1, sharex=True, figsize=(8, 7), constrained_layout=True)
     try:

@@ -28,6 +28,7 @@ import time
 from array import array
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, fields, is_dataclass, replace
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
@@ -44,6 +45,9 @@ from visnav_cli.sim.paths import Path
 from visnav_cli.sim.render import Renderer, project_landmarks
 from visnav_cli.sim.robot import RobotConfig, RobotState
 from visnav_cli.sim.world import WorldSpec
+
+if TYPE_CHECKING:
+    from _typeshed import DataclassInstance
 
 #: Spacing (m) of the taught path's samples kept in the run record.
 TAUGHT_PATH_SPACING_M = 0.05
@@ -114,13 +118,14 @@ class Timing:
     control_s: np.ndarray
 
 
-def _settings(config: object, prefix: str = "") -> dict[str, str]:
+def _settings(config: DataclassInstance, prefix: str = "") -> dict[str, str]:
     """A config dataclass flattened into dotted keys, values as strings (floats by repr)."""
     out: dict[str, str] = {}
     for f in fields(config):
         value = getattr(config, f.name)
         if is_dataclass(value):
-            out.update(_settings(value, f"{prefix}{f.name}."))
+            # a field's value: an instance (is_dataclass also accepts a class)
+            out.update(_settings(cast("DataclassInstance", value), f"{prefix}{f.name}."))
         else:
             out[f"{prefix}{f.name}"] = "none" if value is None else str(value)
     return out
@@ -310,6 +315,7 @@ def replay(
     if memory.profile is None:
         memory, profiled = profile_memory(memory, default_profile_config(memory)[0], frontend, profile_rng), "default"
     profile = memory.profile
+    assert profile is not None  # the memory's, or profile_memory's
     height = _camera_height(memory, config)
     faults = FaultInjector(config.faults, memory.camera, fault_rng)
     # The run's clock starts at the memory's first key stamp (the teach log's epoch); the sensing
@@ -333,13 +339,15 @@ def replay(
         t1 = time.perf_counter()
         view = None if seen is None else to_view(seen)
         if k == 0 and config.relocalise:  # where along the path? from the first view alone
+            assert view is not None  # the first frame is never dropped
             state = control.initial_state(localise(frontend, view, memory, ransac_rng)[0])
         if view is None:  # a dropped frame: nothing measured this period
             m = Measurement(n_inliers=0, valid=False)
         else:
             m = frontend.relate(view, memory.keys[state.key_index].view, ransac_rng).to_measurement()
         t2 = time.perf_counter()
-        true_d = signed_distance(pose, true_keys[state.key_index]) if c.distance == "oracle" else None  # ABLATION
+        # ABLATION; the oracle has true_keys (checked above)
+        true_d = signed_distance(pose, cast(np.ndarray, true_keys)[state.key_index]) if c.distance == "oracle" else None
         state, command, tel = control.step(state, m, profile, c, true_d=true_d, omega_max=config.robot.omega_max)
         done = state.status in ("completed", "lost")
         if not done:

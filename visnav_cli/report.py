@@ -20,6 +20,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import matplotlib
 
@@ -33,6 +34,15 @@ from visnav_cli.frames import paper2ros_xy
 from visnav_cli.io.atomic import atomic_path
 from visnav_cli.run import RunResult
 
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+#: An RGBA colour of a run (the tab10 colour map's).
+Colour = tuple[float, float, float, float]
+#: The (label, run) pairs of a report, overlaid in order.
+Runs = Sequence[tuple[str, RunResult]]
+
 #: The figures :func:`write_report` writes, in order.
 FIGURES = ("top_view.png", "velocities.png", "epipole.png", "image_error.png", "key_errors.png")
 _DPI = 100
@@ -44,13 +54,13 @@ def _time_s(run: RunResult) -> np.ndarray:
     return (stamps - stamps[0]) / 1e9 if len(stamps) else np.zeros(0)
 
 
-def _mark_switches(ax, run: RunResult, colour) -> None:
+def _mark_switches(ax: Axes, run: RunResult, colour: Colour) -> None:
     """Thin vertical lines at the steps that switched key."""
     for t in _time_s(run)[run.steps.switched.astype(bool)]:
         ax.axvline(t, color=colour, linewidth=0.8, alpha=0.6, linestyle=":")
 
 
-def _top_view(fig, runs, colours) -> None:
+def _top_view(fig: Figure, runs: Runs, colours: Sequence[Colour]) -> None:
     """Drawn in the REP-103 map frame, as Foxglove's 3D view shows the run: x_map = z, y_map = -x."""
     ax = fig.subplots()
     taught = np.stack(paper2ros_xy(runs[0][1].taught_xz[:, 0], runs[0][1].taught_xz[:, 1]), axis=1)
@@ -97,7 +107,7 @@ def _top_view(fig, runs, colours) -> None:
     ax.set_title("top view: taught and replayed paths (keys in the colour of their first run)")
 
 
-def _velocities(fig, runs, colours) -> None:
+def _velocities(fig: Figure, runs: Runs, colours: Sequence[Colour]) -> None:
     ax_w, ax_v = fig.subplots(2, 1, sharex=True)
     for (label, run), colour in zip(runs, colours):
         t = _time_s(run)
@@ -118,7 +128,7 @@ def _robust_limit(values: list[np.ndarray]) -> float | None:
     return 1.3 * float(np.percentile(finite, 95)) if finite.size and np.percentile(finite, 95) > 0 else None
 
 
-def _epipole(fig, runs, colours) -> None:
+def _epipole(fig: Figure, runs: Runs, colours: Sequence[Colour]) -> None:
     ax_e, ax_z = fig.subplots(2, 1, sharex=True)
     for (label, run), colour in zip(runs, colours):
         t = _time_s(run)
@@ -135,7 +145,7 @@ def _epipole(fig, runs, colours) -> None:
     ax_e.set_title("reference tracking: measured epipole e_c against the reference e_d (spikes at the keys clipped)")
 
 
-def _image_error(fig, runs, colours) -> None:
+def _image_error(fig: Figure, runs: Runs, colours: Sequence[Colour]) -> None:
     ax = fig.subplots()
     for (label, run), colour in zip(runs, colours):
         ax.plot(_time_s(run), run.steps.image_error_px, color=colour, linewidth=1, label=label)
@@ -145,7 +155,7 @@ def _image_error(fig, runs, colours) -> None:
     ax.set_title("image error to the current key (dotted: key switches)")
 
 
-def _key_errors(fig, runs, colours) -> None:
+def _key_errors(fig: Figure, runs: Runs, colours: Sequence[Colour]) -> None:
     ax = fig.subplots()
     for (label, run), colour in zip(runs, colours):
         errors_cm = 100 * np.asarray(run.summary.key_passage_error_m, dtype=float)

@@ -24,7 +24,7 @@ import hashlib
 import json
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
-from typing import Literal
+from typing import TYPE_CHECKING, Literal, cast
 
 import numpy as np
 
@@ -38,6 +38,9 @@ from visnav_cli.sim.paths import Path
 from visnav_cli.sim.render import CAMERA_HEIGHT_M
 from visnav_cli.sim.world import WorldSpec
 from visnav_cli.sim.worldgen import with_landmarks_around_path
+
+if TYPE_CHECKING:
+    from _typeshed import DataclassInstance
 
 #: The figures of a sweep's spread: RunSummary fields.
 SPREAD_FIELDS = (
@@ -141,7 +144,7 @@ class Scenario:
 def cache_key(*parts: object) -> str:
     """A short hex digest of ``parts`` (dataclasses, mappings, strings, numbers), for cache
     file names: the same recipe, files and seed give the same key."""
-    plain = [asdict(p) if hasattr(p, "__dataclass_fields__") else p for p in parts]
+    plain = [asdict(cast("DataclassInstance", p)) if hasattr(p, "__dataclass_fields__") else p for p in parts]
     return hashlib.sha256(json.dumps(plain, sort_keys=True, default=str).encode("utf-8")).hexdigest()[:16]
 
 

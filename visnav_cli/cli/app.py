@@ -11,8 +11,9 @@ import functools
 import re
 import sys
 import warnings
+from collections.abc import Sequence
 from importlib.metadata import PackageNotFoundError, version
-from typing import Annotated, Any
+from typing import Annotated, Any, cast
 
 import typer
 from typer._click import exceptions as click_exceptions
@@ -28,8 +29,8 @@ CONTEXT = {"help_option_names": ["-h", "--help"]}
 def _flag(param: Any) -> str:
     """How the user names ``param``: its long option (``--output``), or an argument's metavar."""
     if param.param_type_name == "argument":
-        return param.metavar or param.name.upper()
-    return next((opt for opt in param.opts if opt.startswith("--")), param.opts[0])
+        return cast(str, param.metavar or param.name.upper())
+    return cast(str, next((opt for opt in param.opts if opt.startswith("--")), param.opts[0]))
 
 
 def _sentence(text: str) -> str:
@@ -68,9 +69,10 @@ def _show_warning(shown: Any, said: set[str], message: Warning | str, category: 
 class VisnavGroup(TyperGroup):
     """The top-level group: click errors as one line of ours, exit codes passed through."""
 
-    def main(
+    # windows_expand_args, a keyword of TyperGroup.main's, reaches it through **extra
+    def main(  # type: ignore[override]
         self,
-        args: Any = None,
+        args: Sequence[str] | None = None,
         prog_name: str | None = None,
         complete_var: str | None = None,
         standalone_mode: bool = True,

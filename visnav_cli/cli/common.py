@@ -9,7 +9,7 @@ import sys
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Annotated, Any, TypeVar
+from typing import Annotated, Any, TypeVar, cast
 
 import typer
 
@@ -59,7 +59,7 @@ def check_not_input(outputs: Iterable[tuple[str, Path | None]], inputs: Iterable
     for flag, output in outputs:
         if output is None:
             continue
-        for name, given in inputs:
+        for name, given in cast(list[tuple[str, Path]], inputs):  # the None paths dropped above
             if same_file(Path(output), given):
                 via = "" if os.path.normpath(output) == os.path.normpath(given) else f" is {given}"
                 raise ConfigError(f"{flag} would overwrite the input {name} (output is the input): {output}{via}")

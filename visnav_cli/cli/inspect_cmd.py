@@ -6,7 +6,7 @@ import json
 import textwrap
 from dataclasses import asdict
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
@@ -40,7 +40,7 @@ def format_summary(name: str, s: McapSummary) -> str:
         f"duration:   {s.duration_ns / 1e9:.3f} s",
     ]
     if s.topics:
-        rows = [("topic", "type", "count", "rate Hz")]
+        rows: list[tuple[str, ...]] = [("topic", "type", "count", "rate Hz")]
         for t in s.topics:
             msgtype = (t.msgtype or "-") + ("" if t.encoding == "cdr" else f" ({t.encoding})")
             rate = "-" if t.rate_hz is None else f"{t.rate_hz:.2f}"
@@ -69,7 +69,7 @@ def _key_value(key: str, value: str, width: int = 100) -> list[str]:
     ]
 
 
-def summary_document(name: str, s: McapSummary) -> dict:
+def summary_document(name: str, s: McapSummary) -> dict[str, Any]:
     """The summary as plain data: what ``--json`` prints."""
     return {
         "file": name,

@@ -152,6 +152,7 @@ def build_memory_cmd(
     stats = ReadStats()
     adaptive = min_shared is None
     min_shared = DEFAULT_MIN_SHARED if adaptive else min_shared
+    assert min_shared is not None  # the default when not given
     build = {
         "source": teach.name,
         "topic": log.topic,
@@ -253,6 +254,7 @@ def profile_cmd(
             write_profile_table(memory, table_tmp)
         write_memory(memory, memory_path)
     p = memory.profile
+    assert p is not None  # profile_memory's
     typer.echo(f"{'key':>4}  {'e_m':>8}  {'v':>6}  {'omega_bar':>9}  {'tau':>6}  {'k_c':>6}")
     for i in range(len(memory)):
         row = f"{p.e_m[i]:>8.4f}  {p.v[i]:>6.3f}  {p.omega_bar[i]:>9.4f}  {p.tau[i]:>6.2f}  {p.k_c[i]:>6.2f}"

@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, TypeVar, cast
 
 import typer
 
@@ -31,6 +31,8 @@ from visnav_cli.sim.world import WorldSpec
 
 #: Exit code of a run that ran out of time (3, tracking lost, is errors.py's).
 EXIT_LOST, EXIT_TIMEOUT = 3, 4
+#: A spec a memory records as an attachment.
+Spec = TypeVar("Spec", WorldSpec, PathSpec)
 #: The flags that set ReplayConfig's and its parts' fields: errors name the flag.
 FLAGS = {
     "control_period_s": "--control-period",
@@ -56,7 +58,9 @@ def parse_floats(text: str, n: int, option: str, form: str, example: str) -> tup
 
 def parse_start(text: str) -> tuple[float, float, float]:
     """``"x,z,deg"`` (metres, metres, degrees, the paper's frame) -> a finite triple."""
-    return parse_floats(text, 3, "--start", "X,Z,DEG (metres, metres, degrees)", "5.3,-5,-10")  # type: ignore[return-value]
+    return cast(
+        tuple[float, float, float], parse_floats(text, 3, "--start", "X,Z,DEG (metres, metres, degrees)", "5.3,-5,-10")
+    )
 
 
 def parse_faults(items: list[str]) -> FaultConfig:
@@ -73,15 +77,21 @@ def parse_faults(items: list[str]) -> FaultConfig:
 
 
 def _from_memory(
-    cls: type, given: str | None, kind: str, memory: VisualMemory, memory_path: Path, option: str, warnings: list[str]
-):
+    cls: type[Spec],
+    given: str | None,
+    kind: str,
+    memory: VisualMemory,
+    memory_path: Path,
+    option: str,
+    warnings: list[str],
+) -> Spec:
     """A world or path spec from the option (file or preset), else from the memory's attachment;
     an option that differs from the attachment (the memory was made elsewhere) adds a warning
     (printed once the replay has run: bad input stays a one-line error)."""
     name = f"{kind[:-1]}.yaml"
     source = f"{memory_path} ({name} attachment)"
 
-    def recorded():
+    def recorded() -> Spec:
         text = memory.attachments[name].decode("utf-8", errors="replace")
         return build(cls, parse_yaml(text, source), source)
 
@@ -217,7 +227,9 @@ def replay_cmd(
     offset = (
         (0.0, 0.0)
         if start_offset is None
-        else parse_floats(start_offset, 2, "--start-offset", "LEFT,DEG (metres, degrees)", "0.5,20")
+        else cast(
+            tuple[float, float], parse_floats(start_offset, 2, "--start-offset", "LEFT,DEG (metres, degrees)", "0.5,20")
+        )
     )
     with flag_names(FLAGS):
         cc = ControllerConfig(kind=controller, distance=distance, switching=switching, control_period_s=control_period)

@@ -19,7 +19,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager, suppress
 from dataclasses import asdict
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any, cast
 
 import numpy as np
 import typer
@@ -80,6 +80,7 @@ def _images_memory(scenario: Scenario, scene: Scene, cache: Path, seed: int) -> 
     """The profiled images-mode memory: the teach log and the memory through the commands
     ``visnav simulate teach`` and ``visnav build-memory``, each cached."""
     recipe, mseed = scenario.images, scenario.memory_seed_for(seed)
+    assert recipe is not None  # an images-mode scenario
     teach_key = cache_key(
         "teach",
         scene.texts,
@@ -224,7 +225,7 @@ def _plain(value: object) -> object:
     return value
 
 
-def sweep_document(scenario: Scenario, stats: SweepStats, summaries: list[RunSummary]) -> dict:
+def sweep_document(scenario: Scenario, stats: SweepStats, summaries: list[RunSummary]) -> dict[str, Any]:
     """The content of sweep.json (read by tools/paper_results.py)."""
     runs = [
         {
@@ -236,17 +237,20 @@ def sweep_document(scenario: Scenario, stats: SweepStats, summaries: list[RunSum
         }
         for s in summaries
     ]
-    return _plain(
-        {
-            "scenario": scenario.name,
-            "mode": scenario.mode,
-            "controller": scenario.replay.controller.kind,
-            "seeds": list(stats.seeds),
-            "n_completed": stats.n_completed,
-            "completion_rate": stats.completion_rate,
-            "spread": {name: asdict(spread) for name, spread in stats.spread.items()},
-            "runs": runs,
-        }
+    return cast(  # _plain keeps a dict a dict
+        dict[str, Any],
+        _plain(
+            {
+                "scenario": scenario.name,
+                "mode": scenario.mode,
+                "controller": scenario.replay.controller.kind,
+                "seeds": list(stats.seeds),
+                "n_completed": stats.n_completed,
+                "completion_rate": stats.completion_rate,
+                "spread": {name: asdict(spread) for name, spread in stats.spread.items()},
+                "runs": runs,
+            }
+        ),
     )
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Annotated
 
@@ -24,7 +25,7 @@ from visnav_cli.io.atomic import check_output_path
 from visnav_cli.io.scene import load_scene
 from visnav_cli.io.teach_log import ImageEncoding, write_teach_log
 from visnav_cli.sim.paths import build_path
-from visnav_cli.sim.teach import TeachConfig, simulate_teach
+from visnav_cli.sim.teach import TeachConfig, TeachStep, simulate_teach
 
 
 @simulate_app.command("teach")
@@ -79,7 +80,7 @@ def teach(
     }
     with progress(int(route.length_m * 100), "teach") as advance:
 
-        def tracked():
+        def tracked() -> Iterator[TeachStep]:
             done = 0
             for step in steps:
                 advance(int(step.s_m * 100) - done)

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import re
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, cast
 
 import cv2
 import numpy as np
@@ -84,7 +84,9 @@ def camera_from_kalibr(data: Any, source: str) -> UnifiedCamera:
         k1 = k2 = p1 = p2 = 0.0
     else:
         raise CameraError(f"{source}: unsupported distortion_model {distortion!r} (supported: radtan, none)")
-    width, height = _resolution(*_numbers(data["resolution"], 2, "resolution", source), source)
+    width, height = _resolution(
+        *cast(tuple[float, float], _numbers(data["resolution"], 2, "resolution", source)), source
+    )
     try:
         return UnifiedCamera(width, height, xi, fx, fy, cx, cy, 0.0, k1, k2, p1, p2)
     except CameraError as e:
@@ -119,7 +121,8 @@ class _OpenCVLoader(UniqueKeyLoader):
 
 
 def _opencv_matrix(loader: yaml.SafeLoader, node: yaml.Node) -> np.ndarray:
-    m = loader.construct_mapping(node, deep=True)
+    # the stubs want a MappingNode; PyYAML takes any node and raises ConstructorError unless it is one
+    m = loader.construct_mapping(node, deep=True)  # type: ignore[arg-type]
     try:
         return np.array(m["data"], dtype=float).reshape(int(m["rows"]), int(m["cols"]))
     except (KeyError, TypeError, ValueError):
@@ -154,7 +157,9 @@ def _camera_from_opencv(text: str, source: str) -> UnifiedCamera:
         return a.astype(float).ravel()
 
     (fx, skew, cx, _, fy, cy, *_), (xi,) = value("K", 9).tolist(), value("xi", 1).tolist()
-    width, height = _resolution(*value("image_width", 1), *value("image_height", 1), source)
+    width, height = _resolution(
+        *cast(tuple[float], value("image_width", 1)), *cast(tuple[float], value("image_height", 1)), source
+    )
     try:
         return UnifiedCamera(width, height, xi, fx, fy, cx, cy, skew, *value("D", 4, np.zeros(4)).tolist())
     except CameraError as e:

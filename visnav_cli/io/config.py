@@ -15,13 +15,17 @@ import typing
 import warnings
 from collections.abc import Hashable, Mapping
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar, cast
 
 import yaml
 
 from visnav_cli.errors import ConfigError, VisnavError, VisnavWarning
 
-T = TypeVar("T")
+if TYPE_CHECKING:
+    from _typeshed import DataclassInstance
+
+#: A dataclass type built from YAML.
+T = TypeVar("T", bound="DataclassInstance")
 
 #: Repository root of a source checkout (where ``configs/`` lives).
 REPO_ROOT = Path(__file__).resolve().parents[2]
@@ -51,7 +55,7 @@ class UniqueKeyLoader(yaml.SafeLoader):
     def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
         seen: set[Any] = set()
         for key_node, _ in node.value:
-            key = self.construct_object(key_node, deep=True)  # type: ignore[no-untyped-call]
+            key = self.construct_object(key_node, deep=True)
             if isinstance(key, Hashable):
                 if key in seen:
                     raise yaml.constructor.ConstructorError(None, None, f"duplicate key {key!r}", key_node.start_mark)
@@ -142,8 +146,8 @@ def _convert(value: Any, tp: Any, where: str) -> Any:
         if value not in args:
             raise ConfigError(f"{where}: must be one of {', '.join(map(str, args))}, got {value!r}")
         return value
-    if dataclasses.is_dataclass(tp):
-        return build(tp, value, where)
+    if dataclasses.is_dataclass(tp):  # tp is an annotation: a dataclass type, not an instance
+        return build(cast("type[DataclassInstance]", tp), value, where)
     if origin is tuple:
         if not isinstance(value, (list, tuple)):
             raise ConfigError(f"{where}: expected a list, got {type(value).__name__}")

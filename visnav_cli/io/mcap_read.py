@@ -24,7 +24,7 @@ from collections.abc import Callable, Collection, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from types import SimpleNamespace
-from typing import Any, BinaryIO
+from typing import Any, BinaryIO, cast
 
 import cv2
 import numpy as np
@@ -191,7 +191,8 @@ class _Bounded:
 def _records(path: Path, stats: ReadStats, emit_chunks: bool = False) -> Iterator[McapRecord]:
     """The file's records in order, the header first; stops at damage, noting it in ``stats``."""
     with open(check_mcap_file(path), "rb") as stream:
-        records = StreamReader(_Bounded(stream), emit_chunks=emit_chunks, validate_crcs=True).records
+        # the stubs list concrete stream classes; StreamReader only calls read(n) on a file-like object
+        records = StreamReader(_Bounded(stream), emit_chunks=emit_chunks, validate_crcs=True).records  # type: ignore[arg-type]
         first = True
         while True:
             try:
@@ -413,7 +414,8 @@ def _iter_messages(
             stats.skipped += 1
             continue
         stats.decoded += 1
-        yield Ros2Message(channel.topic, schema.name, message.log_time, message.publish_time, msg)
+        # not None: the channel's decoder was made from its schema (_ros2_decoder refuses None)
+        yield Ros2Message(channel.topic, cast(Schema, schema).name, message.log_time, message.publish_time, msg)
 
 
 def _indexed_records(path: Path, kind: type[Attachment] | type[Metadata]) -> list[Any] | None:

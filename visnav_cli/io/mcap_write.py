@@ -23,12 +23,13 @@ The unified camera in ``sensor_msgs/msg/CameraInfo``::
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
+import numpy.typing as npt
 from mcap.records import Schema
 from mcap_ros2.writer import Writer
 
@@ -38,6 +39,10 @@ from visnav_cli.io.atomic import atomic_path, check_output_path
 from visnav_cli.io.ros_msgs import check_fields, msgdef
 
 Msg = dict[str, Any]
+#: A scalar of a message builder: a float, or a 0-d array (e.g. from :func:`visnav_cli.frames.paper2ros_xy`).
+Scalar = float | np.ndarray
+#: A transform of :func:`tf_message`: (parent, child, translation xyz m, rotation xyzw).
+Transform = tuple[str, str, tuple[Scalar, Scalar, Scalar], np.ndarray]
 
 
 class Ros2McapWriter:
@@ -63,7 +68,7 @@ class Ros2McapWriter:
             self._schemas: dict[str, Schema] = {}
             self._topic_types: dict[str, str] = {}
             yield self
-            self._writer.finish()
+            self._writer.finish()  # type: ignore[no-untyped-call]  # mcap_ros2 leaves finish() unannotated
 
     def write(
         self, topic: str, msgtype: str, msg: Mapping[str, Any], log_time_ns: int, publish_time_ns: int | None = None
@@ -102,7 +107,7 @@ def header(stamp_ns: int, frame_id: str) -> Msg:
     return {"stamp": stamp(stamp_ns), "frame_id": frame_id}
 
 
-def _poses(x_ros: np.ndarray, y_ros: np.ndarray, yaw: np.ndarray) -> list[Msg]:
+def _poses(x_ros: npt.ArrayLike, y_ros: npt.ArrayLike, yaw: npt.ArrayLike) -> list[Msg]:
     """``geometry_msgs/msg/Pose`` dicts on the floor (z_ros = 0) for broadcastable arrays."""
     x_ros, y_ros, yaw = (np.atleast_1d(a).astype(float) for a in np.broadcast_arrays(x_ros, y_ros, yaw))
     q = yaw_to_quaternion(yaw)
@@ -115,7 +120,7 @@ def _poses(x_ros: np.ndarray, y_ros: np.ndarray, yaw: np.ndarray) -> list[Msg]:
     ]
 
 
-def pose_stamped(stamp_ns: int, x_ros: float, y_ros: float, yaw: float, frame_id: str = "map") -> Msg:
+def pose_stamped(stamp_ns: int, x_ros: Scalar, y_ros: Scalar, yaw: Scalar, frame_id: str = "map") -> Msg:
     return {"header": header(stamp_ns, frame_id), "pose": _poses(x_ros, y_ros, yaw)[0]}
 
 
@@ -126,9 +131,9 @@ def twist(v: float, omega: float) -> Msg:
 
 def odometry(
     stamp_ns: int,
-    x_ros: float,
-    y_ros: float,
-    yaw: float,
+    x_ros: Scalar,
+    y_ros: Scalar,
+    yaw: Scalar,
     v: float,
     omega: float,
     frame_id: str = "map",
@@ -165,7 +170,7 @@ def pose_array(stamp_ns: int, x_ros: np.ndarray, y_ros: np.ndarray, yaw: np.ndar
     return {"header": header(stamp_ns, frame_id), "poses": _poses(x_ros, y_ros, yaw)}
 
 
-def tf_message(stamp_ns: int, transforms: list[tuple[str, str, tuple[float, float, float], np.ndarray]]) -> Msg:
+def tf_message(stamp_ns: int, transforms: Sequence[Transform]) -> Msg:
     """``tf2_msgs/msg/TFMessage`` of ``(parent, child, translation xyz m, rotation xyzw)`` tuples."""
     return {
         "transforms": [

@@ -34,6 +34,7 @@ import io
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, cast
 
 import cv2
 import numpy as np
@@ -46,7 +47,7 @@ from visnav_cli.frames import paper2ros_xy, quaternion_to_yaw, ros2paper_xy
 from visnav_cli.io import mcap_write as mw
 from visnav_cli.io import ros_msgs
 from visnav_cli.io.atomic import atomic_path, check_output_path
-from visnav_cli.io.config import build, parse_yaml, to_plain
+from visnav_cli.io.config import T, build, parse_yaml, to_plain
 from visnav_cli.io.mcap_read import (
     ReadStats,
     camera_from_camera_info,
@@ -59,7 +60,7 @@ from visnav_cli.io.mcap_read import (
     select_image_topic,
     summarize,
 )
-from visnav_cli.memory import Frame, KeyImage, PoseTable, VisualMemory
+from visnav_cli.memory import Frame, KeyImage, Mode, PoseTable, VisualMemory
 from visnav_cli.perception import Frontend, FrontendConfig
 
 KEY_IMAGE_TOPIC = "/visnav/key_image/compressed"
@@ -144,8 +145,8 @@ def write_memory(memory: VisualMemory, path: Path) -> None:
                 },
                 t,
             )
-            poses = ((KEY_POSE_TOPIC, key.odom_pose, "odom"), (TRUE_KEY_POSE_TOPIC, key.true_pose, "map"))
-            for topic, pose, frame_id in poses:
+            pose_topics = ((KEY_POSE_TOPIC, key.odom_pose, "odom"), (TRUE_KEY_POSE_TOPIC, key.true_pose, "map"))
+            for topic, pose, frame_id in pose_topics:
                 if pose is not None:
                     x_ros, y_ros = paper2ros_xy(pose[0], pose[1])
                     out.write(topic, ros_msgs.POSE_STAMPED, mw.pose_stamped(t, x_ros, y_ros, pose[2], frame_id), t)
@@ -171,15 +172,15 @@ def write_memory(memory: VisualMemory, path: Path) -> None:
 # --------------------------------------------------------------------------- reading
 
 
-def _pose(msg) -> tuple[float, float, float]:
+def _pose(msg: Any) -> tuple[float, float, float]:
     """Paper pose (x, z, phi) of a decoded geometry_msgs/msg/Pose."""
     x, z = ros2paper_xy(msg.position.x, msg.position.y)
     q = msg.orientation
     return float(x), float(z), float(quaternion_to_yaw(np.array([q.x, q.y, q.z, q.w])))
 
 
-def _stamp_ns(header) -> int:
-    return header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
+def _stamp_ns(header: Any) -> int:
+    return cast(int, header.stamp.sec * 1_000_000_000 + header.stamp.nanosec)
 
 
 #: Per-key topics of a memory, in the order :func:`read_memory` reads them.
@@ -202,7 +203,7 @@ def _settings(path: Path, metadata: dict[str, dict[str, str]]) -> tuple[str, Fro
             f"{path} is a memory of format {meta.get('format')!r}; this visnav reads {FORMAT_VERSION}"
         )
 
-    def config(cls: type, name: str):
+    def config(cls: type[T], name: str) -> T:
         return build(cls, parse_yaml(metadata[name]["config"], f"{path} {name}"), name)
 
     try:
@@ -224,7 +225,7 @@ def read_memory(path: Path) -> VisualMemory:
     metadata = read_metadata(path, stats)
     mode, frontend_config, profile_config = _settings(path, metadata)
     present = {t.topic for t in summarize(path).topics}
-    by_topic: dict[str, list] = {t: [] for t in (CAMERA_INFO_TOPIC, *_KEY_TOPICS)}
+    by_topic: dict[str, list[Any]] = {t: [] for t in (CAMERA_INFO_TOPIC, *_KEY_TOPICS)}
     attachments: dict[str, bytes] = {}
     for m in iter_messages(path, [t for t in by_topic if t in present], stats, attachments):  # the one pass
         by_topic[m.topic].append(m.msg)
@@ -255,7 +256,7 @@ def read_memory(path: Path) -> VisualMemory:
                 view = frontend.view_from_points(uv_px, np.asarray(f.ids, dtype=np.int64))
             else:
                 gray = cv2.imdecode(np.frombuffer(image.data, np.uint8), cv2.IMREAD_UNCHANGED)
-                view = frontend.view_from_image(gray)
+                view = frontend.view_from_image(cast(np.ndarray, gray))  # None (undecodable): a FeatureError
                 if not np.array_equal(view.uv_px, uv_px):
                     raise MemoryBuildError(
                         f"{path}: key {f.key_index}'s image no longer gives its stored features "
@@ -282,7 +283,7 @@ def read_memory(path: Path) -> VisualMemory:
         ) from None
     return VisualMemory(
         camera,
-        mode,
+        cast(Mode, mode),  # VisualMemory checks it
         tuple(keys),
         frontend_config,
         metadata.get("visnav_build", {}),

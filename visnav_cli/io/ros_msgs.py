@@ -10,7 +10,7 @@ written by hand); project types such as ``visnav/msg/State`` are added with
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, cast
 
 from rosbags.interfaces import Nodetype
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
@@ -58,9 +58,9 @@ def check_fields(msgtype: str, msg: Mapping[str, Any]) -> None:
     if unknown:
         raise ValueError(f"{msgtype} has no field {unknown[0]!r} (fields: {', '.join(fields)})")
     for name, value in msg.items():
-        kind, args = fields[name]
+        kind, args = fields[name]  # a tagged union: mypy does not narrow args by kind
         if kind == Nodetype.NAME:
-            check_fields(args, value)
+            check_fields(cast(str, args), value)
         elif kind in (Nodetype.ARRAY, Nodetype.SEQUENCE) and args[0][0] == Nodetype.NAME:
             for item in value:
-                check_fields(args[0][1], item)
+                check_fields(cast(str, args[0][1]), item)

@@ -126,7 +126,7 @@ def summary_strings(summary: RunSummary) -> dict[str, str]:
 def parse_summary(values: dict[str, str], source: str) -> RunSummary:
     """Inverse of :func:`summary_strings`; McapError when a field is missing or malformed."""
     hints = typing.get_type_hints(RunSummary)
-    kwargs: dict[str, object] = {}
+    kwargs: dict[str, typing.Any] = {}
     try:
         for f in fields(RunSummary):
             if f.name not in values and f.default is not MISSING:  # written before the field existed
@@ -168,7 +168,7 @@ def _headings(xz: np.ndarray) -> np.ndarray:
     if len(xz) < 2:
         return np.zeros(len(xz))
     d = np.gradient(xz, axis=0)
-    return np.arctan2(-d[:, 0], d[:, 1])
+    return typing.cast(np.ndarray, np.arctan2(-d[:, 0], d[:, 1]))
 
 
 def write_run(
@@ -192,6 +192,8 @@ def write_run(
             static = [("base_link", "camera_optical", (0.0, 0.0, height_m), BASE2OPTICAL_XYZW)]
             out.write(TF_STATIC_TOPIC, ros_msgs.TF_MESSAGE, mw.tf_message(first, static), first)
         taught = np.asarray(run.taught_xz, dtype=float).reshape(-1, 2)
+        x_ros: np.ndarray | float  # arrays, then one pose's floats
+        y_ros: np.ndarray | float
         x_ros, y_ros = paper2ros_xy(taught[:, 0], taught[:, 1])
         out.write(TAUGHT_PATH_TOPIC, ros_msgs.PATH, mw.path_msg(first, x_ros, y_ros, _headings(taught)), first)
         keys = np.asarray(run.key_poses_true, dtype=float).reshape(-1, 3)
@@ -248,7 +250,7 @@ def _refuse_damage(path: Path, stats: ReadStats) -> None:
         raise McapError(f"{path} is a damaged run ({'; '.join(stats.problems())})")
 
 
-def _state_poses(states: list) -> np.ndarray:
+def _state_poses(states: list[typing.Any]) -> np.ndarray:
     """(N, 3) paper-frame true poses (x, z, phi) of /visnav/state messages (exact)."""
     xy_yaw = np.array([(s.map_x_m, s.map_y_m, s.yaw_rad) for s in states], dtype=float).reshape(-1, 3)
     x, z = ros2paper_xy(xy_yaw[:, 0], xy_yaw[:, 1])
@@ -275,14 +277,14 @@ def read_run(path: Path) -> RunResult:
     if "visnav_summary" not in metadata or "visnav_run" not in metadata:
         raise McapError(f"{path} is an incomplete run (no summary or settings)")
     summary = parse_summary(metadata["visnav_summary"], str(path))
-    by_topic: dict[str, list] = {STATE_TOPIC: [], TAUGHT_PATH_TOPIC: [], KEYS_TOPIC: []}
+    by_topic: dict[str, list[typing.Any]] = {STATE_TOPIC: [], TAUGHT_PATH_TOPIC: [], KEYS_TOPIC: []}
     for m in iter_messages(path, list(by_topic), stats):
         by_topic[m.topic].append(m.msg)
     _refuse_damage(path, stats)
     states = by_topic[STATE_TOPIC]
     if len(by_topic[TAUGHT_PATH_TOPIC]) != 1 or len(by_topic[KEYS_TOPIC]) != 1:
         raise McapError(f"{path} is an incomplete run (taught path or key poses missing)")
-    columns = {
+    columns: dict[str, np.ndarray] = {
         name: np.array([getattr(s, name) for s in states], dtype=_DTYPES[t]) for name, t in _STATE_FIELDS.items()
     }
     steps = StepTable(

@@ -16,6 +16,7 @@ z = 0).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import cast
 
 import cv2
 import numpy as np
@@ -62,7 +63,7 @@ class BoardPose:
 
     def to_cam(self, p_board: np.ndarray) -> np.ndarray:
         """(N, 3) board-frame points -> (N, 3) camera-frame points."""
-        return p_board @ self.board2cam_R.T + self.board2cam_t_m
+        return cast(np.ndarray, p_board @ self.board2cam_R.T + self.board2cam_t_m)
 
 
 def _outline(board: Board, per_side: int = 16) -> np.ndarray:

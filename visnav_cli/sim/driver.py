@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterator
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -124,7 +125,7 @@ class _Track:
         dx = self._at(self.x_m, s_target) + beyond * self.tangent[0, -1] - x
         dz = self._at(self.z_m, s_target) + beyond * self.tangent[1, -1] - z
         lateral = -dx * math.cos(phi) - dz * math.sin(phi)  # + to the left of the heading
-        return 2.0 * lateral / max(dx * dx + dz * dz, 1e-12)
+        return cast(float, 2.0 * lateral / max(dx * dx + dz * dz, 1e-12))
 
 
 def drive(
@@ -168,6 +169,7 @@ def _drive(
         v_target = track.speed(s)
         at_stop = False
         if stop_pending:
+            assert cfg.stop_at_m is not None  # stop_pending starts False without it
             gap = cfg.stop_at_m - s
             v_target = min(v_target, math.sqrt(2 * accel * max(gap, 0.0)))
             at_stop = gap <= cfg.goal_tolerance_m

@@ -15,7 +15,7 @@ integrated from the smoothed curvature.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, cast
 
 import numpy as np
 
@@ -129,7 +129,7 @@ class Path:
 
     def curvature_at(self, s_m: np.ndarray) -> np.ndarray:
         """Smoothed curvature (1/m) at arc lengths ``s_m``."""
-        return np.interp(np.clip(s_m, 0.0, self.length_m), self.s_m, self.kappa)
+        return cast(np.ndarray, np.interp(np.clip(s_m, 0.0, self.length_m), self.s_m, self.kappa))
 
     def sample(self, spacing_m: float) -> np.ndarray:
         """Poses every ``spacing_m`` metres from the start, (M, 3)."""

@@ -19,6 +19,9 @@ Poses are (x, z, phi) on the ground (method.md section 1); the camera sits
 
 from __future__ import annotations
 
+from collections.abc import Iterable
+from typing import cast
+
 import cv2
 import numpy as np
 
@@ -40,7 +43,7 @@ _MAP_WIDTH = 1024
 
 def _slope_key(t: np.ndarray) -> np.ndarray:
     """Monotonic map of a vertical slope in [-inf, inf] into [0, 1]."""
-    return 0.5 + np.arctan(t) / np.pi
+    return cast(np.ndarray, 0.5 + np.arctan(t) / np.pi)
 
 
 def _pixel_angle(camera: UnifiedCamera, bearings: np.ndarray) -> np.ndarray:
@@ -52,7 +55,7 @@ def _pixel_angle(camera: UnifiedCamera, bearings: np.ndarray) -> np.ndarray:
         down = np.arccos(np.clip(np.sum(grid[1:] * grid[:-1], axis=2), -1, 1))
     right = np.concatenate([right, right[:, -1:]], axis=1)
     down = np.concatenate([down, down[-1:]], axis=0)
-    return np.fmax(right, down).ravel()
+    return cast(np.ndarray, np.fmax(right, down).ravel())
 
 
 class Renderer:
@@ -213,7 +216,7 @@ class Renderer:
                 x < p1[:, 0] + (z - p1[:, 1]) * self._edge[:, 0] / self._edge[:, 1]
             )
         counts = np.bincount(self._seg_wall[cross], minlength=len(self._top))
-        return counts % 2 == 1
+        return cast(np.ndarray, counts % 2 == 1)
 
     # --- runs along each bin --------------------------------------------------------------
     def _runs(self, x: float, z: float, phi: float) -> tuple[np.ndarray, ...]:
@@ -291,7 +294,7 @@ class Renderer:
         return (wall_u.ravel(), wall_a.ravel(), wall_b.ravel(), (~on_wall).ravel().astype(float), drop.ravel(), lengths)
 
     # --- images ---------------------------------------------------------------------------
-    def _texture_coordinates(self, pose_xzphi) -> tuple[np.ndarray, np.ndarray]:
+    def _texture_coordinates(self, pose_xzphi: Iterable[float]) -> tuple[np.ndarray, np.ndarray]:
         """Atlas coordinates (u, v) of every valid pixel in sorted order, float32 (N,)."""
         x, z, phi = (float(v) for v in pose_xzphi)
         wall_u, wall_a, wall_b, weight, drop, lengths = self._runs(x, z, phi)
@@ -319,7 +322,11 @@ class Renderer:
         return u, v
 
     def render(
-        self, pose_xzphi, gain: float = 1.0, noise_std: float = 0.0, rng: np.random.Generator | None = None
+        self,
+        pose_xzphi: Iterable[float],
+        gain: float = 1.0,
+        noise_std: float = 0.0,
+        rng: np.random.Generator | None = None,
     ) -> np.ndarray:
         """The image seen from pose (x m, z m, phi rad), uint8 (H, W); 0 outside the mask.
 
@@ -341,6 +348,7 @@ class Renderer:
             : self._n_pixels
         ]
         if noise_std > 0:  # one draw per valid pixel, in the renderer's pixel order
+            assert rng is not None  # checked above
             noisy = values.astype(np.float32) * gain + rng.standard_normal(self._n_pixels, dtype=np.float32) * noise_std
             values = np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
         elif gain != 1.0:
@@ -350,7 +358,9 @@ class Renderer:
         return image.reshape(self.camera.height, self.camera.width)
 
 
-def world_to_camera(points_world: np.ndarray, pose_xzphi, camera_height_m: float = CAMERA_HEIGHT_M) -> np.ndarray:
+def world_to_camera(
+    points_world: np.ndarray, pose_xzphi: Iterable[float], camera_height_m: float = CAMERA_HEIGHT_M
+) -> np.ndarray:
     """World points (N, 3) in the camera frame of pose (x, z, phi): ``R^T (p - c)``, (N, 3)."""
     x, z, phi = (float(v) for v in pose_xzphi)
     d = np.asarray(points_world, dtype=float).reshape(-1, 3) - (x, -camera_height_m, z)
@@ -360,7 +370,7 @@ def world_to_camera(points_world: np.ndarray, pose_xzphi, camera_height_m: float
 
 def project_landmarks(
     world: WorldSpec,
-    pose_xzphi,
+    pose_xzphi: Iterable[float],
     camera: UnifiedCamera,
     camera_height_m: float = CAMERA_HEIGHT_M,
     occlusion: bool = False,
@@ -382,7 +392,7 @@ def project_landmarks(
     return uv, np.arange(len(points)), valid
 
 
-def _occluded(world: WorldSpec, points: np.ndarray, pose_xzphi, camera_height_m: float) -> np.ndarray:
+def _occluded(world: WorldSpec, points: np.ndarray, pose_xzphi: Iterable[float], camera_height_m: float) -> np.ndarray:
     """Whether a wall hides each point (N, 3) from the camera at the pose, (N,)."""
     seg = wall_segments(world)
     top = np.array([w.height_m for w in world.walls])[seg.wall]

@@ -22,6 +22,7 @@ The wheel encoders measure the applied velocity, before slip (:func:`read_encode
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -59,7 +60,7 @@ class RobotConfig:
     odom_omega_noise_radps: float = 0.0
 
     def __post_init__(self) -> None:
-        rules = (
+        rules: tuple[tuple[tuple[str, ...], Callable[[float], bool], str], ...] = (
             (("v_max", "omega_max", "slip_episode_s"), lambda v: 0 < v < math.inf, "> 0 and finite"),
             (("a_max", "alpha_max"), lambda v: v > 0, "> 0"),
             (
@@ -103,7 +104,14 @@ class RobotState:
         return (self.x, self.z, self.phi)
 
 
-def advance(x, z, phi, v, omega, dt):
+def advance(
+    x: float | np.ndarray,
+    z: float | np.ndarray,
+    phi: float | np.ndarray,
+    v: float | np.ndarray,
+    omega: float | np.ndarray,
+    dt: float | np.ndarray,
+) -> tuple[float | np.ndarray, float | np.ndarray, float | np.ndarray]:
     """Exact pose after holding (v, omega) for ``dt`` seconds under (1): floats or arrays
     of one broadcast shape in, (x, z, phi) of that shape out.
 

@@ -247,7 +247,7 @@ def build_atlas(world: WorldSpec) -> Atlas:
             f"world {world.name!r} is too large to texture: its floor plan spans "
             f"{x1 - x0:.0f} x {z1 - z0:.0f} m (at most {ATLAS_WIDTH / TEXELS_PER_M:.0f} m a side)"
         )
-    surfaces = [
+    surfaces: list[tuple[np.random.Generator, str, tuple[int, int]]] = [  # (rng, style, shape)
         (
             _rng(world.seed, 0, w.texture_seed),
             w.style,

@@ -12,20 +12,21 @@ the paper's simulation. Coordinates are rounded to millimetres.
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import Any, cast
 
 import cv2
 import numpy as np
 
 from visnav_cli.sim.paths import Path
-from visnav_cli.sim.world import Wall, WorldSpec
+from visnav_cli.sim.world import Wall, WallStyle, WorldSpec
 
-_STYLES = ("collage", "bricks", "posters")
+_STYLES: tuple[WallStyle, ...] = ("collage", "bricks", "posters")
 #: Grid cell of the distance transform (m).
 _CELL_M = 0.04
 
 
-def _mm(values: np.ndarray) -> tuple:
-    """Nested tuples of floats rounded to millimetres."""
+def _mm(values: np.ndarray) -> tuple[tuple[Any, ...], ...]:
+    """Nested tuples of floats rounded to millimetres (a tuple per row: 2 or 3 floats)."""
     return tuple(tuple(float(v) for v in row) for row in np.round(np.asarray(values, dtype=float), 3))
 
 
@@ -69,7 +70,9 @@ def _band(path: Path, margin_m: float) -> _Band:
     return _Band(float(x0), float(z0), np.linalg.norm(delta, axis=-1), s[nearest], np.where(left >= 0, 1, -1))
 
 
-def _steps(rng: np.random.Generator, length_m: float, values_m: tuple[float, float], step_m: tuple[float, float]):
+def _steps(
+    rng: np.random.Generator, length_m: float, values_m: tuple[float, float], step_m: tuple[float, float]
+) -> tuple[np.ndarray, np.ndarray]:
     """A piecewise-constant function of arc length: (breaks (K,), values (K,))."""
     breaks = [0.0]
     while breaks[-1] < length_m:
@@ -77,7 +80,14 @@ def _steps(rng: np.random.Generator, length_m: float, values_m: tuple[float, flo
     return np.asarray(breaks[:-1]), rng.uniform(*values_m, size=len(breaks) - 1)
 
 
-def _wall_offsets(band: _Band, rng: np.random.Generator, length_m: float, left_m, right_m, step_m) -> np.ndarray:
+def _wall_offsets(
+    band: _Band,
+    rng: np.random.Generator,
+    length_m: float,
+    left_m: tuple[float, float],
+    right_m: tuple[float, float],
+    step_m: tuple[float, float],
+) -> np.ndarray:
     """Per-cell wall distance D: piecewise constant along the path, per side."""
     offsets = np.zeros(band.dist_m.shape)
     for side, values in ((1, left_m), (-1, right_m)):
@@ -118,6 +128,9 @@ def _split_closed(line: np.ndarray, rng: np.random.Generator, piece_m: tuple[flo
 class _Walls:
     """Collects walls with unique texture seeds and rotating styles."""
 
+    rng: np.random.Generator
+    walls: list[Wall]
+
     def __init__(self, rng: np.random.Generator) -> None:
         self.rng, self.walls = rng, []
 
@@ -138,7 +151,7 @@ def _box(centre: np.ndarray, heading: float, width_m: float, depth_m: float) -> 
     """Corners (4, 2) of a rectangle of ``width_m`` along the heading direction (-sin, cos)."""
     along = np.array([-np.sin(heading), np.cos(heading)]) * width_m / 2
     across = np.array([-np.cos(heading), -np.sin(heading)]) * depth_m / 2
-    return centre + np.array([-along - across, along - across, along + across, -along + across])
+    return cast(np.ndarray, centre + np.array([-along - across, along - across, along + across, -along + across]))
 
 
 def _perimeter(corners: np.ndarray, step_m: float = 0.05) -> np.ndarray:
@@ -162,7 +175,7 @@ def _place_boxes(
 ) -> None:
     """Boxes along both sides: their outline at least ``near_m`` from the path and
     ``clearance_m`` inside the walls, apart from each other."""
-    taken = np.zeros(band.dist_m.shape, dtype=np.uint8)
+    taken: np.ndarray = np.zeros(band.dist_m.shape, dtype=np.uint8)
     for side in (1, -1):
         s = rng.uniform(0.5, 2.0)
         while s < path.length_m:
@@ -196,7 +209,7 @@ def landmarks_around_path(
     side, at a distance from the path within ``lateral_m`` and Y within ``y_m`` (rejection
     sampling against the whole path, so tight turns do not bring points closer)."""
     want = int(round(per_m_per_side * path.length_m))
-    kept = {1: [], -1: []}
+    kept: dict[int, list[np.ndarray]] = {1: [], -1: []}  # rows (3,) per side
     while min(len(v) for v in kept.values()) < want:
         n = 4 * want
         s = rng.uniform(0.0, path.length_m, n)
