@@ -38,7 +38,7 @@ from typer.testing import CliRunner
 
 from visnav_cli.camera import UnifiedCamera
 from visnav_cli.cli.main import app
-from visnav_cli.errors import VisnavError
+from visnav_cli.errors import MemoryBuildError, VisnavError
 from visnav_cli.io.camera_files import read_camera, write_camera
 from visnav_cli.io.config import REPO_ROOT, load
 from visnav_cli.io.mcap_read import (
@@ -361,6 +361,17 @@ def test_a_schema_encoding_with_a_line_break_is_quoted(scratch):
     with pytest.raises(VisnavError, match="is not ROS 2") as info:
         iter_messages(scratch, ["/cmd_vel"])
     assert "\n" not in str(info.value)
+
+
+def test_a_memory_with_an_undecodable_key_image_is_damaged(seeds, scratch):
+    """A key PNG damaged where no CRC guards it (an unchunked memory) is a damaged memory, not a
+    feature error about a missing image."""
+    data = bytearray(seeds["images-memory-unchunked"])
+    png = data.index(b"\x89PNG\r\n\x1a\n")
+    data[png : png + 16] = bytes(16)  # the signature and the header chunk's length and type
+    scratch.write_bytes(bytes(data))
+    with pytest.raises(MemoryBuildError, match="is a damaged memory \\(key 0's image cannot be decoded\\)"):
+        read_memory(scratch)
 
 
 def test_a_memory_whose_messages_lack_a_field_is_damaged(seeds, scratch):

@@ -256,7 +256,11 @@ def read_memory(path: Path) -> VisualMemory:
                 view = frontend.view_from_points(uv_px, np.asarray(f.ids, dtype=np.int64))
             else:
                 gray = cv2.imdecode(np.frombuffer(image.data, np.uint8), cv2.IMREAD_UNCHANGED)
-                view = frontend.view_from_image(cast(np.ndarray, gray))  # None (undecodable): a FeatureError
+                if gray is None:
+                    raise MemoryBuildError(
+                        f"{path} is a damaged memory (key {f.key_index}'s image cannot be decoded): build it again"
+                    )
+                view = frontend.view_from_image(gray)
                 if not np.array_equal(view.uv_px, uv_px):
                     raise MemoryBuildError(
                         f"{path}: key {f.key_index}'s image no longer gives its stored features "
