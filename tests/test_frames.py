@@ -13,6 +13,7 @@ from visnav_cli.frames import (
     paper2ros_xy,
     quaternion_to_yaw,
     ros2paper_xy,
+    world2key_pose,
     yaw_to_quaternion,
 )
 
@@ -119,3 +120,12 @@ def test_cam2world_optical_axis_follows_the_motion(phi):
     np.testing.assert_allclose(axes_ros[2], [np.cos(phi), np.sin(phi), 0.0], atol=1e-12)
     np.testing.assert_allclose(axes_ros[1], [0.0, 0.0, -1.0], atol=1e-12)
     np.testing.assert_allclose(axes_ros[0], [np.sin(phi), -np.cos(phi), 0.0], atol=1e-12)
+
+
+def test_world2key_pose_puts_the_key_at_the_origin_and_ahead_on_plus_z():
+    key = np.array([1.0, 2.0, 0.3])
+    np.testing.assert_allclose(world2key_pose(key, key), [0.0, 0.0, 0.0], atol=1e-15)
+    ahead = key + [-np.sin(0.3), np.cos(0.3), 0.1]  # 1 m along the key's heading (xdot = -sin phi, zdot = cos phi)
+    np.testing.assert_allclose(world2key_pose(ahead, key), [0.0, 1.0, 0.1], atol=1e-12)
+    poses = np.stack([key, ahead])
+    np.testing.assert_array_equal(world2key_pose(poses, key)[1], world2key_pose(ahead, key))  # broadcast

@@ -45,8 +45,7 @@ from visnav_cli.memory import VisualMemory
 from visnav_cli.metrics import lateral_errors
 from visnav_cli.replay import ReplayConfig, replay
 from visnav_cli.scenario import Scenario, make_points_memory, scenario_world
-from visnav_cli.sim.paths import Path as TaughtPath
-from visnav_cli.sim.paths import build_path
+from visnav_cli.sim.paths import TaughtPath, build_path
 from visnav_cli.sim.world import WorldSpec
 
 DEFAULT_SCENARIO = REPO_ROOT / "configs" / "scenarios" / "sim1-rtplus.yaml"

@@ -96,6 +96,7 @@ from typing import Literal
 import numpy as np
 import numpy.typing as npt
 
+from visnav_cli.arrays import read_only
 from visnav_cli.errors import ConfigError, MemoryBuildError
 
 Kind = Literal["rt", "rt+", "centroid", "pose"]
@@ -142,9 +143,7 @@ class ProfileConfig:
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:
-    a = np.array(a, dtype=float)
-    a.flags.writeable = False
-    return a
+    return read_only(np.array(a, dtype=float))
 
 
 @dataclass(frozen=True)

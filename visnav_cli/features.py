@@ -25,6 +25,7 @@ from typing import Literal, cast
 import cv2
 import numpy as np
 
+from visnav_cli.arrays import read_only
 from visnav_cli.errors import ConfigError, FeatureError
 
 #: ORB's descriptor patch at the finest pyramid level (cv2.ORB_create's patchSize), px.
@@ -114,17 +115,12 @@ class Matches:
         return len(self.pairs)
 
 
-def _frozen(array: np.ndarray) -> np.ndarray:
-    array.flags.writeable = False
-    return array
-
-
 def _features(kind: str, uv_px: np.ndarray, descriptors: np.ndarray, scores: np.ndarray) -> Features:
     return Features(
         kind,
-        _frozen(np.asarray(uv_px, dtype=np.float64).reshape(-1, 2)),
-        _frozen(descriptors),
-        _frozen(np.asarray(scores, dtype=np.float32).ravel()),
+        read_only(np.asarray(uv_px, dtype=np.float64).reshape(-1, 2)),
+        read_only(descriptors),
+        read_only(np.asarray(scores, dtype=np.float32).ravel()),
     )
 
 
@@ -257,7 +253,7 @@ def match(a: Features, b: Features, config: FeatureConfig) -> Matches:
             "features detected with different patch sizes"
         )
     if len(a) == 0 or len(b) == 0:
-        return Matches(_frozen(np.empty((0, 2), np.int64)), _frozen(np.empty(0, np.float32)))
+        return Matches(read_only(np.empty((0, 2), np.int64)), read_only(np.empty(0, np.float32)))
     similarity = _similarity(a, b)
     if config.max_shift_px is not None:
         du = a.uv_px[:, 0, None] - b.uv_px[None, :, 0]
@@ -273,4 +269,4 @@ def match(a: Features, b: Features, config: FeatureConfig) -> Matches:
     scores = similarity[rows, best_b]
     keep = np.flatnonzero((best_a[best_b] == rows) & (scores >= min_score))
     pairs = np.stack([keep, best_b[keep]], axis=1).astype(np.int64)
-    return Matches(_frozen(pairs), _frozen(np.clip(scores[keep], -1.0, 1.0)))
+    return Matches(read_only(pairs), read_only(np.clip(scores[keep], -1.0, 1.0)))

@@ -65,3 +65,12 @@ def cam2world_rotation(phi: npt.ArrayLike) -> np.ndarray:
     zeros, ones = np.zeros_like(phi), np.ones_like(phi)
     rows = [[c, zeros, -s], [zeros, ones, zeros], [s, zeros, c]]
     return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
+
+
+def world2key_pose(pose_world: npt.ArrayLike, key_pose_world: npt.ArrayLike) -> np.ndarray:
+    """(..., 3) robot poses (x m, z m, phi rad) in the world frame -> the same poses in the frame
+    of the key pose (..., 3) they are relative to: (x, z) rotated by -phi_key, phi - phi_key."""
+    pose, key = np.asarray(pose_world, dtype=float), np.asarray(key_pose_world, dtype=float)
+    dx, dz = pose[..., 0] - key[..., 0], pose[..., 1] - key[..., 1]
+    c, s = np.cos(key[..., 2]), np.sin(key[..., 2])
+    return np.stack([c * dx + s * dz, -s * dx + c * dz, pose[..., 2] - key[..., 2]], axis=-1)

@@ -251,6 +251,14 @@ def estimate_epipolar(
     )
 
 
+def angle_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(N,) angles (rad) between the unit vectors (N, 3) ``a`` and ``b``, from their chord:
+    2 arcsin(|a - b| / 2), exact for unit vectors and well conditioned at small angles."""
+    chord = np.linalg.norm(a - b, axis=1)
+    angles: np.ndarray = 2.0 * np.arcsin(np.minimum(0.5 * chord, 1.0))
+    return angles
+
+
 def kabsch_rotation(xc: np.ndarray, xt: np.ndarray) -> np.ndarray:
     """Best-fit rotation ``R`` (3, 3) minimising ``sum |xc_i - R xt_i|^2`` (Kabsch).
 
@@ -286,8 +294,7 @@ def derotated_error(xc: np.ndarray, xt: np.ndarray, R_cur_from_target: np.ndarra
     xc, xt = _check_matches(xc, xt)
     if len(xc) == 0:
         raise GeometryError("the image error needs at least 1 match")
-    chord = np.linalg.norm(xc - xt @ np.asarray(R_cur_from_target, dtype=float).T, axis=1)
-    return float(np.median(2.0 * np.arcsin(np.minimum(0.5 * chord, 1.0))))  # exact for unit vectors
+    return float(np.median(angle_between(xc, xt @ np.asarray(R_cur_from_target, dtype=float).T)))
 
 
 def derotated_parallax(xc: np.ndarray, xt: np.ndarray) -> float:

@@ -31,7 +31,7 @@ from visnav_cli.control import Profile, ProfileConfig, velocity_profile
 from visnav_cli.errors import ConfigError, MemoryBuildError
 from visnav_cli.geometry import MIN_MATCHES
 from visnav_cli.perception import Frontend, FrontendConfig, View
-from visnav_cli.sim.paths import Path
+from visnav_cli.sim.paths import TaughtPath
 from visnav_cli.sim.render import CAMERA_HEIGHT_M, project_landmarks
 from visnav_cli.sim.teach import SIM_EPOCH_NS
 from visnav_cli.sim.world import WorldSpec
@@ -254,12 +254,12 @@ def build_memory(
             "(did the robot move? for a short run, raise the minimum of shared features, --min-shared)"
         )
     stamps = np.array([k.stamp_ns for k in keys], dtype=np.int64)
-    odom_poses, true_poses = _key_poses(stamps, odom), _key_poses(stamps, truth)
+    odom_poses, true_poses = _poses_at_keys(stamps, odom), _poses_at_keys(stamps, truth)
     keys = tuple(replace(k, odom_pose=o, true_pose=t) for k, o, t in zip(keys, odom_poses, true_poses))
     return VisualMemory(camera, "images", keys, frontend_config, dict(build or {}), attachments=dict(attachments or {}))
 
 
-def _key_poses(stamps_ns: np.ndarray, table: PoseTable | None) -> list[Pose | None]:
+def _poses_at_keys(stamps_ns: np.ndarray, table: PoseTable | None) -> list[Pose | None]:
     """Poses of a table at the key stamps; all None without a table or when it misses a key."""
     poses = np.full((len(stamps_ns), 3), np.nan) if table is None else poses_at(stamps_ns, *table)
     if np.isnan(poses).any():
@@ -382,7 +382,7 @@ def key_arc_lengths(length_m: float, spacing_m: float | tuple[float, float], rng
 
 def points_memory(
     world: WorldSpec,
-    path: Path,
+    path: TaughtPath,
     camera: UnifiedCamera,
     spacing_m: float | tuple[float, float],
     noise_px: float,

@@ -3,7 +3,7 @@ path and the key poses. The true pose is used here only, to measure (never to st
 
 Lateral error: the signed distance (positive to the left) from the robot's true position to
 the taught path. A nearly closed loop passes its start again near its end, where the global
-closest point (:meth:`Path.project`) may snap to the wrong end; so every position is projected
+closest point (:meth:`TaughtPath.project`) may snap to the wrong end; so every position is projected
 onto the stretch of path between the keys the step was heading for: the key arc lengths are
 found one after the other along the path (:func:`key_arc_lengths_on`) and a step targeting
 key k searches ``[s_(k-1) - margin, s_k + margin]`` (:func:`lateral_errors`).
@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from visnav_cli.run import RunSummary, Status, StepTable
-from visnav_cli.sim.paths import Path
+from visnav_cli.sim.paths import TaughtPath
 
 #: Arc length (m) searched beyond the keys around a step (covers starts off the path).
 WINDOW_MARGIN_M = 1.0
@@ -22,7 +22,7 @@ _CHUNK = 256
 
 
 def project_in_windows(
-    path: Path, xz: np.ndarray, s_low: np.ndarray, s_high: np.ndarray
+    path: TaughtPath, xz: np.ndarray, s_low: np.ndarray, s_high: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """Closest path point of each position within its own arc-length window.
 
@@ -54,7 +54,7 @@ def project_in_windows(
     return s_best, np.sum((xz - pose[:, :2]) * left, axis=1)
 
 
-def key_arc_lengths_on(path: Path, key_xz: np.ndarray) -> np.ndarray | None:
+def key_arc_lengths_on(path: TaughtPath, key_xz: np.ndarray) -> np.ndarray | None:
     """Arc lengths (n,) of the keys along ``path``, found in order: key 0 near the start, each
     next key ahead of the previous one by at most twice their distance; None unless every key
     position is finite."""
@@ -70,7 +70,7 @@ def key_arc_lengths_on(path: Path, key_xz: np.ndarray) -> np.ndarray | None:
     return s
 
 
-def lateral_errors(steps: StepTable, path: Path, key_poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def lateral_errors(steps: StepTable, path: TaughtPath, key_poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(s_m (T,), signed lateral error (T,)) of every step's true position, each searched around
     the keys it was heading for (the whole path when the key poses are unknown)."""
     s_key = key_arc_lengths_on(path, np.asarray(key_poses)[:, :2])
@@ -87,7 +87,7 @@ def _max_or_nan(values: np.ndarray) -> float:
 
 
 def summarize(
-    steps: StepTable, path: Path, key_poses: np.ndarray, status: Status, controller: str, mode: str, seed: int
+    steps: StepTable, path: TaughtPath, key_poses: np.ndarray, status: Status, controller: str, mode: str, seed: int
 ) -> RunSummary:
     """The RunSummary of a run's steps against the taught ``path`` and the keys' poses (n, 3).
 

@@ -23,24 +23,22 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from visnav_cli.arrays import read_only
 from visnav_cli.camera import UnifiedCamera
 from visnav_cli.control import Measurement, centroid_error, pose_angles
 from visnav_cli.errors import CameraError, ConfigError, FeatureError, GeometryError
 from visnav_cli.features import FeatureConfig, Features, detect, match
+from visnav_cli.frames import world2key_pose
 from visnav_cli.geometry import (
     MIN_MATCHES,
     EpipolarResult,
     Estimator,
+    angle_between,
     default_threshold,
     derotated_error,
     estimate_epipolar,
     kabsch_rotation,
 )
-
-
-def _frozen(array: np.ndarray) -> np.ndarray:
-    array.flags.writeable = False
-    return array
 
 
 @dataclass(frozen=True)
@@ -194,7 +192,7 @@ class Frontend:
                 f"the images are {shape[1]}x{shape[0]} but the camera is {self.camera.width}x{self.camera.height}"
             )
         features = detect(gray, self._mask, self.config.features)
-        return View(features.uv_px, _frozen(self._lift(features.uv_px)[0]), features=features)
+        return View(features.uv_px, read_only(self._lift(features.uv_px)[0]), features=features)
 
     def view_from_points(self, uv_px: np.ndarray, ids: np.ndarray) -> View:
         """Projected points (N, 2) px with their landmark ids (N,); NaN or unliftable rows are dropped.
@@ -213,7 +211,7 @@ class Frontend:
         ids = ids[order].astype(np.int64)
         if np.any(np.diff(ids) == 0):
             raise FeatureError("point ids must be unique within a view")
-        return View(_frozen(uv_px[order]), _frozen(bearings[order]), ids=_frozen(ids))
+        return View(read_only(uv_px[order]), read_only(bearings[order]), ids=read_only(ids))
 
     def relate(self, current: View, key: View, rng: np.random.Generator) -> Relation:
         """Match ``current`` against ``key`` and estimate their epipolar geometry (3).
@@ -259,7 +257,7 @@ class Frontend:
             return match(current.features, key.features, self.config.features).pairs
         assert key.ids is not None  # points mode, like the current view
         _, in_current, in_key = np.intersect1d(current.ids, key.ids, assume_unique=True, return_indices=True)
-        return _frozen(np.stack([in_current, in_key], axis=1).astype(np.int64))
+        return read_only(np.stack([in_current, in_key], axis=1).astype(np.int64))
 
     def _rotation_consensus(self, xc: np.ndarray, xt: np.ndarray) -> int:
         """Matches whose bearings agree within the threshold after the best-fit rotation.
@@ -272,8 +270,7 @@ class Frontend:
             rotation = kabsch_rotation(xc, xt)
         except GeometryError:
             return 0
-        chord = np.linalg.norm(xc - xt @ rotation.T, axis=1)
-        return int(np.count_nonzero(2.0 * np.arcsin(np.minimum(0.5 * chord, 1.0)) < self.threshold_rad))
+        return int(np.count_nonzero(angle_between(xc, xt @ rotation.T) < self.threshold_rad))
 
 
 def true_epipoles(current_pose: np.ndarray, target_pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -284,10 +281,8 @@ def true_epipoles(current_pose: np.ndarray, target_pose: np.ndarray) -> tuple[np
     key's frame, (x, z, phi), then e_cx = (x cos phi + z sin phi) / (z cos phi - x sin phi) and
     e_tx = x / z. For metrics and tests only (simulator truth).
     """
-    cur, tgt = np.asarray(current_pose, dtype=float), np.asarray(target_pose, dtype=float)
-    dx, dz = cur[..., 0] - tgt[..., 0], cur[..., 1] - tgt[..., 1]
-    c, s = np.cos(tgt[..., 2]), np.sin(tgt[..., 2])
-    x, z, phi = c * dx + s * dz, -s * dx + c * dz, cur[..., 2] - tgt[..., 2]
+    relative = world2key_pose(current_pose, target_pose)
+    x, z, phi = relative[..., 0], relative[..., 1], relative[..., 2]
     with np.errstate(divide="ignore", invalid="ignore"):
         e_cx = (x * np.cos(phi) + z * np.sin(phi)) / (z * np.cos(phi) - x * np.sin(phi))
         return e_cx, x / z

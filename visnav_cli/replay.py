@@ -36,12 +36,13 @@ from visnav_cli import control
 from visnav_cli.control import ControllerConfig, Measurement
 from visnav_cli.errors import ConfigError
 from visnav_cli.faults import FaultConfig, FaultInjector
+from visnav_cli.frames import world2key_pose
 from visnav_cli.memory import Mode, VisualMemory, default_profile_config, profile_memory
 from visnav_cli.metrics import summarize
 from visnav_cli.perception import Frontend, View
 from visnav_cli.run import RunResult, StepRecorder
 from visnav_cli.sim import robot as sim_robot
-from visnav_cli.sim.paths import Path
+from visnav_cli.sim.paths import TaughtPath
 from visnav_cli.sim.render import Renderer, project_landmarks
 from visnav_cli.sim.robot import RobotConfig, RobotState
 from visnav_cli.sim.world import WorldSpec
@@ -118,14 +119,14 @@ class Timing:
     control_s: np.ndarray
 
 
-def _settings(config: DataclassInstance, prefix: str = "") -> dict[str, str]:
+def _flat_settings(config: DataclassInstance, prefix: str = "") -> dict[str, str]:
     """A config dataclass flattened into dotted keys, values as strings (floats by repr)."""
     out: dict[str, str] = {}
     for f in fields(config):
         value = getattr(config, f.name)
         if is_dataclass(value):
             # a field's value: an instance (is_dataclass also accepts a class)
-            out.update(_settings(cast("DataclassInstance", value), f"{prefix}{f.name}."))
+            out.update(_flat_settings(cast("DataclassInstance", value), f"{prefix}{f.name}."))
         else:
             out[f"{prefix}{f.name}"] = "none" if value is None else str(value)
     return out
@@ -143,7 +144,7 @@ def _camera_height(memory: VisualMemory, config: ReplayConfig) -> float:
     raise ConfigError("the memory does not record its camera height: give camera_height_m")
 
 
-def _key_poses(memory: VisualMemory) -> np.ndarray:
+def _metric_key_poses(memory: VisualMemory) -> np.ndarray:
     """(n, 3) the keys' true poses, else their odometry poses, else NaN."""
     for source in ("true", "odom"):
         poses = memory.poses(source)
@@ -152,7 +153,7 @@ def _key_poses(memory: VisualMemory) -> np.ndarray:
     return np.full((len(memory), 3), np.nan)
 
 
-def _start_pose(memory: VisualMemory, path: Path, config: ReplayConfig) -> tuple[float, float, float]:
+def _start_pose(memory: VisualMemory, path: TaughtPath, config: ReplayConfig) -> tuple[float, float, float]:
     """The robot's true start: ``start``, the taught path at ``start_at_m`` or the first key's
     pose, moved by ``start_offset`` (left of the heading, turned left)."""
     if config.start is not None:
@@ -165,7 +166,7 @@ def _start_pose(memory: VisualMemory, path: Path, config: ReplayConfig) -> tuple
             )
         pose = path.poses_at(np.array([config.start_at_m]))[0]
     else:
-        pose = _key_poses(memory)[0]
+        pose = _metric_key_poses(memory)[0]
         if not np.all(np.isfinite(pose)):
             raise ConfigError("the memory has no key poses to start from: give a start (x, z, deg)")
     left_m, turn_deg = config.start_offset
@@ -193,9 +194,7 @@ def signed_distance(pose: tuple[float, float, float], key_pose: np.ndarray) -> f
     """The signed d of (5) from simulator truth (the ``oracle`` ablation only): the robot's
     position (x, z) in the key's frame, d = z / cos(psi) = sign(z) sqrt(x^2 + z^2), negative
     while the key is ahead."""
-    dx, dz = pose[0] - key_pose[0], pose[1] - key_pose[1]
-    c, s = math.cos(key_pose[2]), math.sin(key_pose[2])
-    x, z = c * dx + s * dz, -s * dx + c * dz
+    x, z, _ = (float(v) for v in world2key_pose(pose, key_pose))
     return math.copysign(math.hypot(x, z), z)
 
 
@@ -272,7 +271,7 @@ def end_reason(status: str, key: int, n_keys: int, duration_s: float, last: _Las
 def replay(
     memory: VisualMemory,
     world: WorldSpec,
-    path: Path,
+    path: TaughtPath,
     config: ReplayConfig,
     seed: int,
     progress: Callable[[int], None] | None = None,
@@ -385,7 +384,7 @@ def replay(
             status = state.status
             break
     steps = recorder.table()
-    key_poses = _key_poses(memory)
+    key_poses = _metric_key_poses(memory)
     summary = summarize(steps, path, key_poses, status, c.kind, mode, seed)
     rms_high = summary.lateral_rms_m > config.warn_rms_m
     summary = replace(
@@ -396,7 +395,7 @@ def replay(
         else "",
     )
     settings: Mapping[str, str] = {
-        **_settings(replace(config, mode=mode, max_time_s=max_time_s, camera_height_m=height)),
+        **_flat_settings(replace(config, mode=mode, max_time_s=max_time_s, camera_height_m=height)),
         "start_pose": ",".join(repr(v) for v in start),
         "first_key": str(int(steps.key_index[0])),
         "seed": str(seed),

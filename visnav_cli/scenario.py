@@ -34,7 +34,7 @@ from visnav_cli.errors import ConfigError
 from visnav_cli.memory import VisualMemory, points_memory, profile_memory
 from visnav_cli.replay import ReplayConfig, replay
 from visnav_cli.run import RunResult, RunSummary
-from visnav_cli.sim.paths import Path
+from visnav_cli.sim.paths import TaughtPath
 from visnav_cli.sim.render import CAMERA_HEIGHT_M
 from visnav_cli.sim.world import WorldSpec
 from visnav_cli.sim.worldgen import with_landmarks_around_path
@@ -148,7 +148,7 @@ def cache_key(*parts: object) -> str:
     return hashlib.sha256(json.dumps(plain, sort_keys=True, default=str).encode("utf-8")).hexdigest()[:16]
 
 
-def scenario_world(scenario: Scenario, world: WorldSpec, path: Path) -> WorldSpec:
+def scenario_world(scenario: Scenario, world: WorldSpec, path: TaughtPath) -> WorldSpec:
     """The world the scenario runs in: ``world``, with landmarks drawn around ``path`` (seeded
     by the world's seed) when the points recipe asks for them."""
     if scenario.points is None or scenario.points.landmarks == "world":
@@ -159,7 +159,7 @@ def scenario_world(scenario: Scenario, world: WorldSpec, path: Path) -> WorldSpe
 def make_points_memory(
     scenario: Scenario,
     world: WorldSpec,
-    path: Path,
+    path: TaughtPath,
     camera: UnifiedCamera,
     seed: int,
     attachments: Mapping[str, bytes] | None = None,
@@ -200,7 +200,7 @@ def run_scenario(
     scenario: Scenario,
     memory: VisualMemory,
     world: WorldSpec,
-    path: Path,
+    path: TaughtPath,
     seed: int,
     progress: Callable[[int], None] | None = None,
 ) -> RunResult:

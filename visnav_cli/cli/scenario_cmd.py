@@ -48,8 +48,7 @@ from visnav_cli.scenario import (
     scenario_world,
     sweep_stats,
 )
-from visnav_cli.sim.paths import Path as TaughtPath
-from visnav_cli.sim.paths import build_path
+from visnav_cli.sim.paths import TaughtPath, build_path
 from visnav_cli.sim.world import WorldSpec
 
 scenario_app = typer.Typer(

@@ -28,12 +28,14 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Literal
 
+import cv2
 import numpy as np
 import numpy.typing as npt
 from mcap.records import Schema
 from mcap_ros2.writer import Writer
 
 from visnav_cli.camera import UnifiedCamera
+from visnav_cli.errors import OutputError
 from visnav_cli.frames import yaw_to_quaternion
 from visnav_cli.io.atomic import atomic_path, check_output_path
 from visnav_cli.io.ros_msgs import check_fields, msgdef
@@ -185,6 +187,19 @@ def tf_message(stamp_ns: int, transforms: Sequence[Transform]) -> Msg:
             for parent, child, xyz, q in transforms
         ]
     }
+
+
+#: The quality of every JPEG visnav writes (teach logs, runs' recorded views).
+JPEG_QUALITY = 90
+
+
+def encode_gray(gray: np.ndarray, fmt: Literal["jpeg", "png"]) -> bytes:
+    """A gray image (H, W) uint8 as JPEG (quality :data:`JPEG_QUALITY`) or PNG bytes (deterministic)."""
+    ext, params = (".jpg", [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY]) if fmt == "jpeg" else (".png", [])
+    ok, data = cv2.imencode(ext, gray, params)
+    if not ok:  # pragma: no cover - OpenCV encodes any uint8 image
+        raise OutputError(f"cannot encode an image as {fmt}")
+    return data.tobytes()
 
 
 def compressed_image(stamp_ns: int, data: bytes, fmt: Literal["jpeg", "png"], frame_id: str = "camera_optical") -> Msg:

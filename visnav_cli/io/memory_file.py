@@ -127,10 +127,8 @@ def write_memory(memory: VisualMemory, path: Path) -> None:
         for key in memory.keys:
             t = key.stamp_ns
             if key.gray is not None:
-                ok, png = cv2.imencode(".png", key.gray)
-                if not ok:  # pragma: no cover - OpenCV encodes any uint8 image
-                    raise OutputError("cannot encode a key image as png")
-                out.write(KEY_IMAGE_TOPIC, ros_msgs.COMPRESSED_IMAGE, mw.compressed_image(t, png.tobytes(), "png"), t)
+                png = mw.encode_gray(key.gray, "png")
+                out.write(KEY_IMAGE_TOPIC, ros_msgs.COMPRESSED_IMAGE, mw.compressed_image(t, png, "png"), t)
             view = key.view
             out.write(
                 KEY_FEATURES_TOPIC,
@@ -187,7 +185,9 @@ def _stamp_ns(header: Any) -> int:
 _KEY_TOPICS = (KEY_FEATURES_TOPIC, KEY_IMAGE_TOPIC, KEY_POSE_TOPIC, TRUE_KEY_POSE_TOPIC, KEY_PROFILE_TOPIC)
 
 
-def _settings(path: Path, metadata: dict[str, dict[str, str]]) -> tuple[str, FrontendConfig, ProfileConfig | None]:
+def _memory_settings(
+    path: Path, metadata: dict[str, dict[str, str]]
+) -> tuple[str, FrontendConfig, ProfileConfig | None]:
     """The memory's mode, front-end configuration and profile configuration from its metadata."""
     meta = metadata.get("visnav", {})
     if meta.get("kind") == "run":
@@ -223,7 +223,7 @@ def read_memory(path: Path) -> VisualMemory:
     path = Path(path)
     stats = ReadStats()
     metadata = read_metadata(path, stats)
-    mode, frontend_config, profile_config = _settings(path, metadata)
+    mode, frontend_config, profile_config = _memory_settings(path, metadata)
     present = {t.topic for t in summarize(path).topics}
     by_topic: dict[str, list[Any]] = {t: [] for t in (CAMERA_INFO_TOPIC, *_KEY_TOPICS)}
     attachments: dict[str, bytes] = {}

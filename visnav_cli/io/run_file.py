@@ -40,12 +40,11 @@ from collections.abc import Sequence
 from dataclasses import MISSING, fields
 from pathlib import Path
 
-import cv2
 import numpy as np
 
 from visnav_cli import __version__
 from visnav_cli.camera import UnifiedCamera
-from visnav_cli.errors import McapError, OutputError
+from visnav_cli.errors import McapError
 from visnav_cli.frames import BASE2OPTICAL_XYZW, paper2ros_xy, ros2paper_xy, yaw_to_quaternion
 from visnav_cli.io import mcap_write as mw
 from visnav_cli.io import ros_msgs
@@ -99,11 +98,8 @@ ros_msgs.register_msg(KEY_POSES, "std_msgs/Header header\nfloat64[] x_m\nfloat64
 
 
 def encode_image(gray: np.ndarray) -> bytes:
-    """A rendered view (H, W) uint8 as jpeg bytes for :func:`write_run` (deterministic)."""
-    ok, data = cv2.imencode(".jpg", gray, [cv2.IMWRITE_JPEG_QUALITY, 90])
-    if not ok:  # pragma: no cover - OpenCV encodes any uint8 image
-        raise OutputError("cannot encode a view as jpeg")
-    return data.tobytes()
+    """A rendered view (H, W) uint8 as JPEG bytes for :func:`write_run` (deterministic)."""
+    return mw.encode_gray(gray, "jpeg")
 
 
 # --------------------------------------------------------------------------- summary as strings

@@ -29,11 +29,9 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Literal
 
-import cv2
 import numpy as np
 
 from visnav_cli.camera import UnifiedCamera
-from visnav_cli.errors import OutputError
 from visnav_cli.frames import BASE2OPTICAL_XYZW, paper2ros_xy, yaw_to_quaternion
 from visnav_cli.io import mcap_write as mw
 from visnav_cli.io import ros_msgs
@@ -42,16 +40,7 @@ from visnav_cli.sim.teach import SIM_EPOCH_NS, TeachStep
 ImageEncoding = Literal["jpeg", "png", "mono8"]
 IMAGE_TOPICS = {"jpeg": "/camera/image/compressed", "png": "/camera/image/compressed", "mono8": "/camera/image_raw"}
 YAML_MEDIA_TYPE = "application/yaml"
-JPEG_QUALITY = 90
 IDENTITY_XYZW = np.array([0.0, 0.0, 0.0, 1.0])
-
-
-def _encode(gray: np.ndarray, encoding: ImageEncoding) -> bytes:
-    ext, params = (".jpg", [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY]) if encoding == "jpeg" else (".png", [])
-    ok, data = cv2.imencode(ext, gray, params)
-    if not ok:  # pragma: no cover - OpenCV encodes any uint8 image
-        raise OutputError(f"cannot encode an image as {encoding}")
-    return data.tobytes()
 
 
 def write_teach_log(
@@ -85,7 +74,7 @@ def write_teach_log(
                 if encoding == "mono8":
                     out.write(image_topic, ros_msgs.IMAGE, mw.mono8_image(t, step.gray), t)
                 else:
-                    msg = mw.compressed_image(t, _encode(step.gray, encoding), encoding)
+                    msg = mw.compressed_image(t, mw.encode_gray(step.gray, encoding), encoding)
                     out.write(image_topic, ros_msgs.COMPRESSED_IMAGE, msg, t)
                 out.write("/camera/camera_info", ros_msgs.CAMERA_INFO, mw.camera_info(t, camera), t)
                 frames += 1

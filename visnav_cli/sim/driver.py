@@ -1,4 +1,4 @@
-"""The teach-run driver: pure pursuit on a :class:`~visnav_cli.sim.paths.Path`, standing in
+"""The teach-run driver: pure pursuit on a :class:`~visnav_cli.sim.paths.TaughtPath`, standing in
 for the human operator who drives the robot along the path while the visual memory is
 recorded (method.md section 4).
 
@@ -20,7 +20,7 @@ from typing import cast
 import numpy as np
 
 from visnav_cli.errors import ConfigError, SimError
-from visnav_cli.sim.paths import Path
+from visnav_cli.sim.paths import TaughtPath
 from visnav_cli.sim.robot import Odometry, RobotConfig, RobotState, read_encoders, step
 
 #: Arc-length step of the driver's path table (m).
@@ -84,7 +84,7 @@ class DriveSample:
 class _Track:
     """The path on a 1 cm table: local closest-point search, interpolation, pursuit target."""
 
-    def __init__(self, path: Path, speed_mps: float, accel_mps2: float, max_lateral_accel: float | None):
+    def __init__(self, path: TaughtPath, speed_mps: float, accel_mps2: float, max_lateral_accel: float | None):
         self.length_m = path.length_m
         self.s_m = np.linspace(0.0, self.length_m, int(math.ceil(self.length_m / _GRID_M)) + 1)
         self.h_m = float(self.s_m[1])
@@ -129,7 +129,7 @@ class _Track:
 
 
 def drive(
-    path: Path, robot: RobotConfig, driver: DriverConfig, dt_ns: int, rng: np.random.Generator
+    path: TaughtPath, robot: RobotConfig, driver: DriverConfig, dt_ns: int, rng: np.random.Generator
 ) -> Iterator[DriveSample]:
     """Drive the simulated robot along ``path`` from its start pose, one sample every
     ``dt_ns`` nanoseconds (t_ns = k dt_ns), until it stands at the end.
@@ -151,7 +151,7 @@ def drive(
 
 
 def _drive(
-    path: Path, robot: RobotConfig, cfg: DriverConfig, dt_ns: int, rng: np.random.Generator
+    path: TaughtPath, robot: RobotConfig, cfg: DriverConfig, dt_ns: int, rng: np.random.Generator
 ) -> Iterator[DriveSample]:
     dt = dt_ns * 1e-9
     accel = min(cfg.accel_mps2, robot.a_max)

@@ -106,7 +106,7 @@ def waypoints_to_segments(start_phi_deg: float, waypoints: np.ndarray, turn_radi
 
 
 @dataclass(frozen=True)
-class Path:
+class TaughtPath:
     """A sampled path: arrays of arc length ``s_m`` (N,), ``x_m``, ``z_m``, ``phi_rad`` and
     ``kappa`` (1/m), at a fine, uniform arc-length step."""
 
@@ -161,8 +161,8 @@ class Path:
         return s_best, np.sum((xz - pose[:, :2]) * left, axis=1)
 
 
-def build_path(spec: PathSpec) -> Path:
-    """Integrate a path specification into a sampled :class:`Path`."""
+def build_path(spec: PathSpec) -> TaughtPath:
+    """Integrate a path specification into a sampled :class:`TaughtPath`."""
     x0, z0, phi0_deg = spec.start
     segments = spec.segments
     phi0 = np.radians(phi0_deg)
@@ -191,4 +191,4 @@ def build_path(spec: PathSpec) -> Path:
     dx, dz = -np.sin(phi), np.cos(phi)
     x = x0 + np.concatenate([[0.0], np.cumsum((dx[1:] + dx[:-1]) / 2 * ds)])
     z = z0 + np.concatenate([[0.0], np.cumsum((dz[1:] + dz[:-1]) / 2 * ds)])
-    return Path(s_m=s, x_m=x, z_m=z, phi_rad=phi, kappa=kappa, name=spec.name)
+    return TaughtPath(s_m=s, x_m=x, z_m=z, phi_rad=phi, kappa=kappa, name=spec.name)

@@ -15,7 +15,7 @@ import numpy as np
 from visnav_cli.camera import UnifiedCamera
 from visnav_cli.errors import ConfigError
 from visnav_cli.sim.driver import DriverConfig, drive
-from visnav_cli.sim.paths import Path
+from visnav_cli.sim.paths import TaughtPath
 from visnav_cli.sim.render import CAMERA_HEIGHT_M, Renderer
 from visnav_cli.sim.robot import RobotConfig
 from visnav_cli.sim.world import WorldSpec
@@ -65,7 +65,7 @@ class TeachStep:
 
 
 def simulate_teach(
-    world: WorldSpec, path: Path, camera: UnifiedCamera, config: TeachConfig, rng: np.random.Generator
+    world: WorldSpec, path: TaughtPath, camera: UnifiedCamera, config: TeachConfig, rng: np.random.Generator
 ) -> Iterator[TeachStep]:
     """Drive ``path`` in ``world`` and record through ``camera``; yields every control step.
 

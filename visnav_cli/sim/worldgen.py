@@ -17,7 +17,7 @@ from typing import Any, cast
 import cv2
 import numpy as np
 
-from visnav_cli.sim.paths import Path
+from visnav_cli.sim.paths import TaughtPath
 from visnav_cli.sim.world import Wall, WallStyle, WorldSpec
 
 _STYLES: tuple[WallStyle, ...] = ("collage", "bricks", "posters")
@@ -49,7 +49,7 @@ class _Band:
         return row, col
 
 
-def _band(path: Path, margin_m: float) -> _Band:
+def _band(path: TaughtPath, margin_m: float) -> _Band:
     pts = np.stack([path.x_m, path.z_m], axis=1)[::10]  # every 1 cm
     s = path.s_m[::10]
     x0, z0 = pts.min(axis=0) - margin_m
@@ -164,7 +164,7 @@ def _perimeter(corners: np.ndarray, step_m: float = 0.05) -> np.ndarray:
 
 
 def _place_boxes(
-    path: Path,
+    path: TaughtPath,
     band: _Band,
     offsets: np.ndarray,
     walls: _Walls,
@@ -199,7 +199,7 @@ def _place_boxes(
 
 
 def landmarks_around_path(
-    path: Path,
+    path: TaughtPath,
     rng: np.random.Generator,
     per_m_per_side: float = 15.0,
     lateral_m: tuple[float, float] = (1.5, 3.5),
@@ -227,7 +227,7 @@ def landmarks_around_path(
     return np.vstack([kept[1][:want], kept[-1][:want]])
 
 
-def with_landmarks_around_path(world: WorldSpec, path: Path) -> WorldSpec:
+def with_landmarks_around_path(world: WorldSpec, path: TaughtPath) -> WorldSpec:
     """``world`` with its landmarks replaced by :func:`landmarks_around_path` of ``path``, drawn
     with the world's seed and rounded to the millimetre (as a world file would hold them)."""
     points = landmarks_around_path(path, np.random.default_rng(world.seed))
@@ -236,7 +236,7 @@ def with_landmarks_around_path(world: WorldSpec, path: Path) -> WorldSpec:
 
 def path_world(
     name: str,
-    path: Path,
+    path: TaughtPath,
     seed: int,
     ceiling_height_m: float,
     left_m: tuple[float, float],
@@ -263,13 +263,13 @@ def path_world(
     )
 
 
-def paper_loop_world(path: Path, seed: int = 1) -> WorldSpec:
+def paper_loop_world(path: TaughtPath, seed: int = 1) -> WorldSpec:
     """The paper-loop world: walls 2.4-3.4 m outside and 2.2-2.9 m inside the loop, boxes
     1.5 m or more from the path, about 15 landmarks per metre per side."""
     return path_world("paper-loop", path, seed, 3.0, left_m=(2.2, 2.9), right_m=(2.4, 3.4), boxes=True, landmarks=True)
 
 
-def corridor_world(path: Path, seed: int = 3) -> WorldSpec:
+def corridor_world(path: TaughtPath, seed: int = 3) -> WorldSpec:
     """A corridor 1.5-2 m either side of the path, closed around its ends."""
     return path_world("corridor", path, seed, 2.7, left_m=(1.5, 2.0), right_m=(1.5, 2.0), boxes=False, landmarks=False)
 
