@@ -29,10 +29,11 @@ from visnav_cli.io.camera_files import parse_camera, read_camera
 from visnav_cli.io.config import load, resolve_preset
 from visnav_cli.io.mcap_read import ReadStats
 from visnav_cli.io.memory_file import open_teach_log, teach_frames
-from visnav_cli.memory import build_memory, points_memory, profile_memory
+from visnav_cli.memory import build_memory, profile_memory
 from visnav_cli.perception import FrontendConfig
 from visnav_cli.replay import ReplayConfig, replay
 from visnav_cli.sim.paths import PathSpec, build_path
+from visnav_cli.sim.points import points_memory
 from visnav_cli.sim.world import WorldSpec
 
 REPEATS = 3

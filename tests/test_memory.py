@@ -19,8 +19,6 @@ from visnav_cli.memory import (
     build_memory,
     consecutive_epipoles,
     default_profile_config,
-    key_arc_lengths,
-    points_memory,
     poses_at,
     profile_memory,
     select_keys,
@@ -28,6 +26,7 @@ from visnav_cli.memory import (
 from visnav_cli.perception import Frontend, FrontendConfig, View
 from visnav_cli.sim.driver import DriverConfig, drive
 from visnav_cli.sim.paths import PathSpec, Segment, build_path
+from visnav_cli.sim.points import key_arc_lengths, points_memory
 from visnav_cli.sim.render import Renderer
 from visnav_cli.sim.robot import RobotConfig
 from visnav_cli.sim.teach import SIM_EPOCH_NS

@@ -13,9 +13,10 @@ from visnav_cli.errors import ConfigError
 from visnav_cli.faults import FaultConfig
 from visnav_cli.io.camera_files import read_camera
 from visnav_cli.io.config import build, load, resolve_preset
-from visnav_cli.memory import VisualMemory, points_memory, profile_memory
+from visnav_cli.memory import VisualMemory, profile_memory
 from visnav_cli.replay import ReplayConfig, localise, replay, signed_distance
 from visnav_cli.sim.paths import PathSpec, build_path
+from visnav_cli.sim.points import points_memory
 from visnav_cli.sim.render import project_landmarks
 from visnav_cli.sim.robot import RobotConfig
 from visnav_cli.sim.world import WorldSpec

@@ -10,8 +10,9 @@ The learning stage of the paper (sections III-A and III-C; method.md sections 4 
   with key i-1 as the current view and key i as the target (about -kappa d / 2 on an arc of
   curvature kappa with keys d apart; exactly -tan(kappa d / 2)).
 - :func:`profile_memory` turns e_m into the velocity profile (12), (13) the replay follows.
-- :func:`points_memory` builds the paper's own simulated memory: landmark points projected
-  at chosen positions along a path, with their ids as correspondences.
+
+The paper's own simulated memory (landmark points, no images) is made by
+:func:`visnav_cli.sim.points.points_memory`.
 
 Poses are (x m, z m, phi rad) in the paper's world frame (method.md section 1). Odometry
 poses are what a robot knows; ``true_pose`` is simulator truth, kept for metrics and reports
@@ -22,7 +23,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field, replace
-from typing import Literal, cast
+from typing import Literal
 
 import numpy as np
 
@@ -31,15 +32,9 @@ from visnav_cli.control import Profile, ProfileConfig, velocity_profile
 from visnav_cli.errors import ConfigError, MemoryBuildError
 from visnav_cli.geometry import MIN_MATCHES
 from visnav_cli.perception import Frontend, FrontendConfig, View
-from visnav_cli.sim.paths import TaughtPath
-from visnav_cli.sim.render import CAMERA_HEIGHT_M, project_landmarks
-from visnav_cli.sim.teach import SIM_EPOCH_NS
-from visnav_cli.sim.world import WorldSpec
 
 Mode = Literal["images", "points"]
 Pose = tuple[float, float, float]
-#: Time between the keys of a points-mode memory (they have no teach run): 1 s.
-POINTS_KEY_PERIOD_NS = 1_000_000_000
 
 
 @dataclass(frozen=True)
@@ -364,57 +359,3 @@ def profile_memory(
 
 
 # --------------------------------------------------------------------------- points mode
-
-
-def key_arc_lengths(length_m: float, spacing_m: float | tuple[float, float], rng: np.random.Generator) -> np.ndarray:
-    """Arc lengths (n,) of the keys along a path: from 0 every ``spacing_m``, or at random
-    spacings drawn uniformly from ``(low, high)``, while they stay on the path."""
-    low, high = cast(tuple[float, float], (spacing_m, spacing_m) if np.isscalar(spacing_m) else spacing_m)
-    if not 0 < low <= high:
-        raise ConfigError(f"key spacing must be > 0 (and low <= high for a random spacing), got {spacing_m}")
-    s = [0.0]
-    while True:
-        step = low if low == high else rng.uniform(low, high)
-        if s[-1] + step > length_m + 1e-9:
-            return np.array(s)
-        s.append(s[-1] + step)
-
-
-def points_memory(
-    world: WorldSpec,
-    path: TaughtPath,
-    camera: UnifiedCamera,
-    spacing_m: float | tuple[float, float],
-    noise_px: float,
-    rng: np.random.Generator,
-    camera_height_m: float = CAMERA_HEIGHT_M,
-    frontend_config: FrontendConfig | None = None,
-    build: Mapping[str, str] | None = None,
-    attachments: Mapping[str, bytes] | None = None,
-) -> VisualMemory:
-    """The paper's simulated memory: the world's landmarks seen from the path at the key
-    positions of :func:`key_arc_lengths`, with Gaussian pixel noise of ``noise_px``, ids as
-    correspondences, and the path poses as (simulator) truth. Key i is stamped i seconds
-    after :data:`~visnav_cli.sim.teach.SIM_EPOCH_NS`.
-    Walls do not hide points (the paper's scene is points only).
-    """
-    if not world.landmarks:
-        raise MemoryBuildError(f"world {world.name!r} has no landmarks: points mode needs some")
-    if not noise_px >= 0:
-        raise ConfigError(f"pixel noise must be >= 0, got {noise_px}")
-    spacing_rng, noise_rng, ransac_rng = rng.spawn(3)
-    frontend_config = FrontendConfig() if frontend_config is None else frontend_config
-    frontend = Frontend(camera, frontend_config)
-    keys: list[KeyImage] = []
-    for i, pose in enumerate(path.poses_at(key_arc_lengths(path.length_m, spacing_m, spacing_rng))):
-        uv_px, ids, valid = project_landmarks(world, pose, camera, camera_height_m)
-        uv_px, ids = uv_px[valid], ids[valid]
-        if noise_px > 0:
-            uv_px = uv_px + noise_rng.normal(0.0, noise_px, uv_px.shape)
-        view = frontend.view_from_points(uv_px, ids)
-        shared = frontend.relate(view, keys[-1].view, ransac_rng).n_shared if keys else 0
-        true_pose = (float(pose[0]), float(pose[1]), float(pose[2]))
-        keys.append(KeyImage(i, SIM_EPOCH_NS + i * POINTS_KEY_PERIOD_NS, view, true_pose=true_pose, shared=shared))
-    return VisualMemory(
-        camera, "points", tuple(keys), frontend_config, dict(build or {}), attachments=dict(attachments or {})
-    )

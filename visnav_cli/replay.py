@@ -214,7 +214,7 @@ def _sensor(
 
     Images mode renders, applies the image faults (and hands the image to ``on_image`` when
     recording); points mode projects the landmarks without occlusion (as
-    :func:`~visnav_cli.memory.points_memory`), hides the occluded ones and adds the pixel noise.
+    :func:`~visnav_cli.sim.points.points_memory`), hides the occluded ones and adds the pixel noise.
     """
     camera = memory.camera
     if mode == "images":

@@ -31,10 +31,11 @@ import numpy as np
 from visnav_cli.camera import UnifiedCamera
 from visnav_cli.control import ProfileConfig
 from visnav_cli.errors import ConfigError
-from visnav_cli.memory import VisualMemory, points_memory, profile_memory
+from visnav_cli.memory import VisualMemory, profile_memory
 from visnav_cli.replay import ReplayConfig, replay
 from visnav_cli.run import RunResult, RunSummary
 from visnav_cli.sim.paths import TaughtPath
+from visnav_cli.sim.points import points_memory
 from visnav_cli.sim.render import CAMERA_HEIGHT_M
 from visnav_cli.sim.world import WorldSpec
 from visnav_cli.sim.worldgen import with_landmarks_around_path
@@ -78,7 +79,7 @@ class PointsRecipe:
 
     @property
     def spacing(self) -> float | tuple[float, float]:
-        """What :func:`visnav_cli.memory.key_arc_lengths` takes."""
+        """What :func:`visnav_cli.sim.points.key_arc_lengths` takes."""
         return self.random_spacing_m or self.spacing_m
 
 
@@ -165,7 +166,7 @@ def make_points_memory(
     attachments: Mapping[str, bytes] | None = None,
 ) -> VisualMemory:
     """The profiled points-mode memory of a run with ``seed`` (``world`` from
-    :func:`scenario_world`): :func:`~visnav_cli.memory.points_memory`, then
+    :func:`scenario_world`): :func:`~visnav_cli.sim.points.points_memory`, then
     :func:`~visnav_cli.memory.profile_memory`, both with the generator of the memory seed."""
     recipe = scenario.points
     if recipe is None:

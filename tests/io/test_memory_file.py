@@ -27,9 +27,10 @@ from visnav_cli.io.memory_file import (
     write_profile_table,
 )
 from visnav_cli.io.ros_msgs import TWIST
-from visnav_cli.memory import KeyImage, VisualMemory, points_memory, profile_memory
+from visnav_cli.memory import KeyImage, VisualMemory, profile_memory
 from visnav_cli.perception import Frontend, FrontendConfig
 from visnav_cli.sim.paths import PathSpec, Segment, build_path
+from visnav_cli.sim.points import points_memory
 from visnav_cli.sim.render import Renderer
 from visnav_cli.sim.world import WorldSpec
 

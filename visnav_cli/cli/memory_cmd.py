@@ -44,11 +44,11 @@ from visnav_cli.memory import (
     VisualMemory,
     build_memory,
     default_profile_config,
-    points_memory,
     profile_memory,
 )
 from visnav_cli.perception import FrontendConfig
 from visnav_cli.sim.paths import build_path
+from visnav_cli.sim.points import points_memory
 from visnav_cli.sim.robot import RobotConfig
 from visnav_cli.sim.worldgen import with_landmarks_around_path
 
