@@ -80,7 +80,7 @@ value decays. The ratio e_c = e_x / e_z alone does not tell a key ahead from a k
 robot driving away from its key, wrong matches steering it, sees as small an e_c as one driving
 towards it, and its switching signal increases as well, so without the test for a key ahead it
 kept "reaching" keys while it left the path (8 m with 60 % outlier matches). Every command is
-saturated at ``omega_max``. On a non-usable step omega_t decays with ``hold_decay_s`` (RT+
+saturated at the robot's ``omega_max``. On a non-usable step omega_t decays with ``hold_decay_s`` (RT+
 towards omega_bar); after ``lost_after_steps`` consecutive non-usable steps the status becomes
 "stopping": v ramps down with ``decel_mps2`` and omega follows it in proportion (the robot
 stops on its current arc), measurements are ignored, and the status becomes "lost" when v
@@ -94,7 +94,9 @@ from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
+import numpy.typing as npt
 
+from visnav_cli.arrays import read_only
 from visnav_cli.errors import ConfigError, MemoryBuildError
 
 Kind = Literal["rt", "rt+", "centroid", "pose"]
@@ -113,7 +115,7 @@ _WEIGHT_ZERO = 1e-9
 _MAX_BEARING_RAD = 1.5
 
 
-def _require(ok: bool, name: str, rule: str, value) -> None:
+def _require(ok: bool, name: str, rule: str, value: object) -> None:
     """Raise ConfigError unless ok; callers write ``ok`` so that NaN fails every range check."""
     if not ok:
         raise ConfigError(f"{name} must be {rule}, got {value!r}")
@@ -141,9 +143,7 @@ class ProfileConfig:
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:
-    a = np.array(a, dtype=float)
-    a.flags.writeable = False
-    return a
+    return read_only(np.array(a, dtype=float))
 
 
 @dataclass(frozen=True)
@@ -170,8 +170,9 @@ class Profile:
 MIN_KEY_DISTANCE_SHARE = 0.5
 
 
-def velocity_profile(e_m: np.ndarray, config: ProfileConfig, parallax_m: np.ndarray | None = None,
-                     spacing_m: np.ndarray | None = None) -> Profile:
+def velocity_profile(
+    e_m: np.ndarray, config: ProfileConfig, parallax_m: np.ndarray | None = None, spacing_m: np.ndarray | None = None
+) -> Profile:
     """Profile of a memory from its consecutive-key epipoles e_m (n,) (normalised x),
     de-rotated parallaxes ``parallax_m`` (n,) rad (the guard's reference; None: unknown) and,
     when the teach run's odometry gives it, the key spacing ``spacing_m`` (n,) m (NaN: unknown).
@@ -203,7 +204,7 @@ def velocity_profile(e_m: np.ndarray, config: ProfileConfig, parallax_m: np.ndar
 # --------------------------------------------------------------------------- laws (8), (10)
 
 
-def reference(e_c0, t, tau) -> tuple[np.ndarray, np.ndarray]:
+def reference(e_c0: npt.ArrayLike, t: npt.ArrayLike, tau: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """Reference (8) and its analytic time derivative, broadcast over e_c0, t (s), tau (s).
 
     e_d = e_c0 / 2 (1 + cos(pi t / tau)) for t <= tau, 0 after;
@@ -236,7 +237,14 @@ def _carried_reference(e_c0: float, carry: float, t: float, tau: float, fade_s: 
     return float(e_d), float(de_d_dt + gain * rate * shape)
 
 
-def tracking_omega(e_c, e_d, de_d_dt, k_c, v=0.0, d=None):
+def tracking_omega(
+    e_c: npt.ArrayLike,
+    e_d: float | np.ndarray,
+    de_d_dt: float | np.ndarray,
+    k_c: float | np.ndarray,
+    v: float | np.ndarray = 0.0,
+    d: float | np.ndarray | None = None,
+) -> np.ndarray:
     """RT (10), alpha_x = 1: omega_t = sin(phi-psi)/d v + cos^2(phi-psi) (de_d/dt - k_c (e_c - e_d)).
 
     phi - psi = arctan(e_c) (5). ``d`` is the SIGNED distance to the key (negative while
@@ -357,7 +365,6 @@ class ControllerConfig:
     k_alpha: float = 5.0  # 1/s
     k_beta: float = -1.5  # 1/s
     max_epipole_deg: float = 60.0
-    omega_max: float = 1.5  # rad/s, the robot's limit
 
     def __post_init__(self) -> None:
         _require(self.kind in _KINDS, "kind", f"one of {', '.join(_KINDS)}", self.kind)
@@ -388,7 +395,6 @@ class ControllerConfig:
             ("k_alpha", self.k_alpha > 0, "> 0"),
             ("k_beta", self.k_beta <= 0, "<= 0"),
             ("max_epipole_deg", 0 < self.max_epipole_deg <= 90, "in (0, 90]"),
-            ("omega_max", self.omega_max > 0, "> 0"),
         ):
             _require(ok, name, rule, getattr(self, name))
 
@@ -512,8 +518,9 @@ def _plausible(m: Measurement, e_m: float, config: ControllerConfig) -> bool:
     return m.key_ahead and abs(math.atan(m.e_c) - math.atan(e_m)) <= math.radians(config.max_epipole_deg)
 
 
-def _filtered_epipole(state: ControllerState, m: Measurement, usable: bool, starting: bool,
-                      config: ControllerConfig) -> float:
+def _filtered_epipole(
+    state: ControllerState, m: Measurement, usable: bool, starting: bool, config: ControllerConfig
+) -> float:
     """The epipole the law (10) uses: predicted from the last estimate with the robot's own
     last command (the rotational part of (7), de_c/dt = omega (1 + e_c^2), integrated over the
     period: the bearing arctan(e_c) turns by omega dt), corrected by the
@@ -565,16 +572,32 @@ def _stopped(state: ControllerState, status: Status, unusable: str = "") -> tupl
     nan = math.nan
     new_state = replace(state, status=status)
     telemetry = Telemetry(
-        key_index=state.key_index, t_ref_s=nan, e_c=nan, e_d=nan, de_d_dt=nan, tracking_error=nan,
-        omega_t=nan, omega_bar=nan, distance_m=nan, v=state.v, omega=state.omega, usable=False,
-        guard=state.weight < 1.0, weight=state.weight, switched=False, switch_reason="", status=status,
-        lost_steps=state.lost_steps, unusable=unusable,
+        key_index=state.key_index,
+        t_ref_s=nan,
+        e_c=nan,
+        e_d=nan,
+        de_d_dt=nan,
+        tracking_error=nan,
+        omega_t=nan,
+        omega_bar=nan,
+        distance_m=nan,
+        v=state.v,
+        omega=state.omega,
+        usable=False,
+        guard=state.weight < 1.0,
+        weight=state.weight,
+        switched=False,
+        switch_reason="",
+        status=status,
+        lost_steps=state.lost_steps,
+        unusable=unusable,
     )
     return new_state, Command(state.v, state.omega), telemetry
 
 
-def _decelerate(state: ControllerState, config: ControllerConfig, unusable: str = ""
-                ) -> tuple[ControllerState, Command, Telemetry]:
+def _decelerate(
+    state: ControllerState, config: ControllerConfig, unusable: str = ""
+) -> tuple[ControllerState, Command, Telemetry]:
     """One step of the stop after lost tracking: v ramps down with decel_mps2, omega in proportion."""
     v = max(state.v - config.decel_mps2 * config.control_period_s, 0.0)
     omega = state.omega * v / state.v if state.v > 0 else 0.0
@@ -587,10 +610,12 @@ def step(
     profile: Profile,
     config: ControllerConfig,
     true_d: float | None = None,
+    omega_max: float = math.inf,
 ) -> tuple[ControllerState, Command, Telemetry]:
     """One control period: (state, measurement against key state.key_index) -> (state, command,
     telemetry). Pure: no I/O, no ground truth unless ``config.distance == "oracle"``, in which
     case the caller passes the true SIGNED distance ``true_d`` to the key (ablation only).
+    omega is saturated at ``omega_max`` (rad/s), the robot's limit (its config owns it).
     See the module docstring for the switch protocol.
     """
     if (config.distance == "oracle") != (true_d is not None):
@@ -602,8 +627,10 @@ def step(
         return _decelerate(state, config)
 
     m = measurement
+    assert profile.parallax_m is not None  # Profile.__post_init__ fills it
     v_i, tau_i, k_c_i, omega_bar_i, e_m_i, parallax_m_i = (
-        float(a[i]) for a in (profile.v, profile.tau, profile.k_c, profile.omega_bar, profile.e_m, profile.parallax_m))
+        float(a[i]) for a in (profile.v, profile.tau, profile.k_c, profile.omega_bar, profile.e_m, profile.parallax_m)
+    )
     unusable = _unusable(m, config)
     usable = not unusable
     epipolar = config.kind in ("rt", "rt+")
@@ -617,10 +644,15 @@ def step(
         behind, plausible = not m.key_ahead, _plausible(m, e_m_i, config)
         usable = plausible or weight < 1.0  # while the guard fades the law out, the hold still steers
         if not usable:
-            unusable = "the key behind the robot" if behind else (
-                f"an implausible epipole (the key more than {config.max_epipole_deg:g} deg from where the memory expects it)")
+            unusable = (
+                "the key behind the robot"
+                if behind
+                else (
+                    f"an implausible epipole (the key more than {config.max_epipole_deg:g} deg from where the memory expects it)"
+                )
+            )
     starting = state.ref_step is None
-    ref_step = (0 if usable else None) if starting else state.ref_step + 1
+    ref_step = (0 if usable else None) if state.ref_step is None else state.ref_step + 1  # None: starting
     e_c0 = (m.e_c if plausible else e_m_i) if ref_step == 0 else state.e_c0  # a wild first epipole: the memory's
     nan = math.nan
     e_c = _filtered_epipole(state, m, usable and plausible, starting, config) if epipolar else nan
@@ -660,9 +692,9 @@ def step(
         v = v_i
     else:
         v, omega = state.v, state.omega
-    omega = min(max(omega, -config.omega_max), config.omega_max)
+    omega = min(max(omega, -omega_max), omega_max)
     if usable:
-        errors = (state.errors + (_signal(m, config),))[-(config.switch_confirm_increments + 1):]
+        errors = (state.errors + (_signal(m, config),))[-(config.switch_confirm_increments + 1) :]
         lost_steps, peak = 0, max(state.peak_inliers, m.n_inliers)
     else:
         errors, lost_steps, peak = state.errors, state.lost_steps + 1, state.peak_inliers
@@ -687,22 +719,50 @@ def step(
     elif reason:
         # what omega_t has not brought to 0 before the switch fades out after it: RT stays continuous
         carried = omega_t_state if epipolar else 0.0
-        new_state = ControllerState(key_index=i + 1, lost_steps=lost_steps, v=v, omega=omega, omega_t=omega_t_state,
-                                    carry=carried, law=carried)
+        new_state = ControllerState(
+            key_index=i + 1, lost_steps=lost_steps, v=v, omega=omega, omega_t=omega_t_state, carry=carried, law=carried
+        )
     else:
         new_state = replace(
-            state, ref_step=ref_step, e_c0=e_c0, errors=errors, peak_inliers=peak, weight=weight,
-            parallax0=parallax0, lost_steps=lost_steps, v=v, omega=omega, omega_t=omega_t_state,
-            hold_weight=hold_weight, e_c_hat=e_c if math.isfinite(e_c) else state.e_c_hat, law=law_state, carry=carry,
+            state,
+            ref_step=ref_step,
+            e_c0=e_c0,
+            errors=errors,
+            peak_inliers=peak,
+            weight=weight,
+            parallax0=parallax0,
+            lost_steps=lost_steps,
+            v=v,
+            omega=omega,
+            omega_t=omega_t_state,
+            hold_weight=hold_weight,
+            e_c_hat=e_c if math.isfinite(e_c) else state.e_c_hat,
+            law=law_state,
+            carry=carry,
             law_held=state.law_held or (epipolar and usable and not starting and state.weight == 1.0 and weight < 1.0),
         )
         if lost_steps >= config.lost_after_steps:
             return _decelerate(new_state, config, unusable)
 
     telemetry = Telemetry(
-        key_index=i, t_ref_s=t, e_c=m.e_c, e_d=e_d, de_d_dt=de_d_dt, tracking_error=m.e_c - e_d,
-        omega_t=omega_t, omega_bar=omega_bar_i, distance_m=nan if d is None else d, v=v, omega=omega,
-        usable=usable, guard=weight < 1.0, weight=weight, switched=bool(reason), switch_reason=reason, status=status,
-        lost_steps=lost_steps, unusable="" if usable else unusable,
+        key_index=i,
+        t_ref_s=t,
+        e_c=m.e_c,
+        e_d=e_d,
+        de_d_dt=de_d_dt,
+        tracking_error=m.e_c - e_d,
+        omega_t=omega_t,
+        omega_bar=omega_bar_i,
+        distance_m=nan if d is None else d,
+        v=v,
+        omega=omega,
+        usable=usable,
+        guard=weight < 1.0,
+        weight=weight,
+        switched=bool(reason),
+        switch_reason=reason,
+        status=status,
+        lost_steps=lost_steps,
+        unusable="" if usable else unusable,
     )
     return new_state, Command(v, omega), telemetry

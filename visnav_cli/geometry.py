@@ -43,7 +43,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
-from typing import Literal
+from typing import Literal, cast
 
 import numpy as np
 
@@ -185,6 +185,7 @@ def estimate_epipolar(
     # Scored in float32: only the ranking and the inlier set matter, and it is 2-3x faster.
     terms32 = tuple(term.astype(np.float32) for term in terms)
     limit = np.float32(threshold_rad)
+    needed: float  # n_hypotheses, then _hypotheses_needed's count (inf without inliers)
     best_cost, inliers, drawn, needed = np.inf, None, 0, n_hypotheses
     while drawn < min(max(needed, min_hypotheses), n_hypotheses):
         count = min(_RANSAC_BATCH if drawn else min_hypotheses, n_hypotheses - drawn)
@@ -202,6 +203,7 @@ def estimate_epipolar(
     # Local optimisation: least-squares refits on the inliers and re-scores, until the inliers settle.
     for _ in range(_MAX_REFITS):
         _consensus(inliers, m)
+        assert inliers is not None  # _consensus raised otherwise (no inliers)
         E = _refit(design[inliers], estimator)
         residual = _residuals(terms, E[None])[:, 0]
         settled = np.array_equal(residual < threshold_rad, inliers)
@@ -209,6 +211,7 @@ def estimate_epipolar(
         if settled:
             break
     n_inliers = _consensus(inliers, m)
+    assert inliers is not None  # _consensus raised otherwise (no inliers)
     if estimator == "planar":  # the linear refit is biased under noise: minimise the residual itself
         E = _refine_planar(xc[inliers], xt[inliers], E)
         residual = _residuals(terms, E[None])[:, 0]
@@ -248,6 +251,14 @@ def estimate_epipolar(
     )
 
 
+def angle_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(N,) angles (rad) between the unit vectors (N, 3) ``a`` and ``b``, from their chord:
+    2 arcsin(|a - b| / 2), exact for unit vectors and well conditioned at small angles."""
+    chord = np.linalg.norm(a - b, axis=1)
+    angles: np.ndarray = 2.0 * np.arcsin(np.minimum(0.5 * chord, 1.0))
+    return angles
+
+
 def kabsch_rotation(xc: np.ndarray, xt: np.ndarray) -> np.ndarray:
     """Best-fit rotation ``R`` (3, 3) minimising ``sum |xc_i - R xt_i|^2`` (Kabsch).
 
@@ -264,7 +275,7 @@ def kabsch_rotation(xc: np.ndarray, xt: np.ndarray) -> np.ndarray:
     if s[1] <= _PARALLEL_RATIO * s[0]:
         raise GeometryError("all bearings are parallel: the rotation between the views is undetermined")
     d = np.sign(np.linalg.det(u @ vt))
-    return (u * np.array([1.0, 1.0, d])) @ vt
+    return cast(np.ndarray, (u * np.array([1.0, 1.0, d])) @ vt)
 
 
 def derotated_error(xc: np.ndarray, xt: np.ndarray, R_cur_from_target: np.ndarray) -> float:
@@ -283,8 +294,7 @@ def derotated_error(xc: np.ndarray, xt: np.ndarray, R_cur_from_target: np.ndarra
     xc, xt = _check_matches(xc, xt)
     if len(xc) == 0:
         raise GeometryError("the image error needs at least 1 match")
-    chord = np.linalg.norm(xc - xt @ np.asarray(R_cur_from_target, dtype=float).T, axis=1)
-    return float(np.median(2.0 * np.arcsin(np.minimum(0.5 * chord, 1.0))))  # exact for unit vectors
+    return float(np.median(angle_between(xc, xt @ np.asarray(R_cur_from_target, dtype=float).T)))
 
 
 def derotated_parallax(xc: np.ndarray, xt: np.ndarray) -> float:
@@ -322,7 +332,7 @@ def _to_essential(params: np.ndarray, estimator: str) -> np.ndarray:
         return flat.reshape(-1, 3, 3)
     u, s, vt = np.linalg.svd(params.reshape(-1, 3, 3))
     s[:, 2] = 0.0
-    return (u * s[:, None, :]) @ vt
+    return cast(np.ndarray, (u * s[:, None, :]) @ vt)
 
 
 def _hypotheses_needed(inlier_ratio: float, m: int, confidence: float) -> float:
@@ -335,9 +345,9 @@ def _hypotheses_needed(inlier_ratio: float, m: int, confidence: float) -> float:
     return math.log(1.0 - confidence) / math.log1p(-all_inliers)
 
 
-def _consensus(inliers: np.ndarray, m: int) -> int:
-    """The number of inliers; GeometryError below the minimal sample ``m``."""
-    n_inliers = int(np.count_nonzero(inliers))
+def _consensus(inliers: np.ndarray | None, m: int) -> int:
+    """The number of inliers (None: none); GeometryError below the minimal sample ``m``."""
+    n_inliers = 0 if inliers is None else int(np.count_nonzero(inliers))  # (np.count_nonzero(None) is 0 too)
     if n_inliers < m:
         raise GeometryError(f"only {n_inliers} matches agree on an essential matrix; need at least {m}")
     return n_inliers
@@ -356,7 +366,7 @@ def _refit(rows: np.ndarray, estimator: str) -> np.ndarray:
             f"degenerate matches: they do not determine the {estimator} essential matrix "
             "(no baseline, or all points on one line or plane)"
         )
-    return _to_essential(vt[-1][None], estimator)[0]
+    return cast(np.ndarray, _to_essential(vt[-1][None], estimator)[0])
 
 
 def _denoised(parallax_rad: float, median_residual_rad: float) -> float:
@@ -376,13 +386,18 @@ def _planar_entries(theta: float, phi: float) -> np.ndarray:
     t = (sin theta, 0, cos theta), R the rotation of :func:`_planar_rotation` by phi (row 0),
     and their derivatives by theta (row 1) and by phi (row 2)."""
     st, ct, sp, cp = math.sin(theta), math.cos(theta), math.sin(phi), math.cos(phi)
-    return np.array([[-ct, ct * cp + st * sp, ct * sp - st * cp, st],
-                     [st, ct * sp - st * cp, -st * sp - ct * cp, ct],
-                     [0.0, st * cp - ct * sp, ct * cp + st * sp, 0.0]])
+    return np.array(
+        [
+            [-ct, ct * cp + st * sp, ct * sp - st * cp, st],
+            [st, ct * sp - st * cp, -st * sp - ct * cp, ct],
+            [0.0, st * cp - ct * sp, ct * cp + st * sp, 0.0],
+        ]
+    )
 
 
-def _planar_residuals(products: np.ndarray, quad_t: np.ndarray, quad_c: np.ndarray, angles: np.ndarray
-                      ) -> tuple[np.ndarray, np.ndarray]:
+def _planar_residuals(
+    products: np.ndarray, quad_t: np.ndarray, quad_c: np.ndarray, angles: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """(N,) signed symmetric residuals of :func:`_residuals` for the planar E of ``angles``
     (theta, phi) and their (N, 2) Jacobian: r = alg (1/|E xt| + 1/|E^T xc|) / 2.
 
@@ -394,12 +409,22 @@ def _planar_residuals(products: np.ndarray, quad_t: np.ndarray, quad_c: np.ndarr
     """
     (a, b, c, d), *derivatives = _planar_entries(*angles)
     alg = products @ np.array([[a, b, c, d], *derivatives]).T  # (N, 3): the value, then d/dtheta, d/dphi
-    n2_t, n2_c = quad_t @ np.array([a * a + d * d, b * b, 2 * b * c, c * c]), quad_c @ np.array(
-        [b * b + c * c, a * a, 2 * a * d, d * d])
-    dn2_t = quad_t @ np.array([[2 * (a * da + d * dd), 2 * b * db, 2 * (db * c + b * dc), 2 * c * dc]
-                               for da, db, dc, dd in derivatives]).T
-    dn2_c = quad_c @ np.array([[2 * (b * db + c * dc), 2 * a * da, 2 * (da * d + a * dd), 2 * d * dd]
-                               for da, db, dc, dd in derivatives]).T
+    n2_t, n2_c = (
+        quad_t @ np.array([a * a + d * d, b * b, 2 * b * c, c * c]),
+        quad_c @ np.array([b * b + c * c, a * a, 2 * a * d, d * d]),
+    )
+    dn2_t = (
+        quad_t
+        @ np.array(
+            [[2 * (a * da + d * dd), 2 * b * db, 2 * (db * c + b * dc), 2 * c * dc] for da, db, dc, dd in derivatives]
+        ).T
+    )
+    dn2_c = (
+        quad_c
+        @ np.array(
+            [[2 * (b * db + c * dc), 2 * a * da, 2 * (da * d + a * dd), 2 * d * dd] for da, db, dc, dd in derivatives]
+        ).T
+    )
     inv_t, inv_c = 1.0 / np.sqrt(n2_t), 1.0 / np.sqrt(n2_c)
     scale = inv_t + inv_c
     d_scale = -0.5 * (dn2_t * (inv_t**3)[:, None] + dn2_c * (inv_c**3)[:, None])  # d(1/n) = -d(n^2) / (2 n^3)
@@ -452,7 +477,7 @@ def _quadratic(x: np.ndarray) -> np.ndarray:
     )
 
 
-def _residuals(terms: tuple[np.ndarray, np.ndarray, np.ndarray], E: np.ndarray) -> np.ndarray:
+def _residuals(terms: tuple[np.ndarray, ...], E: np.ndarray) -> np.ndarray:
     """(N, H) symmetric residuals of H essential matrices (H, 3, 3); ``terms`` from :func:`_terms`.
 
     ``|Xc^T E Xt| / |E Xt|`` is the sine of the angle between Xc and the epipolar plane of Xt
@@ -463,7 +488,7 @@ def _residuals(terms: tuple[np.ndarray, np.ndarray, np.ndarray], E: np.ndarray) 
     design, quad_c, quad_t = terms
     tiny = np.finfo(design.dtype).tiny
     algebraic = np.abs(design @ E.reshape(-1, 9).T)
-    norm_t = quad_t @ (E.transpose(0, 2, 1) @ E).reshape(-1, 9)[:, _QUAD_ENTRIES].T
+    norm_t: np.ndarray = quad_t @ (E.transpose(0, 2, 1) @ E).reshape(-1, 9)[:, _QUAD_ENTRIES].T
     norm_c = quad_c @ (E @ E.transpose(0, 2, 1)).reshape(-1, 9)[:, _QUAD_ENTRIES].T
     for norm in (norm_t, norm_c):
         np.sqrt(np.maximum(norm, tiny, out=norm), out=norm)
@@ -485,9 +510,7 @@ def _planar_rotation(E: np.ndarray) -> np.ndarray:
     return np.array([[cos, 0.0, sin], [0.0, 1.0, 0.0], [-sin, 0.0, cos]])
 
 
-def _cheirality(
-    xc: np.ndarray, xt: np.ndarray, rotations: np.ndarray, t_unit: np.ndarray
-) -> tuple[np.ndarray, float]:
+def _cheirality(xc: np.ndarray, xt: np.ndarray, rotations: np.ndarray, t_unit: np.ndarray) -> tuple[np.ndarray, float]:
     """The (rotation, sign of t) that puts most triangulated inliers in front of both cameras.
 
     For ``lc xc = lt R xt + t`` (least squares, c = xc . R xt, 1 - c^2 >= 0):

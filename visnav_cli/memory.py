@@ -10,8 +10,9 @@ The learning stage of the paper (sections III-A and III-C; method.md sections 4 
   with key i-1 as the current view and key i as the target (about -kappa d / 2 on an arc of
   curvature kappa with keys d apart; exactly -tan(kappa d / 2)).
 - :func:`profile_memory` turns e_m into the velocity profile (12), (13) the replay follows.
-- :func:`points_memory` builds the paper's own simulated memory: landmark points projected
-  at chosen positions along a path, with their ids as correspondences.
+
+The paper's own simulated memory (landmark points, no images) is made by
+:func:`visnav_cli.sim.points.points_memory`.
 
 Poses are (x m, z m, phi rad) in the paper's world frame (method.md section 1). Odometry
 poses are what a robot knows; ``true_pose`` is simulator truth, kept for metrics and reports
@@ -31,15 +32,9 @@ from visnav_cli.control import Profile, ProfileConfig, velocity_profile
 from visnav_cli.errors import ConfigError, MemoryBuildError
 from visnav_cli.geometry import MIN_MATCHES
 from visnav_cli.perception import Frontend, FrontendConfig, View
-from visnav_cli.sim.paths import Path
-from visnav_cli.sim.render import project_landmarks
-from visnav_cli.sim.teach import SIM_EPOCH_NS
-from visnav_cli.sim.world import WorldSpec
 
 Mode = Literal["images", "points"]
 Pose = tuple[float, float, float]
-#: Time between the keys of a points-mode memory (they have no teach run): 1 s.
-POINTS_KEY_PERIOD_NS = 1_000_000_000
 
 
 @dataclass(frozen=True)
@@ -136,7 +131,11 @@ class VisualMemory:
         """The key spacing (n,) m (NaN for key 0) and where it comes from: the wheel odometry, else
         the keys' recorded poses (a teach log's pose topic; a simulation's are the simulator's);
         None without either."""
-        for source, label in (("odom", "odometry"), ("true", "the keys' recorded poses")):
+        sources: tuple[tuple[Literal["odom", "true"], str], ...] = (
+            ("odom", "odometry"),
+            ("true", "the keys' recorded poses"),
+        )
+        for source, label in sources:
             spacing = self.spacing_m(source)
             if spacing is not None:
                 return spacing, label
@@ -250,12 +249,12 @@ def build_memory(
             "(did the robot move? for a short run, raise the minimum of shared features, --min-shared)"
         )
     stamps = np.array([k.stamp_ns for k in keys], dtype=np.int64)
-    odom_poses, true_poses = _key_poses(stamps, odom), _key_poses(stamps, truth)
+    odom_poses, true_poses = _poses_at_keys(stamps, odom), _poses_at_keys(stamps, truth)
     keys = tuple(replace(k, odom_pose=o, true_pose=t) for k, o, t in zip(keys, odom_poses, true_poses))
     return VisualMemory(camera, "images", keys, frontend_config, dict(build or {}), attachments=dict(attachments or {}))
 
 
-def _key_poses(stamps_ns: np.ndarray, table: PoseTable | None) -> list[Pose | None]:
+def _poses_at_keys(stamps_ns: np.ndarray, table: PoseTable | None) -> list[Pose | None]:
     """Poses of a table at the key stamps; all None without a table or when it misses a key."""
     poses = np.full((len(stamps_ns), 3), np.nan) if table is None else poses_at(stamps_ns, *table)
     if np.isnan(poses).any():
@@ -291,8 +290,9 @@ _PROFILE_RETRIES = 8
 _RETRY_BELOW = 0.9
 
 
-def consecutive_epipoles(memory: VisualMemory, frontend: Frontend, rng: np.random.Generator,
-                         progress: Callable[[int], None] | None = None) -> tuple[np.ndarray, np.ndarray]:
+def consecutive_epipoles(
+    memory: VisualMemory, frontend: Frontend, rng: np.random.Generator, progress: Callable[[int], None] | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """(e_m (n,), parallax_m (n,) rad): e_m[i] is e_cx with key i-1 as the current view and key
     i as the target, parallax_m[i] their de-rotated parallax (the guard's reference).
 
@@ -337,6 +337,7 @@ def default_profile_config(memory: VisualMemory) -> tuple[ProfileConfig, str]:
     if not median > 0:
         config = ProfileConfig()
         return config, f"d_min {config.d_min:g} m (the memory has no key spacing to take it from)"
+    assert known is not None  # else the median is 0
     label = known[1]
     config = ProfileConfig(d_min=D_MIN_PER_SPACING * median)
     share = f"{D_MIN_PER_SPACING:g} x the median key spacing, {median:.2f} m, from {label}"
@@ -344,7 +345,10 @@ def default_profile_config(memory: VisualMemory) -> tuple[ProfileConfig, str]:
 
 
 def profile_memory(
-    memory: VisualMemory, config: ProfileConfig, frontend: Frontend, rng: np.random.Generator,
+    memory: VisualMemory,
+    config: ProfileConfig,
+    frontend: Frontend,
+    rng: np.random.Generator,
     progress: Callable[[int], None] | None = None,
 ) -> VisualMemory:
     """The memory with its profile: e_m, v (12), omega_bar (13), tau, k_c and parallax_m per key
@@ -355,58 +359,3 @@ def profile_memory(
 
 
 # --------------------------------------------------------------------------- points mode
-
-
-def key_arc_lengths(
-    length_m: float, spacing_m: float | tuple[float, float], rng: np.random.Generator
-) -> np.ndarray:
-    """Arc lengths (n,) of the keys along a path: from 0 every ``spacing_m``, or at random
-    spacings drawn uniformly from ``(low, high)``, while they stay on the path."""
-    low, high = (spacing_m, spacing_m) if np.isscalar(spacing_m) else spacing_m
-    if not 0 < low <= high:
-        raise ConfigError(f"key spacing must be > 0 (and low <= high for a random spacing), got {spacing_m}")
-    s = [0.0]
-    while True:
-        step = low if low == high else rng.uniform(low, high)
-        if s[-1] + step > length_m + 1e-9:
-            return np.array(s)
-        s.append(s[-1] + step)
-
-
-def points_memory(
-    world: WorldSpec,
-    path: Path,
-    camera: UnifiedCamera,
-    spacing_m: float | tuple[float, float],
-    noise_px: float,
-    rng: np.random.Generator,
-    camera_height_m: float = 1.0,
-    frontend_config: FrontendConfig | None = None,
-    build: Mapping[str, str] | None = None,
-    attachments: Mapping[str, bytes] | None = None,
-) -> VisualMemory:
-    """The paper's simulated memory: the world's landmarks seen from the path at the key
-    positions of :func:`key_arc_lengths`, with Gaussian pixel noise of ``noise_px``, ids as
-    correspondences, and the path poses as (simulator) truth. Key i is stamped i seconds
-    after :data:`~visnav_cli.sim.teach.SIM_EPOCH_NS`.
-    Walls do not hide points (the paper's scene is points only).
-    """
-    if not world.landmarks:
-        raise MemoryBuildError(f"world {world.name!r} has no landmarks: points mode needs some")
-    if not noise_px >= 0:
-        raise ConfigError(f"pixel noise must be >= 0, got {noise_px}")
-    spacing_rng, noise_rng, ransac_rng = rng.spawn(3)
-    frontend_config = FrontendConfig() if frontend_config is None else frontend_config
-    frontend = Frontend(camera, frontend_config)
-    keys: list[KeyImage] = []
-    for i, pose in enumerate(path.poses_at(key_arc_lengths(path.length_m, spacing_m, spacing_rng))):
-        uv_px, ids, valid = project_landmarks(world, pose, camera, camera_height_m)
-        uv_px, ids = uv_px[valid], ids[valid]
-        if noise_px > 0:
-            uv_px = uv_px + noise_rng.normal(0.0, noise_px, uv_px.shape)
-        view = frontend.view_from_points(uv_px, ids)
-        shared = frontend.relate(view, keys[-1].view, ransac_rng).n_shared if keys else 0
-        true_pose = (float(pose[0]), float(pose[1]), float(pose[2]))
-        keys.append(KeyImage(i, SIM_EPOCH_NS + i * POINTS_KEY_PERIOD_NS, view, true_pose=true_pose, shared=shared))
-    return VisualMemory(camera, "points", tuple(keys), frontend_config, dict(build or {}),
-                        attachments=dict(attachments or {}))

@@ -28,6 +28,7 @@ import time
 from array import array
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, fields, is_dataclass, replace
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
@@ -35,15 +36,19 @@ from visnav_cli import control
 from visnav_cli.control import ControllerConfig, Measurement
 from visnav_cli.errors import ConfigError
 from visnav_cli.faults import FaultConfig, FaultInjector
+from visnav_cli.frames import world2key_pose
 from visnav_cli.memory import Mode, VisualMemory, default_profile_config, profile_memory
 from visnav_cli.metrics import summarize
 from visnav_cli.perception import Frontend, View
 from visnav_cli.run import RunResult, StepRecorder
 from visnav_cli.sim import robot as sim_robot
-from visnav_cli.sim.paths import Path
+from visnav_cli.sim.paths import TaughtPath
 from visnav_cli.sim.render import Renderer, project_landmarks
 from visnav_cli.sim.robot import RobotConfig, RobotState
 from visnav_cli.sim.world import WorldSpec
+
+if TYPE_CHECKING:
+    from _typeshed import DataclassInstance
 
 #: Spacing (m) of the taught path's samples kept in the run record.
 TAUGHT_PATH_SPACING_M = 0.05
@@ -114,13 +119,14 @@ class Timing:
     control_s: np.ndarray
 
 
-def _settings(config: object, prefix: str = "") -> dict[str, str]:
+def _flat_settings(config: DataclassInstance, prefix: str = "") -> dict[str, str]:
     """A config dataclass flattened into dotted keys, values as strings (floats by repr)."""
     out: dict[str, str] = {}
     for f in fields(config):
         value = getattr(config, f.name)
         if is_dataclass(value):
-            out.update(_settings(value, f"{prefix}{f.name}."))
+            # a field's value: an instance (is_dataclass also accepts a class)
+            out.update(_flat_settings(cast("DataclassInstance", value), f"{prefix}{f.name}."))
         else:
             out[f"{prefix}{f.name}"] = "none" if value is None else str(value)
     return out
@@ -138,7 +144,7 @@ def _camera_height(memory: VisualMemory, config: ReplayConfig) -> float:
     raise ConfigError("the memory does not record its camera height: give camera_height_m")
 
 
-def _key_poses(memory: VisualMemory) -> np.ndarray:
+def _metric_key_poses(memory: VisualMemory) -> np.ndarray:
     """(n, 3) the keys' true poses, else their odometry poses, else NaN."""
     for source in ("true", "odom"):
         poses = memory.poses(source)
@@ -147,7 +153,7 @@ def _key_poses(memory: VisualMemory) -> np.ndarray:
     return np.full((len(memory), 3), np.nan)
 
 
-def _start_pose(memory: VisualMemory, path: Path, config: ReplayConfig) -> tuple[float, float, float]:
+def _start_pose(memory: VisualMemory, path: TaughtPath, config: ReplayConfig) -> tuple[float, float, float]:
     """The robot's true start: ``start``, the taught path at ``start_at_m`` or the first key's
     pose, moved by ``start_offset`` (left of the heading, turned left)."""
     if config.start is not None:
@@ -155,11 +161,12 @@ def _start_pose(memory: VisualMemory, path: Path, config: ReplayConfig) -> tuple
         pose = np.array([x, z, math.radians(phi_deg)], dtype=float)
     elif config.start_at_m is not None:
         if config.start_at_m > path.length_m:
-            raise ConfigError(f"start_at_m is {config.start_at_m:g} m but path {path.name!r} is "
-                              f"{path.length_m:.2f} m long")
+            raise ConfigError(
+                f"start_at_m is {config.start_at_m:g} m but path {path.name!r} is {path.length_m:.2f} m long"
+            )
         pose = path.poses_at(np.array([config.start_at_m]))[0]
     else:
-        pose = _key_poses(memory)[0]
+        pose = _metric_key_poses(memory)[0]
         if not np.all(np.isfinite(pose)):
             raise ConfigError("the memory has no key poses to start from: give a start (x, z, deg)")
     left_m, turn_deg = config.start_offset
@@ -187,22 +194,27 @@ def signed_distance(pose: tuple[float, float, float], key_pose: np.ndarray) -> f
     """The signed d of (5) from simulator truth (the ``oracle`` ablation only): the robot's
     position (x, z) in the key's frame, d = z / cos(psi) = sign(z) sqrt(x^2 + z^2), negative
     while the key is ahead."""
-    dx, dz = pose[0] - key_pose[0], pose[1] - key_pose[1]
-    c, s = math.cos(key_pose[2]), math.sin(key_pose[2])
-    x, z = c * dx + s * dz, -s * dx + c * dz
+    x, z, _ = (float(v) for v in world2key_pose(pose, key_pose))
     return math.copysign(math.hypot(x, z), z)
 
 
-def _sensor(memory: VisualMemory, world: WorldSpec, mode: str, height: float, config: ReplayConfig,
-            frontend: Frontend, faults: FaultInjector, rng: np.random.Generator,
-            on_image: Callable[[int, np.ndarray], None] | None
-            ) -> tuple[Callable[[tuple[float, float, float], int], object], Callable[[object], View]]:
+def _sensor(
+    memory: VisualMemory,
+    world: WorldSpec,
+    mode: str,
+    height: float,
+    config: ReplayConfig,
+    frontend: Frontend,
+    faults: FaultInjector,
+    rng: np.random.Generator,
+    on_image: Callable[[int, np.ndarray], None] | None,
+) -> tuple[Callable[[tuple[float, float, float], int], object], Callable[[object], View]]:
     """(look, to_view): what the camera sees from a true pose at a stamp, and its view, faults
     included.
 
     Images mode renders, applies the image faults (and hands the image to ``on_image`` when
     recording); points mode projects the landmarks without occlusion (as
-    :func:`~visnav_cli.memory.points_memory`), hides the occluded ones and adds the pixel noise.
+    :func:`~visnav_cli.sim.points.points_memory`), hides the occluded ones and adds the pixel noise.
     """
     camera = memory.camera
     if mode == "images":
@@ -244,17 +256,22 @@ def end_reason(status: str, key: int, n_keys: int, duration_s: float, last: _Las
     if status == "completed":
         return ""
     guard = "latched" if last.weight == 0.0 else "fading" if last.weight < 1.0 else "off"
-    seen = ("no usable measurement at all" if last.stamp_ns is None else
-            f"the last usable measurement at {last.stamp_ns / 1e9:.1f} s had {last.n_inliers} inliers")
+    seen = (
+        "no usable measurement at all"
+        if last.stamp_ns is None
+        else f"the last usable measurement at {last.stamp_ns / 1e9:.1f} s had {last.n_inliers} inliers"
+    )
     why = f"the last step had {last.unusable}" if last.unusable else "the last step was usable"
-    head = ("tracking lost" if status == "lost" else "time ran out") + f" at key {key} of {n_keys} after {duration_s:.1f} s"
+    head = (
+        "tracking lost" if status == "lost" else "time ran out"
+    ) + f" at key {key} of {n_keys} after {duration_s:.1f} s"
     return f"{head}: {why}; {seen}; guard {guard}"
 
 
 def replay(
     memory: VisualMemory,
     world: WorldSpec,
-    path: Path,
+    path: TaughtPath,
     config: ReplayConfig,
     seed: int,
     progress: Callable[[int], None] | None = None,
@@ -284,8 +301,9 @@ def replay(
     if mode == "points" and not world.landmarks:
         raise ConfigError(f"world {world.name!r} has no landmarks: points mode needs some")
     if mode == "points" and config.faults.image_only:
-        raise ConfigError(f"image faults ({', '.join(config.faults.image_only)}) need images mode: points mode "
-                          "renders no image")
+        raise ConfigError(
+            f"image faults ({', '.join(config.faults.image_only)}) need images mode: points mode renders no image"
+        )
     c = config.controller
     true_keys = memory.poses("true")
     if c.distance == "oracle" and true_keys is None:
@@ -296,6 +314,7 @@ def replay(
     if memory.profile is None:
         memory, profiled = profile_memory(memory, default_profile_config(memory)[0], frontend, profile_rng), "default"
     profile = memory.profile
+    assert profile is not None  # the memory's, or profile_memory's
     height = _camera_height(memory, config)
     faults = FaultInjector(config.faults, memory.camera, fault_rng)
     # The run's clock starts at the memory's first key stamp (the teach log's epoch); the sensing
@@ -319,25 +338,41 @@ def replay(
         t1 = time.perf_counter()
         view = None if seen is None else to_view(seen)
         if k == 0 and config.relocalise:  # where along the path? from the first view alone
+            assert view is not None  # the first frame is never dropped
             state = control.initial_state(localise(frontend, view, memory, ransac_rng)[0])
         if view is None:  # a dropped frame: nothing measured this period
             m = Measurement(n_inliers=0, valid=False)
         else:
             m = frontend.relate(view, memory.keys[state.key_index].view, ransac_rng).to_measurement()
         t2 = time.perf_counter()
-        true_d = signed_distance(pose, true_keys[state.key_index]) if c.distance == "oracle" else None  # ABLATION
-        state, command, tel = control.step(state, m, profile, c, true_d=true_d)
+        # ABLATION; the oracle has true_keys (checked above)
+        true_d = signed_distance(pose, cast(np.ndarray, true_keys)[state.key_index]) if c.distance == "oracle" else None
+        state, command, tel = control.step(state, m, profile, c, true_d=true_d, omega_max=config.robot.omega_max)
         done = state.status in ("completed", "lost")
         if not done:
             robot = sim_robot.step(robot, (command.v, command.omega), dt, config.robot, robot_rng)
         t3 = time.perf_counter()
-        recorder.append({
-            "stamp_ns": epoch_ns + stamp_ns, "pose_true": pose, "v": command.v, "omega": command.omega,
-            "key_index": tel.key_index, "e_c": tel.e_c, "e_d": tel.e_d, "tracking_error": tel.tracking_error,
-            "omega_t": tel.omega_t, "omega_bar": tel.omega_bar, "image_error_px": m.image_error,
-            "derotated_error_rad": m.derotated_error, "parallax_rad": m.parallax_rad, "n_inliers": m.n_inliers,
-            "guard": tel.guard, "switched": tel.switched, "usable": tel.usable,
-        })
+        recorder.append(
+            {
+                "stamp_ns": epoch_ns + stamp_ns,
+                "pose_true": pose,
+                "v": command.v,
+                "omega": command.omega,
+                "key_index": tel.key_index,
+                "e_c": tel.e_c,
+                "e_d": tel.e_d,
+                "tracking_error": tel.tracking_error,
+                "omega_t": tel.omega_t,
+                "omega_bar": tel.omega_bar,
+                "image_error_px": m.image_error,
+                "derotated_error_rad": m.derotated_error,
+                "parallax_rad": m.parallax_rad,
+                "n_inliers": m.n_inliers,
+                "guard": tel.guard,
+                "switched": tel.switched,
+                "usable": tel.usable,
+            }
+        )
         times.extend((t1 - t0, t2 - t1, t3 - t2))
         if tel.status in ("running", "completed") or tel.unusable:  # braking steps measure nothing
             last.unusable, last.weight = tel.unusable, tel.weight
@@ -349,17 +384,25 @@ def replay(
             status = state.status
             break
     steps = recorder.table()
-    key_poses = _key_poses(memory)
+    key_poses = _metric_key_poses(memory)
     summary = summarize(steps, path, key_poses, status, c.kind, mode, seed)
     rms_high = summary.lateral_rms_m > config.warn_rms_m
     summary = replace(
-        summary, end_reason=end_reason(status, int(steps.key_index[-1]), len(memory), summary.duration_s, last),
-        warning=f"lateral RMS {100 * summary.lateral_rms_m:.1f} cm, above {100 * config.warn_rms_m:g} cm" if rms_high else "")
+        summary,
+        end_reason=end_reason(status, int(steps.key_index[-1]), len(memory), summary.duration_s, last),
+        warning=f"lateral RMS {100 * summary.lateral_rms_m:.1f} cm, above {100 * config.warn_rms_m:g} cm"
+        if rms_high
+        else "",
+    )
     settings: Mapping[str, str] = {
-        **_settings(replace(config, mode=mode, max_time_s=max_time_s, camera_height_m=height)),
-        "start_pose": ",".join(repr(v) for v in start), "first_key": str(int(steps.key_index[0])), "seed": str(seed),
+        **_flat_settings(replace(config, mode=mode, max_time_s=max_time_s, camera_height_m=height)),
+        "start_pose": ",".join(repr(v) for v in start),
+        "first_key": str(int(steps.key_index[0])),
+        "seed": str(seed),
         "profile": profiled,
-        "n_keys": str(len(memory)), "world": world.name, "path": path.name,
+        "n_keys": str(len(memory)),
+        "world": world.name,
+        "path": path.name,
     }
     result = RunResult(steps, summary, path.sample(TAUGHT_PATH_SPACING_M)[:, :2], key_poses, dict(settings))
     render_s, perception_s, control_s = np.frombuffer(times, dtype=float).reshape(-1, 3).T.copy()

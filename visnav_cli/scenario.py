@@ -23,24 +23,36 @@ from __future__ import annotations
 import hashlib
 import json
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import asdict, dataclass, field, replace
-from typing import Literal
+from dataclasses import asdict, dataclass, field
+from typing import TYPE_CHECKING, Literal, cast
 
 import numpy as np
 
 from visnav_cli.camera import UnifiedCamera
 from visnav_cli.control import ProfileConfig
 from visnav_cli.errors import ConfigError
-from visnav_cli.memory import VisualMemory, points_memory, profile_memory
+from visnav_cli.memory import VisualMemory, profile_memory
 from visnav_cli.replay import ReplayConfig, replay
 from visnav_cli.run import RunResult, RunSummary
-from visnav_cli.sim.paths import Path
+from visnav_cli.sim.paths import TaughtPath
+from visnav_cli.sim.points import points_memory
+from visnav_cli.sim.render import CAMERA_HEIGHT_M
 from visnav_cli.sim.world import WorldSpec
 from visnav_cli.sim.worldgen import with_landmarks_around_path
 
+if TYPE_CHECKING:
+    from _typeshed import DataclassInstance
+
 #: The figures of a sweep's spread: RunSummary fields.
-SPREAD_FIELDS = ("lateral_rms_m", "lateral_max_m", "max_domega_switch", "max_domega_elsewhere", "max_domega",
-                 "max_domega_guard", "max_alpha_radps2")
+SPREAD_FIELDS = (
+    "lateral_rms_m",
+    "lateral_max_m",
+    "max_domega_switch",
+    "max_domega_elsewhere",
+    "max_domega",
+    "max_domega_guard",
+    "max_alpha_radps2",
+)
 
 
 @dataclass(frozen=True)
@@ -53,7 +65,7 @@ class PointsRecipe:
     spacing_m: float = 1.0
     random_spacing_m: tuple[float, float] | None = None
     noise_px: float = 0.0
-    camera_height_m: float = 1.0
+    camera_height_m: float = CAMERA_HEIGHT_M
     landmarks: Literal["world", "around-path"] = "world"
 
     def __post_init__(self) -> None:
@@ -67,7 +79,7 @@ class PointsRecipe:
 
     @property
     def spacing(self) -> float | tuple[float, float]:
-        """What :func:`visnav_cli.memory.key_arc_lengths` takes."""
+        """What :func:`visnav_cli.sim.points.key_arc_lengths` takes."""
         return self.random_spacing_m or self.spacing_m
 
 
@@ -133,11 +145,11 @@ class Scenario:
 def cache_key(*parts: object) -> str:
     """A short hex digest of ``parts`` (dataclasses, mappings, strings, numbers), for cache
     file names: the same recipe, files and seed give the same key."""
-    plain = [asdict(p) if hasattr(p, "__dataclass_fields__") else p for p in parts]
+    plain = [asdict(cast("DataclassInstance", p)) if hasattr(p, "__dataclass_fields__") else p for p in parts]
     return hashlib.sha256(json.dumps(plain, sort_keys=True, default=str).encode("utf-8")).hexdigest()[:16]
 
 
-def scenario_world(scenario: Scenario, world: WorldSpec, path: Path) -> WorldSpec:
+def scenario_world(scenario: Scenario, world: WorldSpec, path: TaughtPath) -> WorldSpec:
     """The world the scenario runs in: ``world``, with landmarks drawn around ``path`` (seeded
     by the world's seed) when the points recipe asks for them."""
     if scenario.points is None or scenario.points.landmarks == "world":
@@ -148,24 +160,40 @@ def scenario_world(scenario: Scenario, world: WorldSpec, path: Path) -> WorldSpe
 def make_points_memory(
     scenario: Scenario,
     world: WorldSpec,
-    path: Path,
+    path: TaughtPath,
     camera: UnifiedCamera,
     seed: int,
     attachments: Mapping[str, bytes] | None = None,
 ) -> VisualMemory:
     """The profiled points-mode memory of a run with ``seed`` (``world`` from
-    :func:`scenario_world`): :func:`~visnav_cli.memory.points_memory`, then
+    :func:`scenario_world`): :func:`~visnav_cli.sim.points.points_memory`, then
     :func:`~visnav_cli.memory.profile_memory`, both with the generator of the memory seed."""
     recipe = scenario.points
     if recipe is None:
         raise ConfigError(f"scenario {scenario.name!r} has no points recipe")
     mseed = scenario.memory_seed_for(seed)
     rng = np.random.default_rng(mseed)  # as visnav simulate memory --seed mseed, then visnav profile --seed mseed
-    build = {"source": "simulation", "scenario": scenario.name, "world": world.name, "path": scenario.path,
-             "spacing_m": repr(recipe.spacing), "noise_px": repr(recipe.noise_px), "seed": str(mseed),
-             "camera_height_m": repr(recipe.camera_height_m)}
-    memory = points_memory(world, path, camera, recipe.spacing, recipe.noise_px, rng, recipe.camera_height_m,
-                           build=build, attachments=attachments)
+    build = {
+        "source": "simulation",
+        "scenario": scenario.name,
+        "world": world.name,
+        "path": scenario.path,
+        "spacing_m": repr(recipe.spacing),
+        "noise_px": repr(recipe.noise_px),
+        "seed": str(mseed),
+        "camera_height_m": repr(recipe.camera_height_m),
+    }
+    memory = points_memory(
+        world,
+        path,
+        camera,
+        recipe.spacing,
+        recipe.noise_px,
+        rng,
+        recipe.camera_height_m,
+        build=build,
+        attachments=attachments,
+    )
     return profile_memory(memory, scenario.profile, memory.make_frontend(), rng)
 
 
@@ -173,7 +201,7 @@ def run_scenario(
     scenario: Scenario,
     memory: VisualMemory,
     world: WorldSpec,
-    path: Path,
+    path: TaughtPath,
     seed: int,
     progress: Callable[[int], None] | None = None,
 ) -> RunResult:

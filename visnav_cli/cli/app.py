@@ -7,16 +7,20 @@ without click's usage block; the exit codes of the commands (``typer.Exit``) pas
 
 from __future__ import annotations
 
+import functools
 import re
 import sys
+import warnings
+from collections.abc import Sequence
 from importlib.metadata import PackageNotFoundError, version
-from typing import Annotated, Any
+from typing import Annotated, Any, cast
 
 import typer
 from typer._click import exceptions as click_exceptions
 from typer.core import TyperGroup
 
-from visnav_cli.cli.common import one_line
+from visnav_cli.cli.common import one_line, warn
+from visnav_cli.errors import VisnavWarning
 
 #: ``-h`` as well as ``--help``, on every command (sub-commands inherit the context settings).
 CONTEXT = {"help_option_names": ["-h", "--help"]}
@@ -25,8 +29,8 @@ CONTEXT = {"help_option_names": ["-h", "--help"]}
 def _flag(param: Any) -> str:
     """How the user names ``param``: its long option (``--output``), or an argument's metavar."""
     if param.param_type_name == "argument":
-        return param.metavar or param.name.upper()
-    return next((opt for opt in param.opts if opt.startswith("--")), param.opts[0])
+        return cast(str, param.metavar or param.name.upper())
+    return cast(str, next((opt for opt in param.opts if opt.startswith("--")), param.opts[0]))
 
 
 def _sentence(text: str) -> str:
@@ -51,13 +55,34 @@ def usage_message(e: click_exceptions.ClickException) -> str:
     return _sentence(e.format_message())
 
 
+def _show_warning(shown: Any, said: set[str], message: Warning | str, category: type[Warning], *args: Any) -> None:
+    """A VisnavWarning as our one warning line, once per command (``said``); any other warning as
+    Python shows it (``shown``)."""
+    if issubclass(category, VisnavWarning):
+        if str(message) not in said:
+            said.add(str(message))
+            warn(str(message))
+    else:
+        shown(message, category, *args)
+
+
 class VisnavGroup(TyperGroup):
     """The top-level group: click errors as one line of ours, exit codes passed through."""
 
-    def main(self, args: Any = None, prog_name: str | None = None, complete_var: str | None = None,
-             standalone_mode: bool = True, **extra: Any) -> Any:
+    # windows_expand_args, a keyword of TyperGroup.main's, reaches it through **extra
+    def main(  # type: ignore[override]
+        self,
+        args: Sequence[str] | None = None,
+        prog_name: str | None = None,
+        complete_var: str | None = None,
+        standalone_mode: bool = True,
+        **extra: Any,
+    ) -> Any:
         try:
-            code = super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+            with warnings.catch_warnings():  # a VisnavWarning is one "visnav: warning:" line
+                warnings.simplefilter("always", VisnavWarning)
+                warnings.showwarning = functools.partial(_show_warning, warnings.showwarning, set())
+                code = super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
         except click_exceptions.NoArgsIsHelpError as e:  # no arguments at all: the help
             e.show()
             code = e.exit_code
@@ -76,7 +101,7 @@ class VisnavGroup(TyperGroup):
 app = typer.Typer(
     name="visnav",
     help="Visual-memory (teach and repeat) navigation with wide field-of-view cameras.\n\n"
-         "Run 'visnav COMMAND -h' for a command's options and an example.",
+    "Run 'visnav COMMAND -h' for a command's options and an example.",
     cls=VisnavGroup,
     context_settings=CONTEXT,
     no_args_is_help=True,
@@ -84,8 +109,9 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
     rich_markup_mode=None,
 )
-simulate_app = typer.Typer(help="Generate synthetic datasets.", no_args_is_help=True, rich_markup_mode=None,
-                           context_settings=CONTEXT)
+simulate_app = typer.Typer(
+    help="Generate synthetic datasets.", no_args_is_help=True, rich_markup_mode=None, context_settings=CONTEXT
+)
 app.add_typer(simulate_app, name="simulate")
 
 
@@ -106,7 +132,8 @@ def _print_version(value: bool) -> None:
 
 @app.callback()
 def _top(
-    show_version: Annotated[bool, typer.Option("--version", is_eager=True, callback=_print_version,
-                                               help="Print the version and exit.")] = False,
+    show_version: Annotated[
+        bool, typer.Option("--version", is_eager=True, callback=_print_version, help="Print the version and exit.")
+    ] = False,
 ) -> None:
     """Visual-memory (teach and repeat) navigation with wide field-of-view cameras."""

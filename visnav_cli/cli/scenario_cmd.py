@@ -19,7 +19,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager, suppress
 from dataclasses import asdict
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any, cast
 
 import numpy as np
 import typer
@@ -32,7 +32,7 @@ from visnav_cli.cli.report_cmd import output_folder
 from visnav_cli.cli.simulate_cmd import teach as teach_cmd
 from visnav_cli.errors import ConfigError, VisnavError
 from visnav_cli.io.atomic import atomic_path
-from visnav_cli.io.config import load
+from visnav_cli.io.config import load, resolve_preset
 from visnav_cli.io.memory_file import read_memory, write_memory
 from visnav_cli.io.run_file import write_run, write_summary_json
 from visnav_cli.io.scene import Scene, load_scene
@@ -48,15 +48,20 @@ from visnav_cli.scenario import (
     scenario_world,
     sweep_stats,
 )
-from visnav_cli.sim.paths import Path as TaughtPath
-from visnav_cli.sim.paths import build_path
+from visnav_cli.sim.paths import TaughtPath, build_path
 from visnav_cli.sim.world import WorldSpec
 
-scenario_app = typer.Typer(help="Run the experiments of configs/scenarios/.", no_args_is_help=True,
-                           rich_markup_mode=None, context_settings=CONTEXT)
+scenario_app = typer.Typer(
+    help="Run the experiments of configs/scenarios/.",
+    no_args_is_help=True,
+    rich_markup_mode=None,
+    context_settings=CONTEXT,
+)
 app.add_typer(scenario_app, name="scenario")
 
-ScenarioArg = Annotated[Path, typer.Argument(metavar="SCENARIO", help="Scenario file (configs/scenarios/*.yaml).")]
+ScenarioArg = Annotated[
+    Path, typer.Argument(metavar="SCENARIO", help="Scenario file, or the name of a bundled one ('visnav presets').")
+]
 CacheOpt = Annotated[Path | None, typer.Option(help="Folder of cached teach logs and memories [default: DIR/cache].")]
 
 
@@ -74,24 +79,41 @@ def _images_memory(scenario: Scenario, scene: Scene, cache: Path, seed: int) -> 
     """The profiled images-mode memory: the teach log and the memory through the commands
     ``visnav simulate teach`` and ``visnav build-memory``, each cached."""
     recipe, mseed = scenario.images, scenario.memory_seed_for(seed)
-    teach_key = cache_key("teach", scene.texts, recipe.fps, recipe.speed_mps, recipe.image_noise,
-                          recipe.image_encoding, mseed, code_digest())
+    assert recipe is not None  # an images-mode scenario
+    teach_key = cache_key(
+        "teach",
+        scene.texts,
+        recipe.fps,
+        recipe.speed_mps,
+        recipe.image_noise,
+        recipe.image_encoding,
+        mseed,
+        code_digest(),
+    )
     teach = cache / f"teach-{teach_key}.mcap"
     if not teach.exists():
-        teach_cmd(world=scenario.world, path=scenario.path, camera=scenario.camera, output=teach, fps=recipe.fps,
-                  speed=recipe.speed_mps, seed=mseed, image_encoding=recipe.image_encoding,
-                  image_noise=recipe.image_noise)
+        teach_cmd(
+            world=scenario.world,
+            path=scenario.path,
+            camera=scenario.camera,
+            output=teach,
+            fps=recipe.fps,
+            speed=recipe.speed_mps,
+            seed=mseed,
+            image_encoding=recipe.image_encoding,
+            image_noise=recipe.image_noise,
+        )
     keys_key = cache_key("keys", teach.name, recipe.min_shared, recipe.features, mseed, code_digest())
     built = cache / f"keys-{keys_key}.mcap"
     if not built.exists():
-        build_memory_cmd(teach=teach, output=built, min_shared=recipe.min_shared, features=recipe.features,
-                         seed=mseed)
+        build_memory_cmd(teach=teach, output=built, min_shared=recipe.min_shared, features=recipe.features, seed=mseed)
     memory = read_memory(built)
     return profile_memory(memory, scenario.profile, memory.make_frontend(), np.random.default_rng(mseed))
 
 
-def scenario_inputs(scenario: Scenario, scene: Scene, cache: Path, seed: int
-                    ) -> tuple[VisualMemory, WorldSpec, TaughtPath]:
+def scenario_inputs(
+    scenario: Scenario, scene: Scene, cache: Path, seed: int
+) -> tuple[VisualMemory, WorldSpec, TaughtPath]:
     """The profiled memory of a run with ``seed`` (from the cache, made and cached first when
     it is not there), the world and the taught path."""
     path = build_path(scene.path)
@@ -135,8 +157,10 @@ def _prepared(scenario_file: Path, output: Path, cache: Path | None) -> Iterator
 
 def _check_outputs(scenario_file: Path, output: Path, cache: Path | None, names: tuple[str, ...]) -> None:
     """No output folder, cache folder or file written into them (``names``) is the scenario file."""
-    check_not_input([("--output", output), ("--cache", cache), *((f"--output's {name}", output / name) for name in names)],
-                    [("SCENARIO", scenario_file)])
+    check_not_input(
+        [("--output", output), ("--cache", cache), *((f"--output's {name}", output / name) for name in names)],
+        [("SCENARIO", scenario_file)],
+    )
 
 
 def _replay(scenario: Scenario, scene: Scene, cache: Path, seed: int) -> RunResult:
@@ -146,11 +170,13 @@ def _replay(scenario: Scenario, scene: Scene, cache: Path, seed: int) -> RunResu
 
 
 def _summary_line(name: str, s: RunSummary) -> str:
-    return (f"{name} seed {s.seed}: {s.controller} {s.mode}, {s.status}, keys {s.keys_reached}/{s.n_keys}, "
-            f"lateral mean {100 * s.lateral_mean_m:.2f} cm, RMS {100 * s.lateral_rms_m:.2f} cm, "
-            f"max {100 * s.lateral_max_m:.2f} cm, |d omega| at switches {s.max_domega_switch:.4f} rad/s "
-            f"(elsewhere {s.max_domega_elsewhere:.4f}), {s.duration_s:.1f} s"
-            + "".join(f"; {text}" for text in (s.end_reason, s.warning and f"warning: {s.warning}") if text))
+    return (
+        f"{name} seed {s.seed}: {s.controller} {s.mode}, {s.status}, keys {s.keys_reached}/{s.n_keys}, "
+        f"lateral mean {100 * s.lateral_mean_m:.2f} cm, RMS {100 * s.lateral_rms_m:.2f} cm, "
+        f"max {100 * s.lateral_max_m:.2f} cm, |d omega| at switches {s.max_domega_switch:.4f} rad/s "
+        f"(elsewhere {s.max_domega_elsewhere:.4f}), {s.duration_s:.1f} s"
+        + "".join(f"; {text}" for text in (s.end_reason, s.warning and f"warning: {s.warning}") if text)
+    )
 
 
 @scenario_app.command("run")
@@ -169,10 +195,12 @@ def scenario_run_cmd(
 
     \b
     Example:
+      visnav scenario run sim1-rtplus -o out/sim1
       visnav scenario run configs/scenarios/sim1-rtplus.yaml -o out/sim1
     """
     from visnav_cli.report import FIGURES, write_report  # matplotlib: imported only by the commands that draw
 
+    scenario_file = resolve_preset(scenario_file, "scenarios")
     _check_outputs(scenario_file, output, cache, ("run.mcap", "run.json", *FIGURES))
     if seed is not None and seed < 0:
         raise ConfigError(f"--seed must be >= 0, got {seed}")
@@ -196,22 +224,46 @@ def _plain(value: object) -> object:
     return value
 
 
-def sweep_document(scenario: Scenario, stats: SweepStats, summaries: list[RunSummary]) -> dict:
+def sweep_document(scenario: Scenario, stats: SweepStats, summaries: list[RunSummary]) -> dict[str, Any]:
     """The content of sweep.json (read by tools/paper_results.py)."""
-    runs = [{"seed": s.seed, "status": s.status, "keys_reached": s.keys_reached, "n_keys": s.n_keys,
-             **{name: getattr(s, name) for name in SPREAD_FIELDS}} for s in summaries]
-    return _plain({"scenario": scenario.name, "mode": scenario.mode, "controller": scenario.replay.controller.kind,
-                   "seeds": list(stats.seeds), "n_completed": stats.n_completed,
-                   "completion_rate": stats.completion_rate,
-                   "spread": {name: asdict(spread) for name, spread in stats.spread.items()}, "runs": runs})
+    runs = [
+        {
+            "seed": s.seed,
+            "status": s.status,
+            "keys_reached": s.keys_reached,
+            "n_keys": s.n_keys,
+            **{name: getattr(s, name) for name in SPREAD_FIELDS},
+        }
+        for s in summaries
+    ]
+    return cast(  # _plain keeps a dict a dict
+        dict[str, Any],
+        _plain(
+            {
+                "scenario": scenario.name,
+                "mode": scenario.mode,
+                "controller": scenario.replay.controller.kind,
+                "seeds": list(stats.seeds),
+                "n_completed": stats.n_completed,
+                "completion_rate": stats.completion_rate,
+                "spread": {name: asdict(spread) for name, spread in stats.spread.items()},
+                "runs": runs,
+            }
+        ),
+    )
 
 
 def _print_sweep(stats: SweepStats) -> None:
-    typer.echo(f"sweep {stats.scenario}: {len(stats.seeds)} seeds, {stats.n_completed} completed "
-               f"({100 * stats.completion_rate:.0f}%)")
+    typer.echo(
+        f"sweep {stats.scenario}: {len(stats.seeds)} seeds, {stats.n_completed} completed "
+        f"({100 * stats.completion_rate:.0f}%)"
+    )
     typer.echo(f"{'figure':<32}{'median':>10}{'p90':>10}{'max':>10}")
-    for name, label, scale in (("lateral_rms_m", "lateral RMS (cm)", 100), ("lateral_max_m", "lateral max (cm)", 100),
-                               ("max_domega_switch", "|d omega| at switches (rad/s)", 1)):
+    for name, label, scale in (
+        ("lateral_rms_m", "lateral RMS (cm)", 100),
+        ("lateral_max_m", "lateral max (cm)", 100),
+        ("max_domega_switch", "|d omega| at switches (rad/s)", 1),
+    ):
         s = stats.spread[name]
         typer.echo(f"{label:<32}" + "".join(f"{scale * v:>10.4g}" for v in (s.median, s.p90, s.max)))
 
@@ -234,6 +286,7 @@ def sweep_cmd(
     Example:
       visnav sweep configs/scenarios/sim1-rtplus.yaml --seeds 10 -o out/sim1-sweep
     """
+    scenario_file = resolve_preset(scenario_file, "scenarios")
     _check_outputs(scenario_file, output, cache, ("sweep.json", "runs"))
     if seeds is not None and seeds < 1:
         raise ConfigError(f"--seeds must be at least 1, got {seeds}")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Annotated
 
@@ -24,7 +25,7 @@ from visnav_cli.io.atomic import check_output_path
 from visnav_cli.io.scene import load_scene
 from visnav_cli.io.teach_log import ImageEncoding, write_teach_log
 from visnav_cli.sim.paths import build_path
-from visnav_cli.sim.teach import TeachConfig, simulate_teach
+from visnav_cli.sim.teach import TeachConfig, TeachStep, simulate_teach
 
 
 @simulate_app.command("teach")
@@ -37,7 +38,9 @@ def teach(
     fps: Annotated[float, typer.Option(help="Camera frame rate (Hz).")] = 10.0,
     speed: Annotated[float, typer.Option(help="Driving speed (m/s).")] = 0.3,
     seed: SeedOption = 0,
-    image_encoding: Annotated[ImageEncoding, typer.Option(help="jpeg or png (CompressedImage), mono8 (Image).")] = "jpeg",
+    image_encoding: Annotated[
+        ImageEncoding, typer.Option(help="jpeg or png (CompressedImage), mono8 (Image).")
+    ] = "jpeg",
     image_noise: Annotated[float, typer.Option(help="Gaussian pixel noise (grey levels).")] = 1.0,
 ) -> None:
     """Record a teach run of the simulated robot.
@@ -49,9 +52,14 @@ def teach(
     Example:
       visnav simulate teach --world paper-loop --path paper-loop --camera fisheye-748x480 -o teach.mcap
     """
-    check_not_input([("--output", output)], [("--world", preset_file(world, "worlds")),
-                                             ("--path", preset_file(path, "paths")),
-                                             ("--camera", preset_file(camera, "cameras"))])
+    check_not_input(
+        [("--output", output)],
+        [
+            ("--world", preset_file(world, "worlds")),
+            ("--path", preset_file(path, "paths")),
+            ("--camera", preset_file(camera, "cameras")),
+        ],
+    )
     check_output_path(output)
     scene = load_scene(world, path, camera)
     world_spec, path_spec, cam = scene.world, scene.path, scene.camera
@@ -59,13 +67,20 @@ def teach(
     route = build_path(path_spec)
     steps = simulate_teach(world_spec, route, cam, config, np.random.default_rng(seed))
     metadata = {
-        "kind": "teach", "visnav_version": __version__, "world": world_spec.name, "path": path_spec.name or path,
-        "fps": repr(fps), "speed_mps": repr(speed), "seed": str(seed), "image_encoding": image_encoding,
-        "camera_height_m": repr(config.camera_height_m), "image_noise_std": repr(image_noise),
+        "kind": "teach",
+        "visnav_version": __version__,
+        "world": world_spec.name,
+        "path": path_spec.name or path,
+        "fps": repr(fps),
+        "speed_mps": repr(speed),
+        "seed": str(seed),
+        "image_encoding": image_encoding,
+        "camera_height_m": repr(config.camera_height_m),
+        "image_noise_std": repr(image_noise),
     }
     with progress(int(route.length_m * 100), "teach") as advance:
 
-        def tracked():
+        def tracked() -> Iterator[TeachStep]:
             done = 0
             for step in steps:
                 advance(int(step.s_m * 100) - done)

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import re
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, cast
 
 import cv2
 import numpy as np
@@ -26,7 +26,7 @@ import yaml
 from visnav_cli.camera import UnifiedCamera
 from visnav_cli.errors import CameraError, VisnavError
 from visnav_cli.io.atomic import atomic_path
-from visnav_cli.io.config import parse_yaml, read_text, resolve_preset
+from visnav_cli.io.config import UniqueKeyLoader, parse_yaml, read_text, resolve_preset
 
 CameraFormat = Literal["kalibr", "opencv"]
 
@@ -63,7 +63,9 @@ def camera_from_kalibr(data: Any, source: str) -> UnifiedCamera:
         raise CameraError(f"{source}: expected a mapping for the camera")
     unknown = sorted(set(data) - _KALIBR_KEYS - _KALIBR_EXTRA)
     if unknown:
-        raise CameraError(f"{source}: unknown key {unknown[0]!r} in camera (expected {', '.join(sorted(_KALIBR_KEYS))})")
+        raise CameraError(
+            f"{source}: unknown key {unknown[0]!r} in camera (expected {', '.join(sorted(_KALIBR_KEYS))})"
+        )
     for key in ("camera_model", "intrinsics", "resolution"):
         if key not in data:
             raise CameraError(f"{source}: missing required key {key!r}")
@@ -82,7 +84,9 @@ def camera_from_kalibr(data: Any, source: str) -> UnifiedCamera:
         k1 = k2 = p1 = p2 = 0.0
     else:
         raise CameraError(f"{source}: unsupported distortion_model {distortion!r} (supported: radtan, none)")
-    width, height = _resolution(*_numbers(data["resolution"], 2, "resolution", source), source)
+    width, height = _resolution(
+        *cast(tuple[float, float], _numbers(data["resolution"], 2, "resolution", source)), source
+    )
     try:
         return UnifiedCamera(width, height, xi, fx, fy, cx, cy, 0.0, k1, k2, p1, p2)
     except CameraError as e:
@@ -109,7 +113,7 @@ def kalibr_text(camera: UnifiedCamera) -> str:
     return yaml.safe_dump(camera_to_kalibr(camera), sort_keys=False, default_flow_style=None)
 
 
-class _OpenCVLoader(yaml.SafeLoader):
+class _OpenCVLoader(UniqueKeyLoader):
     """PyYAML for OpenCV FileStorage YAML: an ``!!opencv-matrix`` becomes a float array.
 
     (OpenCV's own parser aborts the process on some damaged files: it is not used to read.)
@@ -117,7 +121,8 @@ class _OpenCVLoader(yaml.SafeLoader):
 
 
 def _opencv_matrix(loader: yaml.SafeLoader, node: yaml.Node) -> np.ndarray:
-    m = loader.construct_mapping(node, deep=True)
+    # the stubs want a MappingNode; PyYAML takes any node and raises ConstructorError unless it is one
+    m = loader.construct_mapping(node, deep=True)  # type: ignore[arg-type]
     try:
         return np.array(m["data"], dtype=float).reshape(int(m["rows"]), int(m["cols"]))
     except (KeyError, TypeError, ValueError):
@@ -152,7 +157,9 @@ def _camera_from_opencv(text: str, source: str) -> UnifiedCamera:
         return a.astype(float).ravel()
 
     (fx, skew, cx, _, fy, cy, *_), (xi,) = value("K", 9).tolist(), value("xi", 1).tolist()
-    width, height = _resolution(*value("image_width", 1), *value("image_height", 1), source)
+    width, height = _resolution(
+        *cast(tuple[float], value("image_width", 1)), *cast(tuple[float], value("image_height", 1)), source
+    )
     try:
         return UnifiedCamera(width, height, xi, fx, fy, cx, cy, skew, *value("D", 4, np.zeros(4)).tolist())
     except CameraError as e:

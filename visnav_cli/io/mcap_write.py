@@ -23,21 +23,28 @@ The unified camera in ``sensor_msgs/msg/CameraInfo``::
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Literal
 
+import cv2
 import numpy as np
+import numpy.typing as npt
 from mcap.records import Schema
 from mcap_ros2.writer import Writer
 
 from visnav_cli.camera import UnifiedCamera
+from visnav_cli.errors import OutputError
 from visnav_cli.frames import yaw_to_quaternion
 from visnav_cli.io.atomic import atomic_path, check_output_path
 from visnav_cli.io.ros_msgs import check_fields, msgdef
 
 Msg = dict[str, Any]
+#: A scalar of a message builder: a float, or a 0-d array (e.g. from :func:`visnav_cli.frames.paper2ros_xy`).
+Scalar = float | np.ndarray
+#: A transform of :func:`tf_message`: (parent, child, translation xyz m, rotation xyzw).
+Transform = tuple[str, str, tuple[Scalar, Scalar, Scalar], np.ndarray]
 
 
 class Ros2McapWriter:
@@ -63,7 +70,7 @@ class Ros2McapWriter:
             self._schemas: dict[str, Schema] = {}
             self._topic_types: dict[str, str] = {}
             yield self
-            self._writer.finish()
+            self._writer.finish()  # type: ignore[no-untyped-call]  # mcap_ros2 leaves finish() unannotated
 
     def write(
         self, topic: str, msgtype: str, msg: Mapping[str, Any], log_time_ns: int, publish_time_ns: int | None = None
@@ -76,7 +83,9 @@ class Ros2McapWriter:
             self._schemas[msgtype] = self._writer.register_msgdef(msgtype, msgdef(msgtype))
         log_time_ns = int(log_time_ns)
         publish_time_ns = log_time_ns if publish_time_ns is None else int(publish_time_ns)
-        self._writer.write_message(topic, self._schemas[msgtype], msg, log_time=log_time_ns, publish_time=publish_time_ns)
+        self._writer.write_message(
+            topic, self._schemas[msgtype], msg, log_time=log_time_ns, publish_time=publish_time_ns
+        )
 
     def attach(self, name: str, data: bytes, media_type: str, log_time_ns: int) -> None:
         """Store a file (e.g. ``camera.yaml``, ``text/yaml``) in the log."""
@@ -100,7 +109,7 @@ def header(stamp_ns: int, frame_id: str) -> Msg:
     return {"stamp": stamp(stamp_ns), "frame_id": frame_id}
 
 
-def _poses(x_ros: np.ndarray, y_ros: np.ndarray, yaw: np.ndarray) -> list[Msg]:
+def _poses(x_ros: npt.ArrayLike, y_ros: npt.ArrayLike, yaw: npt.ArrayLike) -> list[Msg]:
     """``geometry_msgs/msg/Pose`` dicts on the floor (z_ros = 0) for broadcastable arrays."""
     x_ros, y_ros, yaw = (np.atleast_1d(a).astype(float) for a in np.broadcast_arrays(x_ros, y_ros, yaw))
     q = yaw_to_quaternion(yaw)
@@ -113,7 +122,7 @@ def _poses(x_ros: np.ndarray, y_ros: np.ndarray, yaw: np.ndarray) -> list[Msg]:
     ]
 
 
-def pose_stamped(stamp_ns: int, x_ros: float, y_ros: float, yaw: float, frame_id: str = "map") -> Msg:
+def pose_stamped(stamp_ns: int, x_ros: Scalar, y_ros: Scalar, yaw: Scalar, frame_id: str = "map") -> Msg:
     return {"header": header(stamp_ns, frame_id), "pose": _poses(x_ros, y_ros, yaw)[0]}
 
 
@@ -124,9 +133,9 @@ def twist(v: float, omega: float) -> Msg:
 
 def odometry(
     stamp_ns: int,
-    x_ros: float,
-    y_ros: float,
-    yaw: float,
+    x_ros: Scalar,
+    y_ros: Scalar,
+    yaw: Scalar,
     v: float,
     omega: float,
     frame_id: str = "map",
@@ -163,7 +172,7 @@ def pose_array(stamp_ns: int, x_ros: np.ndarray, y_ros: np.ndarray, yaw: np.ndar
     return {"header": header(stamp_ns, frame_id), "poses": _poses(x_ros, y_ros, yaw)}
 
 
-def tf_message(stamp_ns: int, transforms: list[tuple[str, str, tuple[float, float, float], np.ndarray]]) -> Msg:
+def tf_message(stamp_ns: int, transforms: Sequence[Transform]) -> Msg:
     """``tf2_msgs/msg/TFMessage`` of ``(parent, child, translation xyz m, rotation xyzw)`` tuples."""
     return {
         "transforms": [
@@ -180,9 +189,20 @@ def tf_message(stamp_ns: int, transforms: list[tuple[str, str, tuple[float, floa
     }
 
 
-def compressed_image(
-    stamp_ns: int, data: bytes, fmt: Literal["jpeg", "png"], frame_id: str = "camera_optical"
-) -> Msg:
+#: The quality of every JPEG visnav writes (teach logs, runs' recorded views).
+JPEG_QUALITY = 90
+
+
+def encode_gray(gray: np.ndarray, fmt: Literal["jpeg", "png"]) -> bytes:
+    """A gray image (H, W) uint8 as JPEG (quality :data:`JPEG_QUALITY`) or PNG bytes (deterministic)."""
+    ext, params = (".jpg", [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY]) if fmt == "jpeg" else (".png", [])
+    ok, data = cv2.imencode(ext, gray, params)
+    if not ok:  # pragma: no cover - OpenCV encodes any uint8 image
+        raise OutputError(f"cannot encode an image as {fmt}")
+    return data.tobytes()
+
+
+def compressed_image(stamp_ns: int, data: bytes, fmt: Literal["jpeg", "png"], frame_id: str = "camera_optical") -> Msg:
     """``sensor_msgs/msg/CompressedImage`` of already encoded ``data``."""
     if fmt not in ("jpeg", "png"):
         raise ValueError(f"image format must be 'jpeg' or 'png', got {fmt!r}")

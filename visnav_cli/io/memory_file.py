@@ -34,6 +34,7 @@ import io
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, cast
 
 import cv2
 import numpy as np
@@ -46,7 +47,7 @@ from visnav_cli.frames import paper2ros_xy, quaternion_to_yaw, ros2paper_xy
 from visnav_cli.io import mcap_write as mw
 from visnav_cli.io import ros_msgs
 from visnav_cli.io.atomic import atomic_path, check_output_path
-from visnav_cli.io.config import build, parse_yaml, to_plain
+from visnav_cli.io.config import T, build, parse_yaml, to_plain
 from visnav_cli.io.mcap_read import (
     ReadStats,
     camera_from_camera_info,
@@ -59,7 +60,7 @@ from visnav_cli.io.mcap_read import (
     select_image_topic,
     summarize,
 )
-from visnav_cli.memory import Frame, KeyImage, PoseTable, VisualMemory
+from visnav_cli.memory import Frame, KeyImage, Mode, PoseTable, VisualMemory
 from visnav_cli.perception import Frontend, FrontendConfig
 
 KEY_IMAGE_TOPIC = "/visnav/key_image/compressed"
@@ -108,8 +109,16 @@ def write_memory(memory: VisualMemory, path: Path) -> None:
     with mw.Ros2McapWriter(path) as out:
         for name, data in sorted(memory.attachments.items()):
             out.attach(name, data, _media_type(name), first)
-        out.metadata("visnav", {"kind": "memory", "format": FORMAT_VERSION, "mode": memory.mode,
-                                "keys": str(len(memory)), "visnav_version": __version__})
+        out.metadata(
+            "visnav",
+            {
+                "kind": "memory",
+                "format": FORMAT_VERSION,
+                "mode": memory.mode,
+                "keys": str(len(memory)),
+                "visnav_version": __version__,
+            },
+        )
         out.metadata("visnav_frontend", {"config": _flow_yaml(memory.frontend)})
         out.metadata("visnav_build", dict(memory.build))
         if memory.profile_config is not None:
@@ -118,27 +127,39 @@ def write_memory(memory: VisualMemory, path: Path) -> None:
         for key in memory.keys:
             t = key.stamp_ns
             if key.gray is not None:
-                ok, png = cv2.imencode(".png", key.gray)
-                if not ok:  # pragma: no cover - OpenCV encodes any uint8 image
-                    raise OutputError("cannot encode a key image as png")
-                out.write(KEY_IMAGE_TOPIC, ros_msgs.COMPRESSED_IMAGE, mw.compressed_image(t, png.tobytes(), "png"), t)
+                png = mw.encode_gray(key.gray, "png")
+                out.write(KEY_IMAGE_TOPIC, ros_msgs.COMPRESSED_IMAGE, mw.compressed_image(t, png, "png"), t)
             view = key.view
-            out.write(KEY_FEATURES_TOPIC, KEY_FEATURES, {
-                "header": mw.header(t, "camera_optical"), "key_index": key.index, "shared": key.shared,
-                "u": view.uv_px[:, 0].tolist(), "v": view.uv_px[:, 1].tolist(),
-                "ids": [] if view.ids is None else view.ids.tolist(),
-            }, t)
-            poses = ((KEY_POSE_TOPIC, key.odom_pose, "odom"), (TRUE_KEY_POSE_TOPIC, key.true_pose, "map"))
-            for topic, pose, frame_id in poses:
+            out.write(
+                KEY_FEATURES_TOPIC,
+                KEY_FEATURES,
+                {
+                    "header": mw.header(t, "camera_optical"),
+                    "key_index": key.index,
+                    "shared": key.shared,
+                    "u": view.uv_px[:, 0].tolist(),
+                    "v": view.uv_px[:, 1].tolist(),
+                    "ids": [] if view.ids is None else view.ids.tolist(),
+                },
+                t,
+            )
+            pose_topics = ((KEY_POSE_TOPIC, key.odom_pose, "odom"), (TRUE_KEY_POSE_TOPIC, key.true_pose, "map"))
+            for topic, pose, frame_id in pose_topics:
                 if pose is not None:
                     x_ros, y_ros = paper2ros_xy(pose[0], pose[1])
                     out.write(topic, ros_msgs.POSE_STAMPED, mw.pose_stamped(t, x_ros, y_ros, pose[2], frame_id), t)
             if memory.profile is not None:
                 p, i = memory.profile, key.index
-                out.write(KEY_PROFILE_TOPIC, KEY_PROFILE, {
-                    "header": mw.header(t, "camera_optical"), "key_index": i,
-                    **{name: float(getattr(p, name)[i]) for name in PROFILE_COLUMNS[2:]},
-                }, t)
+                out.write(
+                    KEY_PROFILE_TOPIC,
+                    KEY_PROFILE,
+                    {
+                        "header": mw.header(t, "camera_optical"),
+                        "key_index": i,
+                        **{name: float(getattr(p, name)[i]) for name in PROFILE_COLUMNS[2:]},
+                    },
+                    t,
+                )
         for topic, poses, frame_id in ((KEY_POSES_TOPIC, odom, "odom"), (TRUE_KEY_POSES_TOPIC, truth, "map")):
             if poses is not None:
                 x_ros, y_ros = paper2ros_xy(poses[:, 0], poses[:, 1])
@@ -149,36 +170,40 @@ def write_memory(memory: VisualMemory, path: Path) -> None:
 # --------------------------------------------------------------------------- reading
 
 
-def _pose(msg) -> tuple[float, float, float]:
+def _pose(msg: Any) -> tuple[float, float, float]:
     """Paper pose (x, z, phi) of a decoded geometry_msgs/msg/Pose."""
     x, z = ros2paper_xy(msg.position.x, msg.position.y)
     q = msg.orientation
     return float(x), float(z), float(quaternion_to_yaw(np.array([q.x, q.y, q.z, q.w])))
 
 
-def _stamp_ns(header) -> int:
-    return header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
+def _stamp_ns(header: Any) -> int:
+    return cast(int, header.stamp.sec * 1_000_000_000 + header.stamp.nanosec)
 
 
 #: Per-key topics of a memory, in the order :func:`read_memory` reads them.
 _KEY_TOPICS = (KEY_FEATURES_TOPIC, KEY_IMAGE_TOPIC, KEY_POSE_TOPIC, TRUE_KEY_POSE_TOPIC, KEY_PROFILE_TOPIC)
 
 
-def _settings(path: Path, metadata: dict[str, dict[str, str]]) -> tuple[str, FrontendConfig, ProfileConfig | None]:
+def _memory_settings(
+    path: Path, metadata: dict[str, dict[str, str]]
+) -> tuple[str, FrontendConfig, ProfileConfig | None]:
     """The memory's mode, front-end configuration and profile configuration from its metadata."""
     meta = metadata.get("visnav", {})
     if meta.get("kind") == "run":
         raise MemoryBuildError(f"{path} is a visnav run, not a memory: draw it with 'visnav report {path}'")
     if meta.get("kind") != "memory" and list_image_topics(path):
-        raise MemoryBuildError(f"{path} is a log of images, not a memory: build one with "
-                               f"'visnav build-memory {path} -o MEMORY.mcap'")
+        raise MemoryBuildError(
+            f"{path} is a log of images, not a memory: build one with 'visnav build-memory {path} -o MEMORY.mcap'"
+        )
     if meta.get("kind") != "memory":
         raise MemoryBuildError(f"{path} is not a visnav memory (no 'visnav' metadata of kind memory)")
     if meta.get("format") != FORMAT_VERSION:
         raise MemoryBuildError(
             f"{path} is a memory of format {meta.get('format')!r}; this visnav reads {FORMAT_VERSION}"
         )
-    def config(cls: type, name: str):
+
+    def config(cls: type[T], name: str) -> T:
         return build(cls, parse_yaml(metadata[name]["config"], f"{path} {name}"), name)
 
     try:
@@ -198,12 +223,12 @@ def read_memory(path: Path) -> VisualMemory:
     path = Path(path)
     stats = ReadStats()
     metadata = read_metadata(path, stats)
-    mode, frontend_config, profile_config = _settings(path, metadata)
+    mode, frontend_config, profile_config = _memory_settings(path, metadata)
     present = {t.topic for t in summarize(path).topics}
-    by_topic: dict[str, list] = {t: [] for t in (CAMERA_INFO_TOPIC, *_KEY_TOPICS)}
-    for m in iter_messages(path, [t for t in by_topic if t in present], stats):
+    by_topic: dict[str, list[Any]] = {t: [] for t in (CAMERA_INFO_TOPIC, *_KEY_TOPICS)}
+    attachments: dict[str, bytes] = {}
+    for m in iter_messages(path, [t for t in by_topic if t in present], stats, attachments):  # the one pass
         by_topic[m.topic].append(m.msg)
-    attachments = read_attachments(path, stats)
     if stats.damage or stats.skipped:
         raise MemoryBuildError(f"{path} is a damaged memory ({'; '.join(stats.problems())}): build it again")
     features = by_topic[KEY_FEATURES_TOPIC]
@@ -231,23 +256,45 @@ def read_memory(path: Path) -> VisualMemory:
                 view = frontend.view_from_points(uv_px, np.asarray(f.ids, dtype=np.int64))
             else:
                 gray = cv2.imdecode(np.frombuffer(image.data, np.uint8), cv2.IMREAD_UNCHANGED)
+                if gray is None:
+                    raise MemoryBuildError(
+                        f"{path} is a damaged memory (key {f.key_index}'s image cannot be decoded): build it again"
+                    )
                 view = frontend.view_from_image(gray)
                 if not np.array_equal(view.uv_px, uv_px):
-                    raise MemoryBuildError(f"{path}: key {f.key_index}'s image no longer gives its stored features "
-                                           "(built by another version?): build it again")
-            keys.append(KeyImage(
-                int(f.key_index), _stamp_ns(f.header), view, gray, None if odom_pose is None else _pose(odom_pose.pose),
-                None if true_pose is None else _pose(true_pose.pose), int(f.shared),
-            ))
+                    raise MemoryBuildError(
+                        f"{path}: key {f.key_index}'s image no longer gives its stored features "
+                        "(built by another version?): build it again"
+                    )
+            keys.append(
+                KeyImage(
+                    int(f.key_index),
+                    _stamp_ns(f.header),
+                    view,
+                    gray,
+                    None if odom_pose is None else _pose(odom_pose.pose),
+                    None if true_pose is None else _pose(true_pose.pose),
+                    int(f.shared),
+                )
+            )
         profile = None
         if profile_config is not None:
             rows = by_topic[KEY_PROFILE_TOPIC]
             profile = Profile(*(np.array([getattr(r, c, np.nan) for r in rows]) for c in PROFILE_COLUMNS[2:]))
     except (AttributeError, TypeError, ValueError, IndexError, cv2.error) as e:
-        raise MemoryBuildError(f"{path} is a damaged memory (its key messages do not make keys: "
-                               f"{type(e).__name__}): build it again") from None
-    return VisualMemory(camera, mode, tuple(keys), frontend_config, metadata.get("visnav_build", {}), profile,
-                        profile_config, attachments)
+        raise MemoryBuildError(
+            f"{path} is a damaged memory (its key messages do not make keys: {type(e).__name__}): build it again"
+        ) from None
+    return VisualMemory(
+        camera,
+        cast(Mode, mode),  # VisualMemory checks it
+        tuple(keys),
+        frontend_config,
+        metadata.get("visnav_build", {}),
+        profile,
+        profile_config,
+        attachments,
+    )
 
 
 # --------------------------------------------------------------------------- profile table
@@ -334,16 +381,26 @@ def open_teach_log(path: Path, topic: str | None = None) -> TeachLog:
     metadata = read_metadata(check_mcap_file(path), ReadStats())
     kind = metadata.get("visnav", {}).get("kind")
     if kind in ("memory", "run"):
-        use = "profile it with 'visnav profile' or replay it with 'visnav replay'" if kind == "memory" else (
-            "draw it with 'visnav report'")
+        use = (
+            "profile it with 'visnav profile' or replay it with 'visnav replay'"
+            if kind == "memory"
+            else ("draw it with 'visnav report'")
+        )
         raise McapError(f"{path} is a visnav {kind}, not a teach log: {use}")
     topic = select_image_topic(path, topic)
     summary = summarize(path)
     types = {t.topic: t.msgtype for t in summary.topics}
     count = sum(t.count for t in summary.topics if t.topic == topic)
     tables = _pose_tables(path, types)
-    return TeachLog(path, topic, count, read_attachments(path, ReadStats()), metadata,
-                    tables.get(ODOM_TOPIC), tables.get(TRUTH_TOPIC))
+    return TeachLog(
+        path,
+        topic,
+        count,
+        read_attachments(path, ReadStats()),
+        metadata,
+        tables.get(ODOM_TOPIC),
+        tables.get(TRUTH_TOPIC),
+    )
 
 
 def teach_frames(log: TeachLog, stats: ReadStats) -> Iterator[Frame]:

@@ -40,12 +40,11 @@ from collections.abc import Sequence
 from dataclasses import MISSING, fields
 from pathlib import Path
 
-import cv2
 import numpy as np
 
 from visnav_cli import __version__
 from visnav_cli.camera import UnifiedCamera
-from visnav_cli.errors import McapError, OutputError
+from visnav_cli.errors import McapError
 from visnav_cli.frames import BASE2OPTICAL_XYZW, paper2ros_xy, ros2paper_xy, yaw_to_quaternion
 from visnav_cli.io import mcap_write as mw
 from visnav_cli.io import ros_msgs
@@ -73,10 +72,21 @@ KEY_POSES = "visnav/msg/KeyPoses"
 #: the REP-103 map frame as /robot/pose has it (map_x_m, map_y_m; yaw_rad, continuous: the paper's
 #: phi), exact in both frames (map_x_m = z_paper, map_y_m = -x_paper).
 _STATE_FIELDS = {
-    "key_index": "uint32", "e_c": "float64", "e_d": "float64", "tracking_error": "float64", "omega_t": "float64",
-    "omega_bar": "float64", "v": "float64", "omega": "float64", "image_error_px": "float64",
-    "derotated_error_rad": "float64", "parallax_rad": "float64", "n_inliers": "int32", "guard": "bool",
-    "switched": "bool", "usable": "bool",
+    "key_index": "uint32",
+    "e_c": "float64",
+    "e_d": "float64",
+    "tracking_error": "float64",
+    "omega_t": "float64",
+    "omega_bar": "float64",
+    "v": "float64",
+    "omega": "float64",
+    "image_error_px": "float64",
+    "derotated_error_rad": "float64",
+    "parallax_rad": "float64",
+    "n_inliers": "int32",
+    "guard": "bool",
+    "switched": "bool",
+    "usable": "bool",
 }
 _DTYPES = {"uint32": np.int64, "int32": np.int64, "float64": np.float64, "bool": np.bool_}
 ros_msgs.register_msg(
@@ -88,11 +98,8 @@ ros_msgs.register_msg(KEY_POSES, "std_msgs/Header header\nfloat64[] x_m\nfloat64
 
 
 def encode_image(gray: np.ndarray) -> bytes:
-    """A rendered view (H, W) uint8 as jpeg bytes for :func:`write_run` (deterministic)."""
-    ok, data = cv2.imencode(".jpg", gray, [cv2.IMWRITE_JPEG_QUALITY, 90])
-    if not ok:  # pragma: no cover - OpenCV encodes any uint8 image
-        raise OutputError("cannot encode a view as jpeg")
-    return data.tobytes()
+    """A rendered view (H, W) uint8 as JPEG bytes for :func:`write_run` (deterministic)."""
+    return mw.encode_gray(gray, "jpeg")
 
 
 # --------------------------------------------------------------------------- summary as strings
@@ -115,7 +122,7 @@ def summary_strings(summary: RunSummary) -> dict[str, str]:
 def parse_summary(values: dict[str, str], source: str) -> RunSummary:
     """Inverse of :func:`summary_strings`; McapError when a field is missing or malformed."""
     hints = typing.get_type_hints(RunSummary)
-    kwargs: dict[str, object] = {}
+    kwargs: dict[str, typing.Any] = {}
     try:
         for f in fields(RunSummary):
             if f.name not in values and f.default is not MISSING:  # written before the field existed
@@ -157,11 +164,12 @@ def _headings(xz: np.ndarray) -> np.ndarray:
     if len(xz) < 2:
         return np.zeros(len(xz))
     d = np.gradient(xz, axis=0)
-    return np.arctan2(-d[:, 0], d[:, 1])
+    return typing.cast(np.ndarray, np.arctan2(-d[:, 0], d[:, 1]))
 
 
-def write_run(path: Path, run: RunResult, images: Sequence[tuple[int, bytes]] | None = None,
-              camera: UnifiedCamera | None = None) -> None:
+def write_run(
+    path: Path, run: RunResult, images: Sequence[tuple[int, bytes]] | None = None, camera: UnifiedCamera | None = None
+) -> None:
     """Write ``run`` to ``path`` atomically; ``images`` are (stamp_ns, jpeg bytes) of the views
     (see :func:`encode_image`), written on ``/camera/image/compressed``, each with ``camera`` on
     ``/camera/camera_info`` when given."""
@@ -180,13 +188,24 @@ def write_run(path: Path, run: RunResult, images: Sequence[tuple[int, bytes]] | 
             static = [("base_link", "camera_optical", (0.0, 0.0, height_m), BASE2OPTICAL_XYZW)]
             out.write(TF_STATIC_TOPIC, ros_msgs.TF_MESSAGE, mw.tf_message(first, static), first)
         taught = np.asarray(run.taught_xz, dtype=float).reshape(-1, 2)
+        x_ros: np.ndarray | float  # arrays, then one pose's floats
+        y_ros: np.ndarray | float
         x_ros, y_ros = paper2ros_xy(taught[:, 0], taught[:, 1])
         out.write(TAUGHT_PATH_TOPIC, ros_msgs.PATH, mw.path_msg(first, x_ros, y_ros, _headings(taught)), first)
         keys = np.asarray(run.key_poses_true, dtype=float).reshape(-1, 3)
         x_ros, y_ros = paper2ros_xy(keys[:, 0], keys[:, 1])
         out.write(KEY_POSES_TOPIC, ros_msgs.POSE_ARRAY, mw.pose_array(first, x_ros, y_ros, keys[:, 2]), first)
-        out.write(KEYS_TOPIC, KEY_POSES, {"header": mw.header(first, "map"), "x_m": keys[:, 0].tolist(),
-                                          "z_m": keys[:, 1].tolist(), "phi_rad": keys[:, 2].tolist()}, first)
+        out.write(
+            KEYS_TOPIC,
+            KEY_POSES,
+            {
+                "header": mw.header(first, "map"),
+                "x_m": keys[:, 0].tolist(),
+                "z_m": keys[:, 1].tolist(),
+                "phi_rad": keys[:, 2].tolist(),
+            },
+            first,
+        )
         columns = {name: getattr(steps, name).tolist() for name in _STATE_FIELDS}
         for k, t in enumerate(steps.stamp_ns.tolist()):
             x, z, phi = (float(a) for a in steps.pose_true[k])
@@ -197,8 +216,12 @@ def write_run(path: Path, run: RunResult, images: Sequence[tuple[int, bytes]] | 
             out.write(TF_TOPIC, ros_msgs.TF_MESSAGE, mw.tf_message(t, [base]), t)
             out.write(CMD_TOPIC, ros_msgs.TWIST, mw.twist(columns["v"][k], columns["omega"][k]), t)
             state = {name: values[k] for name, values in columns.items()}
-            out.write(STATE_TOPIC, STATE, {"header": mw.header(t, "map"), "map_x_m": x_ros, "map_y_m": y_ros,
-                                           "yaw_rad": phi, **state}, t)
+            out.write(
+                STATE_TOPIC,
+                STATE,
+                {"header": mw.header(t, "map"), "map_x_m": x_ros, "map_y_m": y_ros, "yaw_rad": phi, **state},
+                t,
+            )
             if t in by_stamp:
                 out.write(IMAGE_TOPIC, ros_msgs.COMPRESSED_IMAGE, mw.compressed_image(t, by_stamp[t], "jpeg"), t)
                 if camera is not None:
@@ -206,8 +229,12 @@ def write_run(path: Path, run: RunResult, images: Sequence[tuple[int, bytes]] | 
         if len(steps):  # the replayed trajectory as one path, for the 3D view beside /taught_path
             last = int(steps.stamp_ns[-1])
             x_ros, y_ros = paper2ros_xy(steps.pose_true[:, 0], steps.pose_true[:, 1])
-            out.write(ROBOT_PATH_TOPIC, ros_msgs.PATH, mw.path_msg(last, x_ros, y_ros, steps.pose_true[:, 2],
-                                                                   stamps_ns=steps.stamp_ns), last)
+            out.write(
+                ROBOT_PATH_TOPIC,
+                ros_msgs.PATH,
+                mw.path_msg(last, x_ros, y_ros, steps.pose_true[:, 2], stamps_ns=steps.stamp_ns),
+                last,
+            )
 
 
 # --------------------------------------------------------------------------- reading
@@ -219,7 +246,7 @@ def _refuse_damage(path: Path, stats: ReadStats) -> None:
         raise McapError(f"{path} is a damaged run ({'; '.join(stats.problems())})")
 
 
-def _state_poses(states: list) -> np.ndarray:
+def _state_poses(states: list[typing.Any]) -> np.ndarray:
     """(N, 3) paper-frame true poses (x, z, phi) of /visnav/state messages (exact)."""
     xy_yaw = np.array([(s.map_x_m, s.map_y_m, s.yaw_rad) for s in states], dtype=float).reshape(-1, 3)
     x, z = ros2paper_xy(xy_yaw[:, 0], xy_yaw[:, 1])
@@ -239,32 +266,38 @@ def read_run(path: Path) -> RunResult:
     if meta.get("kind") != "run":
         raise McapError(f"{path} is not a visnav run (no 'visnav' metadata of kind run)")
     if meta.get("format") != FORMAT_VERSION:
-        raise McapError(f"{path} is a run of format {meta.get('format')!r}; this visnav reads {FORMAT_VERSION} "
-                       "(replay it again)")
+        raise McapError(
+            f"{path} is a run of format {meta.get('format')!r}; this visnav reads {FORMAT_VERSION} (replay it again)"
+        )
     _refuse_damage(path, stats)  # the metadata pass read the whole file: a cut one lacks topics, say why
     if "visnav_summary" not in metadata or "visnav_run" not in metadata:
         raise McapError(f"{path} is an incomplete run (no summary or settings)")
     summary = parse_summary(metadata["visnav_summary"], str(path))
-    by_topic: dict[str, list] = {STATE_TOPIC: [], TAUGHT_PATH_TOPIC: [], KEYS_TOPIC: []}
+    by_topic: dict[str, list[typing.Any]] = {STATE_TOPIC: [], TAUGHT_PATH_TOPIC: [], KEYS_TOPIC: []}
     for m in iter_messages(path, list(by_topic), stats):
         by_topic[m.topic].append(m.msg)
     _refuse_damage(path, stats)
     states = by_topic[STATE_TOPIC]
     if len(by_topic[TAUGHT_PATH_TOPIC]) != 1 or len(by_topic[KEYS_TOPIC]) != 1:
         raise McapError(f"{path} is an incomplete run (taught path or key poses missing)")
-    columns = {
+    columns: dict[str, np.ndarray] = {
         name: np.array([getattr(s, name) for s in states], dtype=_DTYPES[t]) for name, t in _STATE_FIELDS.items()
     }
     steps = StepTable(
-        stamp_ns=np.array([s.header.stamp.sec * 1_000_000_000 + s.header.stamp.nanosec for s in states],
-                          dtype=np.int64),
+        stamp_ns=np.array(
+            [s.header.stamp.sec * 1_000_000_000 + s.header.stamp.nanosec for s in states], dtype=np.int64
+        ),
         pose_true=_state_poses(states),
         **columns,
     )
     poses = by_topic[TAUGHT_PATH_TOPIC][0].poses
-    taught_x, taught_z = ros2paper_xy(np.array([p.pose.position.x for p in poses], dtype=float),
-                                      np.array([p.pose.position.y for p in poses], dtype=float))
+    taught_x, taught_z = ros2paper_xy(
+        np.array([p.pose.position.x for p in poses], dtype=float),
+        np.array([p.pose.position.y for p in poses], dtype=float),
+    )
     keys = by_topic[KEYS_TOPIC][0]
-    key_poses = np.stack([np.asarray(keys.x_m, dtype=float), np.asarray(keys.z_m, dtype=float),
-                          np.asarray(keys.phi_rad, dtype=float)], axis=1)
+    key_poses = np.stack(
+        [np.asarray(keys.x_m, dtype=float), np.asarray(keys.z_m, dtype=float), np.asarray(keys.phi_rad, dtype=float)],
+        axis=1,
+    )
     return RunResult(steps, summary, np.stack([taught_x, taught_z], axis=1), key_poses, dict(metadata["visnav_run"]))

@@ -29,11 +29,9 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Literal
 
-import cv2
 import numpy as np
 
 from visnav_cli.camera import UnifiedCamera
-from visnav_cli.errors import OutputError
 from visnav_cli.frames import BASE2OPTICAL_XYZW, paper2ros_xy, yaw_to_quaternion
 from visnav_cli.io import mcap_write as mw
 from visnav_cli.io import ros_msgs
@@ -42,16 +40,7 @@ from visnav_cli.sim.teach import SIM_EPOCH_NS, TeachStep
 ImageEncoding = Literal["jpeg", "png", "mono8"]
 IMAGE_TOPICS = {"jpeg": "/camera/image/compressed", "png": "/camera/image/compressed", "mono8": "/camera/image_raw"}
 YAML_MEDIA_TYPE = "application/yaml"
-JPEG_QUALITY = 90
 IDENTITY_XYZW = np.array([0.0, 0.0, 0.0, 1.0])
-
-
-def _encode(gray: np.ndarray, encoding: ImageEncoding) -> bytes:
-    ext, params = (".jpg", [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY]) if encoding == "jpeg" else (".png", [])
-    ok, data = cv2.imencode(ext, gray, params)
-    if not ok:  # pragma: no cover - OpenCV encodes any uint8 image
-        raise OutputError(f"cannot encode an image as {encoding}")
-    return data.tobytes()
 
 
 def write_teach_log(
@@ -73,8 +62,10 @@ def write_teach_log(
         for name, text in attachments.items():
             out.attach(name, text.encode("utf-8"), YAML_MEDIA_TYPE, SIM_EPOCH_NS)
         out.metadata("visnav", metadata)
-        static = [("map", "odom", (0.0, 0.0, 0.0), IDENTITY_XYZW),
-                  ("base_link", "camera_optical", (0.0, 0.0, camera_height_m), BASE2OPTICAL_XYZW)]
+        static = [
+            ("map", "odom", (0.0, 0.0, 0.0), IDENTITY_XYZW),
+            ("base_link", "camera_optical", (0.0, 0.0, camera_height_m), BASE2OPTICAL_XYZW),
+        ]
         for k, step in enumerate(steps):
             t = step.stamp_ns
             if k == 0:  # at the log's first stamp, not at 1970
@@ -83,7 +74,7 @@ def write_teach_log(
                 if encoding == "mono8":
                     out.write(image_topic, ros_msgs.IMAGE, mw.mono8_image(t, step.gray), t)
                 else:
-                    msg = mw.compressed_image(t, _encode(step.gray, encoding), encoding)
+                    msg = mw.compressed_image(t, mw.encode_gray(step.gray, encoding), encoding)
                     out.write(image_topic, ros_msgs.COMPRESSED_IMAGE, msg, t)
                 out.write("/camera/camera_info", ros_msgs.CAMERA_INFO, mw.camera_info(t, camera), t)
                 frames += 1
@@ -93,6 +84,8 @@ def write_teach_log(
             base = ("odom", "base_link", (x_ros, y_ros, 0.0), yaw_to_quaternion(step.odom_pose[2]))
             out.write("/tf", ros_msgs.TF_MESSAGE, mw.tf_message(t, [base]), t)
             x_ros, y_ros = paper2ros_xy(*step.pose_true[:2])
-            out.write("/ground_truth/pose", ros_msgs.POSE_STAMPED, mw.pose_stamped(t, x_ros, y_ros, step.pose_true[2]), t)
+            out.write(
+                "/ground_truth/pose", ros_msgs.POSE_STAMPED, mw.pose_stamped(t, x_ros, y_ros, step.pose_true[2]), t
+            )
             out.write("/cmd_vel", ros_msgs.TWIST, mw.twist(*step.cmd), t)
     return frames

@@ -15,7 +15,7 @@ integrated from the smoothed curvature.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, cast
 
 import numpy as np
 
@@ -39,7 +39,9 @@ class Segment:
         if self.kind == "straight" and not self.length_m > 0:
             raise ConfigError(f"a straight segment needs length_m > 0, got {self.length_m}")
         if self.kind == "arc" and (not self.radius_m > 0 or self.angle_deg == 0):
-            raise ConfigError(f"an arc needs radius_m > 0 and a non-zero angle_deg, got {self.radius_m}, {self.angle_deg}")
+            raise ConfigError(
+                f"an arc needs radius_m > 0 and a non-zero angle_deg, got {self.radius_m}, {self.angle_deg}"
+            )
 
     @property
     def length(self) -> float:
@@ -104,7 +106,7 @@ def waypoints_to_segments(start_phi_deg: float, waypoints: np.ndarray, turn_radi
 
 
 @dataclass(frozen=True)
-class Path:
+class TaughtPath:
     """A sampled path: arrays of arc length ``s_m`` (N,), ``x_m``, ``z_m``, ``phi_rad`` and
     ``kappa`` (1/m), at a fine, uniform arc-length step."""
 
@@ -127,7 +129,7 @@ class Path:
 
     def curvature_at(self, s_m: np.ndarray) -> np.ndarray:
         """Smoothed curvature (1/m) at arc lengths ``s_m``."""
-        return np.interp(np.clip(s_m, 0.0, self.length_m), self.s_m, self.kappa)
+        return cast(np.ndarray, np.interp(np.clip(s_m, 0.0, self.length_m), self.s_m, self.kappa))
 
     def sample(self, spacing_m: float) -> np.ndarray:
         """Poses every ``spacing_m`` metres from the start, (M, 3)."""
@@ -159,8 +161,8 @@ class Path:
         return s_best, np.sum((xz - pose[:, :2]) * left, axis=1)
 
 
-def build_path(spec: PathSpec) -> Path:
-    """Integrate a path specification into a sampled :class:`Path`."""
+def build_path(spec: PathSpec) -> TaughtPath:
+    """Integrate a path specification into a sampled :class:`TaughtPath`."""
     x0, z0, phi0_deg = spec.start
     segments = spec.segments
     phi0 = np.radians(phi0_deg)
@@ -189,4 +191,4 @@ def build_path(spec: PathSpec) -> Path:
     dx, dz = -np.sin(phi), np.cos(phi)
     x = x0 + np.concatenate([[0.0], np.cumsum((dx[1:] + dx[:-1]) / 2 * ds)])
     z = z0 + np.concatenate([[0.0], np.cumsum((dz[1:] + dz[:-1]) / 2 * ds)])
-    return Path(s_m=s, x_m=x, z_m=z, phi_rad=phi, kappa=kappa, name=spec.name)
+    return TaughtPath(s_m=s, x_m=x, z_m=z, phi_rad=phi, kappa=kappa, name=spec.name)

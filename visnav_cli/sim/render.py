@@ -19,6 +19,9 @@ Poses are (x, z, phi) on the ground (method.md section 1); the camera sits
 
 from __future__ import annotations
 
+from collections.abc import Iterable
+from typing import cast
+
 import cv2
 import numpy as np
 
@@ -28,6 +31,9 @@ from visnav_cli.sim.texture import LEVELS, TEXELS_PER_M, Atlas, build_atlas
 from visnav_cli.sim.world import WorldSpec, wall_segments
 
 #: Azimuth bins per camera pixel (at the median pixel size), when not given.
+#: Height of the simulated robot's camera above the floor (m): the one default of every simulated view.
+CAMERA_HEIGHT_M = 1.0
+
 _BINS_PER_PIXEL = 3.0
 #: Wall hits kept per azimuth bin (a ray passing over boxes may need several).
 _DEFAULT_LAYERS = 4
@@ -37,7 +43,7 @@ _MAP_WIDTH = 1024
 
 def _slope_key(t: np.ndarray) -> np.ndarray:
     """Monotonic map of a vertical slope in [-inf, inf] into [0, 1]."""
-    return 0.5 + np.arctan(t) / np.pi
+    return cast(np.ndarray, 0.5 + np.arctan(t) / np.pi)
 
 
 def _pixel_angle(camera: UnifiedCamera, bearings: np.ndarray) -> np.ndarray:
@@ -49,7 +55,7 @@ def _pixel_angle(camera: UnifiedCamera, bearings: np.ndarray) -> np.ndarray:
         down = np.arccos(np.clip(np.sum(grid[1:] * grid[:-1], axis=2), -1, 1))
     right = np.concatenate([right, right[:, -1:]], axis=1)
     down = np.concatenate([down, down[-1:]], axis=0)
-    return np.fmax(right, down).ravel()
+    return cast(np.ndarray, np.fmax(right, down).ravel())
 
 
 class Renderer:
@@ -68,11 +74,19 @@ class Renderer:
             camera sees nothing, or the arguments are out of range.
     """
 
-    def __init__(self, world: WorldSpec, camera: UnifiedCamera, camera_height_m: float = 1.0,
-                 azimuth_bins: int | None = None, max_layers: int = _DEFAULT_LAYERS) -> None:
+    def __init__(
+        self,
+        world: WorldSpec,
+        camera: UnifiedCamera,
+        camera_height_m: float = CAMERA_HEIGHT_M,
+        azimuth_bins: int | None = None,
+        max_layers: int = _DEFAULT_LAYERS,
+    ) -> None:
         if not 0.0 < camera_height_m < world.ceiling_height_m:
-            raise SimError(f"camera height {camera_height_m} m must be between the floor and the ceiling "
-                           f"({world.ceiling_height_m} m)")
+            raise SimError(
+                f"camera height {camera_height_m} m must be between the floor and the ceiling "
+                f"({world.ceiling_height_m} m)"
+            )
         if max_layers < 1 or (azimuth_bins is not None and azimuth_bins < 8):
             raise SimError(f"need max_layers >= 1 and azimuth_bins >= 8, got {max_layers}, {azimuth_bins}")
         self.world, self.camera, self.camera_height_m = world, camera, float(camera_height_m)
@@ -88,8 +102,9 @@ class Renderer:
         self._edge_len = np.linalg.norm(self._edge, axis=1)
         self._seg_wall, self._seg_s0 = seg.wall, seg.s0_m
         self._top = np.array([w.height_m for w in world.walls] + [0.0])  # index -1: no wall
-        self._lidded = np.array([w.closed and w.height_m < world.ceiling_height_m - 1e-9 for w in world.walls]
-                                + [False])
+        self._lidded = np.array(
+            [w.closed and w.height_m < world.ceiling_height_m - 1e-9 for w in world.walls] + [False]
+        )
         self._setup_pixels(azimuth_bins)
 
     # --- per-camera tables ----------------------------------------------------------------
@@ -132,7 +147,7 @@ class Renderer:
         drop = np.where(ceiling, h - self.world.ceiling_height_m, h)
         footprint = angle * np.abs(drop / by) / np.sqrt(np.abs(by)) * TEXELS_PER_M
         level = np.clip(np.floor(np.log2(np.maximum(footprint, 1.0))), 0, LEVELS - 1).astype(int)
-        scale = TEXELS_PER_M * 2.0 ** -level
+        scale = TEXELS_PER_M * 2.0**-level
         atlas = self._atlas
         q = np.clip(b[:, [0, 2]] / by[:, None], -1e4, 1e4)
         self._plane_qx = (q[:, 0] * scale).astype(np.float32)
@@ -198,9 +213,10 @@ class Renderer:
         p1, p2 = self._p1, self._p1 + self._edge
         with np.errstate(divide="ignore", invalid="ignore"):
             cross = ((p1[:, 1] > z) != (p2[:, 1] > z)) & (
-                x < p1[:, 0] + (z - p1[:, 1]) * self._edge[:, 0] / self._edge[:, 1])
+                x < p1[:, 0] + (z - p1[:, 1]) * self._edge[:, 0] / self._edge[:, 1]
+            )
         counts = np.bincount(self._seg_wall[cross], minlength=len(self._top))
-        return counts % 2 == 1
+        return cast(np.ndarray, counts % 2 == 1)
 
     # --- runs along each bin --------------------------------------------------------------
     def _runs(self, x: float, z: float, phi: float) -> tuple[np.ndarray, ...]:
@@ -275,11 +291,10 @@ class Renderer:
         pos[finite] = np.searchsorted(self._key, (np.arange(n_bins)[:, None] + _slope_key(bp))[finite])
         bounds = np.concatenate([self._bin_start[:-1, None], pos, self._bin_start[1:, None]], axis=1)
         lengths = np.diff(bounds, axis=1).ravel()
-        return (wall_u.ravel(), wall_a.ravel(), wall_b.ravel(), (~on_wall).ravel().astype(float),
-                drop.ravel(), lengths)
+        return (wall_u.ravel(), wall_a.ravel(), wall_b.ravel(), (~on_wall).ravel().astype(float), drop.ravel(), lengths)
 
     # --- images ---------------------------------------------------------------------------
-    def _texture_coordinates(self, pose_xzphi) -> tuple[np.ndarray, np.ndarray]:
+    def _texture_coordinates(self, pose_xzphi: Iterable[float]) -> tuple[np.ndarray, np.ndarray]:
         """Atlas coordinates (u, v) of every valid pixel in sorted order, float32 (N,)."""
         x, z, phi = (float(v) for v in pose_xzphi)
         wall_u, wall_a, wall_b, weight, drop, lengths = self._runs(x, z, phi)
@@ -306,8 +321,13 @@ class Renderer:
         v += wall_b
         return u, v
 
-    def render(self, pose_xzphi, gain: float = 1.0, noise_std: float = 0.0,
-               rng: np.random.Generator | None = None) -> np.ndarray:
+    def render(
+        self,
+        pose_xzphi: Iterable[float],
+        gain: float = 1.0,
+        noise_std: float = 0.0,
+        rng: np.random.Generator | None = None,
+    ) -> np.ndarray:
         """The image seen from pose (x m, z m, phi rad), uint8 (H, W); 0 outside the mask.
 
         ``gain`` scales the intensities (exposure); ``noise_std`` > 0 adds Gaussian pixel
@@ -324,9 +344,11 @@ class Renderer:
         pad = self._map_shape[0] * self._map_shape[1] - self._n_pixels
         map_u = np.concatenate([u, np.full(pad, -10.0, np.float32)]).reshape(self._map_shape)
         map_v = np.concatenate([v, np.full(pad, -10.0, np.float32)]).reshape(self._map_shape)
-        values = cv2.remap(self._atlas.image, map_u, map_v, cv2.INTER_LINEAR,
-                           borderMode=cv2.BORDER_CONSTANT).ravel()[: self._n_pixels]
+        values = cv2.remap(self._atlas.image, map_u, map_v, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT).ravel()[
+            : self._n_pixels
+        ]
         if noise_std > 0:  # one draw per valid pixel, in the renderer's pixel order
+            assert rng is not None  # checked above
             noisy = values.astype(np.float32) * gain + rng.standard_normal(self._n_pixels, dtype=np.float32) * noise_std
             values = np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
         elif gain != 1.0:
@@ -336,7 +358,9 @@ class Renderer:
         return image.reshape(self.camera.height, self.camera.width)
 
 
-def world_to_camera(points_world: np.ndarray, pose_xzphi, camera_height_m: float = 1.0) -> np.ndarray:
+def world_to_camera(
+    points_world: np.ndarray, pose_xzphi: Iterable[float], camera_height_m: float = CAMERA_HEIGHT_M
+) -> np.ndarray:
     """World points (N, 3) in the camera frame of pose (x, z, phi): ``R^T (p - c)``, (N, 3)."""
     x, z, phi = (float(v) for v in pose_xzphi)
     d = np.asarray(points_world, dtype=float).reshape(-1, 3) - (x, -camera_height_m, z)
@@ -344,8 +368,13 @@ def world_to_camera(points_world: np.ndarray, pose_xzphi, camera_height_m: float
     return np.stack([c * d[:, 0] + s * d[:, 2], d[:, 1], -s * d[:, 0] + c * d[:, 2]], axis=1)
 
 
-def project_landmarks(world: WorldSpec, pose_xzphi, camera: UnifiedCamera, camera_height_m: float = 1.0,
-                      occlusion: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def project_landmarks(
+    world: WorldSpec,
+    pose_xzphi: Iterable[float],
+    camera: UnifiedCamera,
+    camera_height_m: float = CAMERA_HEIGHT_M,
+    occlusion: bool = False,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The world's landmarks seen from a pose, for points mode.
 
     Returns ``uv_px`` (N, 2) pixels (NaN where not visible), ``ids`` (N,) the landmark
@@ -363,7 +392,7 @@ def project_landmarks(world: WorldSpec, pose_xzphi, camera: UnifiedCamera, camer
     return uv, np.arange(len(points)), valid
 
 
-def _occluded(world: WorldSpec, points: np.ndarray, pose_xzphi, camera_height_m: float) -> np.ndarray:
+def _occluded(world: WorldSpec, points: np.ndarray, pose_xzphi: Iterable[float], camera_height_m: float) -> np.ndarray:
     """Whether a wall hides each point (N, 3) from the camera at the pose, (N,)."""
     seg = wall_segments(world)
     top = np.array([w.height_m for w in world.walls])[seg.wall]
@@ -380,5 +409,6 @@ def _occluded(world: WorldSpec, points: np.ndarray, pose_xzphi, camera_height_m:
             mu = (d[..., 0] * sight[:, None, 1] - d[..., 1] * sight[:, None, 0]) / den  # along the wall
         height = camera_height_m - lam * (p[:, None, 1] + camera_height_m)  # -Y along the line
         hidden[start : start + 256] = np.any(
-            (lam > 1e-9) & (lam < 1 - 1e-9) & (mu >= 0) & (mu <= 1) & (height >= 0) & (height <= top[None]), axis=1)
+            (lam > 1e-9) & (lam < 1 - 1e-9) & (mu >= 0) & (mu <= 1) & (height >= 0) & (height <= top[None]), axis=1
+        )
     return hidden

@@ -12,20 +12,21 @@ the paper's simulation. Coordinates are rounded to millimetres.
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import Any, cast
 
 import cv2
 import numpy as np
 
-from visnav_cli.sim.paths import Path
-from visnav_cli.sim.world import Wall, WorldSpec
+from visnav_cli.sim.paths import TaughtPath
+from visnav_cli.sim.world import Wall, WallStyle, WorldSpec
 
-_STYLES = ("collage", "bricks", "posters")
+_STYLES: tuple[WallStyle, ...] = ("collage", "bricks", "posters")
 #: Grid cell of the distance transform (m).
 _CELL_M = 0.04
 
 
-def _mm(values: np.ndarray) -> tuple:
-    """Nested tuples of floats rounded to millimetres."""
+def _mm(values: np.ndarray) -> tuple[tuple[Any, ...], ...]:
+    """Nested tuples of floats rounded to millimetres (a tuple per row: 2 or 3 floats)."""
     return tuple(tuple(float(v) for v in row) for row in np.round(np.asarray(values, dtype=float), 3))
 
 
@@ -48,7 +49,7 @@ class _Band:
         return row, col
 
 
-def _band(path: Path, margin_m: float) -> _Band:
+def _band(path: TaughtPath, margin_m: float) -> _Band:
     pts = np.stack([path.x_m, path.z_m], axis=1)[::10]  # every 1 cm
     s = path.s_m[::10]
     x0, z0 = pts.min(axis=0) - margin_m
@@ -69,7 +70,9 @@ def _band(path: Path, margin_m: float) -> _Band:
     return _Band(float(x0), float(z0), np.linalg.norm(delta, axis=-1), s[nearest], np.where(left >= 0, 1, -1))
 
 
-def _steps(rng: np.random.Generator, length_m: float, values_m: tuple[float, float], step_m: tuple[float, float]):
+def _steps(
+    rng: np.random.Generator, length_m: float, values_m: tuple[float, float], step_m: tuple[float, float]
+) -> tuple[np.ndarray, np.ndarray]:
     """A piecewise-constant function of arc length: (breaks (K,), values (K,))."""
     breaks = [0.0]
     while breaks[-1] < length_m:
@@ -77,7 +80,14 @@ def _steps(rng: np.random.Generator, length_m: float, values_m: tuple[float, flo
     return np.asarray(breaks[:-1]), rng.uniform(*values_m, size=len(breaks) - 1)
 
 
-def _wall_offsets(band: _Band, rng: np.random.Generator, length_m: float, left_m, right_m, step_m) -> np.ndarray:
+def _wall_offsets(
+    band: _Band,
+    rng: np.random.Generator,
+    length_m: float,
+    left_m: tuple[float, float],
+    right_m: tuple[float, float],
+    step_m: tuple[float, float],
+) -> np.ndarray:
     """Per-cell wall distance D: piecewise constant along the path, per side."""
     offsets = np.zeros(band.dist_m.shape)
     for side, values in ((1, left_m), (-1, right_m)):
@@ -118,34 +128,54 @@ def _split_closed(line: np.ndarray, rng: np.random.Generator, piece_m: tuple[flo
 class _Walls:
     """Collects walls with unique texture seeds and rotating styles."""
 
+    rng: np.random.Generator
+    walls: list[Wall]
+
     def __init__(self, rng: np.random.Generator) -> None:
         self.rng, self.walls = rng, []
 
     def add(self, points: np.ndarray, height_m: float, closed: bool = False) -> None:
         style = _STYLES[int(self.rng.integers(len(_STYLES)))]
-        self.walls.append(Wall(points=_mm(points), height_m=round(float(height_m), 3),
-                               texture_seed=len(self.walls) + 1, closed=closed, style=style))
+        self.walls.append(
+            Wall(
+                points=_mm(points),
+                height_m=round(float(height_m), 3),
+                texture_seed=len(self.walls) + 1,
+                closed=closed,
+                style=style,
+            )
+        )
 
 
 def _box(centre: np.ndarray, heading: float, width_m: float, depth_m: float) -> np.ndarray:
     """Corners (4, 2) of a rectangle of ``width_m`` along the heading direction (-sin, cos)."""
     along = np.array([-np.sin(heading), np.cos(heading)]) * width_m / 2
     across = np.array([-np.cos(heading), -np.sin(heading)]) * depth_m / 2
-    return centre + np.array([-along - across, along - across, along + across, -along + across])
+    return cast(np.ndarray, centre + np.array([-along - across, along - across, along + across, -along + across]))
 
 
 def _perimeter(corners: np.ndarray, step_m: float = 0.05) -> np.ndarray:
     ring = np.vstack([corners, corners[:1]])
-    pieces = [a + np.linspace(0, 1, max(2, int(np.linalg.norm(b - a) / step_m)), endpoint=False)[:, None] * (b - a)
-              for a, b in zip(ring[:-1], ring[1:])]
+    pieces = [
+        a + np.linspace(0, 1, max(2, int(np.linalg.norm(b - a) / step_m)), endpoint=False)[:, None] * (b - a)
+        for a, b in zip(ring[:-1], ring[1:])
+    ]
     return np.vstack(pieces)
 
 
-def _place_boxes(path: Path, band: _Band, offsets: np.ndarray, walls: _Walls, rng: np.random.Generator,
-                 near_m: float, clearance_m: float, height_m: tuple[float, float]) -> None:
+def _place_boxes(
+    path: TaughtPath,
+    band: _Band,
+    offsets: np.ndarray,
+    walls: _Walls,
+    rng: np.random.Generator,
+    near_m: float,
+    clearance_m: float,
+    height_m: tuple[float, float],
+) -> None:
     """Boxes along both sides: their outline at least ``near_m`` from the path and
     ``clearance_m`` inside the walls, apart from each other."""
-    taken = np.zeros(band.dist_m.shape, dtype=np.uint8)
+    taken: np.ndarray = np.zeros(band.dist_m.shape, dtype=np.uint8)
     for side in (1, -1):
         s = rng.uniform(0.5, 2.0)
         while s < path.length_m:
@@ -158,22 +188,28 @@ def _place_boxes(path: Path, band: _Band, offsets: np.ndarray, walls: _Walls, rn
             cells = np.round((corners - (band.x0, band.z0)) / _CELL_M).astype(np.int32)
             footprint = cv2.fillPoly(np.zeros_like(taken), [cells], 1)
             footprint = cv2.dilate(footprint, np.ones((9, 9), np.uint8))  # keep boxes 0.16 m apart
-            if (band.dist_m[rc].min() >= near_m + _CELL_M
-                    and np.all(offsets[rc] - band.dist_m[rc] >= clearance_m)
-                    and not np.any(taken & footprint)):
+            if (
+                band.dist_m[rc].min() >= near_m + _CELL_M
+                and np.all(offsets[rc] - band.dist_m[rc] >= clearance_m)
+                and not np.any(taken & footprint)
+            ):
                 walls.add(corners, rng.uniform(*height_m), closed=True)
                 taken |= footprint
             s += width + rng.uniform(0.8, 3.0)
 
 
-def landmarks_around_path(path: Path, rng: np.random.Generator, per_m_per_side: float = 15.0,
-                          lateral_m: tuple[float, float] = (1.5, 3.5),
-                          y_m: tuple[float, float] = (-3.0, 0.0)) -> np.ndarray:
+def landmarks_around_path(
+    path: TaughtPath,
+    rng: np.random.Generator,
+    per_m_per_side: float = 15.0,
+    lateral_m: tuple[float, float] = (1.5, 3.5),
+    y_m: tuple[float, float] = (-3.0, 0.0),
+) -> np.ndarray:
     """Points (N, 3) as in the paper's simulation: ``per_m_per_side`` per metre of path on each
     side, at a distance from the path within ``lateral_m`` and Y within ``y_m`` (rejection
     sampling against the whole path, so tight turns do not bring points closer)."""
     want = int(round(per_m_per_side * path.length_m))
-    kept = {1: [], -1: []}
+    kept: dict[int, list[np.ndarray]] = {1: [], -1: []}  # rows (3,) per side
     while min(len(v) for v in kept.values()) < want:
         n = 4 * want
         s = rng.uniform(0.0, path.length_m, n)
@@ -191,15 +227,23 @@ def landmarks_around_path(path: Path, rng: np.random.Generator, per_m_per_side: 
     return np.vstack([kept[1][:want], kept[-1][:want]])
 
 
-def with_landmarks_around_path(world: WorldSpec, path: Path) -> WorldSpec:
+def with_landmarks_around_path(world: WorldSpec, path: TaughtPath) -> WorldSpec:
     """``world`` with its landmarks replaced by :func:`landmarks_around_path` of ``path``, drawn
     with the world's seed and rounded to the millimetre (as a world file would hold them)."""
     points = landmarks_around_path(path, np.random.default_rng(world.seed))
     return replace(world, landmarks=tuple(map(tuple, np.round(points, 3).tolist())))
 
 
-def path_world(name: str, path: Path, seed: int, ceiling_height_m: float, left_m: tuple[float, float],
-               right_m: tuple[float, float], boxes: bool, landmarks: bool) -> WorldSpec:
+def path_world(
+    name: str,
+    path: TaughtPath,
+    seed: int,
+    ceiling_height_m: float,
+    left_m: tuple[float, float],
+    right_m: tuple[float, float],
+    boxes: bool,
+    landmarks: bool,
+) -> WorldSpec:
     """Walls at a piecewise-constant distance in ``left_m`` / ``right_m`` either side of the
     path (steps every 1.5 to 5 m make alcoves; around the ends of an open path they close
     it), full height; optional boxes 0.5 to 1.5 m high between path and walls, at least 1.5 m
@@ -214,21 +258,20 @@ def path_world(name: str, path: Path, seed: int, ceiling_height_m: float, left_m
     if boxes:
         _place_boxes(path, band, offsets, walls, rng, near_m=1.5, clearance_m=0.15, height_m=(0.5, 1.5))
     points = landmarks_around_path(path, rng) if landmarks else np.zeros((0, 3))
-    return WorldSpec(name=name, seed=seed, ceiling_height_m=ceiling_height_m, walls=tuple(walls.walls),
-                     landmarks=_mm(points))
+    return WorldSpec(
+        name=name, seed=seed, ceiling_height_m=ceiling_height_m, walls=tuple(walls.walls), landmarks=_mm(points)
+    )
 
 
-def paper_loop_world(path: Path, seed: int = 1) -> WorldSpec:
+def paper_loop_world(path: TaughtPath, seed: int = 1) -> WorldSpec:
     """The paper-loop world: walls 2.4-3.4 m outside and 2.2-2.9 m inside the loop, boxes
     1.5 m or more from the path, about 15 landmarks per metre per side."""
-    return path_world("paper-loop", path, seed, 3.0, left_m=(2.2, 2.9), right_m=(2.4, 3.4), boxes=True,
-                      landmarks=True)
+    return path_world("paper-loop", path, seed, 3.0, left_m=(2.2, 2.9), right_m=(2.4, 3.4), boxes=True, landmarks=True)
 
 
-def corridor_world(path: Path, seed: int = 3) -> WorldSpec:
+def corridor_world(path: TaughtPath, seed: int = 3) -> WorldSpec:
     """A corridor 1.5-2 m either side of the path, closed around its ends."""
-    return path_world("corridor", path, seed, 2.7, left_m=(1.5, 2.0), right_m=(1.5, 2.0), boxes=False,
-                      landmarks=False)
+    return path_world("corridor", path, seed, 2.7, left_m=(1.5, 2.0), right_m=(1.5, 2.0), boxes=False, landmarks=False)
 
 
 def room_world(seed: int = 2) -> WorldSpec:
