@@ -105,18 +105,18 @@ def resolve_preset(name_or_path: str | Path, kind: str) -> Path:
     that name (``paper-loop``, ``faults/images-blur``). A bare name that is both a file in the
     working folder and a preset resolves to the file, with a :class:`VisnavWarning`."""
     path = Path(name_or_path)
+    if path.is_absolute() or path.suffix in (".yaml", ".yml"):
+        return path  # a file's name: reading it reports a missing file
     preset = presets_dir(kind) / f"{name_or_path}.yaml"
     if path.exists():
-        if path.suffix not in (".yaml", ".yml") and preset.is_file():
+        if preset.is_file():
             warnings.warn(
                 f"{name_or_path!s} is a file here, used instead of the bundled {kind[:-1]} preset of that name",
                 VisnavWarning,
                 stacklevel=2,
             )
         return path
-    if path.suffix in (".yaml", ".yml") or not preset.is_file():
-        if path.suffix in (".yaml", ".yml") or path.is_absolute():
-            return path  # reading it reports that it does not exist
+    if not preset.is_file():
         names = preset_names(kind)
         hint = f" (presets: {', '.join(names)})" if names else ""
         raise ConfigError(f"no {kind[:-1]} file or preset named {str(name_or_path)!r}{hint}")
