@@ -15,13 +15,12 @@ render (the view), perception (features or points -> view, matching, RANSAC) and
 
 from __future__ import annotations
 
-import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+from bench_memory import teach_log
 
 from visnav_cli.cli.memory_cmd import DEFAULT_MIN_SHARED
 from visnav_cli.control import ProfileConfig
@@ -37,35 +36,8 @@ from visnav_cli.sim.points import points_memory
 from visnav_cli.sim.world import WorldSpec
 
 REPEATS = 3
-DATASET = Path(__file__).resolve().parents[1] / "datasets" / "paper-loop-teach.mcap"
 WORLD = load(WorldSpec, resolve_preset("paper-loop", "worlds"))
 PATH = build_path(load(PathSpec, resolve_preset("paper-loop", "paths")))
-
-
-def teach_log(folder: Path) -> Path:
-    if DATASET.exists():
-        return DATASET
-    out = folder / "paper-loop-teach.mcap"
-    subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "visnav_cli.cli.main",
-            "simulate",
-            "teach",
-            "--world",
-            "paper-loop",
-            "--path",
-            "paper-loop",
-            "--camera",
-            "fisheye-748x480",
-            "-o",
-            str(out),
-        ],
-        check=True,
-        capture_output=True,
-    )
-    return out
 
 
 def report(label: str, target_s: float, totals: list[float], result, timing) -> None:

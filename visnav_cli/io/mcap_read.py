@@ -33,6 +33,7 @@ from mcap.exceptions import McapError as McapLibError
 from mcap.reader import SeekingReader
 from mcap.records import Attachment, Channel, Header, McapRecord, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
+from mcap.summary import Summary
 from mcap_ros2.decoder import DecoderFactory
 
 from visnav_cli.camera import UnifiedCamera
@@ -331,12 +332,15 @@ def _to_gray(m: Any, compressed: bool, topic: str) -> np.ndarray | None:
 
 
 # --- public API -------------------------------------------------------------------------
+def list_topics(path: Path) -> dict[str, str]:
+    """Topics of the log -> their message type ("" without a schema), sorted by topic; from the
+    summary's channels (no message index is read), else by a linear pass."""
+    return dict(sorted((ch.topic, schema.name if schema else "") for ch, schema in _channels(path)))
+
+
 def list_image_topics(path: Path) -> dict[str, str]:
     """Image topics of the log -> their message type, sorted by topic."""
-    found = {
-        ch.topic: schema.name for ch, schema in _channels(path) if schema is not None and schema.name in IMAGE_TYPES
-    }
-    return dict(sorted(found.items()))
+    return {topic: msgtype for topic, msgtype in list_topics(path).items() if msgtype in IMAGE_TYPES}
 
 
 def select_image_topic(path: Path, topic: str | None = None) -> str:
@@ -418,6 +422,16 @@ def _iter_messages(
         yield Ros2Message(channel.topic, cast(Schema, schema).name, message.log_time, message.publish_time, msg)
 
 
+def _index_covers(summary: Summary, kind: type[Attachment] | type[Metadata]) -> bool:
+    """Whether the summary's index of attachments or metadata lists every one its statistics count."""
+    stats = summary.statistics
+    if stats is None:
+        return False
+    if kind is Attachment:
+        return stats.attachment_count == len(summary.attachment_indexes)
+    return stats.metadata_count == len(summary.metadata_indexes)
+
+
 def _indexed_records(path: Path, kind: type[Attachment] | type[Metadata]) -> list[Any] | None:
     """The file's attachment or metadata records through the summary's index; None when it has
     no index that covers them all, or a damaged one (a linear pass then finds and notes it)."""
@@ -425,13 +439,9 @@ def _indexed_records(path: Path, kind: type[Attachment] | type[Metadata]) -> lis
         reader = SeekingReader(stream)
         try:
             summary = reader.get_summary()
-            if summary is None or summary.statistics is None:
+            if summary is None or not _index_covers(summary, kind):
                 return None
-            if kind is Attachment:
-                ok = summary.statistics.attachment_count == len(summary.attachment_indexes)
-                return list(reader.iter_attachments()) if ok else None
-            ok = summary.statistics.metadata_count == len(summary.metadata_indexes)
-            return list(reader.iter_metadata()) if ok else None
+            return list(reader.iter_attachments() if kind is Attachment else reader.iter_metadata())
         except (*_DAMAGE, OSError):
             return None
 
@@ -508,7 +518,9 @@ def _indexed_summary(path: Path) -> McapSummary | str:
             header, summary = reader.get_header(), reader.get_summary()
             if summary is None:
                 return "it has no summary section"
-            if not summary.chunk_indexes and (summary.statistics is None or summary.statistics.message_count):
+            if summary.statistics is None:
+                return "it has no statistics record"
+            if not summary.chunk_indexes and summary.statistics.message_count:
                 return "it has no chunk indexes"
             counts: dict[int, int] = {}
             spans: dict[int, tuple[int, int]] = {}
@@ -520,14 +532,10 @@ def _indexed_summary(path: Path) -> McapSummary | str:
                 for channel_id, n, first, last in _message_indexes(stream.read(chunk.message_index_length)):
                     _count(counts, spans, channel_id, n, first, last)
             indexed = sum(counts.values())
-            if summary.statistics is not None and summary.statistics.message_count != indexed:
+            if summary.statistics.message_count != indexed:
                 return f"its message indexes hold {indexed} of its {summary.statistics.message_count} messages"
-            stats = summary.statistics
-            if stats is None or (stats.attachment_count, stats.metadata_count) != (
-                len(summary.attachment_indexes),
-                len(summary.metadata_indexes),
-            ):
-                return "it has no statistics, or its attachment or metadata index is incomplete"
+            if not (_index_covers(summary, Attachment) and _index_covers(summary, Metadata)):
+                return "its attachment or metadata index is incomplete"
             metadata = {r.name: dict(r.metadata) for r in reader.iter_metadata()}
         except (*_DAMAGE, OSError):
             return "its summary section cannot be read"

@@ -55,6 +55,7 @@ from visnav_cli.io.mcap_read import (
     iter_images,
     iter_messages,
     list_image_topics,
+    list_topics,
     read_attachments,
     read_metadata,
     select_image_topic,
@@ -224,7 +225,7 @@ def read_memory(path: Path) -> VisualMemory:
     stats = ReadStats()
     metadata = read_metadata(path, stats)
     mode, frontend_config, profile_config = _memory_settings(path, metadata)
-    present = {t.topic for t in summarize(path).topics}
+    present = list_topics(path)
     by_topic: dict[str, list[Any]] = {t: [] for t in (CAMERA_INFO_TOPIC, *_KEY_TOPICS)}
     attachments: dict[str, bytes] = {}
     for m in iter_messages(path, [t for t in by_topic if t in present], stats, attachments):  # the one pass
