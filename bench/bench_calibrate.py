@@ -17,7 +17,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from visnav_cli.calibrate import Board, calibrate, detect_board
+from visnav_cli.camera.calibrate import Board, calibrate, detect_board
 
 REPEATS = 5
 IMAGES = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "calibration" / "fisheye-748x480"

@@ -19,8 +19,8 @@ import time
 import cv2
 import numpy as np
 
-from visnav_cli.camera import UnifiedCamera
-from visnav_cli.features import FeatureConfig, detect, match
+from visnav_cli.camera.unified import UnifiedCamera
+from visnav_cli.vision.features import FeatureConfig, detect, match
 
 REPEATS = 50
 ROOM_HALF_M = 3.0

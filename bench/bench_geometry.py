@@ -15,8 +15,8 @@ import time
 import cv2
 import numpy as np
 
-from visnav_cli.geometry import default_threshold, estimate_epipolar
 from visnav_cli.io.camera_files import read_camera
+from visnav_cli.vision.epipolar import default_threshold, estimate_epipolar
 
 REPEATS = 200
 MATCHES = 400

@@ -29,12 +29,12 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from visnav_cli.cli.memory_cmd import DEFAULT_MIN_SHARED
+from visnav_cli.evaluation.pipeline import DEFAULT_MIN_SHARED
 from visnav_cli.io.camera_files import read_camera
 from visnav_cli.io.mcap_read import ReadStats
 from visnav_cli.io.memory_file import open_teach_log, teach_frames
-from visnav_cli.memory import build_memory
-from visnav_cli.perception import Frontend, FrontendConfig, true_epipoles
+from visnav_cli.memory.build import build_memory
+from visnav_cli.vision.perception import Frontend, FrontendConfig, true_epipoles
 
 REPEATS = 3
 PAIR_REPEATS = 5

@@ -22,18 +22,19 @@ from pathlib import Path
 import numpy as np
 from bench_memory import teach_log
 
-from visnav_cli.cli.memory_cmd import DEFAULT_MIN_SHARED
-from visnav_cli.control import ProfileConfig
+from visnav_cli.control.profile import ProfileConfig
+from visnav_cli.evaluation.pipeline import DEFAULT_MIN_SHARED
+from visnav_cli.evaluation.replay import ReplayConfig, replay
 from visnav_cli.io.camera_files import parse_camera, read_camera
 from visnav_cli.io.config import load, resolve_preset
 from visnav_cli.io.mcap_read import ReadStats
 from visnav_cli.io.memory_file import open_teach_log, teach_frames
-from visnav_cli.memory import build_memory, profile_memory
-from visnav_cli.perception import FrontendConfig
-from visnav_cli.replay import ReplayConfig, replay
+from visnav_cli.memory.build import build_memory
+from visnav_cli.memory.profiling import profile_memory
 from visnav_cli.sim.paths import PathSpec, build_path
 from visnav_cli.sim.points import points_memory
 from visnav_cli.sim.world import WorldSpec
+from visnav_cli.vision.perception import FrontendConfig
 
 REPEATS = 3
 WORLD = load(WorldSpec, resolve_preset("paper-loop", "worlds"))

@@ -60,3 +60,10 @@ class GeometryError(VisnavError):
 
 class MemoryBuildError(VisnavError):
     """A visual memory cannot be built or read."""
+
+
+def require(ok: bool, name: str, rule: str, value: object) -> None:
+    """Raise ConfigError ``"{name} must be {rule}, got {value!r}"`` unless ``ok``; callers write
+    ``ok`` so that NaN fails every range check."""
+    if not ok:
+        raise ConfigError(f"{name} must be {rule}, got {value!r}")

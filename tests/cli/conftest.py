@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from visnav_cli.camera import UnifiedCamera
+from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.io.camera_files import write_camera
 
 

@@ -26,13 +26,13 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
-from visnav_cli.camera import UnifiedCamera
+from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.cli.main import app
+from visnav_cli.evaluation.report import FIGURES
 from visnav_cli.io.camera_files import write_camera
 from visnav_cli.io.mcap_read import MAGIC, iter_images
 from visnav_cli.io.mcap_write import Ros2McapWriter, compressed_image, header, mono8_image, twist
 from visnav_cli.io.ros_msgs import COMPRESSED_IMAGE, IMAGE, TWIST
-from visnav_cli.report import FIGURES
 
 REPO = Path(__file__).resolve().parents[2]
 NS = 1_000_000_000

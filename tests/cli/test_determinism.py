@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 import yaml
 
-from visnav_cli.camera import UnifiedCamera
+from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.io.camera_files import write_camera
 
 BOARD = ("--pattern", "5x4", "--square", "0.1")

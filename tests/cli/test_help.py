@@ -14,12 +14,12 @@ from typer.testing import CliRunner
 
 import visnav_cli.cli.inspect_cmd
 import visnav_cli.cli.main as cli_main
-from visnav_cli.calibrate import MODELS
+from visnav_cli.camera.calibrate import MODELS
 from visnav_cli.cli.main import app
-from visnav_cli.control import Distance, Kind, Switching
+from visnav_cli.control.supervisor import Distance, Kind, Switching
 from visnav_cli.io.camera_files import CameraFormat
 from visnav_cli.io.teach_log import ImageEncoding
-from visnav_cli.memory import Mode
+from visnav_cli.memory.visual_memory import Mode
 
 
 def invoke(*args: object):

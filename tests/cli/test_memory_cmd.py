@@ -24,7 +24,7 @@ from visnav_cli.io.mcap_read import iter_images
 from visnav_cli.io.mcap_write import Ros2McapWriter, compressed_image, header, twist
 from visnav_cli.io.memory_file import read_memory
 from visnav_cli.io.ros_msgs import COMPRESSED_IMAGE, IMAGE, TWIST
-from visnav_cli.memory import MIN_KEY_SHARED
+from visnav_cli.memory.build import MIN_KEY_SHARED
 
 runner = CliRunner()
 NS = 1_000_000_000

@@ -13,8 +13,8 @@ import visnav_cli.cli.report_cmd
 import visnav_cli.cli.scenario_cmd  # noqa: F401
 from visnav_cli.cli.main import app
 from visnav_cli.cli.report_cmd import run_labels
+from visnav_cli.evaluation.report import FIGURES
 from visnav_cli.io.config import REPO_ROOT
-from visnav_cli.report import FIGURES
 
 runner = CliRunner()
 

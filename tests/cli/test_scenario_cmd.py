@@ -12,10 +12,10 @@ from typer.testing import CliRunner
 
 import visnav_cli.cli.scenario_cmd  # noqa: F401  (registers the commands)
 from visnav_cli.cli.main import app
+from visnav_cli.evaluation.report import FIGURES
 from visnav_cli.io.config import REPO_ROOT
 from visnav_cli.io.memory_file import read_memory
 from visnav_cli.io.run_file import read_run
-from visnav_cli.report import FIGURES
 
 runner = CliRunner()
 ROOM = REPO_ROOT / "configs" / "scenarios" / "room.yaml"
@@ -121,7 +121,7 @@ def test_scenario_errors_are_one_line(tmp_path):
 def test_the_code_digest_follows_every_source_file(tmp_path):
     """Cached teach logs and memories are keyed by the package's source: a changed file, a
     renamed one or a new one gives another digest; the same bytes the same one."""
-    from visnav_cli.cli.scenario_cmd import code_digest
+    from visnav_cli.evaluation.pipeline import code_digest
 
     package = tmp_path / "pkg"
     (package / "sub").mkdir(parents=True)

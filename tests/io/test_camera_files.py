@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from visnav_cli.camera import UnifiedCamera
+from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.errors import CameraError
 from visnav_cli.io.camera_files import parse_camera, read_camera, write_camera
 

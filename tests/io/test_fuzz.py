@@ -36,7 +36,7 @@ from mcap.stream_reader import StreamReader
 from mcap.writer import Writer as McapWriter
 from typer.testing import CliRunner
 
-from visnav_cli.camera import UnifiedCamera
+from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.cli.main import app
 from visnav_cli.errors import MemoryBuildError, VisnavError
 from visnav_cli.io.camera_files import read_camera, write_camera

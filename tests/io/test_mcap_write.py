@@ -12,7 +12,7 @@ from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import TypesysError
 
-from visnav_cli.camera import UnifiedCamera
+from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.errors import OutputError
 from visnav_cli.frames import quaternion_to_yaw
 from visnav_cli.io.camera_files import read_camera

@@ -12,10 +12,9 @@ import pytest
 import yaml
 from rosbags.highlevel import AnyReader
 
-from visnav_cli.camera import UnifiedCamera
-from visnav_cli.control import ProfileConfig
+from visnav_cli.camera.unified import UnifiedCamera
+from visnav_cli.control.profile import ProfileConfig
 from visnav_cli.errors import MemoryBuildError, OutputError
-from visnav_cli.features import FeatureConfig
 from visnav_cli.io.camera_files import read_camera
 from visnav_cli.io.config import load, resolve_preset
 from visnav_cli.io.mcap_write import Ros2McapWriter, twist
@@ -27,12 +26,14 @@ from visnav_cli.io.memory_file import (
     write_profile_table,
 )
 from visnav_cli.io.ros_msgs import TWIST
-from visnav_cli.memory import KeyImage, VisualMemory, profile_memory
-from visnav_cli.perception import Frontend, FrontendConfig
+from visnav_cli.memory.profiling import profile_memory
+from visnav_cli.memory.visual_memory import KeyImage, VisualMemory
 from visnav_cli.sim.paths import PathSpec, Segment, build_path
 from visnav_cli.sim.points import points_memory
 from visnav_cli.sim.render import Renderer
 from visnav_cli.sim.world import WorldSpec
+from visnav_cli.vision.features import FeatureConfig
+from visnav_cli.vision.perception import Frontend, FrontendConfig
 
 SMALL = UnifiedCamera(160, 120, 1.2, 90.0, 90.0, 79.5, 59.5, k1=-0.05, p2=0.001)
 

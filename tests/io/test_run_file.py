@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 from rosbags.highlevel import AnyReader
 
-from visnav_cli.camera import UnifiedCamera
+from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.errors import McapError, OutputError
+from visnav_cli.evaluation.run import RunResult, RunSummary, StepTable
 from visnav_cli.io.mcap_write import Ros2McapWriter, twist
 from visnav_cli.io.ros_msgs import TWIST
 from visnav_cli.io.run_file import (
@@ -22,7 +23,6 @@ from visnav_cli.io.run_file import (
     write_run,
     write_summary_json,
 )
-from visnav_cli.run import RunResult, RunSummary, StepTable
 
 
 def make_run(n_steps: int = 40, seed: int = 0) -> RunResult:

@@ -7,8 +7,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from visnav_cli.calibrate import Board, detect_board
-from visnav_cli.camera import UnifiedCamera
+from visnav_cli.camera.calibrate import Board, detect_board
+from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.errors import SimError
 from visnav_cli.io.camera_files import read_camera
 from visnav_cli.sim import chessboard

@@ -6,7 +6,7 @@ import cv2
 import numpy as np
 import pytest
 
-from visnav_cli.camera import UnifiedCamera
+from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.errors import SimError
 from visnav_cli.io.camera_files import read_camera
 from visnav_cli.io.config import REPO_ROOT, load

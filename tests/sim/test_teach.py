@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from visnav_cli.camera import UnifiedCamera
+from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.errors import ConfigError
 from visnav_cli.io.config import load, resolve_preset
 from visnav_cli.sim.paths import PathSpec, Segment, build_path

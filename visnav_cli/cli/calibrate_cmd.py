@@ -15,7 +15,7 @@ import cv2
 import numpy as np
 import typer
 
-from visnav_cli.calibrate import MODELS, Board, CalibrationResult, calibrate, coverage_figure
+from visnav_cli.camera.calibrate import MODELS, Board, CalibrationResult, calibrate, coverage_figure
 from visnav_cli.cli.app import app, simulate_app
 from visnav_cli.cli.common import check_not_input, preset_file, progress, reports_errors, warn
 from visnav_cli.errors import ConfigError, OutputError

@@ -10,7 +10,6 @@ from typing import Annotated, Literal
 import numpy as np
 import typer
 
-from visnav_cli.camera import UnifiedCamera, ray_disagreement_px
 from visnav_cli.cli.app import app, simulate_app
 from visnav_cli.cli.common import (
     CameraOption,
@@ -23,38 +22,24 @@ from visnav_cli.cli.common import (
     reports_errors,
     warn,
 )
-from visnav_cli.control import Profile, ProfileConfig
-from visnav_cli.errors import CameraError, ConfigError
-from visnav_cli.features import FeatureConfig
+from visnav_cli.control.profile import Profile, ProfileConfig
+from visnav_cli.errors import ConfigError
+from visnav_cli.evaluation.pipeline import memory_from_log
 from visnav_cli.io.atomic import atomic_path, check_output_path
-from visnav_cli.io.camera_files import load_camera, parse_camera
-from visnav_cli.io.mcap_read import ReadStats
 from visnav_cli.io.memory_file import (
     check_profile_path,
-    open_teach_log,
     read_memory,
-    teach_frames,
     write_memory,
     write_profile_table,
 )
 from visnav_cli.io.scene import load_scene, world_text
-from visnav_cli.memory import (
-    KEY_SHARE_RATIO,
-    MIN_KEY_SHARED,
-    VisualMemory,
-    build_memory,
-    default_profile_config,
-    profile_memory,
-)
-from visnav_cli.perception import FrontendConfig
+from visnav_cli.memory.profiling import default_profile_config, profile_memory
+from visnav_cli.memory.visual_memory import VisualMemory
 from visnav_cli.sim.paths import build_path
 from visnav_cli.sim.points import points_memory
 from visnav_cli.sim.robot import RobotConfig
 from visnav_cli.sim.worldgen import with_landmarks_around_path
 
-#: Default N_min of the shared-feature rule: keys about 1.0 m apart (0.65-1.4 m, 0.8-1.2 m for
-#: 87% of them) on the paper-loop teach log through the fisheye at 10 fps, 0.3 m/s.
-DEFAULT_MIN_SHARED = 80
 Landmarks = Literal["world", "around-path"]
 #: Camera height of a points-mode memory (the teach runs' default).
 POINTS_CAMERA_HEIGHT_M = 1.0
@@ -74,29 +59,6 @@ def _print_keys(memory: VisualMemory) -> None:
         gaps = spacing[1:]
         line += f"; spacing ({label}) mean {gaps.mean():.2f} m, min {gaps.min():.2f} m, max {gaps.max():.2f} m"
     typer.echo(line)
-
-
-#: The largest median distance (px) at which --camera and the log's own camera are taken to be
-#: the same lens (a recalibration moves rays by about a pixel; another camera by tens).
-MAX_CAMERA_DISAGREEMENT_PX = 3.0
-
-
-def _check_camera_agrees(cam: UnifiedCamera, logged: UnifiedCamera | None, camera: str, teach: Path) -> None:
-    """--camera must be the camera the log was recorded with, where the log says which."""
-    if logged is None:
-        return
-    if (cam.width, cam.height) != (logged.width, logged.height):
-        raise CameraError(
-            f"--camera {camera} is {cam.width}x{cam.height}, but {teach} was recorded by a "
-            f"{logged.width}x{logged.height} camera (its camera.yaml attachment)"
-        )
-    apart = ray_disagreement_px(logged, cam)
-    if apart > MAX_CAMERA_DISAGREEMENT_PX:
-        raise CameraError(
-            f"--camera {camera} is not the camera {teach} was recorded with: it puts the same rays "
-            f"{apart:.1f} px from where the log's camera.yaml does (median over the image); omit "
-            "--camera to use the log's camera"
-        )
 
 
 @app.command("build-memory")
@@ -134,71 +96,16 @@ def build_memory_cmd(
     """
     check_not_input([("--output", output)], [("TEACH", teach), ("--camera", preset_file(camera, "cameras"))])
     check_output_path(output)
-    log = open_teach_log(teach, topic)
-    logged, logged_text = None, log.attachments.get("camera.yaml", b"").decode("utf-8", errors="replace")
-    if camera is None:
-        if not logged_text:
-            raise CameraError(f"{teach} has no camera.yaml attachment: pass --camera")
-        cam, camera_text = parse_camera(logged_text, f"{teach} (camera.yaml attachment)"), logged_text
-    else:
-        cam, camera_text = load_camera(camera)
-        if logged_text:
-            try:
-                logged = parse_camera(logged_text, f"{teach} (camera.yaml attachment)")
-            except CameraError as error:  # --camera is the way round a broken attachment
-                warn(f"{error}; using --camera {camera} unchecked")
-        _check_camera_agrees(cam, logged, camera, teach)
-    frontend = FrontendConfig(features=FeatureConfig(kind=features))
-    stats = ReadStats()
-    adaptive = min_shared is None
-    min_shared = DEFAULT_MIN_SHARED if adaptive else min_shared
-    assert min_shared is not None  # the default when not given
-    build = {
-        "source": teach.name,
-        "topic": log.topic,
-        "min_shared": str(min_shared),
-        "key_rule": "adaptive" if adaptive else "fixed",
-        "seed": str(seed),
-        **{f"teach_{k}": v for k, v in log.metadata.get("visnav", {}).items()},
-    }
-    attachments = {**log.attachments, "camera.yaml": camera_text.encode("utf-8")}
-    with progress(log.n_images, "build-memory") as advance, flag_names({"min_shared": "--min-shared"}):
-        memory = build_memory(
-            teach_frames(log, stats),
-            cam,
-            frontend,
-            min_shared,
-            np.random.default_rng(seed),
-            advance,
-            log.odom,
-            log.truth,
-            build,
-            attachments,
-            KEY_SHARE_RATIO if adaptive else None,
+    with flag_names({"min_shared": "--min-shared"}):
+        built = memory_from_log(
+            teach, camera=camera, topic=topic, min_shared=min_shared, features=features, seed=seed, progress=progress
         )
-    for line in stats.warnings():
+    for line in built.warnings:
         warn(line)
-    floor = min(min_shared, MIN_KEY_SHARED) if adaptive else min_shared
-    sudden = [k for k in memory.keys[1:] if k.shared < floor]
-    lowered = [k for k in memory.keys[1:] if floor <= k.shared < min_shared]
-    if sudden:
-        worst = min(sudden, key=lambda k: k.shared)
-        lower = "" if adaptive else "lower --min-shared or "
-        warn(
-            f"{len(sudden)} key(s) share fewer than {floor} features with the previous one, the fewest "
-            f"{worst.shared} (keys {worst.index - 1}-{worst.index}): the view changes faster than the frame rate "
-            f"there; {lower}record more frames per metre"
-        )
-    if lowered:
-        worst = min(lowered, key=lambda k: k.shared)
-        warn(
-            f"{len(lowered)} key(s) share fewer than --min-shared {min_shared} features with the previous one, "
-            f"the fewest {worst.shared} (keys {worst.index - 1}-{worst.index}): the frames share fewer, so those "
-            "keys were placed where half of what the key shared with the next frame was lost"
-        )
+    memory = built.memory
     write_memory(memory, output)
     _print_keys(memory)
-    typer.echo(f"wrote {output}: {len(memory)} key images from {stats.decoded} frames of {log.topic}")
+    typer.echo(f"wrote {output}: {len(memory)} key images from {built.decoded} frames of {built.topic}")
 
 
 @app.command("profile")
@@ -245,7 +152,7 @@ def profile_cmd(
         typer.echo(how)
     with progress(len(memory) - 1, "profile") as advance:
         memory = profile_memory(memory, config, memory.make_frontend(), np.random.default_rng(seed), advance)
-    from visnav_cli.plots import plot_profile  # matplotlib: imported only by the command that draws
+    from visnav_cli.evaluation.plots import plot_profile
 
     # Every output is staged first; the memory is replaced last, only when the others are ready.
     with atomic_path(plot) as plot_tmp, nullcontext() if output is None else atomic_path(output) as table_tmp:

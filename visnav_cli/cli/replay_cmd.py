@@ -15,16 +15,17 @@ import typer
 
 from visnav_cli.cli.app import app
 from visnav_cli.cli.common import check_not_input, flag_names, preset_file, progress, reports_errors, warn
-from visnav_cli.control import ControllerConfig, Distance, Kind, Switching
+from visnav_cli.control.supervisor import ControllerConfig, Distance, Kind, Switching
 from visnav_cli.errors import ConfigError, OutputError, VisnavError
-from visnav_cli.faults import FaultConfig
+from visnav_cli.evaluation.replay import ReplayConfig, replay
+from visnav_cli.evaluation.run import RunResult
 from visnav_cli.io.atomic import check_output_path
 from visnav_cli.io.config import build, load_preset, parse_yaml
 from visnav_cli.io.memory_file import read_memory
 from visnav_cli.io.run_file import encode_image, write_run, write_summary_json
-from visnav_cli.memory import Mode, VisualMemory, default_profile_config
-from visnav_cli.replay import ReplayConfig, replay
-from visnav_cli.run import RunResult
+from visnav_cli.memory.profiling import default_profile_config
+from visnav_cli.memory.visual_memory import Mode, VisualMemory
+from visnav_cli.sim.faults import FaultConfig
 from visnav_cli.sim.paths import PathSpec, build_path
 from visnav_cli.sim.robot import RobotConfig
 from visnav_cli.sim.world import WorldSpec

@@ -10,25 +10,8 @@ import typer
 
 from visnav_cli.cli.app import app
 from visnav_cli.cli.common import check_not_input, progress, reports_errors
-from visnav_cli.errors import OutputError
-from visnav_cli.io.atomic import check_output_folder
+from visnav_cli.io.atomic import output_folder
 from visnav_cli.io.run_file import read_run
-
-
-def output_folder(path: Path) -> Path:
-    """Create the folder ``path`` if needed (in an existing folder) and check that it takes
-    files; OutputError otherwise."""
-    if path.exists() and not path.is_dir():
-        raise OutputError(f"output exists and is not a folder: {path}")
-    if not path.exists():
-        if not path.parent.exists():
-            raise OutputError(f"output folder's parent does not exist: {path.parent}")
-        check_output_folder(path.parent)  # a file, or a folder taking nothing new (/proc)
-        try:
-            path.mkdir()
-        except OSError as e:
-            raise OutputError(f"cannot create {path}: {e.strerror or e}") from None
-    return check_output_folder(path)
 
 
 def run_labels(paths: Sequence[Path]) -> list[str]:
@@ -57,7 +40,7 @@ def report_cmd(
       visnav report run.mcap -o figures
       visnav report rt.mcap rtplus.mcap -o compare
     """
-    from visnav_cli.report import FIGURES, write_report  # matplotlib: imported only by the commands that draw
+    from visnav_cli.evaluation.report import FIGURES, write_report
 
     check_not_input(
         [("--output", output), *((f"--output's {name}", output / name) for name in FIGURES)],

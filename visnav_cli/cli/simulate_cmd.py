@@ -2,14 +2,11 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Annotated
 
-import numpy as np
 import typer
 
-from visnav_cli import __version__
 from visnav_cli.cli.app import simulate_app
 from visnav_cli.cli.common import (
     CameraOption,
@@ -21,11 +18,10 @@ from visnav_cli.cli.common import (
     progress,
     reports_errors,
 )
+from visnav_cli.evaluation.pipeline import record_teach
 from visnav_cli.io.atomic import check_output_path
 from visnav_cli.io.scene import load_scene
-from visnav_cli.io.teach_log import ImageEncoding, write_teach_log
-from visnav_cli.sim.paths import build_path
-from visnav_cli.sim.teach import TeachConfig, TeachStep, simulate_teach
+from visnav_cli.io.teach_log import ImageEncoding
 
 
 @simulate_app.command("teach")
@@ -61,31 +57,15 @@ def teach(
         ],
     )
     check_output_path(output)
-    scene = load_scene(world, path, camera)
-    world_spec, path_spec, cam = scene.world, scene.path, scene.camera
-    config = TeachConfig(fps=fps, speed_mps=speed, image_noise_std=image_noise)
-    route = build_path(path_spec)
-    steps = simulate_teach(world_spec, route, cam, config, np.random.default_rng(seed))
-    metadata = {
-        "kind": "teach",
-        "visnav_version": __version__,
-        "world": world_spec.name,
-        "path": path_spec.name or path,
-        "fps": repr(fps),
-        "speed_mps": repr(speed),
-        "seed": str(seed),
-        "image_encoding": image_encoding,
-        "camera_height_m": repr(config.camera_height_m),
-        "image_noise_std": repr(image_noise),
-    }
-    with progress(int(route.length_m * 100), "teach") as advance:
-
-        def tracked() -> Iterator[TeachStep]:
-            done = 0
-            for step in steps:
-                advance(int(step.s_m * 100) - done)
-                done = int(step.s_m * 100)
-                yield step
-
-        frames = write_teach_log(output, tracked(), cam, config.camera_height_m, image_encoding, scene.texts, metadata)
-    typer.echo(f"wrote {output}: {frames} images over {route.length_m:.2f} m ({path_spec.name or path})")
+    frames, route = record_teach(
+        output,
+        load_scene(world, path, camera),
+        path,
+        fps=fps,
+        speed_mps=speed,
+        seed=seed,
+        image_encoding=image_encoding,
+        image_noise=image_noise,
+        progress=progress,
+    )
+    typer.echo(f"wrote {output}: {frames} images over {route.length_m:.2f} m ({route.name or path})")

@@ -42,6 +42,22 @@ def check_output_path(path: Path) -> Path:
     return path
 
 
+def output_folder(path: Path) -> Path:
+    """Create the folder ``path`` if needed (in an existing folder) and check that it takes
+    files; OutputError otherwise."""
+    if path.exists() and not path.is_dir():
+        raise OutputError(f"output exists and is not a folder: {path}")
+    if not path.exists():
+        if not path.parent.exists():
+            raise OutputError(f"output folder's parent does not exist: {path.parent}")
+        check_output_folder(path.parent)  # a file, or a folder taking nothing new (/proc)
+        try:
+            path.mkdir()
+        except OSError as e:
+            raise OutputError(f"cannot create {path}: {e.strerror or e}") from None
+    return check_output_folder(path)
+
+
 @contextmanager
 def atomic_path(path: Path) -> Iterator[Path]:
     """Yield a temporary path beside ``path`` (same suffix); rename it over ``path`` on success.

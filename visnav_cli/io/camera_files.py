@@ -23,7 +23,7 @@ import cv2
 import numpy as np
 import yaml
 
-from visnav_cli.camera import UnifiedCamera
+from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.errors import CameraError, VisnavError
 from visnav_cli.io.atomic import atomic_path
 from visnav_cli.io.config import UniqueKeyLoader, parse_yaml, read_text, resolve_preset

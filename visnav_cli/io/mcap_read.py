@@ -36,7 +36,7 @@ from mcap.stream_reader import StreamReader
 from mcap.summary import Summary
 from mcap_ros2.decoder import DecoderFactory
 
-from visnav_cli.camera import UnifiedCamera
+from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.errors import CameraError, McapError
 from visnav_cli.io.ros_msgs import COMPRESSED_IMAGE, IMAGE
 

@@ -34,7 +34,7 @@ import numpy.typing as npt
 from mcap.records import Schema
 from mcap_ros2.writer import Writer
 
-from visnav_cli.camera import UnifiedCamera
+from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.errors import OutputError
 from visnav_cli.frames import yaw_to_quaternion
 from visnav_cli.io.atomic import atomic_path, check_output_path

@@ -41,7 +41,7 @@ import numpy as np
 import yaml
 
 from visnav_cli import __version__
-from visnav_cli.control import Profile, ProfileConfig
+from visnav_cli.control.profile import Profile, ProfileConfig
 from visnav_cli.errors import McapError, MemoryBuildError, OutputError, VisnavError
 from visnav_cli.frames import paper2ros_xy, quaternion_to_yaw, ros2paper_xy
 from visnav_cli.io import mcap_write as mw
@@ -61,8 +61,9 @@ from visnav_cli.io.mcap_read import (
     select_image_topic,
     summarize,
 )
-from visnav_cli.memory import Frame, KeyImage, Mode, PoseTable, VisualMemory
-from visnav_cli.perception import Frontend, FrontendConfig
+from visnav_cli.memory.build import PoseTable
+from visnav_cli.memory.visual_memory import Frame, KeyImage, Mode, VisualMemory
+from visnav_cli.vision.perception import Frontend, FrontendConfig
 
 KEY_IMAGE_TOPIC = "/visnav/key_image/compressed"
 KEY_FEATURES_TOPIC = "/visnav/key_features"
@@ -405,6 +406,6 @@ def open_teach_log(path: Path, topic: str | None = None) -> TeachLog:
 
 
 def teach_frames(log: TeachLog, stats: ReadStats) -> Iterator[Frame]:
-    """The log's images as :class:`~visnav_cli.memory.Frame`; undecodable images are skipped
+    """The log's images as :class:`~visnav_cli.memory.visual_memory.Frame`; undecodable images are skipped
     and counted in ``stats``."""
     return (Frame(image.stamp_ns, image.gray) for image in iter_images(log.path, log.topic, stats))

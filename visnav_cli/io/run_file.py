@@ -43,14 +43,14 @@ from pathlib import Path
 import numpy as np
 
 from visnav_cli import __version__
-from visnav_cli.camera import UnifiedCamera
+from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.errors import McapError
+from visnav_cli.evaluation.run import RunResult, RunSummary, StepTable
 from visnav_cli.frames import BASE2OPTICAL_XYZW, paper2ros_xy, ros2paper_xy, yaw_to_quaternion
 from visnav_cli.io import mcap_write as mw
 from visnav_cli.io import ros_msgs
 from visnav_cli.io.atomic import atomic_path
 from visnav_cli.io.mcap_read import ReadStats, iter_messages, read_metadata
-from visnav_cli.run import RunResult, RunSummary, StepTable
 
 POSE_TOPIC = "/robot/pose"
 TF_TOPIC = "/tf"

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import yaml
 
-from visnav_cli.camera import UnifiedCamera
+from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.io.camera_files import load_camera
 from visnav_cli.io.config import load_preset, to_plain
 from visnav_cli.sim.paths import PathSpec

@@ -31,7 +31,7 @@ from typing import Literal
 
 import numpy as np
 
-from visnav_cli.camera import UnifiedCamera
+from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.frames import BASE2OPTICAL_XYZW, paper2ros_xy, yaw_to_quaternion
 from visnav_cli.io import mcap_write as mw
 from visnav_cli.io import ros_msgs

@@ -21,8 +21,8 @@ from typing import cast
 import cv2
 import numpy as np
 
-from visnav_cli.calibrate import Board
-from visnav_cli.camera import UnifiedCamera
+from visnav_cli.camera.calibrate import Board
+from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.errors import SimError
 
 BLACK, WHITE, BACKGROUND, OUTSIDE = 20.0, 235.0, 128.0, 0.0

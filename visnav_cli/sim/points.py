@@ -10,14 +10,14 @@ from typing import cast
 
 import numpy as np
 
-from visnav_cli.camera import UnifiedCamera
+from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.errors import ConfigError, MemoryBuildError
-from visnav_cli.memory import KeyImage, VisualMemory
-from visnav_cli.perception import Frontend, FrontendConfig
+from visnav_cli.memory.visual_memory import KeyImage, VisualMemory
 from visnav_cli.sim.paths import TaughtPath
 from visnav_cli.sim.render import CAMERA_HEIGHT_M, project_landmarks
 from visnav_cli.sim.teach import SIM_EPOCH_NS
 from visnav_cli.sim.world import WorldSpec
+from visnav_cli.vision.perception import Frontend, FrontendConfig
 
 #: Time between the keys of a points-mode memory (they have no teach run): 1 s.
 POINTS_KEY_PERIOD_NS = 1_000_000_000

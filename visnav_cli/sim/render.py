@@ -25,7 +25,7 @@ from typing import cast
 import cv2
 import numpy as np
 
-from visnav_cli.camera import UnifiedCamera
+from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.errors import SimError
 from visnav_cli.sim.texture import LEVELS, TEXELS_PER_M, Atlas, build_atlas
 from visnav_cli.sim.world import WorldSpec, wall_segments

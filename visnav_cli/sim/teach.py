@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from visnav_cli.camera import UnifiedCamera
+from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.errors import ConfigError
 from visnav_cli.sim.driver import DriverConfig, drive
 from visnav_cli.sim.paths import TaughtPath

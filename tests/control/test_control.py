@@ -1,0 +1,777 @@
+"""Tests of the controller (method.md sections 5-7): profile, reference, RT/RT+, guard,
+switching, lost tracking and the baselines, checked on a local kinematic simulation."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from visnav_cli.control.laws import carried_reference, reference, tracking_omega
+from visnav_cli.control.profile import ProfileConfig, velocity_profile
+from visnav_cli.control.supervisor import ControllerConfig, ControllerState, initial_state, step
+from visnav_cli.errors import ConfigError, MemoryBuildError
+from visnav_cli.vision.measurement import Measurement, centroid_error, pose_angles
+
+FX = 222.9  # paper camera, px per rad near the centre: scales angular errors to "pixels"
+
+
+# ----------------------------------------------------------------- a tiny local simulator
+
+
+def rot(phi: float) -> np.ndarray:
+    """Camera-to-world rotation for heading phi (method.md section 1)."""
+    c, s = math.cos(phi), math.sin(phi)
+    return np.array([[c, 0.0, -s], [0.0, 1.0, 0.0], [s, 0.0, c]])
+
+
+def relative(pose, key):
+    """Pose (x, z, phi) of the robot expressed in the key's frame."""
+    dx, dz = pose[0] - key[0], pose[1] - key[1]
+    c, s = math.cos(key[2]), math.sin(key[2])
+    return c * dx + s * dz, -s * dx + c * dz, pose[2] - key[2]
+
+
+def epipole(x, z, phi):
+    """Closed form (4) of the current epipole, alpha_x = 1."""
+    return (x * math.cos(phi) + z * math.sin(phi)) / (z * math.cos(phi) - x * math.sin(phi))
+
+
+def signed_distance(x, z):
+    """d = z / cos(psi), psi = -arctan(x / z) (5): negative behind the key."""
+    return math.copysign(math.hypot(x, z), z)
+
+
+def advance(pose, v, omega, dt):
+    """Exact integration of the unicycle (1) over dt with constant (v, omega)."""
+    x, z, phi = pose
+    if abs(omega) < 1e-12:
+        return x - v * dt * math.sin(phi), z + v * dt * math.cos(phi), phi
+    phi1 = phi + omega * dt
+    return x + v / omega * (math.cos(phi1) - math.cos(phi)), z + v / omega * (math.sin(phi1) - math.sin(phi)), phi1
+
+
+def bearings(points, pose):
+    """Unit bearings (N, 3) of world points (N, 3) in the camera at pose."""
+    p = (points - np.array([pose[0], 0.0, pose[1]])) @ rot(pose[2])  # rows of R^T (P - C)
+    return p / np.linalg.norm(p, axis=1, keepdims=True)
+
+
+def measure(pose, key, points) -> Measurement:
+    """Noise-free measurement of the current view against a key, from ground truth."""
+    x, z, phi = relative(pose, key)
+    b_cur, b_key = bearings(points, pose), bearings(points, key)
+    seen = (b_cur[:, 2] > 0.1) & (b_key[:, 2] > 0.1)
+    b_cur, b_key = b_cur[seen], b_key[seen]
+    key2cur = rot(-phi)  # R_cur^T R_key
+    derotated = np.arccos(np.clip(np.sum(b_cur * (b_key @ key2cur.T), axis=1), -1, 1))
+    raw = np.arccos(np.clip(np.sum(b_cur * b_key, axis=1), -1, 1))
+    key_in_cur = rot(pose[2]).T @ np.array([key[0] - pose[0], 0.0, key[1] - pose[1]])
+    rel_yaw, key_azimuth = pose_angles(key2cur, key_in_cur)
+    return Measurement(
+        n_inliers=int(seen.sum()),
+        valid=True,
+        e_c=epipole(x, z, phi),
+        parallax_rad=float(derotated.mean()),
+        image_error=FX * float(raw.mean()),
+        derotated_error=FX * float(derotated.mean()),
+        centroid_error_rad=centroid_error(b_cur, b_key),
+        rel_yaw_rad=rel_yaw,
+        key_azimuth_rad=key_azimuth,
+        key_ahead=bool(key_in_cur[2] > 0),
+    )
+
+
+def scene(rng, n=300, z_max=12.0, sides=(-1, 1)):
+    """Points on both sides of the line x = 0 (1.5 to 3.5 m away, heights -2..1 m)."""
+    side = rng.choice(sides, n)
+    return np.stack([side * rng.uniform(1.5, 3.5, n), rng.uniform(-2.0, 1.0, n), rng.uniform(-6.0, z_max, n)], 1)
+
+
+def arc_pose(kappa, s):
+    """Pose after driving s metres along a left arc of curvature kappa from the origin."""
+    return -(1 - math.cos(kappa * s)) / kappa, math.sin(kappa * s) / kappa, kappa * s
+
+
+def straight_keys(n):
+    return [(0.0, float(k), 0.0) for k in range(n)]
+
+
+def memory_profile(keys, config=ProfileConfig()):
+    e_m = [0.0] + [epipole(*relative(keys[i - 1], keys[i])) for i in range(1, len(keys))]
+    return velocity_profile(np.array(e_m), config)
+
+
+def run(config, keys, points, start, dt_steps=1, max_steps=2000):
+    """Closed loop: measure against the current key, step, move the robot; until the end."""
+    profile, state, pose = memory_profile(keys), initial_state(1), start
+    log = []
+    for _ in range(max_steps):
+        m = measure(pose, keys[state.key_index], points)
+        state, command, telemetry = step(state, m, profile, config)
+        log.append((pose, telemetry))
+        if state.status != "running":
+            break
+        pose = advance(pose, command.v, command.omega, config.control_period_s)
+    return state, log
+
+
+# ----------------------------------------------------------------- profile (12), (13), reference (8)
+
+
+def test_reference_matches_its_definition_and_derivative():
+    e_c0, tau = 0.3, 2.5
+    t = np.linspace(0.0, 2 * tau, 401)
+    e_d, de_d = reference(e_c0, t, tau)
+    assert e_d.shape == de_d.shape == t.shape
+    assert e_d[0] == pytest.approx(e_c0)
+    assert reference(e_c0, tau, tau)[0] == pytest.approx(0.0, abs=1e-15)
+    assert np.all(e_d[t > tau] == 0.0) and np.all(de_d[t > tau] == 0.0)
+    assert np.all(np.diff(e_d[t <= tau]) < 0)  # monotone zeroing
+    h = 1e-6
+    inner = t[(t > h) & (t < tau - h)]
+    fd = (reference(e_c0, inner + h, tau)[0] - reference(e_c0, inner - h, tau)[0]) / (2 * h)
+    np.testing.assert_allclose(reference(e_c0, inner, tau)[1], fd, atol=1e-8)
+    assert reference(e_c0, 0.0, tau)[1] == 0.0  # smooth start: no jump of omega_t at a switch
+
+
+def test_profile_maps_into_the_velocity_range():
+    rng = np.random.default_rng(3)
+    e_m = np.concatenate([[0.0], rng.normal(0.0, 0.3, 200)])
+    cfg = ProfileConfig()
+    p = velocity_profile(e_m, cfg)
+    assert np.all((p.v >= cfg.v_min) & (p.v <= cfg.v_max))
+    assert p.v[0] == pytest.approx(0.3 + 0.1 * math.tanh(1.0))
+    order = np.argsort(np.abs(e_m))
+    assert np.all(np.diff(p.v[order]) <= 1e-15)  # slower where the path bends more
+    assert velocity_profile(np.array([10.0]), cfg).v[0] == pytest.approx(cfg.v_min, abs=1e-6)
+    np.testing.assert_allclose(p.omega_bar, cfg.k_m * p.v * e_m / cfg.d_min)
+    assert np.all(np.sign(p.omega_bar[1:]) == -np.sign(e_m[1:]))  # k_m < 0
+    np.testing.assert_allclose(p.tau * p.v, cfg.d_min)
+    np.testing.assert_allclose(p.k_c * p.tau, 12.5)
+    with pytest.raises(ValueError):
+        p.v[0] = 1.0  # frozen arrays
+
+
+def test_a_key_closer_than_d_min_is_given_the_time_its_spacing_takes():
+    e_m, cfg = np.array([0.0, -0.1, -0.2, 0.05]), ProfileConfig(d_min=0.8)
+    spacing = np.array([np.nan, 0.5, 1.2, 0.8])  # key 0: unknown (it has no predecessor)
+    p, plain = velocity_profile(e_m, cfg, spacing_m=spacing), velocity_profile(e_m, cfg)
+    np.testing.assert_allclose(p.tau * p.v, [0.8, 0.5, 0.8, 0.8])  # min(d_min, spacing)
+    np.testing.assert_allclose(p.k_c * p.tau, 12.5)
+    for name in ("v", "omega_bar"):  # (12), (13) keep d_min
+        np.testing.assert_array_equal(getattr(p, name), getattr(plain, name))
+    # keys a frame apart (or on the spot) are timed as half d_min: k_c * dt stays below 2
+    close = velocity_profile(e_m, cfg, spacing_m=np.array([np.nan, 0.0, 0.02, 0.5]))
+    np.testing.assert_allclose(close.tau * close.v, [0.8, 0.4, 0.4, 0.5])
+    assert np.all(np.isfinite(close.k_c)) and np.all(close.k_c * 0.1 < 2)
+    with pytest.raises(MemoryBuildError, match="3 key spacings for 4 keys"):
+        velocity_profile(e_m, cfg, spacing_m=spacing[:3])
+
+
+def test_omega_bar_on_a_left_arc_is_half_the_arc_rate():
+    """On an arc e_m = -tan(kappa d / 2) ~ -kappa d / 2 (method.md section 4), so
+    omega_bar ~ v kappa / 2 > 0 (left turn, k_m < 0)."""
+    kappa, d = 0.5, 0.8
+    e_m = epipole(*relative(arc_pose(kappa, 0.0), arc_pose(kappa, d)))
+    assert e_m == pytest.approx(-math.tan(kappa * d / 2))
+    p = velocity_profile(np.array([e_m]), ProfileConfig(d_min=d))
+    assert p.omega_bar[0] == pytest.approx(p.v[0] * kappa / 2, rel=0.02)
+
+
+@pytest.mark.parametrize("e_m", [np.array([0.1, np.nan]), np.zeros((2, 2))])
+def test_profile_rejects_bad_epipoles(e_m):
+    with pytest.raises(MemoryBuildError):
+        velocity_profile(e_m, ProfileConfig())
+
+
+@pytest.mark.parametrize(
+    "cls, kwargs",
+    [
+        (ProfileConfig, {"v_min": 0.0}),
+        (ProfileConfig, {"v_max": 0.1}),
+        (ProfileConfig, {"sigma": 0.0}),
+        (ProfileConfig, {"sigma": math.nan}),
+        (ProfileConfig, {"d_min": -1.0}),
+        (ProfileConfig, {"k_m": 1.0}),
+        (ControllerConfig, {"kind": "ibvs"}),
+        (ControllerConfig, {"distance": "unsigned"}),
+        (ControllerConfig, {"switching": "time"}),
+        (ControllerConfig, {"k_t": 0.0}),
+        (ControllerConfig, {"guard_parallax_rad": -0.1}),
+        (ControllerConfig, {"guard_relative": 1.0}),
+        (ControllerConfig, {"guard_snr": -1.0}),
+        (ControllerConfig, {"control_period_s": 0.0}),
+        (ControllerConfig, {"min_inliers": 0}),
+        (ControllerConfig, {"lost_after_steps": 0}),
+        (ControllerConfig, {"decel_mps2": 0.0}),
+        (ControllerConfig, {"switch_confirm_increments": 0}),
+        (ControllerConfig, {"collapse_fraction": 1.0}),
+        (ControllerConfig, {"ramp_min_distance_m": 0.0}),
+        (ControllerConfig, {"max_epipole_deg": 0.0}),
+        (ControllerConfig, {"max_epipole_deg": 91.0}),
+        (ControllerConfig, {"k_centroid": -1.0}),
+        (ControllerConfig, {"k_alpha": 0.0}),
+        (ControllerConfig, {"k_beta": 1.0}),
+    ],
+)
+def test_bad_configs_raise(cls, kwargs):
+    with pytest.raises(ConfigError, match=next(iter(kwargs))):
+        cls(**kwargs)
+
+
+def test_oracle_needs_the_true_distance_and_only_it_takes_one():
+    profile, m = memory_profile(straight_keys(3)), Measurement(50, True, e_c=0.1, parallax_rad=1, derotated_error=1)
+    with pytest.raises(ConfigError, match="oracle"):
+        step(initial_state(), m, profile, ControllerConfig(distance="oracle"))
+    with pytest.raises(ConfigError, match="oracle"):
+        step(initial_state(), m, profile, ControllerConfig(), true_d=-1.0)
+
+
+# ----------------------------------------------------------------- RT (10), RT+ (11)
+
+
+def tracking_run(distance, zeta0=0.15, steps=1000, unsigned=False):
+    """RT from (x, z, phi) in the key frame with a reference mismatched by zeta0; returns
+    (t, zeta, k_c). Fine control period, so the loop is nearly continuous."""
+    keys = straight_keys(2)
+    profile = memory_profile(keys)
+    config = ControllerConfig(kind="rt", distance=distance, guard_relative=0.0, control_period_s=1e-3)
+    pose = (0.3, -1.2, 0.1)
+    state = ControllerState(key_index=1, ref_step=0, e_c0=epipole(*relative(pose, keys[1])) - zeta0)
+    t, zeta = [], []
+    for _ in range(steps):
+        x, z, _phi = relative(pose, keys[1])
+        d = signed_distance(x, z)
+        true_d = abs(d) if unsigned else d if distance == "oracle" else None
+        m = Measurement(100, True, e_c=epipole(*relative(pose, keys[1])), parallax_rad=1.0, derotated_error=1.0)
+        state, command, tel = step(state, m, profile, config, true_d=true_d)
+        t.append(tel.t_ref_s)
+        zeta.append(tel.tracking_error)
+        pose = advance(pose, command.v, command.omega, config.control_period_s)
+    return np.array(t), np.array(zeta), float(profile.k_c[1])
+
+
+def test_oracle_distance_makes_the_tracking_error_decay_exponentially():
+    t, zeta, k_c = tracking_run("oracle")
+    expected = zeta[0] * np.exp(-k_c * t)
+    assert np.max(np.abs(zeta - expected)) < 0.01 * zeta[0]
+    # without the feed-forward term, or with an UNSIGNED d, the decay is no longer exp(-k_c t)
+    for distance, unsigned in (("none", False), ("oracle", True)):
+        t, zeta_other, _ = tracking_run(distance, unsigned=unsigned)
+        assert np.max(np.abs(zeta_other - expected)) > 0.02 * zeta[0]
+
+
+def test_first_step_starts_the_reference_with_zero_omega_t():
+    profile = memory_profile(straight_keys(3))
+    m = Measurement(50, True, e_c=0.2, parallax_rad=0.5, derotated_error=3.0)
+    config = ControllerConfig(kind="rt+")
+    state, command, tel = step(initial_state(1), m, profile, config)
+    assert (state.ref_step, state.e_c0, tel.t_ref_s, tel.e_d) == (0, 0.2, 0.0, 0.2)
+    assert tel.omega_t == 0.0 and command.omega == profile.omega_bar[1] and command.v == profile.v[1]
+    omega0 = command.omega
+    state, command, tel = step(state, replace(m, e_c=0.25), profile, config)
+    e_d, de_d = reference(0.2, 0.1, profile.tau[1])
+    predicted = 0.2 + config.control_period_s * omega0 * (1 + 0.2**2)  # the filter's prediction, own command
+    e_hat = predicted + config.epipole_gain * min(0.25 - predicted, config.epipole_gate)
+    assert state.e_c_hat == pytest.approx(e_hat, rel=1e-3) and 0.2 < e_hat < 0.25
+    assert tel.omega_t == pytest.approx(tracking_omega(e_hat, e_d, de_d, profile.k_c[1])) and tel.omega_t < 0
+    assert command.omega == pytest.approx(0.5 * tel.omega_t + profile.omega_bar[1])
+
+
+def test_the_filtered_epipole_bounds_the_pull_of_a_wild_measurement():
+    """A wild epipole (as near a key under noise) moves the estimate by at most
+    epipole_gain x epipole_gate; epipole_gain 1 with an unbounded gate is the raw measurement."""
+    profile = memory_profile(straight_keys(3))
+    m = Measurement(50, True, e_c=0.0, parallax_rad=0.5, derotated_error=3.0)
+    for config in (ControllerConfig(kind="rt"), ControllerConfig(kind="rt", epipole_gain=1.0, epipole_gate=math.inf)):
+        state, _, _ = step(initial_state(1), m, profile, config)
+        state, _, _ = step(state, replace(m, e_c=0.8), profile, config)
+        assert state.e_c_hat == pytest.approx(config.epipole_gain * min(0.8, config.epipole_gate))
+
+
+def test_the_filtered_epipole_stays_bounded_while_the_robot_spins():
+    """The prediction turns the bearing arctan(e_c) with omega, kept short of 90 deg: a robot
+    turning fast for a long time (as the pose baseline does) cannot overflow e_c = tan."""
+    profile = memory_profile(straight_keys(3))
+    m = Measurement(50, True, e_c=0.5, parallax_rad=0.5, derotated_error=3.0)
+    for kind in ("rt", "pose"):
+        config = ControllerConfig(kind=kind, max_epipole_deg=90.0)
+        state = replace(initial_state(1), ref_step=0, e_c0=0.5, e_c_hat=0.5, omega=1.5)
+        for _ in range(200):
+            state = replace(step(state, m, profile, config)[0], omega=1.5)
+        assert state.e_c_hat == 0.5 if kind == "pose" else abs(state.e_c_hat) < 15.0  # pose: no filter
+
+
+def test_ramp_distance_is_signed_and_floored():
+    profile = memory_profile(straight_keys(3))
+    config = ControllerConfig(kind="rt", distance="ramp", guard_relative=0.0)
+    m = Measurement(50, True, e_c=0.2, parallax_rad=0.5, derotated_error=3.0)
+    state, _, tel = step(initial_state(1), m, profile, config)
+    assert tel.distance_m == pytest.approx(-ProfileConfig().d_min)
+    assert tel.omega_t == pytest.approx(tracking_omega(0.2, 0.2, 0.0, profile.k_c[1], profile.v[1], -0.8))
+    assert tel.omega_t != 0.0  # the feed-forward term is active, unlike with "none"
+    late = replace(state, ref_step=1000)
+    _, _, tel = step(late, m, profile, config)
+    assert tel.distance_m == -0.1
+
+
+# ----------------------------------------------------------------- guard, switching, lost
+
+
+@pytest.mark.parametrize(
+    "guard, near, not_near",
+    [
+        ({}, 0.045, 0.055),  # relative (default): below 0.25 x the first parallax, 0.2 rad
+        ({"guard_relative": 0.0, "guard_parallax_rad": 0.05}, 0.045, 0.055),  # method.md's absolute form
+    ],
+)
+def test_guard_fades_the_epipole_out_then_latches_until_the_switch(guard, near, not_near):
+    """Below the threshold the epipole's weight falls by at most control_period_s /
+    guard_fade_s per step (omega_t moves in small steps from the law to the hold), reaches 0
+    (latched: the hold alone, here 0 without a heading) and never rises again before the switch."""
+    profile = memory_profile(straight_keys(4))
+    config = ControllerConfig(kind="rt+", switching="derotated", **guard)
+    state = ControllerState(key_index=1, ref_step=5, e_c0=0.3)
+    far = Measurement(50, True, e_c=0.1, parallax_rad=0.2, derotated_error=5.0)
+    state, _, tel = step(state, far, profile, config)  # the key's first usable parallax (no memory parallax)
+    assert not tel.guard and tel.weight == 1.0 and tel.omega_t != 0.0
+    state, _, tel = step(state, replace(far, parallax_rad=2 * not_near), profile, config)  # above the fade
+    assert not tel.guard and tel.weight == 1.0
+    steps = round(config.guard_fade_s / config.control_period_s)
+    for k in range(steps):
+        m = replace(far, parallax_rad=near)
+        # the law alone: live on the fade's first step (far: weight 1), then held at that value
+        law = state.law if state.law_held else step(replace(state, weight=1.0), far, profile, config)[2].omega_t
+        state, command, tel = step(state, m, profile, config)
+        assert tel.guard and tel.weight == pytest.approx(max(1.0 - (k + 1) / steps, 0.0))
+        assert tel.omega_t == pytest.approx(tel.weight * law)  # faded, not cut (no heading: the hold is 0)
+    assert state.guard and tel.omega_t == 0.0 and command.omega == profile.omega_bar[1]
+    state, _, tel = step(state, far, profile, config)  # parallax back up: still latched
+    assert state.guard and tel.omega_t == 0.0
+    collapse = replace(far, n_inliers=10)  # 10 < 0.3 * 50: switch on collapse
+    state, _, tel = step(state, collapse, profile, config)
+    assert tel.switched and tel.switch_reason == "collapse" and state.key_index == 2 and not state.guard
+    assert math.isnan(state.parallax0) and state.weight == 1.0  # the next key starts afresh
+
+
+def test_once_the_fade_has_begun_the_law_holds_its_last_value():
+    """In the fade the epipole steers no more: omega_t is w times the law's value at the fade's
+    start whatever the epipole does; a key whose first step is already in the fade keeps the
+    live law."""
+    profile = memory_profile(straight_keys(4))
+    config = ControllerConfig(kind="rt")
+    far = Measurement(50, True, e_c=0.1, parallax_rad=0.2, derotated_error=5.0)
+    state = ControllerState(key_index=1, ref_step=5, e_c0=0.3, parallax0=0.2)
+    state, _, tel = step(state, far, profile, config)
+    near = replace(far, parallax_rad=0.045)  # below the threshold 0.05: the fade begins
+    state, _, tel = step(state, near, profile, config)
+    held = state.law
+    assert 0.0 < tel.weight < 1.0 and state.law_held and tel.omega_t == pytest.approx(tel.weight * held)
+    for e_c in (0.3, -0.2, 0.05):
+        state, _, tel = step(state, replace(near, e_c=e_c), profile, config)
+        assert state.law == held and tel.omega_t == pytest.approx(tel.weight * held)
+    fresh, _, tel = step(initial_state(1), near, profile, replace(config, guard_relative=0.0, guard_parallax_rad=0.05))
+    assert tel.weight < 1.0 and not fresh.law_held  # in the fade from the first step: the law stays live
+    state, _, tel = step(
+        fresh, replace(near, e_c=0.3), profile, replace(config, guard_relative=0.0, guard_parallax_rad=0.05)
+    )
+    assert state.law != fresh.law
+
+
+def test_the_held_law_is_live_again_when_the_fade_stalls():
+    """A parallax that dips under the fade's start and rises again (noise far from the key)
+    stalls the weight just below 1: the law must not stay frozen for the rest of the key."""
+    profile = memory_profile(straight_keys(4))
+    config = ControllerConfig(kind="rt")
+    far = Measurement(50, True, e_c=0.1, parallax_rad=0.2, derotated_error=5.0)
+    state = step(ControllerState(key_index=1, ref_step=5, e_c0=0.3, parallax0=0.2), far, profile, config)[0]
+    state, _, dip = step(state, replace(far, parallax_rad=0.0995), profile, config)  # just under 2 x 0.05
+    assert 0.99 < dip.weight < 1.0 and state.law_held
+    laws = []
+    for e_c in (0.1, 0.2, 0.3):
+        state, _, tel = step(state, replace(far, e_c=e_c), profile, config)
+        assert tel.weight == dip.weight  # stalled
+        laws.append(state.law)
+    assert laws[0] != laws[1] != laws[2]  # the epipole steers again
+
+
+def test_a_dropped_frame_after_an_early_switch_decays_the_carry_without_a_jump():
+    profile = memory_profile(straight_keys(4))
+    config = ControllerConfig(kind="rt")
+    turning = Measurement(200, True, e_c=-0.05, parallax_rad=0.5, derotated_error=5.0)
+    state = step(
+        ControllerState(key_index=1, ref_step=40, e_c0=0.0, peak_inliers=200, parallax0=0.5), turning, profile, config
+    )[0]
+    state, _, switch = step(state, replace(turning, n_inliers=30), profile, config)
+    assert switch.switched and state.carry > 0.1  # a carry worth decaying
+    state, _, dropped = step(state, Measurement(0, False), profile, config)
+    decay = math.exp(-config.control_period_s / config.hold_decay_s)
+    assert dropped.omega_t == pytest.approx(switch.omega_t * decay) and state.carry == pytest.approx(dropped.omega_t)
+    state, _, first = step(state, replace(turning, e_c=0.1), profile, config)
+    assert first.omega_t == pytest.approx(dropped.omega_t)  # the reference starts from the decayed rotation
+
+
+def test_a_first_epipole_that_is_implausible_starts_the_reference_at_the_memorys():
+    keys = [arc_pose(0.3, s) for s in np.arange(0.0, 4.0, 1.0)]
+    profile = memory_profile(keys)
+    config = ControllerConfig(kind="rt")
+    wild = Measurement(50, True, e_c=5.0, parallax_rad=0.02, derotated_error=5.0)  # in the fade, 80 deg off
+    state, _, tel = step(initial_state(1), wild, profile, replace(config, guard_relative=0.0, guard_parallax_rad=0.015))
+    assert tel.usable and tel.weight < 1.0 and state.e_c0 == profile.e_m[1] != 5.0
+
+
+def test_the_pose_baselines_guard_latches_where_the_parallax_reaches_the_threshold():
+    profile = memory_profile(straight_keys(4))
+    config = ControllerConfig(kind="pose")
+    m = Measurement(50, True, e_c=0.1, parallax_rad=0.2, derotated_error=5.0, rel_yaw_rad=0.1, key_azimuth_rad=0.05)
+    state = step(ControllerState(key_index=1, ref_step=5, parallax0=0.2), m, profile, config)[0]
+    state, _, tel = step(state, replace(m, parallax_rad=0.075), profile, config)  # in the fade: no latch yet
+    assert 0.0 < tel.weight < 1.0
+    state, command, tel = step(state, replace(m, parallax_rad=0.05), profile, config)  # the threshold: latched
+    assert tel.weight == 0.0 and command.omega == pytest.approx(config.k_alpha * 0.1)  # the heading alone
+
+
+def testcarried_reference_is_the_reference_without_a_carry_and_ends_at_zero():
+    tau, fade = 2.5, 1.0
+    t = np.linspace(0.0, 3.0, 301)
+    for e_c0 in (-0.4, 0.0, 0.3):
+        plain = [carried_reference(e_c0, 0.0, s, tau, fade) for s in t]
+        np.testing.assert_allclose(plain, np.stack(reference(e_c0, t, tau), axis=1))
+        carried = np.array([carried_reference(e_c0, 0.25, s, tau, fade) for s in t])
+        assert carried[0, 0] == e_c0 and carried[0, 1] == pytest.approx(0.25 * (1 + e_c0**2))
+        np.testing.assert_allclose(np.gradient(carried[:, 0], t)[1:-1], carried[1:-1, 1], atol=2e-3)
+        assert np.all(carried[t > tau] == 0.0)
+
+
+def test_a_switch_before_omega_t_reached_zero_carries_it_into_the_next_key():
+    """RT's omega is continuous across a switch that comes early: the next key's law starts
+    from the rotation the robot had (the carried reference), instead of stepping to 0."""
+    profile = memory_profile(straight_keys(4))
+    config = ControllerConfig(kind="rt")
+    state = ControllerState(key_index=1, ref_step=40, e_c0=0.0, peak_inliers=200, parallax0=0.5)
+    turning = Measurement(200, True, e_c=-0.05, parallax_rad=0.5, derotated_error=5.0)
+    state, _, tel = step(state, turning, profile, config)
+    assert tel.omega_t > 0.2
+    state, _, switch = step(state, replace(turning, n_inliers=30), profile, config)  # collapse: switch
+    assert switch.switched and state.key_index == 2 and state.carry == switch.omega_t
+    state, _, first = step(state, replace(turning, e_c=0.1), profile, config)  # the next key, t = 0
+    assert first.omega_t == pytest.approx(switch.omega_t) and first.e_d == 0.1
+
+
+def test_the_guard_reference_is_the_memorys_parallax_where_it_has_one():
+    """With the memory's consecutive-key parallax the guard does not rest on one live
+    measurement: a first live parallax far below it does not lower the threshold."""
+    keys = straight_keys(4)
+    profile = replace(memory_profile(keys), parallax_m=np.full(4, 0.4))
+    config = ControllerConfig(kind="rt")
+    first = Measurement(50, True, e_c=0.1, parallax_rad=0.1, derotated_error=5.0)  # 0.1 < 0.25 x 0.4
+    _, _, tel = step(ControllerState(key_index=1, ref_step=5, e_c0=0.3), first, profile, config)
+    assert tel.guard and tel.weight < 1.0
+    _, _, tel = step(ControllerState(key_index=1, ref_step=5, e_c0=0.3), first, memory_profile(keys), config)
+    assert not tel.guard  # without it the first live parallax is the reference
+
+
+def test_guard_engages_where_the_parallax_is_small_against_the_bearing_noise():
+    """The noise floor: the parallax below guard_snr x residual / sqrt(n_inliers), the
+    precision of the epipole, starts the fade at once, whatever the relative threshold."""
+    profile = memory_profile(straight_keys(4))
+    config = ControllerConfig(kind="rt", guard_relative=0.0)  # the noise floor alone
+    state = ControllerState(key_index=1, ref_step=5, e_c0=0.3)
+    m = Measurement(50, True, e_c=0.1, parallax_rad=0.004, residual_rad=0.005, derotated_error=5.0)
+    _, _, tel = step(state, m, profile, config)  # 0.004 > 5 x 0.005 / sqrt(50): the epipole is still signal
+    assert not tel.guard and tel.omega_t != 0.0
+    _, _, tel = step(state, replace(m, residual_rad=0.007), profile, config)  # 0.004 < 5 x 0.007 / sqrt(50)
+    assert tel.guard and tel.weight == pytest.approx(1.0 - config.control_period_s / config.guard_fade_s)
+    _, _, tel = step(state, replace(m, residual_rad=0.007), profile, replace(config, guard_snr=0.0))
+    assert not tel.guard
+
+
+def test_switching_waits_for_the_reference_and_two_increments():
+    profile = memory_profile(straight_keys(4))
+    config = ControllerConfig(kind="rt", switching="image-error")
+    n_before = math.ceil(profile.tau[1] / config.control_period_s)
+    errors = [9, 8, 9, 10, 11] + [10 - 0.1 * k for k in range(n_before)] + [1.0, 1.1, 1.05, 1.2, 1.3]
+    state, switched_at = initial_state(1), []
+    for k, err in enumerate(errors):
+        m = Measurement(50, True, e_c=0.0, parallax_rad=0.5, image_error=err, derotated_error=math.nan)
+        state, _, tel = step(state, m, profile, config)
+        if tel.switched:
+            switched_at.append(k)
+            break
+    # early increases (t < tau) and a single increment (1.0 -> 1.1 -> 1.05) do not switch
+    assert switched_at == [len(errors) - 1] and state.key_index == 2 and state.ref_step is None
+
+
+@pytest.mark.parametrize("switching", ["image-error", "derotated"])
+def test_derotated_error_switches_at_the_key_when_the_heading_is_off(switching):
+    """Crossing the key with the heading 0.3 rad off, a wall on the right: the raw image
+    error keeps decreasing past the key, the de-rotated one has its minimum at the key. With
+    the guard latched (as near a key) the switching signal decides; without it, the key behind
+    the robot ends the key at the first step past it ("passed"), whatever the signal."""
+    points = scene(np.random.default_rng(5), sides=(1,))
+    key, heading = (0.0, 0.0, 0.0), -0.3
+    profile = memory_profile(straight_keys(3))
+    config = ControllerConfig(kind="rt", switching=switching)
+    for guard in (True, False):
+        state = ControllerState(key_index=1, ref_step=1000, e_c0=0.0, weight=0.0 if guard else 1.0)  # reference at 0
+        s_switch, reason = None, ""
+        for s in np.arange(-0.6, 0.6001, 0.05):
+            pose = (-s * math.sin(heading), s * math.cos(heading), heading)
+            m = replace(measure(pose, key, points), parallax_rad=1.0)
+            state, _, tel = step(state, m, profile, config)
+            if tel.switched:
+                s_switch, reason = s, tel.switch_reason
+                break
+        if not guard:
+            assert 0.0 < s_switch <= 0.05 + 1e-9 and reason == "passed"  # the first step past the key
+        elif switching == "derotated":
+            assert (s_switch, reason) == (pytest.approx(0.10), "error-increase")  # two increments after the key
+        else:
+            assert s_switch is None  # still "approaching" 0.6 m past the key
+
+
+def test_last_key_completes_the_run():
+    profile = memory_profile(straight_keys(3))
+    state = ControllerState(key_index=2, ref_step=0, e_c0=0.0, peak_inliers=60, v=0.3, omega=0.1)
+    collapsed = Measurement(10, True, e_c=0.0, parallax_rad=0.5, derotated_error=0.1)  # usable, 10 < 0.3 * 60
+    state, command, tel = step(state, collapsed, profile, ControllerConfig())
+    assert tel.switch_reason == "collapse" and state.status == tel.status == "completed"
+    assert command.v == command.omega == 0.0
+    state, command, _ = step(state, Measurement(50, True), profile, ControllerConfig())
+    assert state.status == "completed" and command.v == 0.0
+
+
+@pytest.mark.parametrize(
+    "frame",
+    [Measurement(0, False), Measurement(5, True, e_c=0.0, parallax_rad=0.5, derotated_error=0.1)],
+    ids=["dropped", "almost-no-matches"],
+)
+def test_a_frame_without_usable_matches_decays_omega_t_and_never_switches(frame):
+    """Only a usable measurement can report a collapse: a dropped frame or one with fewer than
+    min_inliers matches is no evidence that the key was passed. Meanwhile omega_t decays with
+    hold_decay_s (RT+ towards omega_bar), continuously: no step is cut to a held value."""
+    profile = replace(memory_profile(straight_keys(3)), omega_bar=np.full(3, 0.05))
+    config = ControllerConfig()
+    state = ControllerState(key_index=1, ref_step=5, e_c0=0.0, peak_inliers=200, v=0.3, omega=0.15, omega_t=0.2)
+    omega_t = 0.2
+    for _ in range(config.lost_after_steps - 1):
+        state, command, tel = step(state, frame, profile, config)
+        omega_t *= math.exp(-config.control_period_s / config.hold_decay_s)
+        assert not tel.switched and state.key_index == 1
+        assert command.v == profile.v[1] and command.omega == pytest.approx(config.k_t * omega_t + 0.05)
+    state, _, tel = step(state, frame, profile, config)
+    assert tel.status == "stopping" and not tel.switched
+
+
+def test_the_epipole_gate_is_centred_on_the_bearing_the_memory_expects():
+    """On an arc of radius 1.2 m with keys 1 m apart the next key is seen about 24 deg off the
+    heading (e_m): the gate's 60 deg are counted from there, not from straight ahead."""
+    keys = np.array([arc_pose(1 / 1.2, s) for s in np.arange(4.0)])
+    profile = memory_profile(keys)
+    expected = math.atan(profile.e_m[1])
+    assert abs(math.degrees(expected)) == pytest.approx(24.6, abs=1.0)
+    state = ControllerState(key_index=1, ref_step=5, e_c0=0.0, peak_inliers=200, parallax0=0.5)
+    for offset_deg, usable in ((59.0, True), (-59.0, True), (61.0, False), (-61.0, False)):
+        e_c = math.tan(expected + math.radians(offset_deg))
+        m = Measurement(150, True, e_c=e_c, parallax_rad=0.4, derotated_error=0.1)
+        assert step(state, m, profile, ControllerConfig(kind="rt+"))[2].usable is usable, offset_deg
+
+
+def test_an_epipole_far_off_the_heading_is_not_used_before_the_guard():
+    profile = memory_profile(straight_keys(3))
+    config = ControllerConfig(kind="rt+", max_epipole_deg=60.0)
+    state = ControllerState(key_index=1, ref_step=5, e_c0=0.0, peak_inliers=200, parallax0=0.5, v=0.3, omega=0.1)
+    wild = Measurement(150, True, e_c=math.tan(math.radians(61.0)), parallax_rad=0.4, derotated_error=0.1)
+    _, command, tel = step(state, wild, profile, config)
+    assert not tel.usable and tel.lost_steps == 1 and command.omega == pytest.approx(profile.omega_bar[1])
+    _, _, tel = step(state, replace(wild, e_c=math.tan(math.radians(59.0))), profile, config)
+    assert tel.usable
+    # while the guard fades the law out the wild epipole is not used, but the step is: the hold
+    # steers and the law's last value decays
+    state_law = replace(state, law=0.2)
+    _, _, tel = step(state_law, replace(wild, parallax_rad=0.1), profile, config)
+    decayed = 0.2 * math.exp(-config.control_period_s / config.hold_decay_s)
+    assert tel.usable and tel.guard and tel.omega_t == pytest.approx(tel.weight * decayed)
+    # once it has latched the epipole no longer steers: usable
+    _, _, tel = step(replace(state, weight=0.0), replace(wild, parallax_rad=0.1), profile, config)
+    assert tel.usable and tel.guard
+
+
+def test_a_key_behind_the_robot_does_not_steer_and_after_tau_counts_as_passed():
+    """Driving away from the key gives as small an e_c as driving towards it: before the guard
+    such a step is not used (omega_t decays, then the robot stops); once the reference
+    is over (t >= tau) the robot passed the key without the guard engaging: switch."""
+    profile = memory_profile(straight_keys(3))
+    config = ControllerConfig(kind="rt+")
+    away = Measurement(150, True, e_c=0.05, key_ahead=False, parallax_rad=0.4, derotated_error=0.1)
+    early = ControllerState(key_index=1, ref_step=1, e_c0=0.0, peak_inliers=200, parallax0=0.5, v=0.3, omega=0.1)
+    state, command, tel = step(early, away, profile, config)
+    assert not tel.usable and not tel.switched and command.omega == pytest.approx(profile.omega_bar[1])
+    for _ in range(config.lost_after_steps + 10):
+        state, command, tel = step(state, away, profile, config)
+    assert tel.status == "lost" and command.v == 0.0
+    assert step(early, replace(away, key_ahead=True), profile, config)[2].usable  # the same epipole, ahead
+    late = replace(early, ref_step=round(profile.tau[1] / config.control_period_s) + 1)
+    state, _, tel = step(late, away, profile, config)
+    assert tel.switched and tel.switch_reason == "passed" and state.key_index == 2
+    last = replace(late, key_index=2, ref_step=round(profile.tau[2] / config.control_period_s) + 1)
+    assert step(last, away, profile, config)[0].status == "completed"
+    # under the guard a key behind is the key being passed: usable, the switch is the usual one
+    _, _, tel = step(replace(late, weight=0.0), away, profile, config)
+    assert tel.usable and tel.guard and not tel.switched
+
+
+@pytest.mark.parametrize(
+    ("measurement", "why"),
+    [
+        (Measurement(0, False), "no measurement"),
+        (
+            Measurement(5, True, n_matches=50, e_c=0.1, parallax_rad=0.4, derotated_error=1.0),
+            "too few inliers (5 of 50",
+        ),
+        (
+            Measurement(30, True, n_matches=200, e_c=0.1, parallax_rad=0.4, derotated_error=1.0),
+            "too few inliers (30 of 200",
+        ),
+        (Measurement(50, True, e_c=0.1, derotated_error=1.0), "no parallax_rad"),
+        (Measurement(50, True, e_c=0.1, parallax_rad=0.4), "no switching signal (derotated)"),
+        (
+            Measurement(50, True, e_c=0.1, key_ahead=False, parallax_rad=0.4, derotated_error=1.0),
+            "the key behind the robot",
+        ),
+        (
+            Measurement(50, True, e_c=3.0, parallax_rad=0.4, derotated_error=1.0),
+            "an implausible epipole (the key more than 60 deg",
+        ),
+    ],
+)
+def test_a_step_that_does_not_steer_says_why(measurement, why):
+    profile = memory_profile(straight_keys(3))
+    state = ControllerState(key_index=1, ref_step=1, e_c0=0.0, parallax0=0.5)
+    _, _, tel = step(state, measurement, profile, ControllerConfig(kind="rt"))
+    assert not tel.usable and tel.unusable.startswith(why)
+    _, _, tel = step(
+        state,
+        Measurement(50, True, e_c=0.1, parallax_rad=0.4, derotated_error=1.0),
+        profile,
+        ControllerConfig(kind="rt"),
+    )
+    assert tel.usable and tel.unusable == ""
+
+
+def test_the_step_that_starts_the_braking_says_why():
+    profile = memory_profile(straight_keys(3))
+    state = ControllerState(key_index=1, ref_step=1, e_c0=0.0, parallax0=0.5, v=0.3)
+    _, _, tel = step(state, Measurement(0, False), profile, ControllerConfig(kind="rt", lost_after_steps=1))
+    assert tel.status == "stopping" and tel.unusable.startswith("no measurement")
+
+
+def test_the_command_is_saturated_at_the_robots_omega_max():
+    profile = memory_profile(straight_keys(3))
+    config = ControllerConfig(kind="rt", max_epipole_deg=90.0)
+    state = ControllerState(key_index=1, ref_step=5, e_c0=0.0, parallax0=0.5)
+    m = Measurement(150, True, e_c=1.5, parallax_rad=0.5, derotated_error=0.1)  # 56 deg off: a large command
+    assert abs(step(state, m, profile, config)[1].omega) > 0.2  # no limit given: none applied
+    assert step(state, m, profile, config, omega_max=0.2)[1].omega == pytest.approx(-0.2)
+
+
+def test_lost_tracking_decelerates_to_a_stop():
+    profile = memory_profile(straight_keys(3))
+    config = ControllerConfig(kind="rt", lost_after_steps=3, decel_mps2=0.5, min_inliers=20)
+    good = Measurement(50, True, e_c=0.1, parallax_rad=0.5, derotated_error=3.0)
+    state, command, _ = step(initial_state(1), good, profile, config)
+    state, command, _ = step(state, good, profile, config)
+    v0, omega0 = command.v, command.omega
+    assert v0 > 0 and omega0 != 0
+    # too few inliers (but no collapse: 18 > 0.3 * 50), then failed geometry
+    bad = [Measurement(18, True, e_c=0.1, parallax_rad=0.5, derotated_error=3.0), Measurement(40, False)]
+    state, command, tel = step(state, bad[0], profile, config)  # omega_t decays
+    decay = math.exp(-config.control_period_s / config.hold_decay_s)
+    assert (command.v, tel.status, tel.lost_steps) == (v0, "running", 1) and command.omega == pytest.approx(
+        omega0 * decay
+    )
+    state, _, _ = step(state, good, profile, config)  # a good step resets the count
+    assert state.lost_steps == 0
+    v_log, statuses = [], []
+    for k in range(20):
+        state, command, tel = step(state, bad[k % 2], profile, config)
+        v_log.append(command.v)
+        statuses.append(state.status)
+        if state.status == "lost":
+            break
+    assert statuses[:2] == ["running", "running"] and statuses[2] == "stopping" and statuses[-1] == "lost"
+    braking = np.array(v_log[2:])
+    np.testing.assert_allclose(np.diff(np.concatenate([[v0], braking]))[:-1], -0.05)
+    assert braking[-1] == 0.0 and command.omega == 0.0
+    state, command, _ = step(state, good, profile, config)  # lost is terminal
+    assert state.status == "lost" and command.v == command.omega == 0.0
+
+
+# ----------------------------------------------------------------- closed loops, baselines
+
+
+def switch_jumps(log):
+    omegas = np.array([tel.omega for _, tel in log])
+    switches = [k for k, (_, tel) in enumerate(log) if tel.switched and k + 1 < len(log)]
+    return np.abs(omegas[np.array(switches) + 1] - omegas[switches]), np.abs(np.diff(omegas))
+
+
+def test_rt_is_continuous_at_switches_and_the_centroid_baseline_jumps():
+    points, keys = scene(np.random.default_rng(11)), straight_keys(6)
+    start = (0.15, 0.0, 0.1)
+    ends = {}
+    for kind, guard in (("rt", 0.0), ("rt", 0.25), ("centroid", 0.25)):
+        raw = {"epipole_gain": 1.0, "epipole_gate": math.inf} if guard == 0.0 else {}  # no guard: the paper's law
+        state, log = run(ControllerConfig(kind=kind, guard_relative=guard, **raw), keys, points, start)
+        assert state.status == "completed"
+        jumps, _ = switch_jumps(log)
+        assert jumps.size == len(keys) - 2
+        ends[kind, guard] = jumps
+        final = log[-1][0]
+        assert abs(final[0]) < 0.15 and final[1] == pytest.approx(keys[-1][1], abs=0.15)
+    # Without the guard the key ends at the first step past it (the key behind: "passed"), where
+    # omega_t has not quite settled: within the paper's 0.01 rad/s; with the guard, 0 before the switch.
+    assert np.max(ends["rt", 0.0]) < 1e-2 and np.max(ends["rt", 0.25]) < 2e-3
+    assert np.min(ends["centroid", 0.25]) > 10 * np.max(ends["rt", 0.25])
+
+
+def test_rt_and_rt_plus_follow_an_arc():
+    """On a left arc both controllers follow the path; RT+ flies omega_bar near the keys
+    (guard) and its omega varies less than RT's, which restarts from 0 at every key."""
+    kappa, points = 0.3, scene(np.random.default_rng(2), n=400, z_max=6.0)
+    arc = [arc_pose(kappa, s) for s in np.arange(0.0, 5.0, 1.0)]
+    spread, off_path = {}, {}
+    for kind in ("rt", "rt+"):
+        state, log = run(ControllerConfig(kind=kind), arc, points, arc[0])
+        assert state.status == "completed"
+        running = [tel for _, tel in log if tel.status == "running"]
+        if kind == "rt+":
+            latched = [tel for tel in running if tel.weight == 0.0]  # omega_t is the heading hold
+            assert latched and all(tel.omega == pytest.approx(0.5 * tel.omega_t + tel.omega_bar) for tel in latched)
+            assert all(tel.omega_bar > 0 for tel in latched)
+        spread[kind] = np.std([tel.omega for tel in running])
+        off_path[kind] = max(abs(math.hypot(x + 1 / kappa, z) - 1 / kappa) for (x, z, _), _ in log)
+    assert off_path["rt+"] < 0.02 and off_path["rt"] < 0.05
+    assert spread["rt+"] < 0.6 * spread["rt"]
+
+
+def test_pose_angles_match_the_closed_forms():
+    rng = np.random.default_rng(8)
+    for _ in range(20):
+        cur, key = tuple(rng.uniform(-2, 2, 3)), tuple(rng.uniform(-2, 2, 3))
+        x, z, phi = relative(cur, key)
+        key_in_cur = rot(cur[2]).T @ np.array([key[0] - cur[0], 0.0, key[1] - cur[1]])
+        rel_yaw, azimuth = pose_angles(rot(cur[2]).T @ rot(key[2]), key_in_cur)
+        assert rel_yaw == pytest.approx(math.remainder(key[2] - cur[2], 2 * math.pi))
+        assert math.tan(-azimuth) == pytest.approx(epipole(x, z, phi))  # e_c: the key's image
+
+
+def test_pose_baseline_joins_the_path():
+    points, keys = scene(np.random.default_rng(4)), straight_keys(7)
+    state, log = run(ControllerConfig(kind="pose"), keys, points, (0.4, -0.2, 0.0))
+    assert state.status == "completed"
+    lateral = np.array([abs(pose[0]) for pose, _ in log])
+    assert lateral[-1] < 0.05 < 0.4 and np.max(lateral) < 0.5

@@ -1,0 +1,536 @@
+"""The controller's step supervisor, pure functions: one control period from a measurement to a
+command with RT (10), RT+ (11) or a baseline, the guard near the key, key switching (14) and
+lost tracking. The profile (12)-(13) is in :mod:`visnav_cli.control.profile`, the laws in
+:mod:`visnav_cli.control.laws` and the baselines in :mod:`visnav_cli.control.baselines`.
+
+Conventions
+-----------
+- Unicycle (1): xdot = -v sin(phi), zdot = v cos(phi), phidot = omega. Positive omega turns
+  left; on a left arc e_m < 0 and omega_bar > 0 (k_m < 0).
+- ``e_c`` is the x coordinate of the current epipole on the normalised plane (alpha_x = 1),
+  measured against the current *target* key, so phi - psi = arctan(e_c) (5).
+- The distance d of (10) is SIGNED, d = z / cos(psi): negative while the robot approaches a
+  key ahead of it. With an unsigned d the feed-forward term has the wrong sign.
+
+One control period
+------------------
+The replay loop does, every ``config.control_period_s``::
+
+    m = Measurement(...)                      # matched against key state.key_index
+    state, command, telemetry = step(state, m, profile, config)
+    # drive the robot with command; stop when state.status in ("completed", "lost")
+
+Switch protocol
+---------------
+A step's command is always computed from its own measurement and the key that measurement was
+made against (``telemetry.key_index``). When that measurement triggers a switch
+(``telemetry.switched``), ``new_state.key_index`` is the next key and its reference is
+*pending*: the caller measures against ``new_state.key_index`` on the next step, and that first
+usable measurement sets e_c(0) of (8) (the memory's e_m,i when that epipole is implausible) and
+starts the reference timer at t = 0. At t = 0, zeta = 0 and de_d/dt = 0, so with
+``distance="none"`` omega_t restarts at exactly 0: RT is continuous across the switch (the
+guard's fade, or the converged tracking, brings omega_t to 0 before it), and RT+ steps from
+omega_bar_i to omega_bar_i+1 (piece-wise constant by design). A switch that comes before omega_t
+has reached 0 (the robot passed the key, or the hold had not faded out) carries omega_t into
+the next key's reference (:func:`carried_reference`): the law then starts from that rotation
+and fades it out over ``hold_fade_s`` instead of stepping to 0. A switch
+at the last key ends the run: status "completed" and a zero command. The same protocol starts
+the run: ``initial_state(key)`` has a pending reference. Start with the first key *ahead* of the
+robot (key 1 when the robot stands at key 0).
+
+Switching (section 7) happens when the switching signal (``image_error`` (14) for
+``switching="image-error"``, ``derotated_error`` for ``"derotated"``) has increased over
+``switch_confirm_increments`` consecutive usable steps *and* the reference has reached zero
+(t >= tau_i), or at any time when a usable step's inlier count collapses below
+``collapse_fraction`` of this key's peak (peak and collapse counted on usable steps only, so a
+robot that never tracked a key, a dropped frame or a frame with almost no matches cannot
+cascade through the memory), or, for rt and rt+ before the guard, when the key is behind the
+robot (see below) once t >= tau_i: the robot passed it without the guard engaging (reason
+"passed").
+
+The guard near the key and smoothness
+-------------------------------------
+Near the key the parallax vanishes and the epipole turns to noise. The guard never cuts the law:
+the epipole's weight w (``ControllerState.weight``) falls smoothly from 1 to 0 as the de-rotated
+parallax (the baseline's share, noise removed) falls from ``guard_fade`` times the guard's
+threshold to the threshold, by at most ``control_period_s / guard_fade_s`` per step, and never
+rises again before the switch (latched at 0). The threshold is ``guard_relative`` times the
+memory's parallax between the key and the one before it (``Profile.parallax_m``); below the
+noise floor (``guard_snr`` times the epipole's precision, residual / sqrt(inliers)) w falls at
+that rate whatever the ratio. The pose baseline blends nothing: its guard latches where the
+parallax reaches the threshold.
+omega_t = w law + (1 - w) hold, with the law (10) on the filtered epipole
+(:func:`_filtered_epipole`) and the hold ``k_heading`` times the heading error to the key (the
+yaw of the views' best-fit rotation, which needs no baseline; ``guard_hold="zero"``: 0). While
+w falls the law holds its last value (the epipole, ever less precise towards the key, steers no
+more: near the key pointing at it asks for an ever faster turn, and under noise the law
+amplified the epipole's noise); should the parallax rise again and w stall, the law is live
+again, and a key whose very first step is already in the fade keeps the live law. Once the
+guard has latched the hold fades out over ``hold_fade_s``, so omega_t ends at 0 at every key and
+restarts at 0 (RT's property); RT+ adds omega_bar (11).
+
+Lost tracking: a step is *usable* when the geometry is valid, ``n_inliers >= min_inliers`` and
+at least ``min_inlier_fraction`` of the matches, the fields the controller kind needs are finite
+and, for rt and rt+ before the guard has latched, the key is where the memory expects it: ahead
+of the robot (``Measurement.key_ahead``, the unit epipole's z > 0), with its bearing arctan(e_c)
+(phi - psi (5)) within ``max_epipole_deg`` of arctan(e_m,i), the key seen from the previous key.
+A robot following the path does not see its next key far from there, so such an epipole is a
+wrong estimate or the robot has left the path (a start off the path is within that: 0.5 m left
+and 20 deg turned puts key 1 47 deg off). While the guard fades (w < 1) an implausible epipole
+is expected (the parallax is small): the step stays usable, the hold steers and the law's last
+value decays. The ratio e_c = e_x / e_z alone does not tell a key ahead from a key behind: a
+robot driving away from its key, wrong matches steering it, sees as small an e_c as one driving
+towards it, and its switching signal increases as well, so without the test for a key ahead it
+kept "reaching" keys while it left the path (8 m with 60 % outlier matches). Every command is
+saturated at the robot's ``omega_max``. On a non-usable step omega_t decays with ``hold_decay_s`` (RT+
+towards omega_bar); after ``lost_after_steps`` consecutive non-usable steps the status becomes
+"stopping": v ramps down with ``decel_mps2`` and omega follows it in proportion (the robot
+stops on its current arc), measurements are ignored, and the status becomes "lost" when v
+reaches zero.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Literal
+
+import numpy as np
+
+from visnav_cli.control.baselines import centroid_omega, pose_omega
+from visnav_cli.control.laws import carried_reference, smoothstep, tracking_omega
+from visnav_cli.control.profile import Profile
+from visnav_cli.errors import ConfigError, require
+from visnav_cli.vision.measurement import Measurement
+
+Kind = Literal["rt", "rt+", "centroid", "pose"]
+Distance = Literal["none", "ramp", "oracle"]
+Switching = Literal["image-error", "derotated"]
+GuardHold = Literal["heading", "zero"]
+Status = Literal["running", "stopping", "completed", "lost"]
+
+_KINDS = ("rt", "rt+", "centroid", "pose")
+_DISTANCES = ("none", "ramp", "oracle")
+_SWITCHINGS = ("image-error", "derotated")
+_GUARD_HOLDS = ("heading", "zero")
+#: A guard weight below this is 0 (the guard latches).
+_WEIGHT_ZERO = 1e-9
+#: The filtered epipole's predicted bearing stays within this of the optical axis (86 deg).
+_MAX_BEARING_RAD = 1.5
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Controller kind, its options and gains (method.md sections 6, 7)."""
+
+    kind: Kind = "rt+"
+    distance: Distance = "none"  # "oracle" is an ABLATION (true d from the caller), never a default
+    switching: Switching = "derotated"
+    k_t: float = 0.5  # weight of omega_t in RT+ (11)
+    # The guard near the key. Its threshold is the largest of: guard_relative times the key's
+    # reference parallax (the memory's parallax between the key and the one before it,
+    # Profile.parallax_m; the key's first usable live parallax where the memory has none);
+    # guard_snr times the inliers' epipolar residual over sqrt(n_inliers), the epipole's own
+    # precision (the weight then falls at the fade's rate whatever the ratio); guard_parallax_rad (method.md's absolute form, 0.05 rad
+    # there; 0 disables it). Relative by default: the parallax per metre depends on the
+    # scene's depth (about 0.07 rad/m for the paper's points 1.5-3.5 m off the path, 0.2 rad/m
+    # indoors). The guard does not cut the epipole's law: its weight w falls from 1 to 0 while
+    # the parallax falls from guard_fade times the threshold to the threshold, by at most
+    # control_period_s / guard_fade_s per step, and never rises again before the switch; the
+    # law's omega_t is blended into the guard's own, w omega_t + (1 - w) omega_hold.
+    guard_relative: float = 0.25
+    guard_snr: float = 5.0
+    guard_parallax_rad: float = 0.0
+    guard_fade: float = 2.0
+    guard_fade_s: float = 1.5
+    # Under the guard: omega_hold = k_heading times the heading error to the key (the yaw of the
+    # views' best-fit rotation, which needs no baseline), for rt and rt+ ("heading"), or 0 ("zero").
+    guard_hold: GuardHold = "heading"
+    k_heading: float = 1.5  # 1/s
+    epipole_gain: float = 0.5  # the measurement's share in the filtered epipole (1: unfiltered)
+    epipole_gate: float = 0.025  # an innovation beyond this pulls the estimate as much as this (inf: no bound)
+    hold_fade_s: float = 1.0  # once the guard has latched the hold fades out over this, so that omega_t ends at 0
+    control_period_s: float = 0.1
+    min_inliers: int = 8
+    min_inlier_fraction: float = 0.2  # and at least this share of the matches
+    lost_after_steps: int = 10  # 1 s at 0.1 s: the loop rides out gaps (dropped frames) up to that
+    hold_decay_s: float = 1.0  # on a step without a usable measurement omega_t decays with this time constant
+    decel_mps2: float = 0.5
+    switch_confirm_increments: int = 2
+    collapse_fraction: float = 0.3
+    ramp_min_distance_m: float = 0.1
+    k_centroid: float = 1.0  # 1/s
+    k_alpha: float = 5.0  # 1/s
+    k_beta: float = -1.5  # 1/s
+    max_epipole_deg: float = 60.0
+
+    def __post_init__(self) -> None:
+        require(self.kind in _KINDS, "kind", f"one of {', '.join(_KINDS)}", self.kind)
+        require(self.distance in _DISTANCES, "distance", f"one of {', '.join(_DISTANCES)}", self.distance)
+        require(self.switching in _SWITCHINGS, "switching", f"one of {', '.join(_SWITCHINGS)}", self.switching)
+        require(self.guard_hold in _GUARD_HOLDS, "guard_hold", f"one of {', '.join(_GUARD_HOLDS)}", self.guard_hold)
+        for name, ok, rule in (
+            ("k_t", self.k_t > 0, "> 0"),
+            ("guard_relative", 0 <= self.guard_relative < 1, "in [0, 1)"),
+            ("guard_snr", self.guard_snr >= 0, ">= 0"),
+            ("guard_parallax_rad", self.guard_parallax_rad >= 0, ">= 0"),
+            ("guard_fade", 1 < self.guard_fade < math.inf, "> 1"),
+            ("guard_fade_s", self.guard_fade_s > 0, "> 0"),
+            ("k_heading", self.k_heading >= 0, ">= 0"),
+            ("hold_fade_s", self.hold_fade_s > 0, "> 0"),
+            ("epipole_gain", 0 < self.epipole_gain <= 1, "in (0, 1]"),
+            ("epipole_gate", self.epipole_gate > 0, "> 0"),
+            ("control_period_s", self.control_period_s > 0, "> 0"),
+            ("min_inliers", self.min_inliers >= 1, ">= 1"),
+            ("min_inlier_fraction", 0 <= self.min_inlier_fraction < 1, "in [0, 1)"),
+            ("lost_after_steps", self.lost_after_steps >= 1, ">= 1"),
+            ("hold_decay_s", self.hold_decay_s > 0, "> 0"),
+            ("decel_mps2", self.decel_mps2 > 0, "> 0"),
+            ("switch_confirm_increments", self.switch_confirm_increments >= 1, ">= 1"),
+            ("collapse_fraction", 0 <= self.collapse_fraction < 1, "in [0, 1)"),
+            ("ramp_min_distance_m", self.ramp_min_distance_m > 0, "> 0"),
+            ("k_centroid", self.k_centroid > 0, "> 0"),
+            ("k_alpha", self.k_alpha > 0, "> 0"),
+            ("k_beta", self.k_beta <= 0, "<= 0"),
+            ("max_epipole_deg", 0 < self.max_epipole_deg <= 90, "in (0, 90]"),
+        ):
+            require(ok, name, rule, getattr(self, name))
+
+
+@dataclass(frozen=True)
+class Command:
+    v: float  # m/s
+    omega: float  # rad/s
+
+
+@dataclass(frozen=True)
+class ControllerState:
+    """Everything the controller remembers between steps (see ``initial_state``)."""
+
+    key_index: int  # the target key of the next measurement
+    ref_step: int | None = None  # steps since the reference started; None: pending restart
+    e_c0: float = math.nan  # e_c(0) of the reference (8)
+    errors: tuple[float, ...] = ()  # last switching-signal values for this key
+    peak_inliers: int = 0  # largest usable inlier count for this key
+    weight: float = 1.0  # the epipole's weight w: 1 far from the key, 0 under the guard (latched till the switch)
+    hold_weight: float = 1.0  # the heading hold's weight: falls from 1 to 0 once the guard has latched
+    parallax0: float = math.nan  # parallax of the first usable measurement against this key
+    lost_steps: int = 0  # consecutive non-usable steps
+    v: float = 0.0  # last command
+    omega: float = 0.0
+    omega_t: float = 0.0  # last omega_t (decays over steps without a usable measurement)
+    e_c_hat: float = math.nan  # the filtered epipole (see _filtered_epipole)
+    law: float = 0.0  # the last omega_t of (10) alone, before the guard's blend
+    carry: float = 0.0  # rad/s, omega_t at the switch to this key: the reference starts with it
+    law_held: bool = False  # the guard's fade began after the law had steered: while w falls the law holds
+    status: Status = "running"
+
+    @property
+    def guard(self) -> bool:
+        """Whether the guard has latched: the epipole no longer steers before the switch."""
+        return self.weight == 0.0
+
+
+def initial_state(key_index: int = 1) -> ControllerState:
+    """State before the first measurement, targeting ``key_index`` with a pending reference."""
+    return ControllerState(key_index=key_index)
+
+
+@dataclass(frozen=True)
+class Telemetry:
+    """One step's values for the run record; NaN where not applicable."""
+
+    key_index: int  # the key this step's measurement was made against
+    t_ref_s: float  # time on the reference (8)
+    e_c: float
+    e_d: float
+    de_d_dt: float
+    tracking_error: float  # zeta = e_c - e_d (6)
+    omega_t: float
+    omega_bar: float
+    distance_m: float  # signed d used in (10); NaN with distance "none"
+    v: float
+    omega: float
+    usable: bool
+    guard: bool  # the guard acts: the epipole's weight is below 1
+    weight: float  # the epipole's weight w in the blend of omega_t
+    switched: bool
+    switch_reason: str  # "", "error-increase", "collapse", "passed"
+    status: Status
+    lost_steps: int
+    unusable: str = ""  # why the step's measurement did not steer, in words ("" when usable)
+
+
+_NEEDS = {
+    "rt": ("e_c", "parallax_rad"),
+    "rt+": ("e_c", "parallax_rad"),
+    "centroid": ("centroid_error_rad",),
+    "pose": ("rel_yaw_rad", "key_azimuth_rad", "parallax_rad"),
+}
+
+
+def _signal(m: Measurement, config: ControllerConfig) -> float:
+    return m.image_error if config.switching == "image-error" else m.derotated_error
+
+
+def _unusable(m: Measurement, config: ControllerConfig) -> str:
+    """Why ``m`` cannot steer, in words ("" when it can; the key's plausibility aside)."""
+    if not m.valid:
+        return "no measurement (a dropped frame, too few matches or a failed geometry)"
+    if m.n_inliers < max(config.min_inliers, config.min_inlier_fraction * m.n_matches):
+        return f"too few inliers ({m.n_inliers} of {m.n_matches} matches)"
+    missing = [name for name in _NEEDS[config.kind] if not math.isfinite(getattr(m, name))]
+    if not math.isfinite(_signal(m, config)):
+        missing.append(f"switching signal ({config.switching})")
+    return f"no {', '.join(missing)}" if missing else ""
+
+
+def _plausible(m: Measurement, e_m: float, config: ControllerConfig) -> bool:
+    """Whether the epipole puts the key where the memory expects it: ahead of the robot, its
+    bearing arctan(e_c) (phi - psi (5)) within max_epipole_deg of arctan(e_m,i)."""
+    return m.key_ahead and abs(math.atan(m.e_c) - math.atan(e_m)) <= math.radians(config.max_epipole_deg)
+
+
+def _filtered_epipole(
+    state: ControllerState, m: Measurement, usable: bool, starting: bool, config: ControllerConfig
+) -> float:
+    """The epipole the law (10) uses: predicted from the last estimate with the robot's own
+    last command (the rotational part of (7), de_c/dt = omega (1 + e_c^2), integrated over the
+    period: the bearing arctan(e_c) turns by omega dt), corrected by the
+    measurement with gain ``epipole_gain`` (1: the measurement alone) on the innovation clipped
+    to +-``epipole_gate`` (a wild estimate near the key pulls no harder than that). A key's first
+    usable measurement starts it; NaN before that or when the measurement does not steer."""
+    if not usable:
+        return math.nan
+    if starting or math.isnan(state.e_c_hat):
+        return m.e_c
+    # the bearing arctan(e_c) turns with omega; kept short of 90 deg, where e_c = tan is unbounded
+    bearing = math.atan(state.e_c_hat) + config.control_period_s * state.omega
+    predicted = math.tan(min(max(bearing, -_MAX_BEARING_RAD), _MAX_BEARING_RAD))
+    innovation = min(max(m.e_c - predicted, -config.epipole_gate), config.epipole_gate)  # Huber: bounded pull
+    return predicted + config.epipole_gain * innovation
+
+
+def _guard_weight(state: ControllerState, m: Measurement, reference_rad: float, config: ControllerConfig) -> float:
+    """The epipole's weight after usable ``m``: the guard's fade of the parallax ratio (0 below
+    the noise floor), never above the previous weight, and for rt and rt+ at most
+    control_period_s / guard_fade_s below it (the pose baseline blends nothing: its guard
+    latches where the parallax reaches the threshold)."""
+    threshold = max(config.guard_parallax_rad, config.guard_relative * reference_rad)
+    x = min(max((m.parallax_rad / threshold - 1.0) / (config.guard_fade - 1.0), 0.0), 1.0) if threshold > 0 else 1.0
+    if math.isfinite(m.residual_rad) and m.parallax_rad < config.guard_snr * m.residual_rad / math.sqrt(m.n_inliers):
+        x = 0.0  # the epipole's own uncertainty: the bearing noise over the inliers, against the parallax
+    fall = config.control_period_s / config.guard_fade_s if config.kind in ("rt", "rt+") else 1.0
+    weight = max(min(state.weight, smoothstep(x)), state.weight - fall)
+    return weight if weight > _WEIGHT_ZERO else 0.0  # the fade's steps reach 0, not 1e-16
+
+
+def _distance(config: ControllerConfig, v: float, t: float, tau: float, true_d: float | None) -> float | None:
+    """The signed d of (10) for the configured distance model (None: drop the term)."""
+    if config.distance == "ramp":  # d = -max(v (tau - t), floor): the key's distance, v tau, less the way done
+        return -max(v * (tau - t), config.ramp_min_distance_m)
+    if config.distance == "oracle":
+        return true_d
+    return None
+
+
+def _stopped(state: ControllerState, status: Status, unusable: str = "") -> tuple[ControllerState, Command, Telemetry]:
+    """A step whose command comes from no law: a terminal state, or braking after lost tracking
+    (``unusable``: why the step that started the braking did not steer)."""
+    nan = math.nan
+    new_state = replace(state, status=status)
+    telemetry = Telemetry(
+        key_index=state.key_index,
+        t_ref_s=nan,
+        e_c=nan,
+        e_d=nan,
+        de_d_dt=nan,
+        tracking_error=nan,
+        omega_t=nan,
+        omega_bar=nan,
+        distance_m=nan,
+        v=state.v,
+        omega=state.omega,
+        usable=False,
+        guard=state.weight < 1.0,
+        weight=state.weight,
+        switched=False,
+        switch_reason="",
+        status=status,
+        lost_steps=state.lost_steps,
+        unusable=unusable,
+    )
+    return new_state, Command(state.v, state.omega), telemetry
+
+
+def _decelerate(
+    state: ControllerState, config: ControllerConfig, unusable: str = ""
+) -> tuple[ControllerState, Command, Telemetry]:
+    """One step of the stop after lost tracking: v ramps down with decel_mps2, omega in proportion."""
+    v = max(state.v - config.decel_mps2 * config.control_period_s, 0.0)
+    omega = state.omega * v / state.v if state.v > 0 else 0.0
+    return _stopped(replace(state, v=v, omega=omega), "stopping" if v > 0 else "lost", unusable)
+
+
+def step(
+    state: ControllerState,
+    measurement: Measurement,
+    profile: Profile,
+    config: ControllerConfig,
+    true_d: float | None = None,
+    omega_max: float = math.inf,
+) -> tuple[ControllerState, Command, Telemetry]:
+    """One control period: (state, measurement against key state.key_index) -> (state, command,
+    telemetry). Pure: no I/O, no ground truth unless ``config.distance == "oracle"``, in which
+    case the caller passes the true SIGNED distance ``true_d`` to the key (ablation only).
+    omega is saturated at ``omega_max`` (rad/s), the robot's limit (its config owns it).
+    See the module docstring for the switch protocol.
+    """
+    if (config.distance == "oracle") != (true_d is not None):
+        raise ConfigError("distance 'oracle' (and only it) needs the true signed distance true_d")
+    i = state.key_index
+    if state.status in ("completed", "lost"):
+        return _stopped(replace(state, v=0.0, omega=0.0), state.status)
+    if state.status == "stopping":
+        return _decelerate(state, config)
+
+    m = measurement
+    assert profile.parallax_m is not None  # Profile.__post_init__ fills it
+    v_i, tau_i, k_c_i, omega_bar_i, e_m_i, parallax_m_i = (
+        float(a[i]) for a in (profile.v, profile.tau, profile.k_c, profile.omega_bar, profile.e_m, profile.parallax_m)
+    )
+    unusable = _unusable(m, config)
+    usable = not unusable
+    epipolar = config.kind in ("rt", "rt+")
+    parallax0 = m.parallax_rad if usable and math.isnan(state.parallax0) else state.parallax0
+    weight = state.weight  # the guard reads the parallax, which does not depend on the epipole
+    if usable and config.kind != "centroid":
+        weight = _guard_weight(state, m, parallax_m_i if math.isfinite(parallax_m_i) else parallax0, config)
+    guard = weight == 0.0
+    behind, plausible = False, True  # the key is behind the robot, before the guard has latched
+    if usable and epipolar and not guard:  # the gate: the epipole steers only where it is plausible
+        behind, plausible = not m.key_ahead, _plausible(m, e_m_i, config)
+        usable = plausible or weight < 1.0  # while the guard fades the law out, the hold still steers
+        if not usable:
+            unusable = (
+                "the key behind the robot"
+                if behind
+                else (
+                    f"an implausible epipole (the key more than {config.max_epipole_deg:g} deg from where the memory expects it)"
+                )
+            )
+    starting = state.ref_step is None
+    ref_step = (0 if usable else None) if state.ref_step is None else state.ref_step + 1  # None: starting
+    e_c0 = (m.e_c if plausible else e_m_i) if ref_step == 0 else state.e_c0  # a wild first epipole: the memory's
+    nan = math.nan
+    e_c = _filtered_epipole(state, m, usable and plausible, starting, config) if epipolar else nan
+    t, e_d, de_d_dt = nan, nan, nan
+    if ref_step is not None:
+        t = ref_step * config.control_period_s
+        e_d, de_d_dt = carried_reference(e_c0, state.carry, t, tau_i, config.hold_fade_s)
+    omega_t, d, hold_weight, law = nan, None, state.hold_weight, 0.0
+    decay = math.exp(-config.control_period_s / config.hold_decay_s)  # of omega_t and the law without a measurement
+
+    if epipolar:  # (10), faded into the guard's hold; decaying without a usable measurement
+        if usable:
+            d = _distance(config, v_i, t, tau_i, true_d)
+            if guard:
+                law = 0.0
+            elif state.law_held and weight < state.weight:  # fading: the epipole steers no more, w fades its last law
+                law = state.law
+            elif plausible:
+                law = float(tracking_omega(e_c, e_d, de_d_dt, k_c_i, v_i, d))
+            else:  # no epipole: the law decays
+                law = state.law * decay
+            if state.guard:  # latched: the heading hold fades out too, so that omega_t ends at zero
+                hold_weight = max(state.hold_weight - config.control_period_s / config.hold_fade_s, 0.0)
+            hold = 0.0
+            if config.guard_hold == "heading" and weight < 1 and math.isfinite(m.heading_error_rad):
+                hold = smoothstep(hold_weight) * config.k_heading * m.heading_error_rad
+            omega_t = weight * law + (1.0 - weight) * hold
+        else:
+            omega_t = state.omega_t * decay
+        omega = omega_t if config.kind == "rt" else config.k_t * omega_t + omega_bar_i  # (11)
+        v = v_i
+    elif usable:
+        if config.kind == "centroid":
+            omega = centroid_omega(m.centroid_error_rad, config.k_centroid)
+        else:
+            omega = pose_omega(m.rel_yaw_rad, m.key_azimuth_rad, config.k_alpha, config.k_beta, guard)
+        v = v_i
+    else:
+        v, omega = state.v, state.omega
+    omega = min(max(omega, -omega_max), omega_max)
+    if usable:
+        errors = (state.errors + (_signal(m, config),))[-(config.switch_confirm_increments + 1) :]
+        lost_steps, peak = 0, max(state.peak_inliers, m.n_inliers)
+    else:
+        errors, lost_steps, peak = state.errors, state.lost_steps + 1, state.peak_inliers
+    omega_t_state = omega_t if math.isfinite(omega_t) else 0.0
+    law_state = law if epipolar and usable else state.law * decay
+    carry = state.carry * decay if ref_step is None else state.carry  # no reference yet: it decays with omega_t
+
+    increasing = (
+        usable
+        and t >= tau_i
+        and len(errors) == config.switch_confirm_increments + 1
+        and bool(np.all(np.diff(errors) > 0))
+    )
+    collapsed = usable and m.n_inliers < config.collapse_fraction * state.peak_inliers
+    passed = behind and t >= tau_i  # nan (no reference yet) compares False
+    reason = "error-increase" if increasing else "collapse" if collapsed else "passed" if passed else ""
+
+    status: Status = "running"
+    if reason and i == profile.v.size - 1:
+        status, v, omega = "completed", 0.0, 0.0
+        new_state = replace(state, v=v, omega=omega, status=status, lost_steps=lost_steps)
+    elif reason:
+        # what omega_t has not brought to 0 before the switch fades out after it: RT stays continuous
+        carried = omega_t_state if epipolar else 0.0
+        new_state = ControllerState(
+            key_index=i + 1, lost_steps=lost_steps, v=v, omega=omega, omega_t=omega_t_state, carry=carried, law=carried
+        )
+    else:
+        new_state = replace(
+            state,
+            ref_step=ref_step,
+            e_c0=e_c0,
+            errors=errors,
+            peak_inliers=peak,
+            weight=weight,
+            parallax0=parallax0,
+            lost_steps=lost_steps,
+            v=v,
+            omega=omega,
+            omega_t=omega_t_state,
+            hold_weight=hold_weight,
+            e_c_hat=e_c if math.isfinite(e_c) else state.e_c_hat,
+            law=law_state,
+            carry=carry,
+            law_held=state.law_held or (epipolar and usable and not starting and state.weight == 1.0 and weight < 1.0),
+        )
+        if lost_steps >= config.lost_after_steps:
+            return _decelerate(new_state, config, unusable)
+
+    telemetry = Telemetry(
+        key_index=i,
+        t_ref_s=t,
+        e_c=m.e_c,
+        e_d=e_d,
+        de_d_dt=de_d_dt,
+        tracking_error=m.e_c - e_d,
+        omega_t=omega_t,
+        omega_bar=omega_bar_i,
+        distance_m=nan if d is None else d,
+        v=v,
+        omega=omega,
+        usable=usable,
+        guard=weight < 1.0,
+        weight=weight,
+        switched=bool(reason),
+        switch_reason=reason,
+        status=status,
+        lost_steps=lost_steps,
+        unusable="" if usable else unusable,
+    )
+    return new_state, Command(v, omega), telemetry

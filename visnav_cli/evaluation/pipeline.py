@@ -1,0 +1,383 @@
+"""The pipeline's steps on files, as the commands and the scenarios run them.
+
+- :func:`record_teach`: a teach log of the simulated robot (``visnav simulate teach``);
+- :func:`memory_from_log`: the visual memory of a teach log (``visnav build-memory``);
+- :func:`scenario_inputs`, :func:`replay_scenario`: a scenario's memory, made once and cached
+  under a digest of its recipe, files, seed and visnav's own source (:func:`code_digest`), and
+  its closed-loop run (``visnav scenario run`` and ``visnav sweep``);
+- :func:`sweep_document`: the content of a sweep's sweep.json.
+
+Progress is reported through a ``progress(total, label)`` context manager that yields
+``advance(n)``; warnings are returned as lines for the caller to print.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import math
+from collections.abc import Callable, Iterator
+from contextlib import AbstractContextManager, contextmanager, nullcontext, suppress
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any, cast
+
+import numpy as np
+
+import visnav_cli
+from visnav_cli import __version__
+from visnav_cli.camera.unified import UnifiedCamera, ray_disagreement_px
+from visnav_cli.errors import CameraError, VisnavError
+from visnav_cli.evaluation.run import RunResult, RunSummary
+from visnav_cli.evaluation.scenario import (
+    SPREAD_FIELDS,
+    Scenario,
+    SweepStats,
+    cache_key,
+    make_points_memory,
+    run_scenario,
+    scenario_world,
+)
+from visnav_cli.io.atomic import output_folder
+from visnav_cli.io.camera_files import load_camera, parse_camera
+from visnav_cli.io.config import load
+from visnav_cli.io.mcap_read import ReadStats
+from visnav_cli.io.memory_file import open_teach_log, read_memory, teach_frames, write_memory
+from visnav_cli.io.scene import Scene, load_scene
+from visnav_cli.io.teach_log import ImageEncoding, write_teach_log
+from visnav_cli.memory.build import KEY_SHARE_RATIO, MIN_KEY_SHARED, build_memory
+from visnav_cli.memory.profiling import profile_memory
+from visnav_cli.memory.visual_memory import VisualMemory
+from visnav_cli.sim.paths import TaughtPath, build_path
+from visnav_cli.sim.teach import TeachConfig, TeachStep, simulate_teach
+from visnav_cli.sim.world import WorldSpec
+from visnav_cli.vision.features import FeatureConfig, FeatureKind
+from visnav_cli.vision.perception import FrontendConfig
+
+Progress = Callable[[int, str], AbstractContextManager[Callable[[int], None]]]
+
+#: Default N_min of the shared-feature rule: keys about 1.0 m apart (0.65-1.4 m, 0.8-1.2 m for
+#: 87% of them) on the paper-loop teach log through the fisheye at 10 fps, 0.3 m/s.
+DEFAULT_MIN_SHARED = 80
+#: The largest median distance (px) at which --camera and the log's own camera are taken to be
+#: the same lens (a recalibration moves rays by about a pixel; another camera by tens).
+MAX_CAMERA_DISAGREEMENT_PX = 3.0
+
+
+def no_progress(total: int, label: str) -> AbstractContextManager[Callable[[int], None]]:
+    """A :data:`Progress` that shows nothing."""
+    return nullcontext(lambda n: None)
+
+
+# --- teach logs and memories -----------------------------------------------------------------
+def record_teach(
+    output: Path,
+    scene: Scene,
+    path_label: str,
+    *,
+    fps: float,
+    speed_mps: float,
+    seed: int,
+    image_encoding: ImageEncoding,
+    image_noise: float,
+    progress: Progress = no_progress,
+) -> tuple[int, TaughtPath]:
+    """Drive the simulated robot along the scene's path while its camera records; write the teach
+    log (ROS 2 MCAP: images, odometry, truth) to ``output``. ``path_label`` names the path in the
+    log's metadata where its file has no name. Returns the number of images and the path."""
+    config = TeachConfig(fps=fps, speed_mps=speed_mps, image_noise_std=image_noise)
+    route = build_path(scene.path)
+    steps = simulate_teach(scene.world, route, scene.camera, config, np.random.default_rng(seed))
+    metadata = {
+        "kind": "teach",
+        "visnav_version": __version__,
+        "world": scene.world.name,
+        "path": scene.path.name or path_label,
+        "fps": repr(fps),
+        "speed_mps": repr(speed_mps),
+        "seed": str(seed),
+        "image_encoding": image_encoding,
+        "camera_height_m": repr(config.camera_height_m),
+        "image_noise_std": repr(image_noise),
+    }
+    with progress(int(route.length_m * 100), "teach") as advance:
+
+        def tracked() -> Iterator[TeachStep]:
+            done = 0
+            for step in steps:
+                advance(int(step.s_m * 100) - done)
+                done = int(step.s_m * 100)
+                yield step
+
+        frames = write_teach_log(
+            output, tracked(), scene.camera, config.camera_height_m, image_encoding, scene.texts, metadata
+        )
+    return frames, route
+
+
+@dataclass(frozen=True)
+class BuiltMemory:
+    """A memory built from a teach log, with what the reading found."""
+
+    memory: VisualMemory
+    topic: str  # the image topic read
+    decoded: int  # frames decoded
+    warnings: tuple[str, ...]  # lines for the user: the camera, the log's damage, the key spacing
+
+
+def _check_camera_agrees(cam: UnifiedCamera, logged: UnifiedCamera | None, camera: str, teach: Path) -> None:
+    """--camera must be the camera the log was recorded with, where the log says which."""
+    if logged is None:
+        return
+    if (cam.width, cam.height) != (logged.width, logged.height):
+        raise CameraError(
+            f"--camera {camera} is {cam.width}x{cam.height}, but {teach} was recorded by a "
+            f"{logged.width}x{logged.height} camera (its camera.yaml attachment)"
+        )
+    apart = ray_disagreement_px(logged, cam)
+    if apart > MAX_CAMERA_DISAGREEMENT_PX:
+        raise CameraError(
+            f"--camera {camera} is not the camera {teach} was recorded with: it puts the same rays "
+            f"{apart:.1f} px from where the log's camera.yaml does (median over the image); omit "
+            "--camera to use the log's camera"
+        )
+
+
+def _key_warnings(memory: VisualMemory, min_shared: int, adaptive: bool) -> list[str]:
+    """Keys that share fewer features with the previous one than the rule asked for."""
+    floor = min(min_shared, MIN_KEY_SHARED) if adaptive else min_shared
+    sudden = [k for k in memory.keys[1:] if k.shared < floor]
+    lowered = [k for k in memory.keys[1:] if floor <= k.shared < min_shared]
+    lines = []
+    if sudden:
+        worst = min(sudden, key=lambda k: k.shared)
+        lower = "" if adaptive else "lower --min-shared or "
+        lines.append(
+            f"{len(sudden)} key(s) share fewer than {floor} features with the previous one, the fewest "
+            f"{worst.shared} (keys {worst.index - 1}-{worst.index}): the view changes faster than the frame rate "
+            f"there; {lower}record more frames per metre"
+        )
+    if lowered:
+        worst = min(lowered, key=lambda k: k.shared)
+        lines.append(
+            f"{len(lowered)} key(s) share fewer than --min-shared {min_shared} features with the previous one, "
+            f"the fewest {worst.shared} (keys {worst.index - 1}-{worst.index}): the frames share fewer, so those "
+            "keys were placed where half of what the key shared with the next frame was lost"
+        )
+    return lines
+
+
+def memory_from_log(
+    teach: Path,
+    *,
+    camera: str | None = None,
+    topic: str | None = None,
+    min_shared: int | None = None,
+    features: FeatureKind = "harris-zncc",
+    seed: int = 0,
+    progress: Progress = no_progress,
+) -> BuiltMemory:
+    """The visual memory of a teach log: its key images by the shared-feature rule (with
+    ``min_shared`` None the adaptive rule from :data:`DEFAULT_MIN_SHARED`), through the log's own
+    camera (its camera.yaml attachment) or ``camera`` (a file or preset, checked against the
+    log's). Raises CameraError, ConfigError and the reading's errors."""
+    warnings: list[str] = []
+    log = open_teach_log(teach, topic)
+    logged, logged_text = None, log.attachments.get("camera.yaml", b"").decode("utf-8", errors="replace")
+    if camera is None:
+        if not logged_text:
+            raise CameraError(f"{teach} has no camera.yaml attachment: pass --camera")
+        cam, camera_text = parse_camera(logged_text, f"{teach} (camera.yaml attachment)"), logged_text
+    else:
+        cam, camera_text = load_camera(camera)
+        if logged_text:
+            try:
+                logged = parse_camera(logged_text, f"{teach} (camera.yaml attachment)")
+            except CameraError as error:  # --camera is the way round a broken attachment
+                warnings.append(f"{error}; using --camera {camera} unchecked")
+        _check_camera_agrees(cam, logged, camera, teach)
+    stats = ReadStats()
+    adaptive = min_shared is None
+    n_min = DEFAULT_MIN_SHARED if min_shared is None else min_shared
+    build = {
+        "source": teach.name,
+        "topic": log.topic,
+        "min_shared": str(n_min),
+        "key_rule": "adaptive" if adaptive else "fixed",
+        "seed": str(seed),
+        **{f"teach_{k}": v for k, v in log.metadata.get("visnav", {}).items()},
+    }
+    attachments = {**log.attachments, "camera.yaml": camera_text.encode("utf-8")}
+    with progress(log.n_images, "build-memory") as advance:
+        memory = build_memory(
+            teach_frames(log, stats),
+            cam,
+            FrontendConfig(features=FeatureConfig(kind=features)),
+            n_min,
+            np.random.default_rng(seed),
+            advance,
+            log.odom,
+            log.truth,
+            build,
+            attachments,
+            KEY_SHARE_RATIO if adaptive else None,
+        )
+    warnings += stats.warnings()
+    warnings += _key_warnings(memory, n_min, adaptive)
+    return BuiltMemory(memory, log.topic, stats.decoded, tuple(warnings))
+
+
+# --- scenarios ---------------------------------------------------------------------------------
+@functools.cache
+def code_digest(package: Path = Path(visnav_cli.__file__).parent) -> str:
+    """A digest (16 hex digits) of the package's source files: the cache keys include it, so
+    that a changed visnav never reuses a teach log or memory an older one built."""
+    digest = hashlib.sha256()
+    for source in sorted(package.rglob("*.py")):
+        digest.update(source.relative_to(package).as_posix().encode("utf-8") + b"\0" + source.read_bytes())
+    return digest.hexdigest()[:16]
+
+
+def _images_memory(
+    scenario: Scenario, scene: Scene, cache: Path, seed: int, progress: Progress, warn: Callable[[str], None]
+) -> VisualMemory:
+    """The profiled images-mode memory: the teach log and the memory, each cached."""
+    recipe, mseed = scenario.images, scenario.memory_seed_for(seed)
+    assert recipe is not None  # an images-mode scenario
+    teach_key = cache_key(
+        "teach",
+        scene.texts,
+        recipe.fps,
+        recipe.speed_mps,
+        recipe.image_noise,
+        recipe.image_encoding,
+        mseed,
+        code_digest(),
+    )
+    teach = cache / f"teach-{teach_key}.mcap"
+    if not teach.exists():
+        record_teach(
+            teach,
+            scene,
+            scenario.path,
+            fps=recipe.fps,
+            speed_mps=recipe.speed_mps,
+            seed=mseed,
+            image_encoding=recipe.image_encoding,
+            image_noise=recipe.image_noise,
+            progress=progress,
+        )
+    keys_key = cache_key("keys", teach.name, recipe.min_shared, recipe.features, mseed, code_digest())
+    built = cache / f"keys-{keys_key}.mcap"
+    if not built.exists():
+        made = memory_from_log(
+            teach, min_shared=recipe.min_shared, features=recipe.features, seed=mseed, progress=progress
+        )
+        for line in made.warnings:
+            warn(line)
+        write_memory(made.memory, built)
+    memory = read_memory(built)
+    return profile_memory(memory, scenario.profile, memory.make_frontend(), np.random.default_rng(mseed))
+
+
+def scenario_inputs(
+    scenario: Scenario,
+    scene: Scene,
+    cache: Path,
+    seed: int,
+    progress: Progress = no_progress,
+    warn: Callable[[str], None] = lambda line: None,
+) -> tuple[VisualMemory, WorldSpec, TaughtPath]:
+    """The profiled memory of a run with ``seed`` (from the cache, made and cached first when
+    it is not there), the world and the taught path; ``warn`` gets the memory building's warnings."""
+    path = build_path(scene.path)
+    world = scenario_world(scenario, scene.world, path)
+    mseed = scenario.memory_seed_for(seed)
+    recipe = scenario.points or scenario.images
+    memory_key = cache_key(scenario.mode, recipe, scenario.profile, scene.texts, mseed, code_digest())
+    cached = cache / f"memory-{memory_key}.mcap"
+    if cached.exists():
+        return read_memory(cached), world, path
+    if scenario.mode == "points":
+        attachments = {name: text.encode("utf-8") for name, text in scene.texts.items()}
+        memory = make_points_memory(scenario, world, path, scene.camera, seed, attachments)
+    else:
+        memory = _images_memory(scenario, scene, cache, seed, progress, warn)
+    write_memory(memory, cached)
+    return read_memory(cached), world, path  # as read back: a cached run replays the same memory
+
+
+def replay_scenario(
+    scenario: Scenario,
+    scene: Scene,
+    cache: Path,
+    seed: int,
+    progress: Progress = no_progress,
+    warn: Callable[[str], None] = lambda line: None,
+) -> RunResult:
+    """One closed-loop run of the scenario with ``seed``, its memory from :func:`scenario_inputs`."""
+    memory, world, path = scenario_inputs(scenario, scene, cache, seed, progress, warn)
+    with progress(len(memory) - 1, f"{scenario.name} seed {seed}") as advance:
+        return run_scenario(scenario, memory, world, path, seed, advance)
+
+
+@contextmanager
+def prepared(scenario_file: Path, output: Path, cache: Path | None) -> Iterator[tuple[Scenario, Scene, Path]]:
+    """The scenario, its scene and the cache folder (DIR/cache by default), the output and cache
+    folders created; a run that fails removes the folders it created that are still empty, so
+    that it leaves no output (a memory it cached stays)."""
+    scenario = load(Scenario, scenario_file, "scenario file")
+    try:
+        scene = load_scene(scenario.world, scenario.path, scenario.camera)
+    except VisnavError as e:  # a missing or bad world, path or camera: say which scenario names it
+        raise type(e)(f"{scenario_file}: {e}") from None
+    cache = cache or output / "cache"
+    made = [folder for folder in (output, cache) if not folder.exists()]
+    try:
+        output_folder(output)
+        yield scenario, scene, output_folder(cache)
+    except BaseException:
+        for folder in reversed(made):
+            with suppress(OSError):  # not there, or not empty
+                folder.rmdir()
+        raise
+
+
+def _plain(value: object) -> object:
+    """JSON-ready: floats to 6 significant digits, NaN as null."""
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, float):
+        return None if math.isnan(value) else float(f"{value:.6g}")
+    return value
+
+
+def sweep_document(scenario: Scenario, stats: SweepStats, summaries: list[RunSummary]) -> dict[str, Any]:
+    """The content of sweep.json (read by tools/paper_results.py)."""
+    runs = [
+        {
+            "seed": s.seed,
+            "status": s.status,
+            "keys_reached": s.keys_reached,
+            "n_keys": s.n_keys,
+            **{name: getattr(s, name) for name in SPREAD_FIELDS},
+        }
+        for s in summaries
+    ]
+    return cast(  # _plain keeps a dict a dict
+        dict[str, Any],
+        _plain(
+            {
+                "scenario": scenario.name,
+                "mode": scenario.mode,
+                "controller": scenario.replay.controller.kind,
+                "seeds": list(stats.seeds),
+                "n_completed": stats.n_completed,
+                "completion_rate": stats.completion_rate,
+                "spread": {name: asdict(spread) for name, spread in stats.spread.items()},
+                "runs": runs,
+            }
+        ),
+    )

@@ -1,0 +1,608 @@
+"""Epipolar geometry on the sphere, the paper's (3) and (4): essential matrix, epipoles, rotation.
+
+Bearings ``xc`` (current view) and ``xt`` (target key image) are unit vectors, (N, 3), row i
+of one matched with row i of the other. With ``Xc = R Xt + t`` (a point of the target camera
+frame mapped to the current camera frame) the epipolar constraint (3) is
+
+    Xc^T E Xt = 0,   E = [t]x R.
+
+The **current epipole** ``e_c`` is the left null vector of E (``E^T e_c = 0``; it is the
+direction of ``t``, the target camera's centre seen from the current camera) and the **target
+epipole** ``e_t`` the right null vector (the current centre seen from the target camera);
+``e_cx = e_c,x / e_c,z`` and ``e_tx = e_t,x / e_t,z`` are the paper's feedback (4).
+
+Estimators (method.md section 3):
+
+- ``planar`` (default): planar motion (rotation about the camera's y axis, translation in its
+  x-z plane) gives ``E = [[0, a, 0], [b, 0, c], [0, d, 0]]``; 4 unknowns up to scale, minimal
+  sample 3 matches; ``e_cx = -d / a``, ``e_tx = -c / b``.
+- ``eight-point`` (paper): the linear 8-point algorithm on bearings with rank-2 projection.
+
+Both run inside a RANSAC vectorised over hypotheses: minimal samples drawn in batches from the
+seeded generator, each batch's null vectors at once (closed-form minors for the planar one, one
+batched QR for the 8-point), its hypotheses scored at once with the MSAC (truncated quadratic)
+cost on at most 256 of the matches; it stops adaptively, once an all-inlier sample would
+have been drawn with the given confidence (at least ``min_hypotheses``, at most
+``n_hypotheses``). Then local optimisation on all matches: a least-squares refit on the inliers and a
+re-score, repeated (at most 3 times) until the inliers settle, and for the planar estimator a
+Gauss-Newton minimisation of the inliers' residual over the motion's 2 degrees of freedom (the
+linear refit is biased under noise). The residual is the sine of the angle between a bearing
+and the epipolar plane of its partner, averaged over the two views.
+
+Degenerate input raises :class:`GeometryError`: fewer matches than the minimal sample,
+non-finite bearings, fewer consistent matches than the minimal sample, or inliers that leave E
+undetermined (a null space of more than one dimension): no baseline (pure rotation), all points
+on one 3-D line or at the camera's height, all points on one plane (any plane for the 8-point,
+a vertical one, a single wall, for the planar estimator). These are exact degeneracies, met by
+noise-free data. Under noise the same configurations, and small baselines, give a result whose
+epipole the noise decides: it carries ``parallax_rad``, the de-rotated parallax of its inliers
+with the noise's share removed (about 0 without baseline), and the caller judges the epipole
+by it (the controller's guard near the key).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+from typing import Literal, cast
+
+import numpy as np
+
+from visnav_cli.camera.unified import UnifiedCamera
+from visnav_cli.errors import ConfigError, GeometryError
+
+Estimator = Literal["planar", "eight-point"]
+#: Matches in a minimal sample of each estimator (the fewest it accepts).
+MIN_MATCHES: dict[str, int] = {"planar": 3, "eight-point": 8}
+#: Entries of the row-major flattened E that the planar estimator solves for: a, b, c, d.
+_PLANAR_ENTRIES = np.array([1, 3, 5, 7])
+#: E is undetermined when its design matrix's second-smallest singular value is below this
+#: fraction of the largest (a null space of two or more dimensions).
+_DEGENERATE_RATIO = 1e-8
+#: At most this many least-squares refits (each on the inliers of the previous one).
+_MAX_REFITS = 3
+#: Median de-rotated angle over median epipolar residual for noise alone: the 2-D angle's
+#: Rayleigh median sqrt(2 ln 2) sigma_2 over the 1-D residual's half-normal median 0.6745 sigma_2
+#: (both differences of two noisy bearings).
+_PARALLAX_PER_RESIDUAL = math.sqrt(2.0 * math.log(2.0)) / 0.6744897501960817
+#: Gauss-Newton of the planar refinement: at most this many iterations, a tiny damping (keeps
+#: the 2x2 system solvable) and the step that ends it (rad; 1e-5 rather than 1e-7 saved a
+#: third of its time and moved no e_cx error of ``bench/bench_geometry.py`` by 0.001 deg).
+_GN_ITERATIONS, _GN_DAMPING, _GN_TOLERANCE_RAD = 8, 1e-12, 1e-5
+#: RANSAC draws its first min_hypotheses at once, then batches of this many (their null vectors
+#: and scores at once).
+_RANSAC_BATCH = 50
+#: RANSAC ranks its hypotheses on at most this many matches, drawn once per estimate; the
+#: inliers, refits and refinement use all of them.
+_SCORED_MATCHES = 256
+#: A unit epipole closer than this to the y axis has no x / z ratio (vertical motion).
+_VERTICAL_EPIPOLE = 1e-9
+#: All bearings parallel (Kabsch undetermined) below this ratio of singular values.
+_PARALLEL_RATIO = 1e-12
+#: Entries (00, 11, 22, 01, 02, 12) of a flattened symmetric 3x3 matching :func:`_quadratic`.
+_QUAD_ENTRIES = np.array([0, 4, 8, 1, 2, 5])
+_W = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+
+
+@dataclass(frozen=True)
+class EpipolarResult:
+    """Two-view geometry between the current view and a target key image.
+
+    Attributes:
+        E: (3, 3) essential matrix, ``Xc^T E Xt = 0``, unit Frobenius norm, sign such that
+            ``E ~ +[t]x R_cur_from_target``.
+        e_c: (3,) unit current epipole (left null vector of E), oriented towards the target
+            camera's centre: it is also the translation direction ``t / |t|``.
+        e_t: (3,) unit target epipole (right null vector of E), oriented towards the current
+            camera's centre as seen from the target camera.
+        e_cx, e_tx: the paper's x-coordinates ``e_x / e_z`` (±inf for sideways motion; a
+            vertical epipole raises GeometryError).
+        R_cur_from_target: (3, 3) rotation with ``Xc ~ R Xt + t``.
+        inliers: (N,) bool, the matches consistent with E (residual below the threshold).
+        n_inliers: number of inliers.
+        residual_rad: mean symmetric residual of the inliers, rad.
+        parallax_rad: de-rotated parallax of the inliers, rad (see :func:`derotated_parallax`),
+            with the bearing noise taken out (:func:`_denoised`): what the baseline gives.
+        R_derotation: (3, 3) the best-fit (Kabsch) rotation of the inliers, ``Xc ~ R Xt``: the
+            rotation between the views without the translation, well defined without
+            baseline, where E's own rotation is not.
+    """
+
+    E: np.ndarray
+    e_c: np.ndarray
+    e_t: np.ndarray
+    e_cx: float
+    e_tx: float
+    R_cur_from_target: np.ndarray
+    inliers: np.ndarray
+    n_inliers: int
+    residual_rad: float
+    parallax_rad: float
+    R_derotation: np.ndarray
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, np.ndarray):
+                value.flags.writeable = False
+
+    @property
+    def t_dir_cur(self) -> np.ndarray:
+        """(3,) unit translation direction of ``Xc = R Xt + t`` in the current frame (= e_c)."""
+        return self.e_c
+
+
+def default_threshold(camera: UnifiedCamera) -> float:
+    """RANSAC threshold in radians: the angle of about 2 px at the image centre, 2 (1 + xi) / fx."""
+    return 2.0 * (1.0 + camera.xi) / camera.fx
+
+
+def estimate_epipolar(
+    xc: np.ndarray,
+    xt: np.ndarray,
+    rng: np.random.Generator,
+    *,
+    threshold_rad: float,
+    estimator: Estimator = "planar",
+    n_hypotheses: int = 500,
+    confidence: float = 0.999,
+    min_hypotheses: int = 100,
+) -> EpipolarResult:
+    """Robust essential matrix, epipoles and rotation from matched bearings.
+
+    Args:
+        xc: (N, 3) unit bearings in the current view.
+        xt: (N, 3) unit bearings in the target key image, matched row by row with ``xc``.
+        rng: seeded generator; the only source of randomness.
+        threshold_rad: inlier threshold on the symmetric residual, rad (see
+            :func:`default_threshold`).
+        estimator: ``"planar"`` (default) or ``"eight-point"`` (the paper's).
+        n_hypotheses: the most RANSAC hypotheses (minimal samples) drawn.
+        confidence: RANSAC stops once an all-inlier sample would have been drawn with this
+            probability, given the best hypothesis's inlier ratio ...
+        min_hypotheses: ... and at least this many were drawn: under noise, the best of more
+            hypotheses refits better (with 32, 0.5 px noise on the paper camera gave one
+            consecutive-key epipole of -2.9 for -0.28).
+
+    Raises:
+        ConfigError: unknown estimator, non-positive threshold or hypothesis count.
+        GeometryError: degenerate input (see the module docstring).
+    """
+    if estimator not in MIN_MATCHES:
+        raise ConfigError(f"unknown essential-matrix estimator {estimator!r}; use one of {sorted(MIN_MATCHES)}")
+    if not threshold_rad > 0.0:
+        raise ConfigError(f"the RANSAC threshold must be positive, got {threshold_rad}")
+    if n_hypotheses < 1:
+        raise ConfigError(f"the RANSAC hypothesis count must be at least 1, got {n_hypotheses}")
+    if not 0.0 < confidence < 1.0:
+        raise ConfigError(f"the RANSAC confidence must be in (0, 1), got {confidence}")
+    xc, xt = _check_matches(xc, xt)
+    m = MIN_MATCHES[estimator]
+    if len(xc) < m:
+        raise GeometryError(f"{estimator} needs at least {m} matches, got {len(xc)}")
+    if estimator == "planar":
+        terms: tuple[np.ndarray, ...] = (_planar_monomials(xc, xt),)
+        design, score = terms[0][:, :4], _planar_scores
+    else:
+        terms = _terms(xc, xt)
+        design, score = terms[0], _essential_scores
+
+    # RANSAC, adaptive: batches of minimal samples, each batch's null vectors at once, its hypotheses scored at once (MSAC: truncated quadratic cost) on at most
+    # _SCORED_MATCHES matches drawn once; it stops once the best hypothesis's inlier ratio w
+    # makes a further all-inlier sample unlikely to be missed, log(1 - confidence) / log(1 - w^m)
+    # hypotheses, or at n_hypotheses. Scored in float32: only the ranking matters.
+    scored: np.ndarray | slice = (
+        np.sort(rng.choice(len(xc), _SCORED_MATCHES, replace=False)) if len(xc) > _SCORED_MATCHES else slice(None)
+    )
+    terms32 = tuple(term[scored].astype(np.float32) for term in terms)
+    limit = np.float32(threshold_rad)
+    needed: float  # n_hypotheses, then _hypotheses_needed's count (inf without inliers)
+    best_cost, best_params, drawn, needed = np.inf, None, 0, n_hypotheses
+    while drawn < min(max(needed, min_hypotheses), n_hypotheses):
+        count = min(_RANSAC_BATCH if drawn else min_hypotheses, n_hypotheses - drawn)
+        samples = _sample_subsets(len(xc), m, count, rng)
+        params = _hypotheses(design[samples], estimator)
+        clipped = np.minimum(score(terms32, params.astype(np.float32)), limit)
+        cost = np.where(np.isfinite(params[:, 0]), np.einsum("nh,nh->h", clipped, clipped), np.inf)
+        best = int(np.argmin(cost))
+        if cost[best] < best_cost:
+            best_cost, best_params = cost[best], params[best]
+            needed = _hypotheses_needed(np.count_nonzero(clipped[:, best] < limit) / len(clipped), m, confidence)
+        drawn += count
+    if best_params is None:  # every minimal sample had more than one null vector
+        raise _degenerate(estimator)
+    inliers = score(terms, best_params[None])[:, 0] < threshold_rad
+
+    # Local optimisation: least-squares refits on the inliers and re-scores, until the inliers settle.
+    for _ in range(_MAX_REFITS):
+        _consensus(inliers, m)
+        params = _refit(design[inliers], estimator)
+        residual = score(terms, params[None])[:, 0]
+        settled = np.array_equal(residual < threshold_rad, inliers)
+        inliers = residual < threshold_rad
+        if settled:
+            break
+    n_inliers = _consensus(inliers, m)
+    if estimator == "planar":  # the linear refit is biased under noise: minimise the residual itself
+        params = _refine_planar(terms[0][inliers], params)
+        residual = score(terms, params[None])[:, 0]
+        inliers = residual < threshold_rad
+        n_inliers = _consensus(inliers, m)
+    E = _essential(params)
+
+    xc_in, xt_in = xc[inliers], xt[inliers]
+    R_derotation = _kabsch(xc_in, xt_in)  # (at least m >= 3 inliers)
+    u, _, vt = np.linalg.svd(E)
+    e_c, e_t = u[:, 2], vt[2]
+    if estimator == "planar":
+        rotations = _planar_rotation(E)[None]
+    else:
+        u_r = u * np.sign(np.linalg.det(u))
+        vt_r = vt * np.sign(np.linalg.det(vt))
+        rotations = np.stack([u_r @ _W @ vt_r, u_r @ _W.T @ vt_r])
+    R, sign = _cheirality(xc_in, xt_in, rotations, e_c)
+    e_c = sign * e_c
+    e_t = e_t if e_t @ (R.T @ e_c) <= 0.0 else -e_t
+    E = (E if np.sum(E * (_skew(e_c) @ R)) >= 0.0 else -E) / np.linalg.norm(E)
+    if min(np.hypot(e_c[0], e_c[2]), np.hypot(e_t[0], e_t[2])) < _VERTICAL_EPIPOLE:
+        raise GeometryError("the epipole is vertical (motion along the camera's y axis): e_x / e_z is undefined")
+    with np.errstate(divide="ignore"):  # +-inf for sideways motion, the epipole at infinity
+        e_cx, e_tx = np.divide(e_c[0], e_c[2]), np.divide(e_t[0], e_t[2])
+    return EpipolarResult(
+        E=E,
+        e_c=e_c,
+        e_t=e_t,
+        e_cx=float(e_cx),
+        e_tx=float(e_tx),
+        R_cur_from_target=R,
+        inliers=inliers,
+        n_inliers=n_inliers,
+        residual_rad=float(residual[inliers].mean()),
+        parallax_rad=_denoised(_median_angle(xc_in, xt_in, R_derotation), float(np.median(residual[inliers]))),
+        R_derotation=R_derotation,
+    )
+
+
+def angle_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(N,) angles (rad) between the unit vectors (N, 3) ``a`` and ``b``, from their chord:
+    2 arcsin(|a - b| / 2), exact for unit vectors and well conditioned at small angles."""
+    chord = np.linalg.norm(a - b, axis=1)
+    angles: np.ndarray = 2.0 * np.arcsin(np.minimum(0.5 * chord, 1.0))
+    return angles
+
+
+def kabsch_rotation(xc: np.ndarray, xt: np.ndarray) -> np.ndarray:
+    """Best-fit rotation ``R`` (3, 3) minimising ``sum |xc_i - R xt_i|^2`` (Kabsch).
+
+    Args:
+        xc, xt: (N, 3) matched unit bearings, current and target.
+
+    Raises:
+        GeometryError: fewer than 2 matches, or all bearings parallel (rotation undetermined).
+    """
+    xc, xt = _check_matches(xc, xt)
+    if len(xc) < 2:
+        raise GeometryError(f"a best-fit rotation needs at least 2 matches, got {len(xc)}")
+    return _kabsch(xc, xt)
+
+
+def _kabsch(xc: np.ndarray, xt: np.ndarray) -> np.ndarray:
+    """:func:`kabsch_rotation` of checked bearings, at least 2."""
+    u, s, vt = np.linalg.svd(xc.T @ xt)
+    if s[1] <= _PARALLEL_RATIO * s[0]:
+        raise GeometryError("all bearings are parallel: the rotation between the views is undetermined")
+    d = np.sign(np.linalg.det(u @ vt))
+    return cast(np.ndarray, (u * np.array([1.0, 1.0, d])) @ vt)
+
+
+def derotated_error(xc: np.ndarray, xt: np.ndarray, R_cur_from_target: np.ndarray) -> float:
+    """Median angle (rad) between ``xc_i`` and ``R xt_i``: the image error once the rotation is removed.
+
+    The median, not the mean: a wrong match that passes the epipolar test (it lies near its
+    partner's epipolar plane, anywhere along it) has an arbitrary angle, and a few of them
+    would dominate a mean (with 30 % random outliers about 2 % of the inliers are such, and
+    the mean parallax near a key was 5 times the true one).
+
+    Args:
+        xc, xt: (N, 3) matched unit bearings, N >= 1.
+        R_cur_from_target: (3, 3) rotation, e.g. from :func:`estimate_epipolar` or
+            :func:`kabsch_rotation`.
+    """
+    xc, xt = _check_matches(xc, xt)
+    if len(xc) == 0:
+        raise GeometryError("the image error needs at least 1 match")
+    return _median_angle(xc, xt, np.asarray(R_cur_from_target, dtype=float))
+
+
+def _median_angle(xc: np.ndarray, xt: np.ndarray, R_cur_from_target: np.ndarray) -> float:
+    """:func:`derotated_error` of checked bearings, at least 1."""
+    return float(np.median(angle_between(xc, xt @ R_cur_from_target.T)))
+
+
+def derotated_parallax(xc: np.ndarray, xt: np.ndarray) -> float:
+    """De-rotated parallax (rad): the median angle between matched bearings after the Kabsch rotation.
+
+    About zero for a pure rotation; grows with the baseline (method.md section 6, the guard).
+    """
+    return derotated_error(xc, xt, kabsch_rotation(xc, xt))
+
+
+# --- internals ---------------------------------------------------------------------------
+def _check_matches(xc: np.ndarray, xt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    xc, xt = np.asarray(xc, dtype=float), np.asarray(xt, dtype=float)
+    if xc.ndim != 2 or xc.shape[1:] != (3,) or xc.shape != xt.shape:
+        raise GeometryError(f"matched bearings must be two (N, 3) arrays, got {xc.shape} and {xt.shape}")
+    if not (np.all(np.isfinite(xc)) and np.all(np.isfinite(xt))):
+        raise GeometryError("matched bearings must be finite (drop invalid lifts first)")
+    return xc, xt
+
+
+def _terms(xc: np.ndarray, xt: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per-match terms of every residual evaluation, computed once.
+
+    Returns the rows of the linear system ``A vec(E) = 0`` (row-major vec, so that
+    ``Xc^T E Xt = A_i . vec(E)``), (N, 9), and the quadratic monomials of xc and of xt, (N, 6).
+    """
+    return (xc[:, :, None] * xt[:, None, :]).reshape(-1, 9), _quadratic(xc), _quadratic(xt)
+
+
+def _hypotheses(rows: np.ndarray, estimator: str) -> np.ndarray:
+    """Minimal samples' design rows (H, m, k) -> parameters (H, k), from their null vectors: the
+    planar entries (a, b, c, d), unit norm ([[0, a, 0], [b, 0, c], [0, d, 0]] is rank 2 by
+    construction; NaN for a sample without a one-dimensional null space), or an 8-point E's 9
+    entries projected to rank 2."""
+    if estimator == "planar":
+        # The null vector of 3 rows in 4-D: its entries are the signed 3x3 minors (a cross product).
+        c0, c1, c2, c3 = rows.transpose(2, 0, 1)  # (H, 3) each: the rows' entries a, b, c, d
+        c23, c01 = np.cross(c2, c3), np.cross(c0, c1)
+        null = np.stack(
+            [np.sum(c1 * c23, axis=1), -np.sum(c0 * c23, axis=1), np.sum(c01 * c3, axis=1), -np.sum(c01 * c2, axis=1)],
+            axis=1,
+        )
+        norm = np.linalg.norm(null, axis=1, keepdims=True)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(
+                norm > _DEGENERATE_RATIO * np.linalg.norm(rows, axis=(1, 2))[:, None] ** 3, null / norm, np.nan
+            )
+    q, _ = np.linalg.qr(rows.transpose(0, 2, 1), mode="complete")
+    return _rank2(q[:, :, -1])
+
+
+def _rank2(flat: np.ndarray) -> np.ndarray:
+    """(H, 9) flattened 3x3 matrices -> the nearest rank-2 ones (H, 9), the smallest singular value zeroed."""
+    u, s, vt = np.linalg.svd(flat.reshape(-1, 3, 3))
+    s[:, 2] = 0.0
+    rank2: np.ndarray = (u * s[:, None, :]) @ vt
+    return rank2.reshape(-1, 9)
+
+
+def _essential(params: np.ndarray) -> np.ndarray:
+    """(4 or 9,) parameters of :func:`_hypotheses` -> E (3, 3)."""
+    if len(params) == 9:
+        return params.reshape(3, 3)
+    flat = np.zeros(9)
+    flat[_PLANAR_ENTRIES] = params
+    return flat.reshape(3, 3)
+
+
+def _hypotheses_needed(inlier_ratio: float, m: int, confidence: float) -> float:
+    """RANSAC's stopping count log(1 - confidence) / log(1 - w^m) for an inlier ratio w."""
+    all_inliers = inlier_ratio**m
+    if all_inliers >= 1.0:
+        return 1.0
+    if all_inliers <= 0.0:
+        return np.inf
+    return math.log(1.0 - confidence) / math.log1p(-all_inliers)
+
+
+def _consensus(inliers: np.ndarray | None, m: int) -> int:
+    """The number of inliers (None: none); GeometryError below the minimal sample ``m``."""
+    n_inliers = 0 if inliers is None else int(np.count_nonzero(inliers))  # (np.count_nonzero(None) is 0 too)
+    if n_inliers < m:
+        raise GeometryError(f"only {n_inliers} matches agree on an essential matrix; need at least {m}")
+    return n_inliers
+
+
+def _refit(rows: np.ndarray, estimator: str) -> np.ndarray:
+    """Least-squares parameters (k,) (see :func:`_hypotheses`) from the inliers' design rows
+    (n, k): the smallest right singular vector.
+
+    Raises GeometryError when the null space has more than one dimension (E undetermined).
+    """
+    k = rows.shape[1]
+    rows = np.vstack([rows, np.zeros((max(0, k - len(rows)), k))])  # keep k singular values
+    _, s, vt = np.linalg.svd(rows, full_matrices=False)
+    if s[-2] <= _DEGENERATE_RATIO * s[0]:
+        raise _degenerate(estimator)
+    return cast(np.ndarray, vt[-1] if estimator == "planar" else _rank2(vt[-1][None])[0])
+
+
+def _degenerate(estimator: str) -> GeometryError:
+    return GeometryError(
+        f"degenerate matches: they do not determine the {estimator} essential matrix "
+        "(no baseline, or all points on one line or plane)"
+    )
+
+
+def _denoised(parallax_rad: float, median_residual_rad: float) -> float:
+    """The de-rotated parallax without the bearing noise's share: sqrt(p^2 - (c r)^2), 0 below.
+
+    Under isotropic Gaussian bearing noise the median de-rotated angle of a view pair without
+    baseline is _PARALLAX_PER_RESIDUAL times the inliers' median epipolar residual (both are
+    noise alone there), and noise and baseline add in quadrature. Without it the noise floor
+    (0.016 rad for 0.5 px on the paper camera) hides the parallax falling to zero at the key.
+    """
+    noise = _PARALLAX_PER_RESIDUAL * median_residual_rad
+    return math.sqrt(max(parallax_rad * parallax_rad - noise * noise, 0.0))
+
+
+def _planar_entries(theta: float, phi: float) -> np.ndarray:
+    """(3, 4) the entries (a, b, c, d) = (E01, E10, E12, E21) of the planar E = [t]x R,
+    t = (sin theta, 0, cos theta), R the rotation of :func:`_planar_rotation` by phi (row 0),
+    and their derivatives by theta (row 1) and by phi (row 2)."""
+    st, ct, sp, cp = math.sin(theta), math.cos(theta), math.sin(phi), math.cos(phi)
+    return np.array(
+        [
+            [-ct, ct * cp + st * sp, ct * sp - st * cp, st],
+            [st, ct * sp - st * cp, -st * sp - ct * cp, ct],
+            [0.0, st * cp - ct * sp, ct * cp + st * sp, 0.0],
+        ]
+    )
+
+
+def _planar_residuals(monomials: np.ndarray, angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(N,) signed symmetric residuals of :func:`_residuals` for the planar E of ``angles``
+    (theta, phi) and their (N, 2) Jacobian: r = alg (1/|E xt| + 1/|E^T xc|) / 2.
+
+    With E's entries (a, b, c, d): alg = a xc_x xt_y + b xc_y xt_x + c xc_y xt_z + d xc_z xt_y,
+    |E xt|^2 = (a^2 + d^2) xt_y^2 + b^2 xt_x^2 + 2 b c xt_x xt_z + c^2 xt_z^2 and
+    |E^T xc|^2 = (b^2 + c^2) xc_y^2 + a^2 xc_x^2 + 2 a d xc_x xc_z + d^2 xc_z^2, so each of them
+    and their derivatives is 4 of the per-match monomials (N, 12) of :func:`_planar_monomials`
+    times 4 numbers.
+    """
+    entries = _planar_entries(*angles)  # (3, 4): the value, then d/dtheta, d/dphi
+    (a, b, c, d), (ea, eb, ec, ed) = entries[0], entries.T
+    weights = np.array([1.0, 2.0, 2.0])  # d(x^2) = 2 x dx
+    alg = monomials[:, :4] @ entries.T  # (N, 3) each: the value, then its two derivatives
+    n2_t = monomials[:, 4:8] @ (np.array([a * ea + d * ed, b * eb, b * ec + c * eb, c * ec]) * weights)
+    n2_c = monomials[:, 8:] @ (np.array([b * eb + c * ec, a * ea, a * ed + d * ea, d * ed]) * weights)
+    inv_t, inv_c = 1.0 / np.sqrt(n2_t[:, 0]), 1.0 / np.sqrt(n2_c[:, 0])
+    scale = inv_t + inv_c
+    cube_t, cube_c = inv_t * inv_t * inv_t, inv_c * inv_c * inv_c  # (** 3 is a general power, far slower)
+    d_scale = -0.5 * (n2_t[:, 1:] * cube_t[:, None] + n2_c[:, 1:] * cube_c[:, None])  # d(1/n) = -d(n^2) / 2 n^3
+    return 0.5 * alg[:, 0] * scale, 0.5 * (alg[:, 1:] * scale[:, None] + alg[:, :1] * d_scale)
+
+
+def _planar_monomials(xc: np.ndarray, xt: np.ndarray) -> np.ndarray:
+    """(N, 12) per-match monomials of the planar residual (:func:`_planar_residuals`): those of
+    the algebraic error (the planar design rows), of |E xt|^2 and of |E^T xc|^2, 4 each."""
+    return np.stack(
+        [
+            *(xc[:, 0] * xt[:, 1], xc[:, 1] * xt[:, 0], xc[:, 1] * xt[:, 2], xc[:, 2] * xt[:, 1]),
+            *(xt[:, 1] ** 2, xt[:, 0] ** 2, xt[:, 0] * xt[:, 2], xt[:, 2] ** 2),
+            *(xc[:, 1] ** 2, xc[:, 0] ** 2, xc[:, 0] * xc[:, 2], xc[:, 2] ** 2),
+        ],
+        axis=1,
+    )
+
+
+def _planar_scores(terms: tuple[np.ndarray, ...], params: np.ndarray) -> np.ndarray:
+    """(N, H) symmetric residuals (:func:`_residuals`) of H planar hypotheses with entries
+    ``params`` (H, 4) = (a, b, c, d); ``terms`` is (:func:`_planar_monomials`,): each term is
+    a product of its 4 monomials with each hypothesis's 4 coefficients."""
+    (monomials,) = terms
+    a, b, c, d = params.T
+    algebraic = np.abs(monomials[:, :4] @ params.T)
+    norm_t = monomials[:, 4:8] @ np.array([a * a + d * d, b * b, 2 * b * c, c * c])
+    norm_c = monomials[:, 8:] @ np.array([b * b + c * c, a * a, 2 * a * d, d * d])
+    return _symmetric(algebraic, norm_t, norm_c)
+
+
+def _essential_scores(terms: tuple[np.ndarray, ...], params: np.ndarray) -> np.ndarray:
+    """(N, H) symmetric residuals of H essential matrices given by their 9 entries (H, 9)."""
+    return _residuals(terms, params.reshape(-1, 3, 3))
+
+
+def _refine_planar(monomials: np.ndarray, params: np.ndarray) -> np.ndarray:
+    """Gauss-Newton on the planar motion's 2 degrees of freedom (translation azimuth, yaw),
+    minimising the inliers' symmetric residual (:func:`_residuals`) from the linear fit's
+    entries ``params`` (4,); ``monomials`` (n, 12) are the inliers' :func:`_planar_monomials`.
+
+    The linear (algebraic) refit is biased under noise: with 0.5 px on the paper camera its
+    epipole was 4-7 deg off at 0-30 % of the way to the key where this gives 0.4-0.8 deg. A step
+    is kept only when it lowers the cost. Returns the entries (4,), unit norm.
+    """
+    a, _, _, d = params
+    R = _planar_rotation(_essential(params))
+    angles = np.array([math.atan2(d, -a), math.atan2(R[0, 2], R[0, 0])])  # t ~ (d, 0, -a)
+    r, jac = _planar_residuals(monomials, angles)
+    for _ in range(_GN_ITERATIONS):
+        (h00, h01), (_, h11) = jac.T @ jac + _GN_DAMPING * np.eye(2)
+        g0, g1 = jac.T @ r
+        delta = np.array([h01 * g1 - h11 * g0, h01 * g0 - h00 * g1]) / (h00 * h11 - h01 * h01)  # -H^-1 g
+        r_trial, jac_trial = _planar_residuals(monomials, angles + delta)
+        if r_trial @ r_trial >= r @ r:
+            break
+        angles, r, jac = angles + delta, r_trial, jac_trial
+        if np.max(np.abs(delta)) < _GN_TOLERANCE_RAD:
+            break
+    refined: np.ndarray = _planar_entries(*angles)[0]
+    return cast(np.ndarray, refined / np.linalg.norm(refined))
+
+
+def _sample_subsets(n: int, m: int, count: int, rng: np.random.Generator) -> np.ndarray:
+    """(count, m) indices, each row a uniform random m-subset of range(n) (Floyd's algorithm)."""
+    samples = np.empty((count, m), dtype=np.intp)
+    for col, j in enumerate(range(n - m, n)):
+        pick = rng.integers(0, j + 1, size=count)
+        taken = np.any(samples[:, :col] == pick[:, None], axis=1)
+        samples[:, col] = np.where(taken, j, pick)
+    return samples
+
+
+def _quadratic(x: np.ndarray) -> np.ndarray:
+    """(N, 3) -> (N, 6) monomials so that ``x^T G x = _quadratic(x) @ G.reshape(9)[_QUAD_ENTRIES]``."""
+    return np.stack(
+        [x[:, 0] ** 2, x[:, 1] ** 2, x[:, 2] ** 2, 2 * x[:, 0] * x[:, 1], 2 * x[:, 0] * x[:, 2], 2 * x[:, 1] * x[:, 2]],
+        axis=1,
+    )
+
+
+def _residuals(terms: tuple[np.ndarray, ...], E: np.ndarray) -> np.ndarray:
+    """(N, H) symmetric residuals of H essential matrices (H, 3, 3); ``terms`` from :func:`_terms`.
+
+    ``|Xc^T E Xt| / |E Xt|`` is the sine of the angle between Xc and the epipolar plane of Xt
+    (normal E Xt), ``|Xc^T E Xt| / |E^T Xc|`` the same in the target view; the mean of both.
+    The squared norms are quadratic forms in the bearings (``Xt^T E^T E Xt``), so every term is
+    one (N, k) @ (k, H) product; the rest runs in place.
+    """
+    design, quad_c, quad_t = terms
+    algebraic = np.abs(design @ E.reshape(-1, 9).T)
+    norm_t = quad_t @ (E.transpose(0, 2, 1) @ E).reshape(-1, 9)[:, _QUAD_ENTRIES].T
+    norm_c = quad_c @ (E @ E.transpose(0, 2, 1)).reshape(-1, 9)[:, _QUAD_ENTRIES].T
+    return _symmetric(algebraic, norm_t, norm_c)
+
+
+def _symmetric(algebraic: np.ndarray, norm_t: np.ndarray, norm_c: np.ndarray) -> np.ndarray:
+    """(N, H) ``(|alg| / |E Xt| + |alg| / |E^T Xc|) / 2`` from the algebraic errors and the
+    squared norms, each (N, H); in place, in the inputs' dtype."""
+    tiny = np.finfo(algebraic.dtype).tiny
+    for norm in (norm_t, norm_c):
+        np.sqrt(np.maximum(norm, tiny, out=norm), out=norm)
+        np.divide(algebraic, norm, out=norm)
+    norm_t += norm_c
+    norm_t *= 0.5
+    return norm_t
+
+
+def _planar_rotation(E: np.ndarray) -> np.ndarray:
+    """Closed-form yaw rotation of a planar E = [t]x R, t = (tx, 0, tz), R = R(phi)^T.
+
+    With a = -tz, d = tx: b = tz cos phi + tx sin phi, c = tz sin phi - tx cos phi, so
+    (cos phi, sin phi) ~ (-a b - d c, d b - a c), whatever the scale and sign of E.
+    """
+    a, b, c, d = E.reshape(9)[_PLANAR_ENTRIES]
+    phi = np.arctan2(d * b - a * c, -a * b - d * c)
+    cos, sin = np.cos(phi), np.sin(phi)
+    return np.array([[cos, 0.0, sin], [0.0, 1.0, 0.0], [-sin, 0.0, cos]])
+
+
+def _cheirality(xc: np.ndarray, xt: np.ndarray, rotations: np.ndarray, t_unit: np.ndarray) -> tuple[np.ndarray, float]:
+    """The (rotation, sign of t) that puts most triangulated inliers in front of both cameras.
+
+    For ``lc xc = lt R xt + t`` (least squares, c = xc . R xt, 1 - c^2 >= 0):
+    ``lc ~ (xc.t - c (R xt).t)`` and ``lt ~ (c xc.t - (R xt).t)``; both must be positive.
+    """
+    rotated = np.einsum("rij,nj->rni", rotations, xt)  # (C, N, 3)
+    c = np.sum(xc * rotated, axis=2)
+    signs = np.array([1.0, -1.0])
+    p = (xc @ t_unit)[None, None] * signs[:, None, None]  # (2, C, N)
+    q = (rotated @ t_unit)[None] * signs[:, None, None]
+    in_front = np.count_nonzero(((p - c * q) > 0) & ((c * p - q) > 0), axis=2)  # (2, C)
+    sign_index, rotation_index = np.unravel_index(np.argmax(in_front), in_front.shape)
+    return rotations[rotation_index], float(signs[sign_index])
+
+
+def _skew(v: np.ndarray) -> np.ndarray:
+    """(3,) -> (3, 3) cross-product matrix ``[v]x``."""
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
