@@ -201,3 +201,15 @@ def test_simulate_reports_a_folder_it_cannot_create(tmp_path):
     result = run("simulate", "calibration", "--camera", "pinhole-640x480", "-o", tmp_path / "new", "--views", 1)
     assert_one_line_error(result, "cannot write")
     assert not (tmp_path / "new").exists()
+
+
+def test_the_commands_spelled_out_models_and_formats_are_the_librarys():
+    from typing import get_args
+
+    from visnav_cli.camera.calibrate import MODELS
+    from visnav_cli.cli.calibrate_cmd import FORMATS
+    from visnav_cli.cli.calibrate_cmd import MODELS as CLI_MODELS
+    from visnav_cli.io.camera_files import CameraFormat
+
+    assert CLI_MODELS == MODELS
+    assert get_args(CameraFormat) == FORMATS

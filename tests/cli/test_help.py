@@ -4,6 +4,7 @@ option, whole one-line descriptions, an example per command, ``--version``, exit
 from __future__ import annotations
 
 import re
+import subprocess
 import sys
 from importlib.metadata import version
 from typing import get_args
@@ -14,6 +15,7 @@ from typer.testing import CliRunner
 
 import visnav_cli.cli.inspect_cmd
 import visnav_cli.cli.main as cli_main
+import visnav_cli.io.mcap_read
 from visnav_cli.camera.calibrate import MODELS
 from visnav_cli.cli.main import app
 from visnav_cli.control.supervisor import Distance, Kind, Switching
@@ -189,13 +191,32 @@ def test_interrupted_is_130_and_a_bug_is_1(monkeypatch, tmp_path):
     def interrupt(path):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(visnav_cli.cli.inspect_cmd, "summarize", interrupt)
+    monkeypatch.setattr(visnav_cli.io.mcap_read, "summarize", interrupt)
     result = invoke("inspect", tmp_path / "log.mcap")
     assert result.exit_code == 130 and result.stderr == "visnav: interrupted\n"
 
     def bug(path):
         raise RuntimeError("a bug")
 
-    monkeypatch.setattr(visnav_cli.cli.inspect_cmd, "summarize", bug)
+    monkeypatch.setattr(visnav_cli.io.mcap_read, "summarize", bug)
     result = invoke("inspect", tmp_path / "log.mcap")
     assert result.exit_code == 1 and isinstance(result.exception, RuntimeError)
+
+
+def test_the_commands_spelled_out_choices_are_the_librarys():
+    from visnav_cli.cli import replay_cmd, simulate_cmd
+    from visnav_cli.io.teach_log import ImageEncoding
+    from visnav_cli.memory.visual_memory import Mode
+
+    assert get_args(replay_cmd.Mode) == get_args(Mode)
+    assert get_args(simulate_cmd.ImageEncoding) == get_args(ImageEncoding)
+
+
+def test_help_imports_no_heavy_library():
+    """``visnav --help`` loads the commands, not OpenCV, MCAP, rosbags, YAML or matplotlib (start-up time)."""
+    code = (
+        "import sys, visnav_cli.cli.main; "
+        "print(' '.join(m for m in ('cv2', 'mcap', 'rosbags', 'yaml', 'matplotlib') if m in sys.modules))"
+    )
+    loaded = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    assert loaded == []

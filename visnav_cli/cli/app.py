@@ -12,7 +12,6 @@ import re
 import sys
 import warnings
 from collections.abc import Sequence
-from importlib.metadata import PackageNotFoundError, version
 from typing import Annotated, Any, cast
 
 import typer
@@ -116,6 +115,8 @@ app.add_typer(simulate_app, name="simulate")
 
 
 def package_version() -> str:
+    from importlib.metadata import PackageNotFoundError, version  # (only --version needs it)
+
     try:
         return version("visnav")
     except PackageNotFoundError:  # run from a source tree that is not installed

@@ -3,30 +3,29 @@ calibration`` (chessboard views rendered through a known camera)."""
 
 from __future__ import annotations
 
-import glob
 import os
 import re
 import shutil
-from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import Annotated, get_args
+from typing import TYPE_CHECKING, Annotated
 
-import cv2
-import numpy as np
 import typer
 
-from visnav_cli.camera.calibrate import MODELS, Board, CalibrationResult, calibrate, coverage_figure
 from visnav_cli.cli.app import app, simulate_app
 from visnav_cli.cli.common import check_not_input, preset_file, progress, reports_errors, warn
 from visnav_cli.errors import ConfigError, OutputError
 from visnav_cli.io.atomic import atomic_path, check_output_folder, check_output_path
-from visnav_cli.io.camera_files import CameraFormat, read_camera, write_camera
-from visnav_cli.io.mcap_read import ReadStats, iter_images, select_image_topic, summarize
-from visnav_cli.sim.chessboard import calibration_views
 
-#: Inputs read with cv2.VideoCapture (every other file with cv2.imread).
-VIDEO_SUFFIXES = {".mp4", ".avi", ".mov", ".mkv", ".webm", ".m4v", ".mpg", ".mpeg", ".wmv"}
-Frames = Iterator[tuple[str, np.ndarray | None]]
+if TYPE_CHECKING:
+    import numpy as np
+
+    from visnav_cli.camera.calibrate import CalibrationResult
+
+#: The calibration models and camera-file formats (``camera.calibrate.Model``,
+#: ``io.camera_files.CameraFormat``; tests/cli/test_calibrate_cmd.py checks they agree), spelled
+#: out so that the command's options need neither OpenCV nor the YAML reader to be imported.
+MODELS = ("omni", "pinhole")
+FORMATS = ("kalibr", "opencv")
 
 
 def parse_pattern(text: str) -> tuple[int, int]:
@@ -35,85 +34,6 @@ def parse_pattern(text: str) -> tuple[int, int]:
     if not match:
         raise ConfigError(f"--pattern must be COLUMNSxROWS inner corners, e.g. 8x6; got {text!r}")
     return int(match[1]), int(match[2])
-
-
-def _expand(inputs: list[str]) -> list[Path]:
-    """Files and globs (expanded here too, for quoted patterns) -> existing files, in order."""
-    paths: list[Path] = []
-    for text in inputs:
-        if any(ch in text for ch in "*?["):
-            matches = sorted(glob.glob(text))
-            if not matches:
-                raise ConfigError(f"no file matches {text!r}")
-            paths += [Path(m) for m in matches if not Path(m).is_dir()]
-        elif not Path(text).exists():
-            raise ConfigError(f"no such image or video: {text}")
-        elif Path(text).is_dir():
-            raise ConfigError(f"{text} is a directory; give image files or a glob such as '{text}/*.png'")
-        else:
-            paths.append(Path(text))
-    return paths
-
-
-def _gray(image: np.ndarray) -> np.ndarray:
-    return image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
-
-
-def _video_frames(path: Path, every: int) -> Frames:
-    capture = cv2.VideoCapture(str(path))
-    if not capture.isOpened():
-        yield str(path), None
-        return
-    try:
-        index = 0
-        while True:
-            ok, image = capture.read()
-            if not ok:
-                break
-            if index % every == 0:
-                yield f"{path}#{index}", _gray(image)
-            index += 1
-    finally:
-        capture.release()
-    if index == 0:
-        yield str(path), None
-
-
-def _frames(paths: list[Path], mcap: Path | None, topic: str | None, every: int, stats: ReadStats) -> Frames:
-    """``(name, gray uint8 or None if unreadable)`` of every image file, every ``every``-th
-    frame of each video and of the MCAP log's image topic."""
-    for path in paths:
-        if path.suffix.lower() in VIDEO_SUFFIXES:
-            yield from _video_frames(path, every)
-        else:
-            yield str(path), cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
-    if mcap is not None:
-        for index, frame in enumerate(iter_images(mcap, topic, stats)):
-            if index % every == 0:
-                yield f"{mcap}#{index}", frame.gray
-
-
-def _frame_count(paths: list[Path], mcap: Path | None, topic: str | None, every: int) -> int:
-    """How many frames :func:`_frames` yields (a video's count is its container's estimate)."""
-    count = 0
-    for path in paths:
-        if path.suffix.lower() in VIDEO_SUFFIXES:
-            capture = cv2.VideoCapture(str(path))
-            count += max(1, -(-int(capture.get(cv2.CAP_PROP_FRAME_COUNT)) // every))
-            capture.release()
-        else:
-            count += 1
-    if mcap is not None:
-        name = select_image_topic(mcap, topic)
-        count += -(-sum(t.count for t in summarize(mcap).topics if t.topic == name) // every)
-    return count
-
-
-def _counted(frames: Frames, advance: Callable[[int], None]) -> Frames:
-    """``frames``, calling ``advance(1)`` after each."""
-    for frame in frames:
-        yield frame
-        advance(1)
 
 
 def format_report(result: CalibrationResult) -> str:
@@ -142,12 +62,14 @@ def format_report(result: CalibrationResult) -> str:
 
 
 def _png(image: np.ndarray) -> bytes:
+    import cv2
+
     return cv2.imencode(".png", image)[1].tobytes()
 
 
 def _check_format(fmt: str) -> None:
-    if fmt not in get_args(CameraFormat):
-        raise ConfigError(f"unknown --format {fmt!r} (supported: {', '.join(get_args(CameraFormat))})")
+    if fmt not in FORMATS:
+        raise ConfigError(f"unknown --format {fmt!r} (supported: {', '.join(FORMATS)})")
 
 
 @app.command("calibrate")
@@ -165,7 +87,7 @@ def calibrate_command(
         str,
         typer.Option(
             "--format",
-            metavar="<" + "|".join(get_args(CameraFormat)) + ">",
+            metavar="<" + "|".join(FORMATS) + ">",
             help="kalibr (no skew: skew fixed at 0) or opencv (skew estimated).",
         ),
     ] = "kalibr",
@@ -193,6 +115,11 @@ def calibrate_command(
       visnav calibrate 'views/*.png' --pattern 8x6 --square 0.117 -o camera.yaml
       visnav calibrate --mcap teach.mcap --every 5 --pattern 8x6 --square 0.117 -o camera.yaml
     """
+    from visnav_cli.camera.calibrate import Board, calibrate, coverage_figure
+    from visnav_cli.io.camera_files import write_camera
+    from visnav_cli.io.image_inputs import count_frames, counted, expand_inputs, iter_frames
+    from visnav_cli.io.mcap_read import ReadStats
+
     _check_format(fmt)
     board = Board(*parse_pattern(pattern), square)
     if every < 1:
@@ -200,7 +127,7 @@ def calibrate_command(
     if topic is not None and mcap is None:
         raise ConfigError("--topic needs --mcap LOG")
     coverage = output.with_name(f"{output.stem}.coverage.png")
-    paths = _expand(images or [])
+    paths = expand_inputs(images or [])
     check_not_input(
         [("--output", output), ("--output's coverage map", coverage)],
         [*(("IMAGES", path) for path in paths), ("--mcap", mcap)],
@@ -210,8 +137,8 @@ def calibrate_command(
     if not paths and mcap is None:
         raise ConfigError("no input: give image files, a glob, a video or --mcap LOG")
     stats = ReadStats()
-    with progress(_frame_count(paths, mcap, topic, every), "calibrate") as advance:
-        frames = _counted(_frames(paths, mcap, topic, every, stats), advance)
+    with progress(count_frames(paths, mcap, topic, every), "calibrate") as advance:
+        frames = counted(iter_frames(paths, mcap, topic, every, stats), advance)
         result = calibrate(frames, board, model, fmt == "kalibr", distortion)
     for line in stats.warnings():
         warn(line)
@@ -244,6 +171,12 @@ def simulate_calibration(
     Example:
       visnav simulate calibration --camera fisheye-748x480 -o views
     """
+    import numpy as np
+
+    from visnav_cli.camera.calibrate import Board
+    from visnav_cli.io.camera_files import read_camera, write_camera
+    from visnav_cli.sim.chessboard import calibration_views
+
     check_not_input([("--output", output)], [("--camera", preset_file(camera, "cameras"))])
     board = Board(*parse_pattern(pattern), square)
     if output.exists() and (not output.is_dir() or any(output.iterdir())):

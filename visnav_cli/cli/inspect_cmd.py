@@ -6,13 +6,15 @@ import json
 import textwrap
 from dataclasses import asdict
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
 from visnav_cli.cli.app import app
 from visnav_cli.cli.common import one_line, reports_errors, warn
-from visnav_cli.io.mcap_read import McapSummary, summarize
+
+if TYPE_CHECKING:
+    from visnav_cli.io.mcap_read import McapSummary
 
 
 def _seconds(stamp_ns: int | None) -> str:
@@ -103,6 +105,8 @@ def inspect(
       visnav inspect datasets/paper-loop-teach.mcap
       visnav inspect run.mcap --json
     """
+    from visnav_cli.io.mcap_read import summarize
+
     summary = summarize(file)
     if summary.damage:  # damage: read linearly, up to it
         warn(f"{summary.damage}; showing what precedes it")

@@ -5,7 +5,7 @@ from __future__ import annotations
 from contextlib import nullcontext
 from dataclasses import replace
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import TYPE_CHECKING, Annotated, Literal
 
 import numpy as np
 import typer
@@ -24,21 +24,11 @@ from visnav_cli.cli.common import (
 )
 from visnav_cli.control.profile import Profile, ProfileConfig
 from visnav_cli.errors import ConfigError
-from visnav_cli.evaluation.pipeline import memory_from_log
 from visnav_cli.io.atomic import atomic_path, check_output_path
-from visnav_cli.io.memory_file import (
-    check_profile_path,
-    read_memory,
-    write_memory,
-    write_profile_table,
-)
-from visnav_cli.io.scene import load_scene, world_text
-from visnav_cli.memory.profiling import default_profile_config, profile_memory
-from visnav_cli.memory.visual_memory import VisualMemory
-from visnav_cli.sim.paths import build_path
-from visnav_cli.sim.points import points_memory
 from visnav_cli.sim.robot import RobotConfig
-from visnav_cli.sim.worldgen import with_landmarks_around_path
+
+if TYPE_CHECKING:
+    from visnav_cli.memory.visual_memory import VisualMemory
 
 Landmarks = Literal["world", "around-path"]
 #: Camera height of a points-mode memory (the teach runs' default).
@@ -94,6 +84,9 @@ def build_memory_cmd(
     Example:
       visnav build-memory datasets/paper-loop-teach.mcap -o memory.mcap
     """
+    from visnav_cli.evaluation.pipeline import memory_from_log
+    from visnav_cli.io.memory_file import write_memory
+
     check_not_input([("--output", output)], [("TEACH", teach), ("--camera", preset_file(camera, "cameras"))])
     check_output_path(output)
     with flag_names({"min_shared": "--min-shared"}):
@@ -136,6 +129,9 @@ def profile_cmd(
     Example:
       visnav profile memory.mcap -o profile.csv --plot profile.png
     """
+    from visnav_cli.io.memory_file import check_profile_path, read_memory, write_memory, write_profile_table
+    from visnav_cli.memory.profiling import default_profile_config, profile_memory
+
     plot = plot or memory_path.with_name(f"{memory_path.stem}-profile.png")
     check_not_input([("--output", output), ("--plot", plot)], [("MEMORY", memory_path)])
     with flag_names({name: "--" + name.replace("_", "-") for name in ("v_min", "v_max", "sigma", "d_min", "k_m")}):
@@ -233,6 +229,12 @@ def simulate_memory_cmd(
     Example:
       visnav simulate memory --world paper-loop --path paper-loop --camera paper-sim -o memory.mcap
     """
+    from visnav_cli.io.memory_file import write_memory
+    from visnav_cli.io.scene import load_scene, world_text
+    from visnav_cli.sim.paths import build_path
+    from visnav_cli.sim.points import points_memory
+    from visnav_cli.sim.worldgen import with_landmarks_around_path
+
     check_not_input(
         [("--output", output)],
         [

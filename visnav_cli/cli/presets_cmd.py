@@ -6,7 +6,6 @@ import typer
 
 from visnav_cli.cli.app import app
 from visnav_cli.cli.common import reports_errors
-from visnav_cli.io.config import PRESET_KINDS, preset_names, presets_dir
 
 #: Where each kind of preset is named on the command line.
 _USED_BY = {
@@ -30,6 +29,8 @@ def presets_cmd() -> None:
     Example:
       visnav presets
     """
+    from visnav_cli.io.config import PRESET_KINDS, preset_names, presets_dir
+
     for kind in PRESET_KINDS:
         typer.echo(f"{kind} ({_USED_BY[kind]}), in {presets_dir(kind)}:")
         for name in preset_names(kind):

@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 from pathlib import Path
-from typing import Annotated, TypeVar, cast
+from typing import TYPE_CHECKING, Annotated, Literal, TypeVar, cast
 
 import typer
 
@@ -17,23 +17,23 @@ from visnav_cli.cli.app import app
 from visnav_cli.cli.common import check_not_input, flag_names, preset_file, progress, reports_errors, warn
 from visnav_cli.control.supervisor import ControllerConfig, Distance, Kind, Switching
 from visnav_cli.errors import ConfigError, OutputError, VisnavError
-from visnav_cli.evaluation.replay import ReplayConfig, replay
-from visnav_cli.evaluation.run import RunResult
 from visnav_cli.io.atomic import check_output_path
-from visnav_cli.io.config import build, load_preset, parse_yaml
-from visnav_cli.io.memory_file import read_memory
-from visnav_cli.io.run_file import encode_image, write_run, write_summary_json
-from visnav_cli.memory.profiling import default_profile_config
-from visnav_cli.memory.visual_memory import Mode, VisualMemory
-from visnav_cli.sim.faults import FaultConfig
-from visnav_cli.sim.paths import PathSpec, build_path
+from visnav_cli.sim.paths import PathSpec
 from visnav_cli.sim.robot import RobotConfig
 from visnav_cli.sim.world import WorldSpec
+
+if TYPE_CHECKING:
+    from visnav_cli.evaluation.run import RunResult
+    from visnav_cli.memory.visual_memory import VisualMemory
+    from visnav_cli.sim.faults import FaultConfig
 
 #: Exit code of a run that ran out of time (3, tracking lost, is errors.py's).
 EXIT_LOST, EXIT_TIMEOUT = 3, 4
 #: A spec a memory records as an attachment.
 Spec = TypeVar("Spec", WorldSpec, PathSpec)
+#: memory.visual_memory.Mode, spelled out so that the options need no vision import (a test
+#: checks they agree).
+Mode = Literal["images", "points"]
 #: The flags that set ReplayConfig's and its parts' fields: errors name the flag.
 FLAGS = {
     "control_period_s": "--control-period",
@@ -66,6 +66,9 @@ def parse_start(text: str) -> tuple[float, float, float]:
 
 def parse_faults(items: list[str]) -> FaultConfig:
     """``["drop_rate=0.3", "gain=0.6"]`` -> the FaultConfig (values read as YAML scalars or lists)."""
+    from visnav_cli.io.config import build, parse_yaml
+    from visnav_cli.sim.faults import FaultConfig
+
     data = {}
     for item in items:
         name, sep, value = item.partition("=")
@@ -89,10 +92,13 @@ def _from_memory(
     """A world or path spec from the option (file or preset), else from the memory's attachment;
     an option that differs from the attachment (the memory was made elsewhere) adds a warning
     (printed once the replay has run: bad input stays a one-line error)."""
+    from visnav_cli.io.config import build, load_preset, parse_yaml
+
     name = f"{kind[:-1]}.yaml"
     source = f"{memory_path} ({name} attachment)"
 
     def recorded() -> Spec:
+
         text = memory.attachments[name].decode("utf-8", errors="replace")
         return build(cls, parse_yaml(text, source), source)
 
@@ -216,6 +222,12 @@ def replay_cmd(
       visnav replay memory.mcap --controller rt+ -o run.mcap
       visnav replay memory.mcap --start-at 20 --relocalise --fault drop_rate=0.3 -o faulty.mcap
     """
+    from visnav_cli.evaluation.replay import ReplayConfig, replay
+    from visnav_cli.io.memory_file import read_memory
+    from visnav_cli.io.run_file import encode_image, write_run, write_summary_json
+    from visnav_cli.memory.profiling import default_profile_config
+    from visnav_cli.sim.paths import build_path
+
     outputs = [output, output.with_suffix(".json")]
     check_not_input(
         [("--output", output), ("--output's summary", outputs[1])],

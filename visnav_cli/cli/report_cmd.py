@@ -11,7 +11,6 @@ import typer
 from visnav_cli.cli.app import app
 from visnav_cli.cli.common import check_not_input, progress, reports_errors
 from visnav_cli.io.atomic import output_folder
-from visnav_cli.io.run_file import read_run
 
 
 def run_labels(paths: Sequence[Path]) -> list[str]:
@@ -41,6 +40,7 @@ def report_cmd(
       visnav report rt.mcap rtplus.mcap -o compare
     """
     from visnav_cli.evaluation.report import FIGURES, write_report
+    from visnav_cli.io.run_file import read_run
 
     check_not_input(
         [("--output", output), *((f"--output's {name}", output / name) for name in FIGURES)],

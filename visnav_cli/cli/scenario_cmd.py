@@ -12,19 +12,18 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
 from visnav_cli.cli.app import CONTEXT, app
 from visnav_cli.cli.common import check_not_input, progress, reports_errors, warn
 from visnav_cli.errors import ConfigError
-from visnav_cli.evaluation.pipeline import prepared, replay_scenario, sweep_document
-from visnav_cli.evaluation.run import RunSummary
-from visnav_cli.evaluation.scenario import SweepStats, sweep_stats
 from visnav_cli.io.atomic import atomic_path, output_folder
-from visnav_cli.io.config import resolve_preset
-from visnav_cli.io.run_file import write_run, write_summary_json
+
+if TYPE_CHECKING:
+    from visnav_cli.evaluation.run import RunSummary
+    from visnav_cli.evaluation.scenario import SweepStats
 
 scenario_app = typer.Typer(
     help="Run the experiments of configs/scenarios/.",
@@ -77,7 +76,10 @@ def scenario_run_cmd(
       visnav scenario run sim1-rtplus -o out/sim1
       visnav scenario run configs/scenarios/sim1-rtplus.yaml -o out/sim1
     """
+    from visnav_cli.evaluation.pipeline import prepared, replay_scenario
     from visnav_cli.evaluation.report import FIGURES, write_report
+    from visnav_cli.io.config import resolve_preset
+    from visnav_cli.io.run_file import write_run, write_summary_json
 
     scenario_file = resolve_preset(scenario_file, "scenarios")
     _check_outputs(scenario_file, output, cache, ("run.mcap", "run.json", *FIGURES))
@@ -125,6 +127,11 @@ def sweep_cmd(
     Example:
       visnav sweep configs/scenarios/sim1-rtplus.yaml --seeds 10 -o out/sim1-sweep
     """
+    from visnav_cli.evaluation.pipeline import prepared, replay_scenario, sweep_document
+    from visnav_cli.evaluation.scenario import sweep_stats
+    from visnav_cli.io.config import resolve_preset
+    from visnav_cli.io.run_file import write_summary_json
+
     scenario_file = resolve_preset(scenario_file, "scenarios")
     _check_outputs(scenario_file, output, cache, ("sweep.json", "runs"))
     if seeds is not None and seeds < 1:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Literal
 
 import typer
 
@@ -18,10 +18,11 @@ from visnav_cli.cli.common import (
     progress,
     reports_errors,
 )
-from visnav_cli.evaluation.pipeline import record_teach
 from visnav_cli.io.atomic import check_output_path
-from visnav_cli.io.scene import load_scene
-from visnav_cli.io.teach_log import ImageEncoding
+
+#: io.teach_log.ImageEncoding, spelled out so that the options need no MCAP import (a test
+#: checks they agree).
+ImageEncoding = Literal["jpeg", "png", "mono8"]
 
 
 @simulate_app.command("teach")
@@ -48,6 +49,9 @@ def teach(
     Example:
       visnav simulate teach --world paper-loop --path paper-loop --camera fisheye-748x480 -o teach.mcap
     """
+    from visnav_cli.evaluation.pipeline import record_teach
+    from visnav_cli.io.scene import load_scene
+
     check_not_input(
         [("--output", output)],
         [

@@ -1,0 +1,97 @@
+"""Images to calibrate from: image files and globs, video files (every N-th frame) and the image
+topic of an MCAP log, as ``(name, gray uint8 image or None when unreadable)``."""
+
+from __future__ import annotations
+
+import glob
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from visnav_cli.errors import ConfigError
+from visnav_cli.io.mcap_read import ReadStats, iter_images, select_image_topic, summarize
+
+#: Inputs read with cv2.VideoCapture (every other file with cv2.imread).
+VIDEO_SUFFIXES = {".mp4", ".avi", ".mov", ".mkv", ".webm", ".m4v", ".mpg", ".mpeg", ".wmv"}
+Frames = Iterator[tuple[str, np.ndarray | None]]
+
+
+def expand_inputs(inputs: list[str]) -> list[Path]:
+    """Files and globs (expanded here too, for quoted patterns) -> existing files, in order."""
+    paths: list[Path] = []
+    for text in inputs:
+        if any(ch in text for ch in "*?["):
+            matches = sorted(glob.glob(text))
+            if not matches:
+                raise ConfigError(f"no file matches {text!r}")
+            paths += [Path(m) for m in matches if not Path(m).is_dir()]
+        elif not Path(text).exists():
+            raise ConfigError(f"no such image or video: {text}")
+        elif Path(text).is_dir():
+            raise ConfigError(f"{text} is a directory; give image files or a glob such as '{text}/*.png'")
+        else:
+            paths.append(Path(text))
+    return paths
+
+
+def _gray(image: np.ndarray) -> np.ndarray:
+    return image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
+
+
+def _video_frames(path: Path, every: int) -> Frames:
+    capture = cv2.VideoCapture(str(path))
+    if not capture.isOpened():
+        yield str(path), None
+        return
+    try:
+        index = 0
+        while True:
+            ok, image = capture.read()
+            if not ok:
+                break
+            if index % every == 0:
+                yield f"{path}#{index}", _gray(image)
+            index += 1
+    finally:
+        capture.release()
+    if index == 0:
+        yield str(path), None
+
+
+def iter_frames(paths: list[Path], mcap: Path | None, topic: str | None, every: int, stats: ReadStats) -> Frames:
+    """``(name, gray uint8 or None if unreadable)`` of every image file, every ``every``-th
+    frame of each video and of the MCAP log's image topic."""
+    for path in paths:
+        if path.suffix.lower() in VIDEO_SUFFIXES:
+            yield from _video_frames(path, every)
+        else:
+            yield str(path), cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
+    if mcap is not None:
+        for index, frame in enumerate(iter_images(mcap, topic, stats)):
+            if index % every == 0:
+                yield f"{mcap}#{index}", frame.gray
+
+
+def count_frames(paths: list[Path], mcap: Path | None, topic: str | None, every: int) -> int:
+    """How many frames :func:`iter_frames` yields (a video's count is its container's estimate)."""
+    count = 0
+    for path in paths:
+        if path.suffix.lower() in VIDEO_SUFFIXES:
+            capture = cv2.VideoCapture(str(path))
+            count += max(1, -(-int(capture.get(cv2.CAP_PROP_FRAME_COUNT)) // every))
+            capture.release()
+        else:
+            count += 1
+    if mcap is not None:
+        name = select_image_topic(mcap, topic)
+        count += -(-sum(t.count for t in summarize(mcap).topics if t.topic == name) // every)
+    return count
+
+
+def counted(frames: Frames, advance: Callable[[int], None]) -> Frames:
+    """``frames``, calling ``advance(1)`` after each."""
+    for frame in frames:
+        yield frame
+        advance(1)
