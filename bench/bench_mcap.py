@@ -18,7 +18,8 @@ import numpy as np
 from bench_memory import teach_log
 from mcap.reader import SeekingReader
 
-from visnav_cli.io.mcap_read import ReadStats, _records, summarize
+from visnav_cli.io.mcap_records import ReadStats, records
+from visnav_cli.io.mcap_summary import summarize
 
 REPEATS = 15
 TARGET_RATIO = 5.0
@@ -44,7 +45,7 @@ def main() -> None:
         summary = summarize(log)
         assert summary.scanned is None, summary.scanned
         ours, theirs = median_s(lambda: summarize(log)), median_s(lambda: get_summary(log))
-        linear = median_s(lambda: sum(1 for _ in _records(log, ReadStats(), emit_chunks=True)), repeats=3)
+        linear = median_s(lambda: sum(1 for _ in records(log, ReadStats(), emit_chunks=True)), repeats=3)
         ratio = ours / theirs
         print(
             f"inspect (summarize) paper-loop teach log, {log.stat().st_size / 1e6:.0f} MB, "

@@ -31,7 +31,7 @@ import numpy as np
 
 from visnav_cli.evaluation.pipeline import DEFAULT_MIN_SHARED
 from visnav_cli.io.camera_files import read_camera
-from visnav_cli.io.mcap_read import ReadStats
+from visnav_cli.io.mcap_records import ReadStats
 from visnav_cli.io.memory_file import open_teach_log, teach_frames
 from visnav_cli.memory.build import build_memory
 from visnav_cli.vision.perception import Frontend, FrontendConfig, true_epipoles

@@ -27,7 +27,7 @@ from visnav_cli.evaluation.pipeline import DEFAULT_MIN_SHARED
 from visnav_cli.evaluation.replay import ReplayConfig, replay
 from visnav_cli.io.camera_files import parse_camera, read_camera
 from visnav_cli.io.config import load, resolve_preset
-from visnav_cli.io.mcap_read import ReadStats
+from visnav_cli.io.mcap_records import ReadStats
 from visnav_cli.io.memory_file import open_teach_log, teach_frames
 from visnav_cli.memory.build import build_memory
 from visnav_cli.memory.profiling import profile_memory

@@ -30,7 +30,8 @@ from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.cli.main import app
 from visnav_cli.evaluation.report import FIGURES
 from visnav_cli.io.camera_files import write_camera
-from visnav_cli.io.mcap_read import MAGIC, iter_images
+from visnav_cli.io.mcap_read import iter_images
+from visnav_cli.io.mcap_records import MAGIC
 from visnav_cli.io.mcap_write import Ros2McapWriter, compressed_image, header, mono8_image, twist
 from visnav_cli.io.ros_msgs import COMPRESSED_IMAGE, IMAGE, TWIST
 

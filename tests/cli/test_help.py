@@ -15,7 +15,7 @@ from typer.testing import CliRunner
 
 import visnav_cli.cli.inspect_cmd
 import visnav_cli.cli.main as cli_main
-import visnav_cli.io.mcap_read
+import visnav_cli.io.mcap_summary
 from visnav_cli.camera.calibrate import MODELS
 from visnav_cli.cli.main import app
 from visnav_cli.control.supervisor import Distance, Kind, Switching
@@ -191,14 +191,14 @@ def test_interrupted_is_130_and_a_bug_is_1(monkeypatch, tmp_path):
     def interrupt(path):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(visnav_cli.io.mcap_read, "summarize", interrupt)
+    monkeypatch.setattr(visnav_cli.io.mcap_summary, "summarize", interrupt)
     result = invoke("inspect", tmp_path / "log.mcap")
     assert result.exit_code == 130 and result.stderr == "visnav: interrupted\n"
 
     def bug(path):
         raise RuntimeError("a bug")
 
-    monkeypatch.setattr(visnav_cli.io.mcap_read, "summarize", bug)
+    monkeypatch.setattr(visnav_cli.io.mcap_summary, "summarize", bug)
     result = invoke("inspect", tmp_path / "log.mcap")
     assert result.exit_code == 1 and isinstance(result.exception, RuntimeError)
 

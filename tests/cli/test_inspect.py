@@ -11,7 +11,7 @@ from typer.testing import CliRunner
 import visnav_cli.cli.inspect_cmd  # noqa: F401  (registers the command)
 from visnav_cli.cli.app import app
 from visnav_cli.cli.inspect_cmd import format_summary
-from visnav_cli.io.mcap_read import McapSummary
+from visnav_cli.io.mcap_summary import McapSummary
 from visnav_cli.io.mcap_write import Ros2McapWriter, mono8_image, twist
 from visnav_cli.io.ros_msgs import IMAGE, TWIST
 

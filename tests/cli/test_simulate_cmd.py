@@ -11,7 +11,8 @@ from typer.testing import CliRunner
 
 from visnav_cli.cli.main import app
 from visnav_cli.io.camera_files import read_camera
-from visnav_cli.io.mcap_read import camera_from_camera_info, iter_images, read_attachments, read_metadata
+from visnav_cli.io.mcap_read import camera_from_camera_info, iter_images
+from visnav_cli.io.mcap_summary import read_attachments, read_metadata
 from visnav_cli.sim.teach import SIM_EPOCH_NS
 
 runner = CliRunner()

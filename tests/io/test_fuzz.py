@@ -41,15 +41,9 @@ from visnav_cli.cli.main import app
 from visnav_cli.errors import MemoryBuildError, VisnavError
 from visnav_cli.io.camera_files import read_camera, write_camera
 from visnav_cli.io.config import REPO_ROOT, load
-from visnav_cli.io.mcap_read import (
-    MAGIC,
-    ReadStats,
-    iter_images,
-    iter_messages,
-    read_attachments,
-    read_metadata,
-    summarize,
-)
+from visnav_cli.io.mcap_read import iter_images, iter_messages
+from visnav_cli.io.mcap_records import MAGIC, ReadStats
+from visnav_cli.io.mcap_summary import read_attachments, read_metadata, summarize
 from visnav_cli.io.mcap_write import Ros2McapWriter, mono8_image
 from visnav_cli.io.memory_file import KEY_FEATURES, read_memory
 from visnav_cli.io.ros_msgs import IMAGE, msgdef

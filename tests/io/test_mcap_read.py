@@ -17,17 +17,9 @@ from mcap.writer import IndexType
 from mcap.writer import Writer as McapWriter
 
 from visnav_cli.errors import CameraError, McapError
-from visnav_cli.io.mcap_read import (
-    ReadStats,
-    camera_from_camera_info,
-    iter_images,
-    iter_messages,
-    list_image_topics,
-    read_attachments,
-    read_metadata,
-    select_image_topic,
-    summarize,
-)
+from visnav_cli.io.mcap_read import camera_from_camera_info, iter_images, iter_messages
+from visnav_cli.io.mcap_records import ReadStats
+from visnav_cli.io.mcap_summary import list_image_topics, read_attachments, read_metadata, select_image_topic, summarize
 from visnav_cli.io.mcap_write import Ros2McapWriter, compressed_image, header, mono8_image, odometry, twist
 from visnav_cli.io.ros_msgs import COMPRESSED_IMAGE, IMAGE, ODOMETRY, TWIST, msgdef
 

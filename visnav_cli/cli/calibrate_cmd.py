@@ -118,7 +118,7 @@ def calibrate_command(
     from visnav_cli.camera.calibrate import Board, calibrate, coverage_figure
     from visnav_cli.io.camera_files import write_camera
     from visnav_cli.io.image_inputs import count_frames, counted, expand_inputs, iter_frames
-    from visnav_cli.io.mcap_read import ReadStats
+    from visnav_cli.io.mcap_records import ReadStats
 
     _check_format(fmt)
     board = Board(*parse_pattern(pattern), square)

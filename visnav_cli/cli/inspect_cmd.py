@@ -14,7 +14,7 @@ from visnav_cli.cli.app import app
 from visnav_cli.cli.common import one_line, reports_errors, warn
 
 if TYPE_CHECKING:
-    from visnav_cli.io.mcap_read import McapSummary
+    from visnav_cli.io.mcap_summary import McapSummary
 
 
 def _seconds(stamp_ns: int | None) -> str:
@@ -105,7 +105,7 @@ def inspect(
       visnav inspect datasets/paper-loop-teach.mcap
       visnav inspect run.mcap --json
     """
-    from visnav_cli.io.mcap_read import summarize
+    from visnav_cli.io.mcap_summary import summarize
 
     summary = summarize(file)
     if summary.damage:  # damage: read linearly, up to it

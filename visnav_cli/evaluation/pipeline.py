@@ -41,7 +41,7 @@ from visnav_cli.evaluation.scenario import (
 from visnav_cli.io.atomic import output_folder
 from visnav_cli.io.camera_files import load_camera, parse_camera
 from visnav_cli.io.config import load
-from visnav_cli.io.mcap_read import ReadStats
+from visnav_cli.io.mcap_records import ReadStats
 from visnav_cli.io.memory_file import open_teach_log, read_memory, teach_frames, write_memory
 from visnav_cli.io.scene import Scene, load_scene
 from visnav_cli.io.teach_log import ImageEncoding, write_teach_log

@@ -11,7 +11,9 @@ import cv2
 import numpy as np
 
 from visnav_cli.errors import ConfigError
-from visnav_cli.io.mcap_read import ReadStats, iter_images, select_image_topic, summarize
+from visnav_cli.io.mcap_read import iter_images
+from visnav_cli.io.mcap_records import ReadStats
+from visnav_cli.io.mcap_summary import select_image_topic, summarize
 
 #: Inputs read with cv2.VideoCapture (every other file with cv2.imread).
 VIDEO_SUFFIXES = {".mp4", ".avi", ".mov", ".mkv", ".webm", ".m4v", ".mpg", ".mpeg", ".wmv"}

@@ -48,12 +48,9 @@ from visnav_cli.io import mcap_write as mw
 from visnav_cli.io import ros_msgs
 from visnav_cli.io.atomic import atomic_path, check_output_path
 from visnav_cli.io.config import T, build, parse_yaml, to_plain
-from visnav_cli.io.mcap_read import (
-    ReadStats,
-    camera_from_camera_info,
-    check_mcap_file,
-    iter_images,
-    iter_messages,
+from visnav_cli.io.mcap_read import camera_from_camera_info, iter_images, iter_messages
+from visnav_cli.io.mcap_records import ReadStats, check_mcap_file
+from visnav_cli.io.mcap_summary import (
     list_image_topics,
     list_topics,
     read_attachments,

@@ -50,7 +50,9 @@ from visnav_cli.frames import BASE2OPTICAL_XYZW, paper2ros_xy, ros2paper_xy, yaw
 from visnav_cli.io import mcap_write as mw
 from visnav_cli.io import ros_msgs
 from visnav_cli.io.atomic import atomic_path
-from visnav_cli.io.mcap_read import ReadStats, iter_messages, read_metadata
+from visnav_cli.io.mcap_read import iter_messages
+from visnav_cli.io.mcap_records import ReadStats
+from visnav_cli.io.mcap_summary import read_metadata
 
 POSE_TOPIC = "/robot/pose"
 TF_TOPIC = "/tf"
