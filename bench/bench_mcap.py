@@ -1,6 +1,6 @@
 """Reading MCAP logs through their index (issue 12, item 5) on the paper-loop teach log.
 
-``visnav inspect``'s :func:`~visnav_cli.io.mcap_read.summarize` (the summary section and the
+``visnav inspect``'s :func:`~visnav_cli.io.mcap_summary.summarize` (the summary section and the
 chunks' message indexes, no message decompressed) against the ``mcap`` package's own
 ``SeekingReader.get_summary`` on the same file, side by side in this run (target: at most
 5 times as long), and the linear scan it falls back to for a file without a summary.
@@ -18,7 +18,7 @@ import numpy as np
 from bench_memory import teach_log
 from mcap.reader import SeekingReader
 
-from visnav_cli.io.mcap_records import ReadStats, records
+from visnav_cli.io.mcap_records import ReadStats, iter_records
 from visnav_cli.io.mcap_summary import summarize
 
 REPEATS = 15
@@ -45,7 +45,7 @@ def main() -> None:
         summary = summarize(log)
         assert summary.scanned is None, summary.scanned
         ours, theirs = median_s(lambda: summarize(log)), median_s(lambda: get_summary(log))
-        linear = median_s(lambda: sum(1 for _ in records(log, ReadStats(), emit_chunks=True)), repeats=3)
+        linear = median_s(lambda: sum(1 for _ in iter_records(log, ReadStats(), emit_chunks=True)), repeats=3)
         ratio = ours / theirs
         print(
             f"inspect (summarize) paper-loop teach log, {log.stat().st_size / 1e6:.0f} MB, "

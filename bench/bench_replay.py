@@ -2,7 +2,7 @@
 
 1. Points mode (target <= 5 s): a points memory of the paper-loop world, keys every 1 m
    through the paper-sim camera, profiled with d_min 0.8 m; RT+ from the first key; median
-   of repeats of :func:`visnav_cli.replay.replay` (making the memory is not timed).
+   of repeats of :func:`visnav_cli.evaluation.replay.replay` (making the memory is not timed).
 2. Images mode (target <= 90 s): a memory built from the paper-loop teach log (fisheye
    748x480, default N_min) and profiled with the defaults (not timed); one RT+ replay that
    renders, detects and matches every control period.

@@ -13,7 +13,6 @@ import pytest
 import typer
 from typer.testing import CliRunner
 
-import visnav_cli.cli.inspect_cmd
 import visnav_cli.cli.main as cli_main
 import visnav_cli.io.mcap_summary
 from visnav_cli.camera.calibrate import MODELS
@@ -204,12 +203,12 @@ def test_interrupted_is_130_and_a_bug_is_1(monkeypatch, tmp_path):
 
 
 def test_the_commands_spelled_out_choices_are_the_librarys():
-    from visnav_cli.cli import replay_cmd, simulate_cmd
-    from visnav_cli.io.teach_log import ImageEncoding
-    from visnav_cli.memory.visual_memory import Mode
+    from visnav_cli.cli import memory_cmd, replay_cmd, simulate_cmd
+    from visnav_cli.vision.features import FeatureKind
 
     assert get_args(replay_cmd.Mode) == get_args(Mode)
     assert get_args(simulate_cmd.ImageEncoding) == get_args(ImageEncoding)
+    assert get_args(memory_cmd.FeatureKind) == get_args(FeatureKind)
 
 
 def test_help_imports_no_heavy_library():

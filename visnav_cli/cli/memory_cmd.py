@@ -31,6 +31,9 @@ if TYPE_CHECKING:
     from visnav_cli.memory.visual_memory import VisualMemory
 
 Landmarks = Literal["world", "around-path"]
+#: vision.features.FeatureKind, spelled out so that the options need no OpenCV import (a test
+#: checks they agree).
+FeatureKind = Literal["harris-zncc", "orb"]
 #: Camera height of a points-mode memory (the teach runs' default).
 POINTS_CAMERA_HEIGHT_M = 1.0
 
@@ -68,9 +71,7 @@ def build_memory_cmd(
             "given, it is kept fixed (the paper's rule)."
         ),
     ] = None,
-    features: Annotated[
-        Literal["harris-zncc", "orb"], typer.Option(help="harris-zncc (the paper's) or orb.")
-    ] = "harris-zncc",
+    features: Annotated[FeatureKind, typer.Option(help="harris-zncc (the paper's) or orb.")] = "harris-zncc",
     seed: Annotated[int, typer.Option(help="Seed of RANSAC.")] = 0,
 ) -> None:
     """Select the key images of a teach log: the memory.
@@ -91,10 +92,15 @@ def build_memory_cmd(
     check_output_path(output)
     with flag_names({"min_shared": "--min-shared"}):
         built = memory_from_log(
-            teach, camera=camera, topic=topic, min_shared=min_shared, features=features, seed=seed, progress=progress
+            teach,
+            camera=camera,
+            topic=topic,
+            min_shared=min_shared,
+            features=features,
+            seed=seed,
+            progress=progress,
+            warn=warn,
         )
-    for line in built.warnings:
-        warn(line)
     memory = built.memory
     write_memory(memory, output)
     _print_keys(memory)

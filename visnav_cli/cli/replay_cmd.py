@@ -98,7 +98,6 @@ def _from_memory(
     source = f"{memory_path} ({name} attachment)"
 
     def recorded() -> Spec:
-
         text = memory.attachments[name].decode("utf-8", errors="replace")
         return build(cls, parse_yaml(text, source), source)
 

@@ -8,7 +8,7 @@
 - :func:`sweep_document`: the content of a sweep's sweep.json.
 
 Progress is reported through a ``progress(total, label)`` context manager that yields
-``advance(n)``; warnings are returned as lines for the caller to print.
+``advance(n)``, warnings through a ``warn(line)`` callback, both the caller's to show.
 """
 
 from __future__ import annotations
@@ -62,6 +62,10 @@ DEFAULT_MIN_SHARED = 80
 #: The largest median distance (px) at which --camera and the log's own camera are taken to be
 #: the same lens (a recalibration moves rays by about a pixel; another camera by tens).
 MAX_CAMERA_DISAGREEMENT_PX = 3.0
+
+
+def _ignore(line: str) -> None:
+    """A warning sink that drops every line."""
 
 
 def no_progress(total: int, label: str) -> AbstractContextManager[Callable[[int], None]]:
@@ -122,7 +126,6 @@ class BuiltMemory:
     memory: VisualMemory
     topic: str  # the image topic read
     decoded: int  # frames decoded
-    warnings: tuple[str, ...]  # lines for the user: the camera, the log's damage, the key spacing
 
 
 def _check_camera_agrees(cam: UnifiedCamera, logged: UnifiedCamera | None, camera: str, teach: Path) -> None:
@@ -176,12 +179,13 @@ def memory_from_log(
     features: FeatureKind = "harris-zncc",
     seed: int = 0,
     progress: Progress = no_progress,
+    warn: Callable[[str], None] = _ignore,
 ) -> BuiltMemory:
     """The visual memory of a teach log: its key images by the shared-feature rule (with
     ``min_shared`` None the adaptive rule from :data:`DEFAULT_MIN_SHARED`), through the log's own
     camera (its camera.yaml attachment) or ``camera`` (a file or preset, checked against the
-    log's). Raises CameraError, ConfigError and the reading's errors."""
-    warnings: list[str] = []
+    log's). ``warn`` gets the warnings as they arise: the camera attachment, the log's damage,
+    the key spacing. Raises CameraError, ConfigError and the reading's errors."""
     log = open_teach_log(teach, topic)
     logged, logged_text = None, log.attachments.get("camera.yaml", b"").decode("utf-8", errors="replace")
     if camera is None:
@@ -194,7 +198,7 @@ def memory_from_log(
             try:
                 logged = parse_camera(logged_text, f"{teach} (camera.yaml attachment)")
             except CameraError as error:  # --camera is the way round a broken attachment
-                warnings.append(f"{error}; using --camera {camera} unchecked")
+                warn(f"{error}; using --camera {camera} unchecked")
         _check_camera_agrees(cam, logged, camera, teach)
     stats = ReadStats()
     adaptive = min_shared is None
@@ -222,9 +226,9 @@ def memory_from_log(
             attachments,
             KEY_SHARE_RATIO if adaptive else None,
         )
-    warnings += stats.warnings()
-    warnings += _key_warnings(memory, n_min, adaptive)
-    return BuiltMemory(memory, log.topic, stats.decoded, tuple(warnings))
+    for line in [*stats.warnings(), *_key_warnings(memory, n_min, adaptive)]:
+        warn(line)
+    return BuiltMemory(memory, log.topic, stats.decoded)
 
 
 # --- scenarios ---------------------------------------------------------------------------------
@@ -271,10 +275,8 @@ def _images_memory(
     built = cache / f"keys-{keys_key}.mcap"
     if not built.exists():
         made = memory_from_log(
-            teach, min_shared=recipe.min_shared, features=recipe.features, seed=mseed, progress=progress
+            teach, min_shared=recipe.min_shared, features=recipe.features, seed=mseed, progress=progress, warn=warn
         )
-        for line in made.warnings:
-            warn(line)
         write_memory(made.memory, built)
     memory = read_memory(built)
     return profile_memory(memory, scenario.profile, memory.make_frontend(), np.random.default_rng(mseed))
@@ -286,7 +288,7 @@ def scenario_inputs(
     cache: Path,
     seed: int,
     progress: Progress = no_progress,
-    warn: Callable[[str], None] = lambda line: None,
+    warn: Callable[[str], None] = _ignore,
 ) -> tuple[VisualMemory, WorldSpec, TaughtPath]:
     """The profiled memory of a run with ``seed`` (from the cache, made and cached first when
     it is not there), the world and the taught path; ``warn`` gets the memory building's warnings."""
@@ -313,7 +315,7 @@ def replay_scenario(
     cache: Path,
     seed: int,
     progress: Progress = no_progress,
-    warn: Callable[[str], None] = lambda line: None,
+    warn: Callable[[str], None] = _ignore,
 ) -> RunResult:
     """One closed-loop run of the scenario with ``seed``, its memory from :func:`scenario_inputs`."""
     memory, world, path = scenario_inputs(scenario, scene, cache, seed, progress, warn)

@@ -7,7 +7,9 @@ holds one memory recipe:
   positions along the path every ``spacing_m`` or at random spacings in
   ``random_spacing_m``, with ``noise_px`` of Gaussian pixel noise (:func:`make_points_memory`);
 - ``images``: a rendered teach run (``visnav simulate teach``) whose key images are selected
-  by the shared-feature rule (``visnav build-memory``); the CLI runs those two commands.
+  by the shared-feature rule (``visnav build-memory``); :mod:`visnav_cli.evaluation.pipeline`
+  runs those two steps (:func:`~visnav_cli.evaluation.pipeline.record_teach`,
+  :func:`~visnav_cli.evaluation.pipeline.memory_from_log`).
 
 then the velocity profile (12), (13) (``profile``) and the closed loop (``replay``).
 

@@ -1,4 +1,4 @@
-"""Write outputs to a temporary file beside the target and rename on success."""
+"""Outputs: write to a temporary file beside the target and rename on success; check that a folder takes new files, and make output folders."""
 
 from __future__ import annotations
 

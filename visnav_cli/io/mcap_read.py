@@ -37,9 +37,9 @@ from visnav_cli.io.mcap_records import (
     IMAGE_TYPES,
     NS_PER_S,
     ReadStats,
-    channels,
     check_mcap_file,
-    messages,
+    iter_raw_messages,
+    list_channels,
 )
 from visnav_cli.io.mcap_summary import select_image_topic
 from visnav_cli.io.ros_msgs import COMPRESSED_IMAGE
@@ -166,7 +166,7 @@ def iter_images(path: Path, topic: str | None = None, stats: ReadStats | None = 
 
 def _iter_images(path: Path, topic: str, stats: ReadStats) -> Iterator[ImageFrame]:
     decoders: dict[int, Callable[[bytes], tuple[int, Any]]] = {}
-    for schema, channel, message in messages(path, stats, {topic}):
+    for schema, channel, message in iter_raw_messages(path, stats, {topic}):
         if schema is None or schema.name not in IMAGE_TYPES:
             continue
         if channel.id not in decoders:
@@ -192,7 +192,7 @@ def iter_messages(
     """Decoded ROS 2 messages of ``topics`` in file order (topics are checked now);
     ``attachments``, when given, is filled with the log's attachments in the same pass."""
     path = check_mcap_file(path)
-    available = {ch.topic: (ch, schema) for ch, schema in channels(path)}
+    available = {ch.topic: (ch, schema) for ch, schema in list_channels(path)}
     missing = sorted(set(topics) - set(available))
     if missing:
         raise McapError(f"{path} has no topic {missing[0]} (topics: {', '.join(sorted(available)) or 'none'})")
@@ -205,7 +205,7 @@ def _iter_messages(
     path: Path, topics: set[str], stats: ReadStats, attachments: dict[str, bytes] | None
 ) -> Iterator[Ros2Message]:
     decoders: dict[int, Callable[[bytes], Any]] = {}
-    for schema, channel, message in messages(path, stats, topics, attachments):
+    for schema, channel, message in iter_raw_messages(path, stats, topics, attachments):
         if channel.id not in decoders:
             decoders[channel.id] = _ros2_decoder(schema, channel)
         try:

@@ -51,7 +51,6 @@ class ReadStats:
         return lines
 
 
-# --- low level: one linear pass over the records ----------------------------------------
 def check_mcap_file(path: Path) -> Path:
     """Fail with one line unless ``path`` is a non-empty file starting with the MCAP magic."""
     path = Path(path)
@@ -86,7 +85,7 @@ class _Bounded:
         return data
 
 
-def records(path: Path, stats: ReadStats, emit_chunks: bool = False) -> Iterator[McapRecord]:
+def iter_records(path: Path, stats: ReadStats, emit_chunks: bool = False) -> Iterator[McapRecord]:
     """The file's records in order, the header first; stops at damage, noting it in ``stats``."""
     with open(check_mcap_file(path), "rb") as stream:
         # the stubs list concrete stream classes; StreamReader only calls read(n) on a file-like object
@@ -109,14 +108,14 @@ def records(path: Path, stats: ReadStats, emit_chunks: bool = False) -> Iterator
             yield record
 
 
-def messages(
+def iter_raw_messages(
     path: Path, stats: ReadStats, topics: Collection[str] | None = None, attachments: dict[str, bytes] | None = None
 ) -> Iterator[tuple[Schema | None, Channel, Message]]:
     """The messages of ``topics`` (all: None) with their schema and channel, in file order;
     ``attachments``, when given, is filled with the attachments met on the way."""
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
-    for record in records(path, stats):
+    for record in iter_records(path, stats):
         if isinstance(record, Schema):
             schemas[record.id] = record
         elif isinstance(record, Channel):
@@ -129,7 +128,7 @@ def messages(
             attachments[record.name] = record.data
 
 
-def channels(path: Path) -> list[tuple[Channel, Schema | None]]:
+def list_channels(path: Path) -> list[tuple[Channel, Schema | None]]:
     """Every channel with its schema: from the summary section, or by a linear pass without one."""
     with open(check_mcap_file(path), "rb") as stream:
         try:
@@ -140,7 +139,7 @@ def channels(path: Path) -> list[tuple[Channel, Schema | None]]:
         schemas, channels = summary.schemas, summary.channels
     else:
         schemas, channels = {}, {}
-        for record in records(path, ReadStats()):
+        for record in iter_records(path, ReadStats()):
             if isinstance(record, Schema):
                 schemas[record.id] = record
             elif isinstance(record, Channel):

@@ -20,9 +20,9 @@ from visnav_cli.io.mcap_records import (
     IMAGE_TYPES,
     NS_PER_S,
     ReadStats,
-    channels,
     check_mcap_file,
-    records,
+    iter_records,
+    list_channels,
 )
 
 
@@ -84,7 +84,7 @@ class McapSummary:
 def list_topics(path: Path) -> dict[str, str]:
     """Topics of the log -> their message type ("" without a schema), sorted by topic; from the
     summary's channels (no message index is read), else by a linear pass."""
-    return dict(sorted((ch.topic, schema.name if schema else "") for ch, schema in channels(path)))
+    return dict(sorted((ch.topic, schema.name if schema else "") for ch, schema in list_channels(path)))
 
 
 def list_image_topics(path: Path) -> dict[str, str]:
@@ -134,7 +134,9 @@ def _records_of(path: Path, kind: type[Attachment] | type[Metadata], stats: Read
     indexed = _indexed_records(path, kind)
     if indexed is not None:
         return indexed
-    return [r for r in records(path, ReadStats() if stats is None else stats, emit_chunks=True) if isinstance(r, kind)]
+    return [
+        r for r in iter_records(path, ReadStats() if stats is None else stats, emit_chunks=True) if isinstance(r, kind)
+    ]
 
 
 def read_attachments(path: Path, stats: ReadStats | None = None) -> dict[str, bytes]:
@@ -250,7 +252,7 @@ def summarize(path: Path) -> McapSummary:
     spans: dict[int, tuple[int, int]] = {}
     attachments: list[AttachmentInfo] = []
     metadata: dict[str, dict[str, str]] = {}
-    for record in records(path, stats):
+    for record in iter_records(path, stats):
         if isinstance(record, Header):
             header = record
         elif isinstance(record, Schema):

@@ -57,7 +57,7 @@ class VisualMemory:
 
     ``frontend`` is the configuration the key views were made with (the replay must use the
     same); ``build`` says how the memory was made (source, rule, seed: descriptive strings);
-    ``profile`` / ``profile_config`` come from :func:`profile_memory`; ``attachments`` are the
+    ``profile`` / ``profile_config`` come from :func:`~visnav_cli.memory.profiling.profile_memory`; ``attachments`` are the
     source's files (``world.yaml``, ``path.yaml``, ``camera.yaml``) so that a replay can find
     the world.
     """

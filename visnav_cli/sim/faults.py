@@ -1,7 +1,7 @@
 """Faults injected into the closed loop (issue 6): what goes wrong between teach and repeat.
 
 A :class:`FaultConfig` (the ``faults`` section of a replay) says which faults act and how
-strongly; a :class:`FaultInjector` applies them during :func:`visnav_cli.replay.replay`, every
+strongly; a :class:`FaultInjector` applies them during :func:`visnav_cli.evaluation.replay.replay`, every
 draw from the generator it is given. Each fault acts where it would on a robot:
 
 - the camera: frames dropped (no image this control period, :meth:`FaultInjector.dropped`);
