@@ -66,6 +66,22 @@ def test_the_core_packages_import_only_upstream(package):
         assert not bad, f"{source.relative_to(PACKAGE)} imports {bad}, downstream of {package}"
 
 
+#: The edge layers: the simulator stands in for the robot and its world (the core's user, never
+#: the evaluation's or the files'), and nothing below the CLI imports it.
+EDGES = {
+    "sim": ("visnav_cli.evaluation", "visnav_cli.io", "visnav_cli.cli"),
+    "io": ("visnav_cli.cli",),
+    "evaluation": ("visnav_cli.cli",),
+}
+
+
+@pytest.mark.parametrize("package", EDGES)
+def test_the_edges_import_only_downwards(package):
+    for source in _modules(package):
+        bad = _bad(source, EDGES[package])
+        assert not bad, f"{source.relative_to(PACKAGE)} imports {bad}"
+
+
 def test_every_module_is_in_a_layer():
     edges = {"sim", "evaluation", "io", "cli", "presets", "__init__.py"}
     top = {p.name for p in PACKAGE.iterdir() if p.name != "__pycache__" and (p.is_dir() or p.suffix == ".py")}

@@ -1,4 +1,5 @@
-"""Outputs: write to a temporary file beside the target and rename on success; check that a folder takes new files, and make output folders."""
+"""Outputs: write to a temporary file beside the target and rename on success; check that a
+folder takes new files, and make output folders."""
 
 from __future__ import annotations
 
