@@ -21,10 +21,9 @@ Estimators (method.md section 3):
 Both run inside a RANSAC vectorised over hypotheses: minimal samples drawn in batches from the
 seeded generator, each batch's null vectors at once (closed-form minors for the planar one, one
 batched QR for the 8-point), its hypotheses scored at once with the MSAC (truncated quadratic)
-cost on at most 256 of the matches; it stops adaptively, once an all-inlier sample would
-have been drawn with the given confidence (at least ``min_hypotheses``, at most
-``n_hypotheses``). Then local optimisation on all matches: a least-squares refit on the inliers and a
-re-score, repeated (at most 3 times) until the inliers settle, and for the planar estimator a
+cost; it stops adaptively, once an all-inlier sample would have been drawn with the given
+confidence (at least ``min_hypotheses``, at most ``n_hypotheses``). Then local optimisation: a
+least-squares refit on the inliers and a re-score, repeated (at most 3 times) until the inliers settle, and for the planar estimator a
 Gauss-Newton minimisation of the inliers' residual over the motion's 2 degrees of freedom (the
 linear refit is biased under noise). The residual is the sine of the angle between a bearing
 and the epipolar plane of its partner, averaged over the two views.
@@ -72,9 +71,6 @@ _GN_ITERATIONS, _GN_DAMPING, _GN_TOLERANCE_RAD = 8, 1e-12, 1e-5
 #: RANSAC draws its first min_hypotheses at once, then batches of this many (their null vectors
 #: and scores at once).
 _RANSAC_BATCH = 50
-#: RANSAC ranks its hypotheses on at most this many matches, drawn once per estimate; the
-#: inliers, refits and refinement use all of them.
-_SCORED_MATCHES = 256
 #: A unit epipole closer than this to the y axis has no x / z ratio (vertical motion).
 _VERTICAL_EPIPOLE = 1e-9
 #: All bearings parallel (Kabsch undetermined) below this ratio of singular values.
@@ -187,14 +183,13 @@ def estimate_epipolar(
         terms = _terms(xc, xt)
         design, score = terms[0], _essential_scores
 
-    # RANSAC, adaptive: batches of minimal samples, each batch's null vectors at once, its hypotheses scored at once (MSAC: truncated quadratic cost) on at most
-    # _SCORED_MATCHES matches drawn once; it stops once the best hypothesis's inlier ratio w
-    # makes a further all-inlier sample unlikely to be missed, log(1 - confidence) / log(1 - w^m)
-    # hypotheses, or at n_hypotheses. Scored in float32: only the ranking matters.
-    scored: np.ndarray | slice = (
-        np.sort(rng.choice(len(xc), _SCORED_MATCHES, replace=False)) if len(xc) > _SCORED_MATCHES else slice(None)
-    )
-    terms32 = tuple(term[scored].astype(np.float32) for term in terms)
+    # RANSAC, adaptive: batches of minimal samples, each batch's null vectors at once, its hypotheses
+    # scored at once on every match (MSAC: truncated quadratic cost); it stops once the best
+    # hypothesis's inlier ratio w makes a further all-inlier sample unlikely to be missed,
+    # log(1 - confidence) / log(1 - w^m) hypotheses, or at n_hypotheses. Scored in float32: only
+    # the ranking matters. (Ranking on 256 of the matches, drawn once, was faster but took the
+    # pinhole paper-loop in images mode from 2.1 to 5.4 cm RMS, 31.7 cm max.)
+    terms32 = tuple(term.astype(np.float32) for term in terms)
     limit = np.float32(threshold_rad)
     needed: float  # n_hypotheses, then _hypotheses_needed's count (inf without inliers)
     best_cost, best_params, drawn, needed = np.inf, None, 0, n_hypotheses
