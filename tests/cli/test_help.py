@@ -204,18 +204,21 @@ def test_interrupted_is_130_and_a_bug_is_1(monkeypatch, tmp_path):
 
 def test_the_commands_spelled_out_choices_are_the_librarys():
     from visnav_cli.cli import memory_cmd, replay_cmd, simulate_cmd
+    from visnav_cli.control import supervisor
     from visnav_cli.vision.features import FeatureKind
 
     assert get_args(replay_cmd.Mode) == get_args(Mode)
+    for name in ("Kind", "Distance", "Switching"):
+        assert get_args(getattr(replay_cmd, name)) == get_args(getattr(supervisor, name)), name
     assert get_args(simulate_cmd.ImageEncoding) == get_args(ImageEncoding)
     assert get_args(memory_cmd.FeatureKind) == get_args(FeatureKind)
 
 
 def test_help_imports_no_heavy_library():
-    """``visnav --help`` loads the commands, not OpenCV, MCAP, rosbags, YAML or matplotlib (start-up time)."""
+    """``visnav --help`` loads the commands, not numpy, OpenCV, MCAP, rosbags, YAML or matplotlib (start-up)."""
     code = (
         "import sys, visnav_cli.cli.main; "
-        "print(' '.join(m for m in ('cv2', 'mcap', 'rosbags', 'yaml', 'matplotlib') if m in sys.modules))"
+        "print(' '.join(m for m in ('numpy', 'cv2', 'mcap', 'rosbags', 'yaml', 'matplotlib') if m in sys.modules))"
     )
     loaded = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
     assert loaded == []

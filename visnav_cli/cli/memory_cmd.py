@@ -7,7 +7,6 @@ from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Literal
 
-import numpy as np
 import typer
 
 from visnav_cli.cli.app import app, simulate_app
@@ -22,13 +21,13 @@ from visnav_cli.cli.common import (
     reports_errors,
     warn,
 )
-from visnav_cli.control.profile import Profile, ProfileConfig
 from visnav_cli.errors import ConfigError
 from visnav_cli.io.atomic import atomic_path, check_output_path
-from visnav_cli.sim.robot import RobotConfig
 
 if TYPE_CHECKING:
+    from visnav_cli.control.profile import Profile
     from visnav_cli.memory.visual_memory import VisualMemory
+    from visnav_cli.sim.robot import RobotConfig
 
 Landmarks = Literal["world", "around-path"]
 #: vision.features.FeatureKind, spelled out so that the options need no OpenCV import (a test
@@ -135,6 +134,9 @@ def profile_cmd(
     Example:
       visnav profile memory.mcap -o profile.csv --plot profile.png
     """
+    import numpy as np
+
+    from visnav_cli.control.profile import ProfileConfig
     from visnav_cli.io.memory_file import check_profile_path, read_memory, write_memory, write_profile_table
     from visnav_cli.memory.profiling import default_profile_config, profile_memory
 
@@ -176,8 +178,13 @@ def profile_cmd(
     typer.echo(f"wrote {written}")
 
 
-def _warn_beyond_robot(profile: Profile, robot: RobotConfig = RobotConfig()) -> None:
+def _warn_beyond_robot(profile: Profile, robot: RobotConfig | None = None) -> None:
     """Warn where the profile asks for more than the simulated robot can do (the replay clips it)."""
+    import numpy as np
+
+    from visnav_cli.sim.robot import RobotConfig
+
+    robot = RobotConfig() if robot is None else robot
     if np.max(profile.v) > robot.v_max:
         warn(
             f"v reaches {np.max(profile.v):.2f} m/s, above the simulated robot's v_max {robot.v_max:g} m/s: "
@@ -235,6 +242,8 @@ def simulate_memory_cmd(
     Example:
       visnav simulate memory --world paper-loop --path paper-loop --camera paper-sim -o memory.mcap
     """
+    import numpy as np
+
     from visnav_cli.io.memory_file import write_memory
     from visnav_cli.io.scene import load_scene, world_text
     from visnav_cli.sim.paths import build_path

@@ -15,25 +15,26 @@ import typer
 
 from visnav_cli.cli.app import app
 from visnav_cli.cli.common import check_not_input, flag_names, preset_file, progress, reports_errors, warn
-from visnav_cli.control.supervisor import ControllerConfig, Distance, Kind, Switching
 from visnav_cli.errors import ConfigError, OutputError, VisnavError
 from visnav_cli.io.atomic import check_output_path
-from visnav_cli.sim.paths import PathSpec
-from visnav_cli.sim.robot import RobotConfig
-from visnav_cli.sim.world import WorldSpec
 
 if TYPE_CHECKING:
     from visnav_cli.evaluation.run import RunResult
     from visnav_cli.memory.visual_memory import VisualMemory
     from visnav_cli.sim.faults import FaultConfig
+    from visnav_cli.sim.paths import PathSpec
+    from visnav_cli.sim.world import WorldSpec
 
 #: Exit code of a run that ran out of time (3, tracking lost, is errors.py's).
 EXIT_LOST, EXIT_TIMEOUT = 3, 4
 #: A spec a memory records as an attachment.
-Spec = TypeVar("Spec", WorldSpec, PathSpec)
-#: memory.visual_memory.Mode, spelled out so that the options need no vision import (a test
-#: checks they agree).
+Spec = TypeVar("Spec", "WorldSpec", "PathSpec")
+#: memory.visual_memory.Mode and control.supervisor's Kind, Distance and Switching, spelled out so
+#: that the options need neither vision nor numpy imported (a test checks they agree).
 Mode = Literal["images", "points"]
+Kind = Literal["rt", "rt+", "centroid", "pose"]
+Distance = Literal["none", "ramp", "oracle"]
+Switching = Literal["image-error", "derotated"]
 #: The flags that set ReplayConfig's and its parts' fields: errors name the flag.
 FLAGS = {
     "control_period_s": "--control-period",
@@ -221,11 +222,14 @@ def replay_cmd(
       visnav replay memory.mcap --controller rt+ -o run.mcap
       visnav replay memory.mcap --start-at 20 --relocalise --fault drop_rate=0.3 -o faulty.mcap
     """
+    from visnav_cli.control.supervisor import ControllerConfig
     from visnav_cli.evaluation.replay import ReplayConfig, replay
     from visnav_cli.io.memory_file import read_memory
     from visnav_cli.io.run_file import encode_image, write_run, write_summary_json
     from visnav_cli.memory.profiling import default_profile_config
-    from visnav_cli.sim.paths import build_path
+    from visnav_cli.sim.paths import PathSpec, build_path
+    from visnav_cli.sim.robot import RobotConfig
+    from visnav_cli.sim.world import WorldSpec
 
     outputs = [output, output.with_suffix(".json")]
     check_not_input(
