@@ -19,11 +19,11 @@ Estimators (method.md section 3):
 - ``eight-point`` (paper): the linear 8-point algorithm on bearings with rank-2 projection.
 
 Both run inside a RANSAC vectorised over hypotheses: minimal samples drawn in batches from the
-seeded generator, each batch's null vectors at once (closed-form minors for the planar one, one
-batched QR for the 8-point), its hypotheses scored at once with the MSAC (truncated quadratic)
-cost; it stops adaptively, once an all-inlier sample would have been drawn with the given
-confidence (at least ``min_hypotheses``, at most ``n_hypotheses``). Then local optimisation: a
-least-squares refit on the inliers and a re-score, repeated (at most 3 times) until the inliers settle, and for the planar estimator a
+seeded generator, each batch's null vectors from one batched QR, its hypotheses scored at once
+with the MSAC (truncated quadratic) cost; it stops adaptively, once an all-inlier sample would
+have been drawn with the given confidence (at least ``min_hypotheses``, at most
+``n_hypotheses``). Then local optimisation: a least-squares refit on the inliers and a
+re-score, repeated (at most 3 times) until the inliers settle, and for the planar estimator a
 Gauss-Newton minimisation of the inliers' residual over the motion's 2 degrees of freedom (the
 linear refit is biased under noise). The residual is the sine of the angle between a bearing
 and the epipolar plane of its partner, averaged over the two views.
@@ -65,11 +65,10 @@ _MAX_REFITS = 3
 #: (both differences of two noisy bearings).
 _PARALLAX_PER_RESIDUAL = math.sqrt(2.0 * math.log(2.0)) / 0.6744897501960817
 #: Gauss-Newton of the planar refinement: at most this many iterations, a tiny damping (keeps
-#: the 2x2 system solvable) and the step that ends it (rad; 1e-5 rather than 1e-7 saved a
-#: third of its time and moved no e_cx error of ``bench/bench_geometry.py`` by 0.001 deg).
-_GN_ITERATIONS, _GN_DAMPING, _GN_TOLERANCE_RAD = 8, 1e-12, 1e-5
-#: RANSAC draws its first min_hypotheses at once, then batches of this many (their null vectors
-#: and scores at once).
+#: the 2x2 system solvable) and the step that ends it (rad).
+_GN_ITERATIONS, _GN_DAMPING, _GN_TOLERANCE_RAD = 8, 1e-12, 1e-7
+#: RANSAC draws its first min_hypotheses at once, then batches of this many (one batched QR and
+#: score each).
 _RANSAC_BATCH = 50
 #: A unit epipole closer than this to the y axis has no x / z ratio (vertical motion).
 _VERTICAL_EPIPOLE = 1e-9
@@ -176,57 +175,51 @@ def estimate_epipolar(
     m = MIN_MATCHES[estimator]
     if len(xc) < m:
         raise GeometryError(f"{estimator} needs at least {m} matches, got {len(xc)}")
-    if estimator == "planar":
-        terms: tuple[np.ndarray, ...] = (_planar_monomials(xc, xt),)
-        design, score = terms[0][:, :4], _planar_scores
-    else:
-        terms = _terms(xc, xt)
-        design, score = terms[0], _essential_scores
+    terms = _terms(xc, xt)
+    design = terms[0][:, _PLANAR_ENTRIES] if estimator == "planar" else terms[0]
 
-    # RANSAC, adaptive: batches of minimal samples, each batch's null vectors at once, its hypotheses
-    # scored at once on every match (MSAC: truncated quadratic cost); it stops once the best
-    # hypothesis's inlier ratio w makes a further all-inlier sample unlikely to be missed,
-    # log(1 - confidence) / log(1 - w^m) hypotheses, or at n_hypotheses. Scored in float32: only
-    # the ranking matters. (Ranking on 256 of the matches, drawn once, was faster but took the
-    # pinhole paper-loop in images mode from 2.1 to 5.4 cm RMS, 31.7 cm max.)
+    # RANSAC, adaptive: batches of minimal samples, each batch's null vectors from one batched QR
+    # and its hypotheses scored at once (MSAC: truncated quadratic cost); it stops once the
+    # best hypothesis's inlier ratio w makes a further all-inlier sample unlikely to be missed,
+    # log(1 - confidence) / log(1 - w^m) hypotheses, or at n_hypotheses.
+    # Scored in float32: only the ranking and the inlier set matter, and it is 2-3x faster.
     terms32 = tuple(term.astype(np.float32) for term in terms)
     limit = np.float32(threshold_rad)
     needed: float  # n_hypotheses, then _hypotheses_needed's count (inf without inliers)
-    best_cost, best_params, drawn, needed = np.inf, None, 0, n_hypotheses
+    best_cost, inliers, drawn, needed = np.inf, None, 0, n_hypotheses
     while drawn < min(max(needed, min_hypotheses), n_hypotheses):
         count = min(_RANSAC_BATCH if drawn else min_hypotheses, n_hypotheses - drawn)
         samples = _sample_subsets(len(xc), m, count, rng)
-        params = _hypotheses(design[samples], estimator)
-        clipped = np.minimum(score(terms32, params.astype(np.float32)), limit)
-        cost = np.where(np.isfinite(params[:, 0]), np.einsum("nh,nh->h", clipped, clipped), np.inf)
+        q, _ = np.linalg.qr(design[samples].transpose(0, 2, 1), mode="complete")
+        clipped = _residuals(terms32, _to_essential(q[:, :, -1], estimator).astype(np.float32))
+        np.minimum(clipped, limit, out=clipped)
+        cost = np.einsum("nh,nh->h", clipped, clipped)
         best = int(np.argmin(cost))
         if cost[best] < best_cost:
-            best_cost, best_params = cost[best], params[best]
-            needed = _hypotheses_needed(np.count_nonzero(clipped[:, best] < limit) / len(clipped), m, confidence)
+            best_cost, inliers = cost[best], clipped[:, best] < limit
+            needed = _hypotheses_needed(np.count_nonzero(inliers) / len(xc), m, confidence)
         drawn += count
-    if best_params is None:  # every minimal sample had more than one null vector
-        raise _degenerate(estimator)
-    inliers = score(terms, best_params[None])[:, 0] < threshold_rad
 
     # Local optimisation: least-squares refits on the inliers and re-scores, until the inliers settle.
     for _ in range(_MAX_REFITS):
         _consensus(inliers, m)
-        params = _refit(design[inliers], estimator)
-        residual = score(terms, params[None])[:, 0]
+        assert inliers is not None  # _consensus raised otherwise (no inliers)
+        E = _refit(design[inliers], estimator)
+        residual = _residuals(terms, E[None])[:, 0]
         settled = np.array_equal(residual < threshold_rad, inliers)
         inliers = residual < threshold_rad
         if settled:
             break
     n_inliers = _consensus(inliers, m)
+    assert inliers is not None  # _consensus raised otherwise (no inliers)
     if estimator == "planar":  # the linear refit is biased under noise: minimise the residual itself
-        params = _refine_planar(terms[0][inliers], params)
-        residual = score(terms, params[None])[:, 0]
+        E = _refine_planar(xc[inliers], xt[inliers], E)
+        residual = _residuals(terms, E[None])[:, 0]
         inliers = residual < threshold_rad
         n_inliers = _consensus(inliers, m)
-    E = _essential(params)
 
     xc_in, xt_in = xc[inliers], xt[inliers]
-    R_derotation = _kabsch(xc_in, xt_in)  # (at least m >= 3 inliers)
+    R_derotation = kabsch_rotation(xc_in, xt_in)
     u, _, vt = np.linalg.svd(E)
     e_c, e_t = u[:, 2], vt[2]
     if estimator == "planar":
@@ -253,7 +246,7 @@ def estimate_epipolar(
         inliers=inliers,
         n_inliers=n_inliers,
         residual_rad=float(residual[inliers].mean()),
-        parallax_rad=_denoised(_median_angle(xc_in, xt_in, R_derotation), float(np.median(residual[inliers]))),
+        parallax_rad=_denoised(derotated_error(xc_in, xt_in, R_derotation), float(np.median(residual[inliers]))),
         R_derotation=R_derotation,
     )
 
@@ -278,11 +271,6 @@ def kabsch_rotation(xc: np.ndarray, xt: np.ndarray) -> np.ndarray:
     xc, xt = _check_matches(xc, xt)
     if len(xc) < 2:
         raise GeometryError(f"a best-fit rotation needs at least 2 matches, got {len(xc)}")
-    return _kabsch(xc, xt)
-
-
-def _kabsch(xc: np.ndarray, xt: np.ndarray) -> np.ndarray:
-    """:func:`kabsch_rotation` of checked bearings, at least 2."""
     u, s, vt = np.linalg.svd(xc.T @ xt)
     if s[1] <= _PARALLEL_RATIO * s[0]:
         raise GeometryError("all bearings are parallel: the rotation between the views is undetermined")
@@ -306,12 +294,7 @@ def derotated_error(xc: np.ndarray, xt: np.ndarray, R_cur_from_target: np.ndarra
     xc, xt = _check_matches(xc, xt)
     if len(xc) == 0:
         raise GeometryError("the image error needs at least 1 match")
-    return _median_angle(xc, xt, np.asarray(R_cur_from_target, dtype=float))
-
-
-def _median_angle(xc: np.ndarray, xt: np.ndarray, R_cur_from_target: np.ndarray) -> float:
-    """:func:`derotated_error` of checked bearings, at least 1."""
-    return float(np.median(angle_between(xc, xt @ R_cur_from_target.T)))
+    return float(np.median(angle_between(xc, xt @ np.asarray(R_cur_from_target, dtype=float).T)))
 
 
 def derotated_parallax(xc: np.ndarray, xt: np.ndarray) -> float:
@@ -341,43 +324,15 @@ def _terms(xc: np.ndarray, xt: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.n
     return (xc[:, :, None] * xt[:, None, :]).reshape(-1, 9), _quadratic(xc), _quadratic(xt)
 
 
-def _hypotheses(rows: np.ndarray, estimator: str) -> np.ndarray:
-    """Minimal samples' design rows (H, m, k) -> parameters (H, k), from their null vectors: the
-    planar entries (a, b, c, d), unit norm ([[0, a, 0], [b, 0, c], [0, d, 0]] is rank 2 by
-    construction; NaN for a sample without a one-dimensional null space), or an 8-point E's 9
-    entries projected to rank 2."""
-    if estimator == "planar":
-        # The null vector of 3 rows in 4-D: its entries are the signed 3x3 minors (a cross product).
-        c0, c1, c2, c3 = rows.transpose(2, 0, 1)  # (H, 3) each: the rows' entries a, b, c, d
-        c23, c01 = np.cross(c2, c3), np.cross(c0, c1)
-        null = np.stack(
-            [np.sum(c1 * c23, axis=1), -np.sum(c0 * c23, axis=1), np.sum(c01 * c3, axis=1), -np.sum(c01 * c2, axis=1)],
-            axis=1,
-        )
-        norm = np.linalg.norm(null, axis=1, keepdims=True)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return np.where(
-                norm > _DEGENERATE_RATIO * np.linalg.norm(rows, axis=(1, 2))[:, None] ** 3, null / norm, np.nan
-            )
-    q, _ = np.linalg.qr(rows.transpose(0, 2, 1), mode="complete")
-    return _rank2(q[:, :, -1])
-
-
-def _rank2(flat: np.ndarray) -> np.ndarray:
-    """(H, 9) flattened 3x3 matrices -> the nearest rank-2 ones (H, 9), the smallest singular value zeroed."""
-    u, s, vt = np.linalg.svd(flat.reshape(-1, 3, 3))
+def _to_essential(params: np.ndarray, estimator: str) -> np.ndarray:
+    """(H, 4 or 9) null vectors -> (H, 3, 3) essential matrices (rank 2 projected for 8-point)."""
+    if estimator == "planar":  # [[0, a, 0], [b, 0, c], [0, d, 0]] is rank 2 by construction
+        flat = np.zeros((len(params), 9))
+        flat[:, _PLANAR_ENTRIES] = params
+        return flat.reshape(-1, 3, 3)
+    u, s, vt = np.linalg.svd(params.reshape(-1, 3, 3))
     s[:, 2] = 0.0
-    rank2: np.ndarray = (u * s[:, None, :]) @ vt
-    return rank2.reshape(-1, 9)
-
-
-def _essential(params: np.ndarray) -> np.ndarray:
-    """(4 or 9,) parameters of :func:`_hypotheses` -> E (3, 3)."""
-    if len(params) == 9:
-        return params.reshape(3, 3)
-    flat = np.zeros(9)
-    flat[_PLANAR_ENTRIES] = params
-    return flat.reshape(3, 3)
+    return cast(np.ndarray, (u * s[:, None, :]) @ vt)
 
 
 def _hypotheses_needed(inlier_ratio: float, m: int, confidence: float) -> float:
@@ -399,8 +354,7 @@ def _consensus(inliers: np.ndarray | None, m: int) -> int:
 
 
 def _refit(rows: np.ndarray, estimator: str) -> np.ndarray:
-    """Least-squares parameters (k,) (see :func:`_hypotheses`) from the inliers' design rows
-    (n, k): the smallest right singular vector.
+    """Least-squares E (3, 3) from the inliers' design rows (n, k): the smallest right singular vector.
 
     Raises GeometryError when the null space has more than one dimension (E undetermined).
     """
@@ -408,15 +362,11 @@ def _refit(rows: np.ndarray, estimator: str) -> np.ndarray:
     rows = np.vstack([rows, np.zeros((max(0, k - len(rows)), k))])  # keep k singular values
     _, s, vt = np.linalg.svd(rows, full_matrices=False)
     if s[-2] <= _DEGENERATE_RATIO * s[0]:
-        raise _degenerate(estimator)
-    return cast(np.ndarray, vt[-1] if estimator == "planar" else _rank2(vt[-1][None])[0])
-
-
-def _degenerate(estimator: str) -> GeometryError:
-    return GeometryError(
-        f"degenerate matches: they do not determine the {estimator} essential matrix "
-        "(no baseline, or all points on one line or plane)"
-    )
+        raise GeometryError(
+            f"degenerate matches: they do not determine the {estimator} essential matrix "
+            "(no baseline, or all points on one line or plane)"
+        )
+    return cast(np.ndarray, _to_essential(vt[-1][None], estimator)[0])
 
 
 def _denoised(parallax_rad: float, median_residual_rad: float) -> float:
@@ -445,84 +395,68 @@ def _planar_entries(theta: float, phi: float) -> np.ndarray:
     )
 
 
-def _planar_residuals(monomials: np.ndarray, angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _planar_residuals(
+    products: np.ndarray, quad_t: np.ndarray, quad_c: np.ndarray, angles: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """(N,) signed symmetric residuals of :func:`_residuals` for the planar E of ``angles``
     (theta, phi) and their (N, 2) Jacobian: r = alg (1/|E xt| + 1/|E^T xc|) / 2.
 
     With E's entries (a, b, c, d): alg = a xc_x xt_y + b xc_y xt_x + c xc_y xt_z + d xc_z xt_y,
     |E xt|^2 = (a^2 + d^2) xt_y^2 + b^2 xt_x^2 + 2 b c xt_x xt_z + c^2 xt_z^2 and
-    |E^T xc|^2 = (b^2 + c^2) xc_y^2 + a^2 xc_x^2 + 2 a d xc_x xc_z + d^2 xc_z^2, so each of them
-    and their derivatives is 4 of the per-match monomials (N, 12) of :func:`_planar_monomials`
-    times 4 numbers.
+    |E^T xc|^2 = (b^2 + c^2) xc_y^2 + a^2 xc_x^2 + 2 a d xc_x xc_z + d^2 xc_z^2, so every term
+    is a product of the per-match monomials (``products``, ``quad_t``, ``quad_c``, each (N, 4),
+    see :func:`_refine_planar`) with a few numbers.
     """
-    entries = _planar_entries(*angles)  # (3, 4): the value, then d/dtheta, d/dphi
-    (a, b, c, d), (ea, eb, ec, ed) = entries[0], entries.T
-    weights = np.array([1.0, 2.0, 2.0])  # d(x^2) = 2 x dx
-    alg = monomials[:, :4] @ entries.T  # (N, 3) each: the value, then its two derivatives
-    n2_t = monomials[:, 4:8] @ (np.array([a * ea + d * ed, b * eb, b * ec + c * eb, c * ec]) * weights)
-    n2_c = monomials[:, 8:] @ (np.array([b * eb + c * ec, a * ea, a * ed + d * ea, d * ed]) * weights)
-    inv_t, inv_c = 1.0 / np.sqrt(n2_t[:, 0]), 1.0 / np.sqrt(n2_c[:, 0])
+    (a, b, c, d), *derivatives = _planar_entries(*angles)
+    alg = products @ np.array([[a, b, c, d], *derivatives]).T  # (N, 3): the value, then d/dtheta, d/dphi
+    n2_t, n2_c = (
+        quad_t @ np.array([a * a + d * d, b * b, 2 * b * c, c * c]),
+        quad_c @ np.array([b * b + c * c, a * a, 2 * a * d, d * d]),
+    )
+    dn2_t = (
+        quad_t
+        @ np.array(
+            [[2 * (a * da + d * dd), 2 * b * db, 2 * (db * c + b * dc), 2 * c * dc] for da, db, dc, dd in derivatives]
+        ).T
+    )
+    dn2_c = (
+        quad_c
+        @ np.array(
+            [[2 * (b * db + c * dc), 2 * a * da, 2 * (da * d + a * dd), 2 * d * dd] for da, db, dc, dd in derivatives]
+        ).T
+    )
+    inv_t, inv_c = 1.0 / np.sqrt(n2_t), 1.0 / np.sqrt(n2_c)
     scale = inv_t + inv_c
-    cube_t, cube_c = inv_t * inv_t * inv_t, inv_c * inv_c * inv_c  # (** 3 is a general power, far slower)
-    d_scale = -0.5 * (n2_t[:, 1:] * cube_t[:, None] + n2_c[:, 1:] * cube_c[:, None])  # d(1/n) = -d(n^2) / 2 n^3
+    d_scale = -0.5 * (dn2_t * (inv_t**3)[:, None] + dn2_c * (inv_c**3)[:, None])  # d(1/n) = -d(n^2) / (2 n^3)
     return 0.5 * alg[:, 0] * scale, 0.5 * (alg[:, 1:] * scale[:, None] + alg[:, :1] * d_scale)
 
 
-def _planar_monomials(xc: np.ndarray, xt: np.ndarray) -> np.ndarray:
-    """(N, 12) per-match monomials of the planar residual (:func:`_planar_residuals`): those of
-    the algebraic error (the planar design rows), of |E xt|^2 and of |E^T xc|^2, 4 each."""
-    return np.stack(
-        [
-            *(xc[:, 0] * xt[:, 1], xc[:, 1] * xt[:, 0], xc[:, 1] * xt[:, 2], xc[:, 2] * xt[:, 1]),
-            *(xt[:, 1] ** 2, xt[:, 0] ** 2, xt[:, 0] * xt[:, 2], xt[:, 2] ** 2),
-            *(xc[:, 1] ** 2, xc[:, 0] ** 2, xc[:, 0] * xc[:, 2], xc[:, 2] ** 2),
-        ],
-        axis=1,
-    )
-
-
-def _planar_scores(terms: tuple[np.ndarray, ...], params: np.ndarray) -> np.ndarray:
-    """(N, H) symmetric residuals (:func:`_residuals`) of H planar hypotheses with entries
-    ``params`` (H, 4) = (a, b, c, d); ``terms`` is (:func:`_planar_monomials`,): each term is
-    a product of its 4 monomials with each hypothesis's 4 coefficients."""
-    (monomials,) = terms
-    a, b, c, d = params.T
-    algebraic = np.abs(monomials[:, :4] @ params.T)
-    norm_t = monomials[:, 4:8] @ np.array([a * a + d * d, b * b, 2 * b * c, c * c])
-    norm_c = monomials[:, 8:] @ np.array([b * b + c * c, a * a, 2 * a * d, d * d])
-    return _symmetric(algebraic, norm_t, norm_c)
-
-
-def _essential_scores(terms: tuple[np.ndarray, ...], params: np.ndarray) -> np.ndarray:
-    """(N, H) symmetric residuals of H essential matrices given by their 9 entries (H, 9)."""
-    return _residuals(terms, params.reshape(-1, 3, 3))
-
-
-def _refine_planar(monomials: np.ndarray, params: np.ndarray) -> np.ndarray:
+def _refine_planar(xc: np.ndarray, xt: np.ndarray, E: np.ndarray) -> np.ndarray:
     """Gauss-Newton on the planar motion's 2 degrees of freedom (translation azimuth, yaw),
-    minimising the inliers' symmetric residual (:func:`_residuals`) from the linear fit's
-    entries ``params`` (4,); ``monomials`` (n, 12) are the inliers' :func:`_planar_monomials`.
+    minimising the inliers' symmetric residual (:func:`_residuals`) from the linear ``E``.
 
     The linear (algebraic) refit is biased under noise: with 0.5 px on the paper camera its
     epipole was 4-7 deg off at 0-30 % of the way to the key where this gives 0.4-0.8 deg. A step
-    is kept only when it lowers the cost. Returns the entries (4,), unit norm.
+    is kept only when it lowers the cost. Returns E (3, 3), unit norm.
     """
-    a, _, _, d = params
-    R = _planar_rotation(_essential(params))
+    products = np.stack([xc[:, 0] * xt[:, 1], xc[:, 1] * xt[:, 0], xc[:, 1] * xt[:, 2], xc[:, 2] * xt[:, 1]], axis=1)
+    quad_t = np.stack([xt[:, 1] ** 2, xt[:, 0] ** 2, xt[:, 0] * xt[:, 2], xt[:, 2] ** 2], axis=1)
+    quad_c = np.stack([xc[:, 1] ** 2, xc[:, 0] ** 2, xc[:, 0] * xc[:, 2], xc[:, 2] ** 2], axis=1)
+    a, b, c, d = E.reshape(9)[_PLANAR_ENTRIES]
+    R = _planar_rotation(E)
     angles = np.array([math.atan2(d, -a), math.atan2(R[0, 2], R[0, 0])])  # t ~ (d, 0, -a)
-    r, jac = _planar_residuals(monomials, angles)
+    r, jac = _planar_residuals(products, quad_t, quad_c, angles)
     for _ in range(_GN_ITERATIONS):
-        (h00, h01), (_, h11) = jac.T @ jac + _GN_DAMPING * np.eye(2)
-        g0, g1 = jac.T @ r
-        delta = np.array([h01 * g1 - h11 * g0, h01 * g0 - h00 * g1]) / (h00 * h11 - h01 * h01)  # -H^-1 g
-        r_trial, jac_trial = _planar_residuals(monomials, angles + delta)
+        delta = np.linalg.solve(jac.T @ jac + _GN_DAMPING * np.eye(2), -jac.T @ r)
+        r_trial, jac_trial = _planar_residuals(products, quad_t, quad_c, angles + delta)
         if r_trial @ r_trial >= r @ r:
             break
         angles, r, jac = angles + delta, r_trial, jac_trial
         if np.max(np.abs(delta)) < _GN_TOLERANCE_RAD:
             break
-    refined: np.ndarray = _planar_entries(*angles)[0]
-    return cast(np.ndarray, refined / np.linalg.norm(refined))
+    refined = np.zeros(9)
+    refined[_PLANAR_ENTRIES] = _planar_entries(*angles)[0]
+    return refined.reshape(3, 3) / np.linalg.norm(refined)
 
 
 def _sample_subsets(n: int, m: int, count: int, rng: np.random.Generator) -> np.ndarray:
@@ -552,16 +486,10 @@ def _residuals(terms: tuple[np.ndarray, ...], E: np.ndarray) -> np.ndarray:
     one (N, k) @ (k, H) product; the rest runs in place.
     """
     design, quad_c, quad_t = terms
+    tiny = np.finfo(design.dtype).tiny
     algebraic = np.abs(design @ E.reshape(-1, 9).T)
-    norm_t = quad_t @ (E.transpose(0, 2, 1) @ E).reshape(-1, 9)[:, _QUAD_ENTRIES].T
+    norm_t: np.ndarray = quad_t @ (E.transpose(0, 2, 1) @ E).reshape(-1, 9)[:, _QUAD_ENTRIES].T
     norm_c = quad_c @ (E @ E.transpose(0, 2, 1)).reshape(-1, 9)[:, _QUAD_ENTRIES].T
-    return _symmetric(algebraic, norm_t, norm_c)
-
-
-def _symmetric(algebraic: np.ndarray, norm_t: np.ndarray, norm_c: np.ndarray) -> np.ndarray:
-    """(N, H) ``(|alg| / |E Xt| + |alg| / |E^T Xc|) / 2`` from the algebraic errors and the
-    squared norms, each (N, H); in place, in the inputs' dtype."""
-    tiny = np.finfo(algebraic.dtype).tiny
     for norm in (norm_t, norm_c):
         np.sqrt(np.maximum(norm, tiny, out=norm), out=norm)
         np.divide(algebraic, norm, out=norm)

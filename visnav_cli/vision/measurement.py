@@ -18,9 +18,9 @@ def centroid_error(bearings_cur: np.ndarray, bearings_key: np.ndarray) -> float:
     sphere it replaces the abscissa x/z of the normalised plane, which is undefined for wide
     fields of view. Differences are wrapped to (-pi, pi].
     """
-    (x_cur, z_cur), (x_key, z_key) = bearings_cur[:, [0, 2]].T, bearings_key[:, [0, 2]].T
-    # az_cur - az_key = arg((z_cur + i x_cur) conj(z_key + i x_key)), already in (-pi, pi]
-    return float(np.mean(np.arctan2(x_cur * z_key - z_cur * x_key, z_cur * z_key + x_cur * x_key)))
+    az_cur = np.arctan2(bearings_cur[:, 0], bearings_cur[:, 2])
+    az_key = np.arctan2(bearings_key[:, 0], bearings_key[:, 2])
+    return float(np.mean(np.angle(np.exp(1j * (az_cur - az_key)))))
 
 
 def pose_angles(rotation_key2cur: np.ndarray, key_in_cur: np.ndarray) -> tuple[float, float]:
