@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
+import math
+
 import numpy as np
 import pytest
 
@@ -12,7 +15,9 @@ from visnav_cli.io.camera_files import read_camera
 from visnav_cli.io.config import load, resolve_preset
 from visnav_cli.sim.render import Renderer
 from visnav_cli.sim.world import WorldSpec
+from visnav_cli.vision.epipolar import derotated_error
 from visnav_cli.vision.features import FeatureConfig
+from visnav_cli.vision.measurement import centroid_error
 from visnav_cli.vision.perception import Frontend, FrontendConfig, true_epipoles
 
 PAPER = read_camera("paper-sim")
@@ -83,6 +88,13 @@ def test_points_relation_matches_ids_and_recovers_the_closed_forms():
         assert m.residual_rad == relation.epipolar.residual_rad < 1e-6  # noise-free: no bearing noise
         # the key's heading relative to the robot, positive to the left
         assert m.rel_yaw_rad == pytest.approx(target[2] - current[2], abs=1e-7)
+        # the centroid baseline's feature over the inliers, left out for the controllers that do not read it
+        inliers = relation.inlier_pairs
+        both = view.bearings[inliers[:, 0]], key.bearings[inliers[:, 1]]
+        assert m.centroid_error_rad == relation.centroid_error_rad == centroid_error(*both)
+        assert m.derotated_error == derotated_error(*both, relation.epipolar.R_cur_from_target)
+        without = relation.to_measurement(centroid=False)
+        assert np.isnan(without.centroid_error_rad) and without == dataclasses.replace(m, centroid_error_rad=math.nan)
 
 
 def test_a_key_behind_the_robot_has_the_same_epipole_ratio_but_is_not_ahead():

@@ -345,7 +345,8 @@ def replay(
         if view is None:  # a dropped frame: nothing measured this period
             m = Measurement(n_inliers=0, valid=False)
         else:
-            m = frontend.relate(view, memory.keys[state.key_index].view, ransac_rng).to_measurement()
+            relation = frontend.relate(view, memory.keys[state.key_index].view, ransac_rng)
+            m = relation.to_measurement(centroid=c.kind == "centroid")
         t2 = time.perf_counter()
         # ABLATION; the oracle has true_keys (checked above)
         true_d = signed_distance(pose, cast(np.ndarray, true_keys)[state.key_index]) if c.distance == "oracle" else None

@@ -219,7 +219,7 @@ def estimate_epipolar(
         n_inliers = _consensus(inliers, m)
 
     xc_in, xt_in = xc[inliers], xt[inliers]
-    R_derotation = kabsch_rotation(xc_in, xt_in)
+    R_derotation = _kabsch(xc_in, xt_in)
     u, _, vt = np.linalg.svd(E)
     e_c, e_t = u[:, 2], vt[2]
     if estimator == "planar":
@@ -246,7 +246,7 @@ def estimate_epipolar(
         inliers=inliers,
         n_inliers=n_inliers,
         residual_rad=float(residual[inliers].mean()),
-        parallax_rad=_denoised(derotated_error(xc_in, xt_in, R_derotation), float(np.median(residual[inliers]))),
+        parallax_rad=_denoised(_median_angle(xc_in, xt_in, R_derotation), float(np.median(residual[inliers]))),
         R_derotation=R_derotation,
     )
 
@@ -271,6 +271,11 @@ def kabsch_rotation(xc: np.ndarray, xt: np.ndarray) -> np.ndarray:
     xc, xt = _check_matches(xc, xt)
     if len(xc) < 2:
         raise GeometryError(f"a best-fit rotation needs at least 2 matches, got {len(xc)}")
+    return _kabsch(xc, xt)
+
+
+def _kabsch(xc: np.ndarray, xt: np.ndarray) -> np.ndarray:
+    """:func:`kabsch_rotation` of checked bearings (N >= 2)."""
     u, s, vt = np.linalg.svd(xc.T @ xt)
     if s[1] <= _PARALLEL_RATIO * s[0]:
         raise GeometryError("all bearings are parallel: the rotation between the views is undetermined")
@@ -294,7 +299,12 @@ def derotated_error(xc: np.ndarray, xt: np.ndarray, R_cur_from_target: np.ndarra
     xc, xt = _check_matches(xc, xt)
     if len(xc) == 0:
         raise GeometryError("the image error needs at least 1 match")
-    return float(np.median(angle_between(xc, xt @ np.asarray(R_cur_from_target, dtype=float).T)))
+    return _median_angle(xc, xt, np.asarray(R_cur_from_target, dtype=float))
+
+
+def _median_angle(xc: np.ndarray, xt: np.ndarray, R_cur_from_target: np.ndarray) -> float:
+    """:func:`derotated_error` of checked bearings (N >= 1) and a (3, 3) float rotation."""
+    return float(np.median(angle_between(xc, xt @ R_cur_from_target.T)))
 
 
 def derotated_parallax(xc: np.ndarray, xt: np.ndarray) -> float:
@@ -321,7 +331,8 @@ def _terms(xc: np.ndarray, xt: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.n
     Returns the rows of the linear system ``A vec(E) = 0`` (row-major vec, so that
     ``Xc^T E Xt = A_i . vec(E)``), (N, 9), and the quadratic monomials of xc and of xt, (N, 6).
     """
-    return (xc[:, :, None] * xt[:, None, :]).reshape(-1, 9), _quadratic(xc), _quadratic(xt)
+    rows = np.einsum("ni,nj->nij", xc, xt).reshape(-1, 9)  # (the same products as broadcasting, twice as fast)
+    return rows, _quadratic(xc), _quadratic(xt)
 
 
 def _to_essential(params: np.ndarray, estimator: str) -> np.ndarray:
@@ -425,10 +436,13 @@ def _planar_residuals(
             [[2 * (b * db + c * dc), 2 * a * da, 2 * (da * d + a * dd), 2 * d * dd] for da, db, dc, dd in derivatives]
         ).T
     )
+    # The rest on contiguous rows (k, N): numpy broadcasts along the columns of an (N, 2) array
+    # 10 times slower (the same operations on the same numbers, the same results).
+    alg, dn2_t, dn2_c = np.ascontiguousarray(alg.T), np.ascontiguousarray(dn2_t.T), np.ascontiguousarray(dn2_c.T)
     inv_t, inv_c = 1.0 / np.sqrt(n2_t), 1.0 / np.sqrt(n2_c)
     scale = inv_t + inv_c
-    d_scale = -0.5 * (dn2_t * (inv_t**3)[:, None] + dn2_c * (inv_c**3)[:, None])  # d(1/n) = -d(n^2) / (2 n^3)
-    return 0.5 * alg[:, 0] * scale, 0.5 * (alg[:, 1:] * scale[:, None] + alg[:, :1] * d_scale)
+    d_scale = -0.5 * (dn2_t * inv_t**3 + dn2_c * inv_c**3)  # d(1/n) = -d(n^2) / (2 n^3)
+    return 0.5 * alg[0] * scale, np.ascontiguousarray((0.5 * (alg[1:] * scale + alg[:1] * d_scale)).T)
 
 
 def _refine_planar(xc: np.ndarray, xt: np.ndarray, E: np.ndarray) -> np.ndarray:

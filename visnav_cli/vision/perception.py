@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -105,24 +106,19 @@ class Relation:
             geometry is degenerate because the views share no baseline (a robot standing
             still or turning on the spot), the matches consistent with the best-fit rotation
             instead. The key-selection count (method.md section 4).
-        image_error_px: the image error (14), mean pixel distance between the matched points
-            of the two images, over the inliers (NaN without geometry).
-        derotated_error_rad: median angle between the inlier bearings once the estimated
-            rotation is removed (NaN without geometry).
-        parallax_rad: de-rotated parallax of the inliers (the guard near the key; NaN without
-            geometry).
-        centroid_error_rad: the centroid-of-abscissas baseline's feature over the inliers
-            (:func:`visnav_cli.vision.measurement.centroid_error`; NaN without geometry).
+        current, key: the two views.
+
+    The errors over the inliers (:attr:`image_error_px`, :attr:`derotated_error_rad`,
+    :attr:`centroid_error_rad`) are computed when first read: key selection reads only
+    ``n_shared``, and only the centroid baseline the centroid error (0.17 ms at 1,400 inliers).
     """
 
     pairs: np.ndarray
     epipolar: EpipolarResult | None
     reason: str
     n_shared: int
-    image_error_px: float
-    derotated_error_rad: float
-    parallax_rad: float
-    centroid_error_rad: float
+    current: View
+    key: View
 
     @property
     def n_matches(self) -> int:
@@ -132,13 +128,51 @@ class Relation:
     def n_inliers(self) -> int:
         return 0 if self.epipolar is None else self.epipolar.n_inliers
 
-    @property
+    @cached_property
     def inlier_pairs(self) -> np.ndarray:
         """(K, 2) the rows of ``pairs`` that are RANSAC inliers (empty without geometry)."""
         return self.pairs[self.epipolar.inliers] if self.epipolar is not None else self.pairs[:0]
 
-    def to_measurement(self) -> Measurement:
-        """The record one control period hands to :func:`visnav_cli.control.supervisor.step`."""
+    @cached_property
+    def image_error_px(self) -> float:
+        """The image error (14): mean pixel distance between the matched points of the two
+        images, over the inliers (NaN without geometry)."""
+        if self.epipolar is None:
+            return math.nan
+        rows = self.inlier_pairs
+        shift_px = self.current.uv_px[rows[:, 0]] - self.key.uv_px[rows[:, 1]]
+        return float(np.mean(np.linalg.norm(shift_px, axis=1)))
+
+    @cached_property
+    def derotated_error_rad(self) -> float:
+        """Median angle between the inlier bearings once the estimated rotation is removed
+        (NaN without geometry)."""
+        if self.epipolar is None:
+            return math.nan
+        return derotated_error(*self._inlier_bearings, self.epipolar.R_cur_from_target)
+
+    @property
+    def parallax_rad(self) -> float:
+        """De-rotated parallax of the inliers (the guard near the key; NaN without geometry)."""
+        return math.nan if self.epipolar is None else self.epipolar.parallax_rad
+
+    @cached_property
+    def centroid_error_rad(self) -> float:
+        """The centroid-of-abscissas baseline's feature over the inliers
+        (:func:`visnav_cli.vision.measurement.centroid_error`; NaN without geometry)."""
+        return math.nan if self.epipolar is None else centroid_error(*self._inlier_bearings)
+
+    @cached_property
+    def _inlier_bearings(self) -> tuple[np.ndarray, np.ndarray]:
+        rows = self.inlier_pairs
+        return self.current.bearings[rows[:, 0]], self.key.bearings[rows[:, 1]]
+
+    def to_measurement(self, *, centroid: bool = True) -> Measurement:
+        """The record one control period hands to :func:`visnav_cli.control.supervisor.step`.
+
+        ``centroid`` False leaves the centroid baseline's feature NaN, for the controllers
+        that do not read it.
+        """
         e = self.epipolar
         if e is None:
             return Measurement(n_inliers=0, valid=False, n_matches=self.n_matches)
@@ -154,7 +188,7 @@ class Relation:
             residual_rad=e.residual_rad,
             image_error=self.image_error_px,
             derotated_error=self.derotated_error_rad,
-            centroid_error_rad=self.centroid_error_rad,
+            centroid_error_rad=self.centroid_error_rad if centroid else math.nan,
             rel_yaw_rad=rel_yaw,
             key_azimuth_rad=key_azimuth,
         )
@@ -234,20 +268,8 @@ class Frontend:
                 min_hypotheses=c.min_hypotheses,
             )
         except GeometryError as error:
-            nan = math.nan
-            return Relation(pairs, None, str(error), self._rotation_consensus(xc, xt), nan, nan, nan, nan)
-        inl = e.inliers
-        shift_px = current.uv_px[pairs[inl, 0]] - key.uv_px[pairs[inl, 1]]
-        return Relation(
-            pairs=pairs,
-            epipolar=e,
-            reason="",
-            n_shared=e.n_inliers,
-            image_error_px=float(np.mean(np.linalg.norm(shift_px, axis=1))),  # (14)
-            derotated_error_rad=derotated_error(xc[inl], xt[inl], e.R_cur_from_target),
-            parallax_rad=e.parallax_rad,
-            centroid_error_rad=centroid_error(xc[inl], xt[inl]),
-        )
+            return Relation(pairs, None, str(error), self._rotation_consensus(xc, xt), current, key)
+        return Relation(pairs, e, "", e.n_inliers, current, key)
 
     def _pairs(self, current: View, key: View) -> np.ndarray:
         if current.mode != key.mode:
