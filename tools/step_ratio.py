@@ -74,7 +74,7 @@ def main() -> None:
     args = parser.parse_args()
     repeats = args.repeats or (4 if args.mode == "points" else 1)
     if args.mode == "images" and not TEACH_LOG.is_file():
-        raise SystemExit(f"step_ratio: images mode reads {TEACH_LOG.relative_to(ROOT)}; run make demo first")
+        raise SystemExit(f"step_ratio: images mode reads {TEACH_LOG}; run make demo first")
     cores = sorted(os.sched_getaffinity(0))[:2]
     with tempfile.TemporaryDirectory() as folder:
         other = Path(folder) / "ref"
