@@ -18,11 +18,15 @@ _spec.loader.exec_module(step_ratio)
 def test_images_mode_without_the_teach_log_says_how_to_make_it(monkeypatch, tmp_path):
     monkeypatch.setattr(step_ratio, "TEACH_LOG", tmp_path / "paper-loop-teach.mcap")
     monkeypatch.setattr(sys, "argv", ["step_ratio.py", "HEAD", "--mode", "images"])
-    with pytest.raises(SystemExit, match=r"^step_ratio: images mode reads .*paper-loop-teach\.mcap; run make demo first$"):
+    with pytest.raises(
+        SystemExit, match=r"^step_ratio: images mode reads .*paper-loop-teach\.mcap; run make demo first$"
+    ):
         step_ratio.main()
 
 
 def test_a_failed_replay_is_one_line(tmp_path):
-    failing = step_ratio._launch(tmp_path, sorted(step_ratio.os.sched_getaffinity(0))[0], "points", 1)  # no bench/ there
+    failing = step_ratio._launch(
+        tmp_path, sorted(step_ratio.os.sched_getaffinity(0))[0], "points", 1
+    )  # no bench/ there
     with pytest.raises(SystemExit, match=r"^step_ratio: a replay failed \(exit 1\)$"):
         step_ratio._ms(failing)
