@@ -205,6 +205,7 @@ def test_interrupted_is_130_and_a_bug_is_1(monkeypatch, tmp_path):
 def test_the_commands_spelled_out_choices_are_the_librarys():
     from visnav_cli.cli import memory_cmd, replay_cmd, simulate_cmd
     from visnav_cli.control import supervisor
+    from visnav_cli.evaluation.pipeline import Landmarks
     from visnav_cli.vision.features import FeatureKind
 
     assert get_args(replay_cmd.Mode) == get_args(Mode)
@@ -212,6 +213,7 @@ def test_the_commands_spelled_out_choices_are_the_librarys():
         assert get_args(getattr(replay_cmd, name)) == get_args(getattr(supervisor, name)), name
     assert get_args(simulate_cmd.ImageEncoding) == get_args(ImageEncoding)
     assert get_args(memory_cmd.FeatureKind) == get_args(FeatureKind)
+    assert get_args(memory_cmd.Landmarks) == get_args(Landmarks)
 
 
 def test_help_imports_no_heavy_library():

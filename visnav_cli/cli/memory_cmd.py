@@ -29,12 +29,10 @@ if TYPE_CHECKING:
     from visnav_cli.memory.visual_memory import VisualMemory
     from visnav_cli.sim.robot import RobotConfig
 
+#: evaluation.pipeline.Landmarks and vision.features.FeatureKind, spelled out so that the
+#: options need no numpy or OpenCV import (a test checks they agree).
 Landmarks = Literal["world", "around-path"]
-#: vision.features.FeatureKind, spelled out so that the options need no OpenCV import (a test
-#: checks they agree).
 FeatureKind = Literal["harris-zncc", "orb"]
-#: Camera height of a points-mode memory (the teach runs' default).
-POINTS_CAMERA_HEIGHT_M = 1.0
 
 
 def _print_keys(memory: VisualMemory) -> None:
@@ -242,13 +240,9 @@ def simulate_memory_cmd(
     Example:
       visnav simulate memory --world paper-loop --path paper-loop --camera paper-sim -o memory.mcap
     """
-    import numpy as np
-
+    from visnav_cli.evaluation.pipeline import simulate_points_memory
     from visnav_cli.io.memory_file import write_memory
-    from visnav_cli.io.scene import load_scene, world_text
-    from visnav_cli.sim.paths import build_path
-    from visnav_cli.sim.points import points_memory
-    from visnav_cli.sim.worldgen import with_landmarks_around_path
+    from visnav_cli.io.scene import load_scene
 
     check_not_input(
         [("--output", output)],
@@ -261,38 +255,7 @@ def simulate_memory_cmd(
     check_output_path(output)
     key_spacing = _parse_spacing(spacing, random_spacing)
     scene = load_scene(world, path, camera)
-    world_spec, path_spec, cam = scene.world, scene.path, scene.camera
-    attachments = {name: text.encode("utf-8") for name, text in scene.texts.items()}
-    if landmarks == "world" and not world_spec.landmarks:
-        raise ConfigError(f"world {world_spec.name!r} has no landmarks: use --landmarks around-path")
-    if landmarks is None and not world_spec.landmarks:
-        warn(f"world {world_spec.name!r} has no landmarks: drawing them around the path (--landmarks around-path)")
-    taught = build_path(path_spec)
-    drawn = landmarks == "around-path" or not world_spec.landmarks
-    if drawn:
-        world_spec = with_landmarks_around_path(world_spec, taught)
-        attachments["world.yaml"] = world_text(world_spec).encode("utf-8")
-    build = {
-        "source": "simulation",
-        "world": world_spec.name,
-        "path": path_spec.name or path,
-        "spacing_m": repr(key_spacing),
-        "noise_px": repr(noise_px),
-        "seed": str(seed),
-        "landmarks": "around-path" if drawn else "world",
-        "camera_height_m": repr(POINTS_CAMERA_HEIGHT_M),
-    }
-    memory = points_memory(
-        world_spec,
-        taught,
-        cam,
-        key_spacing,
-        noise_px,
-        np.random.default_rng(seed),
-        POINTS_CAMERA_HEIGHT_M,
-        build=build,
-        attachments=attachments,
-    )
+    memory = simulate_points_memory(scene, path, key_spacing, noise_px, landmarks, seed, warn)
     write_memory(memory, output)
     _print_keys(memory)
     typer.echo(f"wrote {output}: {len(memory)} key point sets")

@@ -20,14 +20,14 @@ from collections.abc import Callable, Iterator
 from contextlib import AbstractContextManager, contextmanager, nullcontext, suppress
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any, cast
+from typing import Any, Literal, cast
 
 import numpy as np
 
 import visnav_cli
 from visnav_cli import __version__
 from visnav_cli.camera.unified import UnifiedCamera, ray_disagreement_px
-from visnav_cli.errors import CameraError, VisnavError
+from visnav_cli.errors import CameraError, ConfigError, VisnavError
 from visnav_cli.evaluation.run import RunResult, RunSummary
 from visnav_cli.evaluation.scenario import (
     SPREAD_FIELDS,
@@ -43,14 +43,16 @@ from visnav_cli.io.camera_files import load_camera, parse_camera
 from visnav_cli.io.config import load
 from visnav_cli.io.mcap_records import ReadStats
 from visnav_cli.io.memory_file import open_teach_log, read_memory, teach_frames, write_memory
-from visnav_cli.io.scene import Scene, load_scene
+from visnav_cli.io.scene import Scene, load_scene, world_text
 from visnav_cli.io.teach_log import ImageEncoding, write_teach_log
 from visnav_cli.memory.build import KEY_SHARE_RATIO, MIN_KEY_SHARED, build_memory
 from visnav_cli.memory.profiling import profile_memory
 from visnav_cli.memory.visual_memory import VisualMemory
 from visnav_cli.sim.paths import TaughtPath, build_path
+from visnav_cli.sim.points import points_memory
 from visnav_cli.sim.teach import TeachConfig, TeachStep, simulate_teach
 from visnav_cli.sim.world import WorldSpec
+from visnav_cli.sim.worldgen import with_landmarks_around_path
 from visnav_cli.vision.features import FeatureConfig, FeatureKind
 from visnav_cli.vision.perception import FrontendConfig
 
@@ -74,6 +76,64 @@ def no_progress(total: int, label: str) -> AbstractContextManager[Callable[[int]
 
 
 # --- teach logs and memories -----------------------------------------------------------------
+#: The landmarks of a points-mode memory: the world file's, or drawn around the path.
+Landmarks = Literal["world", "around-path"]
+#: The camera height of ``visnav simulate memory`` (m): the paper's simulation.
+POINTS_CAMERA_HEIGHT_M = 1.0
+
+
+def simulate_points_memory(
+    scene: Scene,
+    path_name: str,
+    key_spacing: float | tuple[float, float],
+    noise_px: float,
+    landmarks: Landmarks | None,
+    seed: int,
+    warn: Callable[[str], None] = _ignore,
+) -> VisualMemory:
+    """``visnav simulate memory``: the scene's landmarks projected through its camera at key
+    positions along its path (:func:`~visnav_cli.sim.points.points_memory`), keys every
+    ``key_spacing`` m (or uniform in the (low, high) range), ``noise_px`` px of noise.
+
+    ``landmarks`` None takes the world's own when it has any, else draws them around the path
+    (and says so through ``warn``); the memory's world attachment holds the landmarks used.
+    ``path_name`` names the path in the memory's build metadata when its file names none.
+    Raises ConfigError for ``landmarks="world"`` on a world without landmarks.
+    """
+    world_spec, path_spec = scene.world, scene.path
+    attachments = {name: text.encode("utf-8") for name, text in scene.texts.items()}
+    if landmarks == "world" and not world_spec.landmarks:
+        raise ConfigError(f"world {world_spec.name!r} has no landmarks: use --landmarks around-path")
+    if landmarks is None and not world_spec.landmarks:
+        warn(f"world {world_spec.name!r} has no landmarks: drawing them around the path (--landmarks around-path)")
+    taught = build_path(path_spec)
+    drawn = landmarks == "around-path" or not world_spec.landmarks
+    if drawn:
+        world_spec = with_landmarks_around_path(world_spec, taught)
+        attachments["world.yaml"] = world_text(world_spec).encode("utf-8")
+    build = {
+        "source": "simulation",
+        "world": world_spec.name,
+        "path": path_spec.name or path_name,
+        "spacing_m": repr(key_spacing),
+        "noise_px": repr(noise_px),
+        "seed": str(seed),
+        "landmarks": "around-path" if drawn else "world",
+        "camera_height_m": repr(POINTS_CAMERA_HEIGHT_M),
+    }
+    return points_memory(
+        world_spec,
+        taught,
+        scene.camera,
+        key_spacing,
+        noise_px,
+        np.random.default_rng(seed),
+        POINTS_CAMERA_HEIGHT_M,
+        build=build,
+        attachments=attachments,
+    )
+
+
 def record_teach(
     output: Path,
     scene: Scene,
