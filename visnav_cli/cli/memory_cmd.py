@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from contextlib import nullcontext
-from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Literal
 
@@ -25,9 +24,7 @@ from visnav_cli.errors import ConfigError
 from visnav_cli.io.atomic import atomic_path, check_output_path
 
 if TYPE_CHECKING:
-    from visnav_cli.control.profile import Profile
     from visnav_cli.memory.visual_memory import VisualMemory
-    from visnav_cli.sim.robot import RobotConfig
 
 #: evaluation.pipeline.Landmarks and vision.features.FeatureKind, spelled out so that the
 #: options need no numpy or OpenCV import (a test checks they agree).
@@ -132,11 +129,9 @@ def profile_cmd(
     Example:
       visnav profile memory.mcap -o profile.csv --plot profile.png
     """
-    import numpy as np
-
     from visnav_cli.control.profile import ProfileConfig
+    from visnav_cli.evaluation.pipeline import profile_with_defaults
     from visnav_cli.io.memory_file import check_profile_path, read_memory, write_memory, write_profile_table
-    from visnav_cli.memory.profiling import default_profile_config, profile_memory
 
     plot = plot or memory_path.with_name(f"{memory_path.stem}-profile.png")
     check_not_input([("--output", output), ("--plot", plot)], [("MEMORY", memory_path)])
@@ -148,12 +143,11 @@ def profile_cmd(
         check_profile_path(output)
     plot = check_output_path(plot)
     memory = read_memory(memory_path)
-    if d_min is None:
-        default, how = default_profile_config(memory)
-        config = replace(config, d_min=default.d_min)
-        typer.echo(how)
+    warnings: list[str] = []  # said after the table
     with progress(len(memory) - 1, "profile") as advance:
-        memory = profile_memory(memory, config, memory.make_frontend(), np.random.default_rng(seed), advance)
+        memory, how = profile_with_defaults(memory, config, seed, d_min is not None, advance, warnings.append)
+    if how:
+        typer.echo(how)
     from visnav_cli.evaluation.plots import plot_profile
 
     # Every output is staged first; the memory is replaced last, only when the others are ready.
@@ -168,32 +162,10 @@ def profile_cmd(
     for i in range(len(memory)):
         row = f"{p.e_m[i]:>8.4f}  {p.v[i]:>6.3f}  {p.omega_bar[i]:>9.4f}  {p.tau[i]:>6.2f}  {p.k_c[i]:>6.2f}"
         typer.echo(f"{i:>4}  {row}")
-    _warn_beyond_robot(p)
-    spacing, label = memory.known_spacing() or (None, "")
-    if d_min is not None and spacing is not None and d_min > np.min(spacing[1:]) + 1e-6:  # 1 um: simulated rounding
-        warn(f"--d-min {d_min:g} m exceeds the smallest key spacing, {np.min(spacing[1:]):.2f} m ({label})")
+    for line in warnings:
+        warn(line)
     written = ", ".join(str(f) for f in (memory_path, output, plot) if f is not None)
     typer.echo(f"wrote {written}")
-
-
-def _warn_beyond_robot(profile: Profile, robot: RobotConfig | None = None) -> None:
-    """Warn where the profile asks for more than the simulated robot can do (the replay clips it)."""
-    import numpy as np
-
-    from visnav_cli.sim.robot import RobotConfig
-
-    robot = RobotConfig() if robot is None else robot
-    if np.max(profile.v) > robot.v_max:
-        warn(
-            f"v reaches {np.max(profile.v):.2f} m/s, above the simulated robot's v_max {robot.v_max:g} m/s: "
-            "the replay clips it; lower --v-max"
-        )
-    peak = int(np.argmax(np.abs(profile.omega_bar)))
-    if abs(profile.omega_bar[peak]) > robot.omega_max:
-        warn(
-            f"omega_bar reaches {abs(profile.omega_bar[peak]):.2f} rad/s at key {peak}, above the simulated robot's "
-            f"omega_max {robot.omega_max:g} rad/s: the replay clips it; lower --v-max or |--k-m|, or raise --d-min"
-        )
 
 
 def _parse_spacing(spacing: float | None, random_spacing: str | None) -> float | tuple[float, float]:

@@ -18,7 +18,7 @@ import hashlib
 import math
 from collections.abc import Callable, Iterator
 from contextlib import AbstractContextManager, contextmanager, nullcontext, suppress
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any, Literal, cast
 
@@ -27,6 +27,7 @@ import numpy as np
 import visnav_cli
 from visnav_cli import __version__
 from visnav_cli.camera.unified import UnifiedCamera, ray_disagreement_px
+from visnav_cli.control.profile import ProfileConfig
 from visnav_cli.errors import CameraError, ConfigError, VisnavError
 from visnav_cli.evaluation.run import RunResult, RunSummary
 from visnav_cli.evaluation.scenario import (
@@ -46,10 +47,11 @@ from visnav_cli.io.memory_file import open_teach_log, read_memory, teach_frames,
 from visnav_cli.io.scene import Scene, load_scene, world_text
 from visnav_cli.io.teach_log import ImageEncoding, write_teach_log
 from visnav_cli.memory.build import KEY_SHARE_RATIO, MIN_KEY_SHARED, build_memory
-from visnav_cli.memory.profiling import profile_memory
+from visnav_cli.memory.profiling import default_profile_config, profile_memory
 from visnav_cli.memory.visual_memory import VisualMemory
 from visnav_cli.sim.paths import TaughtPath, build_path
 from visnav_cli.sim.points import points_memory
+from visnav_cli.sim.robot import RobotConfig
 from visnav_cli.sim.teach import TeachConfig, TeachStep, simulate_teach
 from visnav_cli.sim.world import WorldSpec
 from visnav_cli.sim.worldgen import with_landmarks_around_path
@@ -132,6 +134,47 @@ def simulate_points_memory(
         build=build,
         attachments=attachments,
     )
+
+
+def profile_with_defaults(
+    memory: VisualMemory,
+    config: ProfileConfig,
+    seed: int,
+    d_min_given: bool = True,
+    progress: Callable[[int], None] | None = None,
+    warn: Callable[[str], None] = _ignore,
+) -> tuple[VisualMemory, str]:
+    """``visnav profile``: the memory with its velocity profile, RANSAC drawn from ``seed``.
+
+    Without ``d_min_given`` the d_min of ``config`` gives way to the memory's default
+    (:func:`~visnav_cli.memory.profiling.default_profile_config`). Returns the memory and a line
+    saying how d_min was chosen ("" when given). ``warn`` gets a line where the profile asks for
+    more than the simulated robot can do (the replay clips it), and where a given d_min exceeds
+    the smallest key spacing.
+    """
+    how = ""
+    if not d_min_given:
+        default, how = default_profile_config(memory)
+        config = replace(config, d_min=default.d_min)
+    memory = profile_memory(memory, config, memory.make_frontend(), np.random.default_rng(seed), progress)
+    profile = memory.profile
+    assert profile is not None  # profile_memory's
+    robot = RobotConfig()
+    if np.max(profile.v) > robot.v_max:
+        warn(
+            f"v reaches {np.max(profile.v):.2f} m/s, above the simulated robot's v_max {robot.v_max:g} m/s: "
+            "the replay clips it; lower --v-max"
+        )
+    peak = int(np.argmax(np.abs(profile.omega_bar)))
+    if abs(profile.omega_bar[peak]) > robot.omega_max:
+        warn(
+            f"omega_bar reaches {abs(profile.omega_bar[peak]):.2f} rad/s at key {peak}, above the simulated robot's "
+            f"omega_max {robot.omega_max:g} rad/s: the replay clips it; lower --v-max or |--k-m|, or raise --d-min"
+        )
+    spacing, label = memory.known_spacing() or (None, "")
+    if d_min_given and spacing is not None and config.d_min > np.min(spacing[1:]) + 1e-6:  # 1 um: simulated rounding
+        warn(f"--d-min {config.d_min:g} m exceeds the smallest key spacing, {np.min(spacing[1:]):.2f} m ({label})")
+    return memory, how
 
 
 def record_teach(
