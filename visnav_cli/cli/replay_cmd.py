@@ -7,28 +7,22 @@ written in every one of these cases), 2 bad input (nothing is written).
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, Literal, TypeVar, cast
+from typing import TYPE_CHECKING, Annotated, Literal, cast
 
 import typer
 
 from visnav_cli.cli.app import app
 from visnav_cli.cli.common import check_not_input, flag_names, preset_file, progress, reports_errors, warn
-from visnav_cli.errors import ConfigError, OutputError, VisnavError
+from visnav_cli.errors import ConfigError, OutputError
 from visnav_cli.io.atomic import check_output_path
 
 if TYPE_CHECKING:
     from visnav_cli.evaluation.run import RunResult
-    from visnav_cli.memory.visual_memory import VisualMemory
     from visnav_cli.sim.faults import FaultConfig
-    from visnav_cli.sim.paths import PathSpec
-    from visnav_cli.sim.world import WorldSpec
 
 #: Exit code of a run that ran out of time (3, tracking lost, is errors.py's).
 EXIT_LOST, EXIT_TIMEOUT = 3, 4
-#: A spec a memory records as an attachment.
-Spec = TypeVar("Spec", "WorldSpec", "PathSpec")
 #: memory.visual_memory.Mode and control.supervisor's Kind, Distance and Switching, spelled out so
 #: that the options need neither vision nor numpy imported (a test checks they agree).
 Mode = Literal["images", "points"]
@@ -79,45 +73,6 @@ def parse_faults(items: list[str]) -> FaultConfig:
             raise ConfigError(f"--fault {name.strip()} is given twice")
         data[name.strip()] = parse_yaml(value, f"--fault {name.strip()}") if value.strip() else None
     return build(FaultConfig, data, "--fault")
-
-
-def _from_memory(
-    cls: type[Spec],
-    given: str | None,
-    kind: str,
-    memory: VisualMemory,
-    memory_path: Path,
-    option: str,
-    warnings: list[str],
-) -> Spec:
-    """A world or path spec from the option (file or preset), else from the memory's attachment;
-    an option that differs from the attachment (the memory was made elsewhere) adds a warning
-    (printed once the replay has run: bad input stays a one-line error)."""
-    from visnav_cli.io.config import build, load_preset, parse_yaml
-
-    name = f"{kind[:-1]}.yaml"
-    source = f"{memory_path} ({name} attachment)"
-
-    def recorded() -> Spec:
-        text = memory.attachments[name].decode("utf-8", errors="replace")
-        return build(cls, parse_yaml(text, source), source)
-
-    if given is None:
-        if name not in memory.attachments:
-            raise ConfigError(f"{memory_path} has no {name} attachment: pass {option}")
-        return recorded()
-    spec = load_preset(cls, given, kind)[0]
-    try:  # an option replaces an attachment that does not read: nothing to compare with
-        made_in = recorded() if name in memory.attachments else spec
-    except VisnavError:
-        made_in = spec
-    if spec != made_in:
-        other = f"{made_in.name!r}" if made_in.name != spec.name else f"also {spec.name!r}, but other contents"
-        warnings.append(
-            f"{option} {given} is not the {kind[:-1]} the memory was made in ({other}, its {name} "
-            f"attachment): the replay ran in {spec.name!r}, and its errors are against this {kind[:-1]}"
-        )
-    return spec
 
 
 def _print_summary(result: RunResult, outputs: list[Path]) -> None:
@@ -223,13 +178,11 @@ def replay_cmd(
       visnav replay memory.mcap --start-at 20 --relocalise --fault drop_rate=0.3 -o faulty.mcap
     """
     from visnav_cli.control.supervisor import ControllerConfig
-    from visnav_cli.evaluation.replay import ReplayConfig, replay
+    from visnav_cli.evaluation.pipeline import replay_memory
+    from visnav_cli.evaluation.replay import ReplayConfig
     from visnav_cli.io.memory_file import read_memory
     from visnav_cli.io.run_file import encode_image, write_run, write_summary_json
-    from visnav_cli.memory.profiling import default_profile_config
-    from visnav_cli.sim.paths import PathSpec, build_path
     from visnav_cli.sim.robot import RobotConfig
-    from visnav_cli.sim.world import WorldSpec
 
     outputs = [output, output.with_suffix(".json")]
     check_not_input(
@@ -266,29 +219,19 @@ def replay_cmd(
     for out in outputs:
         check_output_path(out)
     memory = read_memory(memory_path)
-    mismatches: list[str] = []
-    world_spec = _from_memory(WorldSpec, world, "worlds", memory, memory_path, "--world", mismatches)
-    taught = build_path(_from_memory(PathSpec, path, "paths", memory, memory_path, "--path", mismatches))
-    if memory.profile is None:
-        p, how = default_profile_config(memory)
-        warn(
-            f"{memory_path} has no profile: profiling it with the defaults ({how}; v {p.v_min:g} to "
-            f"{p.v_max:g} m/s); run 'visnav profile' to choose them"
-        )
     images: list[tuple[int, bytes]] = []
-    with progress(len(memory) - 1, "replay") as advance, flag_names(FLAGS):
-        result, _ = replay(
+    with flag_names(FLAGS):
+        result = replay_memory(
             memory,
-            world_spec,
-            taught,
+            memory_path,
             config,
             seed,
-            advance,
+            world,
+            path,
+            progress,
             lambda stamp_ns, gray: images.append((stamp_ns, encode_image(gray))),
+            warn,
         )
-    for line in mismatches:
-        warn(line)
-    result = replace(result, settings={**result.settings, "memory": memory_path.name})
     write_run(output, result, images or None, memory.camera)
     write_summary_json(outputs[1], result.summary)
     _print_summary(result, outputs)

@@ -29,6 +29,7 @@ from visnav_cli import __version__
 from visnav_cli.camera.unified import UnifiedCamera, ray_disagreement_px
 from visnav_cli.control.profile import ProfileConfig
 from visnav_cli.errors import CameraError, ConfigError, VisnavError
+from visnav_cli.evaluation.replay import ReplayConfig, replay
 from visnav_cli.evaluation.run import RunResult, RunSummary
 from visnav_cli.evaluation.scenario import (
     SPREAD_FIELDS,
@@ -44,7 +45,7 @@ from visnav_cli.io.camera_files import load_camera, parse_camera
 from visnav_cli.io.config import load
 from visnav_cli.io.mcap_records import ReadStats
 from visnav_cli.io.memory_file import open_teach_log, read_memory, teach_frames, write_memory
-from visnav_cli.io.scene import Scene, load_scene, world_text
+from visnav_cli.io.scene import Scene, load_scene, memory_scene, world_text
 from visnav_cli.io.teach_log import ImageEncoding, write_teach_log
 from visnav_cli.memory.build import KEY_SHARE_RATIO, MIN_KEY_SHARED, build_memory
 from visnav_cli.memory.profiling import default_profile_config, profile_memory
@@ -424,6 +425,37 @@ def replay_scenario(
     memory, world, path = scenario_inputs(scenario, scene, cache, seed, progress, warn)
     with progress(len(memory) - 1, f"{scenario.name} seed {seed}") as advance:
         return run_scenario(scenario, memory, world, path, seed, advance)
+
+
+def replay_memory(
+    memory: VisualMemory,
+    memory_path: Path,
+    config: ReplayConfig,
+    seed: int,
+    world: str | None = None,
+    path: str | None = None,
+    progress: Progress = no_progress,
+    on_image: Callable[[int, np.ndarray], None] | None = None,
+    warn: Callable[[str], None] = _ignore,
+) -> RunResult:
+    """``visnav replay``: one closed-loop run of the memory read from ``memory_path``, in the
+    world and against the taught path of :func:`~visnav_cli.io.scene.memory_scene` (``world``
+    and ``path`` where given). ``warn`` gets a line before the run when the memory has no
+    profile (the replay profiles it with the defaults) and after it for each given world or path
+    the memory was not made in. The result's settings name the memory file."""
+    world_spec, path_spec, mismatches = memory_scene(memory, memory_path, world, path)
+    taught = build_path(path_spec)
+    if memory.profile is None:
+        p, how = default_profile_config(memory)
+        warn(
+            f"{memory_path} has no profile: profiling it with the defaults ({how}; v {p.v_min:g} to "
+            f"{p.v_max:g} m/s); run 'visnav profile' to choose them"
+        )
+    with progress(len(memory) - 1, "replay") as advance:
+        result, _ = replay(memory, world_spec, taught, config, seed, advance, on_image)
+    for line in mismatches:
+        warn(line)
+    return replace(result, settings={**result.settings, "memory": memory_path.name})
 
 
 @contextmanager

@@ -3,12 +3,16 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
+from typing import TypeVar
 
 import yaml
 
 from visnav_cli.camera.unified import UnifiedCamera
+from visnav_cli.errors import ConfigError, VisnavError
 from visnav_cli.io.camera_files import load_camera
-from visnav_cli.io.config import load_preset, to_plain
+from visnav_cli.io.config import build, load_preset, parse_yaml, to_plain
+from visnav_cli.memory.visual_memory import VisualMemory
 from visnav_cli.sim.paths import PathSpec
 from visnav_cli.sim.world import WorldSpec
 
@@ -36,3 +40,56 @@ def load_scene(world: str, path: str, camera: str) -> Scene:
 def world_text(world: WorldSpec) -> str:
     """A world file's text for ``world`` (it reads back as the same WorldSpec)."""
     return yaml.safe_dump(to_plain(world), sort_keys=False, default_flow_style=None, width=10**6)
+
+
+def memory_scene(
+    memory: VisualMemory, memory_path: Path, world: str | None = None, path: str | None = None
+) -> tuple[WorldSpec, PathSpec, list[str]]:
+    """The world and the taught path a memory repeats in: ``world`` and ``path`` (files or
+    presets) where given, else the memory's ``world.yaml`` and ``path.yaml`` attachments.
+
+    Returns them with a warning line for each given one that differs from the attachment (the
+    memory was made elsewhere). Raises ConfigError when neither is there.
+    """
+    warnings: list[str] = []
+    world_spec = _from_memory(WorldSpec, world, "worlds", memory, memory_path, "--world", warnings)
+    path_spec = _from_memory(PathSpec, path, "paths", memory, memory_path, "--path", warnings)
+    return world_spec, path_spec, warnings
+
+
+#: A spec a memory records as an attachment.
+Spec = TypeVar("Spec", WorldSpec, PathSpec)
+
+
+def _from_memory(
+    cls: type[Spec],
+    given: str | None,
+    kind: str,
+    memory: VisualMemory,
+    memory_path: Path,
+    option: str,
+    warnings: list[str],
+) -> Spec:
+    name = f"{kind[:-1]}.yaml"
+    source = f"{memory_path} ({name} attachment)"
+
+    def recorded() -> Spec:
+        text = memory.attachments[name].decode("utf-8", errors="replace")
+        return build(cls, parse_yaml(text, source), source)
+
+    if given is None:
+        if name not in memory.attachments:
+            raise ConfigError(f"{memory_path} has no {name} attachment: pass {option}")
+        return recorded()
+    spec = load_preset(cls, given, kind)[0]
+    try:  # an option replaces an attachment that does not read: nothing to compare with
+        made_in = recorded() if name in memory.attachments else spec
+    except VisnavError:
+        made_in = spec
+    if spec != made_in:
+        other = f"{made_in.name!r}" if made_in.name != spec.name else f"also {spec.name!r}, but other contents"
+        warnings.append(
+            f"{option} {given} is not the {kind[:-1]} the memory was made in ({other}, its {name} "
+            f"attachment): the replay ran in {spec.name!r}, and its errors are against this {kind[:-1]}"
+        )
+    return spec
