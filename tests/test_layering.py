@@ -70,7 +70,7 @@ def test_the_core_packages_import_only_upstream(package):
 #: the evaluation's or the files'), and nothing below the CLI imports it.
 EDGES = {
     "sim": ("visnav_cli.evaluation", "visnav_cli.io", "visnav_cli.cli"),
-    "io": ("visnav_cli.cli",),
+    "io": ("visnav_cli.evaluation", "visnav_cli.cli"),
     "evaluation": ("visnav_cli.cli",),
 }
 

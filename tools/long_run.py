@@ -39,10 +39,10 @@ import numpy as np
 from visnav_cli.errors import SimError, VisnavError
 from visnav_cli.evaluation.metrics import lateral_errors
 from visnav_cli.evaluation.replay import ReplayConfig, replay
+from visnav_cli.evaluation.run_file import write_run
 from visnav_cli.evaluation.scenario import Scenario, make_points_memory, scenario_world
 from visnav_cli.io.atomic import atomic_path, check_output_path
 from visnav_cli.io.config import REPO_ROOT, load
-from visnav_cli.io.run_file import write_run
 from visnav_cli.io.scene import load_scene
 from visnav_cli.memory.visual_memory import VisualMemory
 from visnav_cli.sim.paths import TaughtPath, build_path

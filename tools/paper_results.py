@@ -312,8 +312,8 @@ def v_curvature_correlation(run_file: Path, path_file: Path, ahead_m: float = 1.
     averaged over the ``ahead_m`` ahead of the robot's true position (what the profile (12)
     should slow down for), over the steps that drive (v > 0). The profile reads the memory's
     epipoles, not the path: a strongly negative value says the epipoles saw the curves."""
+    from visnav_cli.evaluation.run_file import read_run
     from visnav_cli.io.config import load
-    from visnav_cli.io.run_file import read_run
     from visnav_cli.sim.paths import PathSpec, build_path
 
     steps = read_run(run_file).steps

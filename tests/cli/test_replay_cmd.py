@@ -17,9 +17,9 @@ import visnav_cli.cli.memory_cmd
 import visnav_cli.cli.replay_cmd
 import visnav_cli.cli.simulate_cmd  # noqa: F401
 from visnav_cli.cli.main import app
+from visnav_cli.evaluation.run_file import read_run
 from visnav_cli.io.config import load, resolve_preset, to_plain
 from visnav_cli.io.memory_file import read_memory, write_memory
-from visnav_cli.io.run_file import read_run
 from visnav_cli.sim.paths import PathSpec, build_path
 from visnav_cli.sim.teach import SIM_EPOCH_NS
 from visnav_cli.sim.world import WorldSpec

@@ -13,9 +13,9 @@ from typer.testing import CliRunner
 import visnav_cli.cli.scenario_cmd  # noqa: F401  (registers the commands)
 from visnav_cli.cli.main import app
 from visnav_cli.evaluation.report import FIGURES
+from visnav_cli.evaluation.run_file import read_run
 from visnav_cli.io.config import REPO_ROOT
 from visnav_cli.io.memory_file import read_memory
-from visnav_cli.io.run_file import read_run
 
 runner = CliRunner()
 ROOM = REPO_ROOT / "configs" / "scenarios" / "room.yaml"

@@ -9,8 +9,8 @@ from rosbags.highlevel import AnyReader
 from test_run_file import make_run
 
 from visnav_cli.camera.unified import UnifiedCamera
+from visnav_cli.evaluation.run_file import encode_image, write_run
 from visnav_cli.io.config import REPO_ROOT
-from visnav_cli.io.run_file import encode_image, write_run
 
 LAYOUT = REPO_ROOT / "configs" / "foxglove" / "visnav-run.json"
 

@@ -11,9 +11,9 @@ import pytest
 
 from visnav_cli.evaluation.pipeline import sweep_document
 from visnav_cli.evaluation.run import RunSummary
+from visnav_cli.evaluation.run_file import write_summary_json
 from visnav_cli.evaluation.scenario import Scenario, sweep_stats
 from visnav_cli.io.config import REPO_ROOT, load
-from visnav_cli.io.run_file import write_summary_json
 
 _spec = importlib.util.spec_from_file_location("paper_results", REPO_ROOT / "tools" / "paper_results.py")
 paper_results = sys.modules.setdefault("paper_results", importlib.util.module_from_spec(_spec))
@@ -184,7 +184,7 @@ def test_v_follows_the_curvature_is_measured_from_the_run(tmp_path, follows):
     import numpy as np
 
     from visnav_cli.evaluation.run import RunResult, StepTable
-    from visnav_cli.io.run_file import write_run
+    from visnav_cli.evaluation.run_file import write_run
     from visnav_cli.sim.paths import PathSpec, build_path
 
     path_file = REPO_ROOT / "configs" / "paths" / "paper-loop.yaml"

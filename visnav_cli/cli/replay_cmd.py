@@ -180,8 +180,8 @@ def replay_cmd(
     from visnav_cli.control.supervisor import ControllerConfig
     from visnav_cli.evaluation.pipeline import replay_memory
     from visnav_cli.evaluation.replay import ReplayConfig
+    from visnav_cli.evaluation.run_file import encode_image, write_run, write_summary_json
     from visnav_cli.io.memory_file import read_memory
-    from visnav_cli.io.run_file import encode_image, write_run, write_summary_json
     from visnav_cli.sim.robot import RobotConfig
 
     outputs = [output, output.with_suffix(".json")]

@@ -40,7 +40,7 @@ def report_cmd(
       visnav report rt.mcap rtplus.mcap -o compare
     """
     from visnav_cli.evaluation.report import FIGURES, write_report
-    from visnav_cli.io.run_file import read_run
+    from visnav_cli.evaluation.run_file import read_run
 
     check_not_input(
         [("--output", output), *((f"--output's {name}", output / name) for name in FIGURES)],

@@ -78,8 +78,8 @@ def scenario_run_cmd(
     """
     from visnav_cli.evaluation.pipeline import prepared, replay_scenario
     from visnav_cli.evaluation.report import FIGURES, write_report
+    from visnav_cli.evaluation.run_file import write_run, write_summary_json
     from visnav_cli.io.config import resolve_preset
-    from visnav_cli.io.run_file import write_run, write_summary_json
 
     scenario_file = resolve_preset(scenario_file, "scenarios")
     _check_outputs(scenario_file, output, cache, ("run.mcap", "run.json", *FIGURES))
@@ -128,9 +128,9 @@ def sweep_cmd(
       visnav sweep configs/scenarios/sim1-rtplus.yaml --seeds 10 -o out/sim1-sweep
     """
     from visnav_cli.evaluation.pipeline import prepared, replay_scenario, sweep_document
+    from visnav_cli.evaluation.run_file import write_summary_json
     from visnav_cli.evaluation.scenario import sweep_stats
     from visnav_cli.io.config import resolve_preset
-    from visnav_cli.io.run_file import write_summary_json
 
     scenario_file = resolve_preset(scenario_file, "scenarios")
     _check_outputs(scenario_file, output, cache, ("sweep.json", "runs"))

@@ -1,7 +1,7 @@
 """The records of one replay run: what the loop did at every control period, and its summary.
 
 These are the contract between the closed loop (:mod:`visnav_cli.evaluation.replay`), the run file
-(:mod:`visnav_cli.io.run_file`) and the figures (:mod:`visnav_cli.evaluation.report`). Poses are in the
+(:mod:`visnav_cli.evaluation.run_file`) and the figures (:mod:`visnav_cli.evaluation.report`). Poses are in the
 paper's frame (x m, z m, phi rad); the true pose is the simulator's ground truth, recorded
 for metrics and figures only (the controller never sees it).
 """

@@ -13,9 +13,7 @@ from rosbags.highlevel import AnyReader
 from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.errors import McapError, OutputError
 from visnav_cli.evaluation.run import RunResult, RunSummary, StepTable
-from visnav_cli.io.mcap_write import Ros2McapWriter, twist
-from visnav_cli.io.ros_msgs import TWIST
-from visnav_cli.io.run_file import (
+from visnav_cli.evaluation.run_file import (
     encode_image,
     parse_summary,
     read_run,
@@ -23,6 +21,8 @@ from visnav_cli.io.run_file import (
     write_run,
     write_summary_json,
 )
+from visnav_cli.io.mcap_write import Ros2McapWriter, twist
+from visnav_cli.io.ros_msgs import TWIST
 
 
 def make_run(n_steps: int = 40, seed: int = 0) -> RunResult:
