@@ -1,5 +1,5 @@
-"""Tests of the controller (method.md sections 5-7): profile, reference, RT/RT+, guard,
-switching, lost tracking and the baselines, checked on a local kinematic simulation."""
+"""control/supervisor.py: one control period (method.md sections 5-7): RT (10), RT+ (11), the guard,
+switching (14), lost tracking, saturation; checked on the local kinematic simulation (loop.py)."""
 
 from __future__ import annotations
 
@@ -9,217 +9,52 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from visnav_cli.control.laws import carried_reference, reference, tracking_omega
-from visnav_cli.control.profile import ProfileConfig, velocity_profile
+from tests.control.loop import (
+    advance,
+    arc_pose,
+    epipole,
+    measure,
+    memory_profile,
+    relative,
+    run,
+    scene,
+    signed_distance,
+    straight_keys,
+)
+from visnav_cli.control.laws import reference, tracking_omega
+from visnav_cli.control.profile import ProfileConfig
 from visnav_cli.control.supervisor import ControllerConfig, ControllerState, initial_state, step
-from visnav_cli.errors import ConfigError, MemoryBuildError
-from visnav_cli.vision.measurement import Measurement, centroid_error, pose_angles
-
-FX = 222.9  # paper camera, px per rad near the centre: scales angular errors to "pixels"
-
-
-# ----------------------------------------------------------------- a tiny local simulator
-
-
-def rot(phi: float) -> np.ndarray:
-    """Camera-to-world rotation for heading phi (method.md section 1)."""
-    c, s = math.cos(phi), math.sin(phi)
-    return np.array([[c, 0.0, -s], [0.0, 1.0, 0.0], [s, 0.0, c]])
-
-
-def relative(pose, key):
-    """Pose (x, z, phi) of the robot expressed in the key's frame."""
-    dx, dz = pose[0] - key[0], pose[1] - key[1]
-    c, s = math.cos(key[2]), math.sin(key[2])
-    return c * dx + s * dz, -s * dx + c * dz, pose[2] - key[2]
-
-
-def epipole(x, z, phi):
-    """Closed form (4) of the current epipole, alpha_x = 1."""
-    return (x * math.cos(phi) + z * math.sin(phi)) / (z * math.cos(phi) - x * math.sin(phi))
-
-
-def signed_distance(x, z):
-    """d = z / cos(psi), psi = -arctan(x / z) (5): negative behind the key."""
-    return math.copysign(math.hypot(x, z), z)
-
-
-def advance(pose, v, omega, dt):
-    """Exact integration of the unicycle (1) over dt with constant (v, omega)."""
-    x, z, phi = pose
-    if abs(omega) < 1e-12:
-        return x - v * dt * math.sin(phi), z + v * dt * math.cos(phi), phi
-    phi1 = phi + omega * dt
-    return x + v / omega * (math.cos(phi1) - math.cos(phi)), z + v / omega * (math.sin(phi1) - math.sin(phi)), phi1
-
-
-def bearings(points, pose):
-    """Unit bearings (N, 3) of world points (N, 3) in the camera at pose."""
-    p = (points - np.array([pose[0], 0.0, pose[1]])) @ rot(pose[2])  # rows of R^T (P - C)
-    return p / np.linalg.norm(p, axis=1, keepdims=True)
-
-
-def measure(pose, key, points) -> Measurement:
-    """Noise-free measurement of the current view against a key, from ground truth."""
-    x, z, phi = relative(pose, key)
-    b_cur, b_key = bearings(points, pose), bearings(points, key)
-    seen = (b_cur[:, 2] > 0.1) & (b_key[:, 2] > 0.1)
-    b_cur, b_key = b_cur[seen], b_key[seen]
-    key2cur = rot(-phi)  # R_cur^T R_key
-    derotated = np.arccos(np.clip(np.sum(b_cur * (b_key @ key2cur.T), axis=1), -1, 1))
-    raw = np.arccos(np.clip(np.sum(b_cur * b_key, axis=1), -1, 1))
-    key_in_cur = rot(pose[2]).T @ np.array([key[0] - pose[0], 0.0, key[1] - pose[1]])
-    rel_yaw, key_azimuth = pose_angles(key2cur, key_in_cur)
-    return Measurement(
-        n_inliers=int(seen.sum()),
-        valid=True,
-        e_c=epipole(x, z, phi),
-        parallax_rad=float(derotated.mean()),
-        image_error=FX * float(raw.mean()),
-        derotated_error=FX * float(derotated.mean()),
-        centroid_error_rad=centroid_error(b_cur, b_key),
-        rel_yaw_rad=rel_yaw,
-        key_azimuth_rad=key_azimuth,
-        key_ahead=bool(key_in_cur[2] > 0),
-    )
-
-
-def scene(rng, n=300, z_max=12.0, sides=(-1, 1)):
-    """Points on both sides of the line x = 0 (1.5 to 3.5 m away, heights -2..1 m)."""
-    side = rng.choice(sides, n)
-    return np.stack([side * rng.uniform(1.5, 3.5, n), rng.uniform(-2.0, 1.0, n), rng.uniform(-6.0, z_max, n)], 1)
-
-
-def arc_pose(kappa, s):
-    """Pose after driving s metres along a left arc of curvature kappa from the origin."""
-    return -(1 - math.cos(kappa * s)) / kappa, math.sin(kappa * s) / kappa, kappa * s
-
-
-def straight_keys(n):
-    return [(0.0, float(k), 0.0) for k in range(n)]
-
-
-def memory_profile(keys, config=ProfileConfig()):
-    e_m = [0.0] + [epipole(*relative(keys[i - 1], keys[i])) for i in range(1, len(keys))]
-    return velocity_profile(np.array(e_m), config)
-
-
-def run(config, keys, points, start, dt_steps=1, max_steps=2000):
-    """Closed loop: measure against the current key, step, move the robot; until the end."""
-    profile, state, pose = memory_profile(keys), initial_state(1), start
-    log = []
-    for _ in range(max_steps):
-        m = measure(pose, keys[state.key_index], points)
-        state, command, telemetry = step(state, m, profile, config)
-        log.append((pose, telemetry))
-        if state.status != "running":
-            break
-        pose = advance(pose, command.v, command.omega, config.control_period_s)
-    return state, log
-
-
-# ----------------------------------------------------------------- profile (12), (13), reference (8)
-
-
-def test_reference_matches_its_definition_and_derivative():
-    e_c0, tau = 0.3, 2.5
-    t = np.linspace(0.0, 2 * tau, 401)
-    e_d, de_d = reference(e_c0, t, tau)
-    assert e_d.shape == de_d.shape == t.shape
-    assert e_d[0] == pytest.approx(e_c0)
-    assert reference(e_c0, tau, tau)[0] == pytest.approx(0.0, abs=1e-15)
-    assert np.all(e_d[t > tau] == 0.0) and np.all(de_d[t > tau] == 0.0)
-    assert np.all(np.diff(e_d[t <= tau]) < 0)  # monotone zeroing
-    h = 1e-6
-    inner = t[(t > h) & (t < tau - h)]
-    fd = (reference(e_c0, inner + h, tau)[0] - reference(e_c0, inner - h, tau)[0]) / (2 * h)
-    np.testing.assert_allclose(reference(e_c0, inner, tau)[1], fd, atol=1e-8)
-    assert reference(e_c0, 0.0, tau)[1] == 0.0  # smooth start: no jump of omega_t at a switch
-
-
-def test_profile_maps_into_the_velocity_range():
-    rng = np.random.default_rng(3)
-    e_m = np.concatenate([[0.0], rng.normal(0.0, 0.3, 200)])
-    cfg = ProfileConfig()
-    p = velocity_profile(e_m, cfg)
-    assert np.all((p.v >= cfg.v_min) & (p.v <= cfg.v_max))
-    assert p.v[0] == pytest.approx(0.3 + 0.1 * math.tanh(1.0))
-    order = np.argsort(np.abs(e_m))
-    assert np.all(np.diff(p.v[order]) <= 1e-15)  # slower where the path bends more
-    assert velocity_profile(np.array([10.0]), cfg).v[0] == pytest.approx(cfg.v_min, abs=1e-6)
-    np.testing.assert_allclose(p.omega_bar, cfg.k_m * p.v * e_m / cfg.d_min)
-    assert np.all(np.sign(p.omega_bar[1:]) == -np.sign(e_m[1:]))  # k_m < 0
-    np.testing.assert_allclose(p.tau * p.v, cfg.d_min)
-    np.testing.assert_allclose(p.k_c * p.tau, 12.5)
-    with pytest.raises(ValueError):
-        p.v[0] = 1.0  # frozen arrays
-
-
-def test_a_key_closer_than_d_min_is_given_the_time_its_spacing_takes():
-    e_m, cfg = np.array([0.0, -0.1, -0.2, 0.05]), ProfileConfig(d_min=0.8)
-    spacing = np.array([np.nan, 0.5, 1.2, 0.8])  # key 0: unknown (it has no predecessor)
-    p, plain = velocity_profile(e_m, cfg, spacing_m=spacing), velocity_profile(e_m, cfg)
-    np.testing.assert_allclose(p.tau * p.v, [0.8, 0.5, 0.8, 0.8])  # min(d_min, spacing)
-    np.testing.assert_allclose(p.k_c * p.tau, 12.5)
-    for name in ("v", "omega_bar"):  # (12), (13) keep d_min
-        np.testing.assert_array_equal(getattr(p, name), getattr(plain, name))
-    # keys a frame apart (or on the spot) are timed as half d_min: k_c * dt stays below 2
-    close = velocity_profile(e_m, cfg, spacing_m=np.array([np.nan, 0.0, 0.02, 0.5]))
-    np.testing.assert_allclose(close.tau * close.v, [0.8, 0.4, 0.4, 0.5])
-    assert np.all(np.isfinite(close.k_c)) and np.all(close.k_c * 0.1 < 2)
-    with pytest.raises(MemoryBuildError, match="3 key spacings for 4 keys"):
-        velocity_profile(e_m, cfg, spacing_m=spacing[:3])
-
-
-def test_omega_bar_on_a_left_arc_is_half_the_arc_rate():
-    """On an arc e_m = -tan(kappa d / 2) ~ -kappa d / 2 (method.md section 4), so
-    omega_bar ~ v kappa / 2 > 0 (left turn, k_m < 0)."""
-    kappa, d = 0.5, 0.8
-    e_m = epipole(*relative(arc_pose(kappa, 0.0), arc_pose(kappa, d)))
-    assert e_m == pytest.approx(-math.tan(kappa * d / 2))
-    p = velocity_profile(np.array([e_m]), ProfileConfig(d_min=d))
-    assert p.omega_bar[0] == pytest.approx(p.v[0] * kappa / 2, rel=0.02)
-
-
-@pytest.mark.parametrize("e_m", [np.array([0.1, np.nan]), np.zeros((2, 2))])
-def test_profile_rejects_bad_epipoles(e_m):
-    with pytest.raises(MemoryBuildError):
-        velocity_profile(e_m, ProfileConfig())
+from visnav_cli.errors import ConfigError
+from visnav_cli.vision.measurement import Measurement
 
 
 @pytest.mark.parametrize(
-    "cls, kwargs",
+    "kwargs",
     [
-        (ProfileConfig, {"v_min": 0.0}),
-        (ProfileConfig, {"v_max": 0.1}),
-        (ProfileConfig, {"sigma": 0.0}),
-        (ProfileConfig, {"sigma": math.nan}),
-        (ProfileConfig, {"d_min": -1.0}),
-        (ProfileConfig, {"k_m": 1.0}),
-        (ControllerConfig, {"kind": "ibvs"}),
-        (ControllerConfig, {"distance": "unsigned"}),
-        (ControllerConfig, {"switching": "time"}),
-        (ControllerConfig, {"k_t": 0.0}),
-        (ControllerConfig, {"guard_parallax_rad": -0.1}),
-        (ControllerConfig, {"guard_relative": 1.0}),
-        (ControllerConfig, {"guard_snr": -1.0}),
-        (ControllerConfig, {"control_period_s": 0.0}),
-        (ControllerConfig, {"min_inliers": 0}),
-        (ControllerConfig, {"lost_after_steps": 0}),
-        (ControllerConfig, {"decel_mps2": 0.0}),
-        (ControllerConfig, {"switch_confirm_increments": 0}),
-        (ControllerConfig, {"collapse_fraction": 1.0}),
-        (ControllerConfig, {"ramp_min_distance_m": 0.0}),
-        (ControllerConfig, {"max_epipole_deg": 0.0}),
-        (ControllerConfig, {"max_epipole_deg": 91.0}),
-        (ControllerConfig, {"k_centroid": -1.0}),
-        (ControllerConfig, {"k_alpha": 0.0}),
-        (ControllerConfig, {"k_beta": 1.0}),
+        {"kind": "ibvs"},
+        {"distance": "unsigned"},
+        {"switching": "time"},
+        {"k_t": 0.0},
+        {"guard_parallax_rad": -0.1},
+        {"guard_relative": 1.0},
+        {"guard_snr": -1.0},
+        {"control_period_s": 0.0},
+        {"min_inliers": 0},
+        {"lost_after_steps": 0},
+        {"decel_mps2": 0.0},
+        {"switch_confirm_increments": 0},
+        {"collapse_fraction": 1.0},
+        {"ramp_min_distance_m": 0.0},
+        {"max_epipole_deg": 0.0},
+        {"max_epipole_deg": 91.0},
+        {"k_centroid": -1.0},
+        {"k_alpha": 0.0},
+        {"k_beta": 1.0},
     ],
 )
-def test_bad_configs_raise(cls, kwargs):
+def test_bad_configs_raise(kwargs):
     with pytest.raises(ConfigError, match=next(iter(kwargs))):
-        cls(**kwargs)
+        ControllerConfig(**kwargs)
 
 
 def test_oracle_needs_the_true_distance_and_only_it_takes_one():
@@ -228,9 +63,6 @@ def test_oracle_needs_the_true_distance_and_only_it_takes_one():
         step(initial_state(), m, profile, ControllerConfig(distance="oracle"))
     with pytest.raises(ConfigError, match="oracle"):
         step(initial_state(), m, profile, ControllerConfig(), true_d=-1.0)
-
-
-# ----------------------------------------------------------------- RT (10), RT+ (11)
 
 
 def tracking_run(distance, zeta0=0.15, steps=1000, unsigned=False):
@@ -316,9 +148,6 @@ def test_ramp_distance_is_signed_and_floored():
     late = replace(state, ref_step=1000)
     _, _, tel = step(late, m, profile, config)
     assert tel.distance_m == -0.1
-
-
-# ----------------------------------------------------------------- guard, switching, lost
 
 
 @pytest.mark.parametrize(
@@ -432,18 +261,6 @@ def test_the_pose_baselines_guard_latches_where_the_parallax_reaches_the_thresho
     assert 0.0 < tel.weight < 1.0
     state, command, tel = step(state, replace(m, parallax_rad=0.05), profile, config)  # the threshold: latched
     assert tel.weight == 0.0 and command.omega == pytest.approx(config.k_alpha * 0.1)  # the heading alone
-
-
-def testcarried_reference_is_the_reference_without_a_carry_and_ends_at_zero():
-    tau, fade = 2.5, 1.0
-    t = np.linspace(0.0, 3.0, 301)
-    for e_c0 in (-0.4, 0.0, 0.3):
-        plain = [carried_reference(e_c0, 0.0, s, tau, fade) for s in t]
-        np.testing.assert_allclose(plain, np.stack(reference(e_c0, t, tau), axis=1))
-        carried = np.array([carried_reference(e_c0, 0.25, s, tau, fade) for s in t])
-        assert carried[0, 0] == e_c0 and carried[0, 1] == pytest.approx(0.25 * (1 + e_c0**2))
-        np.testing.assert_allclose(np.gradient(carried[:, 0], t)[1:-1], carried[1:-1, 1], atol=2e-3)
-        assert np.all(carried[t > tau] == 0.0)
 
 
 def test_a_switch_before_omega_t_reached_zero_carries_it_into_the_next_key():
@@ -710,34 +527,6 @@ def test_lost_tracking_decelerates_to_a_stop():
     assert state.status == "lost" and command.v == command.omega == 0.0
 
 
-# ----------------------------------------------------------------- closed loops, baselines
-
-
-def switch_jumps(log):
-    omegas = np.array([tel.omega for _, tel in log])
-    switches = [k for k, (_, tel) in enumerate(log) if tel.switched and k + 1 < len(log)]
-    return np.abs(omegas[np.array(switches) + 1] - omegas[switches]), np.abs(np.diff(omegas))
-
-
-def test_rt_is_continuous_at_switches_and_the_centroid_baseline_jumps():
-    points, keys = scene(np.random.default_rng(11)), straight_keys(6)
-    start = (0.15, 0.0, 0.1)
-    ends = {}
-    for kind, guard in (("rt", 0.0), ("rt", 0.25), ("centroid", 0.25)):
-        raw = {"epipole_gain": 1.0, "epipole_gate": math.inf} if guard == 0.0 else {}  # no guard: the paper's law
-        state, log = run(ControllerConfig(kind=kind, guard_relative=guard, **raw), keys, points, start)
-        assert state.status == "completed"
-        jumps, _ = switch_jumps(log)
-        assert jumps.size == len(keys) - 2
-        ends[kind, guard] = jumps
-        final = log[-1][0]
-        assert abs(final[0]) < 0.15 and final[1] == pytest.approx(keys[-1][1], abs=0.15)
-    # Without the guard the key ends at the first step past it (the key behind: "passed"), where
-    # omega_t has not quite settled: within the paper's 0.01 rad/s; with the guard, 0 before the switch.
-    assert np.max(ends["rt", 0.0]) < 1e-2 and np.max(ends["rt", 0.25]) < 2e-3
-    assert np.min(ends["centroid", 0.25]) > 10 * np.max(ends["rt", 0.25])
-
-
 def test_rt_and_rt_plus_follow_an_arc():
     """On a left arc both controllers follow the path; RT+ flies omega_bar near the keys
     (guard) and its omega varies less than RT's, which restarts from 0 at every key."""
@@ -756,22 +545,3 @@ def test_rt_and_rt_plus_follow_an_arc():
         off_path[kind] = max(abs(math.hypot(x + 1 / kappa, z) - 1 / kappa) for (x, z, _), _ in log)
     assert off_path["rt+"] < 0.02 and off_path["rt"] < 0.05
     assert spread["rt+"] < 0.6 * spread["rt"]
-
-
-def test_pose_angles_match_the_closed_forms():
-    rng = np.random.default_rng(8)
-    for _ in range(20):
-        cur, key = tuple(rng.uniform(-2, 2, 3)), tuple(rng.uniform(-2, 2, 3))
-        x, z, phi = relative(cur, key)
-        key_in_cur = rot(cur[2]).T @ np.array([key[0] - cur[0], 0.0, key[1] - cur[1]])
-        rel_yaw, azimuth = pose_angles(rot(cur[2]).T @ rot(key[2]), key_in_cur)
-        assert rel_yaw == pytest.approx(math.remainder(key[2] - cur[2], 2 * math.pi))
-        assert math.tan(-azimuth) == pytest.approx(epipole(x, z, phi))  # e_c: the key's image
-
-
-def test_pose_baseline_joins_the_path():
-    points, keys = scene(np.random.default_rng(4)), straight_keys(7)
-    state, log = run(ControllerConfig(kind="pose"), keys, points, (0.4, -0.2, 0.0))
-    assert state.status == "completed"
-    lateral = np.array([abs(pose[0]) for pose, _ in log])
-    assert lateral[-1] < 0.05 < 0.4 and np.max(lateral) < 0.5
