@@ -1,4 +1,4 @@
-"""Memory building on the paper-loop teach log (fisheye-748x480, 10 fps; target >= 100 frames/s),
+"""Memory building on the paper-loop teach log (fisheye-748x480, 4 fps; target >= 100 frames/s),
 and the consecutive-key epipoles against the plain OpenCV way.
 
 1. Throughput of ``visnav build-memory`` without the final write: opening the log (topics,

@@ -1,4 +1,4 @@
-"""Teach-log speed: the paper-loop teach log at 10 fps through the fisheye (target <= 60 s).
+"""Teach-log speed: the default paper-loop teach log (4 fps) through the fisheye (target <= 60 s).
 
 Writes the log to a temporary folder and prints the wall time, the frame count and the time
 per frame (rendering, JPEG encoding, CDR and MCAP writing included).
@@ -34,7 +34,7 @@ def main() -> None:
         seconds = time.perf_counter() - start
         size_mb = out.stat().st_size / 1e6
     print(
-        f"teach log  paper-loop, fisheye-748x480, 10 fps, jpeg: {frames} frames in {seconds:.1f} s "
+        f"teach log  paper-loop, fisheye-748x480, {config.fps:g} fps, jpeg: {frames} frames in {seconds:.1f} s "
         f"({1000 * seconds / frames:.1f} ms/frame, {size_mb:.0f} MB; target <= 60 s)"
     )
 

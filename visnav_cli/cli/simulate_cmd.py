@@ -32,7 +32,7 @@ def teach(
     path: PathOption,
     camera: CameraOption,
     output: Annotated[Path, typer.Option("--output", "-o", help="The MCAP log to write.")],
-    fps: Annotated[float, typer.Option(help="Camera frame rate (Hz).")] = 10.0,
+    fps: Annotated[float, typer.Option(help="Camera frame rate (Hz): 4 Hz at 0.3 m/s is a frame every 7.5 cm.")] = 4.0,
     speed: Annotated[float, typer.Option(help="Driving speed (m/s).")] = 0.3,
     seed: SeedOption = 0,
     image_encoding: Annotated[

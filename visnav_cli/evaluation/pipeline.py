@@ -62,7 +62,8 @@ from visnav_cli.vision.perception import FrontendConfig
 Progress = Callable[[int, str], AbstractContextManager[Callable[[int], None]]]
 
 #: Default N_min of the shared-feature rule: keys about 1.0 m apart (0.65-1.4 m, 0.8-1.2 m for
-#: 87% of them) on the paper-loop teach log through the fisheye at 10 fps, 0.3 m/s.
+#: 87% of them) on the paper-loop teach log through the fisheye at 10 fps, 0.3 m/s (53 keys, as at
+#: the default 4 fps).
 DEFAULT_MIN_SHARED = 80
 #: The largest median distance (px) at which --camera and the log's own camera are taken to be
 #: the same lens (a recalibration moves rays by about a pixel; another camera by tens).

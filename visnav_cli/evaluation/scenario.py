@@ -93,7 +93,7 @@ class ImagesRecipe:
     ``speed_mps``, ``image_noise``, ``image_encoding``) and of ``visnav build-memory``
     (``min_shared``, ``features``)."""
 
-    fps: float = 10.0
+    fps: float = 4.0
     speed_mps: float = 0.3
     image_noise: float = 1.0
     image_encoding: Literal["jpeg", "png", "mono8"] = "jpeg"

@@ -28,7 +28,7 @@ CONTROL_PERIOD_NS = 20_000_000
 class TeachConfig:
     """Settings of a teach run: camera rate, driving speed, image formation."""
 
-    fps: float = 10.0
+    fps: float = 4.0
     speed_mps: float = 0.3
     camera_height_m: float = CAMERA_HEIGHT_M
     image_noise_std: float = 1.0  # grey levels
