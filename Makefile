@@ -53,7 +53,7 @@ demo: out/demo/run.mcap
 	@echo "demo outputs: out/demo/ (memory, profile, run.mcap + run.json, figures *.png)"
 
 bench: $(STAMP)
-	@set -e; for f in bench/bench_*.py; do $(BIN)/python $$f; done
+	@set -e; for f in bench/bench_*.py; do OPENBLAS_NUM_THREADS=1 $(BIN)/python $$f; done
 
 include paper.mk
 include robustness.mk

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+from targets import one_thread
 
 from visnav_cli.camera.calibrate import Board, calibrate, detect_board
 
@@ -47,4 +48,5 @@ def main() -> None:
 
 
 if __name__ == "__main__":
+    one_thread()
     main()

@@ -18,6 +18,7 @@ import time
 
 import cv2
 import numpy as np
+from targets import one_thread
 
 from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.vision.features import FeatureConfig, detect, match
@@ -123,4 +124,5 @@ def main() -> None:
 
 
 if __name__ == "__main__":
+    one_thread()
     main()

@@ -14,6 +14,7 @@ import time
 
 import cv2
 import numpy as np
+from targets import check, one_thread
 
 from visnav_cli.io.camera_files import read_camera
 from visnav_cli.vision.epipolar import default_threshold, estimate_epipolar
@@ -92,7 +93,9 @@ def main() -> None:
             f"{np.nanmedian(err):5.2f} deg, p90 {np.nanpercentile(err, 90):5.2f} deg"
             + (f", {failed} failed" if failed else "")
         )
+    check("planar RANSAC, 400 matches, 30 % outliers (median)", 1e3 * float(np.median(seconds["planar"])), "ms", 0.7)
 
 
 if __name__ == "__main__":
+    one_thread()
     main()

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 from bench_memory import teach_log
 from mcap.reader import SeekingReader
+from targets import one_thread
 
 from visnav_cli.io.mcap_records import ReadStats, iter_records
 from visnav_cli.io.mcap_summary import summarize
@@ -56,4 +57,5 @@ def main() -> None:
 
 
 if __name__ == "__main__":
+    one_thread()
     main()

@@ -1,5 +1,6 @@
-"""Memory building on the paper-loop teach log (fisheye-748x480, 4 fps; target >= 100 frames/s),
-and the consecutive-key epipoles against the plain OpenCV way.
+"""Memory building on the paper-loop teach log (fisheye-748x480, 4 fps; target >= 300 frames/s),
+and the consecutive-key epipoles against the plain OpenCV way (at most 4 ms per pair; at least
+6 times faster than OpenCV's, with at most a third of its error: issue 14).
 
 1. Throughput of ``visnav build-memory`` without the final write: opening the log (topics,
    attachments, odometry and truth tables), decoding every JPEG frame, Harris + ZNCC
@@ -28,6 +29,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+from targets import check, one_thread
 
 from visnav_cli.evaluation.pipeline import DEFAULT_MIN_SHARED
 from visnav_cli.io.camera_files import read_camera
@@ -122,8 +124,9 @@ def main() -> None:
     gaps = memory.spacing_m("odom")[1:]
     print(
         f"build-memory  paper-loop, {CAMERA}, {frames} frames, N_min {DEFAULT_MIN_SHARED}: "
-        f"median {np.median(seconds):.1f} s, {frames / np.median(seconds):.0f} frames/s (target >= 100)"
+        f"median {np.median(seconds):.1f} s, {frames / np.median(seconds):.0f} frames/s"
     )
+    check("build-memory on the paper-loop teach log", frames / np.median(seconds), "frames/s", 300.0, at_least=True)
     print(
         f"  {len(memory)} keys, spacing (odometry) mean {gaps.mean():.2f} m, median {np.median(gaps):.2f} m, "
         f"min {gaps.min():.2f} m, max {gaps.max():.2f} m, p10-p90 {np.percentile(gaps, 10):.2f}-"
@@ -146,6 +149,7 @@ def main() -> None:
         f"consecutive-key epipoles: {len(memory) - 1} pairs, times from the two images (median of "
         f"{PAIR_REPEATS} repeats per pair), error of the epipole direction against the closed forms (4)"
     )
+    per_pair: dict[str, tuple[float, float]] = {}  # median ms, median error (deg)
     for name, method in methods.items():
         times, errors = [], []
         for i in range(1, len(memory)):
@@ -164,7 +168,15 @@ def main() -> None:
             f"p90 {np.nanpercentile(errors, 90):5.2f} deg, max {np.nanmax(errors):5.2f} deg"
             + (f", {failed} failed" if failed else "")
         )
+        per_pair[name] = 1e3 * float(np.median(times)), float(np.nanmedian(errors))
+    (ours_ms, ours_err), (cv_ms, cv_err) = per_pair.values()
+    check("consecutive-key epipoles, ours", ours_ms, "ms/pair", 4.0)
+    check(
+        "against cv2.findEssentialMat (ORB + BFMatcher) per image pair: speed", cv_ms / ours_ms, "x", 6.0, at_least=True
+    )
+    check("against cv2.findEssentialMat per image pair: error ratio, ours / OpenCV's", ours_err / cv_err, "x", 1 / 3)
 
 
 if __name__ == "__main__":
+    one_thread()
     main()

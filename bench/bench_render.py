@@ -3,7 +3,8 @@
 For each camera preset, a :class:`~visnav_cli.sim.render.Renderer` of the paper-loop world
 (built once, not timed) renders 50 poses 1.08 m apart around the loop; prints the median
 and 90th percentile per frame without and with pixel noise (sigma 2, gain 0.9), and the
-set-up time. Target (issue 4): at most 20 ms median at 640x480.
+set-up time. Targets: at most 20 ms median at 640x480 (issue 4), 3 ms at the fisheye's 748x480
+(issue 14).
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
+from targets import check, not_run, one_thread
 
 from visnav_cli.io.camera_files import read_camera
 from visnav_cli.io.config import REPO_ROOT, load
@@ -50,7 +52,11 @@ def main() -> None:
             f"(p90 {np.percentile(plain, 90):.1f}), with noise {np.median(noisy):.1f} ms; "
             f"set-up {setup_s:.2f} s; {FRAMES} frames of paper-loop (target <= 20 ms at 640x480)"
         )
+        if name == "fisheye-748x480":
+            check("render, fisheye 748x480 (median)", float(np.median(plain)), "ms", 3.0)
+    not_run("our render against a plain per-pixel numpy ray cast of the same world", "no such ray cast in bench/ yet")
 
 
 if __name__ == "__main__":
+    one_thread()
     main()

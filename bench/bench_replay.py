@@ -1,9 +1,9 @@
-"""Closed-loop replay speed (issue 4, item 7): the paper's Simulation 1 in both modes.
+"""Closed-loop replay speed: the paper's Simulation 1 in both modes, against issue 14's targets.
 
-1. Points mode (target <= 5 s): a points memory of the paper-loop world, keys every 1 m
+1. Points mode (replay at most 2 s): a points memory of the paper-loop world, keys every 1 m
    through the paper-sim camera, profiled with d_min 0.8 m; RT+ from the first key; median
    of repeats of :func:`visnav_cli.evaluation.replay.replay` (making the memory is not timed).
-2. Images mode (target <= 90 s): a memory built from the paper-loop teach log (fisheye
+2. Images mode (replay at most 15 s; a step at most 8 ms, render 3 ms, perception 4.5 ms): a memory built from the paper-loop teach log (fisheye
    748x480, default N_min) and profiled with the defaults (not timed); one RT+ replay that
    renders, detects and matches every control period.
 
@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 from bench_memory import teach_log
+from targets import check, one_thread
 
 from visnav_cli.control.profile import ProfileConfig
 from visnav_cli.evaluation.pipeline import DEFAULT_MIN_SHARED
@@ -41,7 +42,7 @@ WORLD = load(WorldSpec, resolve_preset("paper-loop", "worlds"))
 PATH = build_path(load(PathSpec, resolve_preset("paper-loop", "paths")))
 
 
-def report(label: str, target_s: float, totals: list[float], result, timing) -> None:
+def report(label: str, totals: list[float], result, timing) -> dict[str, float]:
     s = result.summary
     print(
         f"{label}: {len(result.steps)} steps, {s.status}, keys {s.keys_reached}/{s.n_keys}, lateral RMS "
@@ -51,7 +52,8 @@ def report(label: str, target_s: float, totals: list[float], result, timing) -> 
         name: 1e3 * float(np.median(getattr(timing, f"{name}_s"))) for name in ("render", "perception", "control")
     }
     print("  per step (median ms): " + ", ".join(f"{k} {v:.2f}" for k, v in per_step.items()))
-    print(f"  total {np.median(totals):.2f} s (median of {len(totals)}; target <= {target_s:g} s)")
+    print(f"  total {np.median(totals):.2f} s (median of {len(totals)})")
+    return {**per_step, "total": float(np.median(totals))}
 
 
 def bench_points() -> None:
@@ -64,7 +66,8 @@ def bench_points() -> None:
         t0 = time.perf_counter()
         result, timing = replay(memory, WORLD, PATH, ReplayConfig(), 0)
         totals.append(time.perf_counter() - t0)
-    report("points mode, Simulation 1 (54 m, keys every 1 m, RT+)", 5.0, totals, result, timing)
+    figures = report("points mode, Simulation 1 (54 m, keys every 1 m, RT+)", totals, result, timing)
+    check("points-mode replay of Simulation 1", figures["total"], "s", 2.0)
 
 
 def bench_images() -> None:
@@ -85,15 +88,20 @@ def bench_images() -> None:
     memory = profile_memory(memory, ProfileConfig(), memory.make_frontend(), np.random.default_rng(0))
     t0 = time.perf_counter()
     result, timing = replay(memory, WORLD, PATH, ReplayConfig(), 0)
-    report(
+    figures = report(
         f"images mode, paper-loop teach memory ({len(memory)} keys, fisheye 748x480, RT+)",
-        90.0,
         [time.perf_counter() - t0],
         result,
         timing,
     )
+    step_ms = figures["render"] + figures["perception"] + figures["control"]
+    check("images-mode control step, render + perception + control (medians)", step_ms, "ms", 8.0)
+    check("images-mode render (median)", figures["render"], "ms", 3.0)
+    check("images-mode perception (median)", figures["perception"], "ms", 4.5)
+    check("images-mode replay of Simulation 1", figures["total"], "s", 15.0)
 
 
 if __name__ == "__main__":
+    one_thread()
     bench_points()
     bench_images()

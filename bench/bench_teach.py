@@ -1,4 +1,4 @@
-"""Teach-log speed: the default paper-loop teach log (4 fps) through the fisheye (target <= 60 s).
+"""Teach-log speed: the default paper-loop teach log (4 fps) through the fisheye (issue 14: at most 15 s).
 
 Writes the log to a temporary folder and prints the wall time, the frame count and the time
 per frame (rendering, JPEG encoding, CDR and MCAP writing included).
@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from targets import check, one_thread
 
 from visnav_cli.io.camera_files import load_camera
 from visnav_cli.io.config import load_preset
@@ -35,9 +36,11 @@ def main() -> None:
         size_mb = out.stat().st_size / 1e6
     print(
         f"teach log  paper-loop, fisheye-748x480, {config.fps:g} fps, jpeg: {frames} frames in {seconds:.1f} s "
-        f"({1000 * seconds / frames:.1f} ms/frame, {size_mb:.0f} MB; target <= 60 s)"
+        f"({1000 * seconds / frames:.1f} ms/frame, {size_mb:.0f} MB)"
     )
+    check("teach log of the paper-loop", seconds, "s", 15.0)
 
 
 if __name__ == "__main__":
+    one_thread()
     main()
