@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.installed-stamp
 VISNAV := $(BIN)/visnav
 export OPENBLAS_NUM_THREADS ?= 1
 
-.PHONY: help setup test lint demo bench clean
+.PHONY: help setup test lint demo bench performance clean
 .DEFAULT_GOAL := help
 
 help:
@@ -14,6 +14,7 @@ help:
 	@echo "make test   run the test suite"
 	@echo "make lint   ruff (lint and format check) and mypy (strict on the core)"
 	@echo "make bench  print the benchmark figures"
+	@echo "make performance  the same, with a profile of the images-mode step, into docs/performance.md"
 	@echo "make paper the paper's experiments as a batch (make -j2 paper), writes docs/results.md"
 	@echo "make robustness  faults in the loop and the long run (make -j2 robustness), writes docs/robustness.md"
 	@echo "make setup  create .venv and install visnav with its test extras"
@@ -54,6 +55,9 @@ demo: out/demo/run.mcap
 
 bench: $(STAMP)
 	@set -e; for f in bench/bench_*.py; do OPENBLAS_NUM_THREADS=1 $(BIN)/python $$f; done
+
+performance: $(STAMP) datasets/paper-loop-teach.mcap
+	$(BIN)/python tools/performance_doc.py -o docs/performance.md
 
 include paper.mk
 include robustness.mk
