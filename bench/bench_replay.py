@@ -32,6 +32,7 @@ from visnav_cli.io.mcap_records import ReadStats
 from visnav_cli.io.memory_file import open_teach_log, teach_frames
 from visnav_cli.memory.build import build_memory
 from visnav_cli.memory.profiling import profile_memory
+from visnav_cli.memory.visual_memory import VisualMemory
 from visnav_cli.sim.paths import PathSpec, build_path
 from visnav_cli.sim.points import points_memory
 from visnav_cli.sim.world import WorldSpec
@@ -70,7 +71,9 @@ def bench_points() -> None:
     check("points-mode replay of Simulation 1", figures["total"], "s", 2.0)
 
 
-def bench_images() -> None:
+def images_memory() -> VisualMemory:
+    """The profiled memory of the images-mode bench: built from the paper-loop teach log with the
+    default N_min, profiled with the default profile (neither is timed)."""
     with tempfile.TemporaryDirectory() as folder:
         log = open_teach_log(teach_log(Path(folder)))
         camera = parse_camera(log.attachments["camera.yaml"].decode(), "camera.yaml")
@@ -85,7 +88,11 @@ def bench_images() -> None:
             truth=log.truth,
             build=build,
         )
-    memory = profile_memory(memory, ProfileConfig(), memory.make_frontend(), np.random.default_rng(0))
+    return profile_memory(memory, ProfileConfig(), memory.make_frontend(), np.random.default_rng(0))
+
+
+def bench_images() -> None:
+    memory = images_memory()
     t0 = time.perf_counter()
     result, timing = replay(memory, WORLD, PATH, ReplayConfig(), 0)
     figures = report(

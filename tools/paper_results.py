@@ -23,6 +23,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from visnav_cli.io.atomic import atomic_path
+
 #: Figure groups: folder under FIGURES, title, the runs overlaid (``make paper`` draws them).
 FIGURE_GROUPS = {
     "sim1": (
@@ -545,9 +547,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"paper_results: no results folder {args.results}", file=sys.stderr)
         return 2
     text = render(args.results, args.figures, args.scenarios, args.output)
-    tmp = args.output.with_name(f".{args.output.name}.partial")
-    tmp.write_text(text, encoding="utf-8")
-    tmp.replace(args.output)
+    with atomic_path(args.output) as tmp:
+        tmp.write_text(text, encoding="utf-8")
     print(f"wrote {args.output}")
     return 0
 

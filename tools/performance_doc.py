@@ -19,8 +19,9 @@ import platform
 import pstats
 import subprocess
 import sys
-import tempfile
 from pathlib import Path
+
+from visnav_cli.io.atomic import atomic_path
 
 ROOT = Path(__file__).resolve().parents[1]
 BENCH = ROOT / "bench"
@@ -66,25 +67,10 @@ def profile_images_step() -> tuple[int, str]:
     """(steps, Markdown table): one images-mode replay of Simulation 1 under cProfile."""
     sys.path.insert(0, str(BENCH))
     import bench_replay as b
-    import numpy as np
     from targets import one_thread
 
     one_thread()
-    with tempfile.TemporaryDirectory() as folder:
-        log = b.open_teach_log(b.teach_log(Path(folder)))
-        camera = b.parse_camera(log.attachments["camera.yaml"].decode(), "camera.yaml")
-        build = {f"teach_{k}": v for k, v in log.metadata.get("visnav", {}).items()}  # as bench_replay's
-        memory = b.build_memory(
-            b.teach_frames(log, b.ReadStats()),
-            camera,
-            b.FrontendConfig(),
-            b.DEFAULT_MIN_SHARED,
-            np.random.default_rng(0),
-            odom=log.odom,
-            truth=log.truth,
-            build=build,
-        )
-    memory = b.profile_memory(memory, b.ProfileConfig(), memory.make_frontend(), np.random.default_rng(0))
+    memory = b.images_memory()
     profiler = cProfile.Profile()
     result, _ = profiler.runcall(b.replay, memory, b.WORLD, b.PATH, b.ReplayConfig(), 0)
     steps = len(result.steps)
@@ -141,9 +127,8 @@ the steps).
 ```
 """
     )
-    tmp = args.output.with_name(f".{args.output.name}.partial")
-    tmp.write_text(doc, encoding="utf-8")
-    tmp.replace(args.output)
+    with atomic_path(args.output) as tmp:
+        tmp.write_text(doc, encoding="utf-8")
     print(f"wrote {args.output}: {met} of {len(targets)} targets met")
 
 

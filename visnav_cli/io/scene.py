@@ -70,6 +70,8 @@ def _from_memory(
     option: str,
     warnings: list[str],
 ) -> Spec:
+    """A world or path spec from ``given`` (file or preset), else from the memory's attachment;
+    a given one that differs from the attachment adds a line to ``warnings``."""
     name = f"{kind[:-1]}.yaml"
     source = f"{memory_path} ({name} attachment)"
 
