@@ -4,10 +4,17 @@ from __future__ import annotations
 
 import pytest
 
+from visnav_cli.camera.double_sphere import DoubleSphereCamera
+from visnav_cli.camera.eucm import EucmCamera
+from visnav_cli.camera.kannala_brandt import KannalaBrandtCamera
 from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.errors import CameraError
-from visnav_cli.io.camera_files import parse_camera, read_camera, write_camera
+from visnav_cli.io.camera_files import kalibr_text, parse_camera, read_camera, write_camera
 
+OPENCV_K = (
+    "%YAML:1.0\n---\nimage_width: 640\nimage_height: 480\n"
+    "K: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [100,0,320,0,100,240,0,0,1]\n"
+)
 CAMERA = UnifiedCamera(748, 480, 1.335, 487.1, 486.8, 384.7, 238.9, 0.0, -0.4256, 0.0972, 0.00198, 5.6e-05)
 
 
@@ -54,7 +61,30 @@ def test_kalibr_pinhole_and_extra_keys():
     [
         ("foo: 1\n", "no 'cam0' entry"),
         ("cam0:\n  camera_model: omni\n  resolution: [640, 480]\n", "missing required key 'intrinsics'"),
-        ("cam0:\n  camera_model: ds\n  intrinsics: [1]\n  resolution: [1, 1]\n", "unsupported camera_model 'ds'"),
+        (
+            "cam0:\n  camera_model: scaramuzza\n  intrinsics: [1]\n  resolution: [1, 1]\n",
+            "unsupported camera_model 'scaramuzza' \\(visnav takes the central models omni, pinhole, ds, eucm\\)",
+        ),
+        ("cam0:\n  camera_model: ds\n  intrinsics: [1]\n  resolution: [1, 1]\n", "intrinsics must be a list of 6"),
+        (
+            "cam0:\n  camera_model: eucm\n  intrinsics: [0.6, 1, 300, 300, 320, 240]\n  resolution: [640, 480]\n"
+            "  distortion_model: radtan\n  distortion_coeffs: [0, 0, 0, 0]\n",
+            "unsupported distortion_model 'radtan' for eucm \\(supported: none\\)",
+        ),
+        (
+            "cam0:\n  camera_model: ds\n  intrinsics: [2, 0.5, 300, 300, 320, 240]\n  resolution: [640, 480]\n",
+            "cam.yaml: double sphere needs xi in",
+        ),
+        (
+            "cam0:\n  camera_model: pinhole\n  intrinsics: [300, 300, 320, 240]\n  resolution: [640, 480]\n"
+            "  distortion_model: equidistant\n  distortion_coeffs: [0.1, 0]\n",
+            "distortion_coeffs must be a list of 4",
+        ),
+        (
+            "cam0:\n  camera_model: pinhole\n  intrinsics: [300, 300, 320, 240]\n  resolution: [640, 480]\n"
+            "  distortion_model: fov\n  distortion_coeffs: [0.1]\n",
+            "unsupported distortion_model 'fov' for pinhole \\(supported: radtan, none, equidistant\\)",
+        ),
         (
             "cam0:\n  camera_model: omni\n  intrinsics: [1, 2]\n  resolution: [640, 480]\n",
             "intrinsics must be a list of 5",
@@ -77,6 +107,12 @@ def test_kalibr_pinhole_and_extra_keys():
             "%YAML:1.0\n---\nK: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [1,0,0,0,1,0,0,0,1]\n",
             "missing required key 'xi'",
         ),
+        (OPENCV_K + "camera_model: kb\n", "unsupported camera_model 'kb' \\(supported: omni, pinhole, fisheye\\)"),
+        (
+            OPENCV_K.replace("[100,0,", "[100,2,") + "camera_model: fisheye\n",
+            "cam.yaml: the fisheye model has no skew, got K\\[0,1\\] = 2",
+        ),
+        (OPENCV_K + "camera_model: fisheye\nD: [0.1, 0.2, 0.3]\n", "D must be 4 number"),
     ],
 )
 def test_bad_camera_files(text, message):
@@ -87,3 +123,62 @@ def test_bad_camera_files(text, message):
 def test_missing_camera_file(tmp_path):
     with pytest.raises(CameraError, match="not found"):
         read_camera(tmp_path / "missing.yaml")
+
+
+KB = KannalaBrandtCamera(748, 480, 250.1, 249.8, 374.2, 239.6, 0.021, -0.0043, 0.0011, -0.00013)
+DS = DoubleSphereCamera(748, 480, 230.5, 230.1, 374.0, 239.0, -0.21, 0.58)
+EUCM = EucmCamera(748, 480, 240.2, 240.0, 374.0, 239.0, 0.61, 1.07)
+PINHOLE_K3 = UnifiedCamera(640, 480, 0.0, 400.0, 401.0, 320.0, 240.0, 0.0, -0.2, 0.05, 0.001, -0.002, 0.01)
+
+
+@pytest.mark.parametrize("camera", [KB, DS, EUCM, CAMERA], ids=["kb", "ds", "eucm", "unified"])
+def test_kalibr_round_trip_of_every_model(tmp_path, camera):
+    write_camera(camera, tmp_path / "cam.yaml", "kalibr")
+    assert read_camera(tmp_path / "cam.yaml") == camera
+
+
+def test_kalibr_orders_and_names():
+    """Kalibr's camera_model / distortion_model names and intrinsics orders, as written."""
+    assert "camera_model: pinhole" in kalibr_text(KB) and "distortion_model: equidistant" in kalibr_text(KB)
+    assert "distortion_coeffs: [0.021, -0.0043, 0.0011, -0.00013]" in kalibr_text(KB)
+    assert "camera_model: ds" in kalibr_text(
+        DS
+    ) and "intrinsics: [-0.21, 0.58, 230.5, 230.1, 374.0, 239.0]" in kalibr_text(DS)
+    assert "camera_model: eucm" in kalibr_text(
+        EUCM
+    ) and "intrinsics: [0.61, 1.07, 240.2, 240.0, 374.0, 239.0]" in kalibr_text(EUCM)
+    assert "distortion_model: none" in kalibr_text(DS)
+    text = "cam0:\n  camera_model: pinhole\n  intrinsics: [300, 301, 320, 240]\n  resolution: [640, 480]\n"
+    assert parse_camera(text, "k.yaml") == UnifiedCamera(640, 480, 0.0, 300.0, 301.0, 320.0, 240.0)
+
+
+@pytest.mark.parametrize("camera", [KB, PINHOLE_K3, CAMERA], ids=["fisheye", "pinhole-k3", "omni"])
+def test_opencv_round_trip_of_every_model_opencv_has(tmp_path, camera):
+    write_camera(camera, tmp_path / "cam.yaml", "opencv")
+    assert read_camera(tmp_path / "cam.yaml") == camera
+
+
+def test_opencv_models_without_camera_model():
+    """Without camera_model: xi means omni, a D of 5 numbers a pinhole (k3 last); the fisheye needs it."""
+    pinhole = parse_camera(OPENCV_K + "D: [0.1, 0.01, 0.001, 0.002, 0.03]\n", "cv.yaml")
+    assert pinhole == UnifiedCamera(640, 480, 0.0, 100.0, 100.0, 320.0, 240.0, 0.0, 0.1, 0.01, 0.001, 0.002, 0.03)
+    omni = parse_camera(OPENCV_K + "xi: 1.2\nD: [0.1, 0.01, 0.001, 0.002]\n", "cv.yaml")
+    assert isinstance(omni, UnifiedCamera) and omni.xi == 1.2 and omni.k1 == 0.1
+    fisheye = parse_camera(OPENCV_K + "camera_model: fisheye\nD: [0.1, 0.01, 0.001, 0.002]\n", "cv.yaml")
+    assert fisheye == KannalaBrandtCamera(640, 480, 100.0, 100.0, 320.0, 240.0, 0.1, 0.01, 0.001, 0.002)
+    plain = parse_camera(OPENCV_K + "camera_model: pinhole\n", "cv.yaml")
+    assert plain == UnifiedCamera(640, 480, 0.0, 100.0, 100.0, 320.0, 240.0)
+
+
+@pytest.mark.parametrize(
+    "camera, fmt, message",
+    [
+        (DS, "opencv", "OpenCV has no file convention for the DoubleSphereCamera model: use --format kalibr"),
+        (EUCM, "opencv", "OpenCV has no file convention for the EucmCamera model"),
+        (PINHOLE_K3, "kalibr", "Kalibr's radtan distortion has no k3: write this camera with --format opencv"),
+    ],
+)
+def test_formats_that_cannot_hold_a_model_refuse_it(tmp_path, camera, fmt, message):
+    with pytest.raises(CameraError, match=message):
+        write_camera(camera, tmp_path / "cam.yaml", fmt)
+    assert not (tmp_path / "cam.yaml").exists()

@@ -21,6 +21,8 @@ from tests.io.mcap_logs import (
     write_images,
     write_plain,
 )
+from visnav_cli.camera.kannala_brandt import KannalaBrandtCamera
+from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.errors import CameraError, McapError
 from visnav_cli.io.mcap_read import camera_from_camera_info, iter_messages
 from visnav_cli.io.mcap_records import ReadStats
@@ -204,9 +206,40 @@ def test_iter_messages_refuses_non_ros2_topics_and_skips_corrupt_ones(tmp_path):
     assert (stats.decoded, stats.skipped) == (2, 1)
 
 
-def test_camera_info_with_another_model_is_refused(tmp_path):
-    info = {"distortion_model": "plumb_bob", "d": [0.0] * 5, "k": [1.0] * 9, "width": 4, "height": 4}
+def _camera_info(tmp_path, model, d, k=(100.0, 0.0, 32.0, 0.0, 101.0, 24.0, 0.0, 0.0, 1.0)):
+    info = {"distortion_model": model, "d": list(d), "k": list(k), "width": 64, "height": 48}
     path = write_images(tmp_path / "ci.mcap", "/info", [("sensor_msgs/msg/CameraInfo", info)])
     [msg] = [m.msg for m in iter_messages(path, ["/info"])]
-    with pytest.raises(CameraError, match="'plumb_bob'.*expected 'mei_unified'"):
+    return msg
+
+
+def test_camera_info_of_ros_models(tmp_path):
+    """ROS's own names, as a ROS driver writes them: plumb_bob (k1, k2, p1, p2, k3) and equidistant (k1..k4)."""
+    d = [-0.2, 0.05, 0.001, -0.002, 0.01]
+    assert camera_from_camera_info(_camera_info(tmp_path, "plumb_bob", d)) == UnifiedCamera(
+        64, 48, 0.0, 100.0, 101.0, 32.0, 24.0, 0.0, *d
+    )
+    d = [0.02, -0.004, 0.001, -0.0001]
+    assert camera_from_camera_info(_camera_info(tmp_path, "equidistant", d)) == KannalaBrandtCamera(
+        64, 48, 100.0, 101.0, 32.0, 24.0, *d
+    )
+
+
+@pytest.mark.parametrize(
+    "model, d, k, message",
+    [
+        (
+            "rational_polynomial",
+            [0.0] * 8,
+            None,
+            "'rational_polynomial' with 8 coefficients; expected 'mei_unified' with 5",
+        ),
+        ("plumb_bob", [0.0] * 4, None, "'plumb_bob' with 4 coefficients"),
+        ("equidistant", [0.0] * 4, [100.0, 1.5, 32.0, 0.0, 100.0, 24.0, 0.0, 0.0, 1.0], "no skew, got k\\[1\\] = 1.5"),
+        ("double_sphere", [2.0, 0.5], None, "double sphere needs xi in"),
+    ],
+)
+def test_camera_info_that_we_cannot_use_is_refused(tmp_path, model, d, k, message):
+    msg = _camera_info(tmp_path, model, d, *([k] if k else []))
+    with pytest.raises(CameraError, match=message):
         camera_from_camera_info(msg)

@@ -12,6 +12,9 @@ from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import TypesysError
 
+from visnav_cli.camera.double_sphere import DoubleSphereCamera
+from visnav_cli.camera.eucm import EucmCamera
+from visnav_cli.camera.kannala_brandt import KannalaBrandtCamera
 from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.errors import OutputError
 from visnav_cli.frames import quaternion_to_yaw
@@ -176,13 +179,25 @@ def test_schema_text_lists_dependencies():
         assert f"{'=' * 80}\nMSG: {dependency}\n" in text
 
 
-@pytest.mark.parametrize("camera", [SKEWED, read_camera("paper-sim"), read_camera("fisheye-748x480")])
-def test_camera_info_round_trip(tmp_path, camera):
+@pytest.mark.parametrize(
+    "camera, model",
+    [
+        (SKEWED, "mei_unified"),
+        (read_camera("paper-sim"), "mei_unified"),
+        (read_camera("fisheye-748x480"), "mei_unified"),
+        (UnifiedCamera(640, 480, 0.0, 400.0, 401.0, 320.0, 240.0, 0.0, -0.2, 0.05, 0.001, -0.002, 0.01), "plumb_bob"),
+        (KannalaBrandtCamera(748, 480, 250.1, 249.8, 374.2, 239.6, 0.021, -0.0043, 0.0011, -0.00013), "equidistant"),
+        (DoubleSphereCamera(748, 480, 230.5, 230.1, 374.0, 239.0, -0.21, 0.58), "double_sphere"),
+        (EucmCamera(748, 480, 240.2, 240.0, 374.0, 239.0, 0.61, 1.07), "extended_unified"),
+    ],
+)
+def test_camera_info_round_trip(tmp_path, camera, model):
     path = tmp_path / "info.mcap"
     with Ros2McapWriter(path) as out:
         out.write("/camera_info", CAMERA_INFO, camera_info(0, camera), 0)
     [ours] = [m.msg for m in iter_messages(path, ["/camera_info"])]
     [(_, theirs)] = rosbags_read(path)[1]["/camera_info"]
+    assert theirs.distortion_model == model
     assert camera_from_camera_info(ours) == camera
     assert camera_from_camera_info(theirs) == camera
 

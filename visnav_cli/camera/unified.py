@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from visnav_cli.camera.model import CentralCamera, SensorGrid
 from visnav_cli.errors import CameraError
 
 #: Newton iterations of the undistortion; converges to machine precision well before this.
@@ -26,10 +27,12 @@ _UNDISTORT_TOLERANCE = 1e-10
 
 
 @dataclass(frozen=True)
-class UnifiedCamera:
+class UnifiedCamera(SensorGrid):
     """Intrinsics of a central camera under the unified model with radtan distortion.
 
-    Attributes are in pixels except ``xi`` and the distortion coefficients (unitless).
+    Attributes are in pixels except ``xi`` and the distortion coefficients (unitless). ``k3``
+    (the r^6 term of OpenCV's and ROS ``plumb_bob``'s pinhole) is for the pinhole (xi = 0)
+    only, and enters the equations only where it is nonzero.
     """
 
     width: int
@@ -44,9 +47,10 @@ class UnifiedCamera:
     k2: float = 0.0
     p1: float = 0.0
     p2: float = 0.0
+    k3: float = 0.0
 
     def __post_init__(self) -> None:
-        values = (self.xi, self.fx, self.fy, self.cx, self.cy, self.skew, self.k1, self.k2, self.p1, self.p2)
+        values = (self.xi, self.fx, self.fy, self.cx, self.cy, self.skew, self.k1, self.k2, self.p1, self.p2, self.k3)
         if not all(np.isfinite(values)):
             raise CameraError("camera parameters must be finite numbers")
         if int(self.width) != self.width or int(self.height) != self.height or self.width <= 0 or self.height <= 0:
@@ -55,6 +59,8 @@ class UnifiedCamera:
             raise CameraError(f"focal lengths must be positive, got fx={self.fx}, fy={self.fy}")
         if self.xi < 0:
             raise CameraError(f"xi must be >= 0, got {self.xi}")
+        if self.k3 != 0.0 and self.xi != 0.0:
+            raise CameraError(f"k3 is for the pinhole (xi = 0) only, got k3={self.k3} with xi={self.xi}")
 
     # --- matrices in OpenCV's form -------------------------------------------------------
     @property
@@ -64,12 +70,18 @@ class UnifiedCamera:
 
     @property
     def D(self) -> np.ndarray:
-        """Distortion coefficients ``(k1, k2, p1, p2)``, shape (4,)."""
-        return np.array([self.k1, self.k2, self.p1, self.p2])
+        """Distortion coefficients ``(k1, k2, p1, p2)``, shape (4,), or ``(k1, k2, p1, p2, k3)``
+        (5,) when k3 is nonzero (OpenCV's order)."""
+        return np.array([self.k1, self.k2, self.p1, self.p2, *([self.k3] if self.k3 else [])])
 
     @property
     def has_distortion(self) -> bool:
-        return any((self.k1, self.k2, self.p1, self.p2))
+        return any((self.k1, self.k2, self.p1, self.p2, self.k3))
+
+    @property
+    def centre_pixel_rad(self) -> float:
+        """Angle of one pixel along u at the principal point, ``(1 + xi) / fx`` (rad)."""
+        return (1.0 + self.xi) / self.fx
 
     @property
     def min_z(self) -> float:
@@ -84,6 +96,8 @@ class UnifiedCamera:
         x, y = m[:, 0], m[:, 1]
         r2 = x * x + y * y
         radial = 1.0 + self.k1 * r2 + self.k2 * r2 * r2
+        if self.k3:
+            radial = radial + self.k3 * r2 * r2 * r2
         xd = x * radial + 2.0 * self.p1 * x * y + self.p2 * (r2 + 2.0 * x * x)
         yd = y * radial + self.p1 * (r2 + 2.0 * y * y) + 2.0 * self.p2 * x * y
         return np.stack([xd, yd], axis=1)
@@ -104,6 +118,9 @@ class UnifiedCamera:
             r2 = x * x + y * y
             radial = 1.0 + k1 * r2 + k2 * r2 * r2
             dradial = 2.0 * (k1 + 2.0 * k2 * r2)  # d radial / d x = dradial * x
+            if self.k3:
+                radial = radial + self.k3 * r2 * r2 * r2
+                dradial = dradial + 6.0 * self.k3 * r2 * r2
             j11 = radial + dradial * x * x + 2.0 * p1 * y + 6.0 * p2 * x
             j12 = dradial * x * y + 2.0 * p1 * x + 2.0 * p2 * y
             j22 = radial + dradial * y * y + 6.0 * p1 * y + 2.0 * p2 * x
@@ -172,29 +189,8 @@ class UnifiedCamera:
         bearings[~valid] = np.nan
         return bearings, valid
 
-    def contains(self, uv_px: np.ndarray) -> np.ndarray:
-        """Whether pixels lie on the sensor, (N, 2) -> (N,) bool (pixel centres at integers)."""
-        uv_px = np.asarray(uv_px, dtype=float).reshape(-1, 2)
-        with np.errstate(invalid="ignore"):
-            return (
-                (uv_px[:, 0] >= -0.5)
-                & (uv_px[:, 0] <= self.width - 0.5)
-                & (uv_px[:, 1] >= -0.5)
-                & (uv_px[:, 1] <= self.height - 0.5)
-            )
 
-    def pixel_grid(self) -> np.ndarray:
-        """Pixel centres of the whole sensor, shape (height * width, 2), row-major."""
-        v, u = np.mgrid[0 : self.height, 0 : self.width].astype(float)
-        return np.stack([u.ravel(), v.ravel()], axis=1)
-
-    def valid_mask(self) -> np.ndarray:
-        """(height, width) bool: the pixels that see the world (lift is valid)."""
-        _, valid = self.lift(self.pixel_grid())
-        return valid.reshape(self.height, self.width)
-
-
-def ray_disagreement_px(camera: UnifiedCamera, other: UnifiedCamera, step_px: int = 8) -> float:
+def ray_disagreement_px(camera: CentralCamera, other: CentralCamera, step_px: int = 8) -> float:
     """How far apart two cameras put the same rays: the median, over the pixels ``camera`` sees
     (every ``step_px``-th), of the distance from each pixel to where ``other`` projects its ray
     (px; inf where ``other`` cannot project it). 0 for the same camera."""

@@ -174,7 +174,8 @@ def simulate_calibration(
     import numpy as np
 
     from visnav_cli.camera.calibrate import Board
-    from visnav_cli.io.camera_files import read_camera, write_camera
+    from visnav_cli.camera.unified import UnifiedCamera
+    from visnav_cli.io.camera_files import kalibr_fits, read_camera, write_camera
     from visnav_cli.sim.chessboard import calibration_views
 
     check_not_input([("--output", output)], [("--camera", preset_file(camera, "cameras"))])
@@ -189,7 +190,7 @@ def simulate_calibration(
         tmp.mkdir()
         for index, image in enumerate(images):
             (tmp / f"view_{index:02d}.png").write_bytes(_png(image))
-        write_camera(cam, tmp / "true-camera.yaml", "kalibr" if cam.skew == 0 else "opencv")
+        write_camera(cam, tmp / "true-camera.yaml", "kalibr" if kalibr_fits(cam) else "opencv")
         if output.exists():
             output.rmdir()
         tmp.rename(output)
@@ -197,7 +198,7 @@ def simulate_calibration(
         raise OutputError(f"cannot write {output}: {e.strerror or e}") from None
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    hint = "" if cam.has_distortion else " --no-distortion"
+    hint = " --no-distortion" if isinstance(cam, UnifiedCamera) and not cam.has_distortion else ""
     typer.echo(
         f"wrote {views} views of the {board.size} board and the true camera to {output}/; try:\n"
         f"  visnav calibrate '{output}/view_*.png' -o camera.yaml --pattern {board.size} --square {square:g}{hint}"

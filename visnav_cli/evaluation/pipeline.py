@@ -26,7 +26,8 @@ import numpy as np
 
 import visnav_cli
 from visnav_cli import __version__
-from visnav_cli.camera.unified import UnifiedCamera, ray_disagreement_px
+from visnav_cli.camera.model import CentralCamera
+from visnav_cli.camera.unified import ray_disagreement_px
 from visnav_cli.control.profile import ProfileConfig
 from visnav_cli.errors import CameraError, ConfigError, VisnavError
 from visnav_cli.evaluation.replay import ReplayConfig, replay
@@ -233,7 +234,7 @@ class BuiltMemory:
     decoded: int  # frames decoded
 
 
-def _check_camera_agrees(cam: UnifiedCamera, logged: UnifiedCamera | None, camera: str, teach: Path) -> None:
+def _check_camera_agrees(cam: CentralCamera, logged: CentralCamera | None, camera: str, teach: Path) -> None:
     """--camera must be the camera the log was recorded with, where the log says which."""
     if logged is None:
         return

@@ -43,7 +43,7 @@ from pathlib import Path
 import numpy as np
 
 from visnav_cli import __version__
-from visnav_cli.camera.unified import UnifiedCamera
+from visnav_cli.camera.model import CentralCamera
 from visnav_cli.errors import McapError
 from visnav_cli.evaluation.run import RunResult, RunSummary, StepTable
 from visnav_cli.frames import BASE2OPTICAL_XYZW, paper2ros_xy, ros2paper_xy, yaw_to_quaternion
@@ -170,7 +170,7 @@ def _headings(xz: np.ndarray) -> np.ndarray:
 
 
 def write_run(
-    path: Path, run: RunResult, images: Sequence[tuple[int, bytes]] | None = None, camera: UnifiedCamera | None = None
+    path: Path, run: RunResult, images: Sequence[tuple[int, bytes]] | None = None, camera: CentralCamera | None = None
 ) -> None:
     """Write ``run`` to ``path`` atomically; ``images`` are (stamp_ns, jpeg bytes) of the views
     (see :func:`encode_image`), written on ``/camera/image/compressed``, each with ``camera`` on

@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING, Literal, cast
 
 import numpy as np
 
-from visnav_cli.camera.unified import UnifiedCamera
+from visnav_cli.camera.model import CentralCamera
 from visnav_cli.control.profile import ProfileConfig
 from visnav_cli.errors import ConfigError
 from visnav_cli.evaluation.replay import ReplayConfig, replay
@@ -165,7 +165,7 @@ def make_points_memory(
     scenario: Scenario,
     world: WorldSpec,
     path: TaughtPath,
-    camera: UnifiedCamera,
+    camera: CentralCamera,
     seed: int,
     attachments: Mapping[str, bytes] | None = None,
 ) -> VisualMemory:

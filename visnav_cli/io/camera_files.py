@@ -1,16 +1,33 @@
-"""Camera files: Kalibr camchain YAML and OpenCV FileStorage YAML <-> UnifiedCamera.
+"""Camera files: Kalibr camchain YAML and OpenCV FileStorage YAML <-> the central camera models.
 
 Kalibr (our presets use it)::
 
     cam0:
-      camera_model: omni            # or pinhole (xi = 0)
+      camera_model: omni            # unified; or pinhole, ds, eucm (below)
       intrinsics: [xi, fu, fv, pu, pv]
       distortion_model: radtan      # or none
       distortion_coeffs: [k1, k2, r1, r2]
       resolution: [width, height]
 
-OpenCV (as ``cv2.FileStorage`` writes it): ``K`` (3x3, skew in K[0,1]), ``xi``, ``D`` (1x4),
-``image_width``, ``image_height``.
+``camera_model`` and ``distortion_model`` pick the model, with Kalibr's orders:
+
+- ``omni`` + ``radtan`` | ``none``: intrinsics [xi, fu, fv, pu, pv] (:class:`UnifiedCamera`);
+- ``pinhole`` + ``radtan`` | ``none``: intrinsics [fu, fv, pu, pv] (:class:`UnifiedCamera`, xi = 0);
+- ``pinhole`` + ``equidistant``: intrinsics [fu, fv, pu, pv], distortion_coeffs [k1, k2, k3, k4]
+  (:class:`KannalaBrandtCamera`);
+- ``ds`` + ``none``: intrinsics [xi, alpha, fu, fv, pu, pv] (:class:`DoubleSphereCamera`);
+- ``eucm`` + ``none``: intrinsics [alpha, beta, fu, fv, pu, pv] (:class:`EucmCamera`).
+
+Anything else (a model that is not central, or a distortion we do not have) is refused.
+A unified camera is written as ``omni`` + ``radtan`` (also when xi = 0), a Kannala-Brandt
+one as ``pinhole`` + ``equidistant``, the others with ``distortion_model: none``.
+
+OpenCV (as ``cv2.FileStorage`` writes it): ``K`` (3x3, skew in K[0,1]), ``D``,
+``image_width``, ``image_height``, and the model: ``camera_model`` when given (``omni``,
+``pinhole`` or ``fisheye``), else ``omni`` if there is an ``xi`` and ``pinhole`` if ``D`` has 5
+numbers. ``omni`` (cv2.omnidir) has ``xi`` and D = (k1, k2, p1, p2); ``pinhole``
+(cv2.calibrateCamera) D = (k1, k2, p1, p2[, k3]); ``fisheye`` (cv2.fisheye) D = (k1, k2, k3, k4).
+The double sphere and EUCM models have no OpenCV convention: Kalibr only.
 """
 
 from __future__ import annotations
@@ -23,6 +40,10 @@ import cv2
 import numpy as np
 import yaml
 
+from visnav_cli.camera.double_sphere import DoubleSphereCamera
+from visnav_cli.camera.eucm import EucmCamera
+from visnav_cli.camera.kannala_brandt import KannalaBrandtCamera
+from visnav_cli.camera.model import CentralCamera
 from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.errors import CameraError, VisnavError
 from visnav_cli.io.atomic import atomic_path
@@ -52,7 +73,16 @@ def _resolution(width: float, height: float, source: str) -> tuple[int, int]:
     return int(width), int(height)
 
 
-def camera_from_kalibr(data: Any, source: str) -> UnifiedCamera:
+#: Kalibr's central camera models and the distortion models we read with each.
+_KALIBR_MODELS = {
+    "omni": ("radtan", "none"),
+    "pinhole": ("radtan", "none", "equidistant"),
+    "ds": ("none",),
+    "eucm": ("none",),
+}
+
+
+def camera_from_kalibr(data: Any, source: str) -> CentralCamera:
     """Build a camera from a parsed Kalibr camchain (``cam0: {...}``) or a bare camera mapping."""
     if isinstance(data, dict) and "camera_model" not in data:
         cams = sorted(k for k in data if isinstance(k, str) and k.startswith("cam"))
@@ -70,45 +100,67 @@ def camera_from_kalibr(data: Any, source: str) -> UnifiedCamera:
         if key not in data:
             raise CameraError(f"{source}: missing required key {key!r}")
     model = data["camera_model"]
-    if model == "omni":
-        xi, fx, fy, cx, cy = _numbers(data["intrinsics"], 5, "intrinsics", source)
-    elif model == "pinhole":
-        xi = 0.0
-        fx, fy, cx, cy = _numbers(data["intrinsics"], 4, "intrinsics", source)
-    else:
-        raise CameraError(f"{source}: unsupported camera_model {model!r} (supported: omni, pinhole)")
+    if not isinstance(model, str) or model not in _KALIBR_MODELS:
+        raise CameraError(
+            f"{source}: unsupported camera_model {model!r} (visnav takes the central models "
+            f"{', '.join(_KALIBR_MODELS)})"
+        )
     distortion = data.get("distortion_model", "none")
-    if distortion == "radtan":
-        k1, k2, p1, p2 = _numbers(data.get("distortion_coeffs"), 4, "distortion_coeffs", source)
-    elif distortion == "none":
-        k1 = k2 = p1 = p2 = 0.0
-    else:
-        raise CameraError(f"{source}: unsupported distortion_model {distortion!r} (supported: radtan, none)")
-    width, height = _resolution(
-        *cast(tuple[float, float], _numbers(data["resolution"], 2, "resolution", source)), source
-    )
+    if distortion not in _KALIBR_MODELS[model]:
+        raise CameraError(
+            f"{source}: unsupported distortion_model {distortion!r} for {model} "
+            f"(supported: {', '.join(_KALIBR_MODELS[model])})"
+        )
+    intrinsics = _numbers(data["intrinsics"], {"omni": 5, "pinhole": 4}.get(model, 6), "intrinsics", source)
+    coeffs = _numbers(data.get("distortion_coeffs"), 4, "distortion_coeffs", source) if distortion != "none" else []
+    size = _resolution(*cast(tuple[float, float], _numbers(data["resolution"], 2, "resolution", source)), source)
     try:
-        return UnifiedCamera(width, height, xi, fx, fy, cx, cy, 0.0, k1, k2, p1, p2)
+        if model in ("ds", "eucm"):
+            first, second, fx, fy, cx, cy = intrinsics
+            return (DoubleSphereCamera if model == "ds" else EucmCamera)(*size, fx, fy, cx, cy, first, second)
+        if distortion == "equidistant":
+            return KannalaBrandtCamera(*size, *intrinsics, *coeffs)
+        xi, fx, fy, cx, cy = intrinsics if model == "omni" else [0.0, *intrinsics]
+        return UnifiedCamera(*size, xi, fx, fy, cx, cy, 0.0, *(coeffs or [0.0] * 4))
     except CameraError as e:
         raise CameraError(f"{source}: {e}") from None
 
 
-def camera_to_kalibr(camera: UnifiedCamera) -> dict[str, Any]:
+def kalibr_fits(camera: CentralCamera) -> bool:
+    """Whether a Kalibr camchain can hold the camera (no skew, no k3)."""
+    return not isinstance(camera, UnifiedCamera) or (camera.skew == 0.0 and camera.k3 == 0.0)
+
+
+def camera_to_kalibr(camera: CentralCamera) -> dict[str, Any]:
     """The camera as a Kalibr camchain mapping (``{'cam0': {...}}``)."""
-    if camera.skew != 0.0:
-        raise CameraError("Kalibr's omni model has no skew: write this camera with --format opencv")
+    c = camera
+    intrinsics: tuple[float, ...]
+    if isinstance(c, UnifiedCamera):
+        if c.skew != 0.0:
+            raise CameraError("Kalibr's omni model has no skew: write this camera with --format opencv")
+        if c.k3 != 0.0:
+            raise CameraError("Kalibr's radtan distortion has no k3: write this camera with --format opencv")
+        model, intrinsics, distortion, coeffs = "omni", (c.xi, c.fx, c.fy, c.cx, c.cy), "radtan", c.D
+    elif isinstance(c, KannalaBrandtCamera):
+        model, intrinsics, distortion, coeffs = "pinhole", (c.fx, c.fy, c.cx, c.cy), "equidistant", c.D
+    elif isinstance(c, DoubleSphereCamera):
+        model, intrinsics, distortion, coeffs = "ds", (c.xi, c.alpha, c.fx, c.fy, c.cx, c.cy), "none", np.zeros(0)
+    elif isinstance(c, EucmCamera):
+        model, intrinsics, distortion, coeffs = "eucm", (c.alpha, c.beta, c.fx, c.fy, c.cx, c.cy), "none", np.zeros(0)
+    else:
+        raise CameraError(f"no Kalibr camera model for {type(c).__name__}")
     return {
         "cam0": {
-            "camera_model": "omni",
-            "intrinsics": [float(v) for v in (camera.xi, camera.fx, camera.fy, camera.cx, camera.cy)],
-            "distortion_model": "radtan",
-            "distortion_coeffs": [float(v) for v in camera.D],
-            "resolution": [int(camera.width), int(camera.height)],
+            "camera_model": model,
+            "intrinsics": [float(v) for v in intrinsics],
+            "distortion_model": distortion,
+            "distortion_coeffs": [float(v) for v in coeffs],
+            "resolution": [int(c.width), int(c.height)],
         }
     }
 
 
-def kalibr_text(camera: UnifiedCamera) -> str:
+def kalibr_text(camera: CentralCamera) -> str:
     """Kalibr YAML text of the camera (for files and MCAP attachments)."""
     return yaml.safe_dump(camera_to_kalibr(camera), sort_keys=False, default_flow_style=None)
 
@@ -134,7 +186,7 @@ def _opencv_matrix(loader: yaml.SafeLoader, node: yaml.Node) -> np.ndarray:
 _OpenCVLoader.add_constructor("tag:yaml.org,2002:opencv-matrix", _opencv_matrix)
 
 
-def _camera_from_opencv(text: str, source: str) -> UnifiedCamera:
+def _camera_from_opencv(text: str, source: str) -> CentralCamera:
     text = re.sub(r"\A\s*%YAML:1\.0", "%YAML 1.1", text)  # OpenCV < 4's directive, not YAML
     try:
         data = parse_yaml(text, source, _OpenCVLoader)
@@ -156,17 +208,32 @@ def _camera_from_opencv(text: str, source: str) -> UnifiedCamera:
             raise CameraError(f"{source}: {name} must be {size} number(s), got {v!r}")
         return a.astype(float).ravel()
 
-    (fx, skew, cx, _, fy, cy, *_), (xi,) = value("K", 9).tolist(), value("xi", 1).tolist()
+    d = data.get("D")
+    n_d = d.size if isinstance(d, np.ndarray) else len(d) if isinstance(d, list) else 0
+    model = data.get("camera_model")
+    if model is None:
+        model = "pinhole" if "xi" not in data and n_d == 5 else "omni"
+    if model not in ("omni", "pinhole", "fisheye"):
+        raise CameraError(f"{source}: unsupported camera_model {model!r} (supported: omni, pinhole, fisheye)")
+    (fx, skew, cx, _, fy, cy, *_) = value("K", 9).tolist()
+    (xi,) = value("xi", 1).tolist() if model == "omni" else (0.0,)
     width, height = _resolution(
         *cast(tuple[float], value("image_width", 1)), *cast(tuple[float], value("image_height", 1)), source
     )
     try:
-        return UnifiedCamera(width, height, xi, fx, fy, cx, cy, skew, *value("D", 4, np.zeros(4)).tolist())
+        if model == "omni":
+            return UnifiedCamera(width, height, xi, fx, fy, cx, cy, skew, *value("D", 4, np.zeros(4)).tolist())
+        if skew != 0.0:
+            raise CameraError(f"the {model} model has no skew, got K[0,1] = {skew:g}")
+        if model == "fisheye":
+            return KannalaBrandtCamera(width, height, fx, fy, cx, cy, *value("D", 4, np.zeros(4)).tolist())
+        coeffs = value("D", 5 if n_d == 5 else 4, np.zeros(4)).tolist()
+        return UnifiedCamera(width, height, 0.0, fx, fy, cx, cy, 0.0, *coeffs)
     except CameraError as e:
         raise CameraError(f"{source}: {e}") from None
 
 
-def parse_camera(text: str, source: str) -> UnifiedCamera:
+def parse_camera(text: str, source: str) -> CentralCamera:
     """Parse camera file text in either format (detected from the text)."""
     if text.lstrip().startswith("%YAML:") or "!!opencv-matrix" in text:
         return _camera_from_opencv(text, source)
@@ -176,7 +243,7 @@ def parse_camera(text: str, source: str) -> UnifiedCamera:
         raise CameraError(str(e)) from None
 
 
-def load_camera(name_or_path: str | Path) -> tuple[UnifiedCamera, str]:
+def load_camera(name_or_path: str | Path) -> tuple[CentralCamera, str]:
     """Load a camera from a file path or a preset name in ``configs/cameras/``; returns the
     camera and the file's text (logs attach it as it was given)."""
     try:
@@ -189,13 +256,18 @@ def load_camera(name_or_path: str | Path) -> tuple[UnifiedCamera, str]:
         raise CameraError(str(e)) from None
 
 
-def read_camera(name_or_path: str | Path) -> UnifiedCamera:
+def read_camera(name_or_path: str | Path) -> CentralCamera:
     """Load a camera from a file path or a preset name in ``configs/cameras/``."""
     return load_camera(name_or_path)[0]
 
 
-def write_camera(camera: UnifiedCamera, path: Path, fmt: CameraFormat = "kalibr") -> None:
-    """Write the camera atomically as Kalibr camchain or OpenCV FileStorage YAML."""
+def write_camera(camera: CentralCamera, path: Path, fmt: CameraFormat = "kalibr") -> None:
+    """Write the camera atomically as Kalibr camchain or OpenCV FileStorage YAML (module docstring).
+
+    Raises:
+        CameraError: the format cannot hold the camera (Kalibr: skew or k3; OpenCV: the double
+            sphere and EUCM models), or an unknown format.
+    """
     if fmt == "kalibr":
         text = kalibr_text(camera)
         with atomic_path(path) as tmp:
@@ -203,13 +275,21 @@ def write_camera(camera: UnifiedCamera, path: Path, fmt: CameraFormat = "kalibr"
         return
     if fmt != "opencv":
         raise CameraError(f"unknown camera file format {fmt!r} (supported: kalibr, opencv)")
+    if isinstance(camera, UnifiedCamera):
+        model = "pinhole" if camera.k3 else "omni"
+    elif isinstance(camera, KannalaBrandtCamera):
+        model = "fisheye"
+    else:
+        raise CameraError(f"OpenCV has no file convention for the {type(camera).__name__} model: use --format kalibr")
+    c = camera
     with atomic_path(path) as tmp:
         fs = cv2.FileStorage(str(tmp.with_suffix(".yaml")), cv2.FILE_STORAGE_WRITE)
-        fs.write("camera_model", "omni")
-        fs.write("image_width", camera.width)
-        fs.write("image_height", camera.height)
-        fs.write("K", camera.K)
-        fs.write("xi", float(camera.xi))
-        fs.write("D", camera.D.reshape(1, 4))
+        fs.write("camera_model", model)
+        fs.write("image_width", c.width)
+        fs.write("image_height", c.height)
+        fs.write("K", c.K)
+        if model == "omni":
+            fs.write("xi", float(cast(UnifiedCamera, c).xi))
+        fs.write("D", c.D.reshape(1, -1))
         fs.release()
         tmp.with_suffix(".yaml").replace(tmp)

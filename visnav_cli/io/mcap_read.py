@@ -30,6 +30,10 @@ import numpy as np
 from mcap.records import Channel, Schema
 from mcap_ros2.decoder import DecoderFactory
 
+from visnav_cli.camera.double_sphere import DoubleSphereCamera
+from visnav_cli.camera.eucm import EucmCamera
+from visnav_cli.camera.kannala_brandt import KannalaBrandtCamera
+from visnav_cli.camera.model import CentralCamera
 from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.errors import CameraError, McapError
 from visnav_cli.io.mcap_records import (
@@ -218,27 +222,30 @@ def _iter_messages(
         yield Ros2Message(channel.topic, cast(Schema, schema).name, message.log_time, message.publish_time, msg)
 
 
-def camera_from_camera_info(msg: Any) -> UnifiedCamera:
-    """The unified camera of a decoded ``sensor_msgs/msg/CameraInfo`` (layout: :mod:`visnav_cli.io.mcap_write`)."""
+#: CameraInfo's ``distortion_model`` -> the number of coefficients in ``d`` (layouts: :mod:`.mcap_write`).
+_CAMERA_INFO_MODELS = {"mei_unified": 5, "plumb_bob": 5, "equidistant": 4, "double_sphere": 2, "extended_unified": 2}
+
+
+def camera_from_camera_info(msg: Any) -> CentralCamera:
+    """The camera of a decoded ``sensor_msgs/msg/CameraInfo`` (layouts: :mod:`visnav_cli.io.mcap_write`)."""
     d = [float(v) for v in msg.d]
-    if msg.distortion_model != "mei_unified" or len(d) != 5:
+    model = msg.distortion_model
+    if _CAMERA_INFO_MODELS.get(model) != len(d):
         raise CameraError(
-            f"camera_info has distortion model {msg.distortion_model!r} with {len(d)} coefficients; "
-            "expected 'mei_unified' with d = [k1, k2, p1, p2, xi]"
+            f"camera_info has distortion model {model!r} with {len(d)} coefficients; expected "
+            + ", ".join(f"{name!r} with {n}" for name, n in _CAMERA_INFO_MODELS.items())
         )
     k = [float(v) for v in msg.k]
-    k1, k2, p1, p2, xi = d
-    return UnifiedCamera(
-        width=int(msg.width),
-        height=int(msg.height),
-        xi=xi,
-        fx=k[0],
-        fy=k[4],
-        cx=k[2],
-        cy=k[5],
-        skew=k[1],
-        k1=k1,
-        k2=k2,
-        p1=p1,
-        p2=p2,
-    )
+    size, (fx, fy, cx, cy) = (int(msg.width), int(msg.height)), (k[0], k[4], k[2], k[5])
+    if model != "mei_unified" and k[1] != 0.0:
+        raise CameraError(f"camera_info: the {model!r} model has no skew, got k[1] = {k[1]:g}")
+    if model == "mei_unified":
+        k1, k2, p1, p2, xi = d
+        return UnifiedCamera(*size, xi=xi, fx=fx, fy=fy, cx=cx, cy=cy, skew=k[1], k1=k1, k2=k2, p1=p1, p2=p2)
+    if model == "plumb_bob":
+        return UnifiedCamera(*size, 0.0, fx, fy, cx, cy, 0.0, *d)
+    if model == "equidistant":
+        return KannalaBrandtCamera(*size, fx, fy, cx, cy, *d)
+    if model == "double_sphere":
+        return DoubleSphereCamera(*size, fx, fy, cx, cy, *d)
+    return EucmCamera(*size, fx, fy, cx, cy, *d)

@@ -18,6 +18,11 @@ The unified camera in ``sensor_msgs/msg/CameraInfo``::
     p = [fx, skew, cx, 0, 0, fy, cy, 0, 0, 0, 1, 0]
     r = identity, width and height in pixels
 
+The other models keep ``k``, ``p`` and ``r`` (no skew) and name their ``d``: ``plumb_bob``
+(ROS's pinhole, d = [k1, k2, p1, p2, k3]) for a pinhole with k3, ``equidistant`` (ROS's
+Kannala-Brandt, d = [k1, k2, k3, k4]), and two names of ours where ROS has none:
+``double_sphere`` (d = [xi, alpha]) and ``extended_unified`` (d = [alpha, beta]).
+
 (:func:`visnav_cli.io.mcap_read.camera_from_camera_info` is the inverse).
 """
 
@@ -34,6 +39,10 @@ import numpy.typing as npt
 from mcap.records import Schema
 from mcap_ros2.writer import Writer
 
+from visnav_cli.camera.double_sphere import DoubleSphereCamera
+from visnav_cli.camera.eucm import EucmCamera
+from visnav_cli.camera.kannala_brandt import KannalaBrandtCamera
+from visnav_cli.camera.model import CentralCamera
 from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.errors import OutputError
 from visnav_cli.frames import yaw_to_quaternion
@@ -225,16 +234,34 @@ def mono8_image(stamp_ns: int, gray: np.ndarray, frame_id: str = "camera_optical
     }
 
 
-def camera_info(stamp_ns: int, camera: UnifiedCamera, frame_id: str = "camera_optical") -> Msg:
-    """``sensor_msgs/msg/CameraInfo`` of the unified model (layout in the module docstring)."""
+def _distortion(camera: CentralCamera) -> tuple[str, list[float], np.ndarray]:
+    """CameraInfo's ``distortion_model``, ``d`` and 3x3 ``K`` of the camera (module docstring)."""
     c = camera
+    if isinstance(c, UnifiedCamera):
+        if c.k3:
+            return "plumb_bob", [c.k1, c.k2, c.p1, c.p2, c.k3], c.K
+        return "mei_unified", [c.k1, c.k2, c.p1, c.p2, c.xi], c.K
+    K = np.array([[c.fx, 0.0, c.cx], [0.0, c.fy, c.cy], [0.0, 0.0, 1.0]])  # type: ignore[attr-defined]
+    if isinstance(c, KannalaBrandtCamera):
+        return "equidistant", c.D.tolist(), K
+    if isinstance(c, DoubleSphereCamera):
+        return "double_sphere", [c.xi, c.alpha], K
+    if isinstance(c, EucmCamera):
+        return "extended_unified", [c.alpha, c.beta], K
+    raise TypeError(f"no CameraInfo layout for {type(c).__name__}")
+
+
+def camera_info(stamp_ns: int, camera: CentralCamera, frame_id: str = "camera_optical") -> Msg:
+    """``sensor_msgs/msg/CameraInfo`` of the camera (layouts in the module docstring)."""
+    c = camera
+    model, d, K = _distortion(c)
     return {
         "header": header(stamp_ns, frame_id),
         "height": int(c.height),
         "width": int(c.width),
-        "distortion_model": "mei_unified",
-        "d": [c.k1, c.k2, c.p1, c.p2, c.xi],
-        "k": c.K.ravel().tolist(),
+        "distortion_model": model,
+        "d": d,
+        "k": K.ravel().tolist(),
         "r": np.eye(3).ravel().tolist(),
-        "p": np.hstack([c.K, np.zeros((3, 1))]).ravel().tolist(),
+        "p": np.hstack([K, np.zeros((3, 1))]).ravel().tolist(),
     }

@@ -8,7 +8,7 @@ from typing import TypeVar
 
 import yaml
 
-from visnav_cli.camera.unified import UnifiedCamera
+from visnav_cli.camera.model import CentralCamera
 from visnav_cli.errors import ConfigError, VisnavError
 from visnav_cli.io.camera_files import load_camera
 from visnav_cli.io.config import build, load_preset, parse_yaml, to_plain
@@ -24,7 +24,7 @@ class Scene:
 
     world: WorldSpec
     path: PathSpec
-    camera: UnifiedCamera
+    camera: CentralCamera
     texts: dict[str, str]
 
 

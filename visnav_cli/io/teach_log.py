@@ -31,7 +31,7 @@ from typing import Literal
 
 import numpy as np
 
-from visnav_cli.camera.unified import UnifiedCamera
+from visnav_cli.camera.model import CentralCamera
 from visnav_cli.frames import BASE2OPTICAL_XYZW, paper2ros_xy, yaw_to_quaternion
 from visnav_cli.io import mcap_write as mw
 from visnav_cli.io import ros_msgs
@@ -46,7 +46,7 @@ IDENTITY_XYZW = np.array([0.0, 0.0, 0.0, 1.0])
 def write_teach_log(
     out_path: Path,
     steps: Iterable[TeachStep],
-    camera: UnifiedCamera,
+    camera: CentralCamera,
     camera_height_m: float,
     encoding: ImageEncoding,
     attachments: Mapping[str, str],

@@ -19,7 +19,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from visnav_cli.camera.unified import UnifiedCamera
+from visnav_cli.camera.model import CentralCamera
 from visnav_cli.errors import ConfigError, MemoryBuildError
 from visnav_cli.memory.visual_memory import Frame, KeyImage, Pose, VisualMemory
 from visnav_cli.vision.epipolar import MIN_MATCHES
@@ -104,7 +104,7 @@ def select_keys(
 
 def build_memory(
     frames: Iterable[Frame],
-    camera: UnifiedCamera,
+    camera: CentralCamera,
     frontend_config: FrontendConfig,
     min_shared: int,
     rng: np.random.Generator,

@@ -13,7 +13,7 @@ from typing import Literal
 
 import numpy as np
 
-from visnav_cli.camera.unified import UnifiedCamera
+from visnav_cli.camera.model import CentralCamera
 from visnav_cli.control.profile import Profile, ProfileConfig
 from visnav_cli.errors import MemoryBuildError
 from visnav_cli.vision.perception import Frontend, FrontendConfig, View
@@ -62,7 +62,7 @@ class VisualMemory:
     the world.
     """
 
-    camera: UnifiedCamera
+    camera: CentralCamera
     mode: Mode
     keys: tuple[KeyImage, ...]
     frontend: FrontendConfig = field(default_factory=FrontendConfig)

@@ -1,7 +1,7 @@
 """Synthetic chessboard views through a known camera, for checking the calibration.
 
-Every pixel is lifted to a bearing with :meth:`UnifiedCamera.lift` (the inverse of (2)), the
-ray is intersected with the board plane and the checker pattern is sampled there. A pixel
+Every pixel is lifted to a bearing with the camera's ``lift`` (for the unified model the
+inverse of (2)), the ray is intersected with the board plane and the checker pattern is sampled there. A pixel
 whose four corners fall in the same square (or all in the margin, or all off the board) is
 uniform; every other pixel is the mean of SAMPLES sub-pixel rays on a Fibonacci lattice
 (unlike a square grid, it resolves an edge of any orientation to 1/SAMPLES px), so edges
@@ -22,7 +22,7 @@ import cv2
 import numpy as np
 
 from visnav_cli.camera.calibrate import Board
-from visnav_cli.camera.unified import UnifiedCamera
+from visnav_cli.camera.model import CentralCamera
 from visnav_cli.errors import SimError
 
 BLACK, WHITE, BACKGROUND, OUTSIDE = 20.0, 235.0, 128.0, 0.0
@@ -77,7 +77,7 @@ def _outline(board: Board, per_side: int = 16) -> np.ndarray:
     return np.stack([xs, ys, np.zeros_like(xs)], axis=1)
 
 
-def _fits(camera: UnifiedCamera, board: Board, pose: BoardPose, allowed: np.ndarray) -> bool:
+def _fits(camera: CentralCamera, board: Board, pose: BoardPose, allowed: np.ndarray) -> bool:
     """Whether the whole board (with margin) lies on ``allowed`` (H, W) pixels and its
     corners are resolvable."""
     uv_px, valid = camera.project(pose.to_cam(np.concatenate([_outline(board), board.object_points()])))
@@ -110,7 +110,7 @@ def _random_poses(board: Board, direction: np.ndarray, rng: np.random.Generator)
     return [BoardPose(board2cam_R, d * direction - board2cam_R @ centre_board) for d in distances]
 
 
-def board_poses(camera: UnifiedCamera, board: Board, n_views: int, rng: np.random.Generator) -> tuple[BoardPose, ...]:
+def board_poses(camera: CentralCamera, board: Board, n_views: int, rng: np.random.Generator) -> tuple[BoardPose, ...]:
     """``n_views`` board poses whose images spread over the camera's field of view.
 
     Each view aims at the one of CANDIDATES random valid pixels farthest from the earlier
@@ -179,7 +179,7 @@ def _shade(bearings: np.ndarray, valid: np.ndarray, board: Board, pose: BoardPos
     return value, label
 
 
-def render_views(camera: UnifiedCamera, board: Board, poses: tuple[BoardPose, ...]) -> tuple[np.ndarray, ...]:
+def render_views(camera: CentralCamera, board: Board, poses: tuple[BoardPose, ...]) -> tuple[np.ndarray, ...]:
     """Render the board at each pose: uint8 (height, width) grey images.
 
     Pixels outside the camera's valid disk are black (OUTSIDE), the scene behind the board
@@ -228,7 +228,7 @@ def render_views(camera: UnifiedCamera, board: Board, poses: tuple[BoardPose, ..
 
 
 def calibration_views(
-    camera: UnifiedCamera, board: Board, n_views: int, rng: np.random.Generator
+    camera: CentralCamera, board: Board, n_views: int, rng: np.random.Generator
 ) -> tuple[np.ndarray, ...]:
     """``n_views`` rendered views of the board spread over the field of view (see
     :func:`board_poses` and :func:`render_views`)."""

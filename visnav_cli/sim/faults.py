@@ -28,7 +28,7 @@ from dataclasses import dataclass, fields
 import cv2
 import numpy as np
 
-from visnav_cli.camera.unified import UnifiedCamera
+from visnav_cli.camera.model import CentralCamera
 from visnav_cli.errors import ConfigError
 from visnav_cli.vision.features import Features
 from visnav_cli.vision.perception import View
@@ -111,7 +111,7 @@ class FaultConfig:
 class FaultInjector:
     """The faults of ``config`` for one replay with ``camera``, drawing from ``rng``."""
 
-    def __init__(self, config: FaultConfig, camera: UnifiedCamera, rng: np.random.Generator) -> None:
+    def __init__(self, config: FaultConfig, camera: CentralCamera, rng: np.random.Generator) -> None:
         self.config = config
         self.camera = camera
         self._rng = rng

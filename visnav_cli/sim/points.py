@@ -10,7 +10,7 @@ from typing import cast
 
 import numpy as np
 
-from visnav_cli.camera.unified import UnifiedCamera
+from visnav_cli.camera.model import CentralCamera
 from visnav_cli.errors import ConfigError, MemoryBuildError
 from visnav_cli.memory.visual_memory import KeyImage, VisualMemory
 from visnav_cli.sim.paths import TaughtPath
@@ -40,7 +40,7 @@ def key_arc_lengths(length_m: float, spacing_m: float | tuple[float, float], rng
 def points_memory(
     world: WorldSpec,
     path: TaughtPath,
-    camera: UnifiedCamera,
+    camera: CentralCamera,
     spacing_m: float | tuple[float, float],
     noise_px: float,
     rng: np.random.Generator,

@@ -25,7 +25,7 @@ from typing import cast
 import cv2
 import numpy as np
 
-from visnav_cli.camera.unified import UnifiedCamera
+from visnav_cli.camera.model import CentralCamera
 from visnav_cli.errors import SimError
 from visnav_cli.sim.texture import LEVELS, TEXELS_PER_M, Atlas, build_atlas
 from visnav_cli.sim.world import WorldSpec, wall_segments
@@ -46,7 +46,7 @@ def _slope_key(t: np.ndarray) -> np.ndarray:
     return cast(np.ndarray, 0.5 + np.arctan(t) / np.pi)
 
 
-def _pixel_angle(camera: UnifiedCamera, bearings: np.ndarray) -> np.ndarray:
+def _pixel_angle(camera: CentralCamera, bearings: np.ndarray) -> np.ndarray:
     """Angular size (rad) of each pixel: the larger angle to its right and lower neighbours,
     (H*W,), NaN outside the valid mask."""
     grid = bearings.reshape(camera.height, camera.width, 3)
@@ -77,7 +77,7 @@ class Renderer:
     def __init__(
         self,
         world: WorldSpec,
-        camera: UnifiedCamera,
+        camera: CentralCamera,
         camera_height_m: float = CAMERA_HEIGHT_M,
         azimuth_bins: int | None = None,
         max_layers: int = _DEFAULT_LAYERS,
@@ -371,7 +371,7 @@ def world_to_camera(
 def project_landmarks(
     world: WorldSpec,
     pose_xzphi: Iterable[float],
-    camera: UnifiedCamera,
+    camera: CentralCamera,
     camera_height_m: float = CAMERA_HEIGHT_M,
     occlusion: bool = False,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

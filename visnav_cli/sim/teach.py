@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from visnav_cli.camera.unified import UnifiedCamera
+from visnav_cli.camera.model import CentralCamera
 from visnav_cli.errors import ConfigError
 from visnav_cli.sim.driver import DriverConfig, drive
 from visnav_cli.sim.paths import TaughtPath
@@ -65,7 +65,7 @@ class TeachStep:
 
 
 def simulate_teach(
-    world: WorldSpec, path: TaughtPath, camera: UnifiedCamera, config: TeachConfig, rng: np.random.Generator
+    world: WorldSpec, path: TaughtPath, camera: CentralCamera, config: TeachConfig, rng: np.random.Generator
 ) -> Iterator[TeachStep]:
     """Drive ``path`` in ``world`` and record through ``camera``; yields every control step.
 

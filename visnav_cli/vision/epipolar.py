@@ -47,7 +47,7 @@ from typing import Literal, cast
 
 import numpy as np
 
-from visnav_cli.camera.unified import UnifiedCamera
+from visnav_cli.camera.model import CentralCamera
 from visnav_cli.errors import ConfigError, GeometryError
 
 Estimator = Literal["planar", "eight-point"]
@@ -127,9 +127,10 @@ class EpipolarResult:
         return self.e_c
 
 
-def default_threshold(camera: UnifiedCamera) -> float:
-    """RANSAC threshold in radians: the angle of about 2 px at the image centre, 2 (1 + xi) / fx."""
-    return 2.0 * (1.0 + camera.xi) / camera.fx
+def default_threshold(camera: CentralCamera) -> float:
+    """RANSAC threshold in radians: the angle of about 2 px at the image centre (for the unified
+    model 2 (1 + xi) / fx)."""
+    return 2.0 * camera.centre_pixel_rad
 
 
 def estimate_epipolar(

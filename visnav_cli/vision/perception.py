@@ -25,7 +25,7 @@ from functools import cached_property
 import numpy as np
 
 from visnav_cli.arrays import read_only
-from visnav_cli.camera.unified import UnifiedCamera
+from visnav_cli.camera.model import CentralCamera
 from visnav_cli.errors import CameraError, ConfigError, FeatureError, GeometryError
 from visnav_cli.frames import world2key_pose
 from visnav_cli.vision.epipolar import (
@@ -197,7 +197,7 @@ class Relation:
 class Frontend:
     """Views of one camera and their relations, under one :class:`FrontendConfig`."""
 
-    def __init__(self, camera: UnifiedCamera, config: FrontendConfig | None = None) -> None:
+    def __init__(self, camera: CentralCamera, config: FrontendConfig | None = None) -> None:
         self.camera = camera
         self.config = FrontendConfig() if config is None else config
         self.threshold_rad = self.config.threshold_rad or default_threshold(camera)
