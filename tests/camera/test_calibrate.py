@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from visnav_cli.camera.calibrate import Board, calibrate, coverage_figure, coverage_image, detect_board
-from visnav_cli.camera.unified import UnifiedCamera
+from visnav_cli.camera.kannala_brandt import KannalaBrandtCamera
+from visnav_cli.camera.unified import UnifiedCamera, ray_disagreement_px
 from visnav_cli.errors import CalibrationError, ConfigError
 from visnav_cli.io.camera_files import read_camera
 from visnav_cli.sim.chessboard import board_poses, render_views
@@ -196,3 +197,40 @@ def test_too_few_views_left_after_the_omni_initialisation_is_an_error():
     views = _views(FISHEYE_LIKE, 1, seed=0) + _views(pinhole, 2, seed=0)
     with pytest.raises(CalibrationError, match=r"kept only [12] of 3 views after its initialisation"):
         calibrate(views, BOARD)
+
+
+def test_fisheye_model_recovers_a_kannala_brandt_camera_and_leaves_out_views_past_90_deg():
+    truth = read_camera("kannala-brandt-748x480")
+    result = calibrate(_views(truth, 12, seed=0), BOARD, model="fisheye")
+    assert result.model == "fisheye" and isinstance(result.camera, KannalaBrandtCamera)
+    assert len(result.used) >= 6 and result.rms_px < 0.05
+    for name in ("fx", "fy", "cx", "cy"):
+        assert getattr(result.camera, name) == pytest.approx(getattr(truth, name), rel=0.002), name
+    # k1..k4 trade off against each other; the rays are what is identified: within 0.05 px
+    assert ray_disagreement_px(truth, result.camera) < 0.05
+    assert result.dropped and all(reason.startswith("corners beyond 88 deg") for _, reason in result.dropped)
+    for view, _ in result.dropped:  # each dropped view has a corner past 88 deg through the true camera
+        bearings, _ = truth.lift(result.detections[view].corners_uv_px)
+        assert bearings[:, 2].min() < np.cos(np.radians(88.0))
+
+
+def test_real_fisheye_images_calibrate_as_kannala_brandt_and_see_the_omni_rays(real):
+    files = sorted(REAL.glob("*.jpg"))
+    result = calibrate(((f.name, cv2.imread(str(f), cv2.IMREAD_GRAYSCALE)) for f in files), BOARD, model="fisheye")
+    assert len(result.used) == 15 and result.dropped == () and result.rms_px < 0.15  # 0.103 px measured
+    # the two models' frames may differ by a small rotation (their principal points differ by
+    # 0.9 px): compare what does not depend on it, the angle each board's diagonals subtend
+    for d in result.detections:
+        ours, _ = result.camera.lift(d.corners_uv_px)
+        omni, _ = real.camera.lift(d.corners_uv_px)
+        for i, j in ((0, -1), (7, 40)):
+            angles = [np.degrees(np.arccos(np.clip(b[i] @ b[j], -1.0, 1.0))) for b in (ours, omni)]
+            # 0.25 deg at most measured (1 px at the centre is 0.27 deg): the models part at the rim
+            assert angles[0] == pytest.approx(angles[1], abs=0.3), d.name
+
+
+def test_fisheye_with_too_few_views_near_enough_the_axis_is_a_calibration_error():
+    truth = read_camera("kannala-brandt-748x480")
+    views = _views(truth, 12, seed=0)
+    with pytest.raises(CalibrationError, match="the fisheye fit of 3 views failed .*within 90 deg of the axis"):
+        calibrate([views[0], views[9], views[2]], BOARD, model="fisheye")

@@ -13,6 +13,8 @@ import yaml
 from typer.testing import CliRunner
 
 from tests.cli.cli_asserts import assert_one_line_error
+from visnav_cli.camera.kannala_brandt import KannalaBrandtCamera
+from visnav_cli.camera.unified import ray_disagreement_px
 from visnav_cli.cli.main import app
 from visnav_cli.evaluation.run_file import read_run
 from visnav_cli.io.camera_files import read_camera, write_camera
@@ -108,3 +110,21 @@ def test_a_camera_model_that_is_not_central_is_one_line(tmp_path, short_path):
         "unsupported camera_model 'scaramuzza' (visnav takes the central models omni, pinhole, ds, eucm)",
         out,
     )
+
+
+def test_simulate_calibration_through_kannala_brandt_and_calibrate_model_fisheye(tmp_path):
+    views, out = tmp_path / "views", tmp_path / "camera.yaml"
+    result = visnav("simulate", "calibration", "--camera", "kannala-brandt-748x480", "-o", views, "--views", "10")
+    assert result.exit_code == 0, result.output
+    assert "--model fisheye" in result.stdout
+    truth = read_camera(views / "true-camera.yaml")
+    assert truth == read_camera("kannala-brandt-748x480")
+    result = visnav(
+        "calibrate", *sorted(views.glob("view_*.png")), "--model", "fisheye", "--format", "opencv", "-o", out
+    )
+    assert result.exit_code == 0, result.output
+    assert "fisheye model from" in result.stdout and "  fx " in result.stdout and "  k1 " in result.stdout
+    assert "camera_model: fisheye" in out.read_text()
+    found = read_camera(out)
+    assert isinstance(found, KannalaBrandtCamera) and (tmp_path / "camera.coverage.png").exists()
+    assert ray_disagreement_px(truth, found) < 0.1

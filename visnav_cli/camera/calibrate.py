@@ -1,10 +1,11 @@
-"""Intrinsic calibration from chessboard images: the unified model (2) or a pinhole.
+"""Intrinsic calibration from chessboard images: the unified model (2), a pinhole or a fisheye.
 
 Detection: ``cv2.findChessboardCorners`` (adaptive threshold, normalised image) refined by
 ``cv2.cornerSubPix``, falling back to ``cv2.findChessboardCornersSB``. Fit: Mei's unified
 model with ``cv2.omnidir.calibrate`` (xi, fx, fy, cx, cy, skew, k1, k2, p1, p2) or a pinhole
 with ``cv2.calibrateCamera`` (k3 fixed at 0, so the result is a :class:`UnifiedCamera` with
-xi = 0 and the same radial-tangential distortion). Robust passes then drop the worst view
+xi = 0 and the same radial-tangential distortion), or Kannala-Brandt with ``cv2.fisheye.calibrate``
+(a :class:`KannalaBrandtCamera`, skew fixed at 0). Robust passes then drop the worst view
 while its reprojection error is far above the median, fitting again each time (one at a
 time: a bad view inflates its neighbours' errors in the fit it spoils).
 
@@ -15,17 +16,20 @@ Skew: Kalibr's camchain has no skew, so callers writing Kalibr files fix it at 0
 from __future__ import annotations
 
 import dataclasses
+import re
 from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Literal, cast, get_args
+from typing import Any, Literal, cast, get_args
 
 import cv2
 import numpy as np
 
+from visnav_cli.camera.kannala_brandt import KannalaBrandtCamera
+from visnav_cli.camera.model import CentralCamera
 from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.errors import CalibrationError, ConfigError
 
-Model = Literal["omni", "pinhole"]
+Model = Literal["omni", "pinhole", "fisheye"]
 MODELS: tuple[str, ...] = get_args(Model)
 
 #: Fewest views that constrain the intrinsics (and that cv2.omnidir accepts).
@@ -45,9 +49,23 @@ _OMNI_NO_DISTORTION = (
     cv2.omnidir.CALIB_FIX_K1 | cv2.omnidir.CALIB_FIX_K2 | cv2.omnidir.CALIB_FIX_P1 | cv2.omnidir.CALIB_FIX_P2
 )
 _PINHOLE_NO_DISTORTION = cv2.CALIB_FIX_K1 | cv2.CALIB_FIX_K2 | cv2.CALIB_ZERO_TANGENT_DIST
+_FISHEYE_FLAGS = cv2.fisheye.CALIB_RECOMPUTE_EXTRINSIC | cv2.fisheye.CALIB_FIX_SKEW
+_FISHEYE_NO_DISTORTION = (
+    cv2.fisheye.CALIB_FIX_K1 | cv2.fisheye.CALIB_FIX_K2 | cv2.fisheye.CALIB_FIX_K3 | cv2.fisheye.CALIB_FIX_K4
+)
 _FIT_CRITERIA = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 1000, 1e-12)
 
-_INIT_REJECTED = "rejected by the initialisation of cv2.omnidir.calibrate"
+#: Why a solver left a view out, by model; and the solver's name.
+_REJECTED = {
+    "omni": "rejected by the initialisation of cv2.omnidir.calibrate",
+    "fisheye": "corners beyond 88 deg off the axis at a first fit (cv2.fisheye.calibrate cannot go past 90), "
+    "or degenerate for its initialisation",
+}
+_SOLVER = {"omni": "cv2.omnidir.calibrate", "fisheye": "cv2.fisheye.calibrate"}
+#: cv2.fisheye.calibrate undistorts to the plane: it fails on any view with a corner at 90 deg
+#: or more off the axis. A first fit on the views within this angle (deg) at its own starting
+#: guess (equidistant, f = max(width, height) / pi) tells which views are within FISHEYE_MAX_DEG.
+FISHEYE_START_DEG, FISHEYE_MAX_DEG = 60.0, 88.0
 
 CLASSIC = "findChessboardCorners"
 SECTOR_BASED = "findChessboardCornersSB"
@@ -108,7 +126,7 @@ class CalibrationResult:
     ``(index, reason)`` for views with a board that were left out.
     """
 
-    camera: UnifiedCamera
+    camera: CentralCamera
     model: str
     board: Board
     rms_px: float
@@ -175,9 +193,43 @@ def _short(error: cv2.error) -> str:
     return str(getattr(error, "err", "") or error).strip().splitlines()[-1]
 
 
+def _fisheye_calibrate(
+    corners: list[np.ndarray],
+    obj: np.ndarray,
+    size: tuple[int, int],
+    flags: int,
+    guess: tuple[np.ndarray, np.ndarray] | None = None,
+) -> tuple[np.ndarray, np.ndarray, Any, Any, np.ndarray]:
+    """``cv2.fisheye.calibrate`` from its own start or from ``guess`` (K, D): K, D, rvecs, tvecs
+    and the positions (into ``corners``) of the views it used. A view it names as degenerate
+    (its initial pose cannot be computed) is left out and the fit run again, as cv2.omnidir
+    does itself."""
+    kept = np.arange(len(corners))
+    K0, D0 = guess if guess is not None else (np.eye(3), np.zeros(4))
+    flags |= cv2.fisheye.CALIB_USE_INTRINSIC_GUESS if guess is not None else 0
+    while True:
+        try:
+            _, K, D, rvecs, tvecs = cv2.fisheye.calibrate(
+                [obj.reshape(-1, 1, 3)] * kept.size, [corners[k].reshape(-1, 1, 2) for k in kept],
+                size, K0.copy(), D0.copy(), flags=flags, criteria=_FIT_CRITERIA,
+            )  # fmt: skip
+            return np.asarray(K), np.asarray(D), rvecs, tvecs, kept
+        except cv2.error as e:
+            bad = re.search(r"for input array (\d+)", str(e))
+            if bad is None or kept.size <= MIN_VIEWS:
+                raise
+            kept = np.delete(kept, int(bad[1]))
+
+
+def _within(camera: CentralCamera, corners_uv_px: np.ndarray, max_deg: float) -> bool:
+    """Whether every corner lifts to a ray within ``max_deg`` of the optical axis."""
+    bearings, valid = camera.lift(corners_uv_px)
+    return bool(valid.all() and (bearings[:, 2] > np.cos(np.radians(max_deg))).all())
+
+
 def _fit(
     corners: list[np.ndarray], board: Board, size: tuple[int, int], model: str, fix_skew: bool, distortion: bool
-) -> tuple[UnifiedCamera, np.ndarray, np.ndarray]:
+) -> tuple[CentralCamera, np.ndarray, np.ndarray]:
     """One fit. Returns the camera, the positions (into ``corners``) of the views the solver
     kept, and their RMS reprojection errors in px."""
     obj = board.object_points()
@@ -192,6 +244,22 @@ def _fit(
             )  # fmt: skip
             kept = np.ravel(idx).astype(int) if idx is not None else np.arange(0)
             xi = float(np.ravel(xi)[0])
+        elif model == "fisheye":
+            # cv2.fisheye diverges from its own start when it fits k3, k4 or views far off the
+            # axis: fit k1, k2 on the views near the axis first, then everything from there
+            flags = _FISHEYE_FLAGS | (0 if distortion else _FISHEYE_NO_DISTORTION)
+            f0, c0 = max(size) / np.pi, (np.array(size) - 1.0) / 2.0
+            near = [c for c in corners if np.linalg.norm(c - c0, axis=1).max() < np.radians(FISHEYE_START_DEG) * f0]
+            K, D, *_ = _fisheye_calibrate(
+                near if len(near) >= MIN_VIEWS else corners, obj, size,
+                flags | cv2.fisheye.CALIB_FIX_K3 | cv2.fisheye.CALIB_FIX_K4,
+            )  # fmt: skip
+            first = KannalaBrandtCamera(size[0], size[1], K[0, 0], K[1, 1], K[0, 2], K[1, 2], *np.ravel(D))
+            kept = np.array([k for k, c in enumerate(corners) if _within(first, c, FISHEYE_MAX_DEG)], dtype=int)
+            if kept.size >= MIN_VIEWS:
+                K, D, rvecs, tvecs, used = _fisheye_calibrate([corners[k] for k in kept], obj, size, flags, (K, D))
+                kept = kept[used]
+            xi = 0.0
         else:
             _, K, D, rvecs, tvecs = cv2.calibrateCamera(
                 [obj.astype(np.float32)] * len(corners),
@@ -201,15 +269,22 @@ def _fit(
             )  # fmt: skip
             kept, xi = np.arange(len(corners)), 0.0
     except cv2.error as e:
-        hint = "; for a narrow-angle lens try --model pinhole" if model == "omni" else ""
+        hint = {
+            "omni": "; for a narrow-angle lens try --model pinhole",
+            "fisheye": "; cv2.fisheye needs views with every corner well within 90 deg of the axis",
+        }.get(model, "")
         raise CalibrationError(f"the {model} fit of {len(corners)} views failed ({_short(e)}){hint}") from None
     if kept.size < MIN_VIEWS:
         raise CalibrationError(
-            f"cv2.omnidir.calibrate kept only {kept.size} of {len(corners)} views after its initialisation "
+            f"{_SOLVER[model]} kept only {kept.size} of {len(corners)} views after its initialisation "
             f"(need at least {MIN_VIEWS})"
         )
-    intrinsics = (K[0, 0], K[1, 1], K[0, 2], K[1, 2], K[0, 1], *np.ravel(D)[:4])
-    camera = UnifiedCamera(size[0], size[1], xi, *map(float, intrinsics))
+    camera: CentralCamera
+    if model == "fisheye":
+        camera = KannalaBrandtCamera(size[0], size[1], *map(float, (K[0, 0], K[1, 1], K[0, 2], K[1, 2], *np.ravel(D))))
+    else:
+        intrinsics = (K[0, 0], K[1, 1], K[0, 2], K[1, 2], K[0, 1], *np.ravel(D)[:4])
+        camera = UnifiedCamera(size[0], size[1], xi, *map(float, intrinsics))
     errors = np.empty(kept.size)
     for n, (view, rvec, tvec) in enumerate(zip(kept, rvecs, tvecs)):
         p_cam = obj @ cv2.Rodrigues(np.ravel(rvec))[0].T + np.ravel(tvec)
@@ -232,9 +307,10 @@ def calibrate(
     Args:
         frames: ``(name, gray)`` pairs, ``gray`` uint8 (H, W) or None for an unreadable input.
         board: the chessboard.
-        model: ``"omni"`` (unified model, cv2.omnidir) or ``"pinhole"`` (cv2.calibrateCamera).
+        model: ``"omni"`` (unified model, cv2.omnidir), ``"pinhole"`` (cv2.calibrateCamera) or
+            ``"fisheye"`` (Kannala-Brandt, cv2.fisheye.calibrate).
         fix_skew: keep the skew at 0 (required to write a Kalibr file); omni only.
-        distortion: fit k1, k2, p1, p2; when False they stay 0. With a large xi (a
+        distortion: fit k1, k2, p1, p2 (fisheye: k1..k4); when False they stay 0. With a large xi (a
             catadioptric camera) the distortion trades off against xi: xi = 2.9 without
             distortion and xi = 1.4 with k1 = -0.44 reproject the same corners to 0.05 px.
 
@@ -257,7 +333,7 @@ def calibrate(
     dropped: list[tuple[int, str]] = []
     while True:  # fit; drop the worst view if it is far above the median; fit again
         camera, kept, errors = _fit([corners[k] for k in candidates], board, size, model, fix_skew, distortion)
-        dropped += [(views[k], _INIT_REJECTED) for k in np.delete(candidates, kept)]
+        dropped += [(views[k], _REJECTED.get(model, "")) for k in np.delete(candidates, kept)]
         kept = candidates[kept]
         limit = max(OUTLIER_FACTOR * float(np.median(errors)), OUTLIER_FLOOR_PX)
         worst = int(np.argmax(errors))

@@ -24,8 +24,15 @@ if TYPE_CHECKING:
 #: The calibration models and camera-file formats (``camera.calibrate.Model``,
 #: ``io.camera_files.CameraFormat``; tests/cli/test_calibrate_cmd.py checks they agree), spelled
 #: out so that the command's options need neither OpenCV nor the YAML reader to be imported.
-MODELS = ("omni", "pinhole")
+MODELS = ("omni", "pinhole", "fisheye")
 FORMATS = ("kalibr", "opencv")
+
+
+#: The parameters ``format_report`` prints for each model, one line per tuple.
+_REPORTED = {
+    "omni": (("xi", "fx", "fy", "cx", "cy", "skew"), ("k1", "k2", "p1", "p2")),  # and pinhole (k3 fixed at 0)
+    "fisheye": (("fx", "fy", "cx", "cy"), ("k1", "k2", "k3", "k4")),
+}
 
 
 def parse_pattern(text: str) -> tuple[int, int]:
@@ -51,13 +58,13 @@ def format_report(result: CalibrationResult) -> str:
             lines.append(f"{d.name}: {d.note}")
     c = result.camera
     without = sum(not d.found for d in result.detections)
-    lines += [
+    lines.append(
         f"{result.model} model from {len(result.used)} of {len(result.detections)} images "
         f"({len(result.dropped)} left out, {without} without a board): "
-        f"RMS reprojection error {result.rms_px:.3f} px",
-        f"  xi {c.xi:.6g}  fx {c.fx:.6g}  fy {c.fy:.6g}  cx {c.cx:.6g}  cy {c.cy:.6g}  skew {c.skew:.6g}",
-        f"  k1 {c.k1:.6g}  k2 {c.k2:.6g}  p1 {c.p1:.6g}  p2 {c.p2:.6g}",
-    ]
+        f"RMS reprojection error {result.rms_px:.3f} px"
+    )
+    for names in _REPORTED.get(result.model, _REPORTED["omni"]):
+        lines.append("  " + "  ".join(f"{name} {getattr(c, name):.6g}" for name in names))
     return "\n".join(lines)
 
 
@@ -81,7 +88,11 @@ def calibrate_command(
     ] = "8x6",
     square: Annotated[float, typer.Option(help="Side of a square (m).")] = 0.117,
     model: Annotated[
-        str, typer.Option(metavar="<" + "|".join(MODELS) + ">", help="omni (unified model, cv2.omnidir) or pinhole.")
+        str,
+        typer.Option(
+            metavar="<" + "|".join(MODELS) + ">",
+            help="omni (unified model, cv2.omnidir), pinhole, or fisheye (Kannala-Brandt, cv2.fisheye).",
+        ),
     ] = "omni",
     fmt: Annotated[
         str,
@@ -106,9 +117,9 @@ def calibrate_command(
 ) -> None:
     """Calibrate a camera from chessboard images.
 
-    Fits the unified (Mei) model, or a pinhole, to the chessboard corners of image files,
-    video frames or an MCAP log's images; writes the camera file and a coverage map (OUTPUT
-    with .coverage.png) showing every detected corner.
+    Fits the unified (Mei) model, a pinhole or a Kannala-Brandt fisheye to the chessboard
+    corners of image files, video frames or an MCAP log's images; writes the camera file and a
+    coverage map (OUTPUT with .coverage.png) showing every detected corner.
 
     \b
     Example:
@@ -174,6 +185,7 @@ def simulate_calibration(
     import numpy as np
 
     from visnav_cli.camera.calibrate import Board
+    from visnav_cli.camera.kannala_brandt import KannalaBrandtCamera
     from visnav_cli.camera.unified import UnifiedCamera
     from visnav_cli.io.camera_files import kalibr_fits, read_camera, write_camera
     from visnav_cli.sim.chessboard import calibration_views
@@ -199,6 +211,7 @@ def simulate_calibration(
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     hint = " --no-distortion" if isinstance(cam, UnifiedCamera) and not cam.has_distortion else ""
+    hint += " --model fisheye" if isinstance(cam, KannalaBrandtCamera) else ""
     typer.echo(
         f"wrote {views} views of the {board.size} board and the true camera to {output}/; try:\n"
         f"  visnav calibrate '{output}/view_*.png' -o camera.yaml --pattern {board.size} --square {square:g}{hint}"
