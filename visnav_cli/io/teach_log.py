@@ -7,7 +7,7 @@ topic                          type                                rate
 =============================  ==================================  =========================
 ``/camera/image/compressed``   sensor_msgs/msg/CompressedImage     fps (jpeg or png)
 ``/camera/image_raw``          sensor_msgs/msg/Image (mono8)       fps (``mono8`` instead)
-``/camera/camera_info``        sensor_msgs/msg/CameraInfo          fps (unified model: see
+``/camera/camera_info``        sensor_msgs/msg/CameraInfo          fps (the camera model: see
                                                                    :mod:`.mcap_write`)
 ``/odom``                      nav_msgs/msg/Odometry               control rate, wheel odometry
 ``/ground_truth/pose``         geometry_msgs/msg/PoseStamped       control rate, simulator truth

@@ -1,4 +1,4 @@
-"""Grayscale images of a world from any robot pose through any unified camera.
+"""Grayscale images of a world from any robot pose through any central camera.
 
 The camera rotates only about the vertical axis and every wall is vertical, so the scene
 along one azimuth is a 1-D problem: a horizontal ray cast per azimuth bin gives the few
