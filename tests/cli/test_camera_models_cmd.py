@@ -1,6 +1,7 @@
 """Every ``--camera`` command takes the Kannala-Brandt, double sphere and EUCM models: a teach
-log rendered through each, a memory built from it, a points memory replayed; a camera model
-that is not central is one line and exit 2."""
+log rendered through each, a memory built from it and replayed in images mode, a points
+memory replayed, chessboard views through Kannala-Brandt calibrated with ``--model fisheye``;
+a camera model that is not central is one line and exit 2."""
 
 from __future__ import annotations
 
@@ -43,9 +44,9 @@ def small(name: str, path: Path) -> Path:
 
 
 @pytest.mark.parametrize("name", MODELS)
-def test_teach_renders_through_the_model_and_build_memory_takes_it(tmp_path, short_path, name):
+def test_teach_renders_through_the_model_and_build_memory_and_replay_take_it(tmp_path, short_path, name):
     camera_file = small(name, tmp_path / f"{name}.yaml")
-    teach, memory = tmp_path / "teach.mcap", tmp_path / "memory.mcap"
+    teach, memory, run = tmp_path / "teach.mcap", tmp_path / "memory.mcap", tmp_path / "run.mcap"
     args = (
         "--world",
         "room",
@@ -75,6 +76,11 @@ def test_teach_renders_through_the_model_and_build_memory_takes_it(tmp_path, sho
     assert result.exit_code == 0, result.output
     built = read_memory(memory)
     assert built.camera == camera and len(built.keys) >= 2
+    assert visnav("profile", memory, "--d-min", "0.3").exit_code == 0
+    result = visnav("replay", memory, "-o", run)  # images mode: rendered through the model, matched, steered
+    assert result.exit_code == 0, result.output
+    summary = read_run(run).summary
+    assert summary.mode == "images" and summary.completed and summary.lateral_rms_m < 0.05
 
 
 @pytest.fixture(scope="module")
