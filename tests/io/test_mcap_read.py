@@ -67,10 +67,30 @@ def test_ros2_raw_images_mono8_bgr8_rgb8(tmp_path):
         np.testing.assert_array_equal(frame.gray, expected)
 
 
+def test_ros2_raw_images_mono16_8uc1_rgba8_bgra8(tmp_path):
+    gray = textured(5, (20, 30))
+    wide = gray.astype(np.uint16) * 256 + 200  # 8 bits as cv_bridge makes them: v / 256, rounded up here
+    rgba = np.dstack([gray, gray, gray, np.full_like(gray, 255)])
+    little = wide.astype("<u2").view(np.uint8).reshape(20, 30, 2)
+    big = {**raw_image(3, wide.astype(">u2").view(np.uint8).reshape(20, 30, 2), "mono16"), "is_bigendian": 1}
+    frames_in = [
+        (IMAGE, raw_image(1, gray, "8UC1")),
+        (IMAGE, raw_image(2, little, "mono16", step=64)),
+        (IMAGE, big),
+        (IMAGE, raw_image(4, rgba, "rgba8")),
+        (IMAGE, raw_image(5, rgba, "bgra8")),
+    ]
+    frames, _ = images(write_images(tmp_path / "raw.mcap", "/cam/raw", frames_in))
+    expected = [gray, np.minimum(gray.astype(int) + 1, 255), np.minimum(gray.astype(int) + 1, 255), gray, gray]
+    assert [f.stamp_ns for f in frames] == [1, 2, 3, 4, 5]
+    for frame, want in zip(frames, expected):
+        np.testing.assert_array_equal(frame.gray, want)
+
+
 @pytest.mark.parametrize(
     ("msgtype", "msg", "message"),
     [
-        (IMAGE, raw_image(1, np.zeros((4, 4, 2), np.uint8), "mono16"), "unsupported encoding 'mono16'"),
+        (IMAGE, raw_image(1, np.zeros((4, 4, 2), np.uint8), "16UC1"), "unsupported encoding '16UC1'.*mono16"),
         (IMAGE, raw_image(1, np.zeros((4, 4, 3), np.uint8), "yuv422"), "unsupported encoding 'yuv422'"),
         (COMPRESSED_IMAGE, {"format": "tiff", "data": b"II*\x00"}, "unsupported image format 'tiff'"),
     ],

@@ -51,12 +51,25 @@ def _print_keys(memory: VisualMemory) -> None:
 @app.command("build-memory")
 @reports_errors
 def build_memory_cmd(
-    teach: Annotated[Path, typer.Argument(metavar="TEACH", help="Teach log (MCAP; ROS 2 or Foxglove images).")],
+    teach: Annotated[
+        Path,
+        typer.Argument(
+            metavar="TEACH",
+            help="Teach log: MCAP (ROS 2 or Foxglove images), rosbag2 folder or .db3, ROS 1 .bag, "
+            "EuRoC / TUM-VI folder (mav0/camN) or a folder of images (with --fps).",
+        ),
+    ],
     output: Annotated[Path, typer.Option("--output", "-o", help="The memory MCAP to write.")],
     camera: Annotated[
         str | None, typer.Option(help="Camera file (Kalibr or OpenCV YAML) or preset; default: the log's camera.yaml.")
     ] = None,
-    topic: Annotated[str | None, typer.Option(help="Image topic (needed when the log has several).")] = None,
+    topic: Annotated[
+        str | None,
+        typer.Option(help="Image topic, or camera (cam1) of a EuRoC folder (needed when there are several)."),
+    ] = None,
+    fps: Annotated[
+        float | None, typer.Option(help="Frame rate of a plain folder of images (their stamps: index / fps).")
+    ] = None,
     min_shared: Annotated[
         int | None,
         typer.Option(
@@ -78,6 +91,7 @@ def build_memory_cmd(
     \b
     Example:
       visnav build-memory datasets/paper-loop-teach.mcap -o memory.mcap
+      visnav build-memory MH_01_easy --topic cam0 --camera euroc-cam0.yaml -o memory.mcap
     """
     from visnav_cli.evaluation.pipeline import memory_from_log
     from visnav_cli.io.memory_file import write_memory
@@ -89,6 +103,7 @@ def build_memory_cmd(
             teach,
             camera=camera,
             topic=topic,
+            fps=fps,
             min_shared=min_shared,
             features=features,
             seed=seed,

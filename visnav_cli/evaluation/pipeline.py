@@ -280,6 +280,7 @@ def memory_from_log(
     *,
     camera: str | None = None,
     topic: str | None = None,
+    fps: float | None = None,
     min_shared: int | None = None,
     features: FeatureKind = "harris-zncc",
     seed: int = 0,
@@ -289,9 +290,10 @@ def memory_from_log(
     """The visual memory of a teach log: its key images by the shared-feature rule (with
     ``min_shared`` None the adaptive rule from :data:`DEFAULT_MIN_SHARED`), through the log's own
     camera (its camera.yaml attachment) or ``camera`` (a file or preset, checked against the
-    log's). ``warn`` gets the warnings as they arise: the camera attachment, the log's damage,
-    the key spacing. Raises CameraError, ConfigError and the reading's errors."""
-    log = open_teach_log(teach, topic)
+    log's). The log is in any layout :func:`~visnav_cli.io.memory_file.open_teach_log` reads (``fps``
+    for a plain folder of images). ``warn`` gets the warnings as they arise: the camera attachment,
+    the log's damage, the key spacing. Raises CameraError, ConfigError and the reading's errors."""
+    log = open_teach_log(teach, topic, fps)
     logged, logged_text = None, log.attachments.get("camera.yaml", b"").decode("utf-8", errors="replace")
     if camera is None:
         if not logged_text:

@@ -1,7 +1,7 @@
 """Read MCAP logs: images (ROS 2 and Foxglove) and ROS 2 messages.
 
 Images come from ``sensor_msgs/msg/CompressedImage`` (jpeg, png) and ``sensor_msgs/msg/Image``
-(mono8, bgr8, rgb8) in CDR, and from ``foxglove.CompressedImage`` / ``foxglove.RawImage``
+(mono8, 8UC1, mono16, bgr8, rgb8, bgra8, rgba8) in CDR, and from ``foxglove.CompressedImage`` / ``foxglove.RawImage``
 in JSON or protobuf (protobuf needs the ``protobuf`` package); all are returned as uint8
 gray (H, W).
 
@@ -32,6 +32,7 @@ from mcap_ros2.decoder import DecoderFactory
 
 from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.errors import CameraError, McapError
+from visnav_cli.io.image_bytes import check_declared_size, decode_gray
 from visnav_cli.io.mcap_records import (
     FOXGLOVE_COMPRESSED_IMAGE,
     IMAGE_TYPES,
@@ -46,8 +47,16 @@ from visnav_cli.io.ros_msgs import COMPRESSED_IMAGE
 
 _COMPRESSED_TYPES = (COMPRESSED_IMAGE, FOXGLOVE_COMPRESSED_IMAGE)
 _COMPRESSED_FORMATS = ("jpeg", "jpg", "png")
-#: raw encoding -> (bytes per pixel, cv2 conversion to gray or None)
-_RAW_ENCODINGS = {"mono8": (1, None), "bgr8": (3, cv2.COLOR_BGR2GRAY), "rgb8": (3, cv2.COLOR_RGB2GRAY)}
+#: raw encoding -> (channels, bytes per channel, cv2 conversion to gray or None)
+_RAW_ENCODINGS = {
+    "mono8": (1, 1, None),
+    "bgr8": (3, 1, cv2.COLOR_BGR2GRAY),
+    "rgb8": (3, 1, cv2.COLOR_RGB2GRAY),
+    "8UC1": (1, 1, None),
+    "mono16": (1, 2, None),
+    "bgra8": (4, 1, cv2.COLOR_BGRA2GRAY),
+    "rgba8": (4, 1, cv2.COLOR_RGBA2GRAY),
+}
 #: What one undecodable message raises in the CDR, JSON, base64 and protobuf decoders.
 _CORRUPT = (ValueError, TypeError, AttributeError, IndexError, KeyError, struct.error)
 
@@ -139,15 +148,19 @@ def _to_gray(m: Any, compressed: bool, topic: str) -> np.ndarray | None:
     if compressed:
         if not any(f in m.format.lower() for f in _COMPRESSED_FORMATS):
             raise McapError(f"unsupported image format {m.format!r} on {topic} (supported: jpeg, png)")
-        buffer = np.frombuffer(m.data, np.uint8)
-        return cv2.imdecode(buffer, cv2.IMREAD_GRAYSCALE) if buffer.size else None
+        return decode_gray(m.data, f"an image on {topic}")
     if m.encoding not in _RAW_ENCODINGS:
         raise McapError(f"unsupported encoding {m.encoding!r} on {topic} (supported: {', '.join(_RAW_ENCODINGS)})")
-    channels, to_gray = _RAW_ENCODINGS[m.encoding]
+    channels, depth, to_gray = _RAW_ENCODINGS[m.encoding]
     width, height, step = int(m.width), int(m.height), int(m.step)
-    if width <= 0 or height <= 0 or step < width * channels or len(m.data) < step * height:
+    check_declared_size(width, height, f"an image on {topic}")
+    if width <= 0 or height <= 0 or step < width * channels * depth or len(m.data) < step * height:
         return None
-    rows = np.frombuffer(m.data, np.uint8, count=step * height).reshape(height, step)[:, : width * channels]
+    rows = np.frombuffer(m.data, np.uint8, count=step * height).reshape(height, step)[:, : width * channels * depth]
+    if depth == 2:  # mono16 to 8 bits as cv_bridge converts it: v / 256, rounded
+        big_endian = bool(getattr(m, "is_bigendian", False))
+        pixels = np.ascontiguousarray(rows).view(">u2" if big_endian else "<u2")
+        return np.minimum(np.rint(pixels / 256.0), 255).astype(np.uint8)
     if to_gray is None:
         return rows.copy()
     return cv2.cvtColor(np.ascontiguousarray(rows).reshape(height, width, channels), to_gray)

@@ -5,7 +5,7 @@ file without a usable summary is scanned linearly, and :class:`McapSummary` says
 from __future__ import annotations
 
 import struct
-from collections.abc import Iterator, Mapping
+from collections.abc import Collection, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -94,7 +94,13 @@ def list_image_topics(path: Path) -> dict[str, str]:
 
 def select_image_topic(path: Path, topic: str | None = None) -> str:
     """``topic`` if the log has it as an image topic; without one, the log's only image topic."""
-    candidates = list_image_topics(path)
+    return choose_image_topic(path, topic, list_image_topics(path))
+
+
+def choose_image_topic(path: Path, topic: str | None, candidates: Collection[str], option: str = "") -> str:
+    """``topic`` if it is one of the image topics ``candidates`` of the log at ``path``; without one,
+    the only candidate. McapError naming the candidates otherwise (``option``: how to choose, e.g.
+    ``" with --topic"``)."""
     if topic is not None:
         if topic not in candidates:
             raise McapError(f"{path} has no image topic {topic} (image topics: {', '.join(candidates) or 'none'})")
@@ -102,7 +108,7 @@ def select_image_topic(path: Path, topic: str | None = None) -> str:
     if not candidates:
         raise McapError(f"{path} has no image topic (looked for {', '.join(IMAGE_TYPES)})")
     if len(candidates) > 1:
-        raise McapError(f"{path} has several image topics, choose one: {', '.join(candidates)}")
+        raise McapError(f"{path} has several image topics, choose one{option}: {', '.join(candidates)}")
     return next(iter(candidates))
 
 

@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import csv
 import io
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, cast
@@ -48,6 +48,7 @@ from visnav_cli.io import mcap_write as mw
 from visnav_cli.io import ros_msgs
 from visnav_cli.io.atomic import atomic_path, check_output_path
 from visnav_cli.io.config import T, build, parse_yaml, to_plain
+from visnav_cli.io.image_logs import ImageSource, open_image_source
 from visnav_cli.io.mcap_read import camera_from_camera_info, iter_images, iter_messages
 from visnav_cli.io.mcap_records import ReadStats, check_mcap_file
 from visnav_cli.io.mcap_summary import (
@@ -336,7 +337,8 @@ def write_profile_table(memory: VisualMemory, path: Path) -> None:
 @dataclass(frozen=True)
 class TeachLog:
     """A teach log opened for :func:`teach_frames`: its image topic and image count, its
-    attachments and metadata, and its pose tables (stamps_ns (K,), poses (K, 3)) when it has them."""
+    attachments and metadata, its pose tables (stamps_ns (K,), poses (K, 3)) when it has them, and
+    the opened log when it is not an MCAP file."""
 
     path: Path
     topic: str
@@ -345,21 +347,34 @@ class TeachLog:
     metadata: dict[str, dict[str, str]]
     odom: PoseTable | None
     truth: PoseTable | None
+    source: ImageSource | None = None  # None: an MCAP file
 
 
 #: Pose topics of a teach log read with it, and their types.
 _POSE_TOPICS = {ODOM_TOPIC: ros_msgs.ODOMETRY, TRUTH_TOPIC: ros_msgs.POSE_STAMPED}
 
 
-def _pose_tables(path: Path, types: dict[str, str]) -> dict[str, PoseTable]:
+def _mcap_messages(path: Path) -> Callable[[list[str]], Iterator[tuple[str, Any]]]:
+    """``topics -> (topic, decoded message)`` of an MCAP log; damage is reported by the image pass."""
+    return lambda topics: ((m.topic, m.msg) for m in iter_messages(path, topics, ReadStats()))
+
+
+def _pose_tables(
+    types: dict[str, str], messages: Callable[[list[str]], Iterator[tuple[str, Any]]]
+) -> dict[str, PoseTable]:
     """Topic -> (stamps_ns (K,), poses (K, 3), phi unwrapped) of the pose topics the log has
-    with the expected type, in one pass, by header stamp."""
+    with the expected type, in one pass of ``messages(topics)``, by header stamp."""
     topics = [t for t, msgtype in _POSE_TOPICS.items() if types.get(t) == msgtype]
     stamps: dict[str, list[int]] = {t: [] for t in topics}
     poses: dict[str, list[tuple[float, float, float]]] = {t: [] for t in topics}
-    for m in iter_messages(path, topics, ReadStats()) if topics else ():  # damage is reported by the image pass
-        stamps[m.topic].append(_stamp_ns(m.msg.header))
-        poses[m.topic].append(_pose(m.msg.pose.pose if m.topic == ODOM_TOPIC else m.msg.pose))
+    for topic, msg in messages(topics) if topics else ():
+        try:
+            pose = _pose(msg.pose.pose if topic == ODOM_TOPIC else msg.pose)
+            stamp_ns = _stamp_ns(msg.header)
+        except (AttributeError, TypeError, ValueError):  # a damaged message that still decoded: skipped
+            continue
+        stamps[topic].append(stamp_ns)
+        poses[topic].append(pose)
     tables = {}
     for topic in topics:
         if stamps[topic]:
@@ -370,13 +385,27 @@ def _pose_tables(path: Path, types: dict[str, str]) -> dict[str, PoseTable]:
     return tables
 
 
-def open_teach_log(path: Path, topic: str | None = None) -> TeachLog:
+def open_teach_log(path: Path, topic: str | None = None, fps: float | None = None) -> TeachLog:
     """Check a teach log and read what precedes the images: topic, counts, attachments, poses.
 
-    Raises McapError when the file is not a readable MCAP, has no image topic, or several
-    without ``topic``.
+    The log is an MCAP file, or any layout of :mod:`.image_logs` (a rosbag2 folder or .db3, a
+    ROS 1 bag, a EuRoC / TUM-VI folder, a plain folder of images with ``fps``). Raises McapError
+    when it is not readable, has no image topic, or several without ``topic``.
     """
     path = Path(path)
+    source = open_image_source(path, topic, fps)
+    if source is not None:
+        tables = _pose_tables(source.types, source.messages) if source.types else {}
+        return TeachLog(
+            path,
+            source.topic,
+            source.n_images,
+            source.attachments,
+            {},
+            tables.get(ODOM_TOPIC),
+            tables.get(TRUTH_TOPIC),
+            source,
+        )
     metadata = read_metadata(check_mcap_file(path), ReadStats())
     kind = metadata.get("visnav", {}).get("kind")
     if kind in ("memory", "run"):
@@ -390,7 +419,7 @@ def open_teach_log(path: Path, topic: str | None = None) -> TeachLog:
     summary = summarize(path)
     types = {t.topic: t.msgtype for t in summary.topics}
     count = sum(t.count for t in summary.topics if t.topic == topic)
-    tables = _pose_tables(path, types)
+    tables = _pose_tables(types, _mcap_messages(path))
     return TeachLog(
         path,
         topic,
@@ -405,4 +434,5 @@ def open_teach_log(path: Path, topic: str | None = None) -> TeachLog:
 def teach_frames(log: TeachLog, stats: ReadStats) -> Iterator[Frame]:
     """The log's images as :class:`~visnav_cli.memory.visual_memory.Frame`; undecodable images are skipped
     and counted in ``stats``."""
-    return (Frame(image.stamp_ns, image.gray) for image in iter_images(log.path, log.topic, stats))
+    images = iter_images(log.path, log.topic, stats) if log.source is None else log.source.frames(stats)
+    return (Frame(image.stamp_ns, image.gray) for image in images)

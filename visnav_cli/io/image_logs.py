@@ -1,0 +1,269 @@
+"""Image logs in the layouts other than our own MCAP, read the same way: rosbag2 (a folder with
+``metadata.yaml``, mcap or sqlite3 storage, or a bare ``.db3`` file), ROS 1 ``.bag`` files (both
+through the ``rosbags`` library), EuRoC / TUM-VI folders (``mav0/camN/data.csv`` naming
+``mav0/camN/data/<stamp_ns>.png``) and plain folders of images (stamps from ``--fps``).
+
+:func:`open_image_source` says which layout a path is (None: an MCAP file, read by
+:mod:`.mcap_read`) and checks it: the camera (a bag's image topic, a dataset's ``camN``), the
+files a ``data.csv`` names. :meth:`ImageSource.frames` decodes while iterating, as
+:func:`~visnav_cli.io.mcap_read.iter_images` does: undecodable frames are skipped and counted in
+a :class:`~visnav_cli.io.mcap_records.ReadStats`, damage stops the reading and is noted there,
+McapError when not one frame could be decoded. Stamps are the messages' header stamps (the bag
+time when zero), the dataset's CSV, or ``index / fps``, in int nanoseconds.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable, Collection, Iterator
+from contextlib import contextmanager, suppress
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import SimpleNamespace
+from typing import Any, Literal
+
+from visnav_cli.errors import CameraError, ConfigError, McapError
+from visnav_cli.io.camera_files import kalibr_text
+from visnav_cli.io.image_bytes import decode_gray
+from visnav_cli.io.mcap_read import ImageFrame, _to_gray, camera_from_camera_info, iter_images
+from visnav_cli.io.mcap_records import IMAGE_TYPES, NS_PER_S, ReadStats
+from visnav_cli.io.mcap_summary import choose_image_topic, select_image_topic, summarize
+from visnav_cli.io.ros_msgs import CAMERA_INFO, COMPRESSED_IMAGE
+
+Layout = Literal["rosbag2", "rosbag1", "db3", "euroc", "folder"]
+#: Files of a plain folder read as images.
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".pgm", ".ppm", ".bmp", ".tif", ".tiff")
+#: A bag's image message types (ROS 1 types are read under their ROS 2 names).
+_BAG_IMAGE_TYPES = tuple(t for t in IMAGE_TYPES if t.startswith("sensor_msgs/"))
+
+
+@dataclass(frozen=True)
+class ImageSource:
+    """An image log that is not an MCAP file, opened: ``topic`` is the bag topic, the dataset's
+    camera (``cam0``) or the folder's name; ``files`` (stamp_ns, file) of a folder layout;
+    ``types`` a bag's topics -> message type; ``attachments`` holds ``camera.yaml`` when a bag's
+    CameraInfo gives a unified camera."""
+
+    path: Path
+    layout: Layout
+    topic: str
+    n_images: int
+    types: dict[str, str] = field(default_factory=dict)
+    files: tuple[tuple[int, Path], ...] = ()
+    attachments: dict[str, bytes] = field(default_factory=dict)
+
+    def frames(self, stats: ReadStats) -> Iterator[ImageFrame]:
+        """The images in recording order (see the module's docstring)."""
+        frames = self._files(stats) if self.files else self._bag_images(stats)
+        yield from frames
+        if stats.decoded == 0:
+            problems = stats.problems()
+            raise McapError(
+                f"no readable image on {self.topic} in {self.path}" + (f" ({'; '.join(problems)})" if problems else "")
+            )
+
+    def messages(self, topics: Collection[str]) -> Iterator[tuple[str, Any]]:
+        """``(topic, decoded message)`` of a bag's ``topics`` in bag order; reading stops silently at
+        damage (the image pass reports it)."""
+        stats = ReadStats()
+        for topic, _, msg in _bag_messages(self.path, set(topics), stats):
+            if msg is not None:
+                yield topic, msg
+
+    def _files(self, stats: ReadStats) -> Iterator[ImageFrame]:
+        for stamp_ns, file in self.files:
+            try:
+                gray = decode_gray(file.read_bytes(), str(file))
+            except OSError:
+                gray = None
+            if gray is None:
+                stats.skipped += 1
+                continue
+            stats.decoded += 1
+            yield ImageFrame(stamp_ns, stamp_ns, self.topic, gray)
+
+    def _bag_images(self, stats: ReadStats) -> Iterator[ImageFrame]:
+        for _, bag_time_ns, m in _bag_messages(self.path, {self.topic}, stats):
+            gray = None
+            if m is not None:
+                try:
+                    gray = _to_gray(m, self.types[self.topic] == COMPRESSED_IMAGE, self.topic)
+                    stamp_ns = int(m.header.stamp.sec) * NS_PER_S + int(m.header.stamp.nanosec)
+                except McapError:
+                    raise
+                except Exception:  # a damaged message: any field may hold anything
+                    gray = None
+            if gray is None:
+                stats.skipped += 1
+                continue
+            stats.decoded += 1
+            yield ImageFrame(stamp_ns or bag_time_ns, bag_time_ns, self.topic, gray)
+
+
+# --- bags -------------------------------------------------------------------------------
+@contextmanager
+def _open_bag(path: Path) -> Iterator[tuple[list[Any], Callable[[list[Any]], Iterator[Any]], Callable[..., Any]]]:
+    """``(connections, messages(connections), deserialize(raw, msgtype))`` of a bag, with rosbags:
+    AnyReader for a rosbag2 folder and a ROS 1 bag, its sqlite3 storage reader for a bare .db3."""
+    from rosbags.highlevel import AnyReader
+    from rosbags.rosbag2.storage_sqlite3 import Sqlite3Reader
+    from rosbags.typesys import Stores, get_typestore
+
+    humble = get_typestore(Stores.ROS2_HUMBLE)  # for bags without message definitions
+    try:
+        if path.suffix == ".db3" and path.is_file():
+            storage = Sqlite3Reader(path)
+            storage.open()
+            reader: Any = storage
+            messages, deserialize = storage.messages, humble.deserialize_cdr
+        else:
+            reader = AnyReader([path], default_typestore=humble)
+            reader.open()
+            messages, deserialize = reader.messages, reader.deserialize
+        connections = list(reader.connections)
+    except Exception as e:  # rosbags' readers raise classes of their own, and on damaged bytes anything
+        raise McapError(f"{path} is not a readable bag: {_reason(e)}") from None
+    try:
+        yield connections, messages, deserialize
+    finally:
+        with suppress(Exception):  # closing a damaged bag
+            reader.close()
+
+
+def _reason(error: Exception) -> str:
+    return str(error).splitlines()[0] if str(error) else type(error).__name__
+
+
+def _bag_messages(path: Path, topics: set[str], stats: ReadStats) -> Iterator[tuple[str, int, Any]]:
+    """``(topic, bag time ns, decoded message or None when undecodable)``; damage stops the
+    reading and is noted in ``stats``."""
+    with _open_bag(path) as (connections, messages, deserialize):
+        wanted = [c for c in connections if c.topic in topics]
+        if not wanted:
+            return
+        stream = messages(wanted)
+        read = 0
+        while True:
+            try:
+                connection, bag_time_ns, raw = next(stream)
+            except StopIteration:
+                return
+            except Exception as e:  # damage inside the bag's records
+                stats.damage = f"{path} is damaged after {read} message(s) ({_reason(e)})"
+                return
+            read += 1
+            try:
+                msg = deserialize(raw, connection.msgtype)
+            except Exception:  # an undecodable message
+                msg = None
+            yield connection.topic, int(bag_time_ns), msg
+
+
+def _lower_fields(msg: Any) -> Any:
+    """A ROS 1 CameraInfo (``D``, ``K``) with the ROS 2 field names (``d``, ``k``)."""
+    if not dataclasses.is_dataclass(msg):
+        return msg
+    return SimpleNamespace(**{f.name.lower(): getattr(msg, f.name) for f in dataclasses.fields(msg)})
+
+
+def _camera_attachment(source: ImageSource, camera_topics: list[str]) -> dict[str, bytes]:
+    """``{"camera.yaml": Kalibr text}`` of the first CameraInfo when it is a unified camera, else {}."""
+    for _, msg in source.messages(camera_topics[:1]):
+        try:
+            return {"camera.yaml": kalibr_text(camera_from_camera_info(_lower_fields(msg))).encode("utf-8")}
+        except (CameraError, AttributeError, TypeError, ValueError, IndexError):
+            return {}
+    return {}
+
+
+def _open_bag_source(path: Path, layout: Layout, topic: str | None) -> ImageSource:
+    with _open_bag(path) as (connections, _, _):
+        types = {c.topic: c.msgtype for c in connections}
+        counts: dict[str, int] = {}
+        for c in connections:
+            counts[c.topic] = counts.get(c.topic, 0) + int(c.msgcount)
+    images = sorted(t for t, msgtype in types.items() if msgtype in _BAG_IMAGE_TYPES)
+    chosen = choose_image_topic(path, topic, images, " with --topic")
+    source = ImageSource(path, layout, chosen, counts[chosen], types)
+    camera_topics = sorted(t for t, msgtype in types.items() if msgtype == CAMERA_INFO)
+    return dataclasses.replace(source, attachments=_camera_attachment(source, camera_topics))
+
+
+# --- folders ----------------------------------------------------------------------------
+def _euroc_cameras(path: Path) -> dict[str, Path]:
+    """Camera name (``cam0``) -> its folder, of a EuRoC / TUM-VI dataset at ``path`` (or its ``mav0``)."""
+    base = path / "mav0" if (path / "mav0").is_dir() else path
+    return {d.name: d for d in sorted(base.glob("cam*")) if (d / "data.csv").is_file()}
+
+
+def _euroc_files(csv_path: Path) -> tuple[tuple[int, Path], ...]:
+    """(stamp_ns, file) of every row of a EuRoC ``data.csv`` (``#timestamp [ns],filename``)."""
+    try:
+        lines = csv_path.read_text(encoding="utf-8").splitlines()
+    except (OSError, UnicodeDecodeError) as e:
+        raise McapError(f"cannot read {csv_path}: {_reason(e)}") from None
+    files = []
+    for number, line in enumerate(lines, 1):
+        if not line.strip() or line.lstrip().startswith("#"):
+            continue
+        cells = [cell.strip() for cell in line.split(",")]
+        if len(cells) != 2 or not cells[0].isdigit() or not cells[1]:
+            raise McapError(f"{csv_path} line {number}: expected 'stamp_ns,filename', got {line[:80]!r}")
+        file = csv_path.parent / "data" / cells[1]
+        if not file.is_file():
+            raise McapError(f"{csv_path} line {number} names {cells[1]}, which is not in {file.parent}")
+        files.append((int(cells[0]), file))
+    if not files:
+        raise McapError(f"{csv_path} lists no image")
+    return tuple(files)
+
+
+def _folder_source(path: Path, topic: str | None, fps: float | None) -> ImageSource:
+    cameras = _euroc_cameras(path)
+    if cameras:
+        name = choose_image_topic(path, topic, list(cameras), " with --topic")
+        files = _euroc_files(cameras[name] / "data.csv")
+        return ImageSource(path, "euroc", name, len(files), files=files)
+    images = sorted(p for p in path.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES and p.is_file())
+    if not images:
+        raise McapError(
+            f"{path} is a directory with no bag (metadata.yaml), no EuRoC / TUM-VI cameras "
+            f"(mav0/cam*/data.csv) and no images ({', '.join(IMAGE_SUFFIXES)})"
+        )
+    if fps is None:
+        raise ConfigError(f"{path} is a folder of {len(images)} images without stamps: give --fps, their frame rate")
+    if topic is not None:
+        raise ConfigError(f"{path} is a folder of images: it has no topics to choose from (--topic {topic})")
+    files = tuple((round(i * NS_PER_S / fps), p) for i, p in enumerate(images))
+    return ImageSource(path, "folder", path.name, len(files), files=files)
+
+
+def open_image_source(path: Path, topic: str | None = None, fps: float | None = None) -> ImageSource | None:
+    """The image log at ``path`` opened (None when it is to be read as an MCAP file: any file but a
+    .bag or .db3, and a missing path); ``fps`` only for a plain folder of images."""
+    path = Path(path)
+    if fps is not None and not (math.isfinite(fps) and fps > 0):
+        raise ConfigError(f"--fps must be a positive number of frames per second, got {fps!r}")
+    is_folder_of_images = path.is_dir() and not (path / "metadata.yaml").is_file() and not _euroc_cameras(path)
+    if fps is not None and not is_folder_of_images:
+        raise ConfigError(f"--fps is for a plain folder of images; {path} has its own stamps")
+    if path.is_dir():
+        if (path / "metadata.yaml").is_file():
+            return _open_bag_source(path, "rosbag2", topic)
+        return _folder_source(path, topic, fps)
+    if path.is_file() and path.suffix in (".bag", ".db3"):
+        return _open_bag_source(path, "rosbag1" if path.suffix == ".bag" else "db3", topic)
+    return None
+
+
+def iter_log_images(
+    path: Path, topic: str | None, stats: ReadStats, fps: float | None = None
+) -> tuple[int, Iterator[ImageFrame]]:
+    """``(image count, images)`` of the image log at ``path`` in any layout."""
+    source = open_image_source(path, topic, fps)
+    if source is not None:
+        return source.n_images, source.frames(stats)
+    frames = iter_images(path, topic, stats)  # checks the file and the topic
+    name = select_image_topic(path, topic)
+    return sum(t.count for t in summarize(path).topics if t.topic == name), frames
