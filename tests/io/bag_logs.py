@@ -5,6 +5,7 @@ folders of images (cv2.imwrite); raw images in any encoding, or compressed jpeg 
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -82,20 +83,26 @@ def to_ros1(msg: Any) -> Any:
     return cls(**values)
 
 
+Frames = list[tuple[int, int, np.ndarray]]
+
+
+def teach_frames(teach: Path) -> Frames:
+    """(stamp_ns, log time ns, gray) of a teach log's images."""
+    return [(f.stamp_ns, f.log_time_ns, f.gray) for f in iter_images(teach)]
+
+
 def write_bag(
     path: Path,
-    teach: Path,
+    frames: Frames,
     kind: str,
     encoding: str,
+    messages: Sequence[tuple[str, str, int, Any]] = (),
     topic: str = "/camera/image",
-    copied: tuple[str, ...] = COPIED,
     big_endian: bool = False,
 ) -> Path:
-    """The teach log's images (as ``encoding``) and ``copied`` topics in a bag: ``kind`` is
+    """``frames`` (as ``encoding``) and ``messages`` (:func:`teach_messages`) in a bag: ``kind`` is
     ``rosbag2-mcap``, ``rosbag2-sqlite3`` (folders) or ``rosbag1`` (a .bag file)."""
     store = ROS1 if kind == "rosbag1" else ROS2
-    messages = [m for m in teach_messages(teach) if m[0] in copied]
-    frames = [(f.stamp_ns, f.log_time_ns, f.gray) for f in iter_images(teach)]
     msgtype = COMPRESSED if encoding in ("jpeg", "png") else IMAGE
     if kind == "rosbag1":
         writer: Any = Writer1(path)
@@ -104,13 +111,9 @@ def write_bag(
         writer = Writer2(path, version=9, storage_plugin=plugin)
     with writer:
         image_conn = writer.add_connection(topic, msgtype, typestore=store)
-        conns = {
-            t: writer.add_connection(t, mtype, typestore=store) for t, mtype in {m[0]: m[1] for m in messages}.items()
-        }
-        rows = [
-            (log_ns, image_conn, image_message(store, stamp_ns, gray, encoding, big_endian))
-            for stamp_ns, log_ns, gray in frames
-        ]
+        types = {t: mtype for t, mtype, _, _ in messages}
+        conns = {t: writer.add_connection(t, mtype, typestore=store) for t, mtype in types.items()}
+        rows = [(log_ns, image_conn, image_message(store, t, gray, encoding, big_endian)) for t, log_ns, gray in frames]
         rows += [(log_ns, conns[t], to_ros1(msg) if store is ROS1 else msg) for t, _, log_ns, msg in messages]
         for log_ns, conn, msg in sorted(rows, key=lambda r: r[0]):
             data = store.serialize_ros1(msg, conn.msgtype) if store is ROS1 else store.serialize_cdr(msg, conn.msgtype)
@@ -118,23 +121,22 @@ def write_bag(
     return path
 
 
-def write_euroc(root: Path, teach: Path, cameras: tuple[str, ...] = ("cam0",)) -> Path:
+def write_euroc(root: Path, frames: Frames, cameras: tuple[str, ...] = ("cam0",)) -> Path:
     """A EuRoC / TUM-VI folder: ``root/mav0/camN/data/<stamp_ns>.png`` and ``data.csv``, per camera."""
-    frames = list(iter_images(teach))
     for camera in cameras:
         data = root / "mav0" / camera / "data"
         data.mkdir(parents=True)
         lines = ["#timestamp [ns],filename"]
-        for f in frames:
-            cv2.imwrite(str(data / f"{f.stamp_ns}.png"), f.gray)
-            lines.append(f"{f.stamp_ns},{f.stamp_ns}.png")
+        for stamp_ns, _, gray in frames:
+            cv2.imwrite(str(data / f"{stamp_ns}.png"), gray)
+            lines.append(f"{stamp_ns},{stamp_ns}.png")
         (data.parent / "data.csv").write_text("\n".join(lines) + "\n")
     return root
 
 
-def write_folder(root: Path, teach: Path, ext: str = ".png") -> Path:
-    """A plain folder of the teach log's images, ``frame_0000.png`` ... in recording order."""
+def write_folder(root: Path, frames: Frames, ext: str = ".png") -> Path:
+    """A plain folder of the frames, ``frame_0000.png`` ... in recording order."""
     root.mkdir(parents=True)
-    for i, f in enumerate(iter_images(teach)):
-        cv2.imwrite(str(root / f"frame_{i:04d}{ext}"), f.gray)
+    for i, (_, _, gray) in enumerate(frames):
+        cv2.imwrite(str(root / f"frame_{i:04d}{ext}"), gray)
     return root

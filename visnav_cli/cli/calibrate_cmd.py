@@ -94,8 +94,18 @@ def calibrate_command(
     distortion: Annotated[
         bool, typer.Option(help="Fit k1, k2, p1, p2 (--no-distortion keeps them 0, e.g. for catadioptric cameras).")
     ] = True,
-    mcap: Annotated[Path | None, typer.Option(help="MCAP log to take images from.")] = None,
-    topic: Annotated[str | None, typer.Option(help="Image topic of --mcap (default: its only image topic).")] = None,
+    mcap: Annotated[
+        Path | None,
+        typer.Option(
+            "--mcap",
+            "--log",
+            metavar="LOG",
+            help="Log to take images from: MCAP, rosbag2 folder or .db3, ROS 1 .bag, EuRoC / TUM-VI folder.",
+        ),
+    ] = None,
+    topic: Annotated[
+        str | None, typer.Option(help="Image topic (or EuRoC camera, cam1) of --mcap (default: its only one).")
+    ] = None,
     every: Annotated[int, typer.Option(help="Use every N-th frame of videos and of --mcap.")] = 1,
     images: Annotated[
         list[str] | None,
@@ -107,13 +117,14 @@ def calibrate_command(
     """Calibrate a camera from chessboard images.
 
     Fits the unified (Mei) model, or a pinhole, to the chessboard corners of image files,
-    video frames or an MCAP log's images; writes the camera file and a coverage map (OUTPUT
+    video frames or a log's images (MCAP, rosbag2, ROS 1 bag, EuRoC / TUM-VI); writes the camera file and a coverage map (OUTPUT
     with .coverage.png) showing every detected corner.
 
     \b
     Example:
       visnav calibrate 'views/*.png' --pattern 8x6 --square 0.117 -o camera.yaml
       visnav calibrate --mcap teach.mcap --every 5 --pattern 8x6 --square 0.117 -o camera.yaml
+      visnav calibrate --log calib.bag --topic /cam0/image_raw --pattern 8x6 --square 0.117 -o camera.yaml
     """
     from visnav_cli.camera.calibrate import Board, calibrate, coverage_figure
     from visnav_cli.io.camera_files import write_camera

@@ -1,5 +1,6 @@
-"""Images to calibrate from: image files and globs, video files (every N-th frame) and the image
-topic of an MCAP log, as ``(name, gray uint8 image or None when unreadable)``."""
+"""Images to calibrate from: image files and globs, video files (every N-th frame) and the images
+of a log in any layout :mod:`.image_logs` reads (MCAP, rosbag2, ROS 1 bag, EuRoC / TUM-VI folder),
+as ``(name, gray uint8 image or None when unreadable)``."""
 
 from __future__ import annotations
 
@@ -11,9 +12,8 @@ import cv2
 import numpy as np
 
 from visnav_cli.errors import ConfigError
-from visnav_cli.io.mcap_read import iter_images
+from visnav_cli.io.image_logs import is_plain_folder, iter_log_images
 from visnav_cli.io.mcap_records import ReadStats
-from visnav_cli.io.mcap_summary import select_image_topic, summarize
 
 #: Inputs read with cv2.VideoCapture (every other file with cv2.imread).
 VIDEO_SUFFIXES = {".mp4", ".avi", ".mov", ".mkv", ".webm", ".m4v", ".mpg", ".mpeg", ".wmv"}
@@ -64,14 +64,14 @@ def _video_frames(path: Path, every: int) -> Frames:
 
 def iter_frames(paths: list[Path], mcap: Path | None, topic: str | None, every: int, stats: ReadStats) -> Frames:
     """``(name, gray uint8 or None if unreadable)`` of every image file, every ``every``-th
-    frame of each video and of the MCAP log's image topic."""
+    frame of each video and of the log's images (``mcap``: any layout but a plain folder)."""
     for path in paths:
         if path.suffix.lower() in VIDEO_SUFFIXES:
             yield from _video_frames(path, every)
         else:
             yield str(path), cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
     if mcap is not None:
-        for index, frame in enumerate(iter_images(mcap, topic, stats)):
+        for index, frame in enumerate(iter_log_images(mcap, topic, stats)[1]):
             if index % every == 0:
                 yield f"{mcap}#{index}", frame.gray
 
@@ -87,8 +87,9 @@ def count_frames(paths: list[Path], mcap: Path | None, topic: str | None, every:
         else:
             count += 1
     if mcap is not None:
-        name = select_image_topic(mcap, topic)
-        count += -(-sum(t.count for t in summarize(mcap).topics if t.topic == name) // every)
+        if is_plain_folder(mcap):
+            raise ConfigError(f"{mcap} is a folder of images: give them as IMAGES, e.g. '{mcap}/*.png'")
+        count += -(-iter_log_images(mcap, topic, ReadStats())[0] // every)
     return count
 
 

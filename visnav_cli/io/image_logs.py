@@ -239,14 +239,18 @@ def _folder_source(path: Path, topic: str | None, fps: float | None) -> ImageSou
     return ImageSource(path, "folder", path.name, len(files), files=files)
 
 
+def is_plain_folder(path: Path) -> bool:
+    """Whether ``path`` is a folder that is neither a rosbag2 bag nor a EuRoC / TUM-VI dataset."""
+    return path.is_dir() and not (path / "metadata.yaml").is_file() and not _euroc_cameras(path)
+
+
 def open_image_source(path: Path, topic: str | None = None, fps: float | None = None) -> ImageSource | None:
     """The image log at ``path`` opened (None when it is to be read as an MCAP file: any file but a
     .bag or .db3, and a missing path); ``fps`` only for a plain folder of images."""
     path = Path(path)
     if fps is not None and not (math.isfinite(fps) and fps > 0):
         raise ConfigError(f"--fps must be a positive number of frames per second, got {fps!r}")
-    is_folder_of_images = path.is_dir() and not (path / "metadata.yaml").is_file() and not _euroc_cameras(path)
-    if fps is not None and not is_folder_of_images:
+    if fps is not None and not is_plain_folder(path):
         raise ConfigError(f"--fps is for a plain folder of images; {path} has its own stamps")
     if path.is_dir():
         if (path / "metadata.yaml").is_file():

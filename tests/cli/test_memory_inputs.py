@@ -1,0 +1,149 @@
+"""``visnav build-memory`` on every input layout: the same frames of one teach run written as
+rosbag2 (mcap and sqlite3 storage, a folder, its .mcap file or a bare .db3), ROS 1 bags, EuRoC /
+TUM-VI folders and a plain folder of images, raw in every encoding or compressed jpeg / png, give
+the memory the MCAP original gives: the same keys for lossless images, within one key for jpeg."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import pytest
+from cli_asserts import assert_one_line_error
+from typer.testing import CliRunner
+
+from tests.io.bag_logs import teach_frames, teach_messages, write_bag, write_euroc, write_folder
+from visnav_cli.camera.unified import UnifiedCamera
+from visnav_cli.cli.main import app
+from visnav_cli.io.camera_files import write_camera
+from visnav_cli.io.memory_file import read_memory
+from visnav_cli.memory.visual_memory import VisualMemory
+
+NS = 1_000_000_000
+FPS = 5
+
+
+def run(*args: object):
+    return CliRunner().invoke(app, [str(a) for a in args])
+
+
+class Teach:
+    """One short teach run through a small camera and its memory, made once."""
+
+    def __init__(self, root: Path) -> None:
+        self.root = root
+        self.camera = root / "camera.yaml"
+        write_camera(UnifiedCamera(160, 120, 1.2, 90.0, 90.0, 79.5, 59.5), self.camera)
+        path = root / "short.yaml"
+        path.write_text(
+            "name: short\nstart: [0.0, -1.0, 0.0]\nsegments:\n"
+            "  - {kind: straight, length_m: 0.8}\n  - {kind: arc, radius_m: 1.5, angle_deg: 25}\n"
+        )
+        self.log = root / "teach.mcap"
+        args = ("simulate", "teach", "--world", "room", "--path", path, "--camera", self.camera, "--fps", FPS)
+        assert run(*args, "-o", self.log).exit_code == 0
+        self.frames = teach_frames(self.log)
+        self.messages = teach_messages(self.log)
+        self.memory = self.build(self.log)
+
+    def build(self, log: Path, *extra: object) -> VisualMemory:
+        out = self.root / f"memory-{log.name}.mcap"
+        result = run("build-memory", log, "-o", out, "--min-shared", 40, *extra)
+        assert result.exit_code == 0, result.output
+        assert result.stderr == ""
+        return read_memory(out)
+
+    def key_frames(self, memory: VisualMemory, by_index: bool = False) -> list[int]:
+        """The frame index of each key (from its stamp; ``by_index``: stamps are index / fps)."""
+        if by_index:
+            return [round(int(s) * FPS / NS) for s in memory.stamps_ns]
+        stamps = [t for t, _, _ in self.frames]
+        return [stamps.index(int(s)) for s in memory.stamps_ns]
+
+
+@pytest.fixture(scope="module")
+def teach(tmp_path_factory) -> Teach:
+    return Teach(tmp_path_factory.mktemp("teach"))
+
+
+def _bag(kind: str, encoding: str, poses: bool = True, **options) -> Callable[[Teach, Path], Path]:
+    def make(t: Teach, root: Path) -> Path:
+        name = f"{kind}-{encoding}" + (".bag" if kind == "rosbag1" else "")
+        return write_bag(root / name, t.frames, kind, encoding, t.messages if poses else (), **options)
+
+    return make
+
+
+def _inside(make: Callable[[Teach, Path], Path], suffix: str) -> Callable[[Teach, Path], Path]:
+    """The storage file inside a rosbag2 folder (its .mcap or bare .db3)."""
+    return lambda t, root: next(make(t, root).glob(f"*{suffix}"))
+
+
+CAMERA = "the teach run's camera file"
+#: name -> (make the input, extra options, lossless, carries the teach log's poses and camera_info)
+LAYOUTS = {
+    "rosbag2 mcap folder, mono8": (_bag("rosbag2-mcap", "mono8"), (), True, True),
+    # read as an MCAP file, whose camera is its camera.yaml attachment only
+    "rosbag2 .mcap file, mono16 big-endian": (
+        _inside(_bag("rosbag2-mcap", "mono16", big_endian=True), ".mcap"),
+        ("--camera", CAMERA),
+        True,
+        True,
+    ),
+    "rosbag2 sqlite3 folder, png": (_bag("rosbag2-sqlite3", "png"), (), True, True),
+    "bare .db3, bgr8": (_inside(_bag("rosbag2-sqlite3", "bgr8"), ".db3"), (), True, True),
+    "ROS 1 bag, rgb8": (_bag("rosbag1", "rgb8"), (), True, True),
+    "ROS 1 bag, rgba8": (_bag("rosbag1", "rgba8"), (), True, True),
+    "rosbag2 mcap folder, bgra8": (_bag("rosbag2-mcap", "bgra8", poses=False), (), True, False),
+    "ROS 1 bag, jpeg": (_bag("rosbag1", "jpeg", poses=False), (), False, False),
+    "EuRoC folder, cam1 of two": (
+        lambda t, root: write_euroc(root / "euroc", t.frames, ("cam0", "cam1")),
+        ("--topic", "cam1"),
+        True,
+        False,
+    ),
+    "EuRoC mav0 folder": (lambda t, root: write_euroc(root / "euroc", t.frames) / "mav0", (), True, False),
+    "plain folder of png": (lambda t, root: write_folder(root / "images", t.frames), ("--fps", FPS), True, False),
+    "plain folder of jpg": (
+        lambda t, root: write_folder(root / "images", t.frames, ".jpg"),
+        ("--fps", FPS),
+        False,
+        False,
+    ),
+}
+
+
+@pytest.mark.parametrize("name", LAYOUTS)
+def test_every_layout_builds_the_same_memory(teach, tmp_path, name):
+    make, extra, lossless, carries = LAYOUTS[name]
+    log = make(teach, tmp_path)
+    extra = tuple(teach.camera if option == CAMERA else option for option in extra)
+    camera = () if carries or CAMERA in LAYOUTS[name][1] else ("--camera", teach.camera)  # else the CameraInfo's
+    memory = teach.build(log, *camera, *extra)
+    expected = teach.key_frames(teach.memory)
+    got = teach.key_frames(memory, by_index="plain" in name)
+    if lossless:
+        assert got == expected
+        for mine, theirs in zip(memory.keys, teach.memory.keys):
+            np.testing.assert_array_equal(mine.view.uv_px, theirs.view.uv_px)
+    else:
+        assert abs(len(got) - len(expected)) <= 1, (got, expected)
+    if carries:  # the odometry and truth tables of the bag's /odom and /ground_truth/pose
+        np.testing.assert_array_equal(memory.poses("odom"), teach.memory.poses("odom"))
+        np.testing.assert_array_equal(memory.poses("true"), teach.memory.poses("true"))
+        assert memory.camera == teach.memory.camera
+    else:
+        assert memory.poses("odom") is None
+
+
+def test_a_bag_without_camera_info_needs_camera(teach, tmp_path):
+    log = _bag("rosbag1", "mono8", poses=False)(teach, tmp_path)
+    result = run("build-memory", log, "-o", tmp_path / "m.mcap")
+    assert_one_line_error(result, "has no camera.yaml attachment: pass --camera", tmp_path / "m.mcap")
+
+
+def test_a_euroc_folder_of_two_cameras_needs_topic(teach, tmp_path):
+    log = write_euroc(tmp_path / "euroc", teach.frames, ("cam0", "cam1"))
+    result = run("build-memory", log, "-o", tmp_path / "m.mcap", "--camera", teach.camera)
+    assert_one_line_error(result, "several image topics, choose one with --topic: cam0, cam1", tmp_path / "m.mcap")
