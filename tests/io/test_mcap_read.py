@@ -230,3 +230,10 @@ def test_camera_info_with_another_model_is_refused(tmp_path):
     [msg] = [m.msg for m in iter_messages(path, ["/info"])]
     with pytest.raises(CameraError, match="'plumb_bob'.*expected 'mei_unified'"):
         camera_from_camera_info(msg)
+
+
+def test_a_raw_image_declaring_an_absurd_size_is_refused_before_decoding(tmp_path):
+    msg = {**raw_image(1, np.zeros((4, 4), np.uint8), "mono8"), "width": 100_000, "height": 100_000}
+    path = write_images(tmp_path / "bomb.mcap", "/cam", [(IMAGE, msg)])
+    with pytest.raises(McapError, match="an image on /cam declares a 100000x100000 image.*refused before decoding"):
+        images(path)
