@@ -12,6 +12,7 @@ import pytest
 from typer.testing import CliRunner
 
 import visnav_cli.cli.calibrate_cmd  # noqa: F401  (registers the commands)
+from tests.io.bag_logs import write_bag, write_euroc
 from visnav_cli.cli.app import app
 from visnav_cli.io.camera_files import read_camera, write_camera
 from visnav_cli.io.mcap_write import Ros2McapWriter, mono8_image
@@ -96,6 +97,32 @@ def test_calibrate_reads_every_nth_image_of_an_mcap_log(views, tmp_path):
     names = [line.split(": ")[0] for line in result.stdout.splitlines() if line.startswith(str(log))]
     assert names == [f"{log}#{2 * i}" for i in range(VIEWS)]
     read_camera(tmp_path / "cam.yaml")
+
+
+def _view_frames(views: Path) -> list[tuple[int, int, np.ndarray]]:
+    grays = [cv2.imread(str(path), cv2.IMREAD_GRAYSCALE) for path in sorted(views.glob("*.png"))]
+    return [(100 * NS + i * NS // 10, 100 * NS + i * NS // 10, gray) for i, gray in enumerate(grays)]
+
+
+def test_calibrate_reads_a_ros1_bag_and_a_euroc_folder(views, tmp_path):
+    frames = _view_frames(views)
+    bag = write_bag(tmp_path / "views.bag", frames, "rosbag1", "rgb8", topic="/cam0/image_raw")
+    euroc = write_euroc(tmp_path / "euroc", frames, ("cam0", "cam1"))
+    files = sorted(views.glob("*.png"))[::2]
+    assert run("calibrate", *files, "-o", tmp_path / "files.yaml").exit_code == 0
+    for log, extra in ((bag, ()), (euroc, ("--topic", "cam1"))):
+        out = tmp_path / f"{log.stem}.yaml"
+        result = run("calibrate", "--log", log, *extra, "--every", 2, "-o", out)
+        assert result.exit_code == 0, result.stderr
+        names = [line.split(": ")[0] for line in result.stdout.splitlines() if line.startswith(str(log))]
+        assert names == [f"{log}#{i}" for i in range(0, VIEWS, 2)]
+        assert read_camera(out) == read_camera(tmp_path / "files.yaml")  # the same images, the same camera
+
+
+def test_calibrate_takes_a_plain_folder_as_images_not_as_a_log(views, tmp_path):
+    out = tmp_path / "cam.yaml"
+    assert_one_line_error(run("calibrate", "--mcap", views, "-o", out), "is a folder of images: give them as IMAGES")
+    assert not out.exists()
 
 
 def test_calibrate_reads_a_video(views, tmp_path):
