@@ -18,6 +18,8 @@ DOC = REPO / "docs" / "robustness.md"
 
 
 def _rows_module():
+    if str(REPO) not in sys.path:  # the rows import the test helpers of tests/io
+        sys.path.insert(0, str(REPO))
     spec = importlib.util.spec_from_file_location("test_bad_input", REPO / "tests" / "cli" / "test_bad_input.py")
     module = importlib.util.module_from_spec(spec)
     sys.modules[spec.name] = module  # dataclasses look their module up there

@@ -24,8 +24,10 @@ import cv2
 import numpy as np
 import pytest
 import yaml
+from rosbags.rosbag2 import Writer as Rosbag2Writer
 from typer.testing import CliRunner
 
+from tests.io.bag_logs import ROS2, write_bag, write_euroc, write_folder
 from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.cli.main import app
 from visnav_cli.evaluation.report import FIGURES
@@ -143,6 +145,7 @@ class Inputs:
                 "data": bytes(320 * 120),
             }
             w.write("/depth", IMAGE, msg, 0)
+        self._other_layouts(grays)
         self.memory = self._run_ok(
             "memory.mcap",
             "simulate",
@@ -201,6 +204,46 @@ class Inputs:
         self.sc_no_landmarks = self._scenario("sc-no-landmarks.yaml", world="room")
         # a memory per seed, keys 1-4 m apart at random on the 3 m path: seed 0 has 3, seed 1 only one
         self.sc_random = self._scenario("sc-random.yaml", points={"random_spacing_m": [1.0, 4.0]}, memory_seed=None)
+
+    def _other_layouts(self, grays: list[np.ndarray]) -> None:
+        """Bags (rosbags' writers), EuRoC and plain folders of the teach log's frames, broken."""
+        root, frames = self.root, [(i * NS // 5, i * NS // 5, gray) for i, gray in enumerate(grays)]
+
+        def set_fields(**fields: object) -> Callable[[int, object], None]:
+            return lambda index, msg: [setattr(msg, k, v) for k, v in fields.items()] and None
+
+        self.bag_yuv = write_bag(root / "yuv.bag", frames[:2], "rosbag1", "mono8", edit=set_fields(encoding="yuv422"))
+        self.bag_no_images = root / "odom-bag"
+        with Rosbag2Writer(self.bag_no_images, version=9) as writer:
+            writer.add_connection("/odom", "nav_msgs/msg/Odometry", typestore=ROS2)
+        self.bag_two = write_bag(root / "two.bag", frames[:2], "rosbag1", "png", topic=("/left", "/right"))
+        self.bag_garbage = self._bytes("garbage.bag", np.random.default_rng(2).bytes(2000))
+        self.db3_text = self._text("notes.db3", "these are notes, not a bag\n")
+        self.bag_raw_bomb = write_bag(
+            root / "raw-bomb.bag", frames[:1], "rosbag1", "mono8", edit=set_fields(width=100_000, height=100_000)
+        )
+        jpeg = cv2.imencode(".jpg", grays[0])[1].tobytes()
+        at = jpeg.find(b"\xff\xc0")
+        bomb = np.frombuffer(jpeg[: at + 5] + b"\xff\xff\xff\xff" + jpeg[at + 9 :], np.uint8)
+        self.bag_jpeg_bomb = write_bag(
+            root / "jpeg-bomb", frames[:1], "rosbag2-mcap", "jpeg", edit=set_fields(data=bomb)
+        )
+        self.bag_corrupt = write_bag(
+            root / "corrupt-bag",
+            frames,
+            "rosbag2-sqlite3",
+            "png",
+            edit=lambda i, msg: setattr(msg, "data", np.frombuffer(b"not a png", np.uint8)) if i == 3 else None,
+        )
+        self.euroc = write_euroc(root / "euroc", frames, ("cam0", "cam1"))
+        self.euroc_missing = write_euroc(root / "euroc-missing", frames[:2])
+        csv = self.euroc_missing / "mav0" / "cam0" / "data.csv"
+        csv.write_text(csv.read_text() + "600000000,1403636579763555584.png\n")
+        self.euroc_bad_csv = write_euroc(root / "euroc-bad-csv", frames[:2])
+        (self.euroc_bad_csv / "mav0" / "cam0" / "data.csv").write_text("#timestamp [ns],filename\n0.png\n")
+        self.images = write_folder(root / "images", frames)
+        self.png_bomb = write_folder(root / "png-bomb", frames[:2])
+        (self.png_bomb / "frame_0001.png").write_bytes(cv2.imencode(".png", np.zeros((1, 70_000), np.uint8))[1])
 
     def _text(self, name: str, text: str) -> Path:
         (self.root / name).write_text(text)
@@ -797,6 +840,101 @@ ROWS: tuple[Row, ...] = (
     ),
     Row(
         "build-memory",
+        "unsupported image encoding",
+        "a ROS 1 bag of yuv422 images",
+        build_memory(F.bag_yuv, "--camera", F.camera),
+        "unsupported encoding 'yuv422' on /camera/image (supported: mono8, bgr8, rgb8, 8UC1, mono16, bgra8, rgba8)",
+    ),
+    Row(
+        "build-memory",
+        "bag without images",
+        "a rosbag2 folder of /odom only",
+        build_memory(F.bag_no_images),
+        "odom-bag has no image topic",
+    ),
+    Row(
+        "build-memory",
+        "ambiguous input",
+        "a ROS 1 bag of two image topics",
+        build_memory(F.bag_two, "--camera", F.camera),
+        "several image topics, choose one with --topic: /left, /right",
+    ),
+    Row(
+        "build-memory",
+        "ambiguous input",
+        "a EuRoC / TUM-VI folder of cam0 and cam1",
+        build_memory(F.euroc, "--camera", F.camera),
+        "several image topics, choose one with --topic: cam0, cam1",
+    ),
+    Row("build-memory", "not a bag", "a .bag of random bytes", build_memory(F.bag_garbage), "is not a readable bag"),
+    Row("build-memory", "not a bag", "a .db3 that is text", build_memory(F.db3_text), "is not a readable bag"),
+    Row(
+        "build-memory",
+        "missing image file",
+        "a EuRoC data.csv naming a missing file",
+        build_memory(F.euroc_missing, "--camera", F.camera),
+        "data.csv line 4 names 1403636579763555584.png, which is not in",
+    ),
+    Row(
+        "build-memory",
+        "malformed data.csv",
+        "a EuRoC data.csv row without its stamp",
+        build_memory(F.euroc_bad_csv, "--camera", F.camera),
+        "data.csv line 2: expected 'stamp_ns,filename', got '0.png'",
+    ),
+    Row(
+        "build-memory",
+        "decompression bomb",
+        "a ROS 1 bag's raw image declaring 100000x100000",
+        build_memory(F.bag_raw_bomb, "--camera", F.camera),
+        "declares a 100000x100000 image, larger than 50 megapixels: refused before decoding",
+    ),
+    Row(
+        "build-memory",
+        "decompression bomb",
+        "a rosbag2 JPEG whose SOF declares 65535x65535",
+        build_memory(F.bag_jpeg_bomb, "--camera", F.camera),
+        "declares a 65535x65535 image, larger than 50 megapixels: refused before decoding",
+    ),
+    Row(
+        "build-memory",
+        "decompression bomb",
+        "a folder's PNG of 70000x1 pixels",
+        build_memory(F.png_bomb, "--camera", F.camera, "--fps", "5"),
+        "frame_0001.png declares a 70000x1 image",
+    ),
+    Row(
+        "build-memory",
+        "missing option",
+        "a plain folder of images without --fps",
+        build_memory(F.images, "--camera", F.camera),
+        "is a folder of 31 images without stamps: give --fps",
+    ),
+    Row(
+        "build-memory",
+        "out of range",
+        "--fps 0 for a folder of images",
+        build_memory(F.images, "--camera", F.camera, "--fps", "0"),
+        "--fps must be a positive number of frames per second, got 0.0",
+    ),
+    Row(
+        "build-memory",
+        "wrong option",
+        "--fps for an MCAP log",
+        build_memory(F.teach, "--fps", "5"),
+        "--fps is for a plain folder of images; ",
+    ),
+    Row(
+        "build-memory",
+        "corrupt image frame",
+        "a rosbag2 sqlite3 bag with one frame not a png: skipped",
+        build_memory(F.bag_corrupt, "--camera", F.camera),
+        "skipped 1 undecodable message(s), used 30",
+        exit_code=0,
+        writes=("memory.mcap",),
+    ),
+    Row(
+        "build-memory",
         "corrupt image frame",
         "one frame is not a png: skipped",
         build_memory(F.corrupt, "--camera", F.camera),
@@ -1214,6 +1352,20 @@ ROWS: tuple[Row, ...] = (
         "--mcap of 16UC1 depth images",
         calibrate("--mcap", F.depth),
         "unsupported encoding '16UC1' on /depth",
+    ),
+    Row(
+        "calibrate",
+        "folder for a log",
+        "--mcap a plain folder of images",
+        calibrate("--mcap", F.images),
+        "is a folder of images: give them as IMAGES",
+    ),
+    Row(
+        "calibrate",
+        "not a bag",
+        "--log a .bag of random bytes",
+        calibrate("--log", F.bag_garbage),
+        "is not a readable bag",
     ),
     Row(
         "calibrate",

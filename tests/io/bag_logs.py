@@ -5,7 +5,7 @@ folders of images (cv2.imwrite); raw images in any encoding, or compressed jpeg 
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -97,11 +97,13 @@ def write_bag(
     kind: str,
     encoding: str,
     messages: Sequence[tuple[str, str, int, Any]] = (),
-    topic: str = "/camera/image",
+    topic: str | tuple[str, ...] = "/camera/image",
     big_endian: bool = False,
+    edit: Callable[[int, Any], None] | None = None,
 ) -> Path:
-    """``frames`` (as ``encoding``) and ``messages`` (:func:`teach_messages`) in a bag: ``kind`` is
-    ``rosbag2-mcap``, ``rosbag2-sqlite3`` (folders) or ``rosbag1`` (a .bag file)."""
+    """``frames`` (as ``encoding``, on ``topic`` or on each of several) and ``messages``
+    (:func:`teach_messages`) in a bag: ``kind`` is ``rosbag2-mcap``, ``rosbag2-sqlite3`` (folders)
+    or ``rosbag1`` (a .bag file). ``edit(index, message)`` may change each image message first."""
     store = ROS1 if kind == "rosbag1" else ROS2
     msgtype = COMPRESSED if encoding in ("jpeg", "png") else IMAGE
     if kind == "rosbag1":
@@ -110,15 +112,24 @@ def write_bag(
         plugin = StoragePlugin.MCAP if kind == "rosbag2-mcap" else StoragePlugin.SQLITE3
         writer = Writer2(path, version=9, storage_plugin=plugin)
     with writer:
-        image_conn = writer.add_connection(topic, msgtype, typestore=store)
+        image_conns = [writer.add_connection(t, msgtype, typestore=store) for t in _names(topic)]
         types = {t: mtype for t, mtype, _, _ in messages}
         conns = {t: writer.add_connection(t, mtype, typestore=store) for t, mtype in types.items()}
-        rows = [(log_ns, image_conn, image_message(store, t, gray, encoding, big_endian)) for t, log_ns, gray in frames]
+        rows = []
+        for index, (stamp_ns, log_ns, gray) in enumerate(frames):
+            msg = image_message(store, stamp_ns, gray, encoding, big_endian)
+            if edit is not None:
+                edit(index, msg)
+            rows += [(log_ns, conn, msg) for conn in image_conns]
         rows += [(log_ns, conns[t], to_ros1(msg) if store is ROS1 else msg) for t, _, log_ns, msg in messages]
         for log_ns, conn, msg in sorted(rows, key=lambda r: r[0]):
             data = store.serialize_ros1(msg, conn.msgtype) if store is ROS1 else store.serialize_cdr(msg, conn.msgtype)
             writer.write(conn, log_ns, data)
     return path
+
+
+def _names(topic: str | tuple[str, ...]) -> tuple[str, ...]:
+    return (topic,) if isinstance(topic, str) else topic
 
 
 def write_euroc(root: Path, frames: Frames, cameras: tuple[str, ...] = ("cam0",)) -> Path:
