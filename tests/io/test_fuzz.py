@@ -1,6 +1,8 @@
 """Fuzzing the readers: bit flips, truncations and random bytes of real files.
 
-The MCAP reader (:mod:`visnav_cli.io.mcap_read`), the memory reader
+The MCAP reader (:mod:`visnav_cli.io.mcap_read`), the readers of the other layouts
+(:mod:`visnav_cli.io.image_logs`: ROS 1 and rosbag2 bags, their metadata.yaml, EuRoC data.csv
+files, PNG and JPEG images of the folder layouts), the memory reader
 (:func:`~visnav_cli.io.memory_file.read_memory`) and the configuration loaders
 (:func:`~visnav_cli.io.config.load` for worlds and paths,
 :func:`~visnav_cli.io.camera_files.read_camera`) must, for any input, either give a result
@@ -21,6 +23,7 @@ from __future__ import annotations
 import base64
 import json
 import os
+import shutil
 import struct
 from collections.abc import Callable
 from pathlib import Path
@@ -36,6 +39,7 @@ from mcap.stream_reader import StreamReader
 from mcap.writer import Writer as McapWriter
 from typer.testing import CliRunner
 
+from tests.io.bag_logs import teach_messages, write_bag, write_euroc, write_folder
 from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.cli.main import app
 from visnav_cli.errors import MemoryBuildError, VisnavError
@@ -45,7 +49,7 @@ from visnav_cli.io.mcap_read import iter_images, iter_messages
 from visnav_cli.io.mcap_records import MAGIC, ReadStats
 from visnav_cli.io.mcap_summary import read_attachments, read_metadata, summarize
 from visnav_cli.io.mcap_write import Ros2McapWriter, mono8_image
-from visnav_cli.io.memory_file import KEY_FEATURES, read_memory
+from visnav_cli.io.memory_file import KEY_FEATURES, open_teach_log, read_memory, teach_frames
 from visnav_cli.io.ros_msgs import IMAGE, msgdef
 from visnav_cli.sim.paths import PathSpec
 from visnav_cli.sim.world import WorldSpec
@@ -377,3 +381,67 @@ def test_a_memory_whose_messages_lack_a_field_is_damaged(seeds, scratch):
     _remux_unchunked(source, scratch, {KEY_FEATURES: without_shared})
     with pytest.raises(VisnavError, match="is a damaged memory"):
         read_memory(scratch)
+
+
+# --- the other layouts: bags, EuRoC / TUM-VI folders, plain folders of images ---------------------
+#: layout -> (the file of the layout that is mutated, relative to its folder; what is read; --fps)
+LAYOUTS = {
+    "rosbag1": ("log.bag", "log.bag", None),
+    "rosbag2-sqlite3": ("bag/bag.db3", "bag", None),
+    "bare-db3": ("bag/bag.db3", "bag/bag.db3", None),
+    "rosbag2-mcap": ("mcap-bag/mcap-bag.mcap", "mcap-bag", None),
+    "rosbag2-metadata": ("bag/metadata.yaml", "bag", None),
+    "euroc-csv": ("euroc/mav0/cam0/data.csv", "euroc", None),
+    "euroc-png": ("euroc/mav0/cam0/data/1000000000.png", "euroc", None),
+    "folder-jpeg": ("images/frame_0001.jpg", "images", 5.0),
+}
+
+
+@pytest.fixture(scope="module")
+def layouts(seeds, tmp_path_factory) -> Path:
+    """Each layout of three quarter-size frames of the teach log, with its /odom, truth and
+    camera_info (bags), in one folder."""
+    root = tmp_path_factory.mktemp("layouts")
+    teach = root / "teach.mcap"
+    teach.write_bytes(seeds["teach"])
+    grays = [f.gray[::4, ::4].copy() for _, f in zip(range(3), iter_images(teach))]
+    frames = [((i + 1) * NS, (i + 1) * NS, gray) for i, gray in enumerate(grays)]
+    by_topic: dict[str, int] = {}
+    messages = []  # a few of each copied topic
+    for m in teach_messages(teach):
+        by_topic[m[0]] = by_topic.get(m[0], 0) + 1
+        if by_topic[m[0]] <= 3:
+            messages.append(m)
+    write_bag(root / "log.bag", frames, "rosbag1", "mono8", messages)
+    write_bag(root / "bag", frames, "rosbag2-sqlite3", "png", messages)
+    write_bag(root / "mcap-bag", frames, "rosbag2-mcap", "jpeg", messages)
+    write_euroc(root / "euroc", frames)
+    write_folder(root / "images", frames, ".jpg")
+    return root
+
+
+def _read_image_log(path: Path, fps: float | None) -> None:
+    """What build-memory reads of a log: its camera attachment, pose tables and every frame."""
+    log = open_teach_log(path, None, fps)
+    stats = ReadStats()
+    for _ in teach_frames(log, stats):
+        pass
+    stats.warnings()
+
+
+@pytest.mark.parametrize("layout", list(LAYOUTS))
+def test_image_log_readers_survive_mutations(layouts, layout, tmp_path):
+    mutated_file, read, fps = LAYOUTS[layout]
+    folder = tmp_path / "layouts"
+    shutil.copytree(layouts, folder)
+    target = folder / mutated_file
+    original = target.read_bytes()
+    mutate = _text if target.suffix in (".yaml", ".csv") else mutated
+    _read_image_log(folder / read, fps)  # the seed itself reads
+
+    @FUZZ
+    @given(data=mutate(original))
+    def run(data: bytes) -> None:
+        _outcome(lambda _: _read_image_log(folder / read, fps), target, data)
+
+    run()
