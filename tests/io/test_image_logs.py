@@ -26,7 +26,7 @@ def _read(path: Path, topic: str | None = None, fps: float | None = None) -> tup
     stats = ReadStats()
     count, frames = iter_log_images(path, topic, stats, fps)
     out = list(frames)
-    assert count == len(out) + stats.skipped
+    assert stats.damage or count == len(out) + stats.skipped  # the count is what the bag lists
     return out, stats
 
 
@@ -184,3 +184,29 @@ def test_a_folder_image_declaring_an_absurd_size_is_refused(tmp_path):
     (root / "frame_0001.png").write_bytes(encode(np.zeros((1, 70_000), np.uint8), ".png"))
     with pytest.raises(McapError, match="frame_0001.png declares a 70000x1 image"):
         _read(root, fps=5.0)
+
+
+def test_damage_inside_a_sqlite3_bag_keeps_the_frames_before_it(tmp_path):
+    frames = [(NS * (i + 1), NS * (i + 1), textured(i, (30, 40))) for i in range(6)]
+    bag = write_bag(tmp_path / "b2", frames, "rosbag2-sqlite3", "png")
+    db3 = next(bag.glob("*.db3"))
+    data = bytearray(db3.read_bytes())
+    page = data.find(encode(frames[3][2], ".png")) // 4096 * 4096  # the 4 KiB page holding frame 3
+    data[page + 11] ^= 0xFF  # its second cell pointer (SQLite's b-tree leaf header is 8 bytes)
+    db3.write_bytes(bytes(data))
+    got, stats = _read(bag)
+    assert [f.stamp_ns for f in got] == [t for t, _, _ in frames[:4]]
+    assert stats.warnings() == [
+        f"{bag} is damaged after 4 message(s) (database disk image is malformed); using what precedes it"
+    ]
+
+
+def test_a_bag_of_undecodable_frames_only_is_one_line(tmp_path):
+    def damage(index, msg):
+        msg.data = np.frombuffer(b"not a png", np.uint8)
+
+    bag = write_bag(tmp_path / "b.bag", FRAMES, "rosbag1", "png", edit=damage)
+    with pytest.raises(
+        McapError, match=r"no readable image on /camera/image in .*b\.bag \(4 undecodable message\(s\)\)"
+    ):
+        _read(bag)
