@@ -14,6 +14,7 @@ from cli_asserts import assert_one_line_error
 from typer.testing import CliRunner
 
 from tests.io.bag_logs import teach_frames, teach_messages, write_bag, write_euroc, write_folder
+from visnav_cli.camera.kannala_brandt import KannalaBrandtCamera
 from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.cli.main import app
 from visnav_cli.io.camera_files import write_camera
@@ -147,3 +148,23 @@ def test_a_euroc_folder_of_two_cameras_needs_topic(teach, tmp_path):
     log = write_euroc(tmp_path / "euroc", teach.frames, ("cam0", "cam1"))
     result = run("build-memory", log, "-o", tmp_path / "m.mcap", "--camera", teach.camera)
     assert_one_line_error(result, "several image topics, choose one with --topic: cam0, cam1", tmp_path / "m.mcap")
+
+
+@pytest.mark.parametrize("kind", ["rosbag1", "rosbag2-sqlite3"])
+def test_a_bags_camera_info_gives_a_kannala_brandt_camera(tmp_path, kind):
+    """A teach run through a Kannala-Brandt camera: its CameraInfo (``equidistant``, ROS 1's ``D``
+    and ``K`` or ROS 2's ``d`` and ``k``) is the memory's camera, with no --camera."""
+    camera = KannalaBrandtCamera(160, 120, 60.0, 60.0, 79.5, 59.5, 0.02, -0.01, 0.003, -0.0005)
+    write_camera(camera, tmp_path / "kb.yaml")
+    path = tmp_path / "short.yaml"
+    path.write_text("name: short\nstart: [0.0, -1.0, 0.0]\nsegments:\n  - {kind: straight, length_m: 0.6}\n")
+    log = tmp_path / "teach.mcap"
+    args = ("simulate", "teach", "--world", "room", "--path", path, "--camera", tmp_path / "kb.yaml", "--fps", FPS)
+    assert run(*args, "-o", log).exit_code == 0
+    bag = write_bag(
+        tmp_path / ("bag.bag" if kind == "rosbag1" else "bag"), teach_frames(log), kind, "mono8", teach_messages(log)
+    )
+    out = tmp_path / "memory.mcap"
+    result = run("build-memory", bag, "-o", out, "--min-shared", 40)
+    assert result.exit_code == 0, result.output
+    assert read_memory(out).camera == camera
