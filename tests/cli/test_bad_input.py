@@ -76,6 +76,17 @@ class Inputs:
         self.cam_unknown = self._text(
             "cam-unknown.yaml", good_cam + "  intrinsics: [1.2, 90, 90, 79.5, 59.5]\n  colour: red\n"
         )
+        self.cam_central = self._text(
+            "cam-scaramuzza.yaml", good_cam.replace("omni", "scaramuzza") + "  intrinsics: [1, 2, 3]\n"
+        )
+        self.cam_kb_fold = self._text(
+            "cam-kb-fold.yaml",
+            good_cam.replace("omni", "pinhole")
+            + "  intrinsics: [90, 90, 79.5, 59.5]\n  distortion_model: equidistant\n  distortion_coeffs: [-20, 0, 0, 0]\n",
+        )
+        self.cam_ds_alpha = self._text(
+            "cam-ds-alpha.yaml", good_cam.replace("omni", "ds") + "  intrinsics: [-0.2, 1.5, 90, 90, 79.5, 59.5]\n"
+        )
         self.cam_xi = self._text("cam-xi.yaml", good_cam + "  intrinsics: [-0.5, 90, 90, 79.5, 59.5]\n")
         self.cam_other = self._text("cam-other.yaml", good_cam + "  intrinsics: [0.0, 120, 120, 79.5, 59.5]\n")
         self.world_type = self._text("world-type.yaml", "name: w\nseed: 0\nceiling_height_m: tall\n")
@@ -504,6 +515,27 @@ ROWS: tuple[Row, ...] = (
         "--camera intrinsics with a word",
         teach(camera=F.cam_type),
         "intrinsics must be a list of 5 numbers",
+    ),
+    Row(
+        "simulate teach",
+        "not central",
+        "--camera `camera_model: scaramuzza`",
+        teach(camera=F.cam_central),
+        "visnav takes the central models",
+    ),
+    Row(
+        "simulate teach",
+        "out of range",
+        "--camera Kannala-Brandt `distortion_coeffs: [-20, 0, 0, 0]` (the polynomial turns back at 7 deg)",
+        teach(camera=F.cam_kb_fold),
+        "the Kannala-Brandt polynomial stops increasing",
+    ),
+    Row(
+        "simulate teach",
+        "out of range",
+        "--camera double sphere with alpha 1.5",
+        teach(camera=F.cam_ds_alpha),
+        "double sphere needs xi in [-1, 1] and alpha in [0, 1]",
     ),
     Row(
         "simulate teach",
