@@ -14,6 +14,7 @@ Quaternions are ``(..., 4)`` arrays in ROS order ``(x, y, z, w)``.
 
 from __future__ import annotations
 
+import math
 from typing import cast
 
 import numpy as np
@@ -74,3 +75,12 @@ def world2key_pose(pose_world: npt.ArrayLike, key_pose_world: npt.ArrayLike) -> 
     dx, dz = pose[..., 0] - key[..., 0], pose[..., 1] - key[..., 1]
     c, s = np.cos(key[..., 2]), np.sin(key[..., 2])
     return np.stack([c * dx + s * dz, -s * dx + c * dz, pose[..., 2] - key[..., 2]], axis=-1)
+
+
+def offset_pose(
+    pose: tuple[float, float, float] | np.ndarray, left_m: float, turn_deg: float
+) -> tuple[float, float, float]:
+    """A pose (x m, z m, phi rad) moved ``left_m`` metres to the left of its heading (along the
+    heading turned +90 deg, (-cos phi, -sin phi)) and turned ``turn_deg`` degrees to the left."""
+    x, z, phi = (float(v) for v in pose)
+    return x - left_m * math.cos(phi), z - left_m * math.sin(phi), phi + math.radians(turn_deg)

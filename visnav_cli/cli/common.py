@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import math
 import os
 import re
 import sys
@@ -90,6 +91,17 @@ def flag_names(flags: Mapping[str, str]) -> Iterator[None]:
         if named == str(e):
             raise
         raise type(e)(named) from None
+
+
+def parse_floats(text: str, n: int, option: str, form: str, example: str) -> tuple[float, ...]:
+    """``"a,b,..."`` -> ``n`` finite floats; ``form`` and ``example`` word the error."""
+    try:
+        values = tuple(float(p) for p in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) != n or not all(math.isfinite(v) for v in values):
+        raise ConfigError(f"{option} must be {form}, e.g. {example}; got {text!r}")
+    return values
 
 
 def warn(message: str) -> None:

@@ -6,14 +6,21 @@ written in every one of these cases), 2 bad input (nothing is written).
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Literal, cast
 
 import typer
 
 from visnav_cli.cli.app import app
-from visnav_cli.cli.common import check_not_input, flag_names, preset_file, progress, reports_errors, warn
+from visnav_cli.cli.common import (
+    check_not_input,
+    flag_names,
+    parse_floats,
+    preset_file,
+    progress,
+    reports_errors,
+    warn,
+)
 from visnav_cli.errors import ConfigError, OutputError
 from visnav_cli.io.atomic import check_output_path
 
@@ -39,17 +46,6 @@ FLAGS = {
     "robot slip_fraction": "--slip",
     "slip_fraction": "--slip",
 }
-
-
-def parse_floats(text: str, n: int, option: str, form: str, example: str) -> tuple[float, ...]:
-    """``"a,b,..."`` -> ``n`` finite floats; ``form`` and ``example`` word the error."""
-    try:
-        values = tuple(float(p) for p in text.split(","))
-    except ValueError:
-        values = ()
-    if len(values) != n or not all(math.isfinite(v) for v in values):
-        raise ConfigError(f"{option} must be {form}, e.g. {example}; got {text!r}")
-    return values
 
 
 def parse_start(text: str) -> tuple[float, float, float]:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import Annotated, Literal, cast
 
 import typer
 
@@ -14,6 +14,7 @@ from visnav_cli.cli.common import (
     SeedOption,
     WorldOption,
     check_not_input,
+    parse_floats,
     preset_file,
     progress,
     reports_errors,
@@ -39,15 +40,24 @@ def teach(
         ImageEncoding, typer.Option(help="jpeg or png (CompressedImage), mono8 (Image).")
     ] = "jpeg",
     image_noise: Annotated[float, typer.Option(help="Gaussian pixel noise (grey levels).")] = 1.0,
+    offset: Annotated[
+        str | None,
+        typer.Option(
+            metavar="LEFT,DEG",
+            help="Drive the whole path moved LEFT metres to the left and turned DEG degrees left: a repeat run's log.",
+        ),
+    ] = None,
 ) -> None:
     """Record a teach run of the simulated robot.
 
     The robot drives along the path while the camera records: a ROS 2 MCAP log of images,
-    odometry and the true poses, like the one 'ros2 bag record' writes.
+    odometry and the true poses, like the one 'ros2 bag record' writes. With --offset it drives
+    beside the path (a repeat run to evaluate with 'visnav evaluate').
 
     \b
     Example:
       visnav simulate teach --world paper-loop --path paper-loop --camera fisheye-748x480 -o teach.mcap
+      visnav simulate teach --world corridor --path corridor-s --camera fisheye-748x480 --offset -0.25,0 -o repeat.mcap
     """
     from visnav_cli.evaluation.pipeline import record_teach
     from visnav_cli.io.scene import load_scene
@@ -60,6 +70,9 @@ def teach(
             ("--camera", preset_file(camera, "cameras")),
         ],
     )
+    moved = (
+        (0.0, 0.0) if offset is None else parse_floats(offset, 2, "--offset", "LEFT,DEG (metres, degrees)", "-0.25,0")
+    )
     check_output_path(output)
     frames, route = record_teach(
         output,
@@ -70,6 +83,7 @@ def teach(
         seed=seed,
         image_encoding=image_encoding,
         image_noise=image_noise,
+        offset=cast(tuple[float, float], moved),
         progress=progress,
     )
     typer.echo(f"wrote {output}: {frames} images over {route.length_m:.2f} m ({route.name or path})")

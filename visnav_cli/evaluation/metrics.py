@@ -87,9 +87,20 @@ def _max_or_nan(values: np.ndarray) -> float:
 
 
 def summarize(
-    steps: StepTable, path: TaughtPath, key_poses: np.ndarray, status: Status, controller: str, mode: str, seed: int
+    steps: StepTable,
+    path: TaughtPath | None,
+    key_poses: np.ndarray,
+    status: Status,
+    controller: str,
+    mode: str,
+    seed: int,
+    lateral: np.ndarray | None = None,
 ) -> RunSummary:
     """The RunSummary of a run's steps against the taught ``path`` and the keys' poses (n, 3).
+
+    ``lateral`` (T,): the steps' signed lateral errors (m) where the caller measured them
+    otherwise (NaN where unknown; ``path`` may then be None); by default
+    :func:`lateral_errors`.
 
     - keys reached: the keys up to the start (the key before the first target: key 0, or
       where a relocalised run starts) and one per switch, the last key's included;
@@ -101,7 +112,9 @@ def summarize(
     - duration: from the first to the last step.
     """
     n_keys = len(key_poses)
-    _, lateral = lateral_errors(steps, path, key_poses)
+    if lateral is None:
+        assert path is not None  # documented: a path, or the lateral errors themselves
+        _, lateral = lateral_errors(steps, path, key_poses)
     abs_lateral = np.abs(lateral)
     first_key = int(steps.key_index[0]) if len(steps) else 1
     keys_reached = min(first_key + int(np.count_nonzero(steps.switched)), n_keys)

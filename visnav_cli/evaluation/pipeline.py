@@ -189,12 +189,15 @@ def record_teach(
     seed: int,
     image_encoding: ImageEncoding,
     image_noise: float,
+    offset: tuple[float, float] = (0.0, 0.0),
     progress: Progress = no_progress,
 ) -> tuple[int, TaughtPath]:
     """Drive the simulated robot along the scene's path while its camera records; write the teach
     log (ROS 2 MCAP: images, odometry, truth) to ``output``. ``path_label`` names the path in the
-    log's metadata where its file has no name. Returns the number of images and the path."""
-    config = TeachConfig(fps=fps, speed_mps=speed_mps, image_noise_std=image_noise)
+    log's metadata where its file has no name; ``offset`` (left m, deg) moves the robot off the
+    path (a repeat run's log, :class:`~visnav_cli.sim.teach.TeachConfig`). Returns the number of
+    images and the path."""
+    config = TeachConfig(fps=fps, speed_mps=speed_mps, image_noise_std=image_noise, offset=offset)
     route = build_path(scene.path)
     steps = simulate_teach(scene.world, route, scene.camera, config, np.random.default_rng(seed))
     metadata = {
@@ -208,6 +211,7 @@ def record_teach(
         "image_encoding": image_encoding,
         "camera_height_m": repr(config.camera_height_m),
         "image_noise_std": repr(image_noise),
+        **({"offset": ",".join(map(repr, offset))} if offset != (0.0, 0.0) else {}),
     }
     with progress(int(route.length_m * 100), "teach") as advance:
 

@@ -33,13 +33,13 @@ from typing import TYPE_CHECKING, cast
 import numpy as np
 
 from visnav_cli.control import supervisor
-from visnav_cli.control.supervisor import ControllerConfig
+from visnav_cli.control.supervisor import Command, ControllerConfig, Kind, Telemetry
 from visnav_cli.errors import ConfigError
 from visnav_cli.evaluation.metrics import summarize
 from visnav_cli.evaluation.run import RunResult, StepRecorder
-from visnav_cli.frames import world2key_pose
+from visnav_cli.frames import offset_pose, world2key_pose
 from visnav_cli.memory.profiling import default_profile_config, profile_memory
-from visnav_cli.memory.visual_memory import Mode, VisualMemory
+from visnav_cli.memory.visual_memory import KeyImage, Mode, VisualMemory
 from visnav_cli.sim import robot as sim_robot
 from visnav_cli.sim.faults import FaultConfig, FaultInjector
 from visnav_cli.sim.paths import TaughtPath
@@ -171,9 +171,7 @@ def _start_pose(memory: VisualMemory, path: TaughtPath, config: ReplayConfig) ->
         pose = _metric_key_poses(memory)[0]
         if not np.all(np.isfinite(pose)):
             raise ConfigError("the memory has no key poses to start from: give a start (x, z, deg)")
-    left_m, turn_deg = config.start_offset
-    x, z, phi = (float(v) for v in pose)
-    return x - left_m * math.cos(phi), z - left_m * math.sin(phi), phi + math.radians(turn_deg)
+    return offset_pose(pose, *config.start_offset)
 
 
 def localise(frontend: Frontend, view: View, memory: VisualMemory, rng: np.random.Generator) -> tuple[int, np.ndarray]:
@@ -190,6 +188,49 @@ def localise(frontend: Frontend, view: View, memory: VisualMemory, rng: np.rando
     parallax = np.array([0.0 if r.epipolar is None else r.parallax_rad for r in relations])
     parallax[(shared < max(0.5 * shared.max(), 1))] = np.inf
     return min(int(np.argmin(parallax)) + 1, len(memory) - 1), parallax
+
+
+def with_profile(memory: VisualMemory, frontend: Frontend, rng: np.random.Generator) -> tuple[VisualMemory, str]:
+    """The memory with a profile, and where it came from: its own ("memory"), or, for a memory
+    without one, :func:`~visnav_cli.memory.profiling.default_profile_config`'s ("default")."""
+    if memory.profile is not None:
+        return memory, "memory"
+    return profile_memory(memory, default_profile_config(memory)[0], frontend, rng), "default"
+
+
+def measure(frontend: Frontend, view: View | None, key: KeyImage, kind: Kind, rng: np.random.Generator) -> Measurement:
+    """The measurement of one control period: ``view`` related to the target ``key``
+    (:meth:`Frontend.relate`); a dropped frame (None) measures nothing. ``kind``: the controller's
+    (only the centroid baseline reads the centroid feature)."""
+    if view is None:
+        return Measurement(n_inliers=0, valid=False)
+    return frontend.relate(view, key.view, rng).to_measurement(centroid=kind == "centroid")
+
+
+def step_row(
+    stamp_ns: int, pose: tuple[float, float, float], command: Command, tel: Telemetry, m: Measurement
+) -> dict[str, object]:
+    """One :class:`~visnav_cli.evaluation.run.StepTable` row: a control period's stamp, the pose
+    recorded with it, the command, the controller's telemetry and the measurement."""
+    return {
+        "stamp_ns": stamp_ns,
+        "pose_true": pose,
+        "v": command.v,
+        "omega": command.omega,
+        "key_index": tel.key_index,
+        "e_c": tel.e_c,
+        "e_d": tel.e_d,
+        "tracking_error": tel.tracking_error,
+        "omega_t": tel.omega_t,
+        "omega_bar": tel.omega_bar,
+        "image_error_px": m.image_error,
+        "derotated_error_rad": m.derotated_error,
+        "parallax_rad": m.parallax_rad,
+        "n_inliers": m.n_inliers,
+        "guard": tel.guard,
+        "switched": tel.switched,
+        "usable": tel.usable,
+    }
 
 
 def signed_distance(pose: tuple[float, float, float], key_pose: np.ndarray) -> float:
@@ -244,16 +285,23 @@ def _sensor(
 
 
 @dataclass
-class _LastUsable:
-    """What the replay loop remembers for :func:`end_reason`."""
+class LastUsable:
+    """What a loop over control periods remembers for :func:`end_reason`."""
 
     stamp_ns: int | None = None  # the last step whose measurement steered
     n_inliers: int = 0
     unusable: str = ""  # why the latest step did not steer
     weight: float = 1.0  # the guard's weight on the latest step
 
+    def update(self, tel: Telemetry, stamp_ns: int, n_inliers: int) -> None:
+        """After the step at ``stamp_ns`` (ns since the start) whose measurement had ``n_inliers``."""
+        if tel.status in ("running", "completed") or tel.unusable:  # braking steps measure nothing
+            self.unusable, self.weight = tel.unusable, tel.weight
+            if tel.usable:
+                self.stamp_ns, self.n_inliers = stamp_ns, n_inliers
 
-def end_reason(status: str, key: int, n_keys: int, duration_s: float, last: _LastUsable) -> str:
+
+def end_reason(status: str, key: int, n_keys: int, duration_s: float, last: LastUsable) -> str:
     """Why a run ended lost or on timeout, in one line ("" for a completed run)."""
     if status == "completed":
         return ""
@@ -312,9 +360,7 @@ def replay(
         raise ConfigError("distance 'oracle' needs the keys' true poses, and the memory has none")
     profile_rng, sense_rng, ransac_rng, robot_rng, fault_rng = np.random.default_rng(seed).spawn(5)
     frontend = memory.make_frontend()
-    profiled = "memory"
-    if memory.profile is None:
-        memory, profiled = profile_memory(memory, default_profile_config(memory)[0], frontend, profile_rng), "default"
+    memory, profiled = with_profile(memory, frontend, profile_rng)
     profile = memory.profile
     assert profile is not None  # the memory's, or profile_memory's
     height = _camera_height(memory, config)
@@ -331,7 +377,7 @@ def replay(
     robot = RobotState(*start)
     state = supervisor.initial_state(1)
     recorder, times = StepRecorder(), array("d")  # columns, not per-step objects: a long run keeps its output only
-    status, last = "timeout", _LastUsable()
+    status, last = "timeout", LastUsable()
     for k in range(math.ceil(max_time_s / dt)):
         stamp_ns = k * dt_ns
         pose = robot.pose
@@ -342,11 +388,7 @@ def replay(
         if k == 0 and config.relocalise:  # where along the path? from the first view alone
             assert view is not None  # the first frame is never dropped
             state = supervisor.initial_state(localise(frontend, view, memory, ransac_rng)[0])
-        if view is None:  # a dropped frame: nothing measured this period
-            m = Measurement(n_inliers=0, valid=False)
-        else:
-            relation = frontend.relate(view, memory.keys[state.key_index].view, ransac_rng)
-            m = relation.to_measurement(centroid=c.kind == "centroid")
+        m = measure(frontend, view, memory.keys[state.key_index], c.kind, ransac_rng)
         t2 = time.perf_counter()
         # ABLATION; the oracle has true_keys (checked above)
         true_d = signed_distance(pose, cast(np.ndarray, true_keys)[state.key_index]) if c.distance == "oracle" else None
@@ -355,32 +397,9 @@ def replay(
         if not done:
             robot = sim_robot.step(robot, (command.v, command.omega), dt, config.robot, robot_rng)
         t3 = time.perf_counter()
-        recorder.append(
-            {
-                "stamp_ns": epoch_ns + stamp_ns,
-                "pose_true": pose,
-                "v": command.v,
-                "omega": command.omega,
-                "key_index": tel.key_index,
-                "e_c": tel.e_c,
-                "e_d": tel.e_d,
-                "tracking_error": tel.tracking_error,
-                "omega_t": tel.omega_t,
-                "omega_bar": tel.omega_bar,
-                "image_error_px": m.image_error,
-                "derotated_error_rad": m.derotated_error,
-                "parallax_rad": m.parallax_rad,
-                "n_inliers": m.n_inliers,
-                "guard": tel.guard,
-                "switched": tel.switched,
-                "usable": tel.usable,
-            }
-        )
+        recorder.append(step_row(epoch_ns + stamp_ns, pose, command, tel, m))
         times.extend((t1 - t0, t2 - t1, t3 - t2))
-        if tel.status in ("running", "completed") or tel.unusable:  # braking steps measure nothing
-            last.unusable, last.weight = tel.unusable, tel.weight
-            if tel.usable:
-                last.stamp_ns, last.n_inliers = stamp_ns, m.n_inliers
+        last.update(tel, stamp_ns, m.n_inliers)
         if tel.switched and progress is not None:
             progress(1)
         if done:

@@ -192,3 +192,26 @@ def build_path(spec: PathSpec) -> TaughtPath:
     x = x0 + np.concatenate([[0.0], np.cumsum((dx[1:] + dx[:-1]) / 2 * ds)])
     z = z0 + np.concatenate([[0.0], np.cumsum((dz[1:] + dz[:-1]) / 2 * ds)])
     return TaughtPath(s_m=s, x_m=x, z_m=z, phi_rad=phi, kappa=kappa, name=spec.name)
+
+
+def polyline_path(xz_m: np.ndarray, name: str = "") -> TaughtPath:
+    """The polyline through points (K, 2) (x, z) in m as a :class:`TaughtPath`, e.g. through a
+    memory's key poses where no path file says more: sampled every millimetre, each leg's heading,
+    and a curvature that spreads the turns at the points over the legs (between two points, the
+    change of the points' headings, each the mean of the legs it joins, over the leg's length).
+    Repeated points add nothing; raises ConfigError for fewer than 2 distinct ones."""
+    xz = np.asarray(xz_m, dtype=float).reshape(-1, 2)
+    if not np.all(np.isfinite(xz)):
+        raise ConfigError("a polyline path needs finite points")
+    xz = xz[np.concatenate([[True], np.linalg.norm(np.diff(xz, axis=0), axis=1) > 1e-9])]
+    if len(xz) < 2:
+        raise ConfigError(f"a polyline path needs at least 2 distinct points, got {len(xz)}")
+    legs = np.diff(xz, axis=0)
+    knots = np.concatenate([[0.0], np.cumsum(np.linalg.norm(legs, axis=1))])
+    s = np.linspace(0.0, knots[-1], int(np.ceil(knots[-1] / _DS_M)) + 1)
+    leg = np.clip(np.searchsorted(knots, s, side="right") - 1, 0, len(legs) - 1)
+    heading = np.unwrap(np.arctan2(-legs[:, 0], legs[:, 1]))  # of each leg: direction (-sin, cos)
+    at_points = np.concatenate([heading[:1], (heading[:-1] + heading[1:]) / 2, heading[-1:]])
+    kappa = (np.diff(at_points) / np.diff(knots))[leg]
+    x, z = np.interp(s, knots, xz[:, 0]), np.interp(s, knots, xz[:, 1])
+    return TaughtPath(s_m=s, x_m=x, z_m=z, phi_rad=heading[leg], kappa=kappa, name=name)

@@ -3,10 +3,16 @@
 The driver (pure pursuit on the true pose) stands in for the human operator of the paper's
 learning stage, so ground truth is allowed here. The control loop runs at a fixed period and
 the camera fires every ``1 / fps`` seconds of simulated time; nothing reads the wall clock.
+
+A run with an ``offset`` (left m, deg) is a repeat run off the taught path: every pose the
+driver takes on the path is moved to the left of its heading and turned, rigidly, so the
+offset holds along the whole path; the images, the truth and the odometry are the moved
+poses', the velocities the driver's.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 
@@ -14,6 +20,7 @@ import numpy as np
 
 from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.errors import ConfigError
+from visnav_cli.frames import offset_pose
 from visnav_cli.sim.driver import DriverConfig, drive
 from visnav_cli.sim.paths import TaughtPath
 from visnav_cli.sim.render import CAMERA_HEIGHT_M, Renderer
@@ -26,7 +33,8 @@ CONTROL_PERIOD_NS = 20_000_000
 
 @dataclass(frozen=True)
 class TeachConfig:
-    """Settings of a teach run: camera rate, driving speed, image formation."""
+    """Settings of a teach run: camera rate, driving speed, image formation, and the ``offset``
+    from the path (metres to the left, degrees turned left; see the module docstring)."""
 
     fps: float = 4.0
     speed_mps: float = 0.3
@@ -34,6 +42,7 @@ class TeachConfig:
     image_noise_std: float = 1.0  # grey levels
     gain: float = 1.0
     robot: RobotConfig = field(default_factory=RobotConfig)
+    offset: tuple[float, float] = (0.0, 0.0)
 
     def __post_init__(self) -> None:
         if not 0.0 < self.fps <= 1e9 / CONTROL_PERIOD_NS:
@@ -42,6 +51,8 @@ class TeachConfig:
             raise ConfigError(f"speed must be > 0, got {self.speed_mps}")
         if self.image_noise_std < 0 or self.gain <= 0:
             raise ConfigError("image noise must be >= 0 and gain > 0")
+        if len(self.offset) != 2 or not all(math.isfinite(v) for v in self.offset):
+            raise ConfigError(f"offset must be two finite numbers (left m, deg), got {self.offset}")
 
 
 #: Simulated logs start at 2026-01-01T00:00:00Z, so that viewers show a real date (fixed: outputs
@@ -77,11 +88,13 @@ def simulate_teach(
     driver = DriverConfig(speed_mps=config.speed_mps)
     frame_period_ns = int(round(1e9 / config.fps))
     next_frame_ns = 0
+    moved = config.offset != (0.0, 0.0)
     for sample in drive(path, config.robot, driver, CONTROL_PERIOD_NS, drive_rng):
+        pose_true, odom_pose = sample.pose_true, sample.odom_pose
+        if moved:
+            pose_true, odom_pose = offset_pose(pose_true, *config.offset), offset_pose(odom_pose, *config.offset)
         gray = None
         if sample.t_ns >= next_frame_ns:
-            gray = renderer.render(sample.pose_true, config.gain, config.image_noise_std, image_rng)
+            gray = renderer.render(pose_true, config.gain, config.image_noise_std, image_rng)
             next_frame_ns += frame_period_ns
-        yield TeachStep(
-            SIM_EPOCH_NS + sample.t_ns, sample.s_m, sample.pose_true, sample.odom_pose, sample.cmd, sample.applied, gray
-        )
+        yield TeachStep(SIM_EPOCH_NS + sample.t_ns, sample.s_m, pose_true, odom_pose, sample.cmd, sample.applied, gray)
