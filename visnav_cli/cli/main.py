@@ -9,6 +9,7 @@ import os
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import visnav_cli.cli.calibrate_cmd
+import visnav_cli.cli.evaluate_cmd
 import visnav_cli.cli.inspect_cmd
 import visnav_cli.cli.memory_cmd
 import visnav_cli.cli.presets_cmd

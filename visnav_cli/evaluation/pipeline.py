@@ -5,7 +5,8 @@
 - :func:`scenario_inputs`, :func:`replay_scenario`: a scenario's memory, made once and cached
   under a digest of its recipe, files, seed and visnav's own source (:func:`code_digest`), and
   its closed-loop run (``visnav scenario run`` and ``visnav sweep``);
-- :func:`sweep_document`: the content of a sweep's sweep.json.
+- :func:`sweep_document`: the content of a sweep's sweep.json;
+- :func:`evaluate_log`: a memory evaluated open loop on a recorded repeat run (``visnav evaluate``).
 
 Progress is reported through a ``progress(total, label)`` context manager that yields
 ``advance(n)``, warnings through a ``warn(line)`` callback, both the caller's to show.
@@ -28,7 +29,9 @@ import visnav_cli
 from visnav_cli import __version__
 from visnav_cli.camera.unified import UnifiedCamera, ray_disagreement_px
 from visnav_cli.control.profile import ProfileConfig
+from visnav_cli.control.supervisor import ControllerConfig
 from visnav_cli.errors import CameraError, ConfigError, VisnavError
+from visnav_cli.evaluation.open_loop import OpenLoopResult, evaluate_frames
 from visnav_cli.evaluation.replay import ReplayConfig, replay
 from visnav_cli.evaluation.run import RunResult, RunSummary
 from visnav_cli.evaluation.scenario import (
@@ -44,8 +47,9 @@ from visnav_cli.io.atomic import output_folder
 from visnav_cli.io.camera_files import load_camera, parse_camera
 from visnav_cli.io.config import load
 from visnav_cli.io.mcap_records import ReadStats
-from visnav_cli.io.memory_file import open_teach_log, read_memory, teach_frames, write_memory
-from visnav_cli.io.scene import Scene, load_scene, memory_scene, world_text
+from visnav_cli.io.memory_file import ODOM_TOPIC, TRUTH_TOPIC, open_teach_log, read_memory, teach_frames, write_memory
+from visnav_cli.io.pose_files import read_tum_poses
+from visnav_cli.io.scene import Scene, load_scene, memory_path_spec, memory_scene, world_text
 from visnav_cli.io.teach_log import ImageEncoding, write_teach_log
 from visnav_cli.memory.build import KEY_SHARE_RATIO, MIN_KEY_SHARED, build_memory
 from visnav_cli.memory.profiling import default_profile_config, profile_memory
@@ -461,6 +465,87 @@ def replay_memory(
     for line in mismatches:
         warn(line)
     return replace(result, settings={**result.settings, "memory": memory_path.name})
+
+
+@dataclass(frozen=True)
+class EvaluatedLog:
+    """An open-loop evaluation of a repeat log, with what the reading found."""
+
+    result: OpenLoopResult
+    topic: str  # the image topic read
+    n_images: int  # the log's images (the evaluation stops early at the last key or lost tracking)
+
+
+def evaluate_log(
+    memory: VisualMemory,
+    memory_path: Path,
+    repeat: Path,
+    config: ControllerConfig,
+    seed: int,
+    *,
+    poses_file: Path | None = None,
+    topic: str | None = None,
+    progress: Progress = no_progress,
+    warn: Callable[[str], None] = _ignore,
+) -> EvaluatedLog:
+    """``visnav evaluate``: the memory read from ``memory_path`` evaluated open loop on the repeat
+    log ``repeat`` (:func:`~visnav_cli.evaluation.open_loop.evaluate_frames`, every random draw
+    from ``seed``). The poses for the metrics: ``poses_file`` (TUM), else the log's
+    ``/ground_truth/pose``, else its ``/odom``; the offsets are measured from the memory's
+    ``path.yaml``, else the polyline through its key poses. ``warn`` gets a line when the memory
+    has no profile, for the log's damage, and when the poses cover none of the images. Raises
+    CameraError when the log's camera.yaml is not the memory's camera, and the reading's errors."""
+    log = open_teach_log(repeat, topic)
+    logged_text = log.attachments.get("camera.yaml", b"").decode("utf-8", errors="replace")
+    if logged_text:
+        try:
+            logged = parse_camera(logged_text, f"{repeat} (camera.yaml attachment)")
+        except CameraError as error:
+            warn(f"{error}; its images are taken to be the memory's camera's")
+        else:
+            same_size = (logged.width, logged.height) == (memory.camera.width, memory.camera.height)
+            apart = ray_disagreement_px(logged, memory.camera) if same_size else math.inf
+            if apart > MAX_CAMERA_DISAGREEMENT_PX:
+                raise CameraError(
+                    f"{repeat} was recorded by another camera than {memory_path}'s keys (its camera.yaml "
+                    f"attachment, {logged.width}x{logged.height}, puts rays {apart:.1f} px from the memory's): "
+                    "evaluate a log of the memory's camera"
+                )
+    spec = memory_path_spec(memory, memory_path)
+    taught = None if spec is None else build_path(spec)
+    poses, source = None, ""
+    if poses_file is not None:
+        poses, source = read_tum_poses(poses_file), poses_file.name
+    elif log.truth is not None:
+        poses, source = log.truth, TRUTH_TOPIC
+    elif log.odom is not None:
+        poses, source = log.odom, ODOM_TOPIC
+    if memory.profile is None:
+        p, how = default_profile_config(memory)
+        warn(
+            f"{memory_path} has no profile: profiling it with the defaults ({how}; v {p.v_min:g} to "
+            f"{p.v_max:g} m/s); run 'visnav profile' to choose them"
+        )
+    stats = ReadStats()
+    with progress(log.n_images, "evaluate") as advance:
+        result = evaluate_frames(
+            memory,
+            teach_frames(log, stats),
+            config,
+            np.random.default_rng(seed),
+            poses,
+            path=taught,
+            pose_source=source,
+            progress=advance,
+        )
+    for line in stats.warnings():
+        warn(line)
+    if poses is not None and result.summary.n_posed == 0:
+        warn(f"the poses of {source} cover none of the evaluated images' stamps: no pose metrics")
+    run = result.run
+    settings = {**run.settings, "memory": memory_path.name, "repeat_log": repeat.name, "seed": str(seed)}
+    run = replace(run, summary=replace(run.summary, seed=seed), settings=settings)
+    return EvaluatedLog(replace(result, run=run), log.topic, log.n_images)
 
 
 @contextmanager

@@ -36,8 +36,8 @@ from __future__ import annotations
 import json
 import math
 import typing
-from collections.abc import Sequence
-from dataclasses import MISSING, fields
+from collections.abc import Mapping, Sequence
+from dataclasses import MISSING, dataclass, fields
 from pathlib import Path
 
 import numpy as np
@@ -53,6 +53,9 @@ from visnav_cli.io.atomic import atomic_path
 from visnav_cli.io.mcap_read import iter_messages
 from visnav_cli.io.mcap_records import ReadStats
 from visnav_cli.io.mcap_summary import read_metadata
+
+if typing.TYPE_CHECKING:
+    from _typeshed import DataclassInstance
 
 POSE_TOPIC = "/robot/pose"
 TF_TOPIC = "/tf"
@@ -107,7 +110,7 @@ def encode_image(gray: np.ndarray) -> bytes:
 # --------------------------------------------------------------------------- summary as strings
 
 
-def summary_strings(summary: RunSummary) -> dict[str, str]:
+def summary_strings(summary: DataclassInstance) -> dict[str, str]:
     """Every field of ``summary`` as a string: floats by ``repr`` (exact), tuples comma-separated."""
     out = {}
     for f in fields(summary):
@@ -121,12 +124,13 @@ def summary_strings(summary: RunSummary) -> dict[str, str]:
     return out
 
 
-def parse_summary(values: dict[str, str], source: str) -> RunSummary:
-    """Inverse of :func:`summary_strings`; McapError when a field is missing or malformed."""
-    hints = typing.get_type_hints(RunSummary)
+def parse_summary(values: dict[str, str], source: str, cls: type[typing.Any] = RunSummary) -> typing.Any:
+    """Inverse of :func:`summary_strings` for a summary of class ``cls``; McapError when a field
+    is missing or malformed."""
+    hints = typing.get_type_hints(cls)
     kwargs: dict[str, typing.Any] = {}
     try:
-        for f in fields(RunSummary):
+        for f in fields(cls):
             if f.name not in values and f.default is not MISSING:  # written before the field existed
                 continue
             text, tp = values[f.name], hints[f.name]
@@ -140,11 +144,12 @@ def parse_summary(values: dict[str, str], source: str) -> RunSummary:
                 kwargs[f.name] = text
     except (KeyError, ValueError) as e:
         raise McapError(f"{source}: unreadable run summary ({type(e).__name__}: {e})") from None
-    return RunSummary(**kwargs)
+    return cls(**kwargs)
 
 
-def write_summary_json(path: Path, summary: RunSummary) -> None:
-    """The summary as JSON, atomically: sorted keys, floats to 6 significant digits, NaN as null."""
+def write_summary_json(path: Path, summary: DataclassInstance, extra: Mapping[str, object] | None = None) -> None:
+    """The summary (and the ``extra`` keys) as JSON, atomically: sorted keys, floats to 6
+    significant digits, NaN as null."""
 
     def plain(value: object) -> object:
         if isinstance(value, tuple):
@@ -153,7 +158,8 @@ def write_summary_json(path: Path, summary: RunSummary) -> None:
             return None if math.isnan(value) else float(f"{value:.6g}")
         return value
 
-    text = json.dumps({f.name: plain(getattr(summary, f.name)) for f in fields(summary)}, sort_keys=True, indent=2)
+    values = {**(extra or {}), **{f.name: getattr(summary, f.name) for f in fields(summary)}}
+    text = json.dumps({name: plain(value) for name, value in values.items()}, sort_keys=True, indent=2)
     with atomic_path(Path(path)) as tmp:
         tmp.write_text(text + "\n", encoding="utf-8")
 
@@ -169,12 +175,29 @@ def _headings(xz: np.ndarray) -> np.ndarray:
     return typing.cast(np.ndarray, np.arctan2(-d[:, 0], d[:, 1]))
 
 
+@dataclass(frozen=True)
+class StepMessages:
+    """One more message per step for :func:`write_run`: on ``topic``, of the registered type
+    ``msgtype`` whose fields are a header (frame ``map``) and ``columns`` (name -> one value per
+    step)."""
+
+    topic: str
+    msgtype: str
+    columns: Mapping[str, list[typing.Any]]
+
+
 def write_run(
-    path: Path, run: RunResult, images: Sequence[tuple[int, bytes]] | None = None, camera: UnifiedCamera | None = None
+    path: Path,
+    run: RunResult,
+    images: Sequence[tuple[int, bytes]] | None = None,
+    camera: UnifiedCamera | None = None,
+    extra: StepMessages | None = None,
+    extra_metadata: Mapping[str, Mapping[str, str]] | None = None,
 ) -> None:
     """Write ``run`` to ``path`` atomically; ``images`` are (stamp_ns, jpeg bytes) of the views
     (see :func:`encode_image`), written on ``/camera/image/compressed``, each with ``camera`` on
-    ``/camera/camera_info`` when given."""
+    ``/camera/camera_info`` when given; ``extra`` messages beside every step's ``/visnav/state``,
+    ``extra_metadata`` records after the run's own."""
     steps = run.steps
     by_stamp = dict(images or ())
     first = int(steps.stamp_ns[0]) if len(steps) else 0
@@ -182,6 +205,8 @@ def write_run(
         out.metadata("visnav", {"kind": "run", "format": FORMAT_VERSION, "visnav_version": __version__})
         out.metadata("visnav_run", dict(run.settings))
         out.metadata("visnav_summary", summary_strings(run.summary))
+        for name, values in (extra_metadata or {}).items():
+            out.metadata(name, values)
         try:
             height_m = float(run.settings.get("camera_height_m", "nan"))
         except ValueError:  # "none", or not a number
@@ -224,6 +249,9 @@ def write_run(
                 {"header": mw.header(t, "map"), "map_x_m": x_ros, "map_y_m": y_ros, "yaw_rad": phi, **state},
                 t,
             )
+            if extra is not None:
+                row = {name: values[k] for name, values in extra.columns.items()}
+                out.write(extra.topic, extra.msgtype, {"header": mw.header(t, "map"), **row}, t)
             if t in by_stamp:
                 out.write(IMAGE_TOPIC, ros_msgs.COMPRESSED_IMAGE, mw.compressed_image(t, by_stamp[t], "jpeg"), t)
                 if camera is not None:
@@ -274,7 +302,7 @@ def read_run(path: Path) -> RunResult:
     _refuse_damage(path, stats)  # the metadata pass read the whole file: a cut one lacks topics, say why
     if "visnav_summary" not in metadata or "visnav_run" not in metadata:
         raise McapError(f"{path} is an incomplete run (no summary or settings)")
-    summary = parse_summary(metadata["visnav_summary"], str(path))
+    summary: RunSummary = parse_summary(metadata["visnav_summary"], str(path))
     by_topic: dict[str, list[typing.Any]] = {STATE_TOPIC: [], TAUGHT_PATH_TOPIC: [], KEYS_TOPIC: []}
     for m in iter_messages(path, list(by_topic), stats):
         by_topic[m.topic].append(m.msg)

@@ -57,6 +57,14 @@ def memory_scene(
     return world_spec, path_spec, warnings
 
 
+def memory_path_spec(memory: VisualMemory, memory_path: Path) -> PathSpec | None:
+    """The taught path of the memory's ``path.yaml`` attachment; None when it has none (a memory
+    of a real robot's log). Raises ConfigError when the attachment does not read."""
+    if "path.yaml" not in memory.attachments:
+        return None
+    return _from_memory(PathSpec, None, "paths", memory, memory_path, "--path", [])
+
+
 #: A spec a memory records as an attachment.
 Spec = TypeVar("Spec", WorldSpec, PathSpec)
 
