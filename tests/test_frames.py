@@ -9,6 +9,7 @@ from hypothesis.extra.numpy import arrays
 
 from visnav_cli.frames import (
     cam2world_rotation,
+    offset_pose,
     paper2ros_points,
     paper2ros_xy,
     quaternion_to_yaw,
@@ -129,3 +130,10 @@ def test_world2key_pose_puts_the_key_at_the_origin_and_ahead_on_plus_z():
     np.testing.assert_allclose(world2key_pose(ahead, key), [0.0, 1.0, 0.1], atol=1e-12)
     poses = np.stack([key, ahead])
     np.testing.assert_array_equal(world2key_pose(poses, key)[1], world2key_pose(ahead, key))  # broadcast
+
+
+@given(finite, finite, angles, st.floats(-5.0, 5.0), st.floats(-90.0, 90.0))
+def test_offset_pose_moves_to_the_left_of_the_heading(x, z, phi, left, turn_deg):
+    moved = offset_pose((x, z, phi), left, turn_deg)
+    in_frame = world2key_pose(np.array(moved), np.array([x, z, phi]))  # x right, z forward of the pose
+    np.testing.assert_allclose(in_frame, [-left, 0.0, np.radians(turn_deg)], atol=1e-9)

@@ -9,7 +9,7 @@ import pytest
 
 from visnav_cli.errors import ConfigError
 from visnav_cli.io.config import REPO_ROOT, load
-from visnav_cli.sim.paths import PathSpec, Segment, build_path
+from visnav_cli.sim.paths import PathSpec, Segment, build_path, polyline_path
 
 
 def spec(name: str) -> PathSpec:
@@ -173,3 +173,27 @@ def test_bad_path_file_names_the_key(tmp_path):
     bad.write_text("start: [0, 0, 0]\nsegments:\n  - {kind: arc, radius_m: -1.0, angle_deg: 30}\n")
     with pytest.raises(ConfigError, match="radius_m > 0"):
         load(PathSpec, bad)
+
+
+def test_polyline_path_through_points_measures_offsets_and_turns():
+    # a right-angle turn to the left, with a repeated point (a robot standing still)
+    path = polyline_path(np.array([[0.0, 0.0], [0.0, 1.0], [0.0, 1.0], [-1.0, 1.0]]), "keys")
+    assert path.name == "keys" and path.length_m == pytest.approx(2.0)
+    np.testing.assert_allclose(
+        path.poses_at(np.array([0.5, 1.5])), [[0.0, 0.5, 0.0], [-0.5, 1.0, np.pi / 2]], atol=1e-9
+    )
+    s, lateral = path.project(np.array([[-0.2, 0.5], [-0.5, 1.3]]))  # left of the first leg, right of the second
+    np.testing.assert_allclose(s, [0.5, 1.5], atol=1e-3)
+    np.testing.assert_allclose(lateral, [0.2, -0.3], atol=1e-9)
+    # the 90 deg turn spread over both legs: half of it over each metre
+    np.testing.assert_allclose(path.curvature_at(np.array([0.5, 1.5])), [np.pi / 4, np.pi / 4])
+    assert np.sum(path.kappa[:-1] * np.diff(path.s_m)) == pytest.approx(np.pi / 2, rel=1e-3)
+
+
+@pytest.mark.parametrize(
+    "points, message",
+    [([[0.0, 0.0], [0.0, 0.0]], "at least 2 distinct points, got 1"), ([[0.0, 0.0], [np.nan, 1.0]], "finite points")],
+)
+def test_polyline_path_needs_two_finite_distinct_points(points, message):
+    with pytest.raises(ConfigError, match=message):
+        polyline_path(np.array(points))

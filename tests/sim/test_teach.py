@@ -7,6 +7,7 @@ import pytest
 
 from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.errors import ConfigError
+from visnav_cli.frames import offset_pose
 from visnav_cli.io.config import load, resolve_preset
 from visnav_cli.sim.paths import PathSpec, Segment, build_path
 from visnav_cli.sim.teach import CONTROL_PERIOD_NS, SIM_EPOCH_NS, TeachConfig, simulate_teach
@@ -58,8 +59,21 @@ def test_same_seed_same_bytes_and_image_noise_does_not_move_the_robot(room):
         ({"speed_mps": -0.1}, "speed must be > 0"),
         ({"image_noise_std": -1.0}, "noise must be >= 0"),
         ({"gain": 0.0}, "gain > 0"),
+        ({"offset": (0.1, float("nan"))}, "offset must be two finite numbers"),
+        ({"offset": (0.1,)}, "offset must be two finite numbers"),
     ],
 )
 def test_bad_teach_settings(kwargs, message):
     with pytest.raises(ConfigError, match=message):
         TeachConfig(**kwargs)
+
+
+def test_an_offset_moves_every_pose_rigidly_and_the_images_with_it(room):
+    on, off = run(room, seed=5), run(room, seed=5, offset=(0.25, -10.0))
+    assert len(on) == len(off)
+    for a, b in zip(on, off):
+        assert b.pose_true == offset_pose(a.pose_true, 0.25, -10.0)
+        assert b.odom_pose == offset_pose(a.odom_pose, 0.25, -10.0)
+        assert (a.s_m, a.cmd, a.applied, a.stamp_ns) == (b.s_m, b.cmd, b.applied, b.stamp_ns)  # the driver's
+    images = [(a.gray, b.gray) for a, b in zip(on, off) if a.gray is not None]
+    assert all(not np.array_equal(a, b) for a, b in images)  # seen from beside the path

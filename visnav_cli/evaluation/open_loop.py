@@ -156,8 +156,9 @@ def track_along(path: TaughtPath, xz: np.ndarray) -> tuple[np.ndarray, np.ndarra
     for i in np.flatnonzero(np.all(np.isfinite(xz), axis=1)):
         if last is None:
             d = np.hypot(path.x_m[::10] - xz[i, 0], path.z_m[::10] - xz[i, 1])
-            first = float(path.s_m[::10][np.argmax(d <= d.min() + FIRST_PLACE_TOLERANCE_M)])
-            low, high = first - FIRST_PLACE_TOLERANCE_M, first + 2 * FIRST_PLACE_TOLERANCE_M
+            near = d.min() + FIRST_PLACE_TOLERANCE_M  # the stretch of one pass is at most 2 near long
+            low = float(path.s_m[::10][np.argmax(d <= near)])
+            high = low + 2 * near
         else:
             moved = float(np.linalg.norm(xz[i] - last[1]))
             low, high = last[0] - TRACK_BEHIND_M, last[0] + TRACK_AHEAD_M + moved
@@ -233,7 +234,8 @@ def evaluate_frames(
         raise McapError(f"an open-loop evaluation needs at least 2 images, the log has {len(head)}")
     intervals = np.diff([f.stamp_ns for f in head])
     if np.any(intervals <= 0):
-        raise McapError("the log's image stamps do not increase: its images are not in time order")
+        k = int(np.argmax(intervals <= 0)) + 1
+        raise McapError(f"the log's image stamps do not increase (image {k}): its images are not in time order")
     c = replace(config, control_period_s=float(np.median(intervals)) / 1e9)
     camera = memory.camera
     recorder, last = StepRecorder(), LastUsable()
@@ -246,7 +248,7 @@ def evaluate_frames(
                 f"the log's image {k} is {frame.gray.shape[1]}x{frame.gray.shape[0]}, the memory's camera "
                 f"{camera.width}x{camera.height}: evaluate a log of the memory's camera"
             )
-        if k > 0 and frame.stamp_ns <= previous_ns:
+        if k >= len(head) and frame.stamp_ns <= previous_ns:  # the head's are checked above
             raise McapError(f"the log's image stamps do not increase (image {k}): its images are not in time order")
         previous_ns = frame.stamp_ns
         view = frontend.view_from_image(frame.gray)
