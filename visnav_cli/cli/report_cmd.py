@@ -26,34 +26,44 @@ def run_labels(paths: Sequence[Path]) -> list[str]:
 @app.command("report")
 @reports_errors
 def report_cmd(
-    runs: Annotated[list[Path], typer.Argument(metavar="RUN...", help="Run MCAPs written by visnav replay.")],
+    runs: Annotated[
+        list[Path], typer.Argument(metavar="RUN...", help="Run MCAPs written by visnav replay or visnav evaluate.")
+    ],
     output: Annotated[Path, typer.Option("--output", "-o", help="Folder for the PNGs (created if needed).")],
 ) -> None:
     """Draw the figures of one or more runs, overlaid.
 
     The top view, velocities, epipole, image error and key errors (the paper's Fig. 5 to 7),
-    one PNG each in the output folder.
+    one PNG each in the output folder; for open-loop evaluations (visnav evaluate) also the
+    lateral offset with the command, and the key index against the key nearest by pose.
 
     \b
     Example:
       visnav report run.mcap -o figures
       visnav report rt.mcap rtplus.mcap -o compare
+      visnav report eval-left.mcap eval-right.mcap -o open-loop
     """
-    from visnav_cli.evaluation.report import FIGURES, write_report
+    from visnav_cli.evaluation.open_loop_file import read_evaluation
+    from visnav_cli.evaluation.report import FIGURES, OPEN_LOOP_FIGURES, write_open_loop_report, write_report
     from visnav_cli.evaluation.run_file import read_run
 
     check_not_input(
-        [("--output", output), *((f"--output's {name}", output / name) for name in FIGURES)],
+        [("--output", output), *((f"--output's {name}", output / name) for name in FIGURES + OPEN_LOOP_FIGURES)],
         [("RUN", path) for path in runs],
     )
 
-    with progress(len(runs) + len(FIGURES), "report") as advance:
-        records = []
-        for path in runs:  # every input is read before anything is written
-            records.append(read_run(path))
-            advance(1)
+    with progress(len(runs) + len(FIGURES) + len(OPEN_LOOP_FIGURES), "report") as advance:
+        records, evaluations = [], []
         labels = run_labels(runs)
+        for label, path in zip(labels, runs):  # every input is read before anything is written
+            records.append(read_run(path))
+            evaluation = read_evaluation(path)
+            if evaluation is not None:
+                evaluations.append((label, records[-1], *evaluation))
+            advance(1)
         written = write_report(list(zip(labels, records)), output_folder(output), advance)
+        if evaluations:  # open-loop evaluations (visnav evaluate): their own figures too
+            written += write_open_loop_report(evaluations, output, advance)
     for label, record in zip(labels, records):
         s = record.summary
         typer.echo(

@@ -67,11 +67,12 @@ def read_evaluation(path: Path) -> tuple[OpenLoopSummary, PoseMetrics | None] | 
     if OPEN_LOOP_METADATA not in metadata:
         return None
     summary: OpenLoopSummary = parse_summary(metadata[OPEN_LOOP_METADATA], str(path), OpenLoopSummary)
-    rows: list[typing.Any] = [m.msg for m in iter_messages(path, [OPEN_LOOP_TOPIC], stats)]
-    if stats.damage or stats.skipped:
-        raise McapError(f"{path} is a damaged evaluation ({'; '.join(stats.problems())})")
-    if not rows:
+    if not summary.pose_source:  # evaluated without poses: no metrics, no topic
         return summary, None
+    rows: list[typing.Any] = [m.msg for m in iter_messages(path, [OPEN_LOOP_TOPIC], stats)]
+    if stats.damage or stats.skipped or len(rows) != summary.n_evaluated:
+        problems = "; ".join(stats.problems()) or f"{len(rows)} of {summary.n_evaluated} frames' metrics"
+        raise McapError(f"{path} is a damaged evaluation ({problems})")
     columns: dict[str, np.ndarray] = {
         name: np.array([getattr(r, name) for r in rows], dtype=_DTYPES[t]) for name, t in _FIELDS.items()
     }

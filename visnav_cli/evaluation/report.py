@@ -12,15 +12,22 @@ figure of :data:`FIGURES`, every run in its own colour with a legend:
 - ``image_error.png``: the image error (14) over time, key switches marked;
 - ``key_errors.png``: the lateral error to the taught path at each key passage.
 
+For open-loop evaluations (``visnav evaluate``), :func:`write_open_loop_report` draws
+:data:`OPEN_LOOP_FIGURES`:
+
+- ``open_loop_offset.png``: the lateral offset from the taught path along the run, and the
+  commanded omega with the frames whose command turns toward the path marked (and away);
+- ``open_loop_keys.png``: the key index against the key nearest by pose.
+
 The true poses drawn here are the simulator's, for figures only. PNGs carry no software or
 date metadata, so the same runs give the same bytes.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import matplotlib
 
@@ -30,6 +37,7 @@ import numpy as np
 from matplotlib.ticker import MaxNLocator
 
 from visnav_cli.errors import ConfigError
+from visnav_cli.evaluation.open_loop import OpenLoopSummary, PoseMetrics
 from visnav_cli.evaluation.run import RunResult
 from visnav_cli.frames import paper2ros_xy
 from visnav_cli.io.atomic import atomic_path
@@ -45,6 +53,10 @@ Runs = Sequence[tuple[str, RunResult]]
 
 #: The figures :func:`write_report` writes, in order.
 FIGURES = ("top_view.png", "velocities.png", "epipole.png", "image_error.png", "key_errors.png")
+#: The figures :func:`write_open_loop_report` writes, in order.
+OPEN_LOOP_FIGURES = ("open_loop_offset.png", "open_loop_keys.png")
+#: The (label, run, summary, metrics) of an open-loop report, overlaid in order.
+Evaluations = Sequence[tuple[str, RunResult, OpenLoopSummary, PoseMetrics | None]]
 _DPI = 100
 
 
@@ -167,7 +179,51 @@ def _key_errors(fig: Figure, runs: Runs, colours: Sequence[Colour]) -> None:
     ax.set_title("lateral error to the taught path at each key passage")
 
 
+def _open_loop_offset(fig: Figure, evaluations: Evaluations, colours: Sequence[Colour]) -> None:
+    ax_y, ax_w = fig.subplots(2, 1, sharex=True)
+    for (label, run, _, metrics), colour in zip(evaluations, colours):
+        t = _time_s(run)
+        ax_w.plot(t, run.steps.omega, color=colour, linewidth=1, label=label)
+        if metrics is None:
+            continue
+        ax_y.plot(t, 100 * metrics.lateral_m, color=colour, linewidth=1, label=label)
+        toward, away = metrics.counted & metrics.toward, metrics.counted & ~metrics.toward
+        ax_w.plot(
+            t[toward], run.steps.omega[toward], "o", color=colour, markersize=3, label=f"{label}: toward the path"
+        )
+        ax_w.plot(t[away], run.steps.omega[away], "x", color=colour, markersize=5, label=f"{label}: away")
+    ax_y.axhline(0.0, color="0.5", linewidth=0.5)
+    ax_w.axhline(0.0, color="0.5", linewidth=0.5)
+    ax_w.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    ax_y.set_ylabel("lateral offset (cm, + left)")
+    ax_w.set_ylabel("commanded omega (rad/s)")
+    ax_w.set_xlabel("time (s)")
+    shares = ", ".join(
+        f"{label} {100 * s.toward_share:.0f} %" for label, _, s, metrics in evaluations if metrics is not None
+    )
+    ax_y.set_title(
+        "open loop: the offset from the taught path and the command" + (f" (toward: {shares})" if shares else "")
+    )
+
+
+def _open_loop_keys(fig: Figure, evaluations: Evaluations, colours: Sequence[Colour]) -> None:
+    ax = fig.subplots()
+    for (label, run, _, metrics), colour in zip(evaluations, colours):
+        t = _time_s(run)
+        ax.step(t, run.steps.key_index, where="post", color=colour, linewidth=1.2, label=f"{label}: target key")
+        if metrics is not None:
+            nearest = np.where(metrics.nearest_key >= 0, metrics.nearest_key, np.nan)
+            ax.step(
+                t, nearest, where="post", color=colour, linewidth=1, linestyle="--", label=f"{label}: nearest by pose"
+            )
+    ax.yaxis.set_major_locator(MaxNLocator(integer=True))
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("key index")
+    ax.set_title("open loop: the key visnav heads for against the key nearest by pose")
+
+
 _DRAW = dict(zip(FIGURES, (_top_view, _velocities, _epipole, _image_error, _key_errors)))
+_DRAW_OPEN_LOOP = dict(zip(OPEN_LOOP_FIGURES, (_open_loop_offset, _open_loop_keys)))
 
 
 def write_report(
@@ -177,12 +233,33 @@ def write_report(
     atomically; ``runs`` are (label, run) pairs, overlaid in order. Returns the paths written."""
     if not runs:
         raise ConfigError("a report needs at least one run")
-    colours = [plt.get_cmap("tab10")(i % 10) for i in range(len(runs))]
+    return _write(_DRAW, runs, out_dir, progress)
+
+
+def write_open_loop_report(
+    evaluations: Evaluations, out_dir: Path, progress: Callable[[int], None] | None = None
+) -> list[Path]:
+    """Write the PNGs of :data:`OPEN_LOOP_FIGURES` into ``out_dir`` (an existing folder), each
+    atomically; ``evaluations`` are (label, run, summary, metrics), overlaid in order. Returns the
+    paths written."""
+    if not evaluations:
+        raise ConfigError("an open-loop report needs at least one evaluation")
+    return _write(_DRAW_OPEN_LOOP, evaluations, out_dir, progress)
+
+
+def _write(
+    draws: Mapping[str, Callable[[Figure, Any, Sequence[Colour]], None]],
+    items: Sequence[Any],
+    out_dir: Path,
+    progress: Callable[[int], None] | None,
+) -> list[Path]:
+    """Each figure of ``draws`` of ``items`` (in the colours of their order), as a PNG in ``out_dir``."""
+    colours = [plt.get_cmap("tab10")(i % 10) for i in range(len(items))]
     written = []
-    for name, draw in _DRAW.items():
+    for name, draw in draws.items():
         fig = plt.figure(figsize=(8, 8) if name == "top_view.png" else (10, 6), constrained_layout=True)
         try:
-            draw(fig, runs, colours)
+            draw(fig, items, colours)
             for ax in fig.axes:
                 ax.grid(True, alpha=0.3)
             if name == "top_view.png":
