@@ -497,19 +497,24 @@ def evaluate_log(
     CameraError when the log's camera.yaml is not the memory's camera, and the reading's errors."""
     log = open_teach_log(repeat, topic)
     logged_text = log.attachments.get("camera.yaml", b"").decode("utf-8", errors="replace")
-    if logged_text:
+    if logged_text and memory.mode == "images":  # (a points memory is refused by the evaluation)
         try:
             logged = parse_camera(logged_text, f"{repeat} (camera.yaml attachment)")
         except CameraError as error:
             warn(f"{error}; its images are taken to be the memory's camera's")
         else:
-            same_size = (logged.width, logged.height) == (memory.camera.width, memory.camera.height)
-            apart = ray_disagreement_px(logged, memory.camera) if same_size else math.inf
+            cam = memory.camera
+            same_size = (logged.width, logged.height) == (cam.width, cam.height)
+            apart = ray_disagreement_px(logged, cam) if same_size else math.inf
             if apart > MAX_CAMERA_DISAGREEMENT_PX:
+                why = (
+                    f"a camera that puts rays {apart:.1f} px from where the memory's does"
+                    if same_size
+                    else f"a {logged.width}x{logged.height} camera, the memory's keys by a {cam.width}x{cam.height} one"
+                )
                 raise CameraError(
-                    f"{repeat} was recorded by another camera than {memory_path}'s keys (its camera.yaml "
-                    f"attachment, {logged.width}x{logged.height}, puts rays {apart:.1f} px from the memory's): "
-                    "evaluate a log of the memory's camera"
+                    f"{repeat} was recorded by another camera than {memory_path}'s keys ({why}, its camera.yaml "
+                    "attachment): evaluate a log of the memory's camera"
                 )
     spec = memory_path_spec(memory, memory_path)
     taught = None if spec is None else build_path(spec)
@@ -520,12 +525,6 @@ def evaluate_log(
         poses, source = log.truth, TRUTH_TOPIC
     elif log.odom is not None:
         poses, source = log.odom, ODOM_TOPIC
-    if memory.profile is None:
-        p, how = default_profile_config(memory)
-        warn(
-            f"{memory_path} has no profile: profiling it with the defaults ({how}; v {p.v_min:g} to "
-            f"{p.v_max:g} m/s); run 'visnav profile' to choose them"
-        )
     stats = ReadStats()
     with progress(log.n_images, "evaluate") as advance:
         result = evaluate_frames(
@@ -537,6 +536,12 @@ def evaluate_log(
             path=taught,
             pose_source=source,
             progress=advance,
+        )
+    if memory.profile is None:
+        p, how = default_profile_config(memory)
+        warn(
+            f"{memory_path} has no profile: evaluated with the default one ({how}; v {p.v_min:g} to "
+            f"{p.v_max:g} m/s); run 'visnav profile' to choose them"
         )
     for line in stats.warnings():
         warn(line)
