@@ -44,7 +44,7 @@ LEAVES = [c for c in COMMANDS if c not in GROUPS]
 
 
 def test_every_command_is_found():
-    assert {"replay", "build-memory", "inspect", "sweep"} < {c[-1] for c in LEAVES}
+    assert {"replay", "evaluate", "build-memory", "inspect", "sweep"} < {c[-1] for c in LEAVES}
     assert ("simulate", "teach") in LEAVES and ("scenario", "run") in LEAVES
 
 
@@ -83,6 +83,7 @@ CHOICES = [
     (("replay",), "--mode", get_args(Mode)),
     (("replay",), "--distance", get_args(Distance)),
     (("replay",), "--switching", get_args(Switching)),
+    (("evaluate",), "--controller", tuple(k for k in get_args(Kind) if k in ("rt", "rt+"))),
     (("build-memory",), "--features", ("harris-zncc", "orb")),
     (("simulate", "teach"), "--image-encoding", get_args(ImageEncoding)),
     (("calibrate",), "--model", MODELS),
