@@ -6,13 +6,14 @@ STAMP  := $(VENV)/.installed-stamp
 VISNAV := $(BIN)/visnav
 export OPENBLAS_NUM_THREADS ?= 1
 
-.PHONY: help setup test lint demo bench performance clean
+.PHONY: help setup test lint demo evaluate bench performance clean
 .DEFAULT_GOAL := help
 
 help:
 	@echo "make demo   run the main job end to end on the bundled default data"
 	@echo "make test   run the test suite"
 	@echo "make lint   ruff (lint and format check) and mypy (strict on the core)"
+	@echo "make evaluate  open-loop evaluation of repeat runs beside the corridor (visnav evaluate), in out/evaluate/"
 	@echo "make bench  print the benchmark figures"
 	@echo "make performance  the same, with a profile of the images-mode step, into docs/performance.md"
 	@echo "make paper the paper's experiments as a batch (make -j2 paper), writes docs/results.md"
@@ -52,6 +53,21 @@ demo: out/demo/run.mcap
 	$(VISNAV) inspect datasets/paper-loop-teach.mcap
 	$(VISNAV) report out/demo/run.mcap -o out/demo
 	@echo "demo outputs: out/demo/ (memory, profile, run.mcap + run.json, figures *.png)"
+
+# Open-loop evaluation (visnav evaluate) of recorded repeat runs: the corridor taught once through the
+# fisheye, repeated 0.25 m to the right and to the left of its path, each run evaluated against the
+# memory with RT+; the evaluations (eval-*.mcap + .json) and their figures in out/evaluate/.
+EVALUATE := out/evaluate
+EVALUATE_SCENE := --world corridor --path corridor-s --camera fisheye-748x480
+evaluate: $(STAMP)
+	mkdir -p $(EVALUATE)
+	$(VISNAV) simulate teach $(EVALUATE_SCENE) -o $(EVALUATE)/teach.mcap
+	$(VISNAV) build-memory $(EVALUATE)/teach.mcap -o $(EVALUATE)/memory.mcap
+	$(VISNAV) simulate teach $(EVALUATE_SCENE) --offset -0.25,0 --seed 1 -o $(EVALUATE)/repeat-right.mcap
+	$(VISNAV) simulate teach $(EVALUATE_SCENE) --offset 0.25,0 --seed 2 -o $(EVALUATE)/repeat-left.mcap
+	$(VISNAV) evaluate $(EVALUATE)/memory.mcap $(EVALUATE)/repeat-right.mcap --controller rt+ -o $(EVALUATE)/eval-right.mcap
+	$(VISNAV) evaluate $(EVALUATE)/memory.mcap $(EVALUATE)/repeat-left.mcap --controller rt+ -o $(EVALUATE)/eval-left.mcap
+	$(VISNAV) report $(EVALUATE)/eval-right.mcap $(EVALUATE)/eval-left.mcap -o $(EVALUATE)
 
 bench: $(STAMP)
 	@set -e; for f in bench/bench_*.py; do OPENBLAS_NUM_THREADS=1 $(BIN)/python $$f; done

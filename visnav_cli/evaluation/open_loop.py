@@ -1,5 +1,5 @@
 """Open-loop evaluation of a recorded repeat run: which key visnav would be on at every frame of
-a log, and which way it would steer (issue 13; method.md sections 6, 7).
+a log, and which way it would steer (method.md section 9; the controller of sections 6, 7).
 
 :func:`evaluate_frames` takes the frames of a repeat run that something else drove (a real
 robot, or ``visnav simulate teach --offset``) and, for every frame,
