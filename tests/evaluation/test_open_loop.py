@@ -12,7 +12,7 @@ import pytest
 from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.control.supervisor import ControllerConfig
 from visnav_cli.errors import CameraError, ConfigError, McapError
-from visnav_cli.evaluation.open_loop import evaluate_frames, pose_at, pose_metrics, track_along
+from visnav_cli.evaluation.open_loop import evaluate_frames, pose_metrics, track_along
 from visnav_cli.evaluation.run import StepTable
 from visnav_cli.io.camera_files import read_camera
 from visnav_cli.io.config import load, resolve_preset
@@ -51,13 +51,6 @@ def steps_at(xz: np.ndarray, omega: np.ndarray, key_index: np.ndarray, v: float 
         for k in range(n)
     ]
     return StepTable.from_rows(rows)
-
-
-def test_pose_at_interpolates_and_never_extrapolates():
-    table = (np.array([10, 20, 30], dtype=np.int64), np.array([[0.0, 0.0, 0.0], [1.0, 2.0, 0.5], [1.0, 4.0, 4.0]]))
-    assert pose_at(table, 25) == (1.0, 3.0, 2.25)
-    assert pose_at(table, 10) == (0.0, 0.0, 0.0) and pose_at(table, 30) == (1.0, 4.0, 4.0)
-    assert all(math.isnan(v) for v in pose_at(table, 31) + pose_at(table, 9))
 
 
 def test_pose_metrics_on_a_straight_beside_the_path():
@@ -132,7 +125,7 @@ def test_its_own_teach_run_is_on_the_path_and_on_the_keys(taught):
     assert s.first_key == 1 and s.status in ("completed", "ended") and s.keys_reached >= len(memory) - 1
     assert s.lateral_max_m < 0.02 and s.key_within_one_share >= 0.95
     np.testing.assert_array_equal(steps.stamp_ns, [f.stamp_ns for f in frames[: len(steps)]])
-    np.testing.assert_array_equal(steps.pose_true, [pose_at(truth, f.stamp_ns) for f in frames[: len(steps)]])
+    np.testing.assert_array_equal(steps.pose_true, truth[1][np.searchsorted(truth[0], steps.stamp_ns)])
     again = evaluate_frames(memory, frames, ControllerConfig(), np.random.default_rng(1), truth, path=PATH)
     assert again.run.steps.equals(steps)  # the same draws, the same evaluation
 
@@ -144,9 +137,8 @@ def test_beside_the_path_the_offset_is_measured_and_nothing_moves(room, taught):
     metrics = result.metrics
     assert metrics is not None and result.run.settings["path"] == "key poses"  # no path given: the keys' polyline
     np.testing.assert_allclose(metrics.lateral_m, -0.15, atol=0.03)
-    np.testing.assert_array_equal(
-        result.run.steps.pose_true, [pose_at(truth, f.stamp_ns) for f in frames[: len(metrics.s_m)]]
-    )
+    steps = result.run.steps  # each frame with the log's pose at its stamp (the truth has a row there)
+    np.testing.assert_array_equal(steps.pose_true, truth[1][np.searchsorted(truth[0], steps.stamp_ns)])
     without = evaluate_frames(memory, frames, ControllerConfig(kind="rt"), np.random.default_rng(0))
     assert without.metrics is None and math.isnan(without.summary.toward_share)
     assert without.run.steps.equals(

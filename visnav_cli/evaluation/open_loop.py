@@ -46,7 +46,7 @@ from visnav_cli.evaluation.replay import (
     with_profile,
 )
 from visnav_cli.evaluation.run import RunResult, StepRecorder, StepTable
-from visnav_cli.memory.build import PoseTable
+from visnav_cli.memory.build import PoseTable, poses_at
 from visnav_cli.memory.visual_memory import Frame, VisualMemory
 from visnav_cli.sim.paths import TaughtPath, polyline_path
 from visnav_cli.sim.robot import RobotConfig
@@ -132,17 +132,6 @@ class OpenLoopResult:
     run: RunResult
     summary: OpenLoopSummary
     metrics: PoseMetrics | None
-
-
-def pose_at(table: PoseTable, stamp_ns: int) -> tuple[float, float, float]:
-    """The pose (x m, z m, phi rad) of a pose table (stamps_ns (K,) ascending, poses (K, 3), phi
-    continuous) at ``stamp_ns``, linear between its rows; NaN outside them (never extrapolated)."""
-    stamps, poses = table
-    if not stamps[0] <= stamp_ns <= stamps[-1]:
-        return math.nan, math.nan, math.nan
-    t, at = (stamps - stamps[0]).astype(float), float(stamp_ns - stamps[0])
-    x, z, phi = (float(np.interp(at, t, poses[:, i])) for i in range(3))
-    return x, z, phi
 
 
 def track_along(path: TaughtPath, xz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -256,8 +245,7 @@ def evaluate_frames(
             state = supervisor.initial_state(localise(frontend, view, memory, ransac_rng)[0])
         m = measure(frontend, view, memory.keys[state.key_index], c.kind, ransac_rng)
         state, command, tel = supervisor.step(state, m, profile, c, omega_max=omega_max)
-        pose = (math.nan, math.nan, math.nan) if poses is None else pose_at(poses, frame.stamp_ns)
-        recorder.append(step_row(frame.stamp_ns, pose, command, tel, m))
+        recorder.append(step_row(frame.stamp_ns, (math.nan, math.nan, math.nan), command, tel, m))  # poses below
         last.update(tel, frame.stamp_ns - first_ns, m.n_inliers)
         if progress is not None:
             progress(1)
@@ -265,6 +253,8 @@ def evaluate_frames(
             status = state.status
             break
     steps = recorder.table()
+    if poses is not None:  # the log's pose at each frame, for the metrics only (never extrapolated)
+        steps = replace(steps, pose_true=poses_at(steps.stamp_ns, *poses))
     key_poses = _metric_key_poses(memory)
     if path is None and np.all(np.isfinite(key_poses[:, :2])):
         path = polyline_path(key_poses[:, :2], "key poses")
