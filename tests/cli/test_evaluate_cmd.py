@@ -81,9 +81,9 @@ def test_a_repeat_beside_the_path_steers_toward_it_on_the_right_keys(evaluated, 
     assert summary["n_frames"] == 88 and summary["n_posed"] == summary["n_evaluated"] >= 80
     assert summary["lateral_mean_m"] == pytest.approx(0.25, abs=0.01)
     # the criteria: omega toward the path in >= 80 % of the frames more than 1 m from the start
-    # (against the bend, and by the sign of omega alone), the key within one of the nearest by pose in >= 95 %
+    # (by its sign, and against the bend as well), the key within one of the nearest by pose in >= 95 %
     assert summary["toward_counted"] >= 60
-    assert summary["toward_share"] >= 0.8 and summary["toward_share_by_sign"] >= 0.8
+    assert summary["toward_share"] >= 0.8 and summary["toward_share_bend"] >= 0.8
     assert summary["key_within_one_share"] >= 0.95
     record, (read_summary, metrics) = read_run(out), read_evaluation(out)
     assert len(record.steps) == read_summary.n_evaluated == summary["n_evaluated"]

@@ -68,10 +68,10 @@ def test_pose_metrics_on_a_straight_beside_the_path():
     np.testing.assert_array_equal(metrics.nearest_key[known], np.round(z[known] + 1e-9).astype(int))
     np.testing.assert_array_equal(metrics.counted, known & (z > 1.0 + 1e-9))
     np.testing.assert_array_equal(metrics.toward, metrics.counted & (z < 2.0))
-    np.testing.assert_array_equal(metrics.toward_by_sign, metrics.toward)  # no bend: the same test
+    np.testing.assert_array_equal(metrics.toward_bend, metrics.toward)  # no bend: the same test
 
 
-def test_on_a_bend_toward_the_path_is_against_the_bend_not_the_sign():
+def test_on_a_bend_the_sign_test_and_the_test_against_the_bend_differ():
     arc = build_path(PathSpec(start=(0.0, 0.0, 0.0), segments=(Segment("arc", radius_m=2.0, angle_deg=90.0),)))
     s = np.linspace(0.1, 3.0, 12)
     inside = arc.poses_at(s)  # 0.25 m to the left, inside the left bend
@@ -82,9 +82,9 @@ def test_on_a_bend_toward_the_path_is_against_the_bend_not_the_sign():
     np.testing.assert_allclose(metrics.lateral_m, 0.25, atol=1e-3)
     np.testing.assert_allclose(metrics.s_m, s, atol=1e-3)
     np.testing.assert_array_equal(metrics.counted, s > 1.1)  # more than 1 m from the first frame
-    assert np.array_equal(metrics.toward, metrics.counted) and not np.any(metrics.toward_by_sign)
+    assert np.array_equal(metrics.toward_bend, metrics.counted) and not np.any(metrics.toward)  # omega > 0, left of it
     metrics = pose_metrics(steps_at(xz, np.full(s.size, 0.3), np.ones(s.size, dtype=int)), arc, keys)
-    assert not np.any(metrics.toward)  # bending more than the parallel: away
+    assert not np.any(metrics.toward_bend)  # bending more than the parallel: away
 
 
 def test_tracking_along_a_loop_starts_at_its_beginning():

@@ -25,7 +25,7 @@ def make_result(with_metrics: bool = True) -> OpenLoopResult:
         lateral_m=np.where(np.arange(n) == 3, np.nan, 0.25),
         nearest_key=np.where(np.arange(n) == 3, -1, np.arange(n) // 10),
         toward=np.arange(n) % 3 == 0,
-        toward_by_sign=np.arange(n) % 2 == 0,
+        toward_bend=np.arange(n) % 2 == 0,
         counted=np.arange(n) > 10,
     )
     summary = OpenLoopSummary(
@@ -42,7 +42,7 @@ def make_result(with_metrics: bool = True) -> OpenLoopResult:
         lateral_rms_m=0.25,
         lateral_max_m=0.25,
         toward_share=1 / 3 if with_metrics else math.nan,
-        toward_share_by_sign=0.5,
+        toward_share_bend=0.5,
         toward_counted=29,
         key_ahead_share=0.9,
         key_within_one_share=1.0,
@@ -58,7 +58,7 @@ def test_an_evaluation_reads_back_as_a_run_with_its_metrics(tmp_path):
     assert run.steps.equals(result.run.steps) and run.settings == result.run.settings
     summary, metrics = read_evaluation(path)
     assert summary == result.summary
-    for name in ("s_m", "lateral_m", "nearest_key", "toward", "toward_by_sign", "counted"):
+    for name in ("s_m", "lateral_m", "nearest_key", "toward", "toward_bend", "counted"):
         np.testing.assert_array_equal(getattr(metrics, name), getattr(result.metrics, name))
     with AnyReader([path]) as reader:  # an independent reader decodes the evaluation's own type
         connection = next(c for c in reader.connections if c.topic == OPEN_LOOP_TOPIC)

@@ -49,7 +49,7 @@ def _print_summary(evaluated: EvaluatedLog, outputs: list[Path]) -> None:
             ),
             (
                 "omega toward the path",
-                f"{100 * s.toward_share:.1f} % of {s.toward_counted} frames ({100 * s.toward_share_by_sign:.1f} % by sign)",
+                f"{100 * s.toward_share:.1f} % of {s.toward_counted} frames ({100 * s.toward_share_bend:.1f} % against the bend)",
             ),
             (
                 "key vs nearest by pose",

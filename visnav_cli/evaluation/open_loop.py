@@ -71,12 +71,13 @@ class PoseMetrics:
     """The evaluated frames against the taught path, from the log's poses (metrics only), arrays
     of length T: ``s_m`` the arc length of each frame's place on the path, ``lateral_m`` its
     signed offset from the path (m, + left), ``nearest_key`` the key nearest along the path
-    (-1 where the pose is unknown); ``toward`` whether the command turns toward the path: its
-    arc (curvature omega / v) bends toward the path more than the path's parallel at the
+    (-1 where the pose is unknown); ``toward`` whether the commanded omega turns toward the path:
+    its sign opposite to the offset's; ``toward_bend`` the same against the bend: whether the
+    command's arc (curvature omega / v) bends toward the path more than the path's parallel at the
     frame's offset does (curvature kappa / (1 - offset kappa), kappa the path's), which on a
-    straight is omega of the sign opposite to the offset's, ``toward_by_sign`` that sign test
-    alone (on a bend it counts a robot on the inside that turns with the path, less than the
-    path does, as turning away); ``counted`` whether the frame counts in their shares (see
+    straight is the sign test and on a bend counts a robot on the inside that turns with the path,
+    less than the path does, as turning toward it, and one on the outside that turns less than
+    the path as turning away; ``counted`` whether the frame counts in their shares (see
     :data:`TOWARD_AFTER_M`, :data:`TOWARD_MIN_OFFSET_M`; and v > 0). NaN where the log has no
     pose at the frame's stamp."""
 
@@ -84,7 +85,7 @@ class PoseMetrics:
     lateral_m: np.ndarray
     nearest_key: np.ndarray
     toward: np.ndarray
-    toward_by_sign: np.ndarray
+    toward_bend: np.ndarray
     counted: np.ndarray
 
 
@@ -98,7 +99,7 @@ class OpenLoopSummary:
     ``keys_reached`` as a replay counts them. From the poses (NaN without): ``n_posed`` frames
     with one, the lateral offset's mean |.|, RMS and max |.| (m), the share of the
     ``toward_counted`` frames whose command turns toward the path (:class:`PoseMetrics`:
-    ``toward_share``, and ``toward_share_by_sign`` by the sign of omega alone), and the shares of the frames with
+    ``toward_share`` by the sign of omega, ``toward_share_bend`` against the bend), and the shares of the frames with
     a pose whose key index is the key nearest by pose or the one after it (the target is the key
     ahead: ``key_ahead_share``) and within one of it (``key_within_one_share``).
     """
@@ -116,7 +117,7 @@ class OpenLoopSummary:
     lateral_rms_m: float
     lateral_max_m: float
     toward_share: float
-    toward_share_by_sign: float
+    toward_share_bend: float
     toward_counted: int
     key_ahead_share: float
     key_within_one_share: float
@@ -172,9 +173,9 @@ def pose_metrics(steps: StepTable, path: TaughtPath, key_poses: np.ndarray) -> P
     with np.errstate(invalid="ignore", divide="ignore"):  # NaN where the pose is unknown: compares False
         counted = known & (s - start > TOWARD_AFTER_M) & (np.abs(lateral) >= TOWARD_MIN_OFFSET_M)
         counted &= (steps.v > 0) & (inside > 0)
-        toward = (steps.omega / steps.v - kappa / inside) * lateral < 0
-        toward_by_sign = steps.omega * lateral < 0
-    return PoseMetrics(s, lateral, nearest, toward & counted, toward_by_sign & counted, counted)
+        toward = steps.omega * lateral < 0
+        toward_bend = (steps.omega / steps.v - kappa / inside) * lateral < 0
+    return PoseMetrics(s, lateral, nearest, toward & counted, toward_bend & counted, counted)
 
 
 def _share(flags: np.ndarray) -> float:
@@ -286,7 +287,7 @@ def evaluate_frames(
         lateral_rms_m=float(np.sqrt(np.mean(offset**2))) if offset.size else math.nan,
         lateral_max_m=float(np.max(offset)) if offset.size else math.nan,
         toward_share=math.nan if metrics is None else _share(metrics.toward[metrics.counted]),
-        toward_share_by_sign=math.nan if metrics is None else _share(metrics.toward_by_sign[metrics.counted]),
+        toward_share_bend=math.nan if metrics is None else _share(metrics.toward_bend[metrics.counted]),
         toward_counted=0 if metrics is None else int(np.count_nonzero(metrics.counted)),
         key_ahead_share=_share((ahead == 0) | (ahead == 1)),
         key_within_one_share=_share(gap <= 1),

@@ -41,7 +41,7 @@ _FIELDS = {
     "lateral_m": "float64",
     "nearest_key": "int32",
     "toward": "bool",
-    "toward_by_sign": "bool",
+    "toward_bend": "bool",
     "counted": "bool",
 }
 _DTYPES = {"int32": np.int64, "float64": np.float64, "bool": np.bool_}
