@@ -8,7 +8,7 @@ code  meaning
 0     success
 1     unexpected internal error (a bug: please report it)
 2     bad input: a file, option or configuration that cannot be used
-3     the run ended with tracking lost (replay)
+3     the run ended with tracking lost (replay, evaluate)
 4     the run timed out before the last key (replay)
 ====  ==========================================================
 """

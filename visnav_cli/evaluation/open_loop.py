@@ -37,11 +37,11 @@ from visnav_cli.evaluation.metrics import key_arc_lengths_on, project_in_windows
 from visnav_cli.evaluation.replay import (
     TAUGHT_PATH_SPACING_M,
     LastUsable,
-    _flat_settings,
-    _metric_key_poses,
     end_reason,
+    flat_settings,
     localise,
     measure,
+    metric_key_poses,
     step_row,
     with_profile,
 )
@@ -256,7 +256,7 @@ def evaluate_frames(
     steps = recorder.table()
     if poses is not None:  # the log's pose at each frame, for the metrics only (never extrapolated)
         steps = replace(steps, pose_true=poses_at(steps.stamp_ns, *poses))
-    key_poses = _metric_key_poses(memory)
+    key_poses = metric_key_poses(memory)
     if path is None and np.all(np.isfinite(key_poses[:, :2])):
         path = polyline_path(key_poses[:, :2], "key poses")
     metrics = None if poses is None or path is None else pose_metrics(steps, path, key_poses)
@@ -294,7 +294,7 @@ def evaluate_frames(
         end_reason=reason,
     )
     settings = {
-        **_flat_settings(c, "controller."),
+        **flat_settings(c, "controller."),
         "evaluation": "open-loop",
         "first_key": str(summary.first_key),
         "profile": profiled,

@@ -121,14 +121,14 @@ class Timing:
     control_s: np.ndarray
 
 
-def _flat_settings(config: DataclassInstance, prefix: str = "") -> dict[str, str]:
+def flat_settings(config: DataclassInstance, prefix: str = "") -> dict[str, str]:
     """A config dataclass flattened into dotted keys, values as strings (floats by repr)."""
     out: dict[str, str] = {}
     for f in fields(config):
         value = getattr(config, f.name)
         if is_dataclass(value):
             # a field's value: an instance (is_dataclass also accepts a class)
-            out.update(_flat_settings(cast("DataclassInstance", value), f"{prefix}{f.name}."))
+            out.update(flat_settings(cast("DataclassInstance", value), f"{prefix}{f.name}."))
         else:
             out[f"{prefix}{f.name}"] = "none" if value is None else str(value)
     return out
@@ -146,7 +146,7 @@ def _camera_height(memory: VisualMemory, config: ReplayConfig) -> float:
     raise ConfigError("the memory does not record its camera height: give camera_height_m")
 
 
-def _metric_key_poses(memory: VisualMemory) -> np.ndarray:
+def metric_key_poses(memory: VisualMemory) -> np.ndarray:
     """(n, 3) the keys' true poses, else their odometry poses, else NaN."""
     for source in ("true", "odom"):
         poses = memory.poses(source)
@@ -168,7 +168,7 @@ def _start_pose(memory: VisualMemory, path: TaughtPath, config: ReplayConfig) ->
             )
         pose = path.poses_at(np.array([config.start_at_m]))[0]
     else:
-        pose = _metric_key_poses(memory)[0]
+        pose = metric_key_poses(memory)[0]
         if not np.all(np.isfinite(pose)):
             raise ConfigError("the memory has no key poses to start from: give a start (x, z, deg)")
     return offset_pose(pose, *config.start_offset)
@@ -406,7 +406,7 @@ def replay(
             status = state.status
             break
     steps = recorder.table()
-    key_poses = _metric_key_poses(memory)
+    key_poses = metric_key_poses(memory)
     summary = summarize(steps, path, key_poses, status, c.kind, mode, seed)
     rms_high = summary.lateral_rms_m > config.warn_rms_m
     summary = replace(
@@ -417,7 +417,7 @@ def replay(
         else "",
     )
     settings: Mapping[str, str] = {
-        **_flat_settings(replace(config, mode=mode, max_time_s=max_time_s, camera_height_m=height)),
+        **flat_settings(replace(config, mode=mode, max_time_s=max_time_s, camera_height_m=height)),
         "start_pose": ",".join(repr(v) for v in start),
         "first_key": str(int(steps.key_index[0])),
         "seed": str(seed),
