@@ -13,7 +13,7 @@ from test_run_file import make_run
 
 from visnav_cli.errors import McapError
 from visnav_cli.evaluation.open_loop import OpenLoopResult, OpenLoopSummary, PoseMetrics
-from visnav_cli.evaluation.open_loop_file import OPEN_LOOP_TOPIC, read_evaluation, write_evaluation
+from visnav_cli.evaluation.open_loop_file import OPEN_LOOP_TOPIC, is_evaluation, read_evaluation, write_evaluation
 from visnav_cli.evaluation.run_file import read_run, write_run, write_summary_json
 
 
@@ -73,6 +73,9 @@ def test_without_poses_no_metrics_and_a_run_is_no_evaluation(tmp_path):
     assert metrics is None and math.isnan(summary.toward_share)
     write_run(tmp_path / "run.mcap", make_run())
     assert read_evaluation(tmp_path / "run.mcap") is None
+    (tmp_path / "notes.txt").write_text("not a log")
+    assert is_evaluation(tmp_path / "eval.mcap")
+    assert not any(is_evaluation(tmp_path / name) for name in ("run.mcap", "notes.txt", "none.mcap"))
 
 
 def test_a_damaged_evaluation_is_refused(tmp_path):

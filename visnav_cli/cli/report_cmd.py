@@ -43,7 +43,7 @@ def report_cmd(
       visnav report rt.mcap rtplus.mcap -o compare
       visnav report eval-left.mcap eval-right.mcap -o open-loop
     """
-    from visnav_cli.evaluation.open_loop_file import read_evaluation
+    from visnav_cli.evaluation.open_loop_file import is_evaluation, read_evaluation
     from visnav_cli.evaluation.report import FIGURES, OPEN_LOOP_FIGURES, write_open_loop_report, write_report
     from visnav_cli.evaluation.run_file import read_run
 
@@ -52,17 +52,19 @@ def report_cmd(
         [("RUN", path) for path in runs],
     )
 
-    with progress(len(runs) + len(FIGURES) + len(OPEN_LOOP_FIGURES), "report") as advance:
+    evaluated = [is_evaluation(path) for path in runs]  # open-loop evaluations (visnav evaluate) have more figures
+    figures = len(FIGURES) + (len(OPEN_LOOP_FIGURES) if any(evaluated) else 0)
+    with progress(len(runs) + figures, "report") as advance:
         records, evaluations = [], []
         labels = run_labels(runs)
-        for label, path in zip(labels, runs):  # every input is read before anything is written
+        for label, path, is_open_loop in zip(labels, runs, evaluated):  # every input is read before anything is written
             records.append(read_run(path))
-            evaluation = read_evaluation(path)
+            evaluation = read_evaluation(path) if is_open_loop else None
             if evaluation is not None:
                 evaluations.append((label, records[-1], *evaluation))
             advance(1)
         written = write_report(list(zip(labels, records)), output_folder(output), advance)
-        if evaluations:  # open-loop evaluations (visnav evaluate): their own figures too
+        if evaluations:
             written += write_open_loop_report(evaluations, output, advance)
     for label, record in zip(labels, records):
         s = record.summary

@@ -57,6 +57,15 @@ def write_evaluation(path: Path, result: OpenLoopResult) -> None:
     write_run(path, result.run, extra=extra, extra_metadata={OPEN_LOOP_METADATA: summary_strings(result.summary)})
 
 
+def is_evaluation(path: Path) -> bool:
+    """Whether ``path`` is an evaluation :func:`write_evaluation` wrote (False for any other file,
+    unreadable ones included: their reader says why)."""
+    try:
+        return OPEN_LOOP_METADATA in read_metadata(Path(path), ReadStats())
+    except McapError:
+        return False
+
+
 def read_evaluation(path: Path) -> tuple[OpenLoopSummary, PoseMetrics | None] | None:
     """The evaluation's summary and per-frame metrics (None without poses) of a file
     :func:`write_evaluation` wrote; None for a run that is no evaluation. Raises McapError when
