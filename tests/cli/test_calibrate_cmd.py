@@ -104,13 +104,15 @@ def _view_frames(views: Path) -> list[tuple[int, int, np.ndarray]]:
     return [(100 * NS + i * NS // 10, 100 * NS + i * NS // 10, gray) for i, gray in enumerate(grays)]
 
 
-def test_calibrate_reads_a_ros1_bag_and_a_euroc_folder(views, tmp_path):
+def test_calibrate_reads_every_bag_layout_and_a_euroc_folder(views, tmp_path):
     frames = _view_frames(views)
     bag = write_bag(tmp_path / "views.bag", frames, "rosbag1", "rgb8", topic="/cam0/image_raw")
+    rosbag2 = write_bag(tmp_path / "views-mcap", frames, "rosbag2-mcap", "png", topic="/cam0/image_raw")
+    db3 = next(write_bag(tmp_path / "views-db3", frames, "rosbag2-sqlite3", "mono8").glob("*.db3"))
     euroc = write_euroc(tmp_path / "euroc", frames, ("cam0", "cam1"))
     files = sorted(views.glob("*.png"))[::2]
     assert run("calibrate", *files, "-o", tmp_path / "files.yaml").exit_code == 0
-    for log, extra in ((bag, ()), (euroc, ("--topic", "cam1"))):
+    for log, extra in ((bag, ()), (rosbag2, ()), (db3, ()), (euroc, ("--topic", "cam1"))):
         out = tmp_path / f"{log.stem}.yaml"
         result = run("calibrate", "--log", log, *extra, "--every", 2, "-o", out)
         assert result.exit_code == 0, result.stderr
