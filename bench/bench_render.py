@@ -4,7 +4,9 @@ For each camera preset, a :class:`~visnav_cli.sim.render.Renderer` of the paper-
 (built once, not timed) renders 50 poses 1.08 m apart around the loop; prints the median
 and 90th percentile per frame without and with pixel noise (sigma 2, gain 0.9), and the
 set-up time. Targets: at most 20 ms median at 640x480 (issue 4), 3 ms at the fisheye's 748x480
-(issue 14).
+(issue 14). For the fisheye, the plain per-pixel numpy ray cast of :mod:`raycast` renders every
+10th of the poses: its median time against ours in the same run (at least 20 times, issue 14)
+and how far its images are from ours.
 """
 
 from __future__ import annotations
@@ -12,7 +14,8 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from targets import check, not_run, one_thread
+from raycast import PlainRayCast
+from targets import check, one_thread
 
 from visnav_cli.io.camera_files import read_camera
 from visnav_cli.io.config import REPO_ROOT, load
@@ -54,7 +57,31 @@ def main() -> None:
         )
         if name == "fisheye-748x480":
             check("render, fisheye 748x480 (median)", float(np.median(plain)), "ms", 3.0)
-    not_run("our render against a plain per-pixel numpy ray cast of the same world", "no such ray cast in bench/ yet")
+            compare_plain(world, camera, renderer, poses[::10], float(np.median(plain)))
+
+
+def compare_plain(world: WorldSpec, camera, renderer: Renderer, poses: np.ndarray, ours_ms: float) -> None:
+    """The plain per-pixel ray cast on ``poses``: its median time against ``ours_ms``, and the
+    share of valid pixels within 10 grey levels of our image."""
+    reference = PlainRayCast(world, camera)
+    plain = timed(reference.render, poses)
+    mask = camera.valid_mask()
+    close = [
+        float(np.mean(np.abs(renderer.render(p).astype(int) - reference.render(p).astype(int))[mask] <= 10))
+        for p in poses
+    ]
+    print(
+        f"bench_render plain per-pixel numpy ray cast, fisheye-748x480: median {np.median(plain):.0f} ms/frame over "
+        f"{len(poses)} poses; its images within 10 grey levels of ours on {100 * min(close):.1f} % of the pixels "
+        "or more"
+    )
+    check(
+        "our render against a plain per-pixel numpy ray cast of the same world",
+        float(np.median(plain)) / ours_ms,
+        "x",
+        20.0,
+        at_least=True,
+    )
 
 
 if __name__ == "__main__":
