@@ -18,6 +18,7 @@ help:
 	@echo "make performance  the same, with a profile of the images-mode step, into docs/performance.md"
 	@echo "make paper the paper's experiments as a batch (make -j2 paper), writes docs/results.md"
 	@echo "make robustness  faults in the loop and the long run (make -j2 robustness), writes docs/robustness.md"
+	@echo "make study  the sensitivity study (configs/studies/sensitivity.yaml), writes docs/sensitivity.md"
 	@echo "make setup  create .venv and install visnav with its test extras"
 
 setup: $(STAMP)
@@ -80,3 +81,10 @@ include robustness.mk
 
 clean:
 	rm -rf datasets/*.mcap out build
+
+# The sensitivity study: one visnav sweep per part, resumable (out/study/PART/cache); STUDY_ARGS
+# may add "--executor ray [--address ADDR]".
+STUDY_JOBS ?= 2
+STUDY_ARGS ?=
+study: $(STAMP)
+	$(BIN)/python tools/study.py configs/studies/sensitivity.yaml -o out/study -j $(STUDY_JOBS) $(STUDY_ARGS) --doc docs/sensitivity.md
