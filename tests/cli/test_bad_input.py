@@ -389,7 +389,7 @@ CALIBRATE_OUT = ("camera.yaml", "camera.coverage.png")
 RUN_OUT = ("run.mcap", "run.json")
 REPORT_OUT = tuple(f"figures/{name}" for name in FIGURES)
 SCENARIO_OUT = tuple(f"out/{name}" for name in (*RUN_OUT, *FIGURES))
-SWEEP_OUT = ("out/sweep.json", "out/runs/seed-0.json", "out/runs/seed-1.json")
+SWEEP_OUT = ("out/sweep.json", "out/runs/seed-0.json", "out/runs/seed-1.json", "out/runs.csv", "out/summary.md")
 
 ROWS: tuple[Row, ...] = (
     # ---- inspect FILE ---------------------------------------------------------------------------
@@ -1612,6 +1612,107 @@ ROWS: tuple[Row, ...] = (
         "--first-seed -1",
         sweep("--first-seed", "-1"),
         "--first-seed must be >= 0, got -1",
+    ),
+    Row(
+        "sweep",
+        "out-of-range value",
+        "--seeds 5-2",
+        sweep("--seeds", "5-2"),
+        "the range's first seed is above its last",
+    ),
+    Row("sweep", "wrong type", "--seeds five", sweep("--seeds", "five"), "--seeds must be a count N or a range A-B"),
+    Row(
+        "sweep",
+        "conflicting options",
+        "--seeds 0-3 --first-seed 2",
+        sweep("--seeds", "0-3", "--first-seed", "2"),
+        "--first-seed and a range of --seeds (0-3) both say where the seeds start",
+    ),
+    Row(
+        "sweep",
+        "unknown key",
+        "--set profile.d_mn=1",
+        sweep("--set", "profile.d_mn=1"),
+        "unknown scenario key 'profile.d_mn': section 'profile' has no key 'd_mn' (its keys: v_min,",
+    ),
+    Row(
+        "sweep",
+        "unknown key",
+        "--set controller.k_m=-1 (k_m is profile's)",
+        sweep("--set", "controller.k_m=-1"),
+        "unknown scenario key 'controller.k_m': a scenario has no key 'controller'",
+    ),
+    Row(
+        "sweep",
+        "unknown key",
+        "--set profile.d_min.x=1 (a value is no section)",
+        sweep("--set", "profile.d_min.x=1"),
+        "'profile.d_min' is a value, not a section",
+    ),
+    Row(
+        "sweep",
+        "wrong type",
+        "--set profile.d_min (no values)",
+        sweep("--set", "profile.d_min"),
+        "--set must be KEY=V1,V2,...",
+    ),
+    Row(
+        "sweep",
+        "wrong type",
+        "--set profile.d_min=0.6,,0.8",
+        sweep("--set", "profile.d_min=0.6,,0.8"),
+        "--set profile.d_min=: empty value",
+    ),
+    Row(
+        "sweep",
+        "wrong type",
+        "--set profile.d_min=wide",
+        sweep("--set", "profile.d_min=wide"),
+        "(--set profile.d_min=wide).profile.d_min: expected a number, got str 'wide'",
+    ),
+    Row(
+        "sweep",
+        "out-of-range value",
+        "--set profile.d_min=0.8,-1",
+        sweep("--set", "profile.d_min=0.8,-1"),
+        "(--set profile.d_min=-1).profile: d_min must be > 0, got -1.0",
+    ),
+    Row(
+        "sweep",
+        "missing file",
+        "--set world=nowhere",
+        sweep("--set", "world=nowhere"),
+        "(--set world=nowhere): no world file or preset named 'nowhere'",
+    ),
+    Row("sweep", "conflicting options", "--set seed=1,2", sweep("--set", "seed=1,2"), "give them with --seeds"),
+    Row(
+        "sweep",
+        "conflicting options",
+        "--set profile.d_min=0.8,0.8",
+        sweep("--set", "profile.d_min=0.8,0.8"),
+        "--set profile.d_min gives the value '0.8' twice",
+    ),
+    Row(
+        "sweep",
+        "conflicting options",
+        "--set profile.d_min=0.8 --set profile.d_min=0.9",
+        sweep("--set", "profile.d_min=0.8", "--set", "profile.d_min=0.9"),
+        "--set profile.d_min is given twice",
+    ),
+    Row("sweep", "out-of-range value", "-j 0", sweep("-j", "0"), "--jobs must be at least 1, got 0"),
+    Row(
+        "sweep",
+        "out-of-range value",
+        "--run-timeout 0",
+        sweep("--run-timeout", "0"),
+        "--run-timeout must be > 0, got 0.0",
+    ),
+    Row(
+        "sweep",
+        "conflicting options",
+        "--address auto without --executor ray",
+        sweep("--address", "auto"),
+        "--address is the Ray cluster's: give it with --executor ray",
     ),
     Row(
         "sweep",

@@ -99,7 +99,8 @@ def test_an_images_scenario_runs_teach_and_build_memory_once(tmp_path, small_cam
     result = visnav("sweep", scenario, "--seeds", "2", "-o", tmp_path / "sweep", "--cache", out / "cache")
     assert result.exit_code == 0, result.output
     assert {name: p.stat().st_mtime_ns for name, p in cache.items()} == stamps  # one memory for every seed
-    assert len(list((out / "cache").iterdir())) == 3
+    assert len(list((out / "cache").glob("*.mcap"))) == 3
+    assert len(list((out / "cache").glob("run-*.json"))) == 2  # and each seed's stored result
 
 
 def test_scenario_errors_are_one_line(tmp_path):

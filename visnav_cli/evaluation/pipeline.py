@@ -388,6 +388,14 @@ def _images_memory(
     return profile_memory(memory, scenario.profile, memory.make_frontend(), np.random.default_rng(mseed))
 
 
+def memory_file(scenario: Scenario, scene: Scene, cache: Path, seed: int) -> Path:
+    """Where ``cache`` keeps the profiled memory of a run with ``seed``: named by a digest of the
+    recipe, the profile, the files, the memory seed and the code (runs that share it share the file)."""
+    recipe = scenario.points or scenario.images
+    key = cache_key(scenario.mode, recipe, scenario.profile, scene.texts, scenario.memory_seed_for(seed), code_digest())
+    return cache / f"memory-{key}.mcap"
+
+
 def scenario_inputs(
     scenario: Scenario,
     scene: Scene,
@@ -400,10 +408,7 @@ def scenario_inputs(
     it is not there), the world and the taught path; ``warn`` gets the memory building's warnings."""
     path = build_path(scene.path)
     world = scenario_world(scenario, scene.world, path)
-    mseed = scenario.memory_seed_for(seed)
-    recipe = scenario.points or scenario.images
-    memory_key = cache_key(scenario.mode, recipe, scenario.profile, scene.texts, mseed, code_digest())
-    cached = cache / f"memory-{memory_key}.mcap"
+    cached = memory_file(scenario, scene, cache, seed)
     if cached.exists():
         return read_memory(cached), world, path
     if scenario.mode == "points":

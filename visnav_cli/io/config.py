@@ -225,3 +225,51 @@ def to_plain(obj: Any) -> Any:
     if isinstance(obj, (list, tuple)):
         return [to_plain(v) for v in obj]
     return obj
+
+
+def _dataclass_in(tp: Any) -> type[DataclassInstance] | None:
+    """The dataclass ``tp`` is, or the one an optional ``tp`` holds; None for any other type."""
+    candidates = typing.get_args(tp) if typing.get_origin(tp) in (typing.Union, types.UnionType) else (tp,)
+    found = [c for c in candidates if isinstance(c, type) and dataclasses.is_dataclass(c)]
+    return found[0] if len(found) == 1 else None
+
+
+def check_dotted_key(cls: type[DataclassInstance], dotted: str, what: str) -> None:
+    """ConfigError unless ``dotted`` (``profile.d_min``, ``replay.controller.kind``) names a key of
+    a ``cls`` file, through its nested sections; the message names the first unknown part and
+    the keys its section has (``what`` names the file kind)."""
+    tp: Any = cls
+    parts = dotted.split(".")
+    for i, part in enumerate(parts):
+        section = ".".join(parts[:i])
+        inner = _dataclass_in(tp)
+        if inner is None:
+            raise ConfigError(f"unknown {what} key {dotted!r}: {section!r} is a value, not a section")
+        names = [f.name for f in dataclasses.fields(inner) if f.init]
+        if part not in names:
+            where = f"section {section!r}" if section else f"a {what}"
+            raise ConfigError(
+                f"unknown {what} key {dotted!r}: {where} has no key {part!r} (its keys: {', '.join(names)})"
+            )
+        tp = typing.get_type_hints(inner)[part]
+
+
+def with_dotted(data: Mapping[str, Any], dotted: str, value: Any) -> dict[str, Any]:
+    """A copy of the YAML mapping ``data`` with the key ``dotted`` set to ``value`` (the sections
+    on the way created, or copied where they are mappings)."""
+    head, _, rest = dotted.partition(".")
+    out = dict(data)
+    if not rest:
+        out[head] = value
+    else:
+        inner = data.get(head)
+        out[head] = with_dotted(inner if isinstance(inner, Mapping) else {}, rest, value)
+    return out
+
+
+def parse_value(text: str, source: str) -> Any:
+    """One YAML value given on the command line (``0.8``, ``rt+``, ``[0.1, 5]``); ConfigError when
+    it is empty or not YAML."""
+    if not text.strip():
+        raise ConfigError(f"{source}: empty value")
+    return parse_yaml(text, source)
