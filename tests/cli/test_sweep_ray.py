@@ -1,0 +1,58 @@
+"""``visnav sweep --executor ray`` against a Ray started here (2 CPUs): the same table, byte for
+byte, as the local executor's, with the memories handed over through the object store or
+through a cache folder the workers share."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+import visnav_cli.cli.scenario_cmd  # noqa: F401  (registers the commands)
+from visnav_cli.cli.main import app
+
+ray = pytest.importorskip("ray", reason="Ray is not installed (pip install -e '.[ray]'): the ray executor is untested")
+
+#: 2 values of d_min x 2 seeds: 4 runs, each with a memory of its own.
+GRID = ("--seeds", "0-1", "--set", "profile.d_min=0.3,0.4")
+
+
+def visnav(*args: object):
+    return CliRunner().invoke(app, [str(a) for a in args])
+
+
+@pytest.fixture(scope="module")
+def local_ray():
+    """One Ray for the module (its start-up takes seconds); the sweeps join it as it is."""
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, logging_level="error")
+    yield
+    ray.shutdown()
+
+
+@pytest.fixture(scope="module")
+def local_table(sweep_scenario, tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("local") / "out"
+    result = visnav("sweep", sweep_scenario, *GRID, "-o", out)
+    assert result.exit_code == 0, result.output
+    return out
+
+
+def test_ray_gives_the_local_table_through_the_object_store(local_ray, local_table, sweep_scenario, tmp_path):
+    out = tmp_path / "ray"
+    result = visnav("sweep", sweep_scenario, *GRID, "--executor", "ray", "-o", out)
+    assert result.exit_code == 0, result.output
+    assert "4 run(s) run, 0 found done" in result.stdout
+    for name in ("runs.csv", "summary.md"):
+        assert (out / name).read_bytes() == (local_table / name).read_bytes()
+    # the workers do not see DIR/cache: the memories went through the object store, the results are stored here
+    assert not list((out / "cache").glob("memory-*.mcap")) and len(list((out / "cache").glob("run-*.json"))) == 4
+
+
+def test_ray_with_a_shared_cache_builds_the_memories_there(local_ray, local_table, sweep_scenario, tmp_path):
+    out, cache = tmp_path / "ray", tmp_path / "shared"
+    cache.mkdir()
+    result = visnav("sweep", sweep_scenario, *GRID, "--executor", "ray", "-j", "2", "--cache", cache, "-o", out)
+    assert result.exit_code == 0, result.output
+    assert (out / "runs.csv").read_bytes() == (local_table / "runs.csv").read_bytes()
+    assert len(list(cache.glob("memory-*.mcap"))) == 4
