@@ -1709,6 +1709,13 @@ ROWS: tuple[Row, ...] = (
     ),
     Row(
         "sweep",
+        "unreachable cluster",
+        "--executor ray --address 127.0.0.1:1 (no Ray there)",
+        sweep("--executor", "ray", "--address", "127.0.0.1:1"),
+        "cannot reach the Ray cluster at '127.0.0.1:1': Connection refused",
+    ),
+    Row(
+        "sweep",
         "conflicting options",
         "--address auto without --executor ray",
         sweep("--address", "auto"),

@@ -4,6 +4,8 @@ through a cache folder the workers share."""
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -56,3 +58,40 @@ def test_ray_with_a_shared_cache_builds_the_memories_there(local_ray, local_tabl
     assert result.exit_code == 0, result.output
     assert (out / "runs.csv").read_bytes() == (local_table / "runs.csv").read_bytes()
     assert len(list(cache.glob("memory-*.mcap"))) == 4
+
+
+def test_a_lost_workers_task_is_retried_once(local_ray, tmp_path):
+    """A task whose worker process dies runs once more; one that kills its worker both times is
+    a Failure (and the map goes on)."""
+    from visnav_cli.evaluation.executors import Failure, RayExecutor
+
+    def dies_first(attempts: str, deaths: int) -> int:  # defined here: Ray ships it by value
+        import os
+        from pathlib import Path
+
+        with Path(attempts).open("a") as f:
+            f.write("x")
+        if len(Path(attempts).read_text()) <= deaths:
+            os._exit(1)
+        return len(Path(attempts).read_text())
+
+    executor = RayExecutor()
+    once, always = tmp_path / "once", tmp_path / "always"
+    outcomes = dict(executor.map(dies_first, [(str(once), 1), (str(always), 2)]))
+    executor.close()  # the module's Ray stays: the executor did not start it
+    assert outcomes[0] == 2 and once.read_text() == "xx"  # died, retried, returned
+    assert isinstance(outcomes[1], Failure) and "died" in outcomes[1].error.lower(), outcomes[1]
+    assert always.read_text() == "xx"  # retried once, not more
+    assert ray.is_initialized()
+
+
+def test_a_sweep_joins_the_cluster_at_address(local_ray, local_table, sweep_scenario, tmp_path):
+    """Another process joins this test's Ray by its address, as it would join 'ray start --head'."""
+    out = tmp_path / "joined"
+    address = ray.get_runtime_context().gcs_address
+    command = [sys.executable, "-m", "visnav_cli.cli.main", "sweep", str(sweep_scenario), *GRID, "-o", str(out)]
+    done = subprocess.run(
+        [*command, "--executor", "ray", "--address", address], capture_output=True, text=True, timeout=300
+    )
+    assert done.returncode == 0, done.stderr
+    assert (out / "runs.csv").read_bytes() == (local_table / "runs.csv").read_bytes()

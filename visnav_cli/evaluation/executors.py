@@ -15,7 +15,9 @@ from __future__ import annotations
 import math
 import multiprocessing
 import multiprocessing.connection
+import re
 import signal
+import socket
 import time
 from collections import deque
 from collections.abc import Callable, Iterator, Sequence
@@ -202,6 +204,7 @@ class RayExecutor:
         self._ray = ray
         self._started = not ray.is_initialized()
         if self._started:
+            _check_reachable(address)
             try:
                 if address is None:
                     ray.init(num_cpus=jobs, include_dashboard=False, log_to_driver=False, logging_level="error")
@@ -252,6 +255,18 @@ class RayExecutor:
             for ref in running:
                 with suppress(Exception):
                     ray.cancel(ref, force=True)
+
+
+def _check_reachable(address: str | None) -> None:
+    """ConfigError when the ``host:port`` of a Ray address takes no connection (Ray itself would
+    retry for minutes); ``auto`` and None are Ray's to find."""
+    match = re.fullmatch(r"(?:ray://)?\[?([^\]/]+?)\]?:(\d+)", address or "")
+    if match is None:
+        return
+    try:
+        socket.create_connection((match[1], int(match[2])), timeout=5.0).close()
+    except OSError as error:
+        raise ConfigError(f"cannot reach the Ray cluster at {address!r}: {error.strerror or error}") from None
 
 
 def _call_remote(fn: Callable[..., Any], *args: Any) -> Any:
