@@ -72,3 +72,12 @@ def test_calibrate_shows_a_bar_over_its_inputs(tmp_path, bars):
     assert result.exit_code == 0, result.output
     (bar,) = [b for b in bars if b.label == "calibrate"]
     assert bar.length == len(images) == bar.done
+
+
+def test_a_sweep_shows_one_bar_over_its_runs(tmp_path, bars, sweep_scenario):
+    out = tmp_path / "sweep"
+    grid = ("sweep", sweep_scenario, "--seeds", "0-1", "--set", "profile.d_min=0.3,0.4", "-o", out)
+    assert visnav(*grid).exit_code == 0
+    assert [(b.label, b.length, b.done) for b in bars] == [("sweep tiny", 4, 4)]
+    assert visnav(*grid).exit_code == 0  # resumed: the runs found done fill the bar
+    assert [(b.label, b.length, b.done) for b in bars[1:]] == [("sweep tiny", 4, 4)]

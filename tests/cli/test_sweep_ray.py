@@ -4,6 +4,7 @@ through a cache folder the workers share."""
 
 from __future__ import annotations
 
+import logging
 import subprocess
 import sys
 from pathlib import Path
@@ -27,7 +28,7 @@ def visnav(*args: object):
 @pytest.fixture(scope="module")
 def local_ray():
     """One Ray for the module (its start-up takes seconds); the sweeps join it as it is."""
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, logging_level="error")
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, logging_level=logging.ERROR)
     yield
     ray.shutdown()
 

@@ -12,6 +12,7 @@ Ray is an optional extra, imported by :class:`RayExecutor` only: nothing else he
 
 from __future__ import annotations
 
+import logging
 import math
 import multiprocessing
 import multiprocessing.connection
@@ -207,9 +208,9 @@ class RayExecutor:
             _check_reachable(address)
             try:
                 if address is None:
-                    ray.init(num_cpus=jobs, include_dashboard=False, log_to_driver=False, logging_level="error")
+                    ray.init(num_cpus=jobs, include_dashboard=False, log_to_driver=False, logging_level=logging.ERROR)
                 else:
-                    ray.init(address=address, log_to_driver=False, logging_level="error")
+                    ray.init(address=address, log_to_driver=False, logging_level=logging.ERROR)
             except ConnectionError as error:
                 raise ConfigError(f"cannot reach the Ray cluster at {address!r}: {one_line_error(error)}") from None
         self.jobs = jobs or max(int(ray.cluster_resources().get("CPU", 1)), 1)
