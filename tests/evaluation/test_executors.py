@@ -26,6 +26,11 @@ def faulty(x: int) -> int:
     return x
 
 
+def worker_pid(x: int) -> int:
+    time.sleep(0.05)
+    return os.getpid()
+
+
 def bad_input(x: int) -> int:
     if x == 0:
         raise ConfigError("no run can use this value")
@@ -33,9 +38,22 @@ def bad_input(x: int) -> int:
 
 
 def _run(executor: LocalExecutor, fn, n: int) -> dict[int, object]:
-    outcomes = dict(executor.map(fn, [(x,) for x in range(n)]))
+    try:
+        outcomes = dict(executor.map(fn, [(x,) for x in range(n)]))
+    finally:
+        executor.close()
     assert sorted(outcomes) == list(range(n))  # each task once
     return outcomes
+
+
+def test_the_pool_keeps_its_workers_from_one_map_to_the_next():
+    executor = LocalExecutor(2, timeout_s=60.0)
+    try:
+        first = sorted(dict(executor.map(worker_pid, [(x,) for x in range(4)])).values())
+        second = sorted(dict(executor.map(worker_pid, [(x,) for x in range(4)])).values())
+    finally:
+        executor.close()
+    assert set(first) == set(second) and len(set(first)) <= 2 and os.getpid() not in first
 
 
 def test_the_pool_and_this_process_give_the_same_values():

@@ -122,12 +122,16 @@ class LocalExecutor:
 
     def __init__(self, jobs: int = 1, timeout_s: float | None = None) -> None:
         self.jobs, self.timeout_s = jobs, timeout_s
+        self._context = multiprocessing.get_context("spawn")  # no state forked from the caller
+        self._workers: list[_Worker] = []  # started by the first map, kept for the next ones
 
     def share(self, value: Any) -> Any:
         return value
 
     def close(self) -> None:
-        pass
+        for worker in self._workers:
+            worker.stop()
+        self._workers = []
 
     def map(self, fn: Callable[..., Any], args: Sequence[tuple[Any, ...]]) -> Iterator[tuple[int, Any]]:
         if self.jobs == 1 and self.timeout_s is None:
@@ -137,9 +141,9 @@ class LocalExecutor:
         yield from self._pool(fn, args)
 
     def _pool(self, fn: Callable[..., Any], args: Sequence[tuple[Any, ...]]) -> Iterator[tuple[int, Any]]:
-        context = multiprocessing.get_context("spawn")  # no state forked from the caller
         todo = deque(enumerate(args))
-        workers = [_Worker(context) for _ in range(min(self.jobs, len(todo)))]
+        workers = self._workers
+        workers += [_Worker(self._context) for _ in range(min(self.jobs, len(todo)) - len(workers))]
         try:
             while True:
                 for worker in workers:
@@ -177,15 +181,15 @@ class LocalExecutor:
                     if lost:
                         worker.process.kill()
                         worker.stop()
-                        workers[slot] = _Worker(context)
+                        workers[slot] = _Worker(self._context)
                     else:
                         worker.index = None
                     yield index, _outcome(outcome)
-        finally:
-            for worker in workers:
-                if worker.index is not None:
-                    worker.process.kill()
+        finally:  # a map left early (bad input, Ctrl-C): the workers still running are stopped
+            for worker in [w for w in workers if w.index is not None]:
+                worker.process.kill()
                 worker.stop()
+                workers.remove(worker)
 
 
 class RayExecutor:
