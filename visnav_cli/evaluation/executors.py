@@ -30,6 +30,8 @@ from visnav_cli.errors import ConfigError, VisnavError
 
 #: How to install the optional Ray extra.
 RAY_HINT = "pip install 'visnav[ray]'"
+#: The environment of the Ray workers: one BLAS thread, as the ``visnav`` entry point sets it.
+WORKER_ENV = {"env_vars": {"OPENBLAS_NUM_THREADS": "1"}}
 
 
 @dataclass(frozen=True)
@@ -211,10 +213,15 @@ class RayExecutor:
         if self._started:
             _check_reachable(address)
             try:
+                quiet: dict[str, Any] = {
+                    "log_to_driver": False,
+                    "logging_level": logging.ERROR,
+                    "runtime_env": WORKER_ENV,
+                }
                 if address is None:
-                    ray.init(num_cpus=jobs, include_dashboard=False, log_to_driver=False, logging_level=logging.ERROR)
+                    ray.init(num_cpus=jobs, include_dashboard=False, **quiet)
                 else:
-                    ray.init(address=address, log_to_driver=False, logging_level=logging.ERROR)
+                    ray.init(address=address, **quiet)
             except ConnectionError as error:
                 raise ConfigError(f"cannot reach the Ray cluster at {address!r}: {one_line_error(error)}") from None
         self.jobs = jobs or max(int(ray.cluster_resources().get("CPU", 1)), 1)
