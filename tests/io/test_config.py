@@ -9,7 +9,16 @@ from typing import Literal
 import pytest
 
 from visnav_cli.errors import ConfigError, VisnavWarning
-from visnav_cli.io.config import build, load, read_yaml, resolve_preset, to_plain
+from visnav_cli.io.config import (
+    build,
+    check_dotted_key,
+    load,
+    parse_value,
+    read_yaml,
+    resolve_preset,
+    to_plain,
+    with_dotted,
+)
 
 
 @dataclass(frozen=True)
@@ -112,3 +121,38 @@ def test_resolve_preset_finds_a_sub_folder_preset_and_lets_a_file_win(tmp_path, 
     assert (
         resolve_preset(tmp_path / "other.yaml", "cameras") == tmp_path / "other.yaml"
     )  # reading it says it is missing
+
+
+@dataclass(frozen=True)
+class WithOptional:
+    inner: Inner | None = None
+    other: Inner = Inner()
+
+
+def test_a_dotted_key_reaches_into_nested_and_optional_sections():
+    for key in ("name", "inner.gain", "point"):
+        check_dotted_key(Outer, key, "thing")
+    check_dotted_key(WithOptional, "inner.mode", "thing")  # through Inner | None
+    with pytest.raises(
+        ConfigError, match=r"unknown thing key 'inner.gian': section 'inner' has no key 'gian' \(its keys: gain, mode\)"
+    ):
+        check_dotted_key(Outer, "inner.gian", "thing")
+    with pytest.raises(ConfigError, match="unknown thing key 'size': a thing has no key 'size'"):
+        check_dotted_key(Outer, "size", "thing")
+    with pytest.raises(ConfigError, match="'ratio' is a value, not a section"):
+        check_dotted_key(Outer, "ratio.x", "thing")
+
+
+def test_with_dotted_sets_a_copy_and_creates_the_sections():
+    data = {"name": "x", "count": 1, "inner": {"gain": 2.0}}
+    changed = with_dotted(with_dotted(data, "inner.mode", "b"), "count", 3)
+    assert changed == {"name": "x", "count": 3, "inner": {"gain": 2.0, "mode": "b"}}
+    assert data == {"name": "x", "count": 1, "inner": {"gain": 2.0}}  # not changed in place
+    assert build(Outer, changed, "t").inner == Inner(2.0, "b")
+    assert with_dotted({"inner": None}, "inner.gain", 3.0) == {"inner": {"gain": 3.0}}
+
+
+def test_parse_value_reads_one_yaml_value():
+    assert [parse_value(t, "v") for t in ("-1", "0.5", "rt+", "[0.1, 5]", "true")] == [-1, 0.5, "rt+", [0.1, 5], True]
+    with pytest.raises(ConfigError, match="v: empty value"):
+        parse_value(" ", "v")
