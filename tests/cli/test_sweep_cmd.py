@@ -10,6 +10,7 @@ import signal
 import subprocess
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -20,6 +21,7 @@ import visnav_cli.cli.scenario_cmd  # noqa: F401  (registers the commands)
 import visnav_cli.evaluation.sweep as sweep_module
 from visnav_cli.cli.main import app
 from visnav_cli.evaluation.run_file import read_run
+from visnav_cli.evaluation.scenario import PointsRecipe
 from visnav_cli.evaluation.sweep import _split_values, parse_seeds
 from visnav_cli.io.config import load
 
@@ -206,3 +208,28 @@ def test_values_split_at_the_commas_outside_brackets():
     assert _split_values("-0.5,-1, -1.5") == ["-0.5", "-1", "-1.5"]
     assert _split_values("[0.1, 5],[0, 0]") == ["[0.1, 5]", "[0, 0]"]
     assert _split_values("{kind: rt}, {kind: rt+}") == ["{kind: rt}", "{kind: rt+}"]
+
+
+def test_an_images_grid_records_its_teach_log_once_for_every_profile(tmp_path, small_camera, short_path):
+    """Two values of d_min: two memories, profiled from one teach log and its key images, built
+    by one task (so that two workers never record the same log)."""
+    scenario = tmp_path / "tiny.yaml"
+    scenario.write_text(
+        f"name: tiny\nworld: room\npath: {short_path}\ncamera: {small_camera}\n"
+        "images: {fps: 5.0, min_shared: 40}\nprofile: {d_min: 0.1}\nmemory_seed: 0\n"
+    )
+    out = tmp_path / "out"
+    result = visnav("sweep", scenario, "--seeds", "0-0", "--set", "profile.d_min=0.1,0.2", "-j", "2", "-o", out)
+    assert result.exit_code == 0, result.output
+    kinds = sorted(p.name.split("-")[0] for p in (out / "cache").glob("*.mcap"))
+    assert kinds == ["keys", "memory", "memory", "teach"]
+    assert [(r["status"] != "failed", r["error"]) for r in _rows(out)] == [(True, ""), (True, "")]  # both ran
+    scenario_ = load(sweep_module.Scenario, scenario)
+    scene = sweep_module.load_scene(scenario_.world, scenario_.path, scenario_.camera)
+    tasks = [
+        sweep_module.RunTask(replace(scenario_, profile=replace(scenario_.profile, d_min=d)), scene, 0, None, False, "")
+        for d in (0.1, 0.2)
+    ]
+    assert [len(g) for g in sweep_module.build_groups(tasks)] == [2]
+    points = [replace(t, scenario=replace(t.scenario, images=None, points=PointsRecipe())) for t in tasks]
+    assert [len(g) for g in sweep_module.build_groups(points)] == [1, 1]  # a points memory shares nothing

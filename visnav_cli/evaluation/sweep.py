@@ -216,15 +216,30 @@ def _naming(where: str) -> Iterator[None]:
         raise type(e)(f"{where}: {e}") from None
 
 
-def build_inputs(task: RunTask, send: bool) -> tuple[bytes | None, list[str]]:
-    """Build (or find) the memory of ``task`` in its cache; returns the memory file's bytes when
+def build_inputs(tasks: Sequence[RunTask], send: bool) -> tuple[list[bytes | None], list[str]]:
+    """Build (or find) the memory of each of ``tasks`` in its cache, one after the other (the
+    later ones reuse the teach log the first recorded); returns each memory file's bytes when
     ``send`` (for runs that do not see that cache) and the building's warnings."""
-    cache = task.cache or worker_cache()
+    data: list[bytes | None] = []
     lines: list[str] = []
-    with _naming(task.where):
-        scenario_inputs(task.scenario, task.scene, cache, task.seed, no_progress, lines.append)
-    memory = memory_file(task.scenario, task.scene, cache, task.seed)
-    return (memory.read_bytes() if send else None), lines
+    for task in tasks:
+        cache = task.cache or worker_cache()
+        with _naming(task.where):
+            scenario_inputs(task.scenario, task.scene, cache, task.seed, no_progress, lines.append)
+        data.append(memory_file(task.scenario, task.scene, cache, task.seed).read_bytes() if send else None)
+    return data, lines
+
+
+def build_groups(tasks: Sequence[RunTask]) -> list[list[RunTask]]:
+    """The memories ``tasks`` need, one task each, grouped by what their building shares: in
+    images mode the teach log and its key images (recipe, files, memory seed), which the
+    memories of several profiles are made from; in points mode nothing (a group per memory)."""
+    groups: dict[str, list[RunTask]] = {}
+    for task in tasks:
+        s = task.scenario
+        shared = cache_key(s.images, task.scene.texts, s.memory_seed_for(task.seed)) if s.images else None
+        groups.setdefault(shared or memory_file(s, task.scene, Path(), task.seed).name, []).append(task)
+    return list(groups.values())
 
 
 def run_one(task: RunTask, memory: bytes | None) -> tuple[dict[str, Any], bytes | None]:
@@ -331,24 +346,24 @@ def run_sweep(
 
     with progress(len(tasks), f"sweep {grid.name}") as advance:
         advance(skipped)
-        # The shared inputs: one build per memory file the runs to do need.
+        # The shared inputs: each memory file the runs to do need, built once.
         inputs = {i: memory_file(tasks[i].scenario, tasks[i].scene, cache, tasks[i].seed).name for i in todo}
-        builds = list(dict.fromkeys(name for name in inputs.values()))
-        if tasks_see_cache:
-            builds = [name for name in builds if not (cache / name).exists()]
-        first = {name: next(i for i in todo if inputs[i] == name) for name in builds}
+        first: dict[str, RunTask] = {}  # each memory file, with the first run that needs it
+        for i, name in inputs.items():
+            if not (tasks_see_cache and (cache / name).exists()):
+                first.setdefault(name, tasks[i])
+        groups = build_groups(list(first.values()))
         shared: dict[str, Any] = {}
         broken: dict[str, str] = {}
-        build_args = [(tasks[first[name]], not tasks_see_cache) for name in builds]
-        for j, outcome in executor.map(build_inputs, build_args):
+        for j, outcome in executor.map(build_inputs, [(group, not tasks_see_cache) for group in groups]):
+            names = [memory_file(t.scenario, t.scene, cache, t.seed).name for t in groups[j]]
             if isinstance(outcome, Failure):
-                broken[builds[j]] = outcome.error
+                broken.update(dict.fromkeys(names, outcome.error))
                 continue
             data, lines = outcome
             for line in lines:
                 warn(line)
-            if data is not None:
-                shared[builds[j]] = executor.share(data)
+            shared.update({name: executor.share(d) for name, d in zip(names, data) if d is not None})
         runnable = []
         for i in todo:
             if inputs[i] in broken:
