@@ -73,6 +73,7 @@ def test_the_grid_is_the_product_of_the_settings_and_the_seeds(grid_run):
         "box-replay-controller-kind.png",
         "heatmap.png",
     }
+    assert all((grid_run / name).read_bytes().startswith(b"\x89PNG") for name in names if name.endswith(".png"))
 
 
 def test_the_table_is_the_same_bytes_with_any_number_of_workers(grid_run, sweep_scenario, tmp_path):

@@ -43,14 +43,14 @@ def plot_sweep(result: SweepResult, folder: Path) -> list[str]:
             if s is not None and np.isfinite(s.lateral_rms_m):
                 groups[at].append(100 * s.lateral_rms_m)
             failed[at] += r["status"] == FAILED
-        fig, ax = plt.subplots(figsize=(max(4, 1.2 * len(values) + 2), 4), constrained_layout=True)
+        fig, ax = plt.subplots(figsize=(max(5.5, 1.2 * len(values) + 2), 4), constrained_layout=True)
         ax.boxplot([g or [np.nan] for g in groups], showfliers=True)
         ax.set_xticks(
             range(1, len(values) + 1), [f"{v}" + (f"\n({n} failed)" if n else "") for v, n in zip(values, failed)]
         )
         ax.set_xlabel(key)
         ax.set_ylabel("lateral RMS error (cm)")
-        ax.set_title(f"{grid.name}: {len(grid.seeds)} seed(s) per cell, other settings pooled")
+        ax.set_title(f"{grid.name}: {len(grid.seeds)} seed(s) a cell, the other settings pooled", fontsize=10)
         ax.grid(True, axis="y", alpha=0.3)
         names.append(f"box-{_file_key(key)}.png")
         _save(fig, folder / names[-1])
@@ -67,14 +67,15 @@ def plot_sweep(result: SweepResult, folder: Path) -> list[str]:
         fig, ax = plt.subplots(figsize=(1.3 * len(cols) + 3, 1.0 * len(rows) + 2), constrained_layout=True)
         image = ax.imshow(median, cmap="viridis", aspect="auto")
         fig.colorbar(image, ax=ax, label="median lateral RMS (cm)")
+        bright = np.nanmin(median) + 0.6 * (np.nanmax(median) - np.nanmin(median)) if np.isfinite(median).any() else 0
         for (i, j), value in np.ndenumerate(median):
             text = ("-" if np.isnan(value) else f"{value:.2f} cm") + f"\n{100 * completion[i, j]:.0f}% done"
-            ax.text(j, i, text, ha="center", va="center", color="w", fontsize=8)
+            ax.text(j, i, text, ha="center", va="center", color="k" if value > bright else "w", fontsize=8)
         ax.set_xticks(range(len(cols)), cols)
         ax.set_yticks(range(len(rows)), rows)
         ax.set_xlabel(grid.keys[1])
         ax.set_ylabel(grid.keys[0])
-        ax.set_title(f"{grid.name}: median lateral RMS and completion per cell")
+        ax.set_title(f"{grid.name}: median lateral RMS and completion per cell", fontsize=10)
         names.append("heatmap.png")
         _save(fig, folder / names[-1])
     return names
