@@ -4,6 +4,9 @@
 # Every output depends on the code and the configs, so a change reruns what it may change.
 
 PAPER_OUT    := out/paper
+# Options of every sweep (visnav sweep's executor: `make paper SWEEP_ARGS="-j 2"`, or
+# SWEEP_ARGS="--executor ray --address auto" on a cluster); the results are the same bytes.
+SWEEP_ARGS   ?=
 PAPER_CACHE  := $(PAPER_OUT)/cache
 PAPER_POINTS := sim1-rt sim1-rtplus sim1-rtplus-noise sim1-rt-noise sim1-rt-none sim1-centroid sim1-pose \
                 sim2-rt sim2-rtplus sim2-centroid sim2-pose
@@ -26,11 +29,11 @@ $(PAPER_OUT)/%/run.json: configs/scenarios/%.yaml $(PAPER_DEPS) | $(STAMP)
 
 $(PAPER_OUT)/sweeps/%/sweep.json: configs/scenarios/%.yaml $(PAPER_DEPS) | $(STAMP)
 	@mkdir -p $(PAPER_CACHE) $(PAPER_OUT)/sweeps
-	$(VISNAV) sweep $< -o $(@D) --cache $(PAPER_CACHE)
+	$(VISNAV) sweep $< -o $(@D) --cache $(PAPER_CACHE) $(SWEEP_ARGS)
 
 $(PAPER_OUT)/heldout/%/sweep.json: configs/scenarios/heldout/%.yaml $(PAPER_DEPS) | $(STAMP)
 	@mkdir -p $(PAPER_CACHE) $(PAPER_OUT)/heldout
-	$(VISNAV) sweep $< -o $(@D) --cache $(PAPER_CACHE)
+	$(VISNAV) sweep $< -o $(@D) --cache $(PAPER_CACHE) $(SWEEP_ARGS)
 
 # Images mode: one teach log and memory (memory_seed 0) for all; build it once, then reuse it.
 $(PAPER_OUT)/sim1-images-rt/run.json $(PAPER_OUT)/sweeps/sim1-images-rtplus/sweep.json: \

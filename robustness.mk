@@ -12,7 +12,7 @@ ROBUST_SWEEPS := $(foreach s,$(ROBUST_FAULTS),$(ROBUST_OUT)/sweeps/$(s)/sweep.js
 
 $(ROBUST_OUT)/sweeps/%/sweep.json: configs/scenarios/faults/%.yaml $(PAPER_DEPS) | $(STAMP)
 	@mkdir -p $(PAPER_CACHE) $(ROBUST_OUT)/sweeps
-	$(VISNAV) sweep $< -o $(@D) --cache $(PAPER_CACHE)
+	$(VISNAV) sweep $< -o $(@D) --cache $(PAPER_CACHE) $(SWEEP_ARGS)
 
 # Images mode: one teach log and memory (memory_seed 0) for all; the reference builds it first.
 $(filter-out $(ROBUST_OUT)/sweeps/images-none/%,$(filter $(ROBUST_OUT)/sweeps/images-%,$(ROBUST_SWEEPS))): \
