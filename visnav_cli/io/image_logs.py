@@ -167,9 +167,21 @@ def _lower_fields(msg: Any) -> Any:
     return SimpleNamespace(**{f.name.lower(): getattr(msg, f.name) for f in dataclasses.fields(msg)})
 
 
-def _camera_attachment(source: ImageSource, camera_topics: list[str]) -> dict[str, bytes]:
-    """``{"camera.yaml": Kalibr text}`` of the first CameraInfo when visnav reads its model (unified, plumb_bob, equidistant, ...), else {}."""
-    for _, msg in source.messages(camera_topics[:1]):
+def _camera_info_topic(image_topic: str, camera_topics: list[str]) -> str | None:
+    """The CameraInfo topic of ``image_topic``: image_transport's sibling ``camera_info`` of the
+    image's base topic (``/left/image_raw`` and ``/left/image_raw/compressed`` -> ``/left/camera_info``),
+    else the bag's only CameraInfo topic; None when there is neither (several, none of them the image's)."""
+    base = image_topic.removesuffix("/compressed")
+    sibling = base.rsplit("/", 1)[0] + "/camera_info"
+    if sibling in camera_topics:
+        return sibling
+    return camera_topics[0] if len(camera_topics) == 1 else None
+
+
+def _camera_attachment(source: ImageSource, camera_topic: str | None) -> dict[str, bytes]:
+    """``{"camera.yaml": Kalibr text}`` of the first CameraInfo on ``camera_topic`` when visnav reads
+    its model (unified, plumb_bob, equidistant, ...), else {}."""
+    for _, msg in source.messages([camera_topic] if camera_topic else []):
         try:
             return {"camera.yaml": kalibr_text(camera_from_camera_info(_lower_fields(msg))).encode("utf-8")}
         except (CameraError, AttributeError, TypeError, ValueError, IndexError):
@@ -187,7 +199,9 @@ def _open_bag_source(path: Path, layout: Layout, topic: str | None) -> ImageSour
     chosen = choose_image_topic(path, topic, images, " with --topic")
     source = ImageSource(path, layout, chosen, counts[chosen], types)
     camera_topics = sorted(t for t, msgtype in types.items() if msgtype == CAMERA_INFO)
-    return dataclasses.replace(source, attachments=_camera_attachment(source, camera_topics))
+    return dataclasses.replace(
+        source, attachments=_camera_attachment(source, _camera_info_topic(chosen, camera_topics))
+    )
 
 
 # --- folders ----------------------------------------------------------------------------
