@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import cv2
 import numpy as np
 import pytest
 from cli_asserts import assert_one_line_error
@@ -206,3 +207,18 @@ def test_a_repeat_log_as_a_ros1_bag_evaluates_as_its_mcap(tmp_path, corridor, ev
     assert ours["pose_source"] == "/ground_truth/pose"
     for key in ("n_frames", "n_evaluated", "toward_share", "key_within_one_share", "lateral_mean_m"):
         assert ours[key] == theirs[key], key
+
+
+def test_a_log_of_images_of_another_size_without_a_camera_is_refused(tmp_path, corridor):
+    """A plain folder has no camera.yaml to compare: its images' size is checked against the memory's camera."""
+    folder = tmp_path / "frames"
+    folder.mkdir()
+    for index in range(3):
+        cv2.imwrite(str(folder / f"frame_{index}.png"), np.full((64, 96), 100, np.uint8))
+    out = tmp_path / "eval.mcap"
+    assert_one_line_error(
+        visnav("evaluate", corridor["memory"], folder, "--fps", 4, "-o", out),
+        "the log's image 0 is 96x64, the memory's camera 374x240: evaluate a log of the memory's camera",
+        out,
+        out.with_suffix(".json"),
+    )
