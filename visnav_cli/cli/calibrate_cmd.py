@@ -103,7 +103,11 @@ def calibrate_command(
         ),
     ] = "kalibr",
     distortion: Annotated[
-        bool, typer.Option(help="Fit k1, k2, p1, p2 (--no-distortion keeps them 0, e.g. for catadioptric cameras).")
+        bool,
+        typer.Option(
+            help="Fit the distortion: k1, k2, p1, p2, or k1..k4 of --model fisheye (--no-distortion keeps "
+            "them 0, e.g. for catadioptric cameras)."
+        ),
     ] = True,
     mcap: Annotated[
         Path | None,

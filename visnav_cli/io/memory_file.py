@@ -16,7 +16,7 @@ topic                           type                                content
 ``/visnav/key_profile``         visnav/msg/KeyProfile               e_m, v, omega_bar, tau, k_c, parallax_m
 ==============================  ==================================  ===========================
 
-and once: ``/camera/camera_info`` (the unified camera, see :mod:`.mcap_write`), and
+and once: ``/camera/camera_info`` (the camera, any model, see :mod:`.mcap_write`), and
 ``/visnav/key_poses`` / ``/ground_truth/key_poses`` (PoseArray of every key, for Foxglove).
 Metadata ``visnav`` (kind memory, mode, format), ``visnav_frontend`` (the feature and
 geometry settings, YAML), ``visnav_build`` (how it was built), ``visnav_profile`` (the

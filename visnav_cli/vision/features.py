@@ -201,7 +201,7 @@ def detect(gray: np.ndarray, mask: np.ndarray | None, config: FeatureConfig) -> 
     """Detect and describe the features of one image.
 
     ``gray`` (H, W) uint8; ``mask`` (H, W) bool of usable pixels (e.g.
-    ``UnifiedCamera.valid_mask()``) or None for the whole image. Every patch
+    a camera's ``valid_mask()``) or None for the whole image. Every patch
     (``patch_size`` for harris-zncc, ORB's 31 px for orb) lies inside the mask.
     An image without corners gives 0 features. Raises FeatureError on bad input.
     """

@@ -13,7 +13,8 @@ Two kinds of view:
   by id.
 
 Either way a view holds its features' pixels ``uv_px`` and their unit ``bearings`` lifted
-through the unified model (2); the geometry works on bearings only.
+through the camera's model (the unified model's inverse of (2), or any other
+:class:`~visnav_cli.camera.model.CentralCamera`); the geometry works on bearings only.
 """
 
 from __future__ import annotations
