@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import cv2
 import numpy as np
 import pytest
 from rosbags.rosbag2 import Writer
@@ -249,3 +250,13 @@ def test_a_stereo_bag_gives_each_image_topic_its_own_camera_info(tmp_path, kind)
         source = open_image_source(path, topic)
         assert source is not None
         assert parse_camera(source.attachments["camera.yaml"].decode(), "bag") == camera, topic
+
+
+def test_a_plain_folder_of_unpadded_numbers_is_read_in_their_order(tmp_path):
+    """``frame_2.png`` comes before ``frame_10.png`` (the numbers in the names compare as numbers)."""
+    root = tmp_path / "images"
+    root.mkdir()
+    for i in range(12):
+        cv2.imwrite(str(root / f"frame_{i}.png"), np.full((8, 8), 10 * i, np.uint8))
+    frames, _ = _read(root, fps=1.0)
+    assert [int(f.gray[0, 0]) for f in frames] == [10 * i for i in range(12)]

@@ -1,7 +1,8 @@
 """Image logs in the layouts other than our own MCAP, read the same way: rosbag2 (a folder with
 ``metadata.yaml``, mcap or sqlite3 storage, or a bare ``.db3`` file), ROS 1 ``.bag`` files (both
 through the ``rosbags`` library), EuRoC / TUM-VI folders (``mav0/camN/data.csv`` naming
-``mav0/camN/data/<stamp_ns>.png``) and plain folders of images (stamps from ``--fps``).
+``mav0/camN/data/<stamp_ns>.png``) and plain folders of images (in name order, the numbers in
+the names compared as numbers; stamps from ``--fps``).
 
 :func:`open_image_source` says which layout a path is (None: an MCAP file, read by
 :mod:`.mcap_read`) and checks it: the camera (a bag's image topic, a dataset's ``camN``), the
@@ -16,6 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 from collections.abc import Callable, Collection, Iterator
 from contextlib import contextmanager, suppress
 from dataclasses import dataclass, field
@@ -233,13 +235,20 @@ def _euroc_files(csv_path: Path) -> tuple[tuple[int, Path], ...]:
     return tuple(files)
 
 
+def _name_order(path: Path) -> tuple[list[str | int], str]:
+    """Sort key of a file name with its numbers compared as numbers: ``frame_2`` before ``frame_10``
+    (then the name: ``frame_07`` before ``frame_7``)."""
+    parts = re.split(r"(\d+)", path.name)  # text, number, text, ...
+    return [int(part) if i % 2 else part for i, part in enumerate(parts)], path.name
+
+
 def _folder_source(path: Path, topic: str | None, fps: float | None) -> ImageSource:
     cameras = _euroc_cameras(path)
     if cameras:
         name = choose_image_topic(path, topic, list(cameras), " with --topic")
         files = _euroc_files(cameras[name] / "data.csv")
         return ImageSource(path, "euroc", name, len(files), files=files)
-    images = sorted(p for p in path.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES and p.is_file())
+    images = sorted((p for p in path.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES and p.is_file()), key=_name_order)
     if not images:
         raise McapError(
             f"{path} is a directory with no bag (metadata.yaml), no EuRoC / TUM-VI cameras "
