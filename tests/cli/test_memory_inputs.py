@@ -5,6 +5,7 @@ the memory the MCAP original gives: the same keys for lossless images, within on
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from pathlib import Path
 
@@ -13,12 +14,13 @@ import pytest
 from cli_asserts import assert_one_line_error
 from typer.testing import CliRunner
 
-from tests.io.bag_logs import teach_frames, teach_messages, write_bag, write_euroc, write_folder
+from tests.io.bag_logs import camera_info_message, teach_frames, teach_messages, write_bag, write_euroc, write_folder
 from visnav_cli.camera.kannala_brandt import KannalaBrandtCamera
 from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.cli.main import app
 from visnav_cli.io.camera_files import write_camera
 from visnav_cli.io.memory_file import read_memory
+from visnav_cli.io.ros_msgs import CAMERA_INFO
 from visnav_cli.memory.visual_memory import VisualMemory
 
 NS = 1_000_000_000
@@ -142,6 +144,24 @@ def test_a_bag_without_camera_info_needs_camera(teach, tmp_path):
     log = _bag("rosbag1", "mono8", poses=False)(teach, tmp_path)
     result = run("build-memory", log, "-o", tmp_path / "m.mcap")
     assert_one_line_error(result, "has no camera.yaml attachment: pass --camera", tmp_path / "m.mcap")
+
+
+@pytest.mark.parametrize("kind", ["rosbag1", "rosbag2-sqlite3"])
+def test_a_bag_whose_camera_info_visnav_cannot_read_says_why(teach, tmp_path, kind):
+    """A CameraInfo of a model visnav has no reader for (rational_polynomial, 8 coefficients) is named
+    in the error, not taken for a bag without one."""
+    info = camera_info_message(UnifiedCamera(160, 120, 0.0, 90.0, 90.0, 79.5, 59.5))
+    info = dataclasses.replace(info, distortion_model="rational_polynomial", d=np.zeros(8))
+    name = "b.bag" if kind == "rosbag1" else "b2"
+    log = write_bag(tmp_path / name, teach.frames, kind, "mono8", [("/camera/camera_info", CAMERA_INFO, NS, info)])
+    result = run("build-memory", log, "-o", tmp_path / "m.mcap")
+    assert_one_line_error(
+        result,
+        "has no camera.yaml attachment; its CameraInfo on /camera/camera_info is no camera visnav reads "
+        "(camera_info has distortion model 'rational_polynomial' with 8 coefficients;",
+        tmp_path / "m.mcap",
+    )
+    assert "pass --camera" in result.stderr
 
 
 def test_a_euroc_folder_of_two_cameras_needs_topic(teach, tmp_path):

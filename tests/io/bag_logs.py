@@ -18,6 +18,7 @@ from rosbags.rosbag2 import Writer as Writer2
 from rosbags.typesys import Stores, get_typestore
 
 from visnav_cli.io.mcap_read import iter_images
+from visnav_cli.io.mcap_write import camera_info
 
 ROS2 = get_typestore(Stores.ROS2_HUMBLE)
 ROS1 = get_typestore(Stores.ROS1_NOETIC)
@@ -70,6 +71,24 @@ def image_message(store: Any, stamp_ns: int, gray: np.ndarray, encoding: str, bi
         is_bigendian=int(big_endian),
         step=width * channels * pixels.dtype.itemsize,
         data=data,
+    )
+
+
+def camera_info_message(camera: Any) -> Any:
+    """A rosbags ROS 2 ``sensor_msgs/msg/CameraInfo`` of ``camera`` (the layout visnav writes)."""
+    t, info = ROS2.types, camera_info(10**9, camera)
+    return t["sensor_msgs/msg/CameraInfo"](
+        header=t["std_msgs/msg/Header"](stamp=t["builtin_interfaces/msg/Time"](sec=1, nanosec=0), frame_id="cam"),
+        height=info["height"],
+        width=info["width"],
+        distortion_model=info["distortion_model"],
+        d=np.array(info["d"]),
+        k=np.array(info["k"]),
+        r=np.array(info["r"]),
+        p=np.array(info["p"]),
+        binning_x=0,
+        binning_y=0,
+        roi=t["sensor_msgs/msg/RegionOfInterest"](x_offset=0, y_offset=0, height=0, width=0, do_rectify=False),
     )
 
 

@@ -10,14 +10,14 @@ import numpy as np
 import pytest
 from rosbags.rosbag2 import Writer
 
-from tests.io.bag_logs import ROS2, image_message, write_bag, write_euroc, write_folder
+from tests.io.bag_logs import ROS2, camera_info_message, image_message, write_bag, write_euroc, write_folder
 from tests.io.mcap_logs import encode, textured
 from visnav_cli.camera.kannala_brandt import KannalaBrandtCamera
 from visnav_cli.errors import ConfigError, McapError
 from visnav_cli.io.camera_files import parse_camera
 from visnav_cli.io.image_logs import iter_log_images, open_image_source
 from visnav_cli.io.mcap_records import ReadStats
-from visnav_cli.io.mcap_write import Ros2McapWriter, camera_info, mono8_image
+from visnav_cli.io.mcap_write import Ros2McapWriter, mono8_image
 from visnav_cli.io.ros_msgs import IMAGE
 
 NS = 1_000_000_000
@@ -215,24 +215,6 @@ def test_a_bag_of_undecodable_frames_only_is_one_line(tmp_path):
         _read(bag)
 
 
-def _camera_info_message(camera) -> object:
-    """A rosbags ROS 2 ``sensor_msgs/msg/CameraInfo`` of ``camera`` (the layout visnav writes)."""
-    t, info = ROS2.types, camera_info(NS, camera)
-    return t["sensor_msgs/msg/CameraInfo"](
-        header=t["std_msgs/msg/Header"](stamp=t["builtin_interfaces/msg/Time"](sec=1, nanosec=0), frame_id="cam"),
-        height=info["height"],
-        width=info["width"],
-        distortion_model=info["distortion_model"],
-        d=np.array(info["d"]),
-        k=np.array(info["k"]),
-        r=np.array(info["r"]),
-        p=np.array(info["p"]),
-        binning_x=0,
-        binning_y=0,
-        roi=t["sensor_msgs/msg/RegionOfInterest"](x_offset=0, y_offset=0, height=0, width=0, do_rectify=False),
-    )
-
-
 @pytest.mark.parametrize("kind", ["rosbag2-mcap", "rosbag1"])
 def test_a_stereo_bag_gives_each_image_topic_its_own_camera_info(tmp_path, kind):
     """Each image topic takes the CameraInfo beside it (``/right/image_raw`` -> ``/right/camera_info``),
@@ -240,8 +222,8 @@ def test_a_stereo_bag_gives_each_image_topic_its_own_camera_info(tmp_path, kind)
     left = KannalaBrandtCamera(40, 30, 20.0, 20.0, 19.5, 14.5, 0.01)
     right = KannalaBrandtCamera(40, 30, 22.0, 22.0, 19.0, 15.0, -0.02)
     info = "sensor_msgs/msg/CameraInfo"
-    messages = [("/left/camera_info", info, NS, _camera_info_message(left))]
-    messages.append(("/right/camera_info", info, NS, _camera_info_message(right)))
+    messages = [("/left/camera_info", info, NS, camera_info_message(left))]
+    messages.append(("/right/camera_info", info, NS, camera_info_message(right)))
     path = write_bag(
         tmp_path / ("b.bag" if kind == "rosbag1" else "b2"), FRAMES, kind, "mono8", messages,
         topic=("/left/image_raw", "/right/image_raw"),

@@ -306,7 +306,8 @@ def memory_from_log(
     logged, logged_text = None, log.attachments.get("camera.yaml", b"").decode("utf-8", errors="replace")
     if camera is None:
         if not logged_text:
-            raise CameraError(f"{teach} has no camera.yaml attachment: pass --camera")
+            note = f"; {log.camera_note}" if log.camera_note else ""
+            raise CameraError(f"{teach} has no camera.yaml attachment{note}: pass --camera")
         cam, camera_text = parse_camera(logged_text, f"{teach} (camera.yaml attachment)"), logged_text
     else:
         cam, camera_text = load_camera(camera)

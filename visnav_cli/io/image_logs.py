@@ -45,7 +45,8 @@ class ImageSource:
     """An image log that is not an MCAP file, opened: ``topic`` is the bag topic, the dataset's
     camera (``cam0``) or the folder's name; ``files`` (stamp_ns, file) of a folder layout;
     ``types`` a bag's topics -> message type; ``attachments`` holds ``camera.yaml`` when a bag's
-    CameraInfo gives a camera (any model camera_from_camera_info reads)."""
+    CameraInfo gives a camera (any model camera_from_camera_info reads), ``camera_note`` why it
+    gives none when it has one."""
 
     path: Path
     layout: Layout
@@ -54,6 +55,7 @@ class ImageSource:
     types: dict[str, str] = field(default_factory=dict)
     files: tuple[tuple[int, Path], ...] = ()
     attachments: dict[str, bytes] = field(default_factory=dict)
+    camera_note: str = ""
 
     def frames(self, stats: ReadStats) -> Iterator[ImageFrame]:
         """The images in recording order (see the module's docstring)."""
@@ -180,15 +182,17 @@ def _camera_info_topic(image_topic: str, camera_topics: list[str]) -> str | None
     return camera_topics[0] if len(camera_topics) == 1 else None
 
 
-def _camera_attachment(source: ImageSource, camera_topic: str | None) -> dict[str, bytes]:
-    """``{"camera.yaml": Kalibr text}`` of the first CameraInfo on ``camera_topic`` when visnav reads
-    its model (unified, plumb_bob, equidistant, ...), else {}."""
+def _camera_attachment(source: ImageSource, camera_topic: str | None) -> tuple[dict[str, bytes], str]:
+    """``({"camera.yaml": Kalibr text}, "")`` of the first CameraInfo on ``camera_topic`` when visnav
+    reads its model (unified, plumb_bob, equidistant, ...), else ``({}, why not)`` ("" without one)."""
     for _, msg in source.messages([camera_topic] if camera_topic else []):
         try:
-            return {"camera.yaml": kalibr_text(camera_from_camera_info(_lower_fields(msg))).encode("utf-8")}
-        except (CameraError, AttributeError, TypeError, ValueError, IndexError):
-            return {}
-    return {}
+            return {"camera.yaml": kalibr_text(camera_from_camera_info(_lower_fields(msg))).encode("utf-8")}, ""
+        except CameraError as e:
+            return {}, f"its CameraInfo on {camera_topic} is no camera visnav reads ({e})"
+        except (AttributeError, TypeError, ValueError, IndexError):
+            return {}, f"its CameraInfo on {camera_topic} is damaged"
+    return {}, ""
 
 
 def _open_bag_source(path: Path, layout: Layout, topic: str | None) -> ImageSource:
@@ -201,9 +205,8 @@ def _open_bag_source(path: Path, layout: Layout, topic: str | None) -> ImageSour
     chosen = choose_image_topic(path, topic, images, " with --topic")
     source = ImageSource(path, layout, chosen, counts[chosen], types)
     camera_topics = sorted(t for t, msgtype in types.items() if msgtype == CAMERA_INFO)
-    return dataclasses.replace(
-        source, attachments=_camera_attachment(source, _camera_info_topic(chosen, camera_topics))
-    )
+    attachments, note = _camera_attachment(source, _camera_info_topic(chosen, camera_topics))
+    return dataclasses.replace(source, attachments=attachments, camera_note=note)
 
 
 # --- folders ----------------------------------------------------------------------------

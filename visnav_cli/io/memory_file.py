@@ -338,7 +338,7 @@ def write_profile_table(memory: VisualMemory, path: Path) -> None:
 class TeachLog:
     """A teach log opened for :func:`teach_frames`: its image topic and image count, its
     attachments and metadata, its pose tables (stamps_ns (K,), poses (K, 3)) when it has them, and
-    the opened log when it is not an MCAP file."""
+    the opened log when it is not an MCAP file (``camera_note``: why its CameraInfo gives no camera)."""
 
     path: Path
     topic: str
@@ -348,6 +348,7 @@ class TeachLog:
     odom: PoseTable | None
     truth: PoseTable | None
     source: ImageSource | None = None  # None: an MCAP file
+    camera_note: str = ""
 
 
 #: Pose topics of a teach log read with it, and their types.
@@ -405,6 +406,7 @@ def open_teach_log(path: Path, topic: str | None = None, fps: float | None = Non
             tables.get(ODOM_TOPIC),
             tables.get(TRUTH_TOPIC),
             source,
+            source.camera_note,
         )
     metadata = read_metadata(check_mcap_file(path), ReadStats())
     kind = metadata.get("visnav", {}).get("kind")
