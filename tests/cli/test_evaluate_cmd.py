@@ -184,6 +184,13 @@ def test_a_log_of_another_camera_or_a_points_memory_is_refused(tmp_path, corrido
     assert_one_line_error(
         visnav("evaluate", corridor["memory"], other, "-o", out), "was recorded by another camera than", out
     )
+    pinhole, log = tmp_path / "pinhole.yaml", tmp_path / "pinhole.mcap"  # the memory's size, other rays
+    write_camera(UnifiedCamera(374, 240, 0.0, 150.0, 150.0, 186.5, 119.5), pinhole)
+    made = visnav("simulate", "teach", "--world", "corridor", "--path", path, "--camera", pinhole, "-o", log)
+    assert made.exit_code == 0, made.output
+    result = visnav("evaluate", corridor["memory"], log, "-o", out)
+    assert_one_line_error(result, "was recorded by another camera than", out)
+    assert "(a camera that puts rays" in result.stderr and "px from where the memory's does" in result.stderr
     points = tmp_path / "points.mcap"
     made = visnav(
         "simulate", "memory", "--world", "corridor", "--path", corridor["path"], "--camera", "paper-sim", "-o", points
