@@ -12,7 +12,7 @@ import pytest
 from cli_asserts import assert_one_line_error
 from typer.testing import CliRunner
 
-from tests.io.bag_logs import teach_frames, teach_messages, write_bag
+from tests.io.bag_logs import teach_frames, teach_messages, write_bag, write_folder
 from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.cli.main import app
 from visnav_cli.evaluation.open_loop_file import read_evaluation
@@ -229,3 +229,21 @@ def test_a_log_of_images_of_another_size_without_a_camera_is_refused(tmp_path, c
         out,
         out.with_suffix(".json"),
     )
+
+
+@pytest.mark.filterwarnings("error")  # matplotlib warned of a legend without entries, two lines on stderr
+def test_a_repeat_without_poses_evaluates_and_reports_without_pose_metrics(tmp_path, corridor):
+    """The right repeat's images as a plain folder (no poses, stamps from --fps): the keys and commands
+    only, the pose figures null, and the report still draws the evaluation's figures."""
+    folder = write_folder(tmp_path / "frames", teach_frames(corridor["right"]))
+    out = tmp_path / "eval.mcap"
+    result = visnav("evaluate", corridor["memory"], folder, "--fps", 4, "-o", out)
+    assert result.exit_code == 0, result.output
+    assert "none: no pose metrics" in result.output and "lateral offset" not in result.output
+    summary = json.loads(out.with_suffix(".json").read_text())
+    assert summary["pose_source"] == "" and summary["n_posed"] == 0 and summary["period_s"] == 0.25
+    assert summary["lateral_rms_m"] is None and summary["toward_share"] is None and summary["keys_reached"] > 0
+    assert read_evaluation(out)[1] is None  # no metrics, no /visnav/open_loop topic
+    report = visnav("report", out, "-o", tmp_path / "figures")
+    assert report.exit_code == 0, report.output
+    assert all((tmp_path / "figures" / name).is_file() for name in (*FIGURES, *OPEN_LOOP_FIGURES))

@@ -262,9 +262,10 @@ def _write(
             draw(fig, items, colours)
             for ax in fig.axes:
                 ax.grid(True, alpha=0.3)
-            if name == "top_view.png":
+            labelled = bool(fig.axes[0].get_legend_handles_labels()[0])  # not in an evaluation without poses
+            if labelled and name == "top_view.png":
                 fig.axes[0].legend(fontsize="small", loc="best")
-            else:  # beside the plot: over the time series it would hide data
+            elif labelled:  # beside the plot: over the time series it would hide data
                 fig.axes[0].legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
             path = Path(out_dir) / name
             with atomic_path(path) as tmp:
