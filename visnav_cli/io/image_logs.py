@@ -9,8 +9,10 @@ the names compared as numbers; stamps from ``--fps``).
 files a ``data.csv`` names. :meth:`ImageSource.frames` decodes while iterating, as
 :func:`~visnav_cli.io.mcap_read.iter_images` does: undecodable frames are skipped and counted in
 a :class:`~visnav_cli.io.mcap_records.ReadStats`, damage stops the reading and is noted there,
-McapError when not one frame could be decoded. Stamps are the messages' header stamps (the bag
-time when zero), the dataset's CSV, or ``index / fps``, in int nanoseconds.
+McapError when not one frame could be decoded. A bag's camera is its first CameraInfo on the
+image topic's sibling ``camera_info`` (else on the bag's only CameraInfo topic). Stamps are the
+messages' header stamps (the bag time when zero), the dataset's CSV, or ``index / fps``, in int
+nanoseconds.
 """
 
 from __future__ import annotations
