@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from visnav_cli.errors import ConfigError
-from visnav_cli.evaluation.report import FIGURES, write_report
+from visnav_cli.evaluation.report import FIGURES, write_open_loop_report, write_report
 from visnav_cli.evaluation.run import RunResult, RunSummary, StepTable
 
 
@@ -103,6 +103,9 @@ def test_report_overlays_runs_and_is_deterministic(tmp_path):
 def test_report_needs_a_run(tmp_path):
     with pytest.raises(ConfigError, match="at least one run"):
         write_report([], tmp_path)
+    assert list(tmp_path.iterdir()) == []
+    with pytest.raises(ConfigError, match="an open-loop report needs at least one evaluation"):
+        write_open_loop_report([], tmp_path)
     assert list(tmp_path.iterdir()) == []
 
 
