@@ -13,6 +13,7 @@ from rosbags.rosbag2 import Writer
 from tests.io.bag_logs import ROS2, camera_info_message, image_message, write_bag, write_euroc, write_folder
 from tests.io.mcap_logs import encode, textured
 from visnav_cli.camera.kannala_brandt import KannalaBrandtCamera
+from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.errors import ConfigError, McapError
 from visnav_cli.io.camera_files import parse_camera
 from visnav_cli.io.image_logs import iter_log_images, open_image_source
@@ -242,3 +243,18 @@ def test_a_plain_folder_of_unpadded_numbers_is_read_in_their_order(tmp_path):
         cv2.imwrite(str(root / f"frame_{i}.png"), np.full((8, 8), 10 * i, np.uint8))
     frames, _ = _read(root, fps=1.0)
     assert [int(f.gray[0, 0]) for f in frames] == [10 * i for i in range(12)]
+
+
+@pytest.mark.parametrize(
+    "camera",
+    [
+        UnifiedCamera(40, 30, 0.0, 30.0, 30.0, 19.5, 14.5, 0.0, -0.2, 0.05, 0.001, -0.001, k3=-0.01),  # plumb_bob
+        UnifiedCamera(40, 30, 1.1, 30.0, 30.0, 19.5, 14.5, 0.5, -0.2, 0.05),  # mei_unified with skew
+    ],
+)
+def test_a_bags_camera_info_gives_a_camera_kalibr_cannot_hold(tmp_path, camera):
+    """A pinhole's k3 and a skew have no place in a Kalibr camchain: the camera is kept as OpenCV YAML."""
+    info = [("/camera/camera_info", "sensor_msgs/msg/CameraInfo", NS, camera_info_message(camera))]
+    source = open_image_source(write_bag(tmp_path / "b2", FRAMES, "rosbag2-sqlite3", "mono8", info))
+    assert source is not None and source.camera_note == ""
+    assert parse_camera(source.attachments["camera.yaml"].decode(), "bag") == camera

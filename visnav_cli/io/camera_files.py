@@ -268,13 +268,16 @@ def write_camera(camera: CentralCamera, path: Path, fmt: CameraFormat = "kalibr"
         CameraError: the format cannot hold the camera (Kalibr: skew or k3; OpenCV: the double
             sphere and EUCM models), or an unknown format.
     """
-    if fmt == "kalibr":
-        text = kalibr_text(camera)
-        with atomic_path(path) as tmp:
-            tmp.write_text(text, encoding="utf-8")
-        return
-    if fmt != "opencv":
+    if fmt not in ("kalibr", "opencv"):
         raise CameraError(f"unknown camera file format {fmt!r} (supported: kalibr, opencv)")
+    text = kalibr_text(camera) if fmt == "kalibr" else opencv_text(camera)
+    with atomic_path(path) as tmp:
+        tmp.write_text(text, encoding="utf-8")
+
+
+def opencv_text(camera: CentralCamera) -> str:
+    """OpenCV FileStorage YAML text of the camera (module docstring). CameraError for the double
+    sphere and EUCM models, which have no OpenCV convention."""
     if isinstance(camera, UnifiedCamera):
         model = "pinhole" if camera.k3 else "omni"
     elif isinstance(camera, KannalaBrandtCamera):
@@ -282,14 +285,18 @@ def write_camera(camera: CentralCamera, path: Path, fmt: CameraFormat = "kalibr"
     else:
         raise CameraError(f"OpenCV has no file convention for the {type(camera).__name__} model: use --format kalibr")
     c = camera
-    with atomic_path(path) as tmp:
-        fs = cv2.FileStorage(str(tmp.with_suffix(".yaml")), cv2.FILE_STORAGE_WRITE)
-        fs.write("camera_model", model)
-        fs.write("image_width", c.width)
-        fs.write("image_height", c.height)
-        fs.write("K", c.K)
-        if model == "omni":
-            fs.write("xi", float(cast(UnifiedCamera, c).xi))
-        fs.write("D", c.D.reshape(1, -1))
-        fs.release()
-        tmp.with_suffix(".yaml").replace(tmp)
+    fs = cv2.FileStorage(".yaml", cv2.FILE_STORAGE_WRITE | cv2.FILE_STORAGE_MEMORY)
+    fs.write("camera_model", model)
+    fs.write("image_width", c.width)
+    fs.write("image_height", c.height)
+    fs.write("K", c.K)
+    if model == "omni":
+        fs.write("xi", float(cast(UnifiedCamera, c).xi))
+    fs.write("D", c.D.reshape(1, -1))
+    return str(fs.releaseAndGetString())
+
+
+def camera_text(camera: CentralCamera) -> str:
+    """The camera as file text: Kalibr YAML when a camchain holds it, else OpenCV YAML (a skew,
+    a pinhole's k3)."""
+    return kalibr_text(camera) if kalibr_fits(camera) else opencv_text(camera)

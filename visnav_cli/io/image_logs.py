@@ -28,7 +28,7 @@ from types import SimpleNamespace
 from typing import Any, Literal
 
 from visnav_cli.errors import CameraError, ConfigError, McapError
-from visnav_cli.io.camera_files import kalibr_text
+from visnav_cli.io.camera_files import camera_text
 from visnav_cli.io.image_bytes import decode_gray
 from visnav_cli.io.mcap_read import ImageFrame, _to_gray, camera_from_camera_info, iter_images
 from visnav_cli.io.mcap_records import IMAGE_TYPES, NS_PER_S, ReadStats
@@ -189,7 +189,7 @@ def _camera_attachment(source: ImageSource, camera_topic: str | None) -> tuple[d
     reads its model (unified, plumb_bob, equidistant, ...), else ``({}, why not)`` ("" without one)."""
     for _, msg in source.messages([camera_topic] if camera_topic else []):
         try:
-            return {"camera.yaml": kalibr_text(camera_from_camera_info(_lower_fields(msg))).encode("utf-8")}, ""
+            return {"camera.yaml": camera_text(camera_from_camera_info(_lower_fields(msg))).encode("utf-8")}, ""
         except CameraError as e:
             return {}, f"its CameraInfo on {camera_topic} is no camera visnav reads ({e})"
         except (AttributeError, TypeError, ValueError, IndexError):
