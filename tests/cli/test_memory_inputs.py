@@ -188,3 +188,19 @@ def test_a_bags_camera_info_gives_a_kannala_brandt_camera(tmp_path, kind):
     result = run("build-memory", bag, "-o", out, "--min-shared", 40)
     assert result.exit_code == 0, result.output
     assert read_memory(out).camera == camera
+
+
+def test_a_bags_plumb_bob_camera_info_with_k3_gives_the_pinhole_camera(tmp_path):
+    """A pinhole with k3 (no Kalibr file holds it: OpenCV YAML) through a bag's ``plumb_bob`` CameraInfo."""
+    camera = UnifiedCamera(160, 120, 0.0, 70.0, 70.0, 79.5, 59.5, 0.0, -0.05, 0.01, 0.0, 0.0, k3=-0.002)
+    write_camera(camera, tmp_path / "pinhole.yaml", "opencv")
+    path = tmp_path / "short.yaml"
+    path.write_text("name: short\nstart: [0.0, -1.0, 0.0]\nsegments:\n  - {kind: straight, length_m: 0.6}\n")
+    log = tmp_path / "teach.mcap"
+    args = ("simulate", "teach", "--world", "room", "--path", path, "--camera", tmp_path / "pinhole.yaml")
+    assert run(*args, "--fps", FPS, "-o", log).exit_code == 0
+    bag = write_bag(tmp_path / "bag", teach_frames(log), "rosbag2-sqlite3", "mono8", teach_messages(log))
+    out = tmp_path / "memory.mcap"
+    result = run("build-memory", bag, "-o", out, "--min-shared", 40)
+    assert result.exit_code == 0, result.output
+    assert read_memory(out).camera == camera
