@@ -91,6 +91,38 @@ def test_decompression_bombs_are_refused(data):
         decode_gray(data, "bomb")
 
 
+def _tiff_declaring(width: int, height: int, order: str = "<") -> bytes:
+    """A TIFF header whose first IFD declares ``width x height`` (ImageWidth LONG, ImageLength SHORT)."""
+    magic = b"II*\x00" if order == "<" else b"MM\x00*"
+    entries = struct.pack(order + "HHII", 256, 4, 1, width) + struct.pack(order + "HHIHH", 257, 3, 1, height, 0)
+    return magic + struct.pack(order + "I", 8) + struct.pack(order + "H", 2) + entries + struct.pack(order + "I", 0)
+
+
+@pytest.mark.parametrize("ext", [".tif", ".bmp", ".pgm", ".ppm"])
+def test_the_declared_size_of_the_other_folder_formats(ext):
+    gray = textured(5, (48, 64))
+    data = cv2.imencode(ext, cv2.cvtColor(gray, cv2.COLOR_GRAY2BGR) if ext == ".ppm" else gray)[1].tobytes()
+    assert declared_size(data) == (64, 48)
+    np.testing.assert_array_equal(decode_gray(data, "x"), cv2.imdecode(np.frombuffer(data, np.uint8), 0))
+    assert declared_size(b"P5\n# a comment\n640 # and another\n480\n255\n") == (640, 480)
+
+
+@pytest.mark.parametrize(
+    "data",
+    [
+        _tiff_declaring(20_000, 20_000),
+        _tiff_declaring(20_000, 20_000, ">"),
+        b"BM" + bytes(16) + struct.pack("<ii", 20_000, -20_000) + bytes(28),
+        b"P5\n20000 20000\n255\n",
+    ],
+    ids=["tiff", "tiff-big-endian", "bmp", "pgm"],
+)
+def test_bombs_in_the_other_folder_formats_are_refused(data):
+    """A folder of images may hold TIFF (deflate: a small file can declare gigapixels), BMP, PGM / PPM."""
+    with pytest.raises(McapError, match="declares a 20000x20000 image.*refused before decoding"):
+        decode_gray(data, "bomb")
+
+
 def test_the_limit():
     check_declared_size(MAX_IMAGE_PIXELS // 5000, 5000, "x")
     with pytest.raises(McapError, match="larger than 50 megapixels"):

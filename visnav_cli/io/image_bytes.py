@@ -1,5 +1,6 @@
-"""The size an image declares before it is decoded: raw ``width x height``, the PNG IHDR chunk and
-the JPEG SOF segment. An image declaring more than :data:`MAX_IMAGE_PIXELS` (a decompression
+"""The size an image declares before it is decoded: raw ``width x height``, the PNG IHDR chunk,
+the JPEG SOF segment, and the headers of the other files a folder of images may hold (TIFF's
+first IFD, BMP, PGM / PPM). An image declaring more than :data:`MAX_IMAGE_PIXELS` (a decompression
 bomb, or a damaged size field) is refused with one line before any decoder allocates for it."""
 
 from __future__ import annotations
@@ -28,9 +29,46 @@ def check_declared_size(width: int, height: int, what: str) -> None:
         )
 
 
+def _tiff_size(data: bytes) -> tuple[int, int] | None:
+    """ImageWidth (256) and ImageLength (257) of a TIFF's first IFD (SHORT or LONG values); None
+    for a cut file."""
+    if len(data) < 8:
+        return None
+    order = "<" if data[:4] == b"II*\x00" else ">"
+    (ifd,) = struct.unpack(order + "I", data[4:8])
+    if len(data) < ifd + 2:
+        return None
+    (n,) = struct.unpack(order + "H", data[ifd : ifd + 2])
+    size: dict[int, int] = {}
+    for at in range(ifd + 2, min(ifd + 2 + 12 * n, len(data) - 11), 12):
+        tag, kind = struct.unpack(order + "HH", data[at : at + 4])
+        if tag in (256, 257) and kind in (3, 4):
+            size[tag] = struct.unpack(
+                order + ("H" if kind == 3 else "I"), data[at + 8 : at + (10 if kind == 3 else 12)]
+            )[0]
+    return (size[256], size[257]) if len(size) == 2 else None
+
+
+def _other_size(data: bytes) -> tuple[int, int] | None:
+    """``(width, height)`` a BMP or PGM / PPM header declares; None for another or a cut header."""
+    if data[:2] == b"BM" and len(data) >= 26:
+        width, height = struct.unpack("<ii", data[18:26])
+        return abs(width), abs(height)  # a negative height is a top-down BMP
+    if data[:1] == b"P" and data[1:2] in b"123456":  # Netpbm: magic, width, height, '#' comments
+        words = [w for line in data[2:].split(b"\n") for w in line.split(b"#")[0].split()]
+        if len(words) >= 2 and words[0].isdigit() and words[1].isdigit():
+            return int(words[0]), int(words[1])
+    return None
+
+
 def declared_size(data: bytes | np.ndarray) -> tuple[int, int] | None:
-    """``(width, height)`` a PNG or JPEG declares in its header; None for another or a cut header."""
+    """``(width, height)`` a PNG, JPEG, TIFF, BMP or PGM / PPM declares in its header; None for
+    another or a cut header."""
     head = bytes(data[:8])
+    if head[:4] in (b"II*\x00", b"MM\x00*"):
+        return _tiff_size(bytes(data))  # its first IFD may follow the pixels
+    if head[:2] != b"\xff\xd8" and head != PNG_SIGNATURE:
+        return _other_size(bytes(data[:4096]))
     if head == PNG_SIGNATURE:
         ihdr = bytes(data[8:24])
         if len(ihdr) == 16 and ihdr[4:8] == b"IHDR":
