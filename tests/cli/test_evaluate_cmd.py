@@ -6,12 +6,13 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import cv2
 import numpy as np
 import pytest
 from cli_asserts import assert_one_line_error
 from typer.testing import CliRunner
 
-from tests.io.bag_logs import teach_frames, teach_messages, write_bag
+from tests.io.bag_logs import teach_frames, teach_messages, write_bag, write_folder
 from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.cli.main import app
 from visnav_cli.evaluation.open_loop_file import read_evaluation
@@ -183,6 +184,13 @@ def test_a_log_of_another_camera_or_a_points_memory_is_refused(tmp_path, corrido
     assert_one_line_error(
         visnav("evaluate", corridor["memory"], other, "-o", out), "was recorded by another camera than", out
     )
+    pinhole, log = tmp_path / "pinhole.yaml", tmp_path / "pinhole.mcap"  # the memory's size, other rays
+    write_camera(UnifiedCamera(374, 240, 0.0, 150.0, 150.0, 186.5, 119.5), pinhole)
+    made = visnav("simulate", "teach", "--world", "corridor", "--path", path, "--camera", pinhole, "-o", log)
+    assert made.exit_code == 0, made.output
+    result = visnav("evaluate", corridor["memory"], log, "-o", out)
+    assert_one_line_error(result, "was recorded by another camera than", out)
+    assert "(a camera that puts rays" in result.stderr and "px from where the memory's does" in result.stderr
     points = tmp_path / "points.mcap"
     made = visnav(
         "simulate", "memory", "--world", "corridor", "--path", corridor["path"], "--camera", "paper-sim", "-o", points
@@ -206,3 +214,36 @@ def test_a_repeat_log_as_a_ros1_bag_evaluates_as_its_mcap(tmp_path, corridor, ev
     assert ours["pose_source"] == "/ground_truth/pose"
     for key in ("n_frames", "n_evaluated", "toward_share", "key_within_one_share", "lateral_mean_m"):
         assert ours[key] == theirs[key], key
+
+
+def test_a_log_of_images_of_another_size_without_a_camera_is_refused(tmp_path, corridor):
+    """A plain folder has no camera.yaml to compare: its images' size is checked against the memory's camera."""
+    folder = tmp_path / "frames"
+    folder.mkdir()
+    for index in range(3):
+        cv2.imwrite(str(folder / f"frame_{index}.png"), np.full((64, 96), 100, np.uint8))
+    out = tmp_path / "eval.mcap"
+    assert_one_line_error(
+        visnav("evaluate", corridor["memory"], folder, "--fps", 4, "-o", out),
+        "the log's image 0 is 96x64, the memory's camera 374x240: evaluate a log of the memory's camera",
+        out,
+        out.with_suffix(".json"),
+    )
+
+
+@pytest.mark.filterwarnings("error")  # matplotlib warned of a legend without entries, two lines on stderr
+def test_a_repeat_without_poses_evaluates_and_reports_without_pose_metrics(tmp_path, corridor):
+    """The right repeat's images as a plain folder (no poses, stamps from --fps): the keys and commands
+    only, the pose figures null, and the report still draws the evaluation's figures."""
+    folder = write_folder(tmp_path / "frames", teach_frames(corridor["right"]))
+    out = tmp_path / "eval.mcap"
+    result = visnav("evaluate", corridor["memory"], folder, "--fps", 4, "-o", out)
+    assert result.exit_code == 0, result.output
+    assert "none: no pose metrics" in result.output and "lateral offset" not in result.output
+    summary = json.loads(out.with_suffix(".json").read_text())
+    assert summary["pose_source"] == "" and summary["n_posed"] == 0 and summary["period_s"] == 0.25
+    assert summary["lateral_rms_m"] is None and summary["toward_share"] is None and summary["keys_reached"] > 0
+    assert read_evaluation(out)[1] is None  # no metrics, no /visnav/open_loop topic
+    report = visnav("report", out, "-o", tmp_path / "figures")
+    assert report.exit_code == 0, report.output
+    assert all((tmp_path / "figures" / name).is_file() for name in (*FIGURES, *OPEN_LOOP_FIGURES))

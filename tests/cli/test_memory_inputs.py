@@ -5,6 +5,7 @@ the memory the MCAP original gives: the same keys for lossless images, within on
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from pathlib import Path
 
@@ -13,12 +14,13 @@ import pytest
 from cli_asserts import assert_one_line_error
 from typer.testing import CliRunner
 
-from tests.io.bag_logs import teach_frames, teach_messages, write_bag, write_euroc, write_folder
+from tests.io.bag_logs import camera_info_message, teach_frames, teach_messages, write_bag, write_euroc, write_folder
 from visnav_cli.camera.kannala_brandt import KannalaBrandtCamera
 from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.cli.main import app
 from visnav_cli.io.camera_files import write_camera
 from visnav_cli.io.memory_file import read_memory
+from visnav_cli.io.ros_msgs import CAMERA_INFO
 from visnav_cli.memory.visual_memory import VisualMemory
 
 NS = 1_000_000_000
@@ -144,6 +146,24 @@ def test_a_bag_without_camera_info_needs_camera(teach, tmp_path):
     assert_one_line_error(result, "has no camera.yaml attachment: pass --camera", tmp_path / "m.mcap")
 
 
+@pytest.mark.parametrize("kind", ["rosbag1", "rosbag2-sqlite3"])
+def test_a_bag_whose_camera_info_visnav_cannot_read_says_why(teach, tmp_path, kind):
+    """A CameraInfo of a model visnav has no reader for (rational_polynomial, 8 coefficients) is named
+    in the error, not taken for a bag without one."""
+    info = camera_info_message(UnifiedCamera(160, 120, 0.0, 90.0, 90.0, 79.5, 59.5))
+    info = dataclasses.replace(info, distortion_model="rational_polynomial", d=np.zeros(8))
+    name = "b.bag" if kind == "rosbag1" else "b2"
+    log = write_bag(tmp_path / name, teach.frames, kind, "mono8", [("/camera/camera_info", CAMERA_INFO, NS, info)])
+    result = run("build-memory", log, "-o", tmp_path / "m.mcap")
+    assert_one_line_error(
+        result,
+        "has no camera.yaml attachment; its CameraInfo on /camera/camera_info is no camera visnav reads "
+        "(camera_info has distortion model 'rational_polynomial' with 8 coefficients;",
+        tmp_path / "m.mcap",
+    )
+    assert "pass --camera" in result.stderr
+
+
 def test_a_euroc_folder_of_two_cameras_needs_topic(teach, tmp_path):
     log = write_euroc(tmp_path / "euroc", teach.frames, ("cam0", "cam1"))
     result = run("build-memory", log, "-o", tmp_path / "m.mcap", "--camera", teach.camera)
@@ -164,6 +184,22 @@ def test_a_bags_camera_info_gives_a_kannala_brandt_camera(tmp_path, kind):
     bag = write_bag(
         tmp_path / ("bag.bag" if kind == "rosbag1" else "bag"), teach_frames(log), kind, "mono8", teach_messages(log)
     )
+    out = tmp_path / "memory.mcap"
+    result = run("build-memory", bag, "-o", out, "--min-shared", 40)
+    assert result.exit_code == 0, result.output
+    assert read_memory(out).camera == camera
+
+
+def test_a_bags_plumb_bob_camera_info_with_k3_gives_the_pinhole_camera(tmp_path):
+    """A pinhole with k3 (no Kalibr file holds it: OpenCV YAML) through a bag's ``plumb_bob`` CameraInfo."""
+    camera = UnifiedCamera(160, 120, 0.0, 70.0, 70.0, 79.5, 59.5, 0.0, -0.05, 0.01, 0.0, 0.0, k3=-0.002)
+    write_camera(camera, tmp_path / "pinhole.yaml", "opencv")
+    path = tmp_path / "short.yaml"
+    path.write_text("name: short\nstart: [0.0, -1.0, 0.0]\nsegments:\n  - {kind: straight, length_m: 0.6}\n")
+    log = tmp_path / "teach.mcap"
+    args = ("simulate", "teach", "--world", "room", "--path", path, "--camera", tmp_path / "pinhole.yaml")
+    assert run(*args, "--fps", FPS, "-o", log).exit_code == 0
+    bag = write_bag(tmp_path / "bag", teach_frames(log), "rosbag2-sqlite3", "mono8", teach_messages(log))
     out = tmp_path / "memory.mcap"
     result = run("build-memory", bag, "-o", out, "--min-shared", 40)
     assert result.exit_code == 0, result.output

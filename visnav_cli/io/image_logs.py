@@ -1,21 +1,25 @@
 """Image logs in the layouts other than our own MCAP, read the same way: rosbag2 (a folder with
 ``metadata.yaml``, mcap or sqlite3 storage, or a bare ``.db3`` file), ROS 1 ``.bag`` files (both
 through the ``rosbags`` library), EuRoC / TUM-VI folders (``mav0/camN/data.csv`` naming
-``mav0/camN/data/<stamp_ns>.png``) and plain folders of images (stamps from ``--fps``).
+``mav0/camN/data/<stamp_ns>.png``) and plain folders of images (in name order, the numbers in
+the names compared as numbers; stamps from ``--fps``).
 
 :func:`open_image_source` says which layout a path is (None: an MCAP file, read by
 :mod:`.mcap_read`) and checks it: the camera (a bag's image topic, a dataset's ``camN``), the
 files a ``data.csv`` names. :meth:`ImageSource.frames` decodes while iterating, as
 :func:`~visnav_cli.io.mcap_read.iter_images` does: undecodable frames are skipped and counted in
 a :class:`~visnav_cli.io.mcap_records.ReadStats`, damage stops the reading and is noted there,
-McapError when not one frame could be decoded. Stamps are the messages' header stamps (the bag
-time when zero), the dataset's CSV, or ``index / fps``, in int nanoseconds.
+McapError when not one frame could be decoded. A bag's camera is its first CameraInfo on the
+image topic's sibling ``camera_info`` (else on the bag's only CameraInfo topic). Stamps are the
+messages' header stamps (the bag time when zero), the dataset's CSV, or ``index / fps``, in int
+nanoseconds.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+import re
 from collections.abc import Callable, Collection, Iterator
 from contextlib import contextmanager, suppress
 from dataclasses import dataclass, field
@@ -24,7 +28,7 @@ from types import SimpleNamespace
 from typing import Any, Literal
 
 from visnav_cli.errors import CameraError, ConfigError, McapError
-from visnav_cli.io.camera_files import kalibr_text
+from visnav_cli.io.camera_files import camera_text
 from visnav_cli.io.image_bytes import decode_gray
 from visnav_cli.io.mcap_read import ImageFrame, _to_gray, camera_from_camera_info, iter_images
 from visnav_cli.io.mcap_records import IMAGE_TYPES, NS_PER_S, ReadStats
@@ -43,7 +47,8 @@ class ImageSource:
     """An image log that is not an MCAP file, opened: ``topic`` is the bag topic, the dataset's
     camera (``cam0``) or the folder's name; ``files`` (stamp_ns, file) of a folder layout;
     ``types`` a bag's topics -> message type; ``attachments`` holds ``camera.yaml`` when a bag's
-    CameraInfo gives a camera (any model camera_from_camera_info reads)."""
+    CameraInfo gives a camera (any model camera_from_camera_info reads), ``camera_note`` why it
+    gives none when it has one."""
 
     path: Path
     layout: Layout
@@ -52,6 +57,7 @@ class ImageSource:
     types: dict[str, str] = field(default_factory=dict)
     files: tuple[tuple[int, Path], ...] = ()
     attachments: dict[str, bytes] = field(default_factory=dict)
+    camera_note: str = ""
 
     def frames(self, stats: ReadStats) -> Iterator[ImageFrame]:
         """The images in recording order (see the module's docstring)."""
@@ -167,14 +173,28 @@ def _lower_fields(msg: Any) -> Any:
     return SimpleNamespace(**{f.name.lower(): getattr(msg, f.name) for f in dataclasses.fields(msg)})
 
 
-def _camera_attachment(source: ImageSource, camera_topics: list[str]) -> dict[str, bytes]:
-    """``{"camera.yaml": Kalibr text}`` of the first CameraInfo when visnav reads its model (unified, plumb_bob, equidistant, ...), else {}."""
-    for _, msg in source.messages(camera_topics[:1]):
+def _camera_info_topic(image_topic: str, camera_topics: list[str]) -> str | None:
+    """The CameraInfo topic of ``image_topic``: image_transport's sibling ``camera_info`` of the
+    image's base topic (``/left/image_raw`` and ``/left/image_raw/compressed`` -> ``/left/camera_info``),
+    else the bag's only CameraInfo topic; None when there is neither (several, none of them the image's)."""
+    base = image_topic.removesuffix("/compressed")
+    sibling = base.rsplit("/", 1)[0] + "/camera_info"
+    if sibling in camera_topics:
+        return sibling
+    return camera_topics[0] if len(camera_topics) == 1 else None
+
+
+def _camera_attachment(source: ImageSource, camera_topic: str | None) -> tuple[dict[str, bytes], str]:
+    """``({"camera.yaml": Kalibr text}, "")`` of the first CameraInfo on ``camera_topic`` when visnav
+    reads its model (unified, plumb_bob, equidistant, ...), else ``({}, why not)`` ("" without one)."""
+    for _, msg in source.messages([camera_topic] if camera_topic else []):
         try:
-            return {"camera.yaml": kalibr_text(camera_from_camera_info(_lower_fields(msg))).encode("utf-8")}
-        except (CameraError, AttributeError, TypeError, ValueError, IndexError):
-            return {}
-    return {}
+            return {"camera.yaml": camera_text(camera_from_camera_info(_lower_fields(msg))).encode("utf-8")}, ""
+        except CameraError as e:
+            return {}, f"its CameraInfo on {camera_topic} is no camera visnav reads ({e})"
+        except (AttributeError, TypeError, ValueError, IndexError):
+            return {}, f"its CameraInfo on {camera_topic} is damaged"
+    return {}, ""
 
 
 def _open_bag_source(path: Path, layout: Layout, topic: str | None) -> ImageSource:
@@ -187,7 +207,8 @@ def _open_bag_source(path: Path, layout: Layout, topic: str | None) -> ImageSour
     chosen = choose_image_topic(path, topic, images, " with --topic")
     source = ImageSource(path, layout, chosen, counts[chosen], types)
     camera_topics = sorted(t for t, msgtype in types.items() if msgtype == CAMERA_INFO)
-    return dataclasses.replace(source, attachments=_camera_attachment(source, camera_topics))
+    attachments, note = _camera_attachment(source, _camera_info_topic(chosen, camera_topics))
+    return dataclasses.replace(source, attachments=attachments, camera_note=note)
 
 
 # --- folders ----------------------------------------------------------------------------
@@ -219,13 +240,20 @@ def _euroc_files(csv_path: Path) -> tuple[tuple[int, Path], ...]:
     return tuple(files)
 
 
+def _name_order(path: Path) -> tuple[list[str | int], str]:
+    """Sort key of a file name with its numbers compared as numbers: ``frame_2`` before ``frame_10``
+    (then the name: ``frame_07`` before ``frame_7``)."""
+    parts = re.split(r"(\d+)", path.name)  # text, number, text, ...
+    return [int(part) if i % 2 else part for i, part in enumerate(parts)], path.name
+
+
 def _folder_source(path: Path, topic: str | None, fps: float | None) -> ImageSource:
     cameras = _euroc_cameras(path)
     if cameras:
         name = choose_image_topic(path, topic, list(cameras), " with --topic")
         files = _euroc_files(cameras[name] / "data.csv")
         return ImageSource(path, "euroc", name, len(files), files=files)
-    images = sorted(p for p in path.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES and p.is_file())
+    images = sorted((p for p in path.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES and p.is_file()), key=_name_order)
     if not images:
         raise McapError(
             f"{path} is a directory with no bag (metadata.yaml), no EuRoC / TUM-VI cameras "
