@@ -89,25 +89,50 @@ def _same(value: str, wanted: Any) -> bool:
         return value == _text(wanted)
 
 
+def _best(found: list[dict[str, Any]]) -> dict[str, Any]:
+    """The most completed runs, then the smallest median RMS."""
+    return sorted(found, key=lambda c: (-c["completed"], np.nan_to_num(c["rms_median"], nan=np.inf)))[0]
+
+
+def _near(mine: dict[str, Any], best: dict[str, Any]) -> bool:
+    if mine["completed"] != best["completed"]:
+        return False
+    return best["completed"] == 0 or mine["rms_median"] <= NEAR_BEST * best["rms_median"]
+
+
+def _cell_text(cell: dict[str, Any], keys: list[str]) -> str:
+    rms = "no run completed" if cell["completed"] == 0 else f"{100 * cell['rms_median']:.2f} cm"
+    values = ", ".join(f"{k} {cell['values'][k]}" for k in keys)
+    return f"{values} ({cell['completed']} of {cell['runs']}, {rms})"
+
+
 def verdict(part: dict[str, Any], found: list[dict[str, Any]]) -> tuple[str, bool | None]:
-    """The sentence on the paper's setting against the part's best cell, and whether it is near."""
-    ranked = sorted(found, key=lambda c: (-c["completed"], c["rms_median"]))
-    best = ranked[0]
-    name = ", ".join(f"{k} {v}" for k, v in best["values"].items())
+    """The sentence on the paper's setting against the part's best cell, and whether it is near.
+    Where the grid has keys the setting does not fix (a condition such as the noise), the setting
+    is compared with the best cell at each of their values, and is near only if near at every one."""
+    keys = list(found[0]["values"])
     if "default" not in part:
-        return f"Best cell: {name} (median RMS {100 * best['rms_median']:.2f} cm).", None
-    default = [c for c in found if all(_same(c["values"][k], v) for k, v in part["default"].items())]
-    mine = ", ".join(f"{k} {v}" for k, v in part["default"].items())
-    if not default:
-        return f"The paper's setting ({mine}) is not in this grid.", None
-    d = default[0]
-    near = d["completed"] == best["completed"] and d["rms_median"] <= NEAR_BEST * best["rms_median"]
-    where = "the best cell" if d is best else f"the best cell is {name}"
+        return f"Best cell: {_cell_text(_best(found), keys)}.", None
+    fixed = list(part["default"])
+    others = [k for k in keys if k not in fixed]
+    mine_text = ", ".join(f"{k} {v}" for k, v in part["default"].items())
+    slices: dict[tuple[str, ...], list[dict[str, Any]]] = {}
+    for c in found:
+        slices.setdefault(tuple(c["values"][k] for k in others), []).append(c)
+    sentences, near_all = [], True
+    for cells_ in slices.values():
+        mine = [c for c in cells_ if all(_same(c["values"][k], v) for k, v in part["default"].items())]
+        if not mine:
+            return f"The paper's setting ({mine_text}) is not in this grid.", None
+        best, near = _best(cells_), _near(mine[0], _best(cells_))
+        near_all &= near
+        where = "itself the best" if mine[0] is best else f"the best is {_cell_text(best, fixed)}"
+        at = "at " + ", ".join(f"{k} {mine[0]['values'][k]}" for k in others) + ": " if others else ""
+        sentences.append(f"{at}{_cell_text(mine[0], fixed)}, {where}, {'near' if near else 'not near'}")
     return (
-        f"The paper's setting ({mine}) completes {d['completed']} of {d['runs']} runs with a median RMS of "
-        f"{100 * d['rms_median']:.2f} cm; {where} ({best['completed']} of {best['runs']}, "
-        f"{100 * best['rms_median']:.2f} cm): **{'near' if near else 'not near'} the best**.",
-        near,
+        f"The paper's setting ({mine_text}) against the best cell: {'; '.join(sentences)}. "
+        f"**{'Near' if near_all else 'Not near'} the best.**",
+        near_all,
     )
 
 
