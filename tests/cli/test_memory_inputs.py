@@ -87,10 +87,10 @@ CAMERA = "the teach run's camera file"
 #: name -> (make the input, extra options, lossless, carries the teach log's poses and camera_info)
 LAYOUTS = {
     "rosbag2 mcap folder, mono8": (_bag("rosbag2-mcap", "mono8"), (), True, True),
-    # read as an MCAP file, whose camera is its camera.yaml attachment only
+    # read as an MCAP file: no camera.yaml attachment, so its camera comes from its CameraInfo
     "rosbag2 .mcap file, mono16 big-endian": (
         _inside(_bag("rosbag2-mcap", "mono16", big_endian=True), ".mcap"),
-        ("--camera", CAMERA),
+        (),
         True,
         True,
     ),

@@ -9,8 +9,9 @@ the names compared as numbers; stamps from ``--fps``).
 files a ``data.csv`` names. :meth:`ImageSource.frames` decodes while iterating, as
 :func:`~visnav_cli.io.mcap_read.iter_images` does: undecodable frames are skipped and counted in
 a :class:`~visnav_cli.io.mcap_records.ReadStats`, damage stops the reading and is noted there,
-McapError when not one frame could be decoded. A bag's camera is its first CameraInfo on the
-image topic's sibling ``camera_info`` (else on the bag's only CameraInfo topic). Stamps are the
+McapError when not one frame could be decoded. A bag's camera (and an MCAP log's without a
+``camera.yaml`` attachment) is its first CameraInfo on the image topic's sibling ``camera_info``
+(else on the log's only CameraInfo topic). Stamps are the
 messages' header stamps (the bag time when zero), the dataset's CSV, or ``index / fps``, in int
 nanoseconds.
 """
@@ -173,10 +174,12 @@ def _lower_fields(msg: Any) -> Any:
     return SimpleNamespace(**{f.name.lower(): getattr(msg, f.name) for f in dataclasses.fields(msg)})
 
 
-def _camera_info_topic(image_topic: str, camera_topics: list[str]) -> str | None:
+def camera_info_topic(image_topic: str, types: dict[str, str]) -> str | None:
     """The CameraInfo topic of ``image_topic``: image_transport's sibling ``camera_info`` of the
     image's base topic (``/left/image_raw`` and ``/left/image_raw/compressed`` -> ``/left/camera_info``),
-    else the bag's only CameraInfo topic; None when there is neither (several, none of them the image's)."""
+    else the log's only CameraInfo topic; None when there is neither (several, none of them the
+    image's). ``types``: the log's topics -> message type."""
+    camera_topics = sorted(t for t, msgtype in types.items() if msgtype == CAMERA_INFO)
     base = image_topic.removesuffix("/compressed")
     sibling = base.rsplit("/", 1)[0] + "/camera_info"
     if sibling in camera_topics:
@@ -184,10 +187,13 @@ def _camera_info_topic(image_topic: str, camera_topics: list[str]) -> str | None
     return camera_topics[0] if len(camera_topics) == 1 else None
 
 
-def _camera_attachment(source: ImageSource, camera_topic: str | None) -> tuple[dict[str, bytes], str]:
-    """``({"camera.yaml": Kalibr text}, "")`` of the first CameraInfo on ``camera_topic`` when visnav
-    reads its model (unified, plumb_bob, equidistant, ...), else ``({}, why not)`` ("" without one)."""
-    for _, msg in source.messages([camera_topic] if camera_topic else []):
+def camera_attachment(
+    messages: Callable[[list[str]], Iterator[tuple[str, Any]]], camera_topic: str | None
+) -> tuple[dict[str, bytes], str]:
+    """``({"camera.yaml": camera file text}, "")`` of the first CameraInfo on ``camera_topic`` (read
+    with ``messages(topics)``, ``(topic, decoded message)`` in log order) when visnav reads its model
+    (unified, plumb_bob, equidistant, ...), else ``({}, why not)`` ("" without one)."""
+    for _, msg in messages([camera_topic]) if camera_topic else ():
         try:
             return {"camera.yaml": camera_text(camera_from_camera_info(_lower_fields(msg))).encode("utf-8")}, ""
         except CameraError as e:
@@ -206,8 +212,7 @@ def _open_bag_source(path: Path, layout: Layout, topic: str | None) -> ImageSour
     images = sorted(t for t, msgtype in types.items() if msgtype in _BAG_IMAGE_TYPES)
     chosen = choose_image_topic(path, topic, images, " with --topic")
     source = ImageSource(path, layout, chosen, counts[chosen], types)
-    camera_topics = sorted(t for t, msgtype in types.items() if msgtype == CAMERA_INFO)
-    attachments, note = _camera_attachment(source, _camera_info_topic(chosen, camera_topics))
+    attachments, note = camera_attachment(source.messages, camera_info_topic(chosen, types))
     return dataclasses.replace(source, attachments=attachments, camera_note=note)
 
 

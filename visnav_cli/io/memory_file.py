@@ -48,7 +48,7 @@ from visnav_cli.io import mcap_write as mw
 from visnav_cli.io import ros_msgs
 from visnav_cli.io.atomic import atomic_path, check_output_path
 from visnav_cli.io.config import T, build, parse_yaml, to_plain
-from visnav_cli.io.image_logs import ImageSource, open_image_source
+from visnav_cli.io.image_logs import ImageSource, camera_attachment, camera_info_topic, open_image_source
 from visnav_cli.io.mcap_read import camera_from_camera_info, iter_images, iter_messages
 from visnav_cli.io.mcap_records import ReadStats, check_mcap_file
 from visnav_cli.io.mcap_summary import (
@@ -390,7 +390,9 @@ def open_teach_log(path: Path, topic: str | None = None, fps: float | None = Non
     """Check a teach log and read what precedes the images: topic, counts, attachments, poses.
 
     The log is an MCAP file, or any layout of :mod:`.image_logs` (a rosbag2 folder or .db3, a
-    ROS 1 bag, a EuRoC / TUM-VI folder, a plain folder of images with ``fps``). Raises McapError
+    ROS 1 bag, a EuRoC / TUM-VI folder, a plain folder of images with ``fps``). An MCAP file
+    without a ``camera.yaml`` attachment (one ``ros2 bag record`` wrote) gets its camera from its
+    CameraInfo as a bag does (:func:`~visnav_cli.io.image_logs.camera_info_topic`). Raises McapError
     when it is not readable, has no image topic, or several without ``topic``.
     """
     path = Path(path)
@@ -422,14 +424,12 @@ def open_teach_log(path: Path, topic: str | None = None, fps: float | None = Non
     types = {t.topic: t.msgtype for t in summary.topics}
     count = sum(t.count for t in summary.topics if t.topic == topic)
     tables = _pose_tables(types, _mcap_messages(path))
+    attachments, note = read_attachments(path, ReadStats()), ""
+    if "camera.yaml" not in attachments:  # a log ros2 bag record wrote: the camera of its CameraInfo
+        camera, note = camera_attachment(_mcap_messages(path), camera_info_topic(topic, types))
+        attachments |= camera
     return TeachLog(
-        path,
-        topic,
-        count,
-        read_attachments(path, ReadStats()),
-        metadata,
-        tables.get(ODOM_TOPIC),
-        tables.get(TRUTH_TOPIC),
+        path, topic, count, attachments, metadata, tables.get(ODOM_TOPIC), tables.get(TRUTH_TOPIC), camera_note=note
     )
 
 
