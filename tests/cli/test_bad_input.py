@@ -535,7 +535,7 @@ ROWS: tuple[Row, ...] = (
         "out of range",
         "--camera double sphere with alpha 1.5",
         teach(camera=F.cam_ds_alpha),
-        "double sphere needs xi in [-1, 1] and alpha in [0, 1]",
+        "double sphere needs xi in (-1, 1] and alpha in [0, 1]",
     ),
     Row(
         "simulate teach",

@@ -40,8 +40,10 @@ class DoubleSphereCamera(SensorGrid):
 
     def __post_init__(self) -> None:
         check_intrinsics(self.width, self.height, self.fx, self.fy, (self.cx, self.cy, self.xi, self.alpha))
-        if not (-1.0 <= self.xi <= 1.0 and 0.0 <= self.alpha <= 1.0):
-            raise CameraError(f"double sphere needs xi in [-1, 1] and alpha in [0, 1], got {self.xi}, {self.alpha}")
+        # xi = -1 is degenerate: every ray through the centre meets the second sphere at its pole
+        # (the pixel at the centre subtends no angle)
+        if not (-1.0 < self.xi <= 1.0 and 0.0 <= self.alpha <= 1.0):
+            raise CameraError(f"double sphere needs xi in (-1, 1] and alpha in [0, 1], got {self.xi}, {self.alpha}")
 
     @property
     def centre_pixel_rad(self) -> float:
