@@ -9,6 +9,7 @@ import numpy as np
 from typer.testing import CliRunner
 
 import visnav_cli.cli.inspect_cmd  # noqa: F401  (registers the command)
+from tests.io.bag_logs import write_bag
 from visnav_cli.cli.app import app
 from visnav_cli.cli.inspect_cmd import format_summary
 from visnav_cli.io.mcap_summary import McapSummary
@@ -113,3 +114,18 @@ def test_inspect_wraps_long_metadata_values():
     assert len(wrapped) > 10 and all(line.startswith(" " * 8) and len(line) <= 100 for line in wrapped)
     assert " ".join(line.strip() for line in wrapped) == long
     assert lines[-1] == "    mode: points"
+
+
+def test_a_bag_is_one_line_naming_the_commands_that_read_bags(tmp_path):
+    """inspect reads MCAP files; a ROS 1 bag, a rosbag2 folder and a bare .db3 say which commands read them."""
+    frames = [(100 * NS + i * NS // 10, 100 * NS + i * NS // 10, np.full((8, 8), i, np.uint8)) for i in range(2)]
+    bags = {
+        "a ROS 1 bag": write_bag(tmp_path / "log.bag", frames, "rosbag1", "mono8"),
+        "a rosbag2 bag": write_bag(tmp_path / "log2", frames, "rosbag2-sqlite3", "mono8"),
+    }
+    bags["a rosbag2 sqlite3 file"] = next(bags["a rosbag2 bag"].glob("*.db3"))
+    for kind, bag in bags.items():
+        result = run(str(bag))
+        assert result.exit_code == 2
+        assert kind in result.stderr and "build-memory, calibrate --log and evaluate read bags" in result.stderr
+        assert len(result.stderr.strip().splitlines()) == 1

@@ -51,10 +51,16 @@ class ReadStats:
         return lines
 
 
+#: What a command that takes MCAP files says of a bag.
+_BAG_HINT = "build-memory, calibrate --log and evaluate read bags; this command reads MCAP files"
+
+
 def check_mcap_file(path: Path) -> Path:
     """Fail with one line unless ``path`` is a non-empty file starting with the MCAP magic."""
     path = Path(path)
     if path.is_dir():
+        if (path / "metadata.yaml").is_file():
+            raise McapError(f"{path} is a rosbag2 bag, expected an MCAP file ({_BAG_HINT})")
         raise McapError(f"{path} is a directory, expected an MCAP file")
     try:
         with open(path, "rb") as stream:
@@ -66,7 +72,8 @@ def check_mcap_file(path: Path) -> Path:
     if not magic:
         raise McapError(f"{path} is empty")
     if magic != MAGIC:
-        raise McapError(f"{path} is not an MCAP file")
+        bag = {".bag": "a ROS 1 bag", ".db3": "a rosbag2 sqlite3 file"}.get(path.suffix)
+        raise McapError(f"{path} is not an MCAP file" + (f" but {bag} ({_BAG_HINT})" if bag else ""))
     return path
 
 
