@@ -242,22 +242,31 @@ class BuiltMemory:
     decoded: int  # frames decoded
 
 
+def _camera_mismatch(cam: CentralCamera, logged: CentralCamera) -> tuple[bool, float] | None:
+    """None when ``logged`` is ``cam``'s camera (the same size, rays within
+    :data:`MAX_CAMERA_DISAGREEMENT_PX`); else (whether the sizes agree, how far apart the rays
+    are in px, inf for another size)."""
+    if (cam.width, cam.height) != (logged.width, logged.height):
+        return False, math.inf
+    apart = ray_disagreement_px(logged, cam)
+    return (True, apart) if apart > MAX_CAMERA_DISAGREEMENT_PX else None
+
+
 def _check_camera_agrees(cam: CentralCamera, logged: CentralCamera | None, camera: str, teach: Path) -> None:
     """--camera must be the camera the log was recorded with, where the log says which."""
-    if logged is None:
+    if logged is None or (mismatch := _camera_mismatch(cam, logged)) is None:
         return
-    if (cam.width, cam.height) != (logged.width, logged.height):
+    same_size, apart = mismatch
+    if not same_size:
         raise CameraError(
             f"--camera {camera} is {cam.width}x{cam.height}, but {teach} was recorded by a "
             f"{logged.width}x{logged.height} camera (its camera.yaml attachment)"
         )
-    apart = ray_disagreement_px(logged, cam)
-    if apart > MAX_CAMERA_DISAGREEMENT_PX:
-        raise CameraError(
-            f"--camera {camera} is not the camera {teach} was recorded with: it puts the same rays "
-            f"{apart:.1f} px from where the log's camera.yaml does (median over the image); omit "
-            "--camera to use the log's camera"
-        )
+    raise CameraError(
+        f"--camera {camera} is not the camera {teach} was recorded with: it puts the same rays "
+        f"{apart:.1f} px from where the log's camera.yaml does (median over the image); omit "
+        "--camera to use the log's camera"
+    )
 
 
 def _key_warnings(memory: VisualMemory, min_shared: int, adaptive: bool) -> list[str]:
@@ -515,9 +524,9 @@ def evaluate_log(
             warn(f"{error}; its images are taken to be the memory's camera's")
         else:
             cam = memory.camera
-            same_size = (logged.width, logged.height) == (cam.width, cam.height)
-            apart = ray_disagreement_px(logged, cam) if same_size else math.inf
-            if apart > MAX_CAMERA_DISAGREEMENT_PX:
+            mismatch = _camera_mismatch(cam, logged)
+            if mismatch is not None:
+                same_size, apart = mismatch
                 why = (
                     f"a camera that puts rays {apart:.1f} px from where the memory's does"
                     if same_size
