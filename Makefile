@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.installed-stamp
 VISNAV := $(BIN)/visnav
 export OPENBLAS_NUM_THREADS ?= 1
 
-.PHONY: help setup test lint demo evaluate bench performance clean
+.PHONY: help setup test lint demo evaluate bench performance study autonomy clean
 .DEFAULT_GOAL := help
 
 help:
@@ -19,6 +19,7 @@ help:
 	@echo "make paper the paper's experiments as a batch (make -j2 paper), writes docs/results.md"
 	@echo "make robustness  faults in the loop and the long run (make -j2 robustness), writes docs/robustness.md"
 	@echo "make study  the sensitivity study (configs/studies/sensitivity.yaml), writes docs/sensitivity.md"
+	@echo "make autonomy  the long-haul autonomy study (configs/studies/autonomy.yaml), writes docs/autonomy.md"
 	@echo "make setup  create .venv and install visnav with its test extras"
 
 setup: $(STAMP)
@@ -88,3 +89,11 @@ STUDY_JOBS ?= 2
 STUDY_ARGS ?=
 study: $(STAMP)
 	$(BIN)/python tools/study.py configs/studies/sensitivity.yaml -o out/study -j $(STUDY_JOBS) $(STUDY_ARGS) --doc docs/sensitivity.md
+
+# The long-haul autonomy study: runs drawing their path, start and faults from their seed until each
+# part has driven its km; resumable (out/autonomy/PART/cache). AUTONOMY_ARGS may add
+# "--executor ray [--address ADDR]", or "--km 0.2" for a short try.
+AUTONOMY_JOBS ?= 2
+AUTONOMY_ARGS ?=
+autonomy: $(STAMP)
+	$(BIN)/python tools/autonomy.py configs/studies/autonomy.yaml -o out/autonomy -j $(AUTONOMY_JOBS) $(AUTONOMY_ARGS) --doc docs/autonomy.md

@@ -142,12 +142,24 @@ class Cell:
 
 @dataclass(frozen=True)
 class Grid:
-    """The cells (one when no setting is given) and the seeds every cell runs."""
+    """The cells (one when no setting is given) and the seeds every cell runs; ``paired``: cell
+    i runs seed i only (a study whose runs each draw their own scenario from their seed)."""
 
     name: str
     keys: tuple[str, ...]
     cells: tuple[Cell, ...]
     seeds: tuple[int, ...]
+    paired: bool = False
+
+    def __post_init__(self) -> None:
+        if self.paired and len(self.seeds) != len(self.cells):
+            raise ConfigError(f"a paired grid needs a seed per cell, got {len(self.seeds)} for {len(self.cells)}")
+
+    def runs(self) -> list[tuple[Cell, int]]:
+        """Every run's (cell, seed) in grid order: cell by cell, seed by seed."""
+        if self.paired:
+            return list(zip(self.cells, self.seeds))
+        return [(cell, seed) for cell in self.cells for seed in self.seeds]
 
     def label(self, cell: Cell) -> str:
         return ", ".join(f"{k}={t}" for k, t in zip(self.keys, cell.texts))
@@ -306,7 +318,7 @@ def run_sweep(
     first (into ``cache`` when ``tasks_see_cache``, else on the workers and handed over through
     ``executor.share``); ``runs_dir``: keep each run's file there (a run without its file is run
     again). Stores each result as it comes; raises the first VisnavError a task raises."""
-    pairs = [(cell, seed) for cell in grid.cells for seed in grid.seeds]
+    pairs = grid.runs()
     tasks = [
         RunTask(
             cell.scenario,
@@ -454,11 +466,11 @@ def summary_markdown(result: SweepResult, source: str) -> str:
         f"{seeds[0]}-{seeds[-1]}" if seeds == tuple(range(seeds[0], seeds[-1] + 1)) else ", ".join(map(str, seeds))
     )
     n_failed = sum(r["status"] == FAILED for r in result.records)
+    shape = "a seed per cell" if grid.paired else f"{len(seeds)} seed(s)"
     lines = [
         f"# Sweep of {grid.name}",
         "",
-        f"{source}: {len(grid.cells)} cell(s) x {len(seeds)} seed(s) ({seed_text}) = {len(result.records)} runs, "
-        f"{n_failed} failed.",
+        f"{source}: {len(grid.cells)} cell(s) x {shape} ({seed_text}) = {len(result.records)} runs, {n_failed} failed.",
         "",
         "| cell | "
         + "".join(f"{k} | " for k in grid.keys)

@@ -1,0 +1,382 @@
+"""Run the long-haul autonomy study (configs/studies/autonomy.yaml) and write its document.
+
+    .venv/bin/python tools/autonomy.py configs/studies/autonomy.yaml -o out/autonomy -j 2 \
+        --doc docs/autonomy.md [--executor ray [--address ADDR]] [--part NAME] [--km KM]
+
+Per part, runs 0, 1, 2, ... each draw their path, start and faults from their seed
+(:func:`visnav_cli.evaluation.autonomy.draw_run`); their scenario files (``OUT/PART/scenarios/``,
+next to the generated paths and worlds in ``OUT/PART/inputs/``) replay one by one with
+``visnav scenario run``. They run as one paired sweep (:func:`visnav_cli.evaluation.sweep.run_sweep`,
+its memories built once per path in images mode, its results cached under ``OUT/PART/cache``, so
+an interrupted study resumes), their run files kept in ``OUT/PART/runs``. More runs are added
+until the robot has driven the part's distance (``--km`` overrides it, for a short try). Every
+number in the document comes from this run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import sys
+import time
+from collections import Counter
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tools"))
+
+from performance_doc import machine  # noqa: E402
+
+from visnav_cli.evaluation.autonomy import (  # noqa: E402
+    Autonomy,
+    AutonomyPart,
+    AutonomyStudy,
+    RunDistance,
+    RunDraw,
+    aggregate,
+    draw_run,
+    generated_path,
+    run_distance,
+)
+from visnav_cli.evaluation.executors import Executor, Failure, LocalExecutor, RayExecutor  # noqa: E402
+from visnav_cli.evaluation.scenario import Scenario  # noqa: E402
+from visnav_cli.evaluation.sweep import FAILED, Cell, Grid, run_sweep  # noqa: E402
+from visnav_cli.io.atomic import atomic_path  # noqa: E402
+from visnav_cli.io.config import build, load, read_yaml, resolve_preset, to_plain, with_dotted  # noqa: E402
+from visnav_cli.io.scene import Scene, load_scene, world_text  # noqa: E402
+from visnav_cli.sim.paths import PathSpec, build_path  # noqa: E402
+from visnav_cli.sim.worldgen import corridor_world  # noqa: E402
+
+#: The published reference: visual teach and repeat drove 99.6 % of 32 km autonomously.
+REFERENCE = "99.6 % of 32 km driven autonomously (Furgale and Barfoot, 2010)"
+
+
+def _write(path: Path, text: str) -> None:
+    """Write ``text`` unless the file holds it already (inputs shared by runs are written once)."""
+    if path.exists() and path.read_text(encoding="utf-8") == text:
+        return
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_path(path) as tmp:
+        tmp.write_text(text, encoding="utf-8")
+
+
+def _path_text(spec: PathSpec) -> str:
+    return yaml.safe_dump(to_plain(spec), sort_keys=False, default_flow_style=None, width=10**6)
+
+
+class Inputs:
+    """The files of a part's runs: generated paths, worlds around paths, scenario files."""
+
+    def __init__(self, part: AutonomyPart, mode: str, folder: Path) -> None:
+        self.part, self.mode, self.folder = part, mode, folder
+        self.lengths: dict[str, float] = {}
+        self.scenes: dict[tuple[str, str, str], Scene] = {}
+
+    def _around(self, name: str, spec: PathSpec, seed: int) -> str:
+        """A world file with walls generated around the path (images mode)."""
+        target = self.folder / "inputs" / f"{name}-world.yaml"
+        if not target.exists():
+            world = replace(corridor_world(build_path(spec), seed), name=f"around-{name}")
+            _write(target, world_text(world))
+        return str(target)
+
+    def files(self, draw: RunDraw) -> tuple[str, str, float]:
+        """The world and path (files or presets) of a run, and the path's length (m)."""
+        if draw.generated is not None:
+            spec = generated_path(self.part, draw.generated)
+            path = self.folder / "inputs" / f"{spec.name}.yaml"
+            _write(path, _path_text(spec))
+            path_ref, world_spec_seed, name = str(path), draw.generated, spec.name
+        else:
+            assert draw.path is not None
+            path_ref, world_spec_seed, name = draw.path.path, 0, Path(draw.path.path).stem
+            spec = load(PathSpec, resolve_preset(path_ref, "paths"))
+        world = draw.path.world if draw.path is not None else ""
+        if not world:
+            world = "corridor" if self.mode == "points" else self._around(name, spec, world_spec_seed)
+        if path_ref not in self.lengths:
+            self.lengths[path_ref] = build_path(spec).length_m
+        return world, path_ref, self.lengths[path_ref]
+
+    def cell(self, index: int, draw: RunDraw, base: dict[str, Any], base_file: Path) -> Cell:
+        """The run's scenario (written to ``scenarios/run-SEED.yaml``) and files, as a grid cell."""
+        world, path, length_m = self.files(draw)
+        data = {**base, "name": f"{self.part.name}-{draw.seed}", "world": world, "path": path, "seed": draw.seed}
+        data["description"] = f"autonomy study, part {self.part.name}, run {draw.seed} (tools/autonomy.py)"
+        for key, value in draw.settings.items():
+            data = with_dotted(data, key, value)
+        if draw.start_fraction is not None:
+            data = with_dotted(data, "replay.start_at_m", round(draw.start_fraction * length_m, 3))
+        scene_key = (world, path, str(data["camera"]))
+        if scene_key not in self.scenes:
+            self.scenes[scene_key] = load_scene(*scene_key)
+        scene = self.scenes[scene_key]
+        if self.mode == "points":
+            data = with_dotted(data, "points.landmarks", "world" if scene.world.landmarks else "around-path")
+        _write(self.folder / "scenarios" / f"run-{draw.seed}.yaml", yaml.safe_dump(data, sort_keys=False))
+        return Cell(index, (), build(Scenario, data, f"{base_file} (run {draw.seed})"), scene)
+
+
+@contextmanager
+def _progress(total: int, label: str) -> Iterator[Callable[[int], None]]:
+    done = [0]
+
+    def advance(n: int) -> None:
+        done[0] += n
+        if n and (done[0] % 25 == 0 or done[0] == total):
+            print(f"  {label}: {done[0]}/{total} runs", flush=True)
+
+    yield advance
+
+
+def run_part(
+    part: AutonomyPart, out: Path, executor: Executor, km: float | None
+) -> tuple[list[RunDraw], list[RunDistance | None], list[dict[str, Any]]]:
+    """Run the part's runs until the distance driven reaches its km (or ``km``); returns each
+    run's draw, its distances (None for a failed run) and its sweep record."""
+    base_file = resolve_preset(part.scenario, "scenarios")
+    base = read_yaml(base_file, "scenario file")
+    mode = "points" if "points" in base else "images"
+    inputs = Inputs(part, mode, out)
+    for folder in ("cache", "runs"):
+        (out / folder).mkdir(parents=True, exist_ok=True)
+    target_m = 1000 * (part.km if km is None else km)
+    draws: list[RunDraw] = []
+    cells: list[Cell] = []
+    distances: dict[int, RunDistance | None] = {}
+    planned_m, driven_m = 0.0, 0.0
+    while True:
+        # Plan runs whose paths add up to what is left to drive, then run them (the runs done are
+        # found in the cache); lost runs drive less than their paths, so this may go round again.
+        goal = planned_m + (target_m - driven_m)
+        while planned_m < goal:
+            draws.append(draw_run(part, len(draws)))
+            cells.append(inputs.cell(len(cells), draws[-1], base, base_file))
+            planned_m += inputs.lengths[cells[-1].scenario.path]
+        grid = Grid(part.name, (), tuple(cells), tuple(d.seed for d in draws), paired=True)
+        result = run_sweep(
+            grid,
+            executor,
+            out / "cache",
+            executor.shared_files,
+            out / "runs",
+            _progress,
+            lambda line: print(f"  {line}", flush=True),
+        )
+        todo = [i for i, r in enumerate(result.records) if i not in distances and r["status"] != FAILED]
+        distances.update({i: None for i, r in enumerate(result.records) if r["status"] == FAILED})
+        files = [(out / "runs" / f"{grid.run_name(cells[i], draws[i].seed)}.mcap",) for i in todo]
+        for j, outcome in executor.map(run_distance, files):
+            distances[todo[j]] = None if isinstance(outcome, Failure) else outcome
+        driven_m = sum(d.driven_m for d in distances.values() if d is not None)
+        print(f"  {part.name}: {len(draws)} runs, {driven_m / 1000:.2f} km driven", flush=True)
+        if driven_m >= target_m:
+            return draws, [distances[i] for i in range(len(draws))], list(result.records)
+
+
+def runs_csv(draws: list[RunDraw], distances: list[RunDistance | None], target: Path) -> None:
+    """One row per run: what it drew and how far and how well it drove."""
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator="\n")
+    writer.writerow(
+        ["seed", "path", "start_left_m", "start_heading_deg", "start_at_fraction", "faults", "status"]
+        + ["driven_m", "remaining_m", "lateral_rms_m", "lateral_max_m", "end_reason"]
+    )
+    for r, d in zip(draws, distances):
+        faults = ";".join(f"{name}={level:g}" for name, level in r.faults.items())
+        drawn = [r.seed, path_label(r) if r.generated is None else f"generated-{r.generated}"]
+        drawn += [
+            f"{r.start_offset[0]:.3f}",
+            f"{r.start_offset[1]:.2f}",
+            "" if r.start_fraction is None else r.start_fraction,
+        ]
+        if d is None:
+            writer.writerow([*drawn, faults, FAILED, "", "", "", "", ""])
+            continue
+        rms = (d.lateral_sq_m3 / d.driven_m) ** 0.5 if d.driven_m > 0 else float("nan")
+        writer.writerow(
+            [*drawn, faults, d.status, f"{d.driven_m:.3f}", f"{d.remaining_m:.3f}", f"{rms:.5f}"]
+            + [f"{d.lateral_max_m:.5f}", d.end_reason]
+        )
+    with atomic_path(target) as tmp:
+        tmp.write_text(out.getvalue(), encoding="utf-8")
+
+
+# --- the document ---------------------------------------------------------------------------------
+def _pct(x: float) -> str:
+    return f"{100 * x:.1f} %"
+
+
+def path_label(draw: RunDraw) -> str:
+    return "generated" if draw.generated is not None else Path(draw.path.path if draw.path else "").stem
+
+
+def figure(part: AutonomyPart, draws: list[RunDraw], distances: list[RunDistance | None], target: Path) -> None:
+    """Cumulative losses against the cumulative distance driven (runs in seed order), and the
+    share of the runs lost per fault drawn."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    ran = [(r, d) for r, d in zip(draws, distances) if d is not None]
+    km = np.cumsum([d.driven_m / 1000 for _, d in ran])
+    lost = np.cumsum([d.status != "completed" for _, d in ran])
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4))
+    ax1.step(km, lost, where="post")
+    ax1.set_xlabel("distance driven (km)")
+    ax1.set_ylabel("losses (cumulative)")
+    ax1.set_title(f"{part.name}: {len(ran)} runs")
+    names = ["no fault", *(f.name for f in part.faults)]
+    rates = []
+    for name in names:
+        group = [d for r, d in ran if (not r.faults if name == "no fault" else name in r.faults)]
+        rates.append(sum(d.status != "completed" for d in group) / len(group) if group else 0.0)
+    ax2.barh(names, rates)
+    ax2.set_xlabel("share of the runs lost")
+    ax2.invert_yaxis()
+    fig.tight_layout()
+    with atomic_path(target) as tmp:
+        fig.savefig(tmp, format="png", dpi=90)
+    plt.close(fig)
+
+
+def section(
+    part: AutonomyPart, mode: str, draws: list[RunDraw], distances: list[RunDistance | None], wall_s: float, png: str
+) -> tuple[str, Autonomy]:
+    ran = [(r, d) for r, d in zip(draws, distances) if d is not None]
+    a = aggregate([d for _, d in ran], [r for r, _ in ran], [f.name for f in part.faults])
+    failed = len(draws) - len(ran)
+    lines = [
+        f"## {mode.capitalize()} mode ({part.scenario}): {a.driven_km:.2f} km",
+        "",
+        f"{a.runs} runs in {wall_s:.0f} s of wall time"
+        + (f", and {failed} that crashed (not counted)" if failed else "")
+        + ". Base scenario "
+        f"`{part.scenario}`; paths drawn from {', '.join(p.path for p in part.paths)}"
+        + (
+            f" and, with probability {part.generated_share:g}, a generated path of "
+            f"{part.generated_length_m[0]:g} to {part.generated_length_m[1]:g} m"
+            + (f" (one of {part.generated_pool})" if part.generated_pool else " (a new one per run)")
+            if part.generated_share
+            else ""
+        )
+        + f"; start offset within +-{part.start_left_m:g} m and +-{part.start_heading_deg:g} deg"
+        + (
+            f", part-way along the path (relocalising) with probability {part.start_mid_probability:g}"
+            if part.start_mid_probability
+            else ""
+        )
+        + ".",
+        "",
+        "| runs | completed | driven autonomously (km) | left to a person (km) | autonomous share | losses "
+        "| losses per km | lateral RMS over the distance (cm) | lateral max (cm) |",
+        "|---|---|---|---|---|---|---|---|---|",
+        f"| {a.runs} | {a.completed} | {a.driven_km:.2f} | {a.remaining_km:.2f} | {_pct(a.share)} | {a.losses} "
+        f"| {a.losses_per_km:.2f} | {100 * a.lateral_rms_m:.2f} | {100 * a.lateral_max_m:.1f} |",
+        "",
+    ]
+    if a.causes:
+        lines += ["Losses by cause (how the run ended, and why its last step did not steer):", ""]
+        lines += [f"- {cause}: {n}" for cause, n in a.causes.items()]
+        lines.append("")
+    lines += ["| drawn | runs | losses | share lost |", "|---|---|---|---|"]
+    groups: list[tuple[str, list[tuple[RunDraw, RunDistance]]]] = [("no fault", [p for p in ran if not p[0].faults])]
+    groups += [(f.name, [p for p in ran if f.name in p[0].faults]) for f in part.faults]
+    if part.start_mid_probability:
+        groups.append(("start part-way along the path", [p for p in ran if p[0].start_fraction is not None]))
+    groups.append(("start 0.5 m or more off the path", [p for p in ran if abs(p[0].start_offset[0]) >= 0.5]))
+    groups.append(("start turned 10 deg or more", [p for p in ran if abs(p[0].start_offset[1]) >= 10]))
+    for label, group in groups:
+        n_lost = sum(d.status != "completed" for _, d in group)
+        share = _pct(n_lost / len(group)) if group else "-"
+        lines.append(f"| {label} | {len(group)} | {n_lost} | {share} |")
+    lines += ["", "| path | runs | km driven | losses |", "|---|---|---|---|"]
+    by_path = Counter(path_label(r) for r, _ in ran)
+    for label in by_path:
+        group = [d for r, d in ran if path_label(r) == label]
+        lost = sum(d.status != "completed" for d in group)
+        lines.append(f"| {label} | {len(group)} | {sum(d.driven_m for d in group) / 1000:.2f} | {lost} |")
+    lines += ["", f"![{png}](autonomy/{png})", ""]
+    return "\n".join(lines), a
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("study", type=Path)
+    parser.add_argument("-o", "--out", type=Path, required=True)
+    parser.add_argument("-j", "--jobs", type=int, default=2)
+    parser.add_argument("--executor", choices=("local", "ray"), default="local")
+    parser.add_argument("--address")
+    parser.add_argument("--part", action="append", help="run only this part (repeatable)")
+    parser.add_argument("--km", type=float, help="drive this far per part instead of the study's km")
+    parser.add_argument("--run-timeout", type=float, default=1800.0, help="the longest one task may run (s)")
+    parser.add_argument("--doc", type=Path)
+    args = parser.parse_args()
+    study = load(AutonomyStudy, args.study, "study file")
+    parts = [p for p in study.parts if not args.part or p.name in args.part]
+    executor: Executor = (
+        RayExecutor(args.address, args.jobs, args.run_timeout)
+        if args.executor == "ray"
+        else LocalExecutor(args.jobs, args.run_timeout)
+    )
+    sections, totals = [], []
+    try:
+        for part in parts:
+            start = time.monotonic()
+            print(f"part {part.name}: {part.km if args.km is None else args.km:g} km", flush=True)
+            draws, distances, _ = run_part(part, args.out / part.name, executor, args.km)
+            wall = time.monotonic() - start
+            runs_csv(draws, distances, args.out / part.name / "runs.csv")
+            mode = "points" if "points" in read_yaml(resolve_preset(part.scenario, "scenarios")) else "images"
+            png = f"{part.name}.png"
+            if args.doc is not None:
+                (args.doc.parent / "autonomy").mkdir(parents=True, exist_ok=True)
+                figure(part, draws, distances, args.doc.parent / "autonomy" / png)
+            text, a = section(part, mode, draws, distances, wall, png)
+            sections.append(text)
+            totals.append((part.name, mode, a, wall))
+            print(f"part {part.name}: {a.driven_km:.2f} km, share {_pct(a.share)}, {a.losses} losses, {wall:.0f} s")
+    finally:
+        executor.close()
+    if args.doc is None:
+        return
+    command = f"python tools/autonomy.py {args.study} -o {args.out} -j {args.jobs} --executor {args.executor}"
+    command += "".join(f" --part {p}" for p in args.part or []) + (f" --km {args.km:g}" if args.km else "")
+    header = [
+        "# Autonomy over many kilometres",
+        "",
+        f"Generated by `{command} --doc {args.doc}` (`make autonomy`); do not edit by hand. Machine: {machine()}.",
+        "",
+        "Each run repeats a taught path in closed loop, as `visnav scenario run` does, with the path, the start "
+        "and the faults its seed draws (`configs/studies/autonomy.yaml`; every run's scenario file is kept in "
+        f"`{args.out}/PART/scenarios/`, so that any one of them can be replayed alone). A run is lost when "
+        "its controller loses tracking or its time runs out; what it had not driven of its path is left to a "
+        "person, as a teach-and-repeat robot's operator takes over. The autonomous share is the distance "
+        "driven autonomously over that distance plus the distance left to a person. The lateral errors are "
+        "to the taught path, from the simulator's true pose (measured, never fed back), integrated over the "
+        "distance driven. The reference is visual teach and repeat's " + REFERENCE + ".",
+        "",
+        "| part | km driven | runs | autonomous share | losses per km | lateral RMS (cm) | lateral max (cm) | wall time (s) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    header += [
+        f"| {name} ({mode}) | {a.driven_km:.2f} | {a.runs} | {_pct(a.share)} | {a.losses_per_km:.2f} "
+        f"| {100 * a.lateral_rms_m:.2f} | {100 * a.lateral_max_m:.1f} | {wall:.0f} |"
+        for name, mode, a, wall in totals
+    ]
+    with atomic_path(args.doc) as tmp:
+        tmp.write_text("\n".join(header) + "\n\n" + "\n".join(sections), encoding="utf-8")
+    print(f"wrote {args.doc}")
+
+
+if __name__ == "__main__":
+    main()
