@@ -110,7 +110,7 @@ class Inputs:
         world, path, length_m = self.files(draw)
         data = {**base, "name": f"{self.part.name}-{draw.seed}", "world": world, "path": path, "seed": draw.seed}
         data["description"] = f"autonomy study, part {self.part.name}, run {draw.seed} (tools/autonomy.py)"
-        for key, value in draw.settings.items():
+        for key, value in [*self.part.settings.items(), *draw.settings.items()]:
             data = with_dotted(data, key, value)
         if draw.start_fraction is not None:
             data = with_dotted(data, "replay.start_at_m", round(draw.start_fraction * length_m, 3))
@@ -261,7 +261,9 @@ def section(
         f"{a.runs} runs in {wall_s:.0f} s of wall time"
         + (f", and {failed} that crashed (not counted)" if failed else "")
         + ". Base scenario "
-        f"`{part.scenario}`; paths drawn from {', '.join(p.path for p in part.paths)}"
+        f"`{part.scenario}`"
+        + "".join(f", {k} {v}" for k, v in part.settings.items())
+        + "; paths drawn from {', '.join(p.path for p in part.paths)}"
         + (
             f" and, with probability {part.generated_share:g}, a generated path of "
             f"{part.generated_length_m[0]:g} to {part.generated_length_m[1]:g} m"

@@ -1,7 +1,8 @@
 # The long-haul autonomy study: `make autonomy` (tools/autonomy.py) writes docs/autonomy.md.
-# Each part repeats its base scenario until the robot has driven at least `km`; run S draws from
-# its seed (visnav_cli/evaluation/autonomy.py) its path (a bundled one, or with generated_share a
-# generated one: fresh per run, or one of generated_pool), its start offset (within
+# Each part repeats its base scenario (with `settings`: memory_seed fixed, so that the runs on a
+# path repeat one memory, as a robot repeats what it was taught once) until the robot has driven
+# at least `km`; run S draws from its seed (visnav_cli/evaluation/autonomy.py) its path (a bundled
+# one, or with generated_share one of generated_pool generated ones), its start offset (within
 # +-start_left_m and +-start_heading_deg; with start_mid_probability part-way along the path,
 # relocalising) and its faults: each with its probability, at a level u uniform in [0, 1] that
 # sets every key of the fault to at_zero + u (at_full - at_zero). The full levels are the
@@ -11,6 +12,7 @@ description: "visual teach and repeat over many km: random paths, starts and fau
 parts:
   - name: points
     scenario: sim1-rtplus-noise
+    settings: {memory_seed: 0}
     km: 30
     paths:
       - {path: paper-loop, world: paper-loop}
@@ -18,6 +20,7 @@ parts:
       - {path: room-loop}
       - {path: mixed-tight}
     generated_share: 0.5
+    generated_pool: 40
     generated_length_m: [30.0, 80.0]
     start_left_m: 1.0
     start_heading_deg: 20.0

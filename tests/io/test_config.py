@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
@@ -37,6 +37,7 @@ class Outer:
     values: tuple[float, ...] = ()
     inner: Inner = Inner()
     items: tuple[Inner, ...] = ()
+    ranges: dict[str, tuple[float, float]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if self.count < 0:
@@ -52,9 +53,12 @@ def test_build_converts_nested_values():
         "values": [1, 2.5],
         "inner": {"mode": "b"},
         "items": [{"gain": 2}],
+        "ranges": {"a.b": [0, 1]},
     }
     outer = build(Outer, data, "f.yaml")
-    assert outer == Outer("x", 2, 1.0, True, (1.0, 2.0), (1.0, 2.5), Inner(1.0, "b"), (Inner(2.0),))
+    assert outer == Outer(
+        "x", 2, 1.0, True, (1.0, 2.0), (1.0, 2.5), Inner(1.0, "b"), (Inner(2.0),), {"a.b": (0.0, 1.0)}
+    )
     assert isinstance(outer.ratio, float)
     assert build(Outer, to_plain(outer), "round-trip") == outer
 
@@ -74,6 +78,9 @@ def test_build_converts_nested_values():
         ({"name": "x", "count": 1, "inner": {"mode": "c"}}, r"f.yaml.inner.mode: must be one of a, b"),
         ({"name": "x", "count": 1, "items": [{"gain": "g"}]}, r"f.yaml.items\[0\].gain: expected a number"),
         ({"name": "x", "count": -1}, r"f.yaml: count must be >= 0"),
+        ({"name": "x", "count": 1, "ranges": [1]}, r"f.yaml.ranges: expected a mapping, got list"),
+        ({"name": "x", "count": 1, "ranges": {"a": [1]}}, r"f.yaml.ranges.a: expected a list of 2 values"),
+        ({"name": "x", "count": 1, "ranges": {3: [1, 2]}}, r"f.yaml.ranges: expected a string, got int"),
         ([1, 2], r"f.yaml: expected a mapping, got list"),
     ],
 )

@@ -68,13 +68,16 @@ class PathChoice:
 
 @dataclass(frozen=True)
 class AutonomyPart:
-    """One mode's repeats: ``scenario`` the base, ``km`` the distance to drive (at least),
-    the paths and faults drawn from (see the module)."""
+    """One mode's repeats: ``scenario`` the base, ``settings`` dotted scenario keys every run
+    sets (``memory_seed``: the runs on one path repeat one memory, as a robot repeats what it
+    was taught), ``km`` the distance to drive (at least), the paths and faults drawn from (see
+    the module)."""
 
     name: str
     scenario: str
     km: float
     paths: tuple[PathChoice, ...]
+    settings: dict[str, Any] = field(default_factory=dict)
     generated_share: float = 0.5
     generated_pool: int | None = None
     generated_length_m: tuple[float, float] = (30.0, 80.0)
