@@ -53,8 +53,7 @@ def test_the_draws_stay_within_their_ranges():
         assert d.generated is None or 0 <= d.generated < 3
         assert (d.start_fraction is None) != d.settings.get("replay.relocalise", False)
         assert d.start_fraction is None or 0 <= d.start_fraction <= 0.5
-        for name, level in d.faults.items():
-            assert 0 <= level <= 1
+        assert all(0 <= level <= 1 for level in d.faults.values())
         if "slip" in d.faults:  # every key of the fault, at the fault's level
             level = d.faults["slip"]
             assert d.settings["replay.robot.slip_fraction"] == round(0.1 * level, 4)
@@ -86,7 +85,7 @@ def test_without_bundled_paths_every_run_gets_its_own_generated_path():
     draws = [draw_run(p, s) for s in range(5)]
     assert [d.generated for d in draws] == list(range(5))
     assert generated_path(p, 2) == generated_path(p, 2) != generated_path(p, 3)
-    assert generated_path(p, 2).name == "generated-2" and 10.0 <= build_path(generated_path(p, 2)).length_m
+    assert generated_path(p, 2).name == "generated-2" and build_path(generated_path(p, 2)).length_m >= 10.0
 
 
 @pytest.mark.parametrize(
