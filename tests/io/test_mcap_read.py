@@ -24,10 +24,10 @@ from tests.io.mcap_logs import (
 from visnav_cli.camera.kannala_brandt import KannalaBrandtCamera
 from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.errors import CameraError, McapError
-from visnav_cli.io.mcap_read import camera_from_camera_info, iter_messages
+from visnav_cli.io.mcap_read import POSE_READERS, camera_from_camera_info, iter_messages
 from visnav_cli.io.mcap_records import ReadStats
-from visnav_cli.io.mcap_write import Ros2McapWriter, compressed_image, mono8_image, odometry, twist
-from visnav_cli.io.ros_msgs import COMPRESSED_IMAGE, IMAGE, ODOMETRY, TWIST, msgdef
+from visnav_cli.io.mcap_write import Ros2McapWriter, compressed_image, mono8_image, odometry, pose_stamped, twist
+from visnav_cli.io.ros_msgs import COMPRESSED_IMAGE, IMAGE, ODOMETRY, POSE_STAMPED, TWIST, msgdef
 
 
 @pytest.mark.parametrize("ext, fmt", [(".jpg", "jpeg"), (".png", "png")])
@@ -270,3 +270,33 @@ def test_a_raw_image_declaring_an_absurd_size_is_refused_before_decoding(tmp_pat
     path = write_images(tmp_path / "bomb.mcap", "/cam", [(IMAGE, msg)])
     with pytest.raises(McapError, match="an image on /cam declares a 100000x100000 image.*refused before decoding"):
         images(path)
+
+
+@pytest.mark.parametrize("msgtype", [POSE_STAMPED, ODOMETRY])
+def test_pose_readers_read_what_the_schema_decodes(tmp_path, msgtype):
+    # frame ids of every length mod 8 move the pose's alignment; a cut message is left to the decoder
+    names = ["", "m", "map", "odom_", "base_link", "é" * 3]
+    msgs = [
+        pose_stamped(i * NS + 3, 0.1 * i, -0.3 * i, 0.7 * i, name)
+        if msgtype == POSE_STAMPED
+        else odometry(i * NS + 3, 0.1 * i, -0.3 * i, 0.7 * i, 1.0, 0.5, name, names[-1 - i])
+        for i, name in enumerate(names)
+    ]
+    payloads = cdr_payloads(tmp_path, msgtype, msgs)
+    read = POSE_READERS[msgtype]
+    for payload, msg in zip(payloads, msgs):
+        pose = msg["pose"] if msgtype == POSE_STAMPED else msg["pose"]["pose"]
+        p, q = pose["position"], pose["orientation"]
+        stamp = msg["header"]["stamp"]
+        assert read(payload) == (stamp["sec"] * NS + stamp["nanosec"], p["x"], p["y"], q["x"], q["y"], q["z"], q["w"])
+        assert read(payload[:-1]) is None and read(payload[:10]) is None
+    assert read(b"\x00\x02" + payloads[0][2:]) is None  # a parameter-list encapsulation
+    path = write_plain(tmp_path / "p.mcap", "/p", (msgtype, "ros2msg", msgdef(msgtype).encode()), "cdr", payloads)
+    fast = [m.msg for m in iter_messages(path, ["/p"], readers=POSE_READERS)]
+    assert fast == [read(p) for p in payloads]
+    # another schema text of the type (a comment more): decoded by the schema, not read
+    other = (msgtype, "ros2msg", b"# recorded elsewhere\n" + msgdef(msgtype).encode())
+    path = write_plain(tmp_path / "o.mcap", "/p", other, "cdr", payloads)
+    decoded = [m.msg for m in iter_messages(path, ["/p"], readers=POSE_READERS)]
+    assert not any(isinstance(m, tuple) for m in decoded)
+    assert [m.header.stamp.nanosec for m in decoded] == [3] * len(names)

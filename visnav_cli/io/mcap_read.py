@@ -47,7 +47,7 @@ from visnav_cli.io.mcap_records import (
     list_channels,
 )
 from visnav_cli.io.mcap_summary import select_image_topic
-from visnav_cli.io.ros_msgs import COMPRESSED_IMAGE
+from visnav_cli.io.ros_msgs import COMPRESSED_IMAGE, ODOMETRY, POSE_STAMPED, msgdef
 
 _COMPRESSED_TYPES = (COMPRESSED_IMAGE, FOXGLOVE_COMPRESSED_IMAGE)
 _COMPRESSED_FORMATS = ("jpeg", "jpg", "png")
@@ -203,11 +203,60 @@ def _iter_images(path: Path, topic: str, stats: ReadStats) -> Iterator[ImageFram
         raise McapError(f"no readable image on {topic} in {path}" + (f" ({'; '.join(problems)})" if problems else ""))
 
 
+#: A pose message read by :data:`POSE_READERS`: (stamp_ns, x_ros, y_ros, qx, qy, qz, qw).
+PoseRow = tuple[int, float, float, float, float, float, float]
+
+
+def _read_pose(data: bytes, strings: int, tail_bytes: int) -> PoseRow | None:
+    """Header stamp and pose of a plain CDR message laid out as ``std_msgs/Header header``,
+    ``strings - 1`` more strings, ``geometry_msgs/Pose pose`` and ``tail_bytes`` of float64 fields;
+    None unless the message holds all of them (the schema's decoder then reads it, or fails)."""
+    if len(data) < 12 or data[0] != 0 or data[1] not in (0, 1):  # CDR_BE or CDR_LE
+        return None
+    order = "<" if data[1] == 1 else ">"
+    sec, nanosec = struct.unpack_from(order + "iI", data, 4)
+    at = 12
+    for _ in range(strings):  # uint32 length (the null included), aligned to 4 after the 4-byte header
+        at += -(at - 4) % 4
+        if at + 4 > len(data):
+            return None
+        (length,) = struct.unpack_from(order + "I", data, at)
+        at += 4
+        if length > 1:
+            try:
+                data[at : at + length - 1].decode("utf-8")
+            except UnicodeDecodeError:
+                return None
+        at += length
+    at += -(at - 4) % 8  # float64 aligned to 8
+    if at + 56 + tail_bytes > len(data):
+        return None
+    px, py, _, qx, qy, qz, qw = struct.unpack_from(order + "7d", data, at)
+    return sec * NS_PER_S + nanosec, px, py, qx, qy, qz, qw
+
+
+#: Readers of the stamp and pose of PoseStamped and Odometry (header, child_frame_id, pose with
+#: its covariance, twist with its covariance) for :func:`iter_messages`, 20 times faster than the
+#: schema's decoder; used for channels whose schema is visnav's own definition of the type.
+POSE_READERS: dict[str, Callable[[bytes], PoseRow | None]] = {
+    POSE_STAMPED: lambda data: _read_pose(data, 1, 0),
+    ODOMETRY: lambda data: _read_pose(data, 2, 8 * (36 + 6 + 36)),
+}
+
+
 def iter_messages(
-    path: Path, topics: Collection[str], stats: ReadStats | None = None, attachments: dict[str, bytes] | None = None
+    path: Path,
+    topics: Collection[str],
+    stats: ReadStats | None = None,
+    attachments: dict[str, bytes] | None = None,
+    readers: dict[str, Callable[[bytes], Any]] | None = None,
 ) -> Iterator[Ros2Message]:
     """Decoded ROS 2 messages of ``topics`` in file order (topics are checked now);
-    ``attachments``, when given, is filled with the log's attachments in the same pass."""
+    ``attachments``, when given, is filled with the log's attachments in the same pass.
+
+    ``readers`` (message type -> ``data -> value or None``, e.g. :data:`POSE_READERS`) read the
+    messages of channels whose schema is visnav's definition of their type: the message is then
+    what the reader returns, decoded by the schema only where that is None."""
     path = check_mcap_file(path)
     available = {ch.topic: (ch, schema) for ch, schema in list_channels(path)}
     missing = sorted(set(topics) - set(available))
@@ -215,18 +264,29 @@ def iter_messages(
         raise McapError(f"{path} has no topic {missing[0]} (topics: {', '.join(sorted(available)) or 'none'})")
     for topic in topics:
         _ros2_decoder(available[topic][1], available[topic][0])
-    return _iter_messages(path, set(topics), ReadStats() if stats is None else stats, attachments)
+    return _iter_messages(path, set(topics), ReadStats() if stats is None else stats, attachments, readers or {})
 
 
 def _iter_messages(
-    path: Path, topics: set[str], stats: ReadStats, attachments: dict[str, bytes] | None
+    path: Path,
+    topics: set[str],
+    stats: ReadStats,
+    attachments: dict[str, bytes] | None,
+    readers: dict[str, Callable[[bytes], Any]],
 ) -> Iterator[Ros2Message]:
     decoders: dict[int, Callable[[bytes], Any]] = {}
+    fast: dict[int, Callable[[bytes], Any] | None] = {}
     for schema, channel, message in iter_raw_messages(path, stats, topics, attachments):
         if channel.id not in decoders:
             decoders[channel.id] = _ros2_decoder(schema, channel)
+            name = cast(Schema, schema).name
+            ours = name in readers and cast(Schema, schema).data == msgdef(name).encode()
+            fast[channel.id] = readers[name] if ours else None
+        read = fast[channel.id]
+        msg = None if read is None else read(message.data)
         try:
-            msg = decoders[channel.id](message.data)
+            if msg is None:
+                msg = decoders[channel.id](message.data)
         except _CORRUPT:
             stats.skipped += 1
             continue

@@ -49,7 +49,7 @@ from visnav_cli.io import ros_msgs
 from visnav_cli.io.atomic import atomic_path, check_output_path
 from visnav_cli.io.config import T, build, parse_yaml, to_plain
 from visnav_cli.io.image_logs import ImageSource, camera_attachment, camera_info_topic, open_image_source
-from visnav_cli.io.mcap_read import camera_from_camera_info, iter_images, iter_messages
+from visnav_cli.io.mcap_read import POSE_READERS, PoseRow, camera_from_camera_info, iter_images, iter_messages
 from visnav_cli.io.mcap_records import ReadStats, check_mcap_file
 from visnav_cli.io.mcap_summary import (
     list_image_topics,
@@ -356,8 +356,16 @@ _POSE_TOPICS = {ODOM_TOPIC: ros_msgs.ODOMETRY, TRUTH_TOPIC: ros_msgs.POSE_STAMPE
 
 
 def _mcap_messages(path: Path) -> Callable[[list[str]], Iterator[tuple[str, Any]]]:
-    """``topics -> (topic, decoded message)`` of an MCAP log; damage is reported by the image pass."""
-    return lambda topics: ((m.topic, m.msg) for m in iter_messages(path, topics, ReadStats()))
+    """``topics -> (topic, decoded message)`` of an MCAP log; damage is reported by the image pass.
+    Pose messages of visnav's own schemas come as :data:`~visnav_cli.io.mcap_read.PoseRow`."""
+    return lambda topics: ((m.topic, m.msg) for m in iter_messages(path, topics, ReadStats(), readers=POSE_READERS))
+
+
+def _pose_row(topic: str, msg: Any) -> PoseRow:
+    """The stamp and pose of a decoded Odometry (``/odom``) or PoseStamped message."""
+    pose = msg.pose.pose if topic == ODOM_TOPIC else msg.pose
+    p, q = pose.position, pose.orientation
+    return _stamp_ns(msg.header), float(p.x), float(p.y), float(q.x), float(q.y), float(q.z), float(q.w)
 
 
 def _pose_tables(
@@ -366,23 +374,22 @@ def _pose_tables(
     """Topic -> (stamps_ns (K,), poses (K, 3), phi unwrapped) of the pose topics the log has
     with the expected type, in one pass of ``messages(topics)``, by header stamp."""
     topics = [t for t, msgtype in _POSE_TOPICS.items() if types.get(t) == msgtype]
-    stamps: dict[str, list[int]] = {t: [] for t in topics}
-    poses: dict[str, list[tuple[float, float, float]]] = {t: [] for t in topics}
+    rows: dict[str, list[PoseRow]] = {t: [] for t in topics}
     for topic, msg in messages(topics) if topics else ():
         try:
-            pose = _pose(msg.pose.pose if topic == ODOM_TOPIC else msg.pose)
-            stamp_ns = _stamp_ns(msg.header)
+            rows[topic].append(msg if isinstance(msg, tuple) else _pose_row(topic, msg))
         except (AttributeError, TypeError, ValueError):  # a damaged message that still decoded: skipped
             continue
-        stamps[topic].append(stamp_ns)
-        poses[topic].append(pose)
     tables = {}
     for topic in topics:
-        if stamps[topic]:
-            order = np.argsort(stamps[topic], kind="stable")
-            table = np.array(poses[topic])[order]
+        if rows[topic]:
+            stamps = np.array([row[0] for row in rows[topic]], dtype=np.int64)
+            values = np.array([row[1:] for row in rows[topic]], dtype=float)  # (K, 6) x_ros, y_ros, q xyzw
+            x, z = ros2paper_xy(values[:, 0], values[:, 1])
+            order = np.argsort(stamps, kind="stable")
+            table = np.column_stack([x, z, quaternion_to_yaw(values[:, 2:])])[order]
             table[:, 2] = np.unwrap(table[:, 2])
-            tables[topic] = (np.array(stamps[topic], dtype=np.int64)[order], table)
+            tables[topic] = (stamps[order], table)
     return tables
 
 
