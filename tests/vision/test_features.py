@@ -289,3 +289,24 @@ def test_zncc_of_normalised_patches(patches, gain, offset):
     if varying.all() and len(patches) > 1:
         expected = np.corrcoef(patches.reshape(len(patches), -1).astype(float))
         np.testing.assert_allclose(zncc, expected, atol=1e-5)
+
+
+@pytest.mark.parametrize("spacing", [1, 3, 5])
+def test_equal_maxima_in_one_square_keep_the_first_as_the_dilation_does(monkeypatch, spacing):
+    # small bright squares: their corners tie exactly (symmetry), a few px apart, some in one square
+    rng = np.random.default_rng(spacing)
+    image = np.full((120, 160), 40, np.uint8)
+    for u, v, side in zip(rng.integers(8, 150, 60), rng.integers(8, 110, 60), rng.integers(2, 5, 60)):
+        image[v : v + side, u : u + side] = 200
+    image[60:, 80:] = texture(5, (60, 80))
+    mask = np.ones(image.shape, bool)
+    mask[:, :12] = False
+    config = FeatureConfig(min_spacing_px=spacing, max_features=2000)
+    compared = detect(image, mask, config)
+    scores = compared.scores
+    assert np.count_nonzero(scores[1:] == scores[:-1]) > 0  # ties survive only apart from each other
+    monkeypatch.setattr("visnav_cli.vision.features._MAX_TIED", -1)  # every frame by dilation
+    dilated = detect(image, mask, config)
+    np.testing.assert_array_equal(compared.uv_px, dilated.uv_px)
+    np.testing.assert_array_equal(compared.scores, dilated.scores)
+    np.testing.assert_array_equal(compared.descriptors, dilated.descriptors)

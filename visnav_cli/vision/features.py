@@ -136,6 +136,16 @@ def _inner_mask(mask: np.ndarray, patch_px: int) -> np.ndarray:
     return cv2.erode(mask.astype(np.uint8) * 255, kernel, borderType=cv2.BORDER_CONSTANT, borderValue=0)
 
 
+def patch_centres(mask: np.ndarray, config: FeatureConfig) -> np.ndarray:
+    """(H, W) bool of usable pixels -> (H, W) uint8 0/255 of the feature centres whose patch
+    (``patch_size``, or ORB's 31 px) lies inside it: what :func:`detect` derives from its mask,
+    for a caller that detects in many images of one mask (a
+    :class:`~visnav_cli.vision.perception.Frontend`)."""
+    return _inner_mask(
+        np.asarray(mask, dtype=bool), config.patch_size if config.kind == "harris-zncc" else _ORB_PATCH_PX
+    )
+
+
 def normalise_patches(patches: np.ndarray) -> np.ndarray:
     """Patches (N, ...) of any real dtype -> (N, K) float32 zero-mean, unit-norm vectors.
 
@@ -151,13 +161,40 @@ def normalise_patches(patches: np.ndarray) -> np.ndarray:
     return cast(np.ndarray, np.divide(vectors, norms, out=np.zeros_like(vectors), where=~degenerate).astype(np.float32))
 
 
-def _detect_harris(gray: np.ndarray, mask: np.ndarray, config: FeatureConfig) -> Features:
+#: Corners sharing scores beyond which :func:`_first_of_equal` leaves the work to a dilation.
+_MAX_TIED = 256
+
+
+def _first_of_equal(flat: np.ndarray, scores: np.ndarray, width: int, radius: int) -> np.ndarray | None:
+    """(N,) bool: False for a corner (strongest first, ties by position) that has an earlier one of
+    its very score within ``radius`` px along u and v (its square); None when over
+    :data:`_MAX_TIED` corners share scores (the caller then compares by dilation).
+
+    Only a corner of equal score can precede a local maximum inside its square, so only
+    runs of equal scores are compared, pairwise (they are rare: none in most frames).
+    """
+    first = np.ones(len(flat), bool)
+    same = scores[1:] == scores[:-1]
+    n_same = int(np.count_nonzero(same))
+    if n_same == 0:
+        return first
+    if n_same > _MAX_TIED:
+        return None
+    steps = np.diff(np.concatenate([[0], same.astype(np.int8), [0]]))
+    for start, stop in zip(np.flatnonzero(steps == 1), np.flatnonzero(steps == -1) + 1):
+        u, v = flat[start:stop] % width, flat[start:stop] // width
+        near = (np.abs(u[:, None] - u[None, :]) <= radius) & (np.abs(v[:, None] - v[None, :]) <= radius)
+        first[start:stop] = ~np.tril(near, -1).any(axis=1)  # an earlier one (j < i) near
+    return first
+
+
+def _detect_harris(gray: np.ndarray, mask: np.ndarray, centres: np.ndarray | None, config: FeatureConfig) -> Features:
     p = config.patch_size
     empty = _features(config.kind, np.empty((0, 2)), np.empty((0, p * p), np.float32), np.empty(0))
     height, width = gray.shape
     if min(height, width) < p:
         return empty
-    inner = _inner_mask(mask, p)
+    inner = patch_centres(mask, config) if centres is None else centres
     response = cv2.cornerHarris(gray, config.harris_block_size, 3, config.harris_k)
     response[inner == 0] = 0.0
     strongest = float(response.max())
@@ -171,9 +208,11 @@ def _detect_harris(gray: np.ndarray, mask: np.ndarray, config: FeatureConfig) ->
     order = np.lexsort((flat, -scores))  # strongest first, ties by position: deterministic
     flat, scores = flat[order], scores[order]
     # equal maxima within one square (symmetric corners) all pass: keep the first of them
-    rank = np.zeros(gray.shape, np.float32)
-    rank.ravel()[flat] = np.arange(len(flat), 0, -1)
-    first = rank.ravel()[flat] == cv2.dilate(rank, window).ravel()[flat]
+    first = _first_of_equal(flat, scores, width, config.min_spacing_px)
+    if first is None:
+        rank = np.zeros(gray.shape, np.float32)
+        rank.ravel()[flat] = np.arange(len(flat), 0, -1)
+        first = rank.ravel()[flat] == cv2.dilate(rank, window).ravel()[flat]
     flat, scores = flat[first][: config.max_features], scores[first][: config.max_features]
     h = p // 2
     dv, du = np.mgrid[-h : h + 1, -h : h + 1]
@@ -182,13 +221,14 @@ def _detect_harris(gray: np.ndarray, mask: np.ndarray, config: FeatureConfig) ->
     return _features(config.kind, uv_px, normalise_patches(patches), scores)
 
 
-def _detect_orb(gray: np.ndarray, mask: np.ndarray, config: FeatureConfig) -> Features:
+def _detect_orb(gray: np.ndarray, mask: np.ndarray, centres: np.ndarray | None, config: FeatureConfig) -> Features:
     empty = _features(config.kind, np.empty((0, 2)), np.empty((0, _ORB_BITS // 8), np.uint8), np.empty(0))
     if min(gray.shape) < _ORB_PATCH_PX:
         return empty
+    inner = patch_centres(mask, config) if centres is None else centres
     # the cv2 stubs declare only cv2.ORB.create; cv2.ORB_create is the same factory
     orb = cv2.ORB_create(nfeatures=config.max_features, patchSize=_ORB_PATCH_PX, edgeThreshold=_ORB_PATCH_PX)  # type: ignore[attr-defined]
-    keypoints, descriptors = orb.detectAndCompute(gray, _inner_mask(mask, _ORB_PATCH_PX))
+    keypoints, descriptors = orb.detectAndCompute(gray, inner)
     if descriptors is None or not keypoints:
         return empty
     scores = np.array([k.response for k in keypoints])
@@ -197,12 +237,15 @@ def _detect_orb(gray: np.ndarray, mask: np.ndarray, config: FeatureConfig) -> Fe
     return _features(config.kind, uv_px[order], descriptors[order], scores[order])
 
 
-def detect(gray: np.ndarray, mask: np.ndarray | None, config: FeatureConfig) -> Features:
+def detect(
+    gray: np.ndarray, mask: np.ndarray | None, config: FeatureConfig, centres: np.ndarray | None = None
+) -> Features:
     """Detect and describe the features of one image.
 
     ``gray`` (H, W) uint8; ``mask`` (H, W) bool of usable pixels (e.g.
     a camera's ``valid_mask()``) or None for the whole image. Every patch
     (``patch_size`` for harris-zncc, ORB's 31 px for orb) lies inside the mask.
+    ``centres``: :func:`patch_centres` of ``mask`` under ``config``, when the caller keeps it.
     An image without corners gives 0 features. Raises FeatureError on bad input.
     """
     if not isinstance(gray, np.ndarray) or gray.ndim != 2 or gray.dtype != np.uint8:
@@ -215,7 +258,7 @@ def detect(gray: np.ndarray, mask: np.ndarray | None, config: FeatureConfig) -> 
         raise FeatureError(f"mask shape {mask.shape} differs from image shape {gray.shape}")
     gray = np.ascontiguousarray(gray)
     front_end = _detect_harris if config.kind == "harris-zncc" else _detect_orb
-    return front_end(gray, mask.astype(bool), config)
+    return front_end(gray, mask.astype(bool), centres, config)
 
 
 def _product(x: np.ndarray, y: np.ndarray) -> np.ndarray:

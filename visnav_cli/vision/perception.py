@@ -39,7 +39,7 @@ from visnav_cli.vision.epipolar import (
     estimate_epipolar,
     kabsch_rotation,
 )
-from visnav_cli.vision.features import FeatureConfig, Features, detect, match
+from visnav_cli.vision.features import FeatureConfig, Features, detect, match, patch_centres
 from visnav_cli.vision.measurement import Measurement, centroid_error, pose_angles
 
 
@@ -204,6 +204,7 @@ class Frontend:
         self.threshold_rad = self.config.threshold_rad or default_threshold(camera)
         bearings, valid = camera.lift(camera.pixel_grid())
         self._mask = valid.reshape(camera.height, camera.width)
+        self._centres = patch_centres(self._mask, self.config.features)  # detect's, once per camera
         self._pixel_bearings = bearings  # (H*W, 3): integer pixels (Harris corners) are looked up
 
     def _lift(self, uv_px: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -226,7 +227,7 @@ class Frontend:
             raise CameraError(
                 f"the images are {shape[1]}x{shape[0]} but the camera is {self.camera.width}x{self.camera.height}"
             )
-        features = detect(gray, self._mask, self.config.features)
+        features = detect(gray, self._mask, self.config.features, self._centres)
         return View(features.uv_px, read_only(self._lift(features.uv_px)[0]), features=features)
 
     def view_from_points(self, uv_px: np.ndarray, ids: np.ndarray) -> View:
