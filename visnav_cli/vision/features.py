@@ -258,7 +258,7 @@ def detect(
         raise FeatureError(f"mask shape {mask.shape} differs from image shape {gray.shape}")
     gray = np.ascontiguousarray(gray)
     front_end = _detect_harris if config.kind == "harris-zncc" else _detect_orb
-    return front_end(gray, mask.astype(bool), centres, config)
+    return front_end(gray, mask, centres, config)
 
 
 def _product(x: np.ndarray, y: np.ndarray) -> np.ndarray:
