@@ -4,7 +4,9 @@ and the consecutive-key epipoles against the plain OpenCV way (at most 4 ms per 
 
 1. Throughput of ``visnav build-memory`` without the final write: opening the log (topics,
    attachments, odometry and truth tables), decoding every JPEG frame, Harris + ZNCC
-   features, matching and planar RANSAC against the current key (median of repeats).
+   features, matching and planar RANSAC against the current key (median of repeats). Wall
+   time, with the frames read and JPEG-decoded on a second thread a few frames ahead (as the
+   command does; OpenCV and OpenBLAS on one thread); the process's CPU time is printed too.
 2. For every pair of consecutive keys of that memory (key i-1 current, key i target), the
    epipole e_cx two ways, each timed end to end from the two gray images:
    - ours: ``Frontend.view_from_image`` of both (Harris + ZNCC, lifted) + ``relate`` (planar
@@ -106,9 +108,9 @@ def main() -> None:
     camera = read_camera(CAMERA)
     with tempfile.TemporaryDirectory() as folder:
         log_path = teach_log(Path(folder))
-        seconds = []
+        seconds, cpu_seconds = [], []
         for _ in range(REPEATS):
-            start = time.perf_counter()
+            start, cpu_start = time.perf_counter(), time.process_time()
             log = open_teach_log(log_path)
             memory = build_memory(
                 teach_frames(log, ReadStats()),
@@ -120,11 +122,13 @@ def main() -> None:
                 truth=log.truth,
             )
             seconds.append(time.perf_counter() - start)
+            cpu_seconds.append(time.process_time() - cpu_start)
     frames = log.n_images
     gaps = memory.spacing_m("odom")[1:]
     print(
         f"build-memory  paper-loop, {CAMERA}, {frames} frames, N_min {DEFAULT_MIN_SHARED}: "
-        f"median {np.median(seconds):.1f} s, {frames / np.median(seconds):.0f} frames/s"
+        f"median {np.median(seconds):.1f} s wall, {frames / np.median(seconds):.0f} frames/s "
+        f"(decoding on a second thread; CPU time of both threads {np.median(cpu_seconds):.1f} s)"
     )
     check("build-memory on the paper-loop teach log", frames / np.median(seconds), "frames/s", 300.0, at_least=True)
     print(
