@@ -247,7 +247,7 @@ def estimate_epipolar(
         inliers=inliers,
         n_inliers=n_inliers,
         residual_rad=float(residual[inliers].mean()),
-        parallax_rad=_denoised(_median_angle(xc_in, xt_in, R_derotation), float(np.median(residual[inliers]))),
+        parallax_rad=_denoised(_median_angle(xc_in, xt_in, R_derotation), _median(residual[inliers])),
         R_derotation=R_derotation,
     )
 
@@ -305,7 +305,18 @@ def derotated_error(xc: np.ndarray, xt: np.ndarray, R_cur_from_target: np.ndarra
 
 def _median_angle(xc: np.ndarray, xt: np.ndarray, R_cur_from_target: np.ndarray) -> float:
     """:func:`derotated_error` of checked bearings (N >= 1) and a (3, 3) float rotation."""
-    return float(np.median(angle_between(xc, xt @ R_cur_from_target.T)))
+    return _median(angle_between(xc, xt @ R_cur_from_target.T))
+
+
+def _median(values: np.ndarray) -> float:
+    """``float(np.median(values))`` of a 1-D float array (N >= 1) that the caller no longer
+    needs (partitioned in place): the same partition and mean of the middle two, without
+    np.median's generic overhead (a fifth of its time at 1,000 values)."""
+    half = len(values) // 2
+    values.partition([half - 1, half, -1] if len(values) % 2 == 0 else [half, -1])
+    if math.isnan(values[-1]):  # (the partition puts NaN last; np.median gives NaN then)
+        return math.nan
+    return float(values[half]) if len(values) % 2 else float((values[half - 1] + values[half]) / 2)
 
 
 def derotated_parallax(xc: np.ndarray, xt: np.ndarray) -> float:
@@ -321,7 +332,7 @@ def _check_matches(xc: np.ndarray, xt: np.ndarray) -> tuple[np.ndarray, np.ndarr
     xc, xt = np.asarray(xc, dtype=float), np.asarray(xt, dtype=float)
     if xc.ndim != 2 or xc.shape[1:] != (3,) or xc.shape != xt.shape:
         raise GeometryError(f"matched bearings must be two (N, 3) arrays, got {xc.shape} and {xt.shape}")
-    if not (np.all(np.isfinite(xc)) and np.all(np.isfinite(xt))):
+    if not (np.isfinite(xc).all() and np.isfinite(xt).all()):
         raise GeometryError("matched bearings must be finite (drop invalid lifts first)")
     return xc, xt
 
@@ -476,12 +487,16 @@ def _refine_planar(xc: np.ndarray, xt: np.ndarray, E: np.ndarray) -> np.ndarray:
 
 def _sample_subsets(n: int, m: int, count: int, rng: np.random.Generator) -> np.ndarray:
     """(count, m) indices, each row a uniform random m-subset of range(n) (Floyd's algorithm)."""
-    samples = np.empty((count, m), dtype=np.intp)
-    for col, j in enumerate(range(n - m, n)):
+    columns: list[np.ndarray] = []
+    for j in range(n - m, n):
         pick = rng.integers(0, j + 1, size=count)
-        taken = np.any(samples[:, :col] == pick[:, None], axis=1)
-        samples[:, col] = np.where(taken, j, pick)
-    return samples
+        if columns:  # a pick already in the row is replaced by j, which no earlier column can hold
+            taken = pick == columns[0]
+            for column in columns[1:]:
+                taken |= pick == column
+            pick[taken] = j
+        columns.append(pick)
+    return np.stack(columns, axis=1).astype(np.intp, copy=False)
 
 
 def _quadratic(x: np.ndarray) -> np.ndarray:
@@ -502,7 +517,8 @@ def _residuals(terms: tuple[np.ndarray, ...], E: np.ndarray) -> np.ndarray:
     """
     design, quad_c, quad_t = terms
     tiny = np.finfo(design.dtype).tiny
-    algebraic = np.abs(design @ E.reshape(-1, 9).T)
+    algebraic = design @ E.reshape(-1, 9).T
+    np.abs(algebraic, out=algebraic)
     norm_t: np.ndarray = quad_t @ (E.transpose(0, 2, 1) @ E).reshape(-1, 9)[:, _QUAD_ENTRIES].T
     norm_c = quad_c @ (E @ E.transpose(0, 2, 1)).reshape(-1, 9)[:, _QUAD_ENTRIES].T
     for norm in (norm_t, norm_c):
