@@ -158,7 +158,7 @@ class UnifiedCamera(SensorGrid):
             valid = (norm > 0) & (xs[:, 2] > self.min_z)
             m = xs[:, :2] / (xs[:, 2:3] + self.xi)
         m[~valid] = np.nan
-        md = self.distort(m)
+        md = self.distort(m) if self.has_distortion else m  # (without coefficients distort is the identity)
         uv = np.stack([self.fx * md[:, 0] + self.skew * md[:, 1] + self.cx, self.fy * md[:, 1] + self.cy], axis=1)
         valid &= np.all(np.isfinite(uv), axis=1)
         uv[~valid] = np.nan

@@ -40,8 +40,8 @@ def carried_reference(e_c0: float, carry: float, t: float, tau: float, fade_s: f
     phi = carry * fade_s * (x - x**3 + x**4 / 2)  # integral of 1 - 3x^2 + 2x^3
     rate = carry * (1.0 - smoothstep(x))
     gain = 1.0 + e_c0**2
-    e_d, de_d_dt = reference(e_c0 + gain * phi, t, tau)
-    shape, _ = reference(1.0, t, tau)
+    # the reference of the turned e_c0, and (8)'s shape, of e_c0 = 1, in one call
+    (e_d, shape), (de_d_dt, _) = reference(np.array([e_c0 + gain * phi, 1.0]), t, tau)
     return float(e_d), float(de_d_dt + gain * rate * shape)
 
 

@@ -67,6 +67,7 @@ _PARALLAX_PER_RESIDUAL = math.sqrt(2.0 * math.log(2.0)) / 0.6744897501960817
 #: Gauss-Newton of the planar refinement: at most this many iterations, a tiny damping (keeps
 #: the 2x2 system solvable) and the step that ends it (rad).
 _GN_ITERATIONS, _GN_DAMPING, _GN_TOLERANCE_RAD = 8, 1e-12, 1e-7
+_GN_DAMPING_2 = _GN_DAMPING * np.eye(2)
 #: RANSAC draws its first min_hypotheses at once, then batches of this many (one batched QR and
 #: score each).
 _RANSAC_BATCH = 50
@@ -430,8 +431,9 @@ def _planar_residuals(
     is a product of the per-match monomials (``products``, ``quad_t``, ``quad_c``, each (N, 4),
     see :func:`_refine_planar`) with a few numbers.
     """
-    (a, b, c, d), *derivatives = _planar_entries(*angles)
-    alg = products @ np.array([[a, b, c, d], *derivatives]).T  # (N, 3): the value, then d/dtheta, d/dphi
+    entries = _planar_entries(*angles)
+    alg = products @ entries.T  # (N, 3): the value, then d/dtheta, d/dphi
+    (a, b, c, d), *derivatives = entries.tolist()  # (Python floats: the same products, without numpy's scalars)
     n2_t, n2_c = (
         quad_t @ np.array([a * a + d * d, b * b, 2 * b * c, c * c]),
         quad_c @ np.array([b * b + c * c, a * a, 2 * a * d, d * d]),
@@ -473,7 +475,7 @@ def _refine_planar(xc: np.ndarray, xt: np.ndarray, E: np.ndarray) -> np.ndarray:
     angles = np.array([math.atan2(d, -a), math.atan2(R[0, 2], R[0, 0])])  # t ~ (d, 0, -a)
     r, jac = _planar_residuals(products, quad_t, quad_c, angles)
     for _ in range(_GN_ITERATIONS):
-        delta = np.linalg.solve(jac.T @ jac + _GN_DAMPING * np.eye(2), -jac.T @ r)
+        delta = np.linalg.solve(jac.T @ jac + _GN_DAMPING_2, -jac.T @ r)
         r_trial, jac_trial = _planar_residuals(products, quad_t, quad_c, angles + delta)
         if r_trial @ r_trial >= r @ r:
             break
