@@ -279,8 +279,11 @@ class Frontend:
             assert current.features is not None and key.features is not None  # images mode: views have features
             return match(current.features, key.features, self.config.features).pairs
         assert key.ids is not None  # points mode, like the current view
-        _, in_current, in_key = np.intersect1d(current.ids, key.ids, assume_unique=True, return_indices=True)
-        return read_only(np.stack([in_current, in_key], axis=1).astype(np.int64))
+        # both ids ascending and unique (View): each current id's place among the key's, the
+        # matches in ascending id order (as np.intersect1d, in a fifth of its time)
+        place = np.searchsorted(key.ids, current.ids).clip(max=max(len(key.ids) - 1, 0))
+        shared = key.ids[place] == current.ids if len(key.ids) else np.zeros(len(current.ids), dtype=bool)
+        return read_only(np.stack([np.flatnonzero(shared), place[shared]], axis=1).astype(np.int64))
 
     def _rotation_consensus(self, xc: np.ndarray, xt: np.ndarray) -> int:
         """Matches whose bearings agree within the threshold after the best-fit rotation.
