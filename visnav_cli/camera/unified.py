@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from visnav_cli.arrays import row_norms
 from visnav_cli.camera.model import CentralCamera, SensorGrid
 from visnav_cli.errors import CameraError
 
@@ -152,7 +153,7 @@ class UnifiedCamera(SensorGrid):
             origin. Points may project outside the sensor: see :meth:`contains`.
         """
         p_cam = np.asarray(p_cam, dtype=float).reshape(-1, 3)
-        norm = np.linalg.norm(p_cam, axis=1)
+        norm = row_norms(p_cam)
         with np.errstate(divide="ignore", invalid="ignore"):
             xs = p_cam / norm[:, None]
             valid = (norm > 0) & (xs[:, 2] > self.min_z)
@@ -185,7 +186,7 @@ class UnifiedCamera(SensorGrid):
             valid &= arg >= 0.0
             factor = (self.xi + np.sqrt(np.where(valid, arg, np.nan))) / (r2 + 1.0)
         bearings = np.stack([factor * m[:, 0], factor * m[:, 1], factor - self.xi], axis=1)
-        bearings /= np.linalg.norm(bearings, axis=1, keepdims=True)
+        bearings /= row_norms(bearings, keepdims=True)
         bearings[~valid] = np.nan
         return bearings, valid
 

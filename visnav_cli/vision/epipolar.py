@@ -47,6 +47,7 @@ from typing import Literal, cast
 
 import numpy as np
 
+from visnav_cli.arrays import row_norms
 from visnav_cli.camera.model import CentralCamera
 from visnav_cli.errors import ConfigError, GeometryError
 
@@ -256,7 +257,7 @@ def estimate_epipolar(
 def angle_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """(N,) angles (rad) between the unit vectors (N, 3) ``a`` and ``b``, from their chord:
     2 arcsin(|a - b| / 2), exact for unit vectors and well conditioned at small angles."""
-    chord = np.linalg.norm(a - b, axis=1)
+    chord = row_norms(a - b)
     angles: np.ndarray = 2.0 * np.arcsin(np.minimum(0.5 * chord, 1.0))
     return angles
 

@@ -25,7 +25,7 @@ from functools import cached_property
 
 import numpy as np
 
-from visnav_cli.arrays import read_only
+from visnav_cli.arrays import read_only, row_norms
 from visnav_cli.camera.model import CentralCamera
 from visnav_cli.errors import CameraError, ConfigError, FeatureError, GeometryError
 from visnav_cli.frames import world2key_pose
@@ -142,7 +142,7 @@ class Relation:
             return math.nan
         rows = self.inlier_pairs
         shift_px = self.current.uv_px[rows[:, 0]] - self.key.uv_px[rows[:, 1]]
-        return float(np.mean(np.linalg.norm(shift_px, axis=1)))
+        return float(np.mean(row_norms(shift_px)))
 
     @cached_property
     def derotated_error_rad(self) -> float:
