@@ -384,7 +384,8 @@ def _refit(rows: np.ndarray, estimator: str) -> np.ndarray:
     Raises GeometryError when the null space has more than one dimension (E undetermined).
     """
     k = rows.shape[1]
-    rows = np.vstack([rows, np.zeros((max(0, k - len(rows)), k))])  # keep k singular values
+    if len(rows) < k:  # keep k singular values
+        rows = np.vstack([rows, np.zeros((k - len(rows), k))])
     _, s, vt = np.linalg.svd(rows, full_matrices=False)
     if s[-2] <= _DEGENERATE_RATIO * s[0]:
         raise GeometryError(
@@ -553,10 +554,11 @@ def _cheirality(xc: np.ndarray, xt: np.ndarray, rotations: np.ndarray, t_unit: n
     rotated = np.einsum("rij,nj->rni", rotations, xt)  # (C, N, 3)
     c = np.sum(xc * rotated, axis=2)
     signs = np.array([1.0, -1.0])
-    p = (xc @ t_unit)[None, None] * signs[:, None, None]  # (2, C, N)
-    q = (rotated @ t_unit)[None] * signs[:, None, None]
-    in_front = np.count_nonzero(((p - c * q) > 0) & ((c * p - q) > 0), axis=2)  # (2, C)
-    sign_index, rotation_index = np.unravel_index(np.argmax(in_front), in_front.shape)
+    p, q = xc @ t_unit, rotated @ t_unit  # (N,), (C, N)
+    # -t negates lc and lt exactly (p - c q for -p, -q is -(p - c q) bit for bit): one evaluation, two signs
+    lc, lt = p - c * q, c * p - q
+    in_front = np.stack([np.count_nonzero((lc > 0) & (lt > 0), axis=1), np.count_nonzero((lc < 0) & (lt < 0), axis=1)])
+    sign_index, rotation_index = np.unravel_index(np.argmax(in_front), in_front.shape)  # (2, C)
     return rotations[rotation_index], float(signs[sign_index])
 
 
