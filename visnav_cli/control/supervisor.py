@@ -95,8 +95,6 @@ import math
 from dataclasses import dataclass, replace
 from typing import Literal
 
-import numpy as np
-
 from visnav_cli.control.baselines import centroid_omega, pose_omega
 from visnav_cli.control.laws import carried_reference, smoothstep, tracking_omega
 from visnav_cli.control.profile import Profile
@@ -474,7 +472,7 @@ def step(
         usable
         and t >= tau_i
         and len(errors) == config.switch_confirm_increments + 1
-        and bool(np.all(np.diff(errors) > 0))
+        and all(later > earlier for earlier, later in zip(errors, errors[1:]))  # (b - a > 0 exactly when b > a)
     )
     collapsed = usable and m.n_inliers < config.collapse_fraction * state.peak_inliers
     passed = behind and t >= tau_i  # nan (no reference yet) compares False

@@ -208,7 +208,8 @@ class Frontend:
 
     def _lift(self, uv_px: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """camera.lift, by table lookup when every pixel is an integer position on the sensor."""
-        if np.array_equal(uv_px, np.round(uv_px)) and np.all(self.camera.contains(uv_px)):
+        first_integral = not uv_px.size or float(uv_px.flat[0]).is_integer()  # (projected points fail here at once)
+        if first_integral and np.array_equal(uv_px, np.round(uv_px)) and np.all(self.camera.contains(uv_px)):
             flat = (uv_px[:, 1] * self.camera.width + uv_px[:, 0]).astype(np.intp)
             bearings = self._pixel_bearings[flat]
             return bearings, np.all(np.isfinite(bearings), axis=1)
