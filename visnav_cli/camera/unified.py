@@ -110,7 +110,7 @@ class UnifiedCamera(SensorGrid):
         the distortion is invertible); those rows are NaN.
         """
         if not self.has_distortion:
-            return m_d.copy(), np.all(np.isfinite(m_d), axis=1)
+            return m_d.copy(), np.isfinite(m_d).all(axis=1)
         k1, k2, p1, p2 = self.k1, self.k2, self.p1, self.p2
         m = m_d.copy()
         active = np.arange(len(m))  # points still moving; converged ones drop out
@@ -161,7 +161,7 @@ class UnifiedCamera(SensorGrid):
         m[~valid] = np.nan
         md = self.distort(m) if self.has_distortion else m  # (without coefficients distort is the identity)
         uv = np.stack([self.fx * md[:, 0] + self.skew * md[:, 1] + self.cx, self.fy * md[:, 1] + self.cy], axis=1)
-        valid &= np.all(np.isfinite(uv), axis=1)
+        valid &= np.isfinite(uv).all(axis=1)
         uv[~valid] = np.nan
         return uv, valid
 
@@ -180,7 +180,7 @@ class UnifiedCamera(SensorGrid):
         yd = (uv_px[:, 1] - self.cy) / self.fy
         xd = (uv_px[:, 0] - self.cx - self.skew * yd) / self.fx
         m, valid = self.undistort(np.stack([xd, yd], axis=1))
-        r2 = np.sum(m * m, axis=1)
+        r2 = (m * m).sum(axis=1)
         arg = 1.0 + (1.0 - self.xi**2) * r2
         with np.errstate(invalid="ignore"):
             valid &= arg >= 0.0

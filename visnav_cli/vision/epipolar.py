@@ -234,7 +234,7 @@ def estimate_epipolar(
     R, sign = _cheirality(xc_in, xt_in, rotations, e_c)
     e_c = sign * e_c
     e_t = e_t if e_t @ (R.T @ e_c) <= 0.0 else -e_t
-    E = (E if np.sum(E * (_skew(e_c) @ R)) >= 0.0 else -E) / np.linalg.norm(E)
+    E = (E if (E * (_skew(e_c) @ R)).sum() >= 0.0 else -E) / np.linalg.norm(E)
     if min(np.hypot(e_c[0], e_c[2]), np.hypot(e_t[0], e_t[2])) < _VERTICAL_EPIPOLE:
         raise GeometryError("the epipole is vertical (motion along the camera's y axis): e_x / e_z is undefined")
     with np.errstate(divide="ignore"):  # +-inf for sideways motion, the epipole at infinity
@@ -482,7 +482,7 @@ def _refine_planar(xc: np.ndarray, xt: np.ndarray, E: np.ndarray) -> np.ndarray:
         if r_trial @ r_trial >= r @ r:
             break
         angles, r, jac = angles + delta, r_trial, jac_trial
-        if np.max(np.abs(delta)) < _GN_TOLERANCE_RAD:
+        if np.abs(delta).max() < _GN_TOLERANCE_RAD:
             break
     refined = np.zeros(9)
     refined[_PLANAR_ENTRIES] = _planar_entries(*angles)[0]
@@ -552,7 +552,7 @@ def _cheirality(xc: np.ndarray, xt: np.ndarray, rotations: np.ndarray, t_unit: n
     ``lc ~ (xc.t - c (R xt).t)`` and ``lt ~ (c xc.t - (R xt).t)``; both must be positive.
     """
     rotated = np.einsum("rij,nj->rni", rotations, xt)  # (C, N, 3)
-    c = np.sum(xc * rotated, axis=2)
+    c = (xc * rotated).sum(axis=2)
     signs = np.array([1.0, -1.0])
     p, q = xc @ t_unit, rotated @ t_unit  # (N,), (C, N)
     # -t negates lc and lt exactly (p - c q for -p, -q is -(p - c q) bit for bit): one evaluation, two signs

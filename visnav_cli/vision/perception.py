@@ -142,7 +142,7 @@ class Relation:
             return math.nan
         rows = self.inlier_pairs
         shift_px = self.current.uv_px[rows[:, 0]] - self.key.uv_px[rows[:, 1]]
-        return float(np.mean(row_norms(shift_px)))
+        return float(row_norms(shift_px).mean())
 
     @cached_property
     def derotated_error_rad(self) -> float:
@@ -212,7 +212,7 @@ class Frontend:
         if first_integral and np.array_equal(uv_px, np.round(uv_px)) and np.all(self.camera.contains(uv_px)):
             flat = (uv_px[:, 1] * self.camera.width + uv_px[:, 0]).astype(np.intp)
             bearings = self._pixel_bearings[flat]
-            return bearings, np.all(np.isfinite(bearings), axis=1)
+            return bearings, np.isfinite(bearings).all(axis=1)
         return self.camera.lift(uv_px)
 
     def view_from_image(self, gray: np.ndarray) -> View:
@@ -245,7 +245,7 @@ class Frontend:
         order = np.argsort(ids, kind="stable")
         order = order[valid[order]]
         ids = ids[order].astype(np.int64)
-        if np.any(np.diff(ids) == 0):
+        if (np.diff(ids) == 0).any():
             raise FeatureError("point ids must be unique within a view")
         return View(read_only(uv_px[order]), read_only(bearings[order]), ids=read_only(ids))
 
