@@ -18,5 +18,5 @@ def row_norms(x: np.ndarray, keepdims: bool = False) -> np.ndarray:
     ``np.linalg.norm(x, axis=1)``'s own sum of squares and square root (the same numbers),
     without its generic dispatch, which costs as much as the arithmetic at a thousand rows.
     """
-    norms: np.ndarray = np.sqrt(np.add.reduce(x * x, axis=1, keepdims=keepdims))
+    norms: np.ndarray = np.sqrt((x * x).sum(axis=1, keepdims=keepdims))
     return norms
