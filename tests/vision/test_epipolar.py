@@ -11,6 +11,7 @@ from visnav_cli.errors import ConfigError, GeometryError
 from visnav_cli.io.camera_files import read_camera
 from visnav_cli.vision.epipolar import (
     MIN_MATCHES,
+    _median,
     default_threshold,
     derotated_error,
     derotated_parallax,
@@ -353,3 +354,14 @@ def test_kabsch_needs_two_non_parallel_bearings():
         kabsch_rotation(np.tile([0.0, 0.0, 1.0], (5, 1)), np.tile([0.0, 1.0, 0.0], (5, 1)))
     with pytest.raises(GeometryError, match="at least 1 match"):
         derotated_error(np.empty((0, 3)), np.empty((0, 3)), np.eye(3))
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(1, 400), st.integers(0, 2**32 - 1), st.booleans())
+def test_median_is_numpys_bit_for_bit(n, seed, with_nan):
+    values = np.random.default_rng(seed).normal(size=n)
+    if with_nan:
+        values[n // 3] = np.nan
+    expected = float(np.median(values))
+    got = _median(values.copy())
+    assert got == expected or (np.isnan(got) and np.isnan(expected))

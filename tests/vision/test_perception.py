@@ -124,6 +124,23 @@ def test_views_without_baseline_share_everything_but_have_no_epipole():
     assert not m.valid and m.n_inliers == 0 and np.isnan(m.e_c)
 
 
+@pytest.mark.parametrize(
+    ("current_ids", "key_ids"), [([], [3, 5]), ([3, 5], []), ([1, 2], [7, 9]), ([0, 4, 8, 9], [4, 9, 12])]
+)
+def test_points_pairs_are_the_common_ids_in_order(current_ids, key_ids):
+    frontend = Frontend(PAPER)
+
+    def view(ids):
+        uv_px = np.tile([PAPER.cx, PAPER.cy], (len(ids), 1)) + np.arange(len(ids))[:, None]
+        return frontend.view_from_points(uv_px, np.array(ids, dtype=np.int64))
+
+    current, key = view(current_ids), view(key_ids)
+    pairs = frontend.relate(current, key, np.random.default_rng(0)).pairs
+    _, in_current, in_key = np.intersect1d(current.ids, key.ids, assume_unique=True, return_indices=True)
+    assert pairs.dtype == np.int64 and pairs.shape == (len(in_current), 2)
+    np.testing.assert_array_equal(pairs, np.stack([in_current, in_key], axis=1))
+
+
 def test_view_from_points_drops_invisible_points_and_sorts_ids():
     frontend = Frontend(PAPER)
     uv = np.array([[305.0, 266.0], [np.nan, np.nan], [0.0, 0.0], [320.0, 250.0]])  # (0, 0) is outside the disk
