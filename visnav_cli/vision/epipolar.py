@@ -47,6 +47,7 @@ from typing import Literal, cast
 
 import numpy as np
 
+from visnav_cli.arrays import row_norms
 from visnav_cli.camera.model import CentralCamera
 from visnav_cli.errors import ConfigError, GeometryError
 
@@ -67,6 +68,7 @@ _PARALLAX_PER_RESIDUAL = math.sqrt(2.0 * math.log(2.0)) / 0.6744897501960817
 #: Gauss-Newton of the planar refinement: at most this many iterations, a tiny damping (keeps
 #: the 2x2 system solvable) and the step that ends it (rad).
 _GN_ITERATIONS, _GN_DAMPING, _GN_TOLERANCE_RAD = 8, 1e-12, 1e-7
+_GN_DAMPING_2 = _GN_DAMPING * np.eye(2)
 #: RANSAC draws its first min_hypotheses at once, then batches of this many (one batched QR and
 #: score each).
 _RANSAC_BATCH = 50
@@ -232,7 +234,7 @@ def estimate_epipolar(
     R, sign = _cheirality(xc_in, xt_in, rotations, e_c)
     e_c = sign * e_c
     e_t = e_t if e_t @ (R.T @ e_c) <= 0.0 else -e_t
-    E = (E if np.sum(E * (_skew(e_c) @ R)) >= 0.0 else -E) / np.linalg.norm(E)
+    E = (E if (E * (_skew(e_c) @ R)).sum() >= 0.0 else -E) / np.linalg.norm(E)
     if min(np.hypot(e_c[0], e_c[2]), np.hypot(e_t[0], e_t[2])) < _VERTICAL_EPIPOLE:
         raise GeometryError("the epipole is vertical (motion along the camera's y axis): e_x / e_z is undefined")
     with np.errstate(divide="ignore"):  # +-inf for sideways motion, the epipole at infinity
@@ -247,7 +249,7 @@ def estimate_epipolar(
         inliers=inliers,
         n_inliers=n_inliers,
         residual_rad=float(residual[inliers].mean()),
-        parallax_rad=_denoised(_median_angle(xc_in, xt_in, R_derotation), float(np.median(residual[inliers]))),
+        parallax_rad=_denoised(_median_angle(xc_in, xt_in, R_derotation), _median(residual[inliers])),
         R_derotation=R_derotation,
     )
 
@@ -255,7 +257,7 @@ def estimate_epipolar(
 def angle_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """(N,) angles (rad) between the unit vectors (N, 3) ``a`` and ``b``, from their chord:
     2 arcsin(|a - b| / 2), exact for unit vectors and well conditioned at small angles."""
-    chord = np.linalg.norm(a - b, axis=1)
+    chord = row_norms(a - b)
     angles: np.ndarray = 2.0 * np.arcsin(np.minimum(0.5 * chord, 1.0))
     return angles
 
@@ -305,7 +307,18 @@ def derotated_error(xc: np.ndarray, xt: np.ndarray, R_cur_from_target: np.ndarra
 
 def _median_angle(xc: np.ndarray, xt: np.ndarray, R_cur_from_target: np.ndarray) -> float:
     """:func:`derotated_error` of checked bearings (N >= 1) and a (3, 3) float rotation."""
-    return float(np.median(angle_between(xc, xt @ R_cur_from_target.T)))
+    return _median(angle_between(xc, xt @ R_cur_from_target.T))
+
+
+def _median(values: np.ndarray) -> float:
+    """``float(np.median(values))`` of a 1-D float array (N >= 1) that the caller no longer
+    needs (partitioned in place): the same partition and mean of the middle two, without
+    np.median's generic overhead (a fifth of its time at 1,000 values)."""
+    half = len(values) // 2
+    values.partition([half - 1, half, -1] if len(values) % 2 == 0 else [half, -1])
+    if math.isnan(values[-1]):  # (the partition puts NaN last; np.median gives NaN then)
+        return math.nan
+    return float(values[half]) if len(values) % 2 else float((values[half - 1] + values[half]) / 2)
 
 
 def derotated_parallax(xc: np.ndarray, xt: np.ndarray) -> float:
@@ -321,7 +334,7 @@ def _check_matches(xc: np.ndarray, xt: np.ndarray) -> tuple[np.ndarray, np.ndarr
     xc, xt = np.asarray(xc, dtype=float), np.asarray(xt, dtype=float)
     if xc.ndim != 2 or xc.shape[1:] != (3,) or xc.shape != xt.shape:
         raise GeometryError(f"matched bearings must be two (N, 3) arrays, got {xc.shape} and {xt.shape}")
-    if not (np.all(np.isfinite(xc)) and np.all(np.isfinite(xt))):
+    if not (np.isfinite(xc).all() and np.isfinite(xt).all()):
         raise GeometryError("matched bearings must be finite (drop invalid lifts first)")
     return xc, xt
 
@@ -371,7 +384,8 @@ def _refit(rows: np.ndarray, estimator: str) -> np.ndarray:
     Raises GeometryError when the null space has more than one dimension (E undetermined).
     """
     k = rows.shape[1]
-    rows = np.vstack([rows, np.zeros((max(0, k - len(rows)), k))])  # keep k singular values
+    if len(rows) < k:  # keep k singular values
+        rows = np.vstack([rows, np.zeros((k - len(rows), k))])
     _, s, vt = np.linalg.svd(rows, full_matrices=False)
     if s[-2] <= _DEGENERATE_RATIO * s[0]:
         raise GeometryError(
@@ -419,8 +433,9 @@ def _planar_residuals(
     is a product of the per-match monomials (``products``, ``quad_t``, ``quad_c``, each (N, 4),
     see :func:`_refine_planar`) with a few numbers.
     """
-    (a, b, c, d), *derivatives = _planar_entries(*angles)
-    alg = products @ np.array([[a, b, c, d], *derivatives]).T  # (N, 3): the value, then d/dtheta, d/dphi
+    entries = _planar_entries(*angles)
+    alg = products @ entries.T  # (N, 3): the value, then d/dtheta, d/dphi
+    (a, b, c, d), *derivatives = entries.tolist()  # (Python floats: the same products, without numpy's scalars)
     n2_t, n2_c = (
         quad_t @ np.array([a * a + d * d, b * b, 2 * b * c, c * c]),
         quad_c @ np.array([b * b + c * c, a * a, 2 * a * d, d * d]),
@@ -462,12 +477,12 @@ def _refine_planar(xc: np.ndarray, xt: np.ndarray, E: np.ndarray) -> np.ndarray:
     angles = np.array([math.atan2(d, -a), math.atan2(R[0, 2], R[0, 0])])  # t ~ (d, 0, -a)
     r, jac = _planar_residuals(products, quad_t, quad_c, angles)
     for _ in range(_GN_ITERATIONS):
-        delta = np.linalg.solve(jac.T @ jac + _GN_DAMPING * np.eye(2), -jac.T @ r)
+        delta = np.linalg.solve(jac.T @ jac + _GN_DAMPING_2, -jac.T @ r)
         r_trial, jac_trial = _planar_residuals(products, quad_t, quad_c, angles + delta)
         if r_trial @ r_trial >= r @ r:
             break
         angles, r, jac = angles + delta, r_trial, jac_trial
-        if np.max(np.abs(delta)) < _GN_TOLERANCE_RAD:
+        if np.abs(delta).max() < _GN_TOLERANCE_RAD:
             break
     refined = np.zeros(9)
     refined[_PLANAR_ENTRIES] = _planar_entries(*angles)[0]
@@ -476,12 +491,16 @@ def _refine_planar(xc: np.ndarray, xt: np.ndarray, E: np.ndarray) -> np.ndarray:
 
 def _sample_subsets(n: int, m: int, count: int, rng: np.random.Generator) -> np.ndarray:
     """(count, m) indices, each row a uniform random m-subset of range(n) (Floyd's algorithm)."""
-    samples = np.empty((count, m), dtype=np.intp)
-    for col, j in enumerate(range(n - m, n)):
+    columns: list[np.ndarray] = []
+    for j in range(n - m, n):
         pick = rng.integers(0, j + 1, size=count)
-        taken = np.any(samples[:, :col] == pick[:, None], axis=1)
-        samples[:, col] = np.where(taken, j, pick)
-    return samples
+        if columns:  # a pick already in the row is replaced by j, which no earlier column can hold
+            taken = pick == columns[0]
+            for column in columns[1:]:
+                taken |= pick == column
+            pick[taken] = j
+        columns.append(pick)
+    return np.stack(columns, axis=1).astype(np.intp, copy=False)
 
 
 def _quadratic(x: np.ndarray) -> np.ndarray:
@@ -502,7 +521,8 @@ def _residuals(terms: tuple[np.ndarray, ...], E: np.ndarray) -> np.ndarray:
     """
     design, quad_c, quad_t = terms
     tiny = np.finfo(design.dtype).tiny
-    algebraic = np.abs(design @ E.reshape(-1, 9).T)
+    algebraic = design @ E.reshape(-1, 9).T
+    np.abs(algebraic, out=algebraic)
     norm_t: np.ndarray = quad_t @ (E.transpose(0, 2, 1) @ E).reshape(-1, 9)[:, _QUAD_ENTRIES].T
     norm_c = quad_c @ (E @ E.transpose(0, 2, 1)).reshape(-1, 9)[:, _QUAD_ENTRIES].T
     for norm in (norm_t, norm_c):
@@ -532,12 +552,13 @@ def _cheirality(xc: np.ndarray, xt: np.ndarray, rotations: np.ndarray, t_unit: n
     ``lc ~ (xc.t - c (R xt).t)`` and ``lt ~ (c xc.t - (R xt).t)``; both must be positive.
     """
     rotated = np.einsum("rij,nj->rni", rotations, xt)  # (C, N, 3)
-    c = np.sum(xc * rotated, axis=2)
+    c = (xc * rotated).sum(axis=2)
     signs = np.array([1.0, -1.0])
-    p = (xc @ t_unit)[None, None] * signs[:, None, None]  # (2, C, N)
-    q = (rotated @ t_unit)[None] * signs[:, None, None]
-    in_front = np.count_nonzero(((p - c * q) > 0) & ((c * p - q) > 0), axis=2)  # (2, C)
-    sign_index, rotation_index = np.unravel_index(np.argmax(in_front), in_front.shape)
+    p, q = xc @ t_unit, rotated @ t_unit  # (N,), (C, N)
+    # -t negates lc and lt exactly (p - c q for -p, -q is -(p - c q) bit for bit): one evaluation, two signs
+    lc, lt = p - c * q, c * p - q
+    in_front = np.stack([np.count_nonzero((lc > 0) & (lt > 0), axis=1), np.count_nonzero((lc < 0) & (lt < 0), axis=1)])
+    sign_index, rotation_index = np.unravel_index(np.argmax(in_front), in_front.shape)  # (2, C)
     return rotations[rotation_index], float(signs[sign_index])
 
 

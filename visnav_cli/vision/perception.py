@@ -25,7 +25,7 @@ from functools import cached_property
 
 import numpy as np
 
-from visnav_cli.arrays import read_only
+from visnav_cli.arrays import read_only, row_norms
 from visnav_cli.camera.model import CentralCamera
 from visnav_cli.errors import CameraError, ConfigError, FeatureError, GeometryError
 from visnav_cli.frames import world2key_pose
@@ -142,7 +142,7 @@ class Relation:
             return math.nan
         rows = self.inlier_pairs
         shift_px = self.current.uv_px[rows[:, 0]] - self.key.uv_px[rows[:, 1]]
-        return float(np.mean(np.linalg.norm(shift_px, axis=1)))
+        return float(row_norms(shift_px).mean())
 
     @cached_property
     def derotated_error_rad(self) -> float:
@@ -209,10 +209,11 @@ class Frontend:
 
     def _lift(self, uv_px: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """camera.lift, by table lookup when every pixel is an integer position on the sensor."""
-        if np.array_equal(uv_px, np.round(uv_px)) and np.all(self.camera.contains(uv_px)):
+        first_integral = not uv_px.size or float(uv_px.flat[0]).is_integer()  # (projected points fail here at once)
+        if first_integral and np.array_equal(uv_px, np.round(uv_px)) and np.all(self.camera.contains(uv_px)):
             flat = (uv_px[:, 1] * self.camera.width + uv_px[:, 0]).astype(np.intp)
             bearings = self._pixel_bearings[flat]
-            return bearings, np.all(np.isfinite(bearings), axis=1)
+            return bearings, np.isfinite(bearings).all(axis=1)
         return self.camera.lift(uv_px)
 
     def view_from_image(self, gray: np.ndarray) -> View:
@@ -245,7 +246,7 @@ class Frontend:
         order = np.argsort(ids, kind="stable")
         order = order[valid[order]]
         ids = ids[order].astype(np.int64)
-        if np.any(np.diff(ids) == 0):
+        if (np.diff(ids) == 0).any():
             raise FeatureError("point ids must be unique within a view")
         return View(read_only(uv_px[order]), read_only(bearings[order]), ids=read_only(ids))
 
@@ -280,8 +281,11 @@ class Frontend:
             assert current.features is not None and key.features is not None  # images mode: views have features
             return match(current.features, key.features, self.config.features).pairs
         assert key.ids is not None  # points mode, like the current view
-        _, in_current, in_key = np.intersect1d(current.ids, key.ids, assume_unique=True, return_indices=True)
-        return read_only(np.stack([in_current, in_key], axis=1).astype(np.int64))
+        # both ids ascending and unique (View): each current id's place among the key's, the
+        # matches in ascending id order (as np.intersect1d, in a fifth of its time)
+        place = np.searchsorted(key.ids, current.ids).clip(max=max(len(key.ids) - 1, 0))
+        shared = key.ids[place] == current.ids if len(key.ids) else np.zeros(len(current.ids), dtype=bool)
+        return read_only(np.stack([np.flatnonzero(shared), place[shared]], axis=1).astype(np.int64))
 
     def _rotation_consensus(self, xc: np.ndarray, xt: np.ndarray) -> int:
         """Matches whose bearings agree within the threshold after the best-fit rotation.
