@@ -1,7 +1,7 @@
 """Calibration speed: the 15 real fisheye images, reading and detection included.
 
-Runs :func:`visnav_cli.camera.calibrate.calibrate` on ``../shared/data/calibration/fisheye-748x480``
-(pattern 8x6, 117 mm squares) a few times and prints the median wall time, with the time of
+Runs :func:`visnav_cli.camera.calibrate.calibrate` on the 15 real fisheye photographs kept
+outside the repository (:data:`IMAGES`; pattern 8x6, 117 mm squares) a few times and prints the median wall time, with the time of
 reading + detection alone. Target (issue 6): at most 10 s.
 """
 
