@@ -15,7 +15,6 @@ number in the document comes from this run.
 
 from __future__ import annotations
 
-import argparse
 import csv
 import io
 import sys
@@ -33,6 +32,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tools"))
 
 from performance_doc import machine  # noqa: E402
+from study import study_arguments  # noqa: E402
 
 from visnav_cli.evaluation.autonomy import (  # noqa: E402
     Autonomy,
@@ -312,16 +312,10 @@ def section(
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("study", type=Path)
-    parser.add_argument("-o", "--out", type=Path, required=True)
-    parser.add_argument("-j", "--jobs", type=int, default=2)
-    parser.add_argument("--executor", choices=("local", "ray"), default="local")
-    parser.add_argument("--address")
+    parser = study_arguments(__doc__.splitlines()[0])
     parser.add_argument("--part", action="append", help="run only this part (repeatable)")
     parser.add_argument("--km", type=float, help="drive this far per part instead of the study's km")
     parser.add_argument("--run-timeout", type=float, default=1800.0, help="the longest one task may run (s)")
-    parser.add_argument("--doc", type=Path)
     args = parser.parse_args()
     study = load(AutonomyStudy, args.study, "study file")
     parts = [p for p in study.parts if not args.part or p.name in args.part]

@@ -154,15 +154,20 @@ def part_section(part: dict[str, Any], command: list[str], found: list[dict[str,
     return "\n".join(lines) + "\n"
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def study_arguments(description: str) -> argparse.ArgumentParser:
+    """The options of a study's tool: the study file, ``-o``, ``-j``, the executor and ``--doc``."""
+    parser = argparse.ArgumentParser(description=description)
     parser.add_argument("study", type=Path)
     parser.add_argument("-o", "--out", type=Path, required=True)
     parser.add_argument("-j", "--jobs", type=int, default=2)
     parser.add_argument("--executor", choices=("local", "ray"), default="local")
     parser.add_argument("--address")
     parser.add_argument("--doc", type=Path)
-    args = parser.parse_args()
+    return parser
+
+
+def main() -> None:
+    args = study_arguments(__doc__.splitlines()[0]).parse_args()
     study = yaml.safe_load(args.study.read_text(encoding="utf-8"))
     visnav = Path(sys.executable).with_name("visnav")
     sections, verdicts, walls = [], [], []
