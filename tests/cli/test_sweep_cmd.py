@@ -101,21 +101,33 @@ def _records(cache: Path) -> dict[str, int]:
     return {p.name: p.stat().st_mtime_ns for p in cache.glob("run-*.json")}
 
 
-def test_an_interrupted_sweep_resumed_runs_only_what_is_left(grid_run, sweep_scenario, tmp_path):
-    out = tmp_path / "resumed"
+def _interrupted_sweep(sweep_scenario: Path, out: Path) -> subprocess.CompletedProcess[str]:
+    """The sweep of GRID into ``out``, sent Ctrl-C once two runs' results are stored."""
     command = [sys.executable, "-m", "visnav_cli.cli.main", "sweep", str(sweep_scenario), *GRID, "-o", str(out)]
     process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120
     while len(_records(out / "cache")) < 2 and process.poll() is None and time.monotonic() < deadline:
         time.sleep(0.01)
-    process.send_signal(signal.SIGINT)  # Ctrl-C after the second run's result is stored
-    _, stderr = process.communicate(timeout=60)
-    assert process.returncode == 130 and stderr.strip().endswith("visnav: interrupted"), stderr
+    process.send_signal(signal.SIGINT)
+    stdout, stderr = process.communicate(timeout=60)
+    return subprocess.CompletedProcess(command, process.returncode, stdout, stderr)
+
+
+def test_an_interrupted_sweep_resumed_runs_only_what_is_left(grid_run, sweep_scenario, tmp_path):
+    # A run takes a fraction of a second: on a loaded machine every run may end before the signal
+    # lands; such an attempt says nothing of resuming, so another one is made (at most 5).
+    for attempt in range(5):
+        out = tmp_path / f"resumed-{attempt}"
+        interrupted = _interrupted_sweep(sweep_scenario, out)
+        if len(_records(out / "cache")) < 4:
+            break
+    assert interrupted.returncode == 130, interrupted.stderr
+    assert interrupted.stderr.strip().endswith("visnav: interrupted"), interrupted.stderr
     done = _records(out / "cache")
-    assert len(done) == 2 and not (out / "runs.csv").exists()
+    assert 2 <= len(done) < 4 and not (out / "runs.csv").exists()
     result = visnav("sweep", sweep_scenario, *GRID, "-o", out)
     assert result.exit_code == 0, result.output
-    assert "2 run(s) run, 2 found done" in result.stdout
+    assert f"{4 - len(done)} run(s) run, {len(done)} found done" in result.stdout
     after = _records(out / "cache")
     assert len(after) == 4 and all(after[name] == stamp for name, stamp in done.items())  # not run again
     assert (out / "runs.csv").read_bytes() == (grid_run / "runs.csv").read_bytes()
