@@ -107,7 +107,7 @@ def _interrupted_sweep(sweep_scenario: Path, out: Path) -> subprocess.CompletedP
     process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120
     while len(_records(out / "cache")) < 2 and process.poll() is None and time.monotonic() < deadline:
-        time.sleep(0.01)
+        time.sleep(0)  # polls without sleeping: on a loaded machine a sleeper wakes too late
     process.send_signal(signal.SIGINT)
     stdout, stderr = process.communicate(timeout=60)
     return subprocess.CompletedProcess(command, process.returncode, stdout, stderr)
