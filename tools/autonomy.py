@@ -258,12 +258,12 @@ def section(
     lines = [
         f"## {mode.capitalize()} mode ({part.scenario}): {a.driven_km:.2f} km",
         "",
-        f"{a.runs} runs in {wall_s:.0f} s of wall time"
+        f"{a.runs} runs, {wall_s:.0f} s of wall time in this invocation"
         + (f", and {failed} that crashed (not counted)" if failed else "")
         + ". Base scenario "
         f"`{part.scenario}`"
         + "".join(f", {k} {v}" for k, v in part.settings.items())
-        + "; paths drawn from {', '.join(p.path for p in part.paths)}"
+        + f"; paths drawn from {', '.join(p.path for p in part.paths)}"
         + (
             f" and, with probability {part.generated_share:g}, a generated path of "
             f"{part.generated_length_m[0]:g} to {part.generated_length_m[1]:g} m"
@@ -361,11 +361,12 @@ def main() -> None:
         "to the taught path, from the simulator's true pose (measured, never fed back), integrated over the "
         "distance driven. The reference is visual teach and repeat's " + REFERENCE + ".",
         "",
-        "| part | km driven | runs | autonomous share | losses per km | lateral RMS (cm) | lateral max (cm) | wall time (s) |",
+        "| part | km driven | runs | autonomous share | losses per km | lateral RMS (cm) | lateral max (cm) "
+        "| wall time of this invocation (s; runs found in the cache cost only their reading) |",
         "|---|---|---|---|---|---|---|---|",
     ]
     header += [
-        f"| {name} ({mode}) | {a.driven_km:.2f} | {a.runs} | {_pct(a.share)} | {a.losses_per_km:.2f} "
+        f"| {name} | {a.driven_km:.2f} | {a.runs} | {_pct(a.share)} | {a.losses_per_km:.2f} "
         f"| {100 * a.lateral_rms_m:.2f} | {100 * a.lateral_max_m:.1f} | {wall:.0f} |"
         for name, mode, a, wall in totals
     ]
