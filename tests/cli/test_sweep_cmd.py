@@ -101,33 +101,35 @@ def _records(cache: Path) -> dict[str, int]:
     return {p.name: p.stat().st_mtime_ns for p in cache.glob("run-*.json")}
 
 
-def _interrupted_sweep(sweep_scenario: Path, out: Path) -> subprocess.CompletedProcess[str]:
-    """The sweep of GRID into ``out``, sent Ctrl-C once two runs' results are stored."""
+def test_ctrl_c_stops_a_sweep_and_keeps_the_results_it_stored(sweep_scenario, tmp_path):
+    out = tmp_path / "stopped"
     command = [sys.executable, "-m", "visnav_cli.cli.main", "sweep", str(sweep_scenario), *GRID, "-o", str(out)]
-    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # Ctrl-C as at a terminal: the default disposition, whatever the test process inherited
+    restore = lambda: signal.signal(signal.SIGINT, signal.SIG_DFL)  # noqa: E731
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=restore)
     deadline = time.monotonic() + 120
-    while len(_records(out / "cache")) < 2 and process.poll() is None and time.monotonic() < deadline:
-        time.sleep(0)  # polls without sleeping: on a loaded machine a sleeper wakes too late
-    process.send_signal(signal.SIGINT)
-    stdout, stderr = process.communicate(timeout=60)
-    return subprocess.CompletedProcess(command, process.returncode, stdout, stderr)
+    while not (out / "cache").exists() and process.poll() is None and time.monotonic() < deadline:
+        time.sleep(0)
+    process.send_signal(signal.SIGINT)  # once the sweep has begun: its inputs are being built
+    _, stderr = process.communicate(timeout=60)
+    assert process.returncode == 130 and stderr.strip().endswith("visnav: interrupted"), stderr
+    assert len(_records(out / "cache")) < 4 and not (out / "runs.csv").exists()
 
 
 def test_an_interrupted_sweep_resumed_runs_only_what_is_left(grid_run, sweep_scenario, tmp_path):
-    # A run takes a fraction of a second: on a loaded machine every run may end before the signal
-    # lands; such an attempt says nothing of resuming, so another one is made (at most 5).
-    for attempt in range(5):
-        out = tmp_path / f"resumed-{attempt}"
-        interrupted = _interrupted_sweep(sweep_scenario, out)
-        if len(_records(out / "cache")) < 4:
-            break
-    assert interrupted.returncode == 130, interrupted.stderr
-    assert interrupted.stderr.strip().endswith("visnav: interrupted"), interrupted.stderr
+    """A sweep stopped after 2 of its 4 runs (the state Ctrl-C leaves: the stored results of the
+    runs that ended, no table) runs only the other 2 when it is started again."""
+    out = tmp_path / "resumed"
+    assert visnav("sweep", sweep_scenario, *GRID, "-o", out).exit_code == 0
+    stored = sorted(_records(out / "cache"))
+    for name in stored[2:]:
+        (out / "cache" / name).unlink()
+    for name in ("runs.csv", "summary.md"):
+        (out / name).unlink()
     done = _records(out / "cache")
-    assert 2 <= len(done) < 4 and not (out / "runs.csv").exists()
     result = visnav("sweep", sweep_scenario, *GRID, "-o", out)
     assert result.exit_code == 0, result.output
-    assert f"{4 - len(done)} run(s) run, {len(done)} found done" in result.stdout
+    assert "2 run(s) run, 2 found done" in result.stdout
     after = _records(out / "cache")
     assert len(after) == 4 and all(after[name] == stamp for name, stamp in done.items())  # not run again
     assert (out / "runs.csv").read_bytes() == (grid_run / "runs.csv").read_bytes()
