@@ -1,9 +1,7 @@
 """Teach-log speed: the default paper-loop teach log (4 fps) through the fisheye (issue 14: at most 15 s).
 
 Writes the log to a temporary folder and prints the wall time, the frame count and the time
-per frame (rendering, JPEG encoding, CDR and MCAP writing included). The steps are rendered
-and their images JPEG-encoded on a second thread, ahead of the message writing (as the
-command does; OpenCV and OpenBLAS on one thread); the process's CPU time is printed too.
+per frame (rendering, JPEG encoding, CDR and MCAP writing included).
 """
 
 from __future__ import annotations
@@ -31,15 +29,14 @@ def main() -> None:
     attachments = {"world.yaml": world_text, "path.yaml": path_text, "camera.yaml": camera_text}
     with tempfile.TemporaryDirectory() as folder:
         out = Path(folder) / "teach.mcap"
-        start, cpu_start = time.perf_counter(), time.process_time()
+        start = time.perf_counter()
         steps = simulate_teach(world, build_path(path_spec), camera, config, np.random.default_rng(0))
         frames = write_teach_log(out, steps, camera, config.camera_height_m, "jpeg", attachments, {"kind": "teach"})
-        seconds, cpu_seconds = time.perf_counter() - start, time.process_time() - cpu_start
+        seconds = time.perf_counter() - start
         size_mb = out.stat().st_size / 1e6
     print(
-        f"teach log  paper-loop, fisheye-748x480, {config.fps:g} fps, jpeg: {frames} frames in {seconds:.1f} s wall "
-        f"({1000 * seconds / frames:.1f} ms/frame, {size_mb:.0f} MB; rendering on a second thread, "
-        f"CPU time of both threads {cpu_seconds:.1f} s)"
+        f"teach log  paper-loop, fisheye-748x480, {config.fps:g} fps, jpeg: {frames} frames in {seconds:.1f} s "
+        f"({1000 * seconds / frames:.1f} ms/frame, {size_mb:.0f} MB)"
     )
     check("teach log of the paper-loop", seconds, "s", 15.0)
 

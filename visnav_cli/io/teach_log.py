@@ -25,7 +25,7 @@ the metadata record ``visnav`` holds the settings of the run.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Literal
 
@@ -35,7 +35,6 @@ from visnav_cli.camera.model import CentralCamera
 from visnav_cli.frames import BASE2OPTICAL_XYZW, paper2ros_xy, yaw_to_quaternion
 from visnav_cli.io import mcap_write as mw
 from visnav_cli.io import ros_msgs
-from visnav_cli.io.prefetch import prefetched
 from visnav_cli.sim.teach import SIM_EPOCH_NS, TeachStep
 
 ImageEncoding = Literal["jpeg", "png", "mono8"]
@@ -55,9 +54,7 @@ def write_teach_log(
 ) -> int:
     """Write the steps of a teach run to ``out_path`` atomically; returns the image count.
 
-    ``attachments`` maps file names (``world.yaml`` ...) to their text. The steps are made
-    (rendered, for a simulated run) and their images encoded on a worker thread, a few steps
-    ahead of the messages written here (:func:`~visnav_cli.io.prefetch.prefetched`).
+    ``attachments`` maps file names (``world.yaml`` ...) to their text.
     """
     image_topic = IMAGE_TOPICS[encoding]
     frames = 0
@@ -69,7 +66,7 @@ def write_teach_log(
             ("map", "odom", (0.0, 0.0, 0.0), IDENTITY_XYZW),
             ("base_link", "camera_optical", (0.0, 0.0, camera_height_m), BASE2OPTICAL_XYZW),
         ]
-        for k, (step, data) in enumerate(prefetched(_encoded(steps, encoding))):
+        for k, step in enumerate(steps):
             t = step.stamp_ns
             if k == 0:  # at the log's first stamp, not at 1970
                 out.write("/tf_static", ros_msgs.TF_MESSAGE, mw.tf_message(t, static), t)
@@ -77,7 +74,7 @@ def write_teach_log(
                 if encoding == "mono8":
                     out.write(image_topic, ros_msgs.IMAGE, mw.mono8_image(t, step.gray), t)
                 else:
-                    msg = mw.compressed_image(t, data, encoding)
+                    msg = mw.compressed_image(t, mw.encode_gray(step.gray, encoding), encoding)
                     out.write(image_topic, ros_msgs.COMPRESSED_IMAGE, msg, t)
                 out.write("/camera/camera_info", ros_msgs.CAMERA_INFO, mw.camera_info(t, camera), t)
                 frames += 1
@@ -92,12 +89,3 @@ def write_teach_log(
             )
             out.write("/cmd_vel", ros_msgs.TWIST, mw.twist(*step.cmd), t)
     return frames
-
-
-def _encoded(steps: Iterable[TeachStep], encoding: ImageEncoding) -> Iterator[tuple[TeachStep, bytes]]:
-    """The steps with their images as jpeg or png bytes (``b""`` without an image or for mono8)."""
-    for step in steps:
-        if step.gray is None or encoding == "mono8":
-            yield step, b""
-        else:
-            yield step, mw.encode_gray(step.gray, encoding)
