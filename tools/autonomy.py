@@ -22,7 +22,7 @@ import time
 from collections import Counter
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -49,8 +49,8 @@ from visnav_cli.evaluation.executors import Executor, Failure, LocalExecutor, Ra
 from visnav_cli.evaluation.scenario import Scenario  # noqa: E402
 from visnav_cli.evaluation.sweep import FAILED, Cell, Grid, run_sweep  # noqa: E402
 from visnav_cli.io.atomic import atomic_path  # noqa: E402
-from visnav_cli.io.config import build, load, read_yaml, resolve_preset, to_plain, with_dotted  # noqa: E402
-from visnav_cli.io.scene import Scene, load_scene, world_text  # noqa: E402
+from visnav_cli.io.config import build, load, read_yaml, resolve_preset, with_dotted  # noqa: E402
+from visnav_cli.io.scene import Scene, load_scene, spec_text  # noqa: E402
 from visnav_cli.sim.paths import PathSpec, build_path  # noqa: E402
 from visnav_cli.sim.worldgen import corridor_world  # noqa: E402
 
@@ -67,10 +67,6 @@ def _write(path: Path, text: str) -> None:
         tmp.write_text(text, encoding="utf-8")
 
 
-def _path_text(spec: PathSpec) -> str:
-    return yaml.safe_dump(to_plain(spec), sort_keys=False, default_flow_style=None, width=10**6)
-
-
 class Inputs:
     """The files of a part's runs: generated paths, worlds around paths, scenario files."""
 
@@ -79,45 +75,44 @@ class Inputs:
         self.lengths: dict[str, float] = {}
         self.scenes: dict[tuple[str, str, str], Scene] = {}
 
-    def _around(self, name: str, spec: PathSpec, seed: int) -> str:
-        """A world file with walls generated around the path (images mode)."""
+    def _around(self, name: str, path: str, seed: int) -> str:
+        """A world file with walls generated around the path (file or preset; images mode)."""
         target = self.folder / "inputs" / f"{name}-world.yaml"
         if not target.exists():
-            world = replace(corridor_world(build_path(spec), seed), name=f"around-{name}")
-            _write(target, world_text(world))
+            spec = load(PathSpec, resolve_preset(path, "paths"))
+            _write(target, spec_text(replace(corridor_world(build_path(spec), seed), name=f"around-{name}")))
         return str(target)
 
-    def files(self, draw: RunDraw) -> tuple[str, str, float]:
-        """The world and path (files or presets) of a run, and the path's length (m)."""
+    def files(self, draw: RunDraw) -> tuple[str, str]:
+        """The world and path (files or presets) of a run."""
         if draw.generated is not None:
             spec = generated_path(self.part, draw.generated)
             path = self.folder / "inputs" / f"{spec.name}.yaml"
-            _write(path, _path_text(spec))
-            path_ref, world_spec_seed, name = str(path), draw.generated, spec.name
+            _write(path, spec_text(spec))
+            path_ref, world_seed, name = str(path), draw.generated, spec.name
         else:
             assert draw.path is not None
-            path_ref, world_spec_seed, name = draw.path.path, 0, Path(draw.path.path).stem
-            spec = load(PathSpec, resolve_preset(path_ref, "paths"))
+            path_ref, world_seed, name = draw.path.path, 0, Path(draw.path.path).stem
         world = draw.path.world if draw.path is not None else ""
         if not world:
-            world = "corridor" if self.mode == "points" else self._around(name, spec, world_spec_seed)
-        if path_ref not in self.lengths:
-            self.lengths[path_ref] = build_path(spec).length_m
-        return world, path_ref, self.lengths[path_ref]
+            world = "corridor" if self.mode == "points" else self._around(name, path_ref, world_seed)
+        return world, path_ref
 
     def cell(self, index: int, draw: RunDraw, base: dict[str, Any], base_file: Path) -> Cell:
         """The run's scenario (written to ``scenarios/run-SEED.yaml``) and files, as a grid cell."""
-        world, path, length_m = self.files(draw)
+        world, path = self.files(draw)
         data = {**base, "name": f"{self.part.name}-{draw.seed}", "world": world, "path": path, "seed": draw.seed}
         data["description"] = f"autonomy study, part {self.part.name}, run {draw.seed} (tools/autonomy.py)"
         for key, value in [*self.part.settings.items(), *draw.settings.items()]:
             data = with_dotted(data, key, value)
-        if draw.start_fraction is not None:
-            data = with_dotted(data, "replay.start_at_m", round(draw.start_fraction * length_m, 3))
         scene_key = (world, path, str(data["camera"]))
         if scene_key not in self.scenes:
             self.scenes[scene_key] = load_scene(*scene_key)
         scene = self.scenes[scene_key]
+        if path not in self.lengths:
+            self.lengths[path] = build_path(scene.path).length_m
+        if draw.start_fraction is not None:
+            data = with_dotted(data, "replay.start_at_m", round(draw.start_fraction * self.lengths[path], 3))
         if self.mode == "points":
             data = with_dotted(data, "points.landmarks", "world" if scene.world.landmarks else "around-path")
         _write(self.folder / "scenarios" / f"run-{draw.seed}.yaml", yaml.safe_dump(data, sort_keys=False))
@@ -136,14 +131,19 @@ def _progress(total: int, label: str) -> Iterator[Callable[[int], None]]:
     yield advance
 
 
+def base_scenario(part: AutonomyPart) -> tuple[Path, dict[str, Any], str]:
+    """The part's base scenario file, its data and its mode."""
+    base_file = resolve_preset(part.scenario, "scenarios")
+    base = read_yaml(base_file, "scenario file")
+    return base_file, base, "points" if "points" in base else "images"
+
+
 def run_part(
     part: AutonomyPart, out: Path, executor: Executor, km: float | None
 ) -> tuple[list[RunDraw], list[RunDistance | None], list[dict[str, Any]]]:
     """Run the part's runs until the distance driven reaches its km (or ``km``); returns each
     run's draw, its distances (None for a failed run) and its sweep record."""
-    base_file = resolve_preset(part.scenario, "scenarios")
-    base = read_yaml(base_file, "scenario file")
-    mode = "points" if "points" in base else "images"
+    base_file, base, mode = base_scenario(part)
     inputs = Inputs(part, mode, out)
     for folder in ("cache", "runs"):
         (out / folder).mkdir(parents=True, exist_ok=True)
@@ -218,29 +218,51 @@ def path_label(draw: RunDraw) -> str:
     return "generated" if draw.generated is not None else Path(draw.path.path if draw.path else "").stem
 
 
-def figure(part: AutonomyPart, draws: list[RunDraw], distances: list[RunDistance | None], target: Path) -> None:
+@dataclass(frozen=True)
+class Pooled:
+    """A part's runs that ended (draw, distances), how many failed, their pooled figures, and the
+    runs and losses per thing drawn (no fault, each fault, the start-ups)."""
+
+    ran: list[tuple[RunDraw, RunDistance]]
+    failed: int
+    autonomy: Autonomy
+    drawn: list[tuple[str, int, int]]
+
+
+def pool(part: AutonomyPart, draws: list[RunDraw], distances: list[RunDistance | None]) -> Pooled:
+    ran = [(r, d) for r, d in zip(draws, distances) if d is not None]
+    a = aggregate([d for _, d in ran], [r for r, _ in ran], [f.name for f in part.faults])
+
+    def count(label: str, group: list[tuple[RunDraw, RunDistance]]) -> tuple[str, int, int]:
+        return label, len(group), sum(d.status != "completed" for _, d in group)
+
+    drawn = [count("no fault", [p for p in ran if not p[0].faults])]
+    drawn += [(f.name, *a.by_fault[f.name]) for f in part.faults]
+    if part.start_mid_probability:
+        drawn.append(count("start part-way along the path", [p for p in ran if p[0].start_fraction is not None]))
+    drawn.append(count("start 0.5 m or more off the path", [p for p in ran if abs(p[0].start_offset[0]) >= 0.5]))
+    drawn.append(count("start turned 10 deg or more", [p for p in ran if abs(p[0].start_offset[1]) >= 10]))
+    return Pooled(ran, len(draws) - len(ran), a, drawn)
+
+
+def figure(part: AutonomyPart, pooled: Pooled, target: Path) -> None:
     """Cumulative losses against the cumulative distance driven (runs in seed order), and the
-    share of the runs lost per fault drawn."""
+    share of the runs lost without a fault and per fault drawn."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     import numpy as np
 
-    ran = [(r, d) for r, d in zip(draws, distances) if d is not None]
-    km = np.cumsum([d.driven_m / 1000 for _, d in ran])
-    lost = np.cumsum([d.status != "completed" for _, d in ran])
+    km = np.cumsum([d.driven_m / 1000 for _, d in pooled.ran])
+    lost = np.cumsum([d.status != "completed" for _, d in pooled.ran])
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4))
     ax1.step(km, lost, where="post")
     ax1.set_xlabel("distance driven (km)")
     ax1.set_ylabel("losses (cumulative)")
-    ax1.set_title(f"{part.name}: {len(ran)} runs")
-    names = ["no fault", *(f.name for f in part.faults)]
-    rates = []
-    for name in names:
-        group = [d for r, d in ran if (not r.faults if name == "no fault" else name in r.faults)]
-        rates.append(sum(d.status != "completed" for d in group) / len(group) if group else 0.0)
-    ax2.barh(names, rates)
+    ax1.set_title(f"{part.name}: {len(pooled.ran)} runs")
+    faults = pooled.drawn[: 1 + len(part.faults)]  # no fault, then each fault
+    ax2.barh([label for label, _, _ in faults], [n_lost / n if n else 0.0 for _, n, n_lost in faults])
     ax2.set_xlabel("share of the runs lost")
     ax2.invert_yaxis()
     fig.tight_layout()
@@ -249,12 +271,8 @@ def figure(part: AutonomyPart, draws: list[RunDraw], distances: list[RunDistance
     plt.close(fig)
 
 
-def section(
-    part: AutonomyPart, mode: str, draws: list[RunDraw], distances: list[RunDistance | None], wall_s: float, png: str
-) -> tuple[str, Autonomy]:
-    ran = [(r, d) for r, d in zip(draws, distances) if d is not None]
-    a = aggregate([d for _, d in ran], [r for r, _ in ran], [f.name for f in part.faults])
-    failed = len(draws) - len(ran)
+def section(part: AutonomyPart, mode: str, pooled: Pooled, wall_s: float, png: str) -> str:
+    a, ran, failed = pooled.autonomy, pooled.ran, pooled.failed
     lines = [
         f"## {mode.capitalize()} mode ({part.scenario}): {a.driven_km:.2f} km",
         "",
@@ -291,16 +309,7 @@ def section(
         lines += [f"- {cause}: {n}" for cause, n in a.causes.items()]
         lines.append("")
     lines += ["| drawn | runs | losses | share lost |", "|---|---|---|---|"]
-    groups: list[tuple[str, list[tuple[RunDraw, RunDistance]]]] = [("no fault", [p for p in ran if not p[0].faults])]
-    groups += [(f.name, [p for p in ran if f.name in p[0].faults]) for f in part.faults]
-    if part.start_mid_probability:
-        groups.append(("start part-way along the path", [p for p in ran if p[0].start_fraction is not None]))
-    groups.append(("start 0.5 m or more off the path", [p for p in ran if abs(p[0].start_offset[0]) >= 0.5]))
-    groups.append(("start turned 10 deg or more", [p for p in ran if abs(p[0].start_offset[1]) >= 10]))
-    for label, group in groups:
-        n_lost = sum(d.status != "completed" for _, d in group)
-        share = _pct(n_lost / len(group)) if group else "-"
-        lines.append(f"| {label} | {len(group)} | {n_lost} | {share} |")
+    lines += [f"| {label} | {n} | {n_lost} | {_pct(n_lost / n) if n else '-'} |" for label, n, n_lost in pooled.drawn]
     lines += ["", "| path | runs | km driven | losses |", "|---|---|---|---|"]
     by_path = Counter(path_label(r) for r, _ in ran)
     for label in by_path:
@@ -308,7 +317,7 @@ def section(
         lost = sum(d.status != "completed" for d in group)
         lines.append(f"| {label} | {len(group)} | {sum(d.driven_m for d in group) / 1000:.2f} | {lost} |")
     lines += ["", f"![{png}](autonomy/{png})", ""]
-    return "\n".join(lines), a
+    return "\n".join(lines)
 
 
 def main() -> None:
@@ -332,13 +341,12 @@ def main() -> None:
             draws, distances, _ = run_part(part, args.out / part.name, executor, args.km)
             wall = time.monotonic() - start
             runs_csv(draws, distances, args.out / part.name / "runs.csv")
-            mode = "points" if "points" in read_yaml(resolve_preset(part.scenario, "scenarios")) else "images"
-            png = f"{part.name}.png"
+            mode, png, pooled = base_scenario(part)[2], f"{part.name}.png", pool(part, draws, distances)
             if args.doc is not None:
                 (args.doc.parent / "autonomy").mkdir(parents=True, exist_ok=True)
-                figure(part, draws, distances, args.doc.parent / "autonomy" / png)
-            text, a = section(part, mode, draws, distances, wall, png)
-            sections.append(text)
+                figure(part, pooled, args.doc.parent / "autonomy" / png)
+            sections.append(section(part, mode, pooled, wall, png))
+            a = pooled.autonomy
             totals.append((part.name, mode, a, wall))
             print(f"part {part.name}: {a.driven_km:.2f} km, share {_pct(a.share)}, {a.losses} losses, {wall:.0f} s")
     finally:

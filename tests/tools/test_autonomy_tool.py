@@ -17,6 +17,7 @@ from visnav_cli.io.config import REPO_ROOT
 sys.path.insert(0, str(REPO_ROOT / "tools"))
 _spec = importlib.util.spec_from_file_location("autonomy_tool", REPO_ROOT / "tools" / "autonomy.py")
 autonomy = importlib.util.module_from_spec(_spec)
+sys.modules["autonomy_tool"] = autonomy  # (its dataclasses look their module up)
 _spec.loader.exec_module(autonomy)
 
 SCENARIO = """\
@@ -88,8 +89,10 @@ def test_the_table_figure_and_section(ran, tmp_path):
     rows = list(csv.DictReader((tmp_path / "runs.csv").open()))
     assert [int(r["seed"]) for r in rows] == [d.seed for d in draws]
     assert [float(r["driven_m"]) for r in rows] == pytest.approx([d.driven_m for d in distances], abs=1e-3)
-    autonomy.figure(part, draws, distances, tmp_path / "small.png")
+    pooled = autonomy.pool(part, draws, distances)
+    autonomy.figure(part, pooled, tmp_path / "small.png")
     assert (tmp_path / "small.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    text, pooled = autonomy.section(part, "points", draws, distances, 12.0, "small.png")
-    assert pooled.runs == len(draws) and f"| {pooled.runs} | {pooled.completed} |" in text
+    text = autonomy.section(part, "points", pooled, 12.0, "small.png")
+    a = pooled.autonomy
+    assert a.runs == len(draws) and f"| {a.runs} | {a.completed} |" in text
     assert "![small.png](autonomy/small.png)" in text and "| outliers |" in text

@@ -50,7 +50,7 @@ from visnav_cli.io.config import load
 from visnav_cli.io.mcap_records import ReadStats
 from visnav_cli.io.memory_file import ODOM_TOPIC, TRUTH_TOPIC, open_teach_log, read_memory, teach_frames, write_memory
 from visnav_cli.io.pose_files import read_tum_poses
-from visnav_cli.io.scene import Scene, load_scene, memory_path_spec, memory_scene, world_text
+from visnav_cli.io.scene import Scene, load_scene, memory_path_spec, memory_scene, spec_text
 from visnav_cli.io.teach_log import ImageEncoding, write_teach_log
 from visnav_cli.memory.build import KEY_SHARE_RATIO, MIN_KEY_SHARED, build_memory
 from visnav_cli.memory.profiling import default_profile_config, profile_memory
@@ -119,7 +119,7 @@ def simulate_points_memory(
     drawn = landmarks == "around-path" or not world_spec.landmarks
     if drawn:
         world_spec = with_landmarks_around_path(world_spec, taught)
-        attachments["world.yaml"] = world_text(world_spec).encode("utf-8")
+        attachments["world.yaml"] = spec_text(world_spec).encode("utf-8")
     build = {
         "source": "simulation",
         "world": world_spec.name,

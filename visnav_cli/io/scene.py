@@ -37,9 +37,9 @@ def load_scene(world: str, path: str, camera: str) -> Scene:
     return Scene(world_spec, path_spec, cam, texts)
 
 
-def world_text(world: WorldSpec) -> str:
-    """A world file's text for ``world`` (it reads back as the same WorldSpec)."""
-    return yaml.safe_dump(to_plain(world), sort_keys=False, default_flow_style=None, width=10**6)
+def spec_text(spec: WorldSpec | PathSpec) -> str:
+    """A world or path file's text for ``spec`` (it reads back as the same spec)."""
+    return yaml.safe_dump(to_plain(spec), sort_keys=False, default_flow_style=None, width=10**6)
 
 
 def memory_scene(
