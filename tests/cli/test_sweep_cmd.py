@@ -170,19 +170,47 @@ def test_a_run_that_raises_is_recorded_as_failed_and_the_sweep_finishes(sweep_sc
 
 def test_a_task_past_the_timeout_is_recorded_as_failed(sweep_scenario, tmp_path):
     """The pool's workers: a task longer than --run-timeout is stopped and its runs recorded as
-    failed, its worker replaced, and the other runs go on (the memory of the 54 m paper loop
-    takes about 8 s to build, the short path's and its run a fraction of a second)."""
+    failed, its worker replaced, and the other runs go on. The 54 m paper loop's memory and run
+    together take several seconds, so its task is stopped in one stage or the other (which one
+    depends on the machine); the short path's memory and run take a fraction of a second."""
     out, short = tmp_path / "out", sweep_scenario.parent / "short.yaml"
     paths = f"path=paper-loop,{short}"
     result = visnav(
         "sweep", sweep_scenario, "--seeds", "0-0", "--set", paths, "--run-timeout", "2", "-j", "2", "-o", out
     )
     assert result.exit_code == 1, result.output
-    assert "1 of 2 runs failed (cell 0 seed 0: building its memory: timed out after 2 s)" in result.stderr
     rows = _rows(out)
-    assert [(r["path"], r["seed"], r["status"], r["error"]) for r in rows] == [
-        ("paper-loop", "0", "failed", "building its memory: timed out after 2 s"),
-        (str(short), "0", "completed", ""),
+    assert [(r["path"], r["seed"], r["status"]) for r in rows] == [
+        ("paper-loop", "0", "failed"),
+        (str(short), "0", "completed"),
+    ]
+    assert rows[0]["error"] in ("building its memory: timed out after 2 s", "timed out after 2 s")
+    assert result.stderr == (
+        f"visnav: error: 1 of 2 runs failed (cell 0 seed 0: {rows[0]['error']}); runs.csv has each one's error\n"
+    )
+
+
+def test_a_memory_that_fails_to_build_fails_the_runs_that_need_it(sweep_scenario, tmp_path, monkeypatch):
+    """A memory's building that raises: every run on that memory is recorded as failed, its error
+    naming the stage, and the runs on other memories go on."""
+    real = sweep_module.scenario_inputs
+
+    def fails_for_d_min_03(scenario, *args):
+        if scenario.profile.d_min == 0.3:
+            raise RuntimeError("injected build failure")
+        return real(scenario, *args)
+
+    monkeypatch.setattr(sweep_module, "scenario_inputs", fails_for_d_min_03)
+    out = tmp_path / "out"
+    result = visnav("sweep", sweep_scenario, "--seeds", "0-1", "--set", "profile.d_min=0.3,0.4", "-o", out)
+    assert result.exit_code == 1, result.output
+    error = "building its memory: RuntimeError: injected build failure"
+    assert f"2 of 4 runs failed (cell 0 seed 0: {error})" in result.stderr
+    assert [(r["cell"], r["seed"], r["status"], r["error"]) for r in _rows(out)] == [
+        ("0", "0", "failed", error),
+        ("0", "1", "failed", error),
+        ("1", "0", "completed", ""),
+        ("1", "1", "completed", ""),
     ]
 
 
