@@ -56,6 +56,20 @@ Scalar = float | np.ndarray
 Transform = tuple[str, str, tuple[Scalar, Scalar, Scalar], np.ndarray]
 
 
+class _Writer(Writer):
+    """mcap_ros2's writer that also takes messages already encoded as CDR (:mod:`.cdr`): their
+    channels registered as ``write_message`` registers them, so the file is the same."""
+
+    def write_encoded(self, topic: str, schema: Schema, data: bytes, log_time: int, publish_time: int) -> None:
+        if topic not in self._channel_ids:
+            self._channel_ids[topic] = self._writer.register_channel(
+                topic=topic, message_encoding="cdr", schema_id=schema.id
+            )
+        self._writer.add_message(
+            channel_id=self._channel_ids[topic], log_time=log_time, publish_time=publish_time, sequence=0, data=data
+        )
+
+
 class Ros2McapWriter:
     """``with Ros2McapWriter(path) as out: out.write("/odom", ODOMETRY, odometry(...), t_ns)``.
 
@@ -75,7 +89,7 @@ class Ros2McapWriter:
     @contextmanager
     def _open(self) -> Iterator[Ros2McapWriter]:
         with atomic_path(self.path) as tmp, open(tmp, "wb") as stream:
-            self._writer = Writer(stream)
+            self._writer = _Writer(stream)
             self._schemas: dict[str, Schema] = {}
             self._topic_types: dict[str, str] = {}
             yield self
@@ -85,16 +99,27 @@ class Ros2McapWriter:
         self, topic: str, msgtype: str, msg: Mapping[str, Any], log_time_ns: int, publish_time_ns: int | None = None
     ) -> None:
         """Append ``msg`` (a dict of ``msgtype``'s fields) on ``topic``; one type per topic."""
-        if self._topic_types.setdefault(topic, msgtype) != msgtype:
-            raise ValueError(f"topic {topic} carries {self._topic_types[topic]}, not {msgtype}")
         check_fields(msgtype, msg)
-        if msgtype not in self._schemas:
-            self._schemas[msgtype] = self._writer.register_msgdef(msgtype, msgdef(msgtype))
         log_time_ns = int(log_time_ns)
         publish_time_ns = log_time_ns if publish_time_ns is None else int(publish_time_ns)
         self._writer.write_message(
-            topic, self._schemas[msgtype], msg, log_time=log_time_ns, publish_time=publish_time_ns
+            topic, self._schema(topic, msgtype), msg, log_time=log_time_ns, publish_time=publish_time_ns
         )
+
+    def write_cdr(self, topic: str, msgtype: str, data: bytes, log_time_ns: int) -> None:
+        """Append a message already encoded (``data``, CDR bytes of ``msgtype``, e.g. from
+        :mod:`.cdr`) on ``topic``, published at ``log_time_ns``: the file is the one
+        :meth:`write` makes of the same message's dict."""
+        log_time_ns = int(log_time_ns)
+        self._writer.write_encoded(topic, self._schema(topic, msgtype), data, log_time_ns, log_time_ns)
+
+    def _schema(self, topic: str, msgtype: str) -> Schema:
+        """``msgtype``'s schema, registered at its first use; ValueError for a second type on ``topic``."""
+        if self._topic_types.setdefault(topic, msgtype) != msgtype:
+            raise ValueError(f"topic {topic} carries {self._topic_types[topic]}, not {msgtype}")
+        if msgtype not in self._schemas:
+            self._schemas[msgtype] = self._writer.register_msgdef(msgtype, msgdef(msgtype))
+        return self._schemas[msgtype]
 
     def attach(self, name: str, data: bytes, media_type: str, log_time_ns: int) -> None:
         """Store a file (e.g. ``camera.yaml``, ``text/yaml``) in the log."""

@@ -33,8 +33,8 @@ import numpy as np
 
 from visnav_cli.camera.model import CentralCamera
 from visnav_cli.frames import BASE2OPTICAL_XYZW, paper2ros_xy, yaw_to_quaternion
+from visnav_cli.io import cdr, ros_msgs
 from visnav_cli.io import mcap_write as mw
-from visnav_cli.io import ros_msgs
 from visnav_cli.sim.teach import SIM_EPOCH_NS, TeachStep
 
 ImageEncoding = Literal["jpeg", "png", "mono8"]
@@ -78,14 +78,14 @@ def write_teach_log(
                     out.write(image_topic, ros_msgs.COMPRESSED_IMAGE, msg, t)
                 out.write("/camera/camera_info", ros_msgs.CAMERA_INFO, mw.camera_info(t, camera), t)
                 frames += 1
+            # the control-rate messages (four a step) packed by .cdr: the same bytes as the builders' dicts
             x_ros, y_ros = paper2ros_xy(*step.odom_pose[:2])
-            odom = mw.odometry(t, x_ros, y_ros, step.odom_pose[2], *step.applied, frame_id="odom")
-            out.write("/odom", ros_msgs.ODOMETRY, odom, t)
+            odom = cdr.odometry(t, x_ros, y_ros, step.odom_pose[2], *step.applied, frame_id="odom")
+            out.write_cdr("/odom", ros_msgs.ODOMETRY, odom, t)
             base = ("odom", "base_link", (x_ros, y_ros, 0.0), yaw_to_quaternion(step.odom_pose[2]))
-            out.write("/tf", ros_msgs.TF_MESSAGE, mw.tf_message(t, [base]), t)
+            out.write_cdr("/tf", ros_msgs.TF_MESSAGE, cdr.tf_message(t, [base]), t)
             x_ros, y_ros = paper2ros_xy(*step.pose_true[:2])
-            out.write(
-                "/ground_truth/pose", ros_msgs.POSE_STAMPED, mw.pose_stamped(t, x_ros, y_ros, step.pose_true[2]), t
-            )
-            out.write("/cmd_vel", ros_msgs.TWIST, mw.twist(*step.cmd), t)
+            truth = cdr.pose_stamped(t, x_ros, y_ros, step.pose_true[2])
+            out.write_cdr("/ground_truth/pose", ros_msgs.POSE_STAMPED, truth, t)
+            out.write_cdr("/cmd_vel", ros_msgs.TWIST, cdr.twist(*step.cmd), t)
     return frames
