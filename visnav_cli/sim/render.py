@@ -264,9 +264,13 @@ class Renderer:
         with np.errstate(invalid="ignore"):
             mid = np.where(np.isinf(a), b - 1.0, np.where(np.isinf(b), a + 1.0, (a + b) / 2))
         mid = np.nan_to_num(mid, nan=0.0, posinf=0.0, neginf=0.0)
-        inside_j = (lo[:, None, :] <= mid[:, :, None]) & (mid[:, :, None] <= hi[:, None, :])
-        seen = inside_j.any(axis=2)
-        j = np.argmax(inside_j, axis=2)
+        # The first layer whose interval holds each elementary interval's midpoint (j = 0 where none).
+        seen = np.zeros(mid.shape, dtype=bool)
+        j = np.zeros(mid.shape, dtype=np.intp)
+        for layer in range(layers - 1, -1, -1):  # the lowest layer is written last
+            holds = (lo[:, layer, None] <= mid) & (mid <= hi[:, layer, None])
+            j[holds] = layer
+            seen |= holds
         rows = np.arange(n_bins)[:, None]
         lid = seen & is_lid[rows, j]
         on_wall = seen & ~lid
@@ -301,20 +305,21 @@ class Renderer:
         rep = [np.repeat(v.astype(np.float32), lengths) for v in (wall_u, wall_a, wall_b, weight, drop)]
         wall_u, wall_a, wall_b, weight, drop = rep
         c, s = np.cos(phi), np.sin(phi)
-        # Plane hit in the world: X = x + drop (cos qx - sin qz), Z = z + drop (sin qx + cos qz).
+        # Plane hit in the world: X = x + drop (cos qx - sin qz), Z = z + drop (sin qx + cos qz),
+        # clipped to the plane's texture (np.clip's min(max()), in place: four times faster).
         u_box_lo, u_box_hi, v_box_lo, v_box_hi = self._plane_box
         u = cv2.scaleAdd(self._plane_scale, x, self._plane_cu)
         du = cv2.addWeighted(self._plane_qx, c, self._plane_qz, -s, 0.0)
         du *= drop
         u += du
-        np.clip(u, u_box_lo, u_box_hi, out=u)
+        np.minimum(np.maximum(u, u_box_lo, out=u), u_box_hi, out=u)
         u *= weight
         u += wall_u
         v = cv2.scaleAdd(self._plane_scale, z, self._plane_cv)
         dv = cv2.addWeighted(self._plane_qx, s, self._plane_qz, c, 0.0)
         dv *= drop
         v += dv
-        np.clip(v, v_box_lo, v_box_hi, out=v)
+        np.minimum(np.maximum(v, v_box_lo, out=v), v_box_hi, out=v)
         v *= weight
         v += wall_a
         wall_b *= self._slope
