@@ -247,11 +247,11 @@ class Renderer:
             inside = self._inside(x, z)[wall]
             before = np.zeros(wall.shape, dtype=int)
             entry_lo = np.full(wall.shape, np.nan)
-            for j in range(1, layers):
-                same = (wall[:, :j] == wall[:, j : j + 1]) & found[:, :j]
-                before[:, j] = same.sum(axis=1)
-                last = j - 1 - np.argmax(same[:, ::-1], axis=1)
-                entry_lo[:, j] = np.where(same.any(axis=1), lo[np.arange(len(lo)), last], np.nan)
+            for hit in range(1, layers):
+                same = (wall[:, :hit] == wall[:, hit : hit + 1]) & found[:, :hit]
+                before[:, hit] = same.sum(axis=1)
+                last = hit - 1 - np.argmax(same[:, ::-1], axis=1)
+                entry_lo[:, hit] = np.where(same.any(axis=1), lo[np.arange(len(lo)), last], np.nan)
             is_lid = self._lidded[wall] & found & ((before + inside) % 2 == 1) & np.isfinite(entry_lo)
             hi = np.where(is_lid, entry_lo, hi)
         empty = ~(lo <= hi)
