@@ -58,7 +58,9 @@ Transform = tuple[str, str, tuple[Scalar, Scalar, Scalar], np.ndarray]
 
 class _Writer(Writer):
     """mcap_ros2's writer that also takes messages already encoded as CDR (:mod:`.cdr`): their
-    channels registered as ``write_message`` registers them, so the file is the same."""
+    channels registered as ``write_message`` registers them, so the file is the same. (It uses
+    the writer's ``_writer`` and ``_channel_ids``, as in mcap-ros2-support 0.6; a test
+    writes one file both ways and compares them.)"""
 
     def write_encoded(self, topic: str, schema: Schema, data: bytes, log_time: int, publish_time: int) -> None:
         if topic not in self._channel_ids:
