@@ -44,8 +44,10 @@ def paper2ros_points(p_world: npt.ArrayLike) -> np.ndarray:
 def yaw_to_quaternion(yaw: npt.ArrayLike) -> np.ndarray:
     """Rotation by ``yaw`` rad about z_ros, any shape (...) -> unit quaternion (..., 4) xyzw."""
     half = 0.5 * np.asarray(yaw, dtype=float)
-    zeros = np.zeros_like(half)
-    return np.stack([zeros, zeros, np.sin(half), np.cos(half)], axis=-1)
+    q = np.zeros(half.shape + (4,))  # (filled in place: a teach log makes 27k of them, one at a time)
+    q[..., 2] = np.sin(half)
+    q[..., 3] = np.cos(half)
+    return q
 
 
 def quaternion_to_yaw(q_xyzw: npt.ArrayLike) -> np.ndarray:
