@@ -93,7 +93,10 @@ class UnifiedCamera(SensorGrid):
 
     # --- distortion ----------------------------------------------------------------------
     def distort(self, m: np.ndarray) -> np.ndarray:
-        """Mei's radial-tangential distortion of normalised points, (N, 2) -> (N, 2)."""
+        """Mei's radial-tangential distortion of normalised points, (N, 2) -> (N, 2); the identity
+        (a copy) without coefficients."""
+        if not self.has_distortion:
+            return m.copy()
         x, y = m[:, 0], m[:, 1]
         r2 = x * x + y * y
         radial = 1.0 + self.k1 * r2 + self.k2 * r2 * r2
@@ -159,7 +162,7 @@ class UnifiedCamera(SensorGrid):
             valid = (norm > 0) & (xs[:, 2] > self.min_z)
             m = xs[:, :2] / (xs[:, 2:3] + self.xi)
         m[~valid] = np.nan
-        md = self.distort(m) if self.has_distortion else m  # (without coefficients distort is the identity)
+        md = self.distort(m)
         uv = np.stack([self.fx * md[:, 0] + self.skew * md[:, 1] + self.cx, self.fy * md[:, 1] + self.cy], axis=1)
         valid &= np.isfinite(uv).all(axis=1)
         uv[~valid] = np.nan
