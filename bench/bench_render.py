@@ -6,11 +6,16 @@ and 90th percentile per frame without and with pixel noise (sigma 2, gain 0.9), 
 set-up time. Targets: at most 20 ms median at 640x480 (issue 4), 3 ms at the fisheye's 748x480
 (issue 14). For the fisheye, the plain per-pixel numpy ray cast of :mod:`raycast` renders every
 10th of the poses: its median time against ours in the same run (at least 20 times, issue 14)
-and how far its images are from ours.
+and how far its images are from ours. Last, the first render of a fresh process (numba's
+import and its compiled loops), with an empty numba cache and again from the disk cache.
 """
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+import tempfile
 import time
 
 import numpy as np
@@ -84,6 +89,41 @@ def compare_plain(world: WorldSpec, camera, renderer: Renderer, poses: np.ndarra
     )
 
 
+#: A fresh process's first fisheye render, timed from just before it (numba is imported there).
+_FIRST_RENDER = """
+import time
+import numpy as np
+from visnav_cli.io.camera_files import read_camera
+from visnav_cli.io.config import REPO_ROOT, load
+from visnav_cli.sim.render import Renderer
+from visnav_cli.sim.world import WorldSpec
+renderer = Renderer(load(WorldSpec, REPO_ROOT / "configs" / "worlds" / "paper-loop.yaml"), read_camera("fisheye-748x480"))
+start = time.perf_counter()
+renderer.render((0.0, 0.0, 0.0))
+print(time.perf_counter() - start)
+"""
+
+
+def first_render() -> None:
+    """The first render of a process: numba compiles the renderer's loops into an empty cache,
+    then loads them from it."""
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        seconds = [
+            float(
+                subprocess.run(
+                    [sys.executable, "-c", _FIRST_RENDER], env=env, capture_output=True, text=True, check=True
+                ).stdout
+            )
+            for _ in range(2)
+        ]
+    print(
+        f"bench_render first render of a process, fisheye-748x480: {seconds[0]:.2f} s compiling the renderer's loops "
+        f"(an empty numba cache), {seconds[1]:.2f} s loading them from the disk cache (each with numba's import)"
+    )
+
+
 if __name__ == "__main__":
     one_thread()
     main()
+    first_render()

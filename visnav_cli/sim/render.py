@@ -8,8 +8,9 @@ slope ``t = b_y / |b_xz|`` (its bearing ``b``; Y down) sees wall hit j when
 floor (t > 0) or the ceiling. Closed walls lower than the ceiling are lidded boxes: the
 lid replaces the far face. Per bin these intervals cut the t axis into runs; the pixels
 are stored sorted by (bin, t) once, so each frame the runs become per-pixel texture
-coordinates with one ``searchsorted`` and a few ``np.repeat``, and one ``cv2.remap`` of
-the texture atlas (:mod:`visnav_cli.sim.texture`) draws the image.
+coordinates in one pass over the pixels, and one ``cv2.remap`` of the texture atlas
+(:mod:`visnav_cli.sim.texture`) draws the image. The per-bin and per-pixel loops are
+compiled with numba (:mod:`visnav_cli.sim.render_kernel`).
 
 Poses are (x, z, phi) on the ground (method.md section 1); the camera sits
 ``camera_height_m`` above the floor with camera-to-world rotation
@@ -148,16 +149,21 @@ class Renderer:
         footprint = angle * np.abs(drop / by) / np.sqrt(np.abs(by)) * TEXELS_PER_M
         level = np.clip(np.floor(np.log2(np.maximum(footprint, 1.0))), 0, LEVELS - 1).astype(int)
         scale = TEXELS_PER_M * 2.0**-level
-        atlas = self._atlas
         q = np.clip(b[:, [0, 2]] / by[:, None], -1e4, 1e4)
-        self._plane_qx = (q[:, 0] * scale).astype(np.float32)
-        self._plane_qz = (q[:, 1] * scale).astype(np.float32)
-        self._plane_scale = scale.astype(np.float32)
-        uv0 = atlas.plane_uv0[plane, level]
-        self._plane_cu = (uv0[:, 0] - atlas.plane_xz0[0] * scale).astype(np.float32)
-        self._plane_cv = (uv0[:, 1] - atlas.plane_xz0[1] * scale).astype(np.float32)
-        box = atlas.plane_uv_box[plane, level].astype(np.float32)
-        self._plane_box = tuple(np.ascontiguousarray(box[:, i]) for i in range(4))
+        self._pixel_terms = np.stack([q[:, 0] * scale, q[:, 1] * scale, slope], axis=1).astype(np.float32)
+        # Per plane and level: scale, the atlas offsets cu, cv of the world origin, the box.
+        atlas = self._atlas
+        self._plane_table = (plane * LEVELS + level).astype(np.uint8)
+        table_scale = np.tile(TEXELS_PER_M * 2.0 ** -np.arange(LEVELS), 2)
+        uv0 = atlas.plane_uv0.reshape(-1, 2)
+        self._plane_terms = np.column_stack(
+            [table_scale, uv0 - atlas.plane_xz0 * table_scale[:, None], atlas.plane_uv_box.reshape(-1, 4)]
+        ).astype(np.float32)
+        # Per wall (the last row: no wall): top, lidded, camera inside (set per frame), first tile, chunks.
+        self._walls = np.column_stack(
+            [self._top, self._lidded, np.zeros(len(self._top)), self._wall_first, self._wall_chunks]
+        )
+        self._heights = np.array([h, self.world.ceiling_height_m, atlas.wall_chunk_m, TEXELS_PER_M, LEVELS])
         rows = -(-self._n_pixels // _MAP_WIDTH)
         self._map_shape = (rows, _MAP_WIDTH)
 
@@ -219,113 +225,30 @@ class Renderer:
         return cast(np.ndarray, counts % 2 == 1)
 
     # --- runs along each bin --------------------------------------------------------------
-    def _runs(self, x: float, z: float, phi: float) -> tuple[np.ndarray, ...]:
-        """Per-run texture coefficients and run lengths over the sorted pixels.
+    def _runs(self, x: float, z: float, phi: float) -> tuple[np.ndarray, np.ndarray]:
+        """Per-run texture coefficients (5, R) and run lengths (R,) over the sorted pixels.
 
-        Returns ``(wall_u, wall_a, wall_b, plane_weight, drop, lengths)``: a wall run has
-        atlas ``u = wall_u``, ``v = wall_a + wall_b * t``; a plane run (weight 1) samples the
-        floor/ceiling mapping at vertical drop ``drop`` (m) below the camera.
+        Per bin, the hits' slope intervals ``lo_j <= t <= hi_j`` cut the t axis into runs; a
+        run shows the first hit whose interval holds it, else the floor or ceiling (see
+        :func:`visnav_cli.sim.render_kernel.intervals`).
         """
-        h, layers, atlas = self.camera_height_m, self._layers, self._atlas
+        from visnav_cli.sim import render_kernel  # numba: only where images are rendered
+
         r, wall, s, cos_inc = self._cast(x, z, phi)
-        # Nothing behind a full-height wall is seen: keep the layers up to the last needed.
-        full = (wall >= 0) & (self._top[wall] >= self.world.ceiling_height_m - 1e-9)
-        needed = np.where(full.any(axis=1), np.argmax(full, axis=1) + 1, layers)
-        layers = int(needed.max(initial=1))
-        r, wall, s, cos_inc = r[:, :layers], wall[:, :layers], s[:, :layers], cos_inc[:, :layers]
-        wall = np.where(np.arange(layers) < needed[:, None], wall, -1)
-        top = self._top[wall]
-        found = wall >= 0
-        with np.errstate(divide="ignore", invalid="ignore"):
-            lo = np.where(found, (h - top) / r, np.inf)
-            hi = np.where(found, h / r, np.inf)
-        # Lids: a hit on a lidded box is an exit when an odd number of hits on the same box
-        # (plus one if the camera is inside it) come before it; its face is hidden and the
-        # lid is seen between the exit's and the entry's "top" slopes.
-        is_lid = np.zeros_like(found)
+        walls = self._walls.copy()
         if self._lidded.any():
-            inside = self._inside(x, z)[wall]
-            before = np.zeros(wall.shape, dtype=int)
-            entry_lo = np.full(wall.shape, np.nan)
-            for hit in range(1, layers):
-                same = (wall[:, :hit] == wall[:, hit : hit + 1]) & found[:, :hit]
-                before[:, hit] = same.sum(axis=1)
-                last = hit - 1 - np.argmax(same[:, ::-1], axis=1)
-                entry_lo[:, hit] = np.where(same.any(axis=1), lo[np.arange(len(lo)), last], np.nan)
-            is_lid = self._lidded[wall] & found & ((before + inside) % 2 == 1) & np.isfinite(entry_lo)
-            hi = np.where(is_lid, entry_lo, hi)
-        empty = ~(lo <= hi)
-        lo, hi = np.where(empty, np.inf, lo), np.where(empty, np.inf, hi)
-        # Elementary intervals of t between sorted breakpoints (0 separates floor and ceiling).
-        n_bins = len(r)
-        bp = np.sort(np.concatenate([lo, hi, np.zeros((n_bins, 1))], axis=1), axis=1)
-        ext = np.concatenate([np.full((n_bins, 1), -np.inf), bp, np.full((n_bins, 1), np.inf)], axis=1)
-        a, b = ext[:, :-1], ext[:, 1:]
-        with np.errstate(invalid="ignore"):
-            mid = np.where(np.isinf(a), b - 1.0, np.where(np.isinf(b), a + 1.0, (a + b) / 2))
-        mid = np.nan_to_num(mid, nan=0.0, posinf=0.0, neginf=0.0)
-        # The first layer whose interval holds each elementary interval's midpoint (j = 0 where none).
-        seen = np.zeros(mid.shape, dtype=bool)
-        j = np.zeros(mid.shape, dtype=np.intp)
-        for layer in range(layers - 1, -1, -1):  # the lowest layer is written last
-            holds = (lo[:, layer, None] <= mid) & (mid <= hi[:, layer, None])
-            j[holds] = layer
-            seen |= holds
-        rows = np.arange(n_bins)[:, None]
-        lid = seen & is_lid[rows, j]
-        on_wall = seen & ~lid
-        # Wall coefficients of every hit: level from the pixel footprint on the wall.
-        footprint = self._bin_angle[:, None] * np.where(found, r, 0.0) / np.maximum(cos_inc, 0.25) * TEXELS_PER_M
-        level = np.clip(np.floor(np.log2(np.maximum(footprint, 1.0))), 0, LEVELS - 1).astype(int)
-        chunk = np.clip((s / atlas.wall_chunk_m).astype(int), 0, self._wall_chunks[wall] - 1)
-        uv0 = self._wall_uv0[self._wall_first[wall] + chunk * LEVELS + level]
-        scale = TEXELS_PER_M * 2.0**-level
-        hit_u = uv0[..., 0] + s * scale
-        hit_a = uv0[..., 1] + (top - h) * scale
-        hit_b = np.where(found, r, 0.0) * scale
-        pick = (rows, j)
-        wall_u = np.where(on_wall, hit_u[pick], 0.0)
-        wall_a = np.where(on_wall, hit_a[pick], 0.0)
-        wall_b = np.where(on_wall, hit_b[pick], 0.0)
-        drop = np.where(lid, h - top[pick], np.where(mid > 0, h, h - self.world.ceiling_height_m))
-        drop = np.where(on_wall, 0.0, drop)
-        # Run boundaries: the sorted pixels' keys against each finite breakpoint.
-        pos = np.broadcast_to(self._bin_start[1:, None], bp.shape).copy()
-        finite = np.isfinite(bp)
-        pos[finite] = np.searchsorted(self._key, (np.arange(n_bins)[:, None] + _slope_key(bp))[finite])
-        bounds = np.concatenate([self._bin_start[:-1, None], pos, self._bin_start[1:, None]], axis=1)
-        lengths = np.diff(bounds, axis=1).ravel()
-        return (wall_u.ravel(), wall_a.ravel(), wall_b.ravel(), (~on_wall).ravel().astype(float), drop.ravel(), lengths)
+            walls[:, 2] = self._inside(x, z)
+        n_bins, layers = r.shape
+        breakpoints = np.empty((n_bins, 2 * layers + 1))
+        runs = np.empty((5, n_bins * (2 * layers + 2)))
+        render_kernel.intervals(
+            r, wall, s, cos_inc, walls, self._wall_uv0, self._bin_angle, self._heights, breakpoints, runs
+        )
+        finite = np.isfinite(breakpoints)
+        keys = np.nonzero(finite)[0] + _slope_key(breakpoints[finite])
+        return runs, render_kernel.run_lengths(breakpoints, keys, self._key, self._bin_start)
 
     # --- images ---------------------------------------------------------------------------
-    def _texture_coordinates(self, pose_xzphi: Iterable[float]) -> tuple[np.ndarray, np.ndarray]:
-        """Atlas coordinates (u, v) of every valid pixel in sorted order, float32 (N,)."""
-        x, z, phi = (float(v) for v in pose_xzphi)
-        wall_u, wall_a, wall_b, weight, drop, lengths = self._runs(x, z, phi)
-        rep = [np.repeat(v.astype(np.float32), lengths) for v in (wall_u, wall_a, wall_b, weight, drop)]
-        wall_u, wall_a, wall_b, weight, drop = rep
-        c, s = np.cos(phi), np.sin(phi)
-        # Plane hit in the world: X = x + drop (cos qx - sin qz), Z = z + drop (sin qx + cos qz),
-        # clipped to the plane's texture (np.clip's min(max()), in place: four times faster).
-        u_box_lo, u_box_hi, v_box_lo, v_box_hi = self._plane_box
-        u = cv2.scaleAdd(self._plane_scale, x, self._plane_cu)
-        du = cv2.addWeighted(self._plane_qx, c, self._plane_qz, -s, 0.0)
-        du *= drop
-        u += du
-        np.minimum(np.maximum(u, u_box_lo, out=u), u_box_hi, out=u)
-        u *= weight
-        u += wall_u
-        v = cv2.scaleAdd(self._plane_scale, z, self._plane_cv)
-        dv = cv2.addWeighted(self._plane_qx, s, self._plane_qz, c, 0.0)
-        dv *= drop
-        v += dv
-        np.minimum(np.maximum(v, v_box_lo, out=v), v_box_hi, out=v)
-        v *= weight
-        v += wall_a
-        wall_b *= self._slope
-        v += wall_b
-        return u, v
-
     def render(
         self,
         pose_xzphi: Iterable[float],
@@ -341,25 +264,38 @@ class Renderer:
         Raises:
             SimError: negative gain or noise, or noise without a generator.
         """
+        from visnav_cli.sim import render_kernel
+
         if not (gain >= 0 and noise_std >= 0):
             raise SimError(f"gain and noise_std must be >= 0, got {gain}, {noise_std}")
         if noise_std > 0 and rng is None:
             raise SimError("pixel noise needs a seeded numpy Generator (rng)")
-        u, v = self._texture_coordinates(pose_xzphi)
-        pad = self._map_shape[0] * self._map_shape[1] - self._n_pixels
-        map_u = np.concatenate([u, np.full(pad, -10.0, np.float32)]).reshape(self._map_shape)
-        map_v = np.concatenate([v, np.full(pad, -10.0, np.float32)]).reshape(self._map_shape)
-        values = cv2.remap(self._atlas.image, map_u, map_v, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT).ravel()[
-            : self._n_pixels
-        ]
+        x, z, phi = (float(v) for v in pose_xzphi)
+        runs, lengths = self._runs(x, z, phi)
+        c, s = np.cos(phi), np.sin(phi)
+        # The map's tail past the pixels stays outside the atlas.
+        map_u = np.full(self._map_shape, -10.0, np.float32)
+        map_v = np.full(self._map_shape, -10.0, np.float32)
+        pose_terms = np.array([x, z, c, s, -s], np.float32)
+        render_kernel.texture_coordinates(
+            lengths,
+            runs,
+            self._plane_table,
+            self._plane_terms,
+            self._pixel_terms,
+            pose_terms,
+            map_u.ravel(),
+            map_v.ravel(),
+        )
+        values = cv2.remap(self._atlas.image, map_u, map_v, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT).ravel()
+        noise = np.empty(0, np.float32)
         if noise_std > 0:  # one draw per valid pixel, in the renderer's pixel order
             assert rng is not None  # checked above
-            noisy = values.astype(np.float32) * gain + rng.standard_normal(self._n_pixels, dtype=np.float32) * noise_std
-            values = np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
+            noise = rng.standard_normal(self._n_pixels, dtype=np.float32)
         elif gain != 1.0:
             values = cv2.convertScaleAbs(values, alpha=gain).ravel()
         image = np.zeros(self.camera.height * self.camera.width, dtype=np.uint8)
-        image[self._pixels] = values
+        render_kernel.scatter(values[: self._n_pixels], noise, gain, noise_std, self._pixels, image)
         return image.reshape(self.camera.height, self.camera.width)
 
 

@@ -1,0 +1,126 @@
+"""Tests of the renderer's compiled loops (visnav_cli/sim/render_kernel.py): each against the numpy
+or OpenCV operations it replaces, and the whole renderer against the numpy renderer's bytes."""
+
+from __future__ import annotations
+
+import hashlib
+import subprocess
+import sys
+
+import cv2
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from visnav_cli.io.camera_files import read_camera
+from visnav_cli.io.config import REPO_ROOT, load
+from visnav_cli.sim import render_kernel
+from visnav_cli.sim.paths import PathSpec, build_path
+from visnav_cli.sim.render import Renderer
+from visnav_cli.sim.world import WorldSpec
+
+#: SHA-256 of the renders of :func:`test_the_renderer_gives_the_numpy_renderers_bytes`, made by
+#: the renderer before its loops were compiled (numpy and OpenCV only, commit db4fbbb).
+NUMPY_RENDERER_DIGEST = "88ec8de63cecbbe402071f7967ddf710ede0fdb71a35269a5224e1362815ef5a"
+
+
+def test_the_renderer_gives_the_numpy_renderers_bytes():
+    # Two worlds (the room has lidded boxes), a narrow and a wide camera, poses on and off the
+    # path; plain, with noise and gain, and with gain alone.
+    digest = hashlib.sha256()
+    for world_name, path_name in (("paper-loop", "paper-loop"), ("room", "room-loop")):
+        world = load(WorldSpec, REPO_ROOT / "configs" / "worlds" / f"{world_name}.yaml")
+        path = build_path(load(PathSpec, REPO_ROOT / "configs" / "paths" / f"{path_name}.yaml"))
+        poses = path.poses_at(np.linspace(0.0, path.length_m, 4, endpoint=False))
+        poses = np.concatenate([poses, poses + np.random.default_rng(5).normal(0.0, 0.4, poses.shape)])
+        for camera_name in ("paper-sim", "fisheye-748x480"):
+            renderer = Renderer(world, read_camera(camera_name))
+            for pose in poses:
+                digest.update(renderer.render(pose).tobytes())
+                digest.update(renderer.render(pose, gain=0.8, noise_std=2.0, rng=np.random.default_rng(1)).tobytes())
+                digest.update(renderer.render(pose, gain=1.3).tobytes())
+    assert digest.hexdigest() == NUMPY_RENDERER_DIGEST
+
+
+floats = st.floats(-1e3, 1e3, width=32)
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), x=floats, z=floats, phi=st.floats(-7.0, 7.0))
+def test_texture_coordinates_are_opencvs_arithmetic(seed, x, z, phi):
+    # The numpy and OpenCV float32 sequence the kernel replaces, on random tables.
+    rng = np.random.default_rng(seed)
+    n, n_runs, n_planes = 300, 7, 10
+    lengths = rng.multinomial(n, np.ones(n_runs) / n_runs).astype(np.int64)
+    runs = rng.normal(0.0, 300.0, (5, n_runs))
+    runs[3] = rng.integers(0, 2, n_runs)
+    plane_table = rng.integers(0, n_planes, n).astype(np.uint8)
+    plane_terms = rng.normal(0.0, 500.0, (n_planes, 7)).astype(np.float32)
+    plane_terms[:, 4] = plane_terms[:, 3] + np.abs(plane_terms[:, 4])  # lo <= hi
+    plane_terms[:, 6] = plane_terms[:, 5] + np.abs(plane_terms[:, 6])
+    pixel_terms = rng.normal(0.0, 50.0, (n, 3)).astype(np.float32)
+    c, s = np.cos(phi), np.sin(phi)
+    map_u, map_v = np.empty(n + 5, np.float32), np.empty(n + 5, np.float32)
+    pose_terms = np.array([x, z, c, s, -s], np.float32)
+    render_kernel.texture_coordinates(lengths, runs, plane_table, plane_terms, pixel_terms, pose_terms, map_u, map_v)
+
+    wall_u, wall_a, wall_b, weight, drop = (np.repeat(v.astype(np.float32), lengths) for v in runs)
+    scale, cu, cv, u_lo, u_hi, v_lo, v_hi = (np.ascontiguousarray(t) for t in plane_terms[plane_table].T)
+    qx, qz, slope = (np.ascontiguousarray(t) for t in pixel_terms.T)
+    u = cv2.scaleAdd(scale, x, cu) + cv2.addWeighted(qx, c, qz, -s, 0.0) * drop
+    u = np.minimum(np.maximum(u, u_lo), u_hi) * weight + wall_u
+    v = cv2.scaleAdd(scale, z, cv) + cv2.addWeighted(qx, s, qz, c, 0.0) * drop
+    v = np.minimum(np.maximum(v, v_lo), v_hi) * weight + wall_a + wall_b * slope
+    np.testing.assert_array_equal(map_u[:n].view(np.int32), u.ravel().view(np.int32))
+    np.testing.assert_array_equal(map_v[:n].view(np.int32), v.ravel().view(np.int32))
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), gain=st.floats(0.0, 3.0), std=st.floats(0.0, 40.0))
+def test_scatter_adds_numpys_noise(seed, gain, std):
+    rng = np.random.default_rng(seed)
+    values = rng.integers(0, 256, 500).astype(np.uint8)
+    pixels = rng.permutation(800)[:500].astype(np.int64)
+    noise = rng.standard_normal(500, dtype=np.float32)
+    noisy, plain = np.zeros(800, np.uint8), np.zeros(800, np.uint8)
+    render_kernel.scatter(values, noise, gain, std, pixels, noisy)
+    render_kernel.scatter(values, np.empty(0, np.float32), gain, std, pixels, plain)
+    expected = np.zeros(800, np.uint8)
+    expected[pixels] = np.clip(np.rint(values.astype(np.float32) * gain + noise * std), 0, 255).astype(np.uint8)
+    np.testing.assert_array_equal(noisy, expected)
+    expected[pixels] = values
+    np.testing.assert_array_equal(plain, expected)
+
+
+@settings(max_examples=50, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n_bins=st.integers(1, 12), width=st.integers(1, 9))
+def test_run_lengths_are_searchsorted_differences(seed, n_bins, width):
+    # Pixels sorted by bin and slope key; per bin sorted breakpoints, some infinite; ties included.
+    rng = np.random.default_rng(seed)
+    bins = np.sort(rng.integers(0, n_bins, 60))
+    pixel_keys = bins + np.round(rng.uniform(0.0, 1.0, 60), 1)
+    order = np.lexsort((pixel_keys, bins))
+    pixel_keys, bins = pixel_keys[order], bins[order]
+    bin_start = np.searchsorted(bins, np.arange(n_bins + 1))
+    t = np.round(rng.normal(0.0, 2.0, (n_bins, width)), 1)
+    t[rng.uniform(size=t.shape) < 0.3] = np.inf
+    breakpoints = np.sort(t, axis=1)
+    finite = np.isfinite(breakpoints)
+    slope_key = 0.5 + np.arctan(breakpoints) / np.pi
+    keys = (np.arange(n_bins)[:, None] + slope_key)[finite]
+    lengths = render_kernel.run_lengths(breakpoints, keys, pixel_keys, bin_start)
+    pos = np.broadcast_to(bin_start[1:, None], breakpoints.shape).copy()
+    pos[finite] = np.searchsorted(pixel_keys, keys)
+    bounds = np.concatenate([bin_start[:-1, None], pos, bin_start[1:, None]], axis=1)
+    np.testing.assert_array_equal(lengths, np.diff(bounds, axis=1).ravel())
+
+
+def test_only_rendering_imports_numba():
+    # The commands that draw no image (points-mode replays, memories from logs, calibration)
+    # never pay numba's import.
+    code = (
+        "import sys, visnav_cli.cli.main, visnav_cli.sim.render, visnav_cli.evaluation.replay; "
+        "print('numba' in sys.modules)"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120)
+    assert done.stdout.strip() == "False"

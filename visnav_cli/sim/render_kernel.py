@@ -1,0 +1,272 @@
+"""The renderer's per-frame loops compiled with numba (:class:`visnav_cli.sim.render.Renderer`).
+
+Per azimuth bin, :func:`intervals` turns the ray cast's hits into runs along the vertical
+slope t and their texture coefficients, and :func:`run_lengths` finds where each run starts
+among the sorted pixels; :func:`texture_coordinates` gives every pixel's atlas coordinates
+for ``cv2.remap``, and :func:`scatter` adds the pixel noise and writes the image. They replace
+numpy code over (bins, layers) arrays and per-pixel ``np.repeat``s, and give its bytes: the
+same IEEE float64 and float32 operations in the same order (numba contracts nothing without
+``fastmath``), with OpenCV's arithmetic where it was OpenCV's:
+
+- ``cv2.scaleAdd(a, alpha, b)`` on float32 is ``fma(a, float32(alpha), b)``;
+- ``cv2.addWeighted(a, alpha, b, beta, 0)`` on float32 is ``fma(a, alpha, b * beta)``;
+
+with the fused multiply-add from LLVM's ``llvm.fma.f32``, exact with or without an FMA unit.
+The transcendental functions (``arctan`` of the slope keys) stay in numpy.
+
+Only the renderer imports this module, when it first renders: importing numba takes about
+0.3 s. The compiled code is cached on disk (numba's ``cache=True``, in ``__pycache__`` beside
+this file, or numba's user cache where that is not writable); the first call of a process
+loads it, or compiles it once per machine and numba version. ``bench/bench_render.py``
+measures both.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any, cast
+
+import numpy as np
+from llvmlite import ir
+from numba import njit, types
+from numba.extending import intrinsic
+
+
+@intrinsic
+def _fma32_intrinsic(typingctx: Any, a: Any, b: Any, c: Any) -> Any:
+    """``a * b + c`` in float32 with one rounding (LLVM's fma intrinsic)."""
+    sig = types.float32(types.float32, types.float32, types.float32)
+
+    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+        f32 = ir.FloatType()
+        fma = builder.module.declare_intrinsic("llvm.fma", [f32], ir.FunctionType(f32, [f32, f32, f32]))
+        return builder.call(fma, args)
+
+    return sig, codegen
+
+
+#: ``fma(a, b, c)`` of three float32 values inside compiled code (numba passes typingctx itself).
+_fma32 = cast(Callable[[Any, Any, Any], Any], _fma32_intrinsic)
+
+
+@njit(cache=True, nogil=True)
+def texture_coordinates(
+    lengths: np.ndarray,
+    runs: np.ndarray,
+    plane_table: np.ndarray,
+    plane_terms: np.ndarray,
+    pixel_terms: np.ndarray,
+    pose_terms: np.ndarray,
+    map_u: np.ndarray,
+    map_v: np.ndarray,
+) -> None:
+    """Atlas coordinates (u, v) of every sorted pixel, written to ``map_u`` and ``map_v``.
+
+    Args:
+        lengths: (R,) int64 pixels in each run (:func:`run_lengths`).
+        runs: (5, R) float64 run coefficients (:func:`intervals`): a wall run has
+            ``u = wall_u``, ``v = wall_a + wall_b * t``; a plane run (weight 1) maps the pixel's
+            floor or ceiling point at vertical drop ``drop`` below the camera into the atlas.
+        plane_table: (N,) uint8 row of ``plane_terms`` of each pixel (its plane and level).
+        plane_terms: (P, 7) float32: scale (texels/m), cu, cv, and the box u lo, u hi, v lo, v hi.
+        pixel_terms: (N, 3) float32: the plane hit's qx, qz per metre of drop, and the slope t.
+        pose_terms: (5,) float32: x, z, cos phi, sin phi, -sin phi.
+        map_u, map_v: (>= N,) float32, written for the first N.
+    """
+    x, z, c, s, minus_s = pose_terms[0], pose_terms[1], pose_terms[2], pose_terms[3], pose_terms[4]
+    i = 0
+    for run in range(lengths.size):
+        wall_u, wall_a, wall_b = np.float32(runs[0, run]), np.float32(runs[1, run]), np.float32(runs[2, run])
+        weight, drop = np.float32(runs[3, run]), np.float32(runs[4, run])
+        for _ in range(lengths[run]):
+            plane = plane_terms[plane_table[i]]
+            qx, qz = pixel_terms[i, 0], pixel_terms[i, 1]
+            # u = scaleAdd(scale, x, cu) + addWeighted(qx, c, qz, -s, 0) * drop, clipped to the box
+            u = _fma32(plane[0], x, plane[1]) + _fma32(qx, c, qz * minus_s) * drop
+            map_u[i] = min(max(u, plane[3]), plane[4]) * weight + wall_u
+            v = _fma32(plane[0], z, plane[2]) + _fma32(qx, s, qz * c) * drop
+            map_v[i] = min(max(v, plane[5]), plane[6]) * weight + wall_a + wall_b * pixel_terms[i, 2]
+            i += 1
+
+
+@njit(cache=True, nogil=True)
+def scatter(
+    values: np.ndarray, noise: np.ndarray, gain: float, std: float, pixels: np.ndarray, image: np.ndarray
+) -> None:
+    """``image[pixels] = values``, with pixel noise when ``noise`` is not empty: numpy's
+    ``clip(rint(float32(values) * gain + noise * std), 0, 255)`` in float32.
+
+    Args:
+        values: (N,) uint8 sampled grey levels in sorted pixel order.
+        noise: (N,) float32 standard normal draws, or (0,) for none.
+        gain, std: the exposure gain and the noise's standard deviation (grey levels).
+        pixels: (N,) int64 flat image index of each sorted pixel.
+        image: (H * W,) uint8, written at ``pixels``.
+    """
+    if noise.size == 0:
+        for i in range(values.size):
+            image[pixels[i]] = values[i]
+        return
+    gain32, std32 = np.float32(gain), np.float32(std)
+    for i in range(values.size):
+        noisy = np.rint(np.float32(values[i]) * gain32 + noise[i] * std32)
+        image[pixels[i]] = np.uint8(min(max(noisy, np.float32(0.0)), np.float32(255.0)))
+
+
+@njit(cache=True, nogil=True)
+def intervals(
+    r: np.ndarray,
+    wall: np.ndarray,
+    s: np.ndarray,
+    cos_inc: np.ndarray,
+    walls: np.ndarray,
+    wall_uv0: np.ndarray,
+    bin_angle: np.ndarray,
+    heights: np.ndarray,
+    breakpoints: np.ndarray,
+    runs: np.ndarray,
+) -> int:
+    """Per azimuth bin, the breakpoints of its runs along t and each run's coefficients.
+
+    Args:
+        r, wall, s, cos_inc: (B, L) the ray cast's hits (``Renderer._cast``).
+        walls: (W + 1, 5) float64 per wall, the last row for "no wall": top (m), lidded,
+            camera inside, first atlas tile, chunks.
+        wall_uv0: (tiles + LEVELS, 2) atlas origin of every wall tile and level.
+        bin_angle: (B,) mean angular pixel size of each bin (rad).
+        heights: (5,) camera height, ceiling height, wall chunk (m), texels per metre, levels.
+        breakpoints: (B, 2L + 1) float64, written: each bin's sorted breakpoints (inf: none).
+        runs: (5, B * (2L + 2)) float64, written: wall u, wall a, wall b, plane weight, drop
+            of the runs between -inf, the breakpoints and inf.
+
+    Returns the number of finite breakpoints.
+    """
+    n_bins, layers = r.shape
+    h, ceiling, chunk_m, texels = heights[0], heights[1], heights[2], heights[3]
+    levels = int(heights[4])
+    none = walls.shape[0] - 1
+    lo = np.empty(layers)
+    hi = np.empty(layers)
+    top = np.empty(layers)
+    lid = np.zeros(layers, dtype=np.bool_)
+    hit = np.empty(layers, dtype=np.int64)
+    n_finite = 0
+    n_runs = 2 * layers + 2
+    for b in range(n_bins):
+        needed = layers  # nothing behind a full-height wall is seen
+        for j in range(layers):
+            w = wall[b, j]
+            if w >= 0 and walls[w, 0] >= ceiling - 1e-9:
+                needed = j + 1
+                break
+        for j in range(layers):
+            w = wall[b, j] if j < needed else -1
+            hit[j] = w if w >= 0 else none
+            top[j] = walls[hit[j], 0]
+            lo[j] = (h - top[j]) / r[b, j] if w >= 0 else np.inf
+            hi[j] = h / r[b, j] if w >= 0 else np.inf
+        for j in range(layers):  # lids: an exit from a lidded box shows the lid up to the entry's top
+            lid[j] = False
+            if hit[j] == none or walls[hit[j], 1] == 0.0:
+                continue
+            before, entry_lo = 0, np.nan
+            for i in range(j):
+                if hit[i] == hit[j]:
+                    before += 1
+                    entry_lo = lo[i]
+            if (before + int(walls[hit[j], 2])) % 2 == 1 and np.isfinite(entry_lo):
+                lid[j] = True
+                hi[j] = entry_lo
+        for j in range(layers):
+            if not lo[j] <= hi[j]:
+                lo[j] = hi[j] = np.inf
+        row = breakpoints[b]
+        row[:layers] = lo
+        row[layers : 2 * layers] = hi
+        row[2 * layers] = 0.0
+        for k in range(1, 2 * layers + 1):  # insertion sort: a handful of values
+            value, i = row[k], k
+            while i > 0 and row[i - 1] > value:
+                row[i] = row[i - 1]
+                i -= 1
+            row[i] = value
+        for k in range(n_runs):
+            a = row[k - 1] if k > 0 else -np.inf
+            e = row[k] if k < n_runs - 1 else np.inf
+            if k < n_runs - 1 and np.isfinite(e):
+                n_finite += 1
+            if np.isinf(a):
+                mid = e - 1.0
+            elif np.isinf(e):
+                mid = a + 1.0
+            else:
+                mid = (a + e) / 2
+            if not np.isfinite(mid):
+                mid = 0.0
+            j = -1
+            for layer in range(layers):
+                if lo[layer] <= mid <= hi[layer]:
+                    j = layer
+                    break
+            out = b * n_runs + k
+            if j >= 0 and not lid[j]:  # a wall: its level from the pixel footprint on it
+                w = hit[j]
+                footprint = bin_angle[b] * r[b, j] / max(cos_inc[b, j], 0.25) * texels
+                level = min(max(int(np.floor(np.log2(max(footprint, 1.0)))), 0), levels - 1)
+                chunk = min(max(int(s[b, j] / chunk_m), 0), int(walls[w, 4]) - 1)
+                tile = int(walls[w, 3]) + chunk * levels + level
+                scale = texels * 2.0**-level
+                runs[0, out] = wall_uv0[tile, 0] + s[b, j] * scale
+                runs[1, out] = wall_uv0[tile, 1] + (top[j] - h) * scale
+                runs[2, out] = r[b, j] * scale
+                runs[3, out] = 0.0
+                runs[4, out] = 0.0
+            else:  # the floor or ceiling, or a lid
+                runs[0, out] = runs[1, out] = runs[2, out] = 0.0
+                runs[3, out] = 1.0
+                runs[4, out] = h - top[j] if j >= 0 else (h if mid > 0 else h - ceiling)
+    return n_finite
+
+
+@njit(cache=True, nogil=True)
+def run_lengths(
+    breakpoints: np.ndarray, finite_keys: np.ndarray, pixel_keys: np.ndarray, bin_start: np.ndarray
+) -> np.ndarray:
+    """(B * (2L + 2),) int64 pixels in each run of :func:`intervals`.
+
+    A run ends at its bin's end, or at a finite breakpoint: the first sorted pixel whose key
+    is at least the breakpoint's (``finite_keys``, the bin index plus the slope key, in
+    breakpoint order), as ``np.searchsorted(pixel_keys, key)`` finds it; here by galloping
+    forward from the previous breakpoint's pixel, since the keys come in order.
+    """
+    n_bins, width = breakpoints.shape
+    n = pixel_keys.size
+    lengths = np.empty(n_bins * (width + 1), dtype=np.int64)
+    pos, q, last = 0, 0, -np.inf
+    for b in range(n_bins):
+        start = bin_start[b]
+        for k in range(width):
+            end = bin_start[b + 1]
+            if np.isfinite(breakpoints[b, k]):
+                key = finite_keys[q]
+                q += 1
+                if key < last:  # (not for sorted breakpoints; a search from the start keeps it exact)
+                    pos = 0
+                if pos < n and pixel_keys[pos] < key:  # pixel_keys[low] < key <= pixel_keys[high]
+                    low, step = pos, 1
+                    while low + step < n and pixel_keys[low + step] < key:
+                        low += step
+                        step *= 2
+                    high = min(low + step, n)
+                    while high - low > 1:
+                        middle = (low + high) // 2
+                        if pixel_keys[middle] < key:
+                            low = middle
+                        else:
+                            high = middle
+                    pos = high
+                last, end = key, pos
+            lengths[b * (width + 1) + k] = end - start
+            start = end
+        lengths[b * (width + 1) + width] = bin_start[b + 1] - start
+    return lengths
