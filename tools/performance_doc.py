@@ -32,6 +32,7 @@ TOP = 20
 def machine() -> str:
     """One line: CPU model, cores, memory, Python and library versions."""
     import cv2
+    import numba
     import numpy as np
 
     model = platform.processor() or platform.machine()
@@ -44,7 +45,7 @@ def machine() -> str:
         memory = f", {os.sysconf('SC_PAGE_SIZE') * os.sysconf('SC_PHYS_PAGES') / 2**30:.0f} GiB"
     return (
         f"{model}, {os.cpu_count()} cores{memory}; {platform.system()} {platform.release()}; "
-        f"Python {platform.python_version()}, numpy {np.__version__}, OpenCV {cv2.__version__}"
+        f"Python {platform.python_version()}, numpy {np.__version__}, OpenCV {cv2.__version__}, numba {numba.__version__}"
     )
 
 

@@ -115,6 +115,62 @@ def test_run_lengths_are_searchsorted_differences(seed, n_bins, width):
     np.testing.assert_array_equal(lengths, np.diff(bounds, axis=1).ravel())
 
 
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), phi=st.floats(-7.0, 7.0), layers=st.integers(1, 4))
+def test_ray_hits_and_nearest_hits_are_the_numpy_cast(seed, phi, layers):
+    # Random segments around the camera, some through it (den = 0 or r <= 0), bins past the view.
+    rng = np.random.default_rng(seed)
+    n_seg, n_full, n_bins = 12, 64, 50
+    d1 = np.round(rng.normal(0.0, 3.0, (n_seg, 2)), 1)
+    edge = np.round(rng.normal(0.0, 3.0, (n_seg, 2)), 1)
+    first = rng.integers(0, n_full, n_seg)
+    count = rng.integers(0, 40, n_seg)
+    centre = (np.arange(n_bins) + 0.5) * 2 * np.pi / n_full
+    bin_sin, bin_cos = np.sin(centre), np.cos(centre)
+    seg_wall, seg_s0, edge_len = rng.integers(0, 4, n_seg), rng.uniform(0, 9, n_seg), np.linalg.norm(edge, axis=1) + 0.1
+    c, s = np.cos(phi), np.sin(phi)
+    tables = (
+        np.full((n_bins, layers), np.inf),
+        np.full((n_bins, layers), -1),
+        np.zeros((n_bins, layers)),
+        np.ones((n_bins, layers)),
+    )
+    seg, k, r, u, den, key = render_kernel.ray_hits(first, count, n_full, bin_sin, bin_cos, c, s, d1, edge)
+    render_kernel.nearest_hits(np.argsort(key), seg, k, r, u, den, seg_wall, seg_s0, edge_len, *tables)
+
+    seg = np.repeat(np.arange(n_seg), count)
+    offset = np.arange(len(seg)) - np.repeat(np.cumsum(count) - count, count)
+    k = np.mod(first[seg] + offset, n_full)
+    keep = k < n_bins
+    seg, k = seg[keep], k[keep]
+    dx = bin_sin[k] * c - bin_cos[k] * s
+    dz = bin_cos[k] * c + bin_sin[k] * s
+    e, d = edge[seg], d1[seg]
+    den = dx * e[:, 1] - dz * e[:, 0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = (d[:, 0] * e[:, 1] - d[:, 1] * e[:, 0]) / den
+        u = (d[:, 0] * dz - d[:, 1] * dx) / den
+    hit = np.isfinite(r) & (r > 1e-6)
+    seg, k, r, u, den = seg[hit], k[hit], r[hit], u[hit], den[hit]
+    order = np.argsort(k * 1e5 + np.minimum(r, 9e4))
+    seg, k, r, u, den = seg[order], k[order], r[order], u[order], den[order]
+    rank = np.arange(len(k)) - np.searchsorted(k, k)
+    near = rank < layers
+    seg, k, r, u, den, rank = seg[near], k[near], r[near], u[near], den[near], rank[near]
+    expected = (
+        np.full((n_bins, layers), np.inf),
+        np.full((n_bins, layers), -1),
+        np.zeros((n_bins, layers)),
+        np.ones((n_bins, layers)),
+    )
+    expected[0][k, rank] = r
+    expected[1][k, rank] = seg_wall[seg]
+    expected[2][k, rank] = seg_s0[seg] + np.clip(u, 0.0, 1.0) * edge_len[seg]
+    expected[3][k, rank] = np.abs(den) / edge_len[seg]
+    for got, want in zip(tables, expected):
+        np.testing.assert_array_equal(got, want)
+
+
 def test_only_rendering_imports_numba():
     # The commands that draw no image (points-mode replays, memories from logs, calibration)
     # never pay numba's import.

@@ -171,6 +171,8 @@ class Renderer:
     def _cast(self, x: float, z: float, phi: float) -> tuple[np.ndarray, ...]:
         """The ``max_layers`` nearest wall hits per azimuth bin: distance r (m), wall index
         (-1: none), arc length s (m) and |cos| of the incidence, each (n_bins, layers)."""
+        from visnav_cli.sim import render_kernel  # numba: only where images are rendered
+
         n_bins, layers = self._n_bins, self._layers
         r_tab = np.full((n_bins, layers), np.inf)
         wall_tab = np.full((n_bins, layers), -1)
@@ -186,32 +188,24 @@ class Renderer:
         f0 = np.mod((start - self._a_min) / self._bin_width, self._n_full)
         first = np.ceil(f0 - 0.5).astype(int)
         count = np.maximum(np.floor(f0 + np.abs(span) / self._bin_width - 0.5).astype(int) - first + 1, 0)
-        seg = np.repeat(np.arange(len(count)), count)
-        offset = np.arange(len(seg)) - np.repeat(np.cumsum(count) - count, count)
-        k = np.mod(first[seg] + offset, self._n_full)
-        keep = k < n_bins
-        seg, k = seg[keep], k[keep]
-        # Ray of bin k in the world: azimuth a_k - phi, direction (sin, cos) in (x, z).
-        c, s = np.cos(phi), np.sin(phi)
-        dx = self._bin_sin[k] * c - self._bin_cos[k] * s
-        dz = self._bin_cos[k] * c + self._bin_sin[k] * s
-        e = self._edge[seg]
-        d = d1[seg]
-        den = dx * e[:, 1] - dz * e[:, 0]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            r = (d[:, 0] * e[:, 1] - d[:, 1] * e[:, 0]) / den
-            u = (d[:, 0] * dz - d[:, 1] * dx) / den
-        hit = np.isfinite(r) & (r > 1e-6)
-        seg, k, r, u, den = seg[hit], k[hit], r[hit], u[hit], den[hit]
-        order = np.argsort(k * 1e5 + np.minimum(r, 9e4))
-        seg, k, r, u, den = seg[order], k[order], r[order], u[order], den[order]
-        rank = np.arange(len(k)) - np.searchsorted(k, k)
-        near = rank < layers
-        seg, k, r, u, den, rank = seg[near], k[near], r[near], u[near], den[near], rank[near]
-        r_tab[k, rank] = r
-        wall_tab[k, rank] = self._seg_wall[seg]
-        s_tab[k, rank] = self._seg_s0[seg] + np.clip(u, 0.0, 1.0) * self._edge_len[seg]
-        cos_tab[k, rank] = np.abs(den) / self._edge_len[seg]
+        seg, k, r, u, den, key = render_kernel.ray_hits(
+            first, count, self._n_full, self._bin_sin, self._bin_cos, np.cos(phi), np.sin(phi), d1, self._edge
+        )
+        render_kernel.nearest_hits(
+            np.argsort(key),
+            seg,
+            k,
+            r,
+            u,
+            den,
+            self._seg_wall,
+            self._seg_s0,
+            self._edge_len,
+            r_tab,
+            wall_tab,
+            s_tab,
+            cos_tab,
+        )
         return r_tab, wall_tab, s_tab, cos_tab
 
     def _inside(self, x: float, z: float) -> np.ndarray:

@@ -1,18 +1,21 @@
 """The renderer's per-frame loops compiled with numba (:class:`visnav_cli.sim.render.Renderer`).
 
-Per azimuth bin, :func:`intervals` turns the ray cast's hits into runs along the vertical
-slope t and their texture coefficients, and :func:`run_lengths` finds where each run starts
-among the sorted pixels; :func:`texture_coordinates` gives every pixel's atlas coordinates
-for ``cv2.remap``, and :func:`scatter` adds the pixel noise and writes the image. They replace
-numpy code over (bins, layers) arrays and per-pixel ``np.repeat``s, and give its bytes: the
-same IEEE float64 and float32 operations in the same order (numba contracts nothing without
-``fastmath``), with OpenCV's arithmetic where it was OpenCV's:
+:func:`ray_hits` crosses every wall segment with the azimuth bins it spans and
+:func:`nearest_hits` keeps each bin's nearest crossings (the ray cast); per bin,
+:func:`intervals` turns those hits into runs along the vertical slope t with their texture
+coefficients, and :func:`run_lengths` finds where each run starts among the sorted pixels;
+:func:`texture_coordinates` gives every pixel's atlas coordinates for ``cv2.remap``, and
+:func:`scatter` adds the pixel noise and writes the image. They replace numpy code over
+(bins, layers) arrays and per-pixel ``np.repeat``s and give its bytes: the same IEEE float64
+and float32 operations in the same order (numba contracts nothing without ``fastmath``), with
+OpenCV's arithmetic where it was OpenCV's:
 
 - ``cv2.scaleAdd(a, alpha, b)`` on float32 is ``fma(a, float32(alpha), b)``;
 - ``cv2.addWeighted(a, alpha, b, beta, 0)`` on float32 is ``fma(a, alpha, b * beta)``;
 
 with the fused multiply-add from LLVM's ``llvm.fma.f32``, exact with or without an FMA unit.
-The transcendental functions (``arctan`` of the slope keys) stay in numpy.
+The transcendental functions (the segments' ``arctan2``, the slope keys' ``arctan``) and the
+crossings' ``argsort`` stay in numpy.
 
 Only the renderer imports this module, when it first renders: importing numba takes about
 0.3 s. The compiled code is cached on disk (numba's ``cache=True``, in ``__pycache__`` beside
@@ -270,3 +273,103 @@ def run_lengths(
             start = end
         lengths[b * (width + 1) + width] = bin_start[b + 1] - start
     return lengths
+
+
+@njit(cache=True, nogil=True)
+def ray_hits(
+    first: np.ndarray,
+    count: np.ndarray,
+    n_full: int,
+    bin_sin: np.ndarray,
+    bin_cos: np.ndarray,
+    cos_phi: float,
+    sin_phi: float,
+    d1: np.ndarray,
+    edge: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Every (segment, bin) crossing in front of the camera, for ``Renderer._cast``.
+
+    Args:
+        first, count: (S,) int64 the first bin (mod ``n_full``) and the number of bins each
+            wall segment spans.
+        n_full: bins per full turn; bins from ``len(bin_sin)`` on are outside the camera.
+        bin_sin, bin_cos: (B,) sine and cosine of each bin's centre azimuth (camera frame).
+        cos_phi, sin_phi: the robot's heading.
+        d1: (S, 2) each segment's first end point from the camera, (x, z) m.
+        edge: (S, 2) each segment's second end point minus its first.
+
+    Returns ``(seg, k, r, u, den, key)``, one entry per crossing with ``r > 1e-6``, in
+    segment and bin order: the segment, the bin, the distance r (m), the position u along
+    the segment (0..1 inside it), the ray-segment determinant, and the sort key
+    ``k * 1e5 + min(r, 9e4)``.
+    """
+    n_bins = bin_sin.size
+    total = 0
+    for i in range(count.size):
+        total += count[i]
+    seg = np.empty(total, dtype=np.int64)
+    k_out = np.empty(total, dtype=np.int64)
+    r_out, u_out, den_out, key = np.empty(total), np.empty(total), np.empty(total), np.empty(total)
+    n = 0
+    for i in range(count.size):
+        e0, e1, a0, a1 = edge[i, 0], edge[i, 1], d1[i, 0], d1[i, 1]
+        for offset in range(count[i]):
+            k = (first[i] + offset) % n_full
+            if k >= n_bins:
+                continue
+            # the ray of bin k in the world: azimuth a_k - phi, direction (sin, cos) in (x, z)
+            dx = bin_sin[k] * cos_phi - bin_cos[k] * sin_phi
+            dz = bin_cos[k] * cos_phi + bin_sin[k] * sin_phi
+            den = dx * e1 - dz * e0
+            if den == 0.0:  # (numpy's division gives inf or nan: no hit)
+                continue
+            r = (a0 * e1 - a1 * e0) / den
+            if not (np.isfinite(r) and r > 1e-6):
+                continue
+            seg[n], k_out[n], r_out[n], den_out[n] = i, k, r, den
+            u_out[n] = (a0 * dz - a1 * dx) / den
+            key[n] = k * 1e5 + min(r, 9e4)
+            n += 1
+    return seg[:n], k_out[:n], r_out[:n], u_out[:n], den_out[:n], key[:n]
+
+
+@njit(cache=True, nogil=True)
+def nearest_hits(
+    order: np.ndarray,
+    seg: np.ndarray,
+    k: np.ndarray,
+    r: np.ndarray,
+    u: np.ndarray,
+    den: np.ndarray,
+    seg_wall: np.ndarray,
+    seg_s0: np.ndarray,
+    edge_len: np.ndarray,
+    r_tab: np.ndarray,
+    wall_tab: np.ndarray,
+    s_tab: np.ndarray,
+    cos_tab: np.ndarray,
+) -> None:
+    """The nearest ``L`` crossings of each bin into the (B, L) tables of ``Renderer._cast``.
+
+    Args:
+        order: (M,) the crossings of :func:`ray_hits` sorted by its key (bin, then distance).
+        seg, k, r, u, den: (M,) :func:`ray_hits`'s crossings.
+        seg_wall, seg_s0, edge_len: (S,) each segment's wall, arc length at its first end
+            point and length (m).
+        r_tab, wall_tab, s_tab, cos_tab: (B, L), written where a bin has a crossing: the
+            distance, the wall, the arc length along the wall and |cos| of the incidence.
+    """
+    layers = r_tab.shape[1]
+    rank, last = 0, -1
+    for i in range(order.size):
+        j = order[i]
+        b = k[j]
+        rank = rank + 1 if b == last else 0
+        last = b
+        if rank >= layers:
+            continue
+        g = seg[j]
+        r_tab[b, rank] = r[j]
+        wall_tab[b, rank] = seg_wall[g]
+        s_tab[b, rank] = seg_s0[g] + min(max(u[j], 0.0), 1.0) * edge_len[g]
+        cos_tab[b, rank] = abs(den[j]) / edge_len[g]
