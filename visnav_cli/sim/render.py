@@ -137,7 +137,6 @@ class Renderer:
         k, slope, b, angle = k[order], slope[order], b[order], angle[order]
         self._pixels = flat[order]
         self._n_pixels = len(flat)
-        self._slope = slope.astype(np.float32)
         self._key = k + _slope_key(slope)
         self._bin_start = np.searchsorted(k, np.arange(n_bins + 1))
         # Floor (t > 0) and ceiling pixels: the plane hit is p_cam = drop * b / b_y with

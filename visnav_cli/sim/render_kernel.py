@@ -128,8 +128,12 @@ def intervals(
     heights: np.ndarray,
     breakpoints: np.ndarray,
     runs: np.ndarray,
-) -> int:
+) -> None:
     """Per azimuth bin, the breakpoints of its runs along t and each run's coefficients.
+
+    Hit j of a bin is seen at slopes ``(h - top_j) / r_j <= t <= h / r_j``, the nearest such
+    hit first; these intervals' ends (and 0, between the ceiling and the floor) cut the t axis
+    into runs, each of one surface.
 
     Args:
         r, wall, s, cos_inc: (B, L) the ray cast's hits (``Renderer._cast``).
@@ -141,8 +145,6 @@ def intervals(
         breakpoints: (B, 2L + 1) float64, written: each bin's sorted breakpoints (inf: none).
         runs: (5, B * (2L + 2)) float64, written: wall u, wall a, wall b, plane weight, drop
             of the runs between -inf, the breakpoints and inf.
-
-    Returns the number of finite breakpoints.
     """
     n_bins, layers = r.shape
     h, ceiling, chunk_m, texels = heights[0], heights[1], heights[2], heights[3]
@@ -153,7 +155,6 @@ def intervals(
     top = np.empty(layers)
     lid = np.zeros(layers, dtype=np.bool_)
     hit = np.empty(layers, dtype=np.int64)
-    n_finite = 0
     n_runs = 2 * layers + 2
     for b in range(n_bins):
         needed = layers  # nothing behind a full-height wall is seen
@@ -168,7 +169,10 @@ def intervals(
             top[j] = walls[hit[j], 0]
             lo[j] = (h - top[j]) / r[b, j] if w >= 0 else np.inf
             hi[j] = h / r[b, j] if w >= 0 else np.inf
-        for j in range(layers):  # lids: an exit from a lidded box shows the lid up to the entry's top
+        # Lids: a hit on a lidded box is an exit when an odd number of hits on the same box (plus
+        # one if the camera is inside it) come before it; its face is hidden, and the lid is seen
+        # between the exit's and the entry's "top" slopes.
+        for j in range(layers):
             lid[j] = False
             if hit[j] == none or walls[hit[j], 1] == 0.0:
                 continue
@@ -180,7 +184,7 @@ def intervals(
             if (before + int(walls[hit[j], 2])) % 2 == 1 and np.isfinite(entry_lo):
                 lid[j] = True
                 hi[j] = entry_lo
-        for j in range(layers):
+        for j in range(layers):  # an empty interval is no interval
             if not lo[j] <= hi[j]:
                 lo[j] = hi[j] = np.inf
         row = breakpoints[b]
@@ -193,11 +197,9 @@ def intervals(
                 row[i] = row[i - 1]
                 i -= 1
             row[i] = value
-        for k in range(n_runs):
+        for k in range(n_runs):  # run k, from breakpoint k - 1 to k: the first hit holding its midpoint
             a = row[k - 1] if k > 0 else -np.inf
             e = row[k] if k < n_runs - 1 else np.inf
-            if k < n_runs - 1 and np.isfinite(e):
-                n_finite += 1
             if np.isinf(a):
                 mid = e - 1.0
             elif np.isinf(e):
@@ -228,7 +230,6 @@ def intervals(
                 runs[0, out] = runs[1, out] = runs[2, out] = 0.0
                 runs[3, out] = 1.0
                 runs[4, out] = h - top[j] if j >= 0 else (h if mid > 0 else h - ceiling)
-    return n_finite
 
 
 @njit(cache=True, nogil=True)
