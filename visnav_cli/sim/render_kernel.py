@@ -7,8 +7,9 @@ coefficients, and :func:`run_lengths` finds where each run starts among the sort
 :func:`texture_coordinates` gives every pixel's atlas coordinates for ``cv2.remap``, and
 :func:`scatter` adds the pixel noise and writes the image. They replace numpy code over
 (bins, layers) arrays and per-pixel ``np.repeat``s and give its bytes: the same IEEE float64
-and float32 operations in the same order (numba contracts nothing without ``fastmath``), with
-OpenCV's arithmetic where it was OpenCV's:
+and float32 operations in the same order (numba contracts nothing without ``fastmath``, and
+``error_model="numpy"`` makes a division by zero give inf or nan, as in numpy, instead of
+raising), with OpenCV's arithmetic where it was OpenCV's:
 
 - ``cv2.scaleAdd(a, alpha, b)`` on float32 is ``fma(a, float32(alpha), b)``;
 - ``cv2.addWeighted(a, alpha, b, beta, 0)`` on float32 is ``fma(a, alpha, b * beta)``;
@@ -52,7 +53,7 @@ def _fma32_intrinsic(typingctx: Any, a: Any, b: Any, c: Any) -> Any:
 _fma32 = cast(Callable[[Any, Any, Any], Any], _fma32_intrinsic)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def texture_coordinates(
     lengths: np.ndarray,
     runs: np.ndarray,
@@ -92,7 +93,7 @@ def texture_coordinates(
             i += 1
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def scatter(
     values: np.ndarray, noise: np.ndarray, gain: float, std: float, pixels: np.ndarray, image: np.ndarray
 ) -> None:
@@ -116,7 +117,7 @@ def scatter(
         image[pixels[i]] = np.uint8(min(max(noisy, np.float32(0.0)), np.float32(255.0)))
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def intervals(
     r: np.ndarray,
     wall: np.ndarray,
@@ -232,7 +233,7 @@ def intervals(
                 runs[4, out] = h - top[j] if j >= 0 else (h if mid > 0 else h - ceiling)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def run_lengths(
     breakpoints: np.ndarray, finite_keys: np.ndarray, pixel_keys: np.ndarray, bin_start: np.ndarray
 ) -> np.ndarray:
@@ -276,7 +277,7 @@ def run_lengths(
     return lengths
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def ray_hits(
     first: np.ndarray,
     count: np.ndarray,
@@ -334,7 +335,7 @@ def ray_hits(
     return seg[:n], k_out[:n], r_out[:n], u_out[:n], den_out[:n], key[:n]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def nearest_hits(
     order: np.ndarray,
     seg: np.ndarray,
