@@ -82,14 +82,35 @@ def test_scatter_adds_numpys_noise(seed, gain, std):
     values = rng.integers(0, 256, 500).astype(np.uint8)
     pixels = rng.permutation(800)[:500].astype(np.int64)
     noise = rng.standard_normal(500, dtype=np.float32)
-    noisy, plain = np.zeros(800, np.uint8), np.zeros(800, np.uint8)
-    render_kernel.scatter(values, noise, gain, std, pixels, noisy)
-    render_kernel.scatter(values, np.empty(0, np.float32), gain, std, pixels, plain)
     expected = np.zeros(800, np.uint8)
-    expected[pixels] = np.clip(np.rint(values.astype(np.float32) * gain + noise * std), 0, 255).astype(np.uint8)
-    np.testing.assert_array_equal(noisy, expected)
+    for kind in (np.float32, np.float64):  # the scalars' type sets the precision, as in numpy
+        noisy = np.zeros(800, np.uint8)
+        render_kernel.scatter(values, noise, kind(gain), kind(std), pixels, noisy)
+        expected[pixels] = np.clip(np.rint(values.astype(np.float32) * kind(gain) + noise * kind(std)), 0, 255).astype(
+            np.uint8
+        )
+        np.testing.assert_array_equal(noisy, expected)
+    plain = np.zeros(800, np.uint8)
+    render_kernel.scatter(values, np.empty(0, np.float32), np.float32(gain), np.float32(std), pixels, plain)
     expected[pixels] = values
     np.testing.assert_array_equal(plain, expected)
+
+
+def test_noise_keeps_numpys_precision_for_numpy_scalars():
+    # numpy computes the noisy image in float64 when the gain or the noise std is a numpy float64
+    # (float32 for Python numbers); a gain just above 1.5 puts odd grey levels' products on either
+    # side of a half in float32 and float64.
+    world = load(WorldSpec, REPO_ROOT / "configs" / "worlds" / "room.yaml")
+    renderer = Renderer(world, read_camera("paper-sim"))
+    pose = (0.5, -1.0, 0.3)
+    pixels = renderer._pixels
+    values = renderer.render(pose).ravel()[pixels].astype(np.float32)
+    noise = np.random.default_rng(1).standard_normal(len(pixels), dtype=np.float32)
+    for gain, std in ((1.5 + 2**-30, 1e-30), (np.float64(1.5 + 2**-30), 1e-30), (0.8, np.float64(2.0 + 2**-40))):
+        expected = np.zeros(renderer.camera.height * renderer.camera.width, np.uint8)
+        expected[pixels] = np.clip(np.rint(values * gain + noise * std), 0, 255).astype(np.uint8)
+        image = renderer.render(pose, gain, std, np.random.default_rng(1))
+        np.testing.assert_array_equal(image.ravel(), expected)
 
 
 @settings(max_examples=50, deadline=None)

@@ -288,7 +288,10 @@ class Renderer:
         elif gain != 1.0:
             values = cv2.convertScaleAbs(values, alpha=gain).ravel()
         image = np.zeros(self.camera.height * self.camera.width, dtype=np.uint8)
-        render_kernel.scatter(values[: self._n_pixels], noise, gain, noise_std, self._pixels, image)
+        # numpy's precision for float32 grey levels times the gain plus noise times the std: float32
+        # for Python numbers, float64 where either is a numpy float64 (or integer).
+        gain_t, std_t = (np.result_type(np.float32, v).type(v) for v in (gain, noise_std))
+        render_kernel.scatter(values[: self._n_pixels], noise, gain_t, std_t, self._pixels, image)
         return image.reshape(self.camera.height, self.camera.width)
 
 

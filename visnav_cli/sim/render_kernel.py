@@ -98,12 +98,14 @@ def scatter(
     values: np.ndarray, noise: np.ndarray, gain: float, std: float, pixels: np.ndarray, image: np.ndarray
 ) -> None:
     """``image[pixels] = values``, with pixel noise when ``noise`` is not empty: numpy's
-    ``clip(rint(float32(values) * gain + noise * std), 0, 255)`` in float32.
+    ``clip(rint(float32(values) * gain + noise * std), 0, 255)`` in the precision of ``gain``
+    and ``std``.
 
     Args:
         values: (N,) uint8 sampled grey levels in sorted pixel order.
         noise: (N,) float32 standard normal draws, or (0,) for none.
-        gain, std: the exposure gain and the noise's standard deviation (grey levels).
+        gain, std: the exposure gain and the noise's standard deviation (grey levels), each
+            float32 or float64: the type numpy gives its product with float32.
         pixels: (N,) int64 flat image index of each sorted pixel.
         image: (H * W,) uint8, written at ``pixels``.
     """
@@ -111,9 +113,8 @@ def scatter(
         for i in range(values.size):
             image[pixels[i]] = values[i]
         return
-    gain32, std32 = np.float32(gain), np.float32(std)
     for i in range(values.size):
-        noisy = np.rint(np.float32(values[i]) * gain32 + noise[i] * std32)
+        noisy = np.rint(np.float32(values[i]) * gain + noise[i] * std)
         image[pixels[i]] = np.uint8(min(max(noisy, np.float32(0.0)), np.float32(255.0)))
 
 
