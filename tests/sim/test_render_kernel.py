@@ -9,6 +9,7 @@ import sys
 
 import cv2
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -24,6 +25,21 @@ from visnav_cli.sim.world import WorldSpec
 NUMPY_RENDERER_DIGEST = "88ec8de63cecbbe402071f7967ddf710ede0fdb71a35269a5224e1362815ef5a"
 
 
+def _opencv_fuses() -> bool:
+    """Whether OpenCV's float32 ``scaleAdd`` is a fused multiply-add here (its AVX2/FMA3 code):
+    ``(1 + 2**-12)**2 - (1 + 2**-11)`` is 2**-24 fused and 0 with the product rounded first."""
+    a = np.full(64, 1 + 2**-12, np.float32)
+    return bool(cv2.scaleAdd(a, float(a[0]), np.full(64, -(1 + 2**-11), np.float32))[0] != 0.0)
+
+
+#: The numpy renderer's digest and OpenCV's arithmetic that the kernels reproduce are those of a
+#: CPU where OpenCV fuses multiply-adds; elsewhere OpenCV's own bytes differ (the kernels' do not).
+needs_opencv_fma = pytest.mark.skipif(
+    not _opencv_fuses(), reason="OpenCV does not fuse float32 multiply-adds on this CPU (no AVX2/FMA3 dispatch)"
+)
+
+
+@needs_opencv_fma
 def test_the_renderer_gives_the_numpy_renderers_bytes():
     # Two worlds (the room has lidded boxes), a narrow and a wide camera, poses on and off the
     # path; plain, with noise and gain, and with gain alone.
@@ -45,6 +61,7 @@ def test_the_renderer_gives_the_numpy_renderers_bytes():
 floats = st.floats(-1e3, 1e3, width=32)
 
 
+@needs_opencv_fma
 @settings(max_examples=30, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), x=floats, z=floats, phi=st.floats(-7.0, 7.0))
 def test_texture_coordinates_are_opencvs_arithmetic(seed, x, z, phi):
@@ -190,6 +207,15 @@ def test_ray_hits_and_nearest_hits_are_the_numpy_cast(seed, phi, layers):
     expected[3][k, rank] = np.abs(den) / edge_len[seg]
     for got, want in zip(tables, expected):
         np.testing.assert_array_equal(got, want)
+
+
+def test_run_lengths_refuses_a_run_that_ends_before_it_starts():
+    # A breakpoint key below its bin's pixels (impossible for the renderer's keys) would give a
+    # negative length, and the coordinates kernel would run past the pixels: it raises instead.
+    pixel_keys = np.array([0.1, 0.5, 1.1, 1.5])
+    breakpoints = np.array([[0.3], [0.3]])
+    with pytest.raises(ValueError, match="ends before it starts"):
+        render_kernel.run_lengths(breakpoints, np.array([0.6, 0.2]), pixel_keys, np.array([0, 2, 4]))
 
 
 def test_only_rendering_imports_numba():

@@ -15,6 +15,9 @@ raising), with OpenCV's arithmetic where it was OpenCV's:
 - ``cv2.addWeighted(a, alpha, b, beta, 0)`` on float32 is ``fma(a, alpha, b * beta)``;
 
 with the fused multiply-add from LLVM's ``llvm.fma.f32``, exact with or without an FMA unit.
+That is OpenCV's result where it dispatches to AVX2 and FMA3 (as on this project's machines);
+elsewhere OpenCV rounds the product first, and these kernels still give the fused bytes, the
+same on every machine.
 The transcendental functions (the segments' ``arctan2``, the slope keys' ``arctan``) and the
 crossings' ``argsort`` stay in numpy.
 
@@ -272,6 +275,8 @@ def run_lengths(
                             high = middle
                     pos = high
                 last, end = key, pos
+            if end < start:  # (never for sorted keys; a negative run would overrun the pixels)
+                raise ValueError("a run ends before it starts")
             lengths[b * (width + 1) + k] = end - start
             start = end
         lengths[b * (width + 1) + width] = bin_start[b + 1] - start
