@@ -17,9 +17,8 @@ raising), with OpenCV's arithmetic where it was OpenCV's:
 with the fused multiply-add from LLVM's ``llvm.fma.f32``, exact with or without an FMA unit.
 That is OpenCV's result where it dispatches to AVX2 and FMA3 (as on this project's machines);
 elsewhere OpenCV rounds the product first, and these kernels still give the fused bytes, the
-same on every machine.
-The transcendental functions (the segments' ``arctan2``, the slope keys' ``arctan``) and the
-crossings' ``argsort`` stay in numpy.
+same on every machine. The transcendental functions (the segments' ``arctan2``, the slope
+keys' ``arctan``) and the crossings' ``argsort`` stay in numpy.
 
 Only the renderer imports this module, when it first renders: importing numba takes about
 0.3 s. The compiled code is cached on disk (numba's ``cache=True``, in ``__pycache__`` beside
