@@ -93,10 +93,7 @@ class Renderer:
         self.world, self.camera, self.camera_height_m = world, camera, float(camera_height_m)
         self._layers = max_layers
         self._atlas: Atlas = build_atlas(world)
-        # Wall tables with a trailing entry for index -1 (no wall hit).
         atlas = self._atlas
-        self._wall_first = np.append(atlas.wall_first_tile, len(atlas.wall_uv0))
-        self._wall_chunks = np.append(atlas.wall_chunks, 1)
         self._wall_uv0 = np.vstack([atlas.wall_uv0, np.zeros((LEVELS, 2))])
         seg = wall_segments(world)
         self._p1, self._edge = seg.p1, seg.p2 - seg.p1
@@ -105,6 +102,14 @@ class Renderer:
         self._top = np.array([w.height_m for w in world.walls] + [0.0])  # index -1: no wall
         self._lidded = np.array(
             [w.closed and w.height_m < world.ceiling_height_m - 1e-9 for w in world.walls] + [False]
+        )
+        # Per wall, with a last row for index -1 (no wall hit): top, lidded, camera inside (set
+        # per frame), first atlas tile, chunks.
+        first_tile = np.append(atlas.wall_first_tile, len(atlas.wall_uv0))
+        chunks = np.append(atlas.wall_chunks, 1)
+        self._walls = np.column_stack([self._top, self._lidded, np.zeros(len(self._top)), first_tile, chunks])
+        self._heights = np.array(
+            [self.camera_height_m, world.ceiling_height_m, atlas.wall_chunk_m, TEXELS_PER_M, LEVELS]
         )
         self._setup_pixels(azimuth_bins)
 
@@ -158,11 +163,6 @@ class Renderer:
         self._plane_terms = np.column_stack(
             [table_scale, uv0 - atlas.plane_xz0 * table_scale[:, None], atlas.plane_uv_box.reshape(-1, 4)]
         ).astype(np.float32)
-        # Per wall (the last row: no wall): top, lidded, camera inside (set per frame), first tile, chunks.
-        self._walls = np.column_stack(
-            [self._top, self._lidded, np.zeros(len(self._top)), self._wall_first, self._wall_chunks]
-        )
-        self._heights = np.array([h, self.world.ceiling_height_m, atlas.wall_chunk_m, TEXELS_PER_M, LEVELS])
         rows = -(-self._n_pixels // _MAP_WIDTH)
         self._map_shape = (rows, _MAP_WIDTH)
 
