@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import threading
 from dataclasses import replace
 
 import numpy as np
@@ -9,7 +10,7 @@ import pytest
 
 from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.control.profile import ProfileConfig, velocity_profile
-from visnav_cli.errors import ConfigError, MemoryBuildError
+from visnav_cli.errors import CameraError, ConfigError, MemoryBuildError
 from visnav_cli.io.camera_files import read_camera
 from visnav_cli.io.config import load, resolve_preset
 from visnav_cli.memory.build import build_memory, poses_at, select_keys
@@ -142,6 +143,42 @@ def test_a_run_that_never_leaves_its_first_view_is_refused(straight):
         select_keys([], Frontend(SMALL), MIN_SHARED, np.random.default_rng(0))
     with pytest.raises(ConfigError, match="min_shared must be at least 3"):
         select_keys(straight.frames, Frontend(SMALL), 2, np.random.default_rng(0))
+
+
+class _Recording(Frontend):
+    """A frontend that records where its views are made and which ones it relates."""
+
+    def __init__(self, camera, fail_at: int | None = None) -> None:
+        super().__init__(camera)
+        self.made, self.related, self.fail_at = [], [], fail_at
+
+    def view_from_image(self, gray):
+        if len(self.made) == self.fail_at:
+            raise CameraError("frame refused")
+        self.made.append(threading.current_thread())
+        return super().view_from_image(gray)
+
+    def relate(self, current, key, rng):
+        self.related.append(current)
+        return super().relate(current, key, rng)
+
+
+def test_features_are_made_on_a_worker_thread_and_related_in_frame_order(straight):
+    frontend = _Recording(SMALL)
+    keys = select_keys(straight.frames, frontend, MIN_SHARED, np.random.default_rng(0))
+    assert len(frontend.made) == len(straight.frames)
+    assert threading.main_thread() not in frontend.made
+    views = [Frontend(SMALL).view_from_image(frame.gray) for frame in straight.frames]
+    related = [next(i for i, v in enumerate(views) if np.array_equal(v.uv_px, r.uv_px)) for r in frontend.related]
+    assert related == sorted(related) and set(related) == set(range(1, len(views)))  # a key's next frame twice
+    assert [k.stamp_ns for k in keys] == [k.stamp_ns for k in straight.key_images()]
+
+
+def test_a_frame_whose_features_fail_raises_in_its_place(straight):
+    seen = []
+    with pytest.raises(CameraError, match="frame refused"):
+        select_keys(straight.frames, _Recording(SMALL, fail_at=5), MIN_SHARED, np.random.default_rng(0), seen.append)
+    assert len(seen) == 5  # the five frames before it were selected from
 
 
 # --- profile ------------------------------------------------------------------------------

@@ -59,9 +59,9 @@ from visnav_cli.io.mcap_summary import (
     select_image_topic,
     summarize,
 )
-from visnav_cli.io.prefetch import prefetched
 from visnav_cli.memory.build import PoseTable
 from visnav_cli.memory.visual_memory import Frame, KeyImage, Mode, VisualMemory
+from visnav_cli.prefetch import prefetched
 from visnav_cli.vision.perception import Frontend, FrontendConfig
 
 KEY_IMAGE_TOPIC = "/visnav/key_image/compressed"
@@ -444,7 +444,7 @@ def open_teach_log(path: Path, topic: str | None = None, fps: float | None = Non
 def teach_frames(log: TeachLog, stats: ReadStats) -> Iterator[Frame]:
     """The log's images as :class:`~visnav_cli.memory.visual_memory.Frame`; undecodable images are skipped
     and counted in ``stats`` (complete once the iteration ends). An MCAP log is read and its images
-    decoded on a worker thread, a few frames ahead of the caller (:func:`~visnav_cli.io.prefetch.prefetched`)."""
+    decoded on a worker thread, a few frames ahead of the caller (:func:`~visnav_cli.prefetch.prefetched`)."""
     if log.source is None:
         images = prefetched(iter_images(log.path, log.topic, stats))
     else:

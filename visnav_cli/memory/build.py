@@ -22,6 +22,7 @@ import numpy as np
 from visnav_cli.camera.model import CentralCamera
 from visnav_cli.errors import ConfigError, MemoryBuildError
 from visnav_cli.memory.visual_memory import Frame, KeyImage, Pose, VisualMemory
+from visnav_cli.prefetch import prefetched
 from visnav_cli.vision.epipolar import MIN_MATCHES
 from visnav_cli.vision.perception import Frontend, FrontendConfig, View
 
@@ -57,8 +58,9 @@ def select_keys(
     recorded in :attr:`KeyImage.shared`. A robot standing still adds no key: its frames keep
     sharing everything with the current key.
 
-    ``progress(1)`` is called once per frame. Only the key images stay in memory. The keys
-    have no poses (see :func:`build_memory`).
+    ``progress(1)`` is called once per frame. Only the key images stay in memory, with the few
+    frames whose features are made ahead on a worker thread. The keys have no poses (see
+    :func:`build_memory`).
     """
     if min_shared < MIN_MATCHES[frontend.config.estimator]:
         raise ConfigError(
@@ -79,8 +81,9 @@ def select_keys(
             return min_shared
         return min(min_shared, max(MIN_KEY_SHARED, int(share_ratio * shared)))
 
-    for frame in frames:
-        view = frontend.view_from_image(frame.gray)
+    # The frames' features do not depend on the keys: they are made on a worker thread, a few
+    # frames ahead, while this one relates them (cv2 and numpy release the GIL in their loops).
+    for frame, view in prefetched((frame, frontend.view_from_image(frame.gray)) for frame in frames):
         if key_view is None:
             key_view = add(frame, view, 0)
         else:

@@ -1,4 +1,4 @@
-"""io/prefetch.py: the items of an iterator made on a worker thread, ahead of the caller."""
+"""prefetch.py: the items of an iterator made on a worker thread, ahead of the caller."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import threading
 
 import pytest
 
-from visnav_cli.io.prefetch import prefetched
+from visnav_cli.prefetch import prefetched
 
 
 def test_items_in_order_made_on_another_thread():
