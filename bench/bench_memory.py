@@ -5,8 +5,9 @@ and the consecutive-key epipoles against the plain OpenCV way (at most 4 ms per 
 1. Throughput of ``visnav build-memory`` without the final write: opening the log (topics,
    attachments, odometry and truth tables), decoding every JPEG frame, Harris + ZNCC
    features, matching and planar RANSAC against the current key (median of repeats). Wall
-   time, with the frames read and JPEG-decoded on a second thread a few frames ahead (as the
-   command does; OpenCV and OpenBLAS on one thread); the process's CPU time is printed too.
+   time, with the frames read and JPEG-decoded on a second thread and their features made on a
+   third, a few frames ahead (as the command does; OpenCV and OpenBLAS on one thread each); the
+   process's CPU time is printed too.
 2. For every pair of consecutive keys of that memory (key i-1 current, key i target), the
    epipole e_cx two ways, each timed end to end from the two gray images:
    - ours: ``Frontend.view_from_image`` of both (Harris + ZNCC, lifted) + ``relate`` (planar
@@ -128,7 +129,7 @@ def main() -> None:
     print(
         f"build-memory  paper-loop, {CAMERA}, {frames} frames, N_min {DEFAULT_MIN_SHARED}: "
         f"median {np.median(seconds):.1f} s wall, {frames / np.median(seconds):.0f} frames/s "
-        f"(decoding on a second thread; CPU time of both threads {np.median(cpu_seconds):.1f} s)"
+        f"(decoding and features on worker threads; CPU time of all threads {np.median(cpu_seconds):.1f} s)"
     )
     check("build-memory on the paper-loop teach log", frames / np.median(seconds), "frames/s", 300.0, at_least=True)
     print(

@@ -4,9 +4,10 @@ with the profile of the images-mode control step:
     python tools/performance_doc.py [-o docs/performance.md]
 
 Runs every ``bench/bench_*.py`` as ``make bench`` does (one core: ``OPENBLAS_NUM_THREADS=1``,
-OpenCV's threads 1), keeps their output and their ``target |`` lines, then replays Simulation 1
-in images mode once under ``cProfile`` (the memory of ``bench/bench_replay.py``) and lists where
-a control step's time goes, function by function. Every number in the document is this run's.
+OpenCV's threads 1), keeps their output, their ``target |`` and ``floor |`` lines, then replays
+Simulation 1 in images mode once under ``cProfile`` (the memory of ``bench/bench_replay.py``) and
+lists where a control step's time goes, function by function. Every number in the document is
+this run's.
 """
 
 from __future__ import annotations
@@ -49,8 +50,8 @@ def machine() -> str:
     )
 
 
-def run_benches() -> tuple[str, list[str]]:
-    """Every bench's output, and its ``target |`` lines."""
+def run_benches() -> str:
+    """Every bench's output."""
     env = {**os.environ, "OPENBLAS_NUM_THREADS": "1"}
     outputs = []
     for script in sorted(BENCH.glob("bench_*.py")):
@@ -60,8 +61,12 @@ def run_benches() -> tuple[str, list[str]]:
         if done.returncode != 0:
             raise SystemExit(f"performance_doc: {script.name} failed (exit {done.returncode})")
         outputs.append(done.stdout.rstrip())
-    text = "\n".join(outputs)
-    return text, [line.split("target |", 1)[1].strip() for line in text.splitlines() if "target |" in line]
+    return "\n".join(outputs)
+
+
+def tagged(text: str, tag: str) -> list[str]:
+    """The benches' lines ``tag | ...``, without the tag."""
+    return [line.split(f"{tag} |", 1)[1].strip() for line in text.splitlines() if f"{tag} |" in line]
 
 
 def profile_images_step() -> tuple[int, str]:
@@ -91,7 +96,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("-o", "--output", type=Path, default=ROOT / "docs" / "performance.md")
     args = parser.parse_args()
-    bench_text, targets = run_benches()
+    bench_text = run_benches()
+    targets, floors = tagged(bench_text, "target"), tagged(bench_text, "floor")
     steps, profile = profile_images_step()
     met = sum(t.endswith("PASS") for t in targets)
     doc = (
@@ -110,6 +116,19 @@ with its load (from one run to the next by up to a factor of two), the ratios mu
 |---|---|
 """
         + "\n".join(f"| {t.rsplit(':', 1)[0]} | {t.rsplit(':', 1)[1].strip()} |" for t in targets)
+        + """
+
+## Floors: the least time with the same bytes
+
+What the library calls take whose bytes the outputs are made of (`bench/bench_floors.py`: the
+texture atlas's `cv2.remap` and the pixel noise's `rng.standard_normal`, `cv2.cornerHarris`, the
+ZNCC products' `cv2.gemm`, the RANSAC's LAPACK calls, the JPEG decoding), recorded while the real
+code runs and timed alone. Other code for any of them gives other bits, and every result
+downstream changes. A floor beyond its target means the target cannot be met with byte-identical
+outputs; one within it bounds nothing (the rest of the time is our own code).
+
+"""
+        + "\n".join(f"- {f}" for f in floors)
         + f"""
 
 ## Where an images-mode control step goes
