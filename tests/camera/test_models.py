@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 from visnav_cli.camera.double_sphere import DoubleSphereCamera
 from visnav_cli.camera.eucm import EucmCamera
 from visnav_cli.camera.kannala_brandt import KannalaBrandtCamera
-from visnav_cli.camera.model import CentralCamera
+from visnav_cli.camera.model import CentralCamera, lifted_pixels
 from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.errors import CameraError
 from visnav_cli.vision.epipolar import default_threshold
@@ -123,6 +123,30 @@ def test_valid_mask_is_where_lift_is_valid_and_sees_within_the_fov(name):
     angles = np.arccos(np.clip(bearings[valid, 2], -1, 1))
     assert angles.max() < max_angle(camera) + 1e-9
 
+
+
+def test_the_sensor_is_lifted_once_per_camera_value_read_only():
+    camera = CAMERAS["kb"]
+    bearings, valid = lifted_pixels(camera)
+    expected = camera.lift(camera.pixel_grid())
+    np.testing.assert_array_equal(bearings, expected[0])
+    np.testing.assert_array_equal(valid, expected[1])
+    assert not bearings.flags.writeable and not valid.flags.writeable
+    again = lifted_pixels(replace(camera))  # an equal camera, another object: the same arrays
+    assert again[0] is bearings and again[1] is valid
+    other = lifted_pixels(CAMERAS["ds"])
+    assert other[0] is not bearings and lifted_pixels(camera)[0] is not bearings  # the last camera only
+
+
+class _Unhashable(UnifiedCamera):
+    __hash__ = None  # type: ignore[assignment]
+
+
+def test_a_camera_that_is_not_a_value_is_lifted_each_time():
+    camera = _Unhashable(32, 24, 0.0, 20.0, 20.0, 15.5, 11.5)
+    first, second = lifted_pixels(camera), lifted_pixels(camera)
+    assert first[0] is not second[0]
+    np.testing.assert_array_equal(first[0], second[0])
 
 def test_valid_mask_is_the_image_disk_of_the_fov():
     small = KannalaBrandtCamera(160, 160, 20.0, 20.0, 79.5, 79.5, -0.1)  # the disk fits on the sensor

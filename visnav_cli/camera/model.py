@@ -10,6 +10,8 @@ they share.
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Hashable
 from typing import Protocol, cast
 
 import numpy as np
@@ -89,8 +91,30 @@ class SensorGrid:
 
     def valid_mask(self) -> np.ndarray:
         """(height, width) bool: the pixels that see the world (lift is valid)."""
-        _, valid = self.lift(self.pixel_grid())
+        _, valid = lifted_pixels(cast(CentralCamera, self))
         return valid.reshape(self.height, self.width)
+
+
+def lifted_pixels(camera: CentralCamera) -> tuple[np.ndarray, np.ndarray]:
+    """``camera.lift(camera.pixel_grid())``, read-only: the bearings (height * width, 3) of every
+    pixel and their validity. Kept for the last camera lifted (cameras are values), so that the
+    renderer and the frontend of one run lift the sensor once."""
+    try:
+        hash(camera)
+    except TypeError:  # a camera that is not a value: lifted each time
+        return _lift_grid(camera)
+    return _lifted_pixels(cast(Hashable, camera))
+
+
+@functools.lru_cache(maxsize=1)
+def _lifted_pixels(camera: Hashable) -> tuple[np.ndarray, np.ndarray]:
+    return _lift_grid(cast(CentralCamera, camera))
+
+
+def _lift_grid(camera: CentralCamera) -> tuple[np.ndarray, np.ndarray]:
+    bearings, valid = camera.lift(camera.pixel_grid())
+    bearings.flags.writeable = valid.flags.writeable = False
+    return bearings, valid
 
 
 def check_intrinsics(width: float, height: float, fx: float, fy: float, values: tuple[float, ...]) -> None:

@@ -26,7 +26,7 @@ from typing import cast
 import cv2
 import numpy as np
 
-from visnav_cli.camera.model import CentralCamera
+from visnav_cli.camera.model import CentralCamera, lifted_pixels
 from visnav_cli.errors import SimError
 from visnav_cli.sim.texture import LEVELS, TEXELS_PER_M, Atlas, build_atlas
 from visnav_cli.sim.world import WorldSpec, wall_segments
@@ -116,7 +116,7 @@ class Renderer:
     # --- per-camera tables ----------------------------------------------------------------
     def _setup_pixels(self, azimuth_bins: int | None) -> None:
         cam, h = self.camera, self.camera_height_m
-        bearings, valid = cam.lift(cam.pixel_grid())
+        bearings, valid = lifted_pixels(cam)
         if not valid.any():
             raise SimError("the camera has no valid pixel")
         angle = _pixel_angle(cam, bearings)

@@ -26,7 +26,7 @@ from functools import cached_property
 import numpy as np
 
 from visnav_cli.arrays import read_only, row_norms
-from visnav_cli.camera.model import CentralCamera
+from visnav_cli.camera.model import CentralCamera, lifted_pixels
 from visnav_cli.errors import CameraError, ConfigError, FeatureError, GeometryError
 from visnav_cli.frames import world2key_pose
 from visnav_cli.vision.epipolar import (
@@ -202,7 +202,7 @@ class Frontend:
         self.camera = camera
         self.config = FrontendConfig() if config is None else config
         self.threshold_rad = self.config.threshold_rad or default_threshold(camera)
-        bearings, valid = camera.lift(camera.pixel_grid())
+        bearings, valid = lifted_pixels(camera)
         self._mask = valid.reshape(camera.height, camera.width)
         self._centres = patch_centres(self._mask, self.config.features)  # detect's, once per camera
         self._pixel_bearings = bearings  # (H*W, 3): integer pixels (Harris corners) are looked up
