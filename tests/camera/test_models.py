@@ -124,7 +124,6 @@ def test_valid_mask_is_where_lift_is_valid_and_sees_within_the_fov(name):
     assert angles.max() < max_angle(camera) + 1e-9
 
 
-
 def test_the_sensor_is_lifted_once_per_camera_value_read_only():
     camera = CAMERAS["kb"]
     bearings, valid = lifted_pixels(camera)
@@ -137,16 +136,6 @@ def test_the_sensor_is_lifted_once_per_camera_value_read_only():
     other = lifted_pixels(CAMERAS["ds"])
     assert other[0] is not bearings and lifted_pixels(camera)[0] is not bearings  # the last camera only
 
-
-class _Unhashable(UnifiedCamera):
-    __hash__ = None  # type: ignore[assignment]
-
-
-def test_a_camera_that_is_not_a_value_is_lifted_each_time():
-    camera = _Unhashable(32, 24, 0.0, 20.0, 20.0, 15.5, 11.5)
-    first, second = lifted_pixels(camera), lifted_pixels(camera)
-    assert first[0] is not second[0]
-    np.testing.assert_array_equal(first[0], second[0])
 
 def test_valid_mask_is_the_image_disk_of_the_fov():
     small = KannalaBrandtCamera(160, 160, 20.0, 20.0, 79.5, 79.5, -0.1)  # the disk fits on the sensor

@@ -162,6 +162,15 @@ def test_textures_differ_by_seed_and_have_no_blank_areas():
     assert np.mean(np.abs(tiles[0].astype(int) - tiles[1].astype(int))) > 15
 
 
+def test_the_atlas_of_the_last_world_is_kept_read_only():
+    wall = Wall(points=((0, 0), (3, 0)), height_m=2.0, texture_seed=1)
+    atlas = build_atlas(WorldSpec(name="t", seed=1, ceiling_height_m=2.0, walls=(wall,)))
+    assert build_atlas(WorldSpec(name="t", seed=1, ceiling_height_m=2.0, walls=(wall,))) is atlas
+    assert all(not a.flags.writeable for a in vars(atlas).values() if isinstance(a, np.ndarray))
+    other = build_atlas(WorldSpec(name="t", seed=2, ceiling_height_m=2.0, walls=(wall,)))
+    assert other is not atlas and not np.array_equal(other.image, atlas.image)
+
+
 def test_gain_noise_and_mask():
     camera = read_camera("paper-sim")  # a small valid disk inside the sensor
     renderer = Renderer(room_with(), camera)

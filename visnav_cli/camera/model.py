@@ -10,12 +10,11 @@ they share.
 
 from __future__ import annotations
 
-import functools
-from collections.abc import Hashable
 from typing import Protocol, cast
 
 import numpy as np
 
+from visnav_cli.arrays import keep_last, read_only
 from visnav_cli.errors import CameraError
 
 
@@ -95,26 +94,13 @@ class SensorGrid:
         return valid.reshape(self.height, self.width)
 
 
+@keep_last
 def lifted_pixels(camera: CentralCamera) -> tuple[np.ndarray, np.ndarray]:
     """``camera.lift(camera.pixel_grid())``, read-only: the bearings (height * width, 3) of every
     pixel and their validity. Kept for the last camera lifted (cameras are values), so that the
     renderer and the frontend of one run lift the sensor once."""
-    try:
-        hash(camera)
-    except TypeError:  # a camera that is not a value: lifted each time
-        return _lift_grid(camera)
-    return _lifted_pixels(cast(Hashable, camera))
-
-
-@functools.lru_cache(maxsize=1)
-def _lifted_pixels(camera: Hashable) -> tuple[np.ndarray, np.ndarray]:
-    return _lift_grid(cast(CentralCamera, camera))
-
-
-def _lift_grid(camera: CentralCamera) -> tuple[np.ndarray, np.ndarray]:
     bearings, valid = camera.lift(camera.pixel_grid())
-    bearings.flags.writeable = valid.flags.writeable = False
-    return bearings, valid
+    return read_only(bearings), read_only(valid)
 
 
 def check_intrinsics(width: float, height: float, fx: float, fy: float, values: tuple[float, ...]) -> None:

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from visnav_cli.arrays import keep_last, read_only
 from visnav_cli.errors import SimError
 from visnav_cli.sim.world import WorldSpec
 
@@ -177,7 +178,7 @@ def _rng(world_seed: int, kind: int, index: int) -> np.random.Generator:
 # --- the atlas ----------------------------------------------------------------------------
 @dataclass(frozen=True)
 class Atlas:
-    """All surface textures of a world, at every level, in one read-only uint8 ``image``.
+    """All surface textures of a world, at every level, in one uint8 ``image`` (every array read-only).
 
     Wall ``w``, chunk ``c``, level ``l`` is tile ``wall_first_tile[w] + c * LEVELS + l``;
     its atlas coordinates are ``u = wall_uv0[tile, 0] + s_m * texels_per_m / 2**l`` and
@@ -231,8 +232,10 @@ def plane_extent(world: WorldSpec, margin_m: float = 2.0) -> tuple[float, float,
     return float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1])
 
 
+@keep_last
 def build_atlas(world: WorldSpec) -> Atlas:
-    """Draw every surface of ``world`` and pack all its levels into one atlas.
+    """Draw every surface of ``world`` and pack all its levels into one atlas (read-only; the
+    last world's is kept, so that the runs of one process on one world draw it once).
 
     The layout is planned before anything is drawn: tiles are (surface, level, columns
     a..b of that level's image).
@@ -301,11 +304,11 @@ def build_atlas(world: WorldSpec) -> Atlas:
     )
     return Atlas(
         image=image,
-        wall_first_tile=first[:-1],
-        wall_chunks=np.array(wall_chunks, dtype=int),
-        wall_uv0=uv0[: first[-1]],
+        wall_first_tile=read_only(first[:-1]),
+        wall_chunks=read_only(np.array(wall_chunks, dtype=int)),
+        wall_uv0=read_only(uv0[: first[-1]]),
         wall_chunk_m=chunk_m,
-        plane_xz0=np.array([x0, z0]),
-        plane_uv0=uv0[plane].reshape(2, LEVELS, 2),
-        plane_uv_box=box.reshape(2, LEVELS, 4).astype(float),
+        plane_xz0=read_only(np.array([x0, z0])),
+        plane_uv0=read_only(uv0[plane].reshape(2, LEVELS, 2)),
+        plane_uv_box=read_only(box.reshape(2, LEVELS, 4).astype(float)),
     )
