@@ -4,12 +4,13 @@ library calls whose bytes its outputs are made of, on their real inputs, against
 An images-mode step's image is ``cv2.remap`` of the texture atlas plus the pixel noise of
 ``rng.standard_normal``; its features come from ``cv2.cornerHarris``, their matches from the ZNCC
 products of ``cv2.gemm``, and the RANSAC's estimate from numpy's LAPACK calls (QR, SVD, solve,
-det; the BLAS products are not counted). Other code for any of them gives other bits (or was
-slower where it gave the same: docs/performance.md), and every result downstream would change.
+det; the BLAS products are not counted). Other code for any of them gives other bits, and every
+result downstream changes, unless it copies their arithmetic bit for bit (the copies of
+``cv2.remap`` and of the noise draw written so far were slower than the calls).
 Each call is recorded while the real code runs (paper-loop world, fisheye 748x480, 30 poses
 around the path, each related to a view 0.8 m ahead as to its next key), then timed alone
-(median per frame). A floor above its target means the target cannot be met with the same
-bytes; one below it bounds nothing.
+(median per frame). A floor beyond its target means the target cannot be met while these calls
+make the outputs' bytes; one within it bounds nothing.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ import cv2
 import numpy as np
 from targets import one_thread
 
+from visnav_cli.camera.model import lifted_pixels
 from visnav_cli.io.camera_files import read_camera
 from visnav_cli.io.config import REPO_ROOT, load
 from visnav_cli.io.mcap_write import encode_gray
@@ -81,7 +83,7 @@ def floor(figure: str, parts: dict[str, float], unit: str, target: float, *, at_
     total = sum(parts.values())
     value = 1e3 / total if at_least else total  # a rate from the time per frame
     above = value < target if at_least else value > target
-    verdict = "beyond the target: not reachable with the same bytes" if above else "within the target: no bound"
+    verdict = "beyond the target: unreachable while these calls make the bytes" if above else "within it: no bound"
     terms = " + ".join(f"{name} {ms:.2f}" for name, ms in parts.items())
     bound = ">=" if at_least else "<="
     shown = f"{value:.0f} {unit} from {terms} = {total:.2f} ms" if at_least else f"{terms} = {total:.2f} ms"
@@ -93,6 +95,7 @@ def main() -> None:
     path = build_path(load(PathSpec, REPO_ROOT / "configs" / "paths" / "paper-loop.yaml"))
     camera = read_camera("fisheye-748x480")
     renderer, frontend = Renderer(world, camera), Frontend(camera)
+    n_pixels = int(np.count_nonzero(lifted_pixels(camera)[1]))  # the renderer draws noise for these
     s = np.linspace(0.0, path.length_m - AHEAD_M, FRAMES, endpoint=False)
     rng = np.random.default_rng(0)
     frames = []  # per frame: {name: ms}
@@ -108,7 +111,7 @@ def main() -> None:
         frames.append(
             {
                 "remap": timed_ms(render_calls["remap"]),
-                "noise": timed_ms([(rng.standard_normal, (gray.size,), {"dtype": np.float32})]),
+                "noise": timed_ms([(rng.standard_normal, (n_pixels,), {"dtype": np.float32})]),
                 "cornerHarris": timed_ms(perception_calls["cornerHarris"]),
                 "gemm": timed_ms(perception_calls["gemm"]),
                 "LAPACK": timed_ms([c for name, cs in perception_calls.items() if "linalg" in name for c in cs]),

@@ -124,8 +124,10 @@ What the library calls take whose bytes the outputs are made of (`bench/bench_fl
 texture atlas's `cv2.remap` and the pixel noise's `rng.standard_normal`, `cv2.cornerHarris`, the
 ZNCC products' `cv2.gemm`, the RANSAC's LAPACK calls, the JPEG decoding), recorded while the real
 code runs and timed alone. Other code for any of them gives other bits, and every result
-downstream changes. A floor beyond its target means the target cannot be met with byte-identical
-outputs; one within it bounds nothing (the rest of the time is our own code).
+downstream changes, unless it copies their arithmetic bit for bit (the copies of `cv2.remap` and
+of the noise draw written so far were slower than the calls). A floor beyond its target means the
+target cannot be met while these calls make the outputs' bytes; one within it bounds nothing (the
+rest of the time is our own code).
 
 """
         + "\n".join(f"- {f}" for f in floors)
