@@ -3,8 +3,9 @@
 For each camera preset, a :class:`~visnav_cli.sim.render.Renderer` of the paper-loop world
 (built once, not timed) renders 50 poses 1.08 m apart around the loop; prints the median
 and 90th percentile per frame without and with pixel noise (sigma 2, gain 0.9), and the
-set-up time. Targets: at most 20 ms median at 640x480 (issue 4), 3 ms at the fisheye's 748x480
-(issue 14). For the fisheye, the plain per-pixel numpy ray cast of :mod:`raycast` renders every
+set-up time (the world's atlas is drawn for the first camera and kept for the others), and
+again for a second renderer in the process (the camera's lifted pixels kept too). Targets: at
+most 20 ms median at 640x480 (issue 4), 3 ms at the fisheye's 748x480 (issue 14). For the fisheye, the plain per-pixel numpy ray cast of :mod:`raycast` renders every
 10th of the poses: its median time against ours in the same run (at least 20 times, issue 14)
 and how far its images are from ours. Last, the first render of a fresh process (numba's
 import and its compiled loops), with an empty numba cache and again from the disk cache.
@@ -53,12 +54,16 @@ def main() -> None:
         start = time.perf_counter()
         renderer = Renderer(world, camera)
         setup_s = time.perf_counter() - start
+        start = time.perf_counter()
+        Renderer(world, camera)  # a second run of the process: the lifted pixels and the atlas are kept
+        again_s = time.perf_counter() - start
         plain = timed(renderer.render, poses)
         noisy = timed(lambda p: renderer.render(p, gain=0.9, noise_std=2.0, rng=rng), poses)
         print(
             f"bench_render {name} {camera.width}x{camera.height}: median {np.median(plain):.1f} ms/frame "
             f"(p90 {np.percentile(plain, 90):.1f}), with noise {np.median(noisy):.1f} ms; "
-            f"set-up {setup_s:.2f} s; {FRAMES} frames of paper-loop (target <= 20 ms at 640x480)"
+            f"set-up {setup_s:.2f} s (again in this process {again_s:.2f} s); {FRAMES} frames of paper-loop "
+            "(target <= 20 ms at 640x480)"
         )
         if name == "fisheye-748x480":
             check("render, fisheye 748x480 (median)", float(np.median(plain)), "ms", 3.0)
