@@ -4,10 +4,12 @@ or OpenCV operations it replaces, and the whole renderer against the numpy rende
 from __future__ import annotations
 
 import hashlib
+import os
 import subprocess
 import sys
 
 import cv2
+import numba
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -227,3 +229,24 @@ def test_only_rendering_imports_numba():
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120)
     assert done.stdout.strip() == "False"
+
+
+@pytest.mark.skipif(
+    not hasattr(numba.config, "CACHE_LOCATOR_CLASSES"), reason="this numba cannot be told to find no cache folder"
+)
+def test_without_a_writable_cache_folder_the_kernels_compile_in_the_process(tmp_path):
+    # A read-only install and home leave numba no folder for its disk cache; NUMBA_CACHE_LOCATOR_CLASSES
+    # with only the IPython locator (which finds none outside IPython) is that case, even for root.
+    code = (
+        "import numpy as np; from visnav_cli.io.camera_files import read_camera; "
+        "from visnav_cli.io.config import load, resolve_preset; from visnav_cli.sim.world import WorldSpec; "
+        "from visnav_cli.sim.render import Renderer; "
+        "r = Renderer(load(WorldSpec, resolve_preset('room', 'worlds')), read_camera('paper-sim')); "
+        f"np.save({str(tmp_path / 'image.npy')!r}, r.render((0.5, 0.0, 0.3)))"
+    )
+    env = {**os.environ, "NUMBA_CACHE_LOCATOR_CLASSES": "IPythonCacheLocator"}
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert done.stderr.count("numba has no writable folder to cache the renderer's compiled code") == 1
+    renderer = Renderer(load(WorldSpec, REPO_ROOT / "configs" / "worlds" / "room.yaml"), read_camera("paper-sim"))
+    np.testing.assert_array_equal(np.load(tmp_path / "image.npy"), renderer.render((0.5, 0.0, 0.3)))
