@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import gc
 import threading
+import weakref
 
 import pytest
 
@@ -32,6 +34,28 @@ def test_an_error_of_the_items_is_raised_where_it_would_have_been():
         for item in prefetched(items()):
             got.append(item)
     assert got == [1, 2]
+
+
+def test_an_error_of_the_items_is_freed_with_the_callers_handler():
+    """No reference cycle keeps it (and the frames its traceback holds: a caller's keys, a nested
+    reader's thread) alive until the garbage collector runs."""
+
+    class Damaged(Exception):
+        pass
+
+    def items():
+        yield 1
+        raise Damaged("damaged at the second")
+
+    gc.disable()
+    try:
+        try:
+            list(prefetched(items()))
+        except Damaged as caught:
+            error = weakref.ref(caught)
+        assert error() is None
+    finally:
+        gc.enable()
 
 
 def test_leaving_early_stops_the_worker_and_closes_the_items():

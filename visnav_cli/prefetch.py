@@ -55,7 +55,10 @@ def prefetched(items: Iterator[T], depth: int = DEPTH) -> Iterator[T]:
             last, value = ahead.get()
             if last:
                 if isinstance(value, BaseException):
-                    raise value
+                    try:
+                        raise value
+                    finally:
+                        del value  # its traceback holds this frame: no cycle keeps the caller's frames alive
                 return
             yield value  # type: ignore[misc]  # not last: an item of items
     finally:
