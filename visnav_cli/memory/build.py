@@ -59,8 +59,10 @@ def select_keys(
     sharing everything with the current key.
 
     ``progress(1)`` is called once per frame. Only the key images stay in memory, with the few
-    frames whose features are made ahead on a worker thread. The keys have no poses (see
-    :func:`build_memory`).
+    frames whose features are made ahead on a worker thread. ``frames`` is iterated on that
+    thread too, ahead of the relations: a lazy source must not draw from ``rng`` (nor share other
+    state with the caller), or its draws interleave with RANSAC's at random. The keys have no
+    poses (see :func:`build_memory`).
     """
     if min_shared < MIN_MATCHES[frontend.config.estimator]:
         raise ConfigError(
