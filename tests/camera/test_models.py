@@ -130,7 +130,7 @@ def test_the_sensor_is_lifted_once_per_camera_value_read_only():
     expected = camera.lift(camera.pixel_grid())
     np.testing.assert_array_equal(bearings, expected[0])
     np.testing.assert_array_equal(valid, expected[1])
-    assert not bearings.flags.writeable and not valid.flags.writeable
+    assert not bearings.flags.writeable and not valid.flags.writeable and not camera.valid_mask().flags.writeable
     again = lifted_pixels(replace(camera))  # an equal camera, another object: the same arrays
     assert again[0] is bearings and again[1] is valid
     other = lifted_pixels(CAMERAS["ds"])

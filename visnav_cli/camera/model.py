@@ -59,7 +59,7 @@ class CentralCamera(Protocol):
         ...
 
     def valid_mask(self) -> np.ndarray:
-        """(height, width) bool: the pixels that see the world."""
+        """(height, width) bool, read-only: the pixels that see the world."""
         ...
 
 
@@ -89,7 +89,7 @@ class SensorGrid:
         return np.stack([u.ravel(), v.ravel()], axis=1)
 
     def valid_mask(self) -> np.ndarray:
-        """(height, width) bool: the pixels that see the world (lift is valid)."""
+        """(height, width) bool, read-only: the pixels that see the world (lift is valid)."""
         _, valid = lifted_pixels(cast(CentralCamera, self))
         return valid.reshape(self.height, self.width)
 
