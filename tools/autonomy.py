@@ -10,7 +10,9 @@ next to the generated paths and worlds in ``OUT/PART/inputs/``) replay one by on
 its memories built once per path in images mode, its results cached under ``OUT/PART/cache``, so
 an interrupted study resumes), their run files kept in ``OUT/PART/runs``. More runs are added
 until the robot has driven the part's distance (``--km`` overrides it, for a short try). Every
-number in the document comes from this run.
+number in the document comes from this run. A run counts as autonomous up to where it leaves
+the safety envelope (:func:`visnav_cli.evaluation.autonomy.envelope_exit`: past its first 5 m,
+a true lateral error above 0.5 m), which is a loss whatever its status says.
 """
 
 from __future__ import annotations
@@ -35,6 +37,8 @@ from performance_doc import machine  # noqa: E402
 from study import study_arguments  # noqa: E402
 
 from visnav_cli.evaluation.autonomy import (  # noqa: E402
+    ENVELOPE_GRACE_M,
+    ENVELOPE_M,
     Autonomy,
     AutonomyPart,
     AutonomyStudy,
@@ -187,7 +191,8 @@ def runs_csv(draws: list[RunDraw], distances: list[RunDistance | None], target: 
     writer = csv.writer(out, lineterminator="\n")
     writer.writerow(
         ["seed", "path", "start_left_m", "start_heading_deg", "start_at_fraction", "faults", "status"]
-        + ["driven_m", "remaining_m", "lateral_rms_m", "lateral_max_m", "end_reason"]
+        + ["driven_m", "envelope_exit_m", "autonomous_m", "remaining_m", "lateral_rms_m", "lateral_max_m"]
+        + ["pauses", "paused_s", "end_reason"]
     )
     for r, d in zip(draws, distances):
         faults = ";".join(f"{name}={level:g}" for name, level in r.faults.items())
@@ -198,12 +203,13 @@ def runs_csv(draws: list[RunDraw], distances: list[RunDistance | None], target: 
             "" if r.start_fraction is None else r.start_fraction,
         ]
         if d is None:
-            writer.writerow([*drawn, faults, FAILED, "", "", "", "", ""])
+            writer.writerow([*drawn, faults, FAILED, *[""] * 9])
             continue
-        rms = (d.lateral_sq_m3 / d.driven_m) ** 0.5 if d.driven_m > 0 else float("nan")
+        rms = (d.lateral_sq_m3 / d.autonomous_m) ** 0.5 if d.autonomous_m > 0 else float("nan")
+        exit_m = "" if d.envelope_exit_m is None else f"{d.envelope_exit_m:.3f}"
         writer.writerow(
-            [*drawn, faults, d.status, f"{d.driven_m:.3f}", f"{d.remaining_m:.3f}", f"{rms:.5f}"]
-            + [f"{d.lateral_max_m:.5f}", d.end_reason]
+            [*drawn, faults, d.status, f"{d.driven_m:.3f}", exit_m, f"{d.autonomous_m:.3f}", f"{d.remaining_m:.3f}"]
+            + [f"{rms:.5f}", f"{d.lateral_max_m:.5f}", d.pauses, f"{d.paused_s:.2f}", d.end_reason]
         )
     with atomic_path(target) as tmp:
         tmp.write_text(out.getvalue(), encoding="utf-8")
@@ -234,7 +240,7 @@ def pool(part: AutonomyPart, draws: list[RunDraw], distances: list[RunDistance |
     a = aggregate([d for _, d in ran], [r for r, _ in ran], [f.name for f in part.faults])
 
     def count(label: str, group: list[tuple[RunDraw, RunDistance]]) -> tuple[str, int, int]:
-        return label, len(group), sum(d.status != "completed" for _, d in group)
+        return label, len(group), sum(d.lost for _, d in group)
 
     drawn = [count("no fault", [p for p in ran if not p[0].faults])]
     drawn += [(f.name, *a.by_fault[f.name]) for f in part.faults]
@@ -254,11 +260,11 @@ def figure(part: AutonomyPart, pooled: Pooled, target: Path) -> None:
     import matplotlib.pyplot as plt
     import numpy as np
 
-    km = np.cumsum([d.driven_m / 1000 for _, d in pooled.ran])
-    lost = np.cumsum([d.status != "completed" for _, d in pooled.ran])
+    km = np.cumsum([d.autonomous_m / 1000 for _, d in pooled.ran])
+    lost = np.cumsum([d.lost for _, d in pooled.ran])
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4))
     ax1.step(km, lost, where="post")
-    ax1.set_xlabel("distance driven (km)")
+    ax1.set_xlabel("distance driven autonomously (km)")
     ax1.set_ylabel("losses (cumulative)")
     ax1.set_title(f"{part.name}: {len(pooled.ran)} runs")
     faults = pooled.drawn[: 1 + len(part.faults)]  # no fault, then each fault
@@ -271,10 +277,15 @@ def figure(part: AutonomyPart, pooled: Pooled, target: Path) -> None:
     plt.close(fig)
 
 
+def pauses_cell(a: Autonomy) -> str:
+    """The pauses (stops a run drove on from by itself): count, per km, time stopped."""
+    return f"{a.pauses} ({a.pauses_per_km:.2f} per km; {a.paused_s:.1f} s)"
+
+
 def section(part: AutonomyPart, mode: str, pooled: Pooled, wall_s: float, png: str) -> str:
     a, ran, failed = pooled.autonomy, pooled.ran, pooled.failed
     lines = [
-        f"## {mode.capitalize()} mode ({part.scenario}): {a.driven_km:.2f} km",
+        f"## {mode.capitalize()} mode ({part.scenario}): {a.driven_km:.2f} km driven, {a.autonomous_km:.2f} km autonomously",
         "",
         f"{a.runs} runs, {wall_s:.0f} s of wall time in this invocation"
         + (f", and {failed} that crashed (not counted)" if failed else "")
@@ -297,25 +308,30 @@ def section(part: AutonomyPart, mode: str, pooled: Pooled, wall_s: float, png: s
         )
         + ".",
         "",
-        "| runs | completed | driven autonomously (km) | left to a person (km) | autonomous share | losses "
-        "| losses per km | lateral RMS over the distance (cm) | lateral max (cm) |",
-        "|---|---|---|---|---|---|---|---|---|",
-        f"| {a.runs} | {a.completed} | {a.driven_km:.2f} | {a.remaining_km:.2f} | {_pct(a.share)} | {a.losses} "
-        f"| {a.losses_per_km:.2f} | {100 * a.lateral_rms_m:.2f} | {100 * a.lateral_max_m:.1f} |",
+        "| runs | completed inside the envelope | left the envelope | driven (km) | driven autonomously (km) "
+        "| left to a person (km) | autonomous share | losses | losses per km | pauses (per km; time stopped) "
+        "| lateral RMS over the autonomous distance (cm) | lateral max (cm) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        f"| {a.runs} | {a.completed} | {a.left_envelope} | {a.driven_km:.2f} | {a.autonomous_km:.2f} "
+        f"| {a.remaining_km:.2f} | {_pct(a.share)} | {a.losses} | {a.losses_per_km:.2f} | {pauses_cell(a)} "
+        f"| {100 * a.lateral_rms_m:.2f} | {100 * a.lateral_max_m:.1f} |",
         "",
     ]
     if a.causes:
-        lines += ["Losses by cause (how the run ended, and why its last step did not steer):", ""]
+        lines += [
+            "Losses by cause (left the envelope, or how the run ended and why its last step did not steer):",
+            "",
+        ]
         lines += [f"- {cause}: {n}" for cause, n in a.causes.items()]
         lines.append("")
     lines += ["| drawn | runs | losses | share lost |", "|---|---|---|---|"]
     lines += [f"| {label} | {n} | {n_lost} | {_pct(n_lost / n) if n else '-'} |" for label, n, n_lost in pooled.drawn]
-    lines += ["", "| path | runs | km driven | losses |", "|---|---|---|---|"]
+    lines += ["", "| path | runs | km driven autonomously | losses |", "|---|---|---|---|"]
     by_path = Counter(path_label(r) for r, _ in ran)
     for label in by_path:
         group = [d for r, d in ran if path_label(r) == label]
-        lost = sum(d.status != "completed" for d in group)
-        lines.append(f"| {label} | {len(group)} | {sum(d.driven_m for d in group) / 1000:.2f} | {lost} |")
+        lost = sum(d.lost for d in group)
+        lines.append(f"| {label} | {len(group)} | {sum(d.autonomous_m for d in group) / 1000:.2f} | {lost} |")
     lines += ["", f"![{png}](autonomy/{png})", ""]
     return "\n".join(lines)
 
@@ -348,7 +364,10 @@ def main() -> None:
             sections.append(section(part, mode, pooled, wall, png))
             a = pooled.autonomy
             totals.append((part.name, mode, a, wall))
-            print(f"part {part.name}: {a.driven_km:.2f} km, share {_pct(a.share)}, {a.losses} losses, {wall:.0f} s")
+            print(
+                f"part {part.name}: {a.driven_km:.2f} km driven, {a.autonomous_km:.2f} km autonomously, share "
+                f"{_pct(a.share)}, {a.losses} losses ({a.left_envelope} out of the envelope), {wall:.0f} s"
+            )
     finally:
         executor.close()
     if args.doc is None:
@@ -363,19 +382,26 @@ def main() -> None:
         "Each run repeats a taught path in closed loop, as `visnav scenario run` does, with the path, the start "
         "and the faults its seed draws (`configs/studies/autonomy.yaml`; every run's scenario file is kept in "
         f"`{args.out}/PART/scenarios/`, so that any one of them can be replayed alone). A run is lost when "
-        "its controller loses tracking or its time runs out; what it had not driven of its path is left to a "
-        "person, as a teach-and-repeat robot's operator takes over. The autonomous share is the distance "
-        "driven autonomously over that distance plus the distance left to a person. The lateral errors are "
-        "to the taught path, from the simulator's true pose (measured, never fed back), integrated over the "
-        "distance driven. The reference is visual teach and repeat's " + REFERENCE + ".",
+        "its controller loses tracking or its time runs out, or where it leaves the safety envelope: past "
+        f"its first {ENVELOPE_GRACE_M:g} m of travel (a start drawn farther off has them to join the path), "
+        f"the first point where its true lateral error exceeds {ENVELOPE_M:g} m, whatever its status says (a "
+        "person would have stopped it there; the rest of the run does not count). What it had not driven "
+        "of its path is left to a person, as a teach-and-repeat robot's operator takes over. The autonomous "
+        "share is the distance driven autonomously over that distance plus the distance left to a person. "
+        "A run that stops and drives on by itself stays autonomous; its pauses are counted (stretches of "
+        "zero commanded v that the run drives on from). The lateral errors are to the taught path, from the "
+        "simulator's true pose (measured, never fed back), integrated over the distance driven autonomously. "
+        "The reference is visual teach and repeat's " + REFERENCE + ".",
         "",
-        "| part | km driven | runs | autonomous share | losses per km | lateral RMS (cm) | lateral max (cm) "
+        "| part | km driven | km driven autonomously | runs | left the envelope | autonomous share "
+        "| losses per km | pauses (per km; time stopped) | lateral RMS (cm) | lateral max (cm) "
         "| wall time of this invocation (s; runs found in the cache cost only their reading) |",
-        "|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     header += [
-        f"| {name} | {a.driven_km:.2f} | {a.runs} | {_pct(a.share)} | {a.losses_per_km:.2f} "
-        f"| {100 * a.lateral_rms_m:.2f} | {100 * a.lateral_max_m:.1f} | {wall:.0f} |"
+        f"| {name} | {a.driven_km:.2f} | {a.autonomous_km:.2f} | {a.runs} | {a.left_envelope} | {_pct(a.share)} "
+        f"| {a.losses_per_km:.2f} | {pauses_cell(a)} | {100 * a.lateral_rms_m:.2f} | {100 * a.lateral_max_m:.1f} "
+        f"| {wall:.0f} |"
         for name, mode, a, wall in totals
     ]
     with atomic_path(args.doc) as tmp:

@@ -17,7 +17,15 @@ replay's is ``default_rng(S)``) with :func:`draw_run`:
 
 :func:`run_distance` measures a run from its file; :func:`aggregate` pools the runs: the
 share of the distance driven autonomously (a lost run leaves the rest of its path to a
-person), the losses per km with their causes, and the lateral RMS and max over all distance.
+person), the losses per km with their causes, the pauses, and the lateral RMS and max over the
+distance driven autonomously.
+
+The safety envelope (:func:`envelope_exit`): past its first ``ENVELOPE_GRACE_M`` (5 m) of
+travel, a run whose true lateral error first exceeds ``ENVELOPE_M`` (0.5 m) is stopped there by
+a person, whatever its status says: that point is a loss, the distance up to it is driven
+autonomously, the path after its place is left to the person, and the rest of the run does not
+count. A start drawn farther off than 0.5 m has those 5 m to join the path. A run that stops
+and drives on by itself (a pause, :func:`pauses`) stays autonomous; its pauses are counted.
 """
 
 from __future__ import annotations
@@ -157,12 +165,42 @@ def draw_run(part: AutonomyPart, seed: int) -> RunDraw:
     return RunDraw(seed, path, generated, (left, heading), fraction, faults, settings)
 
 
+#: The safety envelope: past its first ENVELOPE_GRACE_M (m) of travel, a run is stopped by a
+#: person where its |true lateral error| first exceeds ENVELOPE_M (m) (issue 28, item 7).
+ENVELOPE_M, ENVELOPE_GRACE_M = 0.5, 5.0
+#: The cause of a loss at the envelope (beside :func:`loss_cause`'s).
+ENVELOPE_CAUSE = f"left the {ENVELOPE_M:g} m envelope"
+
+
+def envelope_exit(
+    travelled_m: np.ndarray, lateral_m: np.ndarray, limit_m: float = ENVELOPE_M, grace_m: float = ENVELOPE_GRACE_M
+) -> int | None:
+    """The first step (index) past the first ``grace_m`` of travel (``travelled_m`` (T,) the true
+    distance driven up to each step) whose |``lateral_m``| exceeds ``limit_m``; None if there is none."""
+    out = np.flatnonzero((np.asarray(travelled_m) > grace_m) & (np.abs(np.asarray(lateral_m)) > limit_m))
+    return int(out[0]) if out.size else None
+
+
+def pauses(stamp_ns: np.ndarray, v: np.ndarray) -> tuple[int, float]:
+    """The stops a run drove on from by itself: each stretch of steps commanding v = 0 that a
+    step driving again (v != 0) follows (the stop that ends a run is none). Returns their count
+    and their time (s), each from its first stopped step to the step that drives again."""
+    stopped = np.asarray(v) == 0
+    starts = np.flatnonzero(stopped & ~np.concatenate([[False], stopped[:-1]]))  # the first step of a stop
+    ends = np.flatnonzero(~stopped & np.concatenate([[False], stopped[:-1]]))  # the step that drives again
+    resumed = starts[: ends.size]  # each stop but a last one the run ends in has its resuming step
+    return int(ends.size), float(np.sum(np.asarray(stamp_ns)[ends] - np.asarray(stamp_ns)[resumed])) / 1e9
+
+
 @dataclass(frozen=True)
 class RunDistance:
-    """A run measured over its distance: ``driven_m`` the true distance driven;
-    ``remaining_m`` the taught path left after a loss (0 for a completed run), from the last
-    step's place on it; ``lateral_sq_m3`` the integral of the squared lateral error over the
-    distance driven (m^2 m), ``lateral_max_m`` its largest magnitude."""
+    """A run measured over its distance: ``driven_m`` the true distance driven, all of it;
+    ``envelope_exit_m`` the distance driven where it left the safety envelope (None if it never
+    did); ``remaining_m`` the taught path left to a person after a loss (from the envelope
+    exit's place on it, else from the last step's; 0 for a completed run inside the envelope);
+    ``lateral_sq_m3`` the integral of the squared lateral error over the distance driven
+    autonomously (m^2 m), ``lateral_max_m`` its largest magnitude there; ``pauses`` and
+    ``paused_s`` the stops it drove on from by itself (:func:`pauses`) in that distance."""
 
     status: str
     end_reason: str
@@ -170,6 +208,26 @@ class RunDistance:
     remaining_m: float
     lateral_sq_m3: float
     lateral_max_m: float
+    envelope_exit_m: float | None = None
+    pauses: int = 0
+    paused_s: float = 0.0
+
+    @property
+    def autonomous_m(self) -> float:
+        """The distance that counts as driven autonomously: up to the envelope exit, if any."""
+        return self.driven_m if self.envelope_exit_m is None else self.envelope_exit_m
+
+    @property
+    def lost(self) -> bool:
+        """A loss: the run left the envelope, or lost tracking or ran out of time."""
+        return self.envelope_exit_m is not None or self.status != "completed"
+
+    @property
+    def cause(self) -> str:
+        """A loss's cause (:data:`ENVELOPE_CAUSE` or :func:`loss_cause`), "" for none."""
+        if self.envelope_exit_m is not None:
+            return ENVELOPE_CAUSE
+        return loss_cause(self.end_reason) if self.lost else ""
 
 
 def run_distance(run_file: Path) -> RunDistance:
@@ -180,15 +238,22 @@ def run_distance(run_file: Path) -> RunDistance:
     path = polyline_path(run.taught_xz)
     s_m, lateral = lateral_errors(run.steps, path, run.key_poses_true)
     ds = np.linalg.norm(np.diff(xz, axis=0), axis=1)
+    travelled = np.concatenate([[0.0], np.cumsum(ds)])
+    exit_at = envelope_exit(travelled, lateral)
+    last = len(s_m) - 1 if exit_at is None else exit_at  # the last step that counts
     mid = (lateral[1:] ** 2 + lateral[:-1] ** 2) / 2  # the trapezoid over each step's stretch
-    done = run.summary.completed or len(s_m) == 0
+    done = (run.summary.completed and exit_at is None) or len(s_m) == 0
+    n_pauses, paused_s = pauses(run.steps.stamp_ns[: last + 1], run.steps.v[: last + 1])
     return RunDistance(
         status=run.summary.status,
         end_reason=run.summary.end_reason,
-        driven_m=float(ds.sum()),
-        remaining_m=0.0 if done else max(path.length_m - float(s_m[-1]), 0.0),
-        lateral_sq_m3=float(np.sum(mid * ds)),
-        lateral_max_m=float(np.max(np.abs(lateral))) if len(lateral) else math.nan,
+        driven_m=float(travelled[-1]),
+        remaining_m=0.0 if done else max(path.length_m - float(s_m[last]), 0.0),
+        lateral_sq_m3=float(np.sum((mid * ds)[:last])),
+        lateral_max_m=float(np.max(np.abs(lateral[: last + 1]))) if len(lateral) else math.nan,
+        envelope_exit_m=None if exit_at is None else float(travelled[exit_at]),
+        pauses=n_pauses,
+        paused_s=paused_s,
     )
 
 
@@ -203,19 +268,26 @@ def loss_cause(end_reason: str) -> str:
 
 @dataclass(frozen=True)
 class Autonomy:
-    """A part's runs pooled: runs, completed, the distance driven autonomously (km), the path
-    left to a person (km), the autonomous share, losses (lost or timed out) per km driven and by
-    cause, the lateral RMS and max over all the distance, and the losses per fault (runs with the
-    fault, losses among them)."""
+    """A part's runs pooled: runs, completed (and inside the envelope), the true distance
+    driven (km, all of it) and the distance driven autonomously (km, up to any envelope exit),
+    the path left to a person (km), the autonomous share, the runs that left the envelope,
+    losses (lost, timed out or out of the envelope) per km driven autonomously and by cause,
+    the pauses (count, per km, time stopped), the lateral RMS and max over the distance driven
+    autonomously, and the losses per fault (runs with the fault, losses among them)."""
 
     runs: int
     completed: int
     driven_km: float
+    autonomous_km: float
     remaining_km: float
     share: float
+    left_envelope: int
     losses: int
     losses_per_km: float
     causes: dict[str, int]
+    pauses: int
+    pauses_per_km: float
+    paused_s: float
     lateral_rms_m: float
     lateral_max_m: float
     by_fault: dict[str, tuple[int, int]]
@@ -225,26 +297,32 @@ def aggregate(distances: list[RunDistance], draws: list[RunDraw], fault_names: l
     """Pool the runs (``distances`` and ``draws`` in the same order)."""
     if not distances or len(distances) != len(draws):
         raise ConfigError("the autonomy figures need one draw per run, and at least one run")
-    driven = sum(d.driven_m for d in distances)
+    autonomous = sum(d.autonomous_m for d in distances)
     remaining = sum(d.remaining_m for d in distances)
-    lost = [d for d in distances if d.status != "completed"]
+    lost = [d for d in distances if d.lost]
+    n_pauses = sum(d.pauses for d in distances)
     by_fault = {
         name: (
             sum(name in r.faults for r in draws),
-            sum(name in r.faults and d.status != "completed" for r, d in zip(draws, distances)),
+            sum(name in r.faults and d.lost for r, d in zip(draws, distances)),
         )
         for name in fault_names
     }
     return Autonomy(
         runs=len(distances),
         completed=len(distances) - len(lost),
-        driven_km=driven / 1000,
+        driven_km=sum(d.driven_m for d in distances) / 1000,
+        autonomous_km=autonomous / 1000,
         remaining_km=remaining / 1000,
-        share=driven / (driven + remaining) if driven + remaining > 0 else math.nan,
+        share=autonomous / (autonomous + remaining) if autonomous + remaining > 0 else math.nan,
+        left_envelope=sum(d.envelope_exit_m is not None for d in distances),
         losses=len(lost),
-        losses_per_km=len(lost) / (driven / 1000) if driven > 0 else math.nan,
-        causes=dict(Counter(loss_cause(d.end_reason) for d in lost).most_common()),
-        lateral_rms_m=math.sqrt(sum(d.lateral_sq_m3 for d in distances) / driven) if driven > 0 else math.nan,
+        losses_per_km=len(lost) / (autonomous / 1000) if autonomous > 0 else math.nan,
+        causes=dict(Counter(d.cause for d in lost).most_common()),
+        pauses=n_pauses,
+        pauses_per_km=n_pauses / (autonomous / 1000) if autonomous > 0 else math.nan,
+        paused_s=sum(d.paused_s for d in distances),
+        lateral_rms_m=math.sqrt(sum(d.lateral_sq_m3 for d in distances) / autonomous) if autonomous > 0 else math.nan,
         lateral_max_m=max((d.lateral_max_m for d in distances), default=math.nan),
         by_fault=by_fault,
     )
