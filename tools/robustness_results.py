@@ -4,8 +4,9 @@ from the outputs of ``make robustness`` (never edit those parts by hand).
     .venv/bin/python tools/robustness_results.py out/robustness [--scenarios configs/scenarios/faults]
         [-o docs/robustness.md]
 
-Reads RESULTS/sweeps/NAME/sweep.json (``visnav sweep`` of every scenario file in SCENARIOS)
-and RESULTS/long-run.json (``tools/long_run.py``). A fault's level is what its scenario's
+Reads RESULTS/sweeps/NAME/sweep.json (``visnav sweep`` of every scenario file in SCENARIOS),
+beside it each run's RESULTS/sweeps/NAME/runs/seed-N.json (the keys it passed), and
+RESULTS/long-run.json (``tools/long_run.py``). A fault's level is what its scenario's
 ``replay`` section sets differently from the reference scenario of its mode (``MODE-none``).
 Replaces the text between each section's begin and end markers; the rest is hand-written.
 """
@@ -109,9 +110,32 @@ def _verdict(ok: bool | None) -> str:
     return "NOT RUN" if ok is None else "PASS" if ok else "MISS"
 
 
+def _lateral_max(run: dict) -> float | None:
+    """A run's lateral max (m), None where its record has none (missing, null or NaN)."""
+    value = run.get("lateral_max_m")
+    return float(value) if isinstance(value, (int, float)) and math.isfinite(value) else None
+
+
+def _within(lateral_max_m: float | None) -> bool:
+    return lateral_max_m is not None and lateral_max_m <= LOST_WITHIN_M
+
+
+def never_left(results: Path, name: str, run: dict) -> bool:
+    """Whether a run never passed a key after the one it started at (a robot stopped within its
+    first key's stretch: it never drove), from its RESULTS/sweeps/NAME/runs/seed-N.json: one
+    key passage measured. Without that file, or without any passage measured, it cannot be
+    told, and the run counts as one that drove."""
+    per_run = results / "sweeps" / name / "runs" / f"seed-{run.get('seed')}.json"
+    if not per_run.exists():
+        return False
+    passages = json.loads(per_run.read_text(encoding="utf-8")).get("key_passage_error_m") or []
+    return sum(p is not None for p in passages) == 1
+
+
 def target_rows(results: Path) -> list[str]:
     """Issue 11's targets on the sweeps: completion and median RMS with the seeds asked (fewer
-    seeds: NOT RUN), and where every lost run stopped."""
+    seeds: NOT RUN), and where every lost run that drove stopped (a missing lateral max fails;
+    no such run: NOT RUN)."""
     lines = [
         "Targets (issue 11); a target measured on fewer seeds than asked is NOT RUN:",
         "",
@@ -142,17 +166,30 @@ def target_rows(results: Path) -> list[str]:
     lost = [
         (name, r) for name, runs in sweeps.items() if name not in ABLATIONS for r in runs if r["status"] != "completed"
     ]
-    worst = max((r["lateral_max_m"] or 0.0 for _, r in lost), default=None)
-    where = (
-        ""
-        if worst is None
-        else next(f" (`{n}` seed {r.get('seed', '?')})" for n, r in lost if (r["lateral_max_m"] or 0.0) == worst)
+    # not counted: a run that never drove past a key and stayed within the limit (one beyond it is
+    # held to it however little it drove, so that leaving a run out never hides a miss)
+    left_out = [never_left(results, n, r) and _within(_lateral_max(r)) for n, r in lost]
+    stayed = [pair for pair, out in zip(lost, left_out) if out]
+    held = [pair for pair, out in zip(lost, left_out) if not out]
+    # a missing or NaN lateral max fails: a run whose figures are unknown never passes
+    known = [(n, r, m) for n, r in held if (m := _lateral_max(r)) is not None]
+    unknown = len(held) - len(known)
+    worst = max(known, key=lambda item: item[2], default=None)
+    measured = f"{len(held)} such runs" + (
+        "" if worst is None else f", worst {100 * worst[2]:.1f} cm (`{worst[0]}` seed {worst[1].get('seed', '?')})"
     )
+    measured += f", {unknown} without a lateral max (a failure)" if unknown else ""
+    measured += (
+        f"; {len(stayed)} more never passed a key after their start, within {100 * LOST_WITHIN_M:g} cm (not counted)"
+        if stayed
+        else ""
+    )
+    ok = None if not held else unknown == 0 and worst is not None and _within(worst[2])
     lines.append(
-        f"| every run that does not complete stops within {100 * LOST_WITHIN_M:g} cm of the path (its "
-        f"largest lateral error; ablations {', '.join(ABLATIONS)} excepted) | all faults "
-        f"| {len(lost)} such runs, worst {'-' if worst is None else f'{100 * worst:.1f} cm'}{where} "
-        f"| {_verdict(None if not sweeps else (worst is None or worst <= LOST_WITHIN_M))} |"
+        f"| every run that does not complete stops within {100 * LOST_WITHIN_M:g} cm of the path (its largest "
+        f"lateral error; ablations {', '.join(ABLATIONS)} excepted; counted only if it drove past a key after its "
+        "start or is beyond the limit) | all faults "
+        f"| {measured} | {_verdict(ok)} |"
     )
     return lines + [""]
 

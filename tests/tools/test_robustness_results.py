@@ -96,3 +96,52 @@ def test_the_targets_need_the_seeds_asked_and_lost_runs_near_the_path(tmp_path):
     assert rows["at least 9 of 10 seeds complete", "`images-dark`"] == "NOT RUN"
     lost = next(line for line in robustness_results.target_rows(results) if "does not complete" in line)
     assert "1 such runs, worst 60.0 cm (`images-none` seed ?)" in lost and lost.endswith("| MISS |")
+
+
+def lost_row(results):
+    rows = [line for line in robustness_results.target_rows(results) if "does not complete" in line]
+    assert len(rows) == 1
+    return rows[0]
+
+
+def test_lost_runs_that_never_drove_are_not_counted_and_a_missing_max_fails(tmp_path):
+    results = tmp_path / "out"
+
+    def sweep(name, runs, passages):
+        """``runs`` of sweep.json, each with its seed, and its runs/seed-N.json's key passages."""
+        (results / "sweeps" / name / "runs").mkdir(parents=True)
+        runs = [{**r, "seed": seed} for seed, r in enumerate(runs)]
+        (results / "sweeps" / name / "sweep.json").write_text(json.dumps({"runs": runs}))
+        for seed, p in enumerate(passages):
+            (results / "sweeps" / name / "runs" / f"seed-{seed}.json").write_text(
+                json.dumps({"key_passage_error_m": p})
+            )
+
+    # a blackout: lost at the start, 0 m off, only the start key's passage: never drove
+    sweep("points-blackout", [run("lost", 0.0, 0.0, None, 0.0)] * 3, [[0.0, None, None]] * 3)
+    assert lost_row(results).endswith("| NOT RUN |")  # no run that drove was lost: nothing measured
+    assert "0 such runs; 3 more never passed a key after their start, within 50 cm (not counted)" in lost_row(results)
+    # lost after driving past keys: held to the limit, the worst named
+    sweep("points-drop-70", [run("lost", 0.02, 0.07, 0.1, 0.1), run("lost", 0.02, 0.3, 0.1, 0.1)], [[0.0, 0.01]] * 2)
+    row = lost_row(results)
+    assert "2 such runs, worst 30.0 cm (`points-drop-70` seed 1); 3 more never passed" in row and row.endswith(
+        "| PASS |"
+    )
+    # a run without its lateral max (null in sweep.json) is a failure, not a 0
+    sweep("points-starve-60", [run("lost", None, None, None, 0.1)], [[0.0, 0.02, 0.01]])
+    row = lost_row(results)
+    assert "3 such runs, worst 30.0 cm" in row and "1 without a lateral max (a failure)" in row
+    assert row.endswith("| MISS |")
+
+
+def test_a_run_beyond_the_limit_counts_however_little_it_drove(tmp_path):
+    results = tmp_path / "out"
+    (results / "sweeps" / "points-start-off" / "runs").mkdir(parents=True)
+    (results / "sweeps" / "points-start-off" / "sweep.json").write_text(
+        json.dumps({"runs": [{**run("lost", 0.55, 0.6, None, 0.0), "seed": 4}]})
+    )
+    (results / "sweeps" / "points-start-off" / "runs" / "seed-4.json").write_text(
+        json.dumps({"key_passage_error_m": [0.6, None]})
+    )
+    row = lost_row(results)
+    assert "1 such runs, worst 60.0 cm (`points-start-off` seed 4)" in row and row.endswith("| MISS |")
