@@ -19,6 +19,10 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from performance_doc import machine
+
 #: Each bundled path with the world it was drawn in (mixed-tight is a points-mode path: it
 #: crosses the corridor's walls, so only its drawn landmarks image it).
 IMAGES = [
@@ -141,6 +145,7 @@ def table(rows: list[Row]) -> str:
         )
     ok = sum(r.ok for r in rows)
     lines.append(f"\n{ok} of {len(rows)} runs complete with a lateral RMS of at most {100 * MAX_RMS_M:g} cm.")
+    lines.append(f"Machine: {machine()}.")
     return "\n".join(lines)
 
 

@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import argparse
 import cProfile
+import hashlib
+import importlib.metadata
 import io
 import os
 import platform
@@ -26,12 +28,36 @@ from visnav_cli.io.atomic import atomic_path
 
 ROOT = Path(__file__).resolve().parents[1]
 BENCH = ROOT / "bench"
+#: The exact versions ``make setup`` installs (``make lock`` writes them).
+LOCK = ROOT / "requirements-lock.txt"
 #: Functions listed in the profile: the heaviest by their own time.
 TOP = 20
 
 
+def lock_digest(lock: Path | None = None) -> str:
+    """The lock file by the first 12 hex digits of its sha256, and every pin of it that this
+    environment's installed version differs from (a document made outside ``make setup``'s venv)."""
+    lock = LOCK if lock is None else lock
+    if not lock.is_file():
+        return f"no {lock.name}"
+    text = lock.read_bytes()
+    differ = []
+    for line in text.decode("utf-8").splitlines():
+        name, sep, pinned = line.partition("==")
+        if not sep or line.startswith("#"):
+            continue
+        try:
+            installed = importlib.metadata.version(name.strip())
+        except importlib.metadata.PackageNotFoundError:
+            installed = "none"
+        if installed != pinned.strip():
+            differ.append(f"{name.strip()} {installed} (locked {pinned.strip()})")
+    digest = f"{lock.name} sha256 {hashlib.sha256(text).hexdigest()[:12]}"
+    return f"{digest}, but installed: {', '.join(differ)}" if differ else digest
+
+
 def machine() -> str:
-    """One line: CPU model, cores, memory, Python and library versions."""
+    """One line: CPU model, cores, memory, Python and library versions, the lock's digest."""
     import cv2
     import numba
     import numpy as np
@@ -46,7 +72,8 @@ def machine() -> str:
         memory = f", {os.sysconf('SC_PAGE_SIZE') * os.sysconf('SC_PHYS_PAGES') / 2**30:.0f} GiB"
     return (
         f"{model}, {os.cpu_count()} cores{memory}; {platform.system()} {platform.release()}; "
-        f"Python {platform.python_version()}, numpy {np.__version__}, OpenCV {cv2.__version__}, numba {numba.__version__}"
+        f"Python {platform.python_version()}, numpy {np.__version__}, OpenCV {cv2.__version__}, numba {numba.__version__}; "
+        f"{lock_digest()}"
     )
 
 

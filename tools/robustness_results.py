@@ -23,6 +23,10 @@ from pathlib import Path
 
 import yaml
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from performance_doc import machine
+
 from visnav_cli.io.atomic import atomic_path
 
 REPO = Path(__file__).resolve().parents[1]
@@ -88,7 +92,7 @@ def faults_table(results: Path, scenarios: Path) -> str:
             f"| {_cm([r['lateral_rms_m'] for r in runs])} | {_cm([r['lateral_max_m'] for r in runs])} "
             f"| {f'{max(domega):.2f}' if domega else '-'} |"
         )
-    return "\n".join([*lines, "", *target_rows(results), FAULTS_END])
+    return "\n".join([*lines, "", *target_rows(results), f"Machine: {machine()}.", FAULTS_END])
 
 
 #: Issue 11's targets on the faults: (scenario, seeds asked, completions needed, median RMS (m) or None).

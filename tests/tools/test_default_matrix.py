@@ -36,3 +36,4 @@ def test_a_failed_command_is_a_failed_row_with_its_error(tmp_path):
     assert row.status == "failed" and not row.ok and "no-such-path" in row.note
     assert "| points | room, no-such-path | paper-sim | failed |" in default_matrix.table([row])
     assert "0 of 1 runs complete" in default_matrix.table([row])
+    assert default_matrix.table([row]).endswith(f"\nMachine: {default_matrix.machine()}.")  # with the lock's digest

@@ -71,6 +71,7 @@ def test_main_replaces_only_the_marked_blocks(tmp_path, monkeypatch):
     text = doc.read_text()
     assert text.startswith("intro\n") and "\nmiddle\n" in text and text.endswith("end\n") and "old" not in text
     assert "NOT RUN: `make robustness` writes out/robustness/long-run.json." in text
+    assert f"\nMachine: {r.machine()}.\n{r.FAULTS_END}" in text  # with the lock's digest
 
 
 def test_the_targets_need_the_seeds_asked_and_lost_runs_near_the_path(tmp_path):

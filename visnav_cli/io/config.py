@@ -86,12 +86,13 @@ def read_yaml(path: Path, what: str = "file") -> Any:
 
 def presets_dir(kind: str) -> Path:
     """The folder of bundled presets of ``kind``: the package data ``visnav_cli.presets`` (the
-    source tree's ``configs/``, which an installed wheel carries as that package)."""
+    source tree's ``configs/``, which an installed wheel carries as that package). In a source
+    tree ``visnav_cli/presets`` is a link to ``configs/``: the folder named is the link's target."""
     try:
         root = importlib.resources.files("visnav_cli.presets")
-    except ModuleNotFoundError:  # a source tree on sys.path that was never installed
+    except ModuleNotFoundError:  # a source tree whose link was not checked out as one
         return REPO_ROOT / "configs" / kind
-    return Path(str(root / kind))
+    return Path(str(root / kind)).resolve()
 
 
 def preset_names(kind: str) -> list[str]:
