@@ -10,7 +10,8 @@ that a truncated or damaged file still gives everything before the damage: readi
 and the reason is kept in a :class:`~visnav_cli.io.mcap_records.ReadStats` the caller passes in
 (and prints; nothing is printed here). A frame that cannot be decoded is skipped and counted.
 :class:`~visnav_cli.errors.McapError` is raised for a path that is not a readable MCAP file,
-and when nothing usable remains. What a file holds (topics, attachments, metadata) is read from
+when nothing usable remains, and at the end of a file whose records disagree with its
+statistics record. What a file holds (topics, attachments, metadata) is read from
 its summary by :mod:`visnav_cli.io.mcap_summary`.
 """
 

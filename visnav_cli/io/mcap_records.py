@@ -1,20 +1,23 @@
 """MCAP at the record level: one linear pass over a file's records or its messages, stopping at
-damage and saying so in a :class:`ReadStats`, and the image message types visnav reads."""
+damage and saying so in a :class:`ReadStats`, and checking what it read against the file's
+statistics record; whether a summary section holds every channel and schema; and the image
+message types visnav reads."""
 
 from __future__ import annotations
 
 import os
 import struct
 from collections.abc import Collection, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import BinaryIO
 
 import zstandard
 from mcap.exceptions import McapError as McapLibError
 from mcap.reader import SeekingReader
-from mcap.records import Attachment, Channel, Header, McapRecord, Message, Schema
+from mcap.records import Attachment, Channel, Header, McapRecord, Message, Metadata, Schema, Statistics
 from mcap.stream_reader import StreamReader
+from mcap.summary import Summary
 
 from visnav_cli.errors import McapError
 from visnav_cli.io.ros_msgs import COMPRESSED_IMAGE, IMAGE
@@ -92,8 +95,54 @@ class _Bounded:
         return data
 
 
+@dataclass
+class _Tally:
+    """What a linear pass met: messages per channel, attachments, metadata, the statistics record."""
+
+    messages: dict[int, int] = field(default_factory=dict)
+    attachments: int = 0
+    metadata: int = 0
+    statistics: Statistics | None = None
+
+    def add(self, record: McapRecord) -> None:
+        if isinstance(record, Message):
+            self.messages[record.channel_id] = self.messages.get(record.channel_id, 0) + 1
+        elif isinstance(record, Attachment):
+            self.attachments += 1
+        elif isinstance(record, Metadata):
+            self.metadata += 1
+        elif isinstance(record, Statistics):
+            self.statistics = record
+
+    def disagreement(self, messages_seen: bool) -> str | None:
+        """How the records read disagree with the statistics record (None: they agree, or there is
+        none); messages only when ``messages_seen`` (a pass that left the chunks closed saw none)."""
+        s = self.statistics
+        if s is None:
+            return None
+        found = [("attachment", s.attachment_count, self.attachments), ("metadata", s.metadata_count, self.metadata)]
+        if messages_seen:
+            found.insert(0, ("message", s.message_count, sum(self.messages.values())))
+        for kind, counted, read in found:
+            if counted != read:
+                return f"its statistics record counts {counted} {kind} record(s), the file holds {read}"
+        per_channel = {i: n for i, n in s.channel_message_counts.items() if n}
+        if messages_seen and per_channel and per_channel != self.messages:
+            wrong = min(set(per_channel.items()) ^ set(self.messages.items()))[0]
+            return (
+                f"its statistics record counts {per_channel.get(wrong, 0)} message(s) on channel {wrong}, "
+                f"the file holds {self.messages.get(wrong, 0)}"
+            )
+        return None
+
+
 def iter_records(path: Path, stats: ReadStats, emit_chunks: bool = False) -> Iterator[McapRecord]:
-    """The file's records in order, the header first; stops at damage, noting it in ``stats``."""
+    """The file's records in order, the header first; stops at damage, noting it in ``stats``.
+
+    A file read to its end is checked against its statistics record (the messages too unless
+    ``emit_chunks``): McapError when they disagree, a file inconsistent with itself (cut, spliced
+    or written by a faulty writer), whose records cannot be trusted to be all there are."""
+    tally = _Tally()
     with open(check_mcap_file(path), "rb") as stream:
         # the stubs list concrete stream classes; StreamReader only calls read(n) on a file-like object
         stream_records = StreamReader(_Bounded(stream), emit_chunks=emit_chunks, validate_crcs=True).records  # type: ignore[arg-type]
@@ -102,7 +151,7 @@ def iter_records(path: Path, stats: ReadStats, emit_chunks: bool = False) -> Ite
             try:
                 record = next(stream_records)
             except StopIteration:
-                return
+                break
             except DAMAGE as e:
                 reason = f"{type(e).__name__}: {e}" if str(e) else type(e).__name__
                 if first:
@@ -112,7 +161,11 @@ def iter_records(path: Path, stats: ReadStats, emit_chunks: bool = False) -> Ite
             if first and not isinstance(record, Header):
                 raise McapError(f"{path} is not a readable MCAP file (no header record)")
             first = False
+            tally.add(record)
             yield record
+    disagreement = tally.disagreement(messages_seen=not emit_chunks)
+    if disagreement:
+        raise McapError(f"{path} is inconsistent: {disagreement}")
 
 
 def iter_raw_messages(
@@ -135,14 +188,37 @@ def iter_raw_messages(
             attachments[record.name] = record.data
 
 
+def summary_gap(summary: Summary) -> str | None:
+    """Why the summary's channel and schema records may not be all of the file's (None: they are,
+    as its statistics and its chunks' message indexes attest). A writer may repeat none of them
+    (mcap's ``repeat_channels``, ``repeat_schemas``): they are then only in the data section."""
+    s = summary.statistics
+    if s is None:
+        return "it has no statistics record"
+    if len(summary.channels) < s.channel_count:
+        if not summary.channels:
+            return "its summary repeats no channel records"
+        return f"its summary repeats {len(summary.channels)} of its {s.channel_count} channel records"
+    used = set(s.channel_message_counts).union(*(c.message_index_offsets for c in summary.chunk_indexes))
+    if not used <= summary.channels.keys():
+        return f"its summary lacks the channel record of channel {min(used - summary.channels.keys())}"
+    for channel in summary.channels.values():
+        if channel.schema_id and channel.schema_id not in summary.schemas:
+            if not summary.schemas:
+                return "its summary repeats no schema records"
+            return f"its summary lacks the schema record of {channel.topic}"
+    return None
+
+
 def list_channels(path: Path) -> list[tuple[Channel, Schema | None]]:
-    """Every channel with its schema: from the summary section, or by a linear pass without one."""
+    """Every channel with its schema: from the summary section when it holds them all
+    (:func:`summary_gap`), else by a linear pass."""
     with open(check_mcap_file(path), "rb") as stream:
         try:
             summary = SeekingReader(stream).get_summary()
         except (*DAMAGE, OSError):
             summary = None
-    if summary is not None and summary.channels:
+    if summary is not None and summary_gap(summary) is None:
         schemas, channels = summary.schemas, summary.channels
     else:
         schemas, channels = {}, {}

@@ -1,6 +1,7 @@
 """What an MCAP log holds, without decompressing a message: its topics with their counts and
 times, attachments and metadata, from the summary section and the chunks' message indexes; a
-file without a usable summary is scanned linearly, and :class:`McapSummary` says why."""
+file without a usable summary (none, or one that lacks channel or schema records, indexes, or
+statistics to check them by) is scanned linearly, and :class:`McapSummary` says why."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from mcap.reader import SeekingReader
-from mcap.records import Attachment, Channel, Header, Message, Metadata, Schema
+from mcap.records import Attachment, Channel, Header, Message, Metadata, Schema, Statistics
 from mcap.summary import Summary
 
 from visnav_cli.errors import McapError
@@ -23,6 +24,7 @@ from visnav_cli.io.mcap_records import (
     check_mcap_file,
     iter_records,
     list_channels,
+    summary_gap,
 )
 
 
@@ -200,9 +202,17 @@ def _message_indexes(block: bytes) -> Iterator[tuple[int, int, int, int]]:
         pos += 9 + length
 
 
+def _counts_agree(counts: Mapping[int, int], statistics: Statistics, channels: Mapping[int, Channel]) -> bool:
+    """Whether the message indexes' counts per channel are the statistics record's (when it has
+    them: an empty map means none) and every counted channel has its record in the summary."""
+    per_channel = {i: n for i, n in statistics.channel_message_counts.items() if n}
+    return counts.keys() <= channels.keys() and (not per_channel or per_channel == counts)
+
+
 def _indexed_summary(path: Path) -> McapSummary | str:
     """The summary from the file's summary section and its chunks' message indexes, or why it
-    cannot be (no summary, no message indexes, an index that does not fit the file)."""
+    cannot be (no summary, no statistics, channel or schema records it does not repeat, no
+    message indexes, an index that does not fit the file or disagrees with the statistics)."""
     size = path.stat().st_size
     with open(path, "rb") as stream:
         reader = SeekingReader(stream)
@@ -212,6 +222,9 @@ def _indexed_summary(path: Path) -> McapSummary | str:
                 return "it has no summary section"
             if summary.statistics is None:
                 return "it has no statistics record"
+            gap = summary_gap(summary)
+            if gap is not None:
+                return gap
             if not summary.chunk_indexes and summary.statistics.message_count:
                 return "it has no chunk indexes"
             counts: dict[int, int] = {}
@@ -226,6 +239,8 @@ def _indexed_summary(path: Path) -> McapSummary | str:
             indexed = sum(counts.values())
             if summary.statistics.message_count != indexed:
                 return f"its message indexes hold {indexed} of its {summary.statistics.message_count} messages"
+            if not _counts_agree(counts, summary.statistics, summary.channels):
+                return "its message indexes disagree with its statistics on a channel's count"
             if not (_index_covers(summary, Attachment) and _index_covers(summary, Metadata)):
                 return "its attachment or metadata index is incomplete"
             metadata = {r.name: dict(r.metadata) for r in reader.iter_metadata()}
