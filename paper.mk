@@ -29,7 +29,11 @@ $(PAPER_OUT)/%/run.json: configs/scenarios/%.yaml $(PAPER_DEPS) | $(STAMP)
 
 $(PAPER_OUT)/sweeps/%/sweep.json: configs/scenarios/%.yaml $(PAPER_DEPS) | $(STAMP)
 	@mkdir -p $(PAPER_CACHE) $(PAPER_OUT)/sweeps
-	$(VISNAV) sweep $< -o $(@D) --cache $(PAPER_CACHE) $(SWEEP_ARGS)
+	$(VISNAV) sweep $< -o $(@D) --cache $(PAPER_CACHE) $(SWEEP_ARGS) $(KEEP_RUNS)
+
+# tools/paper_results.py measures "v follows the curvature" on the driven speed of every run of
+# the noisy sweep (DIR/runs/seed-N.mcap) and of its scenario run: keep that sweep's run files.
+$(PAPER_OUT)/sweeps/sim1-rtplus-noise/sweep.json: KEEP_RUNS := --keep-runs
 
 $(PAPER_OUT)/heldout/%/sweep.json: configs/scenarios/heldout/%.yaml $(PAPER_DEPS) | $(STAMP)
 	@mkdir -p $(PAPER_CACHE) $(PAPER_OUT)/heldout

@@ -23,6 +23,10 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from performance_doc import machine
+
 from visnav_cli.io.atomic import atomic_path
 
 #: Figure groups: folder under FIGURES, title, the runs overlaid (``make paper`` draws them).
@@ -52,6 +56,9 @@ FIGURE_FILES = (
 REPO = Path(__file__).resolve().parents[1]
 Runs = dict[str, dict]
 Measure = Callable[[Runs], float | None]
+#: The noisy run whose driven speed must follow the true path's curvature (formula (12) in the
+#: loop, through a memory and views with 0.5 px of noise), on this path.
+CURVATURE_RUN, CURVATURE_PATH = "sim1-rtplus-noise", "paper-loop"
 
 
 def _field(name: str, field: str) -> Measure:
@@ -82,6 +89,28 @@ def _ratio(numerator: str, denominator: str, field: str) -> Measure:
     return measure
 
 
+def _curvature(runs: Runs) -> float | None:
+    """The least negative correlation of the noisy runs (:func:`load_results`), None (NOT RUN)
+    unless every run asked for was measured: the scenario's and each seed's of its sweep."""
+    r = runs.get(CURVATURE_RUN, {})
+    if "v_curvature_rho" not in r or r["v_curvature_runs"] < r["v_curvature_asked"]:
+        return None
+    return float(r["v_curvature_rho"])
+
+
+def _curvature_note(runs: Runs) -> str:
+    r = runs.get(CURVATURE_RUN, {})
+    if "v_curvature_rho" not in r:
+        return ""
+    found, asked = r["v_curvature_runs"], r["v_curvature_asked"]
+    if found < asked:
+        return (
+            f" ({found} of the {asked} runs asked: the scenario's and one per seed of its sweep, "
+            "which keeps them with visnav sweep --keep-runs)"
+        )
+    return f" (the least negative of {found} runs)"
+
+
 def _sensitivity(runs: Runs) -> float | None:
     """RT+'s lateral RMS over RT's in Simulation 2 (long random spacing), over the same ratio in
     Simulation 1 (fixed 1 m spacing, RT on the path): above 1 when RT+ loses more to the spacing."""
@@ -104,6 +133,7 @@ class Target:
     limit: float
     unit: str
     at_least: bool = False
+    note: Callable[[Runs], str] | None = None  # appended to the measured value
 
 
 TARGETS = (
@@ -222,12 +252,14 @@ TARGETS = (
         True,
     ),
     Target(
-        "Paper: v follows the curvature (Simulation 1, RT+: slower where the path ahead bends)",
-        ("sim1-rtplus",),
-        "rank correlation of v with the |curvature| of the next metre",
-        _field("sim1-rtplus", "v_curvature_rho"),
+        "Paper: v follows the curvature in the loop (Simulation 1 with 0.5 px noise, RT+: slower where the "
+        "true path ahead bends)",
+        (CURVATURE_RUN,),
+        "rank correlation of the driven speed with the true path's |curvature| over the next metre",
+        _curvature,
         -0.5,
         "rho",
+        note=_curvature_note,
     ),
     Target(
         "Images mode, RT+: completes",
@@ -310,41 +342,86 @@ def _ranks(a: np.ndarray) -> np.ndarray:
 
 
 def v_curvature_correlation(run_file: Path, path_file: Path, ahead_m: float = 1.0) -> float:
-    """Spearman's rank correlation between the commanded v and the taught path's |curvature|,
-    averaged over the ``ahead_m`` ahead of the robot's true position (what the profile (12)
-    should slow down for), over the steps that drive (v > 0). The profile reads the memory's
-    epipoles, not the path: a strongly negative value says the epipoles saw the curves."""
+    """Spearman's rank correlation between the speed the robot drove and the true path's
+    |curvature|, averaged over the ``ahead_m`` ahead of the robot's true position (what the
+    profile (12) should slow down for), over the periods it drove. The speed is the true
+    distance covered in each control period over its time, to 1 mm/s (the robot's, after its
+    limits and any slip, not the command); the position the period's start, found on the path
+    around the keys the step was heading for (:func:`visnav_cli.evaluation.metrics.lateral_errors`).
+    The profile reads the memory's epipoles, not the path: a strongly negative value says the
+    loop, noise and all, slowed for the curves. NaN without a varying speed to correlate."""
+    from visnav_cli.evaluation.metrics import lateral_errors
     from visnav_cli.evaluation.run_file import read_run
     from visnav_cli.io.config import load
     from visnav_cli.sim.paths import PathSpec, build_path
 
-    steps = read_run(run_file).steps
+    run = read_run(run_file)
+    steps = run.steps
     path = build_path(load(PathSpec, path_file))
-    s_m, _ = path.project(steps.pose_true[:, :2])
-    ahead = np.abs(path.curvature_at(np.clip(s_m[:, None] + np.linspace(0.0, ahead_m, 11), 0.0, path.length_m)))
-    driving = steps.v > 0
-    return float(np.corrcoef(_ranks(steps.v[driving]), _ranks(ahead.mean(axis=1)[driving]))[0, 1])
+    s_m, _ = lateral_errors(steps, path, run.key_poses_true)
+    speed = np.linalg.norm(np.diff(steps.pose_true[:, :2], axis=0), axis=1) / (np.diff(steps.stamp_ns) / 1e9)
+    # to 1 mm/s, far below the profile's 0.2-0.4 m/s: a chord across a bend is shorter than its arc
+    # by parts in 1e5, which the ranks would otherwise read as slowing for it at a constant speed
+    speed = np.round(speed, 3)
+    at = np.clip(s_m[:-1, None] + np.linspace(0.0, ahead_m, 11), 0.0, path.length_m)
+    ahead = np.abs(path.curvature_at(at)).mean(axis=1)
+    driving = speed > 0
+    if np.count_nonzero(driving) < 3 or np.ptp(speed[driving]) == 0 or np.ptp(ahead[driving]) == 0:
+        return math.nan  # no correlation without a drive, and a speed that varies, to measure it on
+    return float(np.corrcoef(_ranks(speed[driving]), _ranks(ahead[driving]))[0, 1])
+
+
+def curvature_runs(results: Path, sweep: dict | None) -> list[Path]:
+    """The run files asked of the noisy scenario, whether they exist or not: its run (``visnav
+    scenario run``) and one per seed of its sweep (``sweep``: its sweep.json, None without one:
+    seeds 0 to :data:`SWEEP_SEEDS` - 1), RESULTS/sweeps/NAME/runs/seed-N.mcap, which ``visnav
+    sweep --keep-runs`` keeps."""
+    seeds = sweep["seeds"] if sweep is not None else range(SWEEP_SEEDS)
+    kept = results / "sweeps" / CURVATURE_RUN / "runs"
+    return [results / CURVATURE_RUN / "run.mcap", *(kept / f"seed-{seed}.mcap" for seed in seeds)]
 
 
 def load_results(results: Path) -> tuple[Runs, dict[str, dict]]:
     """The run.json of every RESULTS/NAME/ and the sweep.json of every RESULTS/sweeps/NAME/;
-    the RT+ run of Simulation 1 also gets ``v_curvature_rho`` (:func:`v_curvature_correlation`)."""
+    the noisy RT+ run of Simulation 1 also gets ``v_curvature_rho``, the largest (least
+    negative) :func:`v_curvature_correlation` of the run files of :func:`curvature_runs` that
+    exist (NaN if one has none), ``v_curvature_runs`` their number and ``v_curvature_asked``
+    the number asked (at least a sweep of :data:`SWEEP_SEEDS` seeds and the run)."""
     runs = {p.parent.name: json.loads(p.read_text(encoding="utf-8")) for p in sorted(results.glob("*/run.json"))}
-    run_file, path_file = results / "sim1-rtplus" / "run.mcap", REPO / "configs" / "paths" / "paper-loop.yaml"
-    if "sim1-rtplus" in runs and run_file.exists():
-        runs["sim1-rtplus"]["v_curvature_rho"] = v_curvature_correlation(run_file, path_file)
     sweeps = {
         p.parent.name: json.loads(p.read_text(encoding="utf-8"))
         for folder in ("sweeps", "heldout")
         for p in sorted((results / folder).glob("*/sweep.json"))
     }
+    asked = curvature_runs(results, sweeps.get(CURVATURE_RUN))
+    files = [f for f in asked if f.exists()]
+    path_file = REPO / "configs" / "paths" / f"{CURVATURE_PATH}.yaml"
+    if CURVATURE_RUN in runs and files:
+        rhos = [v_curvature_correlation(f, path_file) for f in files]
+        runs[CURVATURE_RUN]["v_curvature_rho"] = math.nan if any(map(math.isnan, rhos)) else max(rhos)
+        runs[CURVATURE_RUN]["v_curvature_runs"] = len(files)
+        runs[CURVATURE_RUN]["v_curvature_asked"] = max(len(asked), 1 + SWEEP_SEEDS)
     return runs, sweeps
+
+
+def identical_runs(sweep: dict) -> bool:
+    """Whether a sweep's runs (two or more) are one run repeated: every figure sweep.json keeps
+    of them (status, keys, the lateral and |delta omega| figures, to its 6 significant digits)
+    equal, the seed aside."""
+    runs = [{k: v for k, v in r.items() if k != "seed"} for r in sweep.get("runs", [])]
+    return len(runs) > 1 and all(r == runs[0] for r in runs[1:])
+
+
+def one_run_label(sweep: dict) -> str:
+    return f"1 run: no random draw; {len(sweep['seeds'])} seeds give the same run"
 
 
 def _sweep_rows(name: str, sweep: dict) -> list[tuple[str, str, str, str, str]]:
     """(claim, scenario, measured, target, verdict) rows of one sweep: completion, then the
     medians of SWEEP_TARGETS; a target measured on fewer seeds than asked is NOT RUN."""
     rate, n = sweep["completion_rate"], len(sweep["seeds"])
+    if identical_runs(sweep):
+        return _one_run_rows(name, sweep)
     enough = n >= SWEEP_SEEDS
     fewer = f" ({n} seeds, fewer than {SWEEP_SEEDS})" if not enough else ""
     rows = [
@@ -376,6 +453,31 @@ def _sweep_rows(name: str, sweep: dict) -> list[tuple[str, str, str, str, str]]:
     return rows
 
 
+def _one_run_rows(name: str, sweep: dict) -> list[tuple[str, str, str, str, str]]:
+    """The rows of a sweep whose seeds change nothing: the one run it is, measured once
+    (completes; and the medians of SWEEP_TARGETS, which are that run's figures)."""
+    run, label = sweep["runs"][0], one_run_label(sweep)
+    done = run["status"] == "completed"
+    rows = [(f"{label}: completes", name, run["status"], "completed", "PASS" if done else "MISS")]
+    rms, domega = SWEEP_TARGETS.get(name, (None, None))
+    for field, limit, quantity, unit in (
+        ("lateral_rms_m", rms, "lateral RMS", "cm"),
+        ("max_domega", domega, "largest |delta omega|", "rad/s"),
+    ):
+        if limit is not None:
+            value = run.get(field)
+            rows.append(
+                (
+                    f"{label}: {quantity}",
+                    name,
+                    f"{quantity}: {show(value, unit)}",
+                    f"<= {show(limit, unit)}",
+                    verdict(value, limit),
+                )
+            )
+    return rows
+
+
 def _descriptions(scenarios: Path) -> dict[str, str]:
     out = {}
     for path in sorted(scenarios.glob("*.yaml")) + sorted(scenarios.glob("heldout/*.yaml")):
@@ -397,6 +499,8 @@ def render(results: Path, figures: Path, scenarios: Path, output: Path) -> str:
         "the simulator's true pose against the taught path, metrics only); PASS and MISS are computed from the "
         "numbers as measured, not rounded. NOT RUN counts as a miss.",
         "",
+        f"Machine: {machine()}.",
+        "",
         "## Targets (issues 4 and 11)",
         "",
         _row("target", "scenario", "measured", "target", "result"),
@@ -406,7 +510,8 @@ def render(results: Path, figures: Path, scenarios: Path, output: Path) -> str:
     for t in TARGETS:
         value = t.measure(runs)
         verdicts.append(verdict(value, t.limit, t.at_least))
-        lines.append(_row(t.claim, ", ".join(t.runs), f"{t.quantity}: {show(value, t.unit)}", _limit(t), verdicts[-1]))
+        measured = f"{t.quantity}: {show(value, t.unit)}" + (t.note(runs) if t.note else "")
+        lines.append(_row(t.claim, ", ".join(t.runs), measured, _limit(t), verdicts[-1]))
     for heldout in (False, True):
         if heldout:
             lines += [
@@ -487,8 +592,8 @@ def render(results: Path, figures: Path, scenarios: Path, output: Path) -> str:
         "Each seed draws its own memory (random spacing, key-point noise) and replay (noise, RANSAC), except "
         "in images mode, where every seed replays one memory (one teach log). Without noise and at fixed "
         "spacing (Simulation 1) the memory is the same for every seed and the points are exact, so the seeds "
-        "differ only in RANSAC's draws and may give identical runs. Spread: median / 90th percentile / max "
-        "over the seeds.",
+        "differ only in RANSAC's draws and may give identical runs: a sweep whose runs all have the same "
+        "figures is shown as the one run it is. Spread: median / 90th percentile / max over the seeds.",
         "",
         _row(
             "scenario",
@@ -502,16 +607,18 @@ def render(results: Path, figures: Path, scenarios: Path, output: Path) -> str:
         "|---|---|---|---|---|---|---|",
     ]
     for name, s in sweeps.items():
+        one = identical_runs(s)
 
         def spread(field: str, scale: float) -> str:
             v = s["spread"].get(field, {"median": None, "p90": None, "max": None})
-            return " / ".join("-" if v[k] is None else f"{scale * v[k]:.3g}" for k in ("median", "p90", "max"))
+            keys = ("median",) if one else ("median", "p90", "max")  # one run: its value
+            return " / ".join("-" if v[k] is None else f"{scale * v[k]:.3g}" for k in keys)
 
         lines.append(
             _row(
                 name,
-                len(s["seeds"]),
-                f"{s['n_completed']} ({100 * s['completion_rate']:.0f}%)",
+                one_run_label(s) if one else len(s["seeds"]),
+                s["runs"][0]["status"] if one else f"{s['n_completed']} ({100 * s['completion_rate']:.0f}%)",
                 spread("lateral_rms_m", 100),
                 spread("lateral_max_m", 100),
                 spread("max_domega", 1),

@@ -4,9 +4,12 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import shutil
+import subprocess
 import sys
 from dataclasses import replace
 
+import numpy as np
 import pytest
 
 from visnav_cli.evaluation.pipeline import sweep_document
@@ -121,6 +124,7 @@ def test_results_md_from_runs_and_sweeps(tmp_path):
         == 0
     )
     text = output.read_text()
+    assert f"\nMachine: {paper_results.machine()}.\n" in text.split("## Targets")[0]  # with the lock's digest
     assert result_of(text, "Simulation 1, RT+, no noise: lateral RMS") == "MISS"
     assert "lateral RMS: 1.51 cm" in text and "<= 1.5 cm" in text  # shown with the digits that make it a miss
     assert (
@@ -177,45 +181,166 @@ def test_missing_results_folder(tmp_path, capsys):
     assert "no results folder" in capsys.readouterr().err and not (tmp_path / "r.md").exists()
 
 
-@pytest.mark.parametrize("follows", [True, False])
-def test_v_follows_the_curvature_is_measured_from_the_run(tmp_path, follows):
-    """A run that slows for the bends ahead gives a rank correlation near -1; one whose v
-    ignores them (random) gives one near 0."""
-    import numpy as np
+PAPER_LOOP = REPO_ROOT / "configs" / "paths" / "paper-loop.yaml"
+
+
+def curvature_run(target, drive: str) -> None:
+    """A run file on the paper loop whose robot moves s += speed * 0.1 s along the path each
+    period: ``drive`` "follows" slows for the bends of the next metre (and commands what it
+    drives), "random" drives and commands random speeds, "commanded" commands the slowing but
+    drives at a constant speed (a robot that never obeyed the profile)."""
 
     from visnav_cli.evaluation.run import RunResult, StepTable
     from visnav_cli.evaluation.run_file import write_run
     from visnav_cli.sim.paths import PathSpec, build_path
 
-    path_file = REPO_ROOT / "configs" / "paths" / "paper-loop.yaml"
-    path = build_path(load(PathSpec, path_file))
-    s_m = np.linspace(0.0, path.length_m - 1.0, 400)
-    ahead = np.abs(path.curvature_at(s_m[:, None] + np.linspace(0.0, 1.0, 11))).mean(axis=1)
-    v = 0.4 - 0.2 * ahead if follows else np.random.default_rng(0).uniform(0.2, 0.4, s_m.size)
-    nan = float("nan")
-    rows = [
+    path = build_path(load(PathSpec, PAPER_LOOP))
+
+    def ahead(s):
+        return np.abs(path.curvature_at(s + np.linspace(0.0, 1.0, 11))).mean()
+
+    rng, s, rows, nan = np.random.default_rng(0), [0.0], [], float("nan")
+    keys_s = np.arange(0.0, path.length_m, 1.0)  # a key every metre, the step heading for the next
+    while s[-1] < path.length_m - 1.0:
+        slowing = 0.4 - 0.2 * ahead(s[-1])
+        commanded = rng.uniform(0.2, 0.4) if drive == "random" else slowing
+        driven = 0.3 if drive == "commanded" else commanded
+        rows.append((commanded, min(int(np.searchsorted(keys_s, s[-1], side="right")), len(keys_s) - 1)))
+        s.append(s[-1] + 0.1 * driven)
+    poses = path.poses_at(np.array(s[:-1]))
+    step_rows = [
         {
             "stamp_ns": k * 100_000_000,
             "pose_true": tuple(pose),
-            "v": float(v[k]),
+            "v": float(v),
             "omega": 0.0,
-            "key_index": 1,
-            "e_c": nan,
-            "e_d": nan,
-            "tracking_error": nan,
-            "omega_t": nan,
-            "omega_bar": nan,
-            "image_error_px": nan,
-            "derotated_error_rad": nan,
+            "key_index": key,
+            **dict.fromkeys(
+                ("e_c", "e_d", "tracking_error", "omega_t", "omega_bar", "image_error_px", "derotated_error_rad"), nan
+            ),
             "parallax_rad": nan,
             "n_inliers": 0,
             "guard": False,
             "switched": False,
             "usable": True,
         }
-        for k, pose in enumerate(path.poses_at(s_m))
+        for k, (pose, (v, key)) in enumerate(zip(poses, rows))
     ]
-    run = RunResult(StepTable.from_rows(rows), BASE, path.sample(0.1)[:, :2], np.zeros((2, 3)), {})
-    write_run(tmp_path / "run.mcap", run)
-    rho = paper_results.v_curvature_correlation(tmp_path / "run.mcap", path_file)
-    assert rho < -0.95 if follows else abs(rho) < 0.2
+    run = RunResult(StepTable.from_rows(step_rows), BASE, path.sample(0.1)[:, :2], path.poses_at(keys_s), {})
+    target.parent.mkdir(parents=True, exist_ok=True)
+    write_run(target, run)
+
+
+@pytest.mark.parametrize("drive", ["follows", "random", "commanded"])
+def test_v_follows_the_curvature_is_measured_on_the_driven_speed(tmp_path, drive):
+    """A robot that slows for the bends ahead gives a rank correlation near -1 (it passes the
+    -0.5 target); one whose speed ignores them (random) gives one near 0, and one commanded to
+    slow that drives at a constant speed (the command is not what is measured) none at all (NaN):
+    both miss."""
+    curvature_run(tmp_path / "run.mcap", drive)
+    rho = paper_results.v_curvature_correlation(tmp_path / "run.mcap", PAPER_LOOP)
+    assert paper_results.verdict(rho, -0.5) == ("PASS" if drive == "follows" else "MISS")
+    if drive == "follows":
+        assert rho < -0.95
+    elif drive == "random":
+        assert abs(rho) < 0.2
+    else:
+        assert np.isnan(rho)
+
+
+def test_the_curvature_target_takes_the_worst_of_every_noisy_run(tmp_path, monkeypatch):
+    """The noisy scenario's run and one kept run per seed of its sweep: the least negative
+    correlation is the one measured, so one run that ignores the bends is a miss, and a run
+    asked for that is not there (a sweep that kept no runs) is NOT RUN, saying how many."""
+    results = tmp_path / "out"
+    write_runs(results, **{paper_results.CURVATURE_RUN: {}})
+    claim = next(t.claim for t in paper_results.TARGETS if t.claim.startswith("Paper: v follows the curvature"))
+    quantity = "rank correlation of the driven speed with the true path's \\|curvature\\| over the next metre: "
+
+    def measured() -> tuple[str, str]:
+        text = paper_results.render(
+            results, tmp_path / "figures", REPO_ROOT / "configs" / "scenarios", tmp_path / "r.md"
+        )
+        [row] = [line for line in text.splitlines() if line.startswith(f"| {claim} |")]
+        cell = row.split(" | ")[2]
+        assert cell.startswith(quantity)
+        return cell.removeprefix(quantity), result_of(text, claim)
+
+    assert measured() == ("-", "NOT RUN")  # no run file: nothing measured
+    curvature_run(results / paper_results.CURVATURE_RUN / "run.mcap", "follows")
+    assert measured() == (
+        "- (1 of the 21 runs asked: the scenario's and one per seed of its sweep, which keeps them with visnav "
+        "sweep --keep-runs)",
+        "NOT RUN",
+    )  # the run alone is not the 21 (20 seeds and the run) the target is measured on
+    monkeypatch.setattr(paper_results, "SWEEP_SEEDS", 3)  # a sweep of 3 seeds is the whole sweep from here
+    write_sweep(results, paper_results.CURVATURE_RUN, ["completed"] * 3)
+    kept = results / "sweeps" / paper_results.CURVATURE_RUN / "runs"
+    kept.mkdir()
+    for seed in (0, 2):
+        shutil.copy(results / paper_results.CURVATURE_RUN / "run.mcap", kept / f"seed-{seed}.mcap")
+    cell, result = measured()
+    assert result == "NOT RUN" and cell.startswith("- (3 of the 4 runs asked")  # seed 1's is missing
+    curvature_run(kept / "seed-1.mcap", "follows")
+    cell, result = measured()
+    rho, rest = cell.split(" ", 1)
+    assert result == "PASS" and float(rho) < -0.95 and rest == "rho (the least negative of 4 runs)"
+    curvature_run(kept / "seed-1.mcap", "random")
+    cell, result = measured()
+    assert result == "MISS" and abs(float(cell.split()[0])) < 0.2  # the random one's
+
+
+def test_the_curvature_target_is_measured_under_noise_on_what_make_paper_keeps(tmp_path):
+    """The target's scenario draws pixel noise in its memory and its replay, on the path it is
+    measured against; and make paper's recipes write its run and keep its sweep's runs (visnav
+    sweep --keep-runs) where the tool reads them."""
+    scenario = load(Scenario, REPO_ROOT / "configs" / "scenarios" / f"{paper_results.CURVATURE_RUN}.yaml")
+    assert (
+        scenario.points.noise_px > 0 and scenario.replay.noise_px > 0 and scenario.path == paper_results.CURVATURE_PATH
+    )
+    if shutil.which("make") is None:
+        pytest.skip("needs make to read make paper's recipes")
+    out = tmp_path / "paper"
+    targets = [
+        out / paper_results.CURVATURE_RUN / "run.json",
+        out / "sweeps" / paper_results.CURVATURE_RUN / "sweep.json",
+    ]
+    recipes = subprocess.run(
+        ["make", "-n", "-C", str(REPO_ROOT), f"PAPER_OUT={out}", *map(str, targets)],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout.splitlines()
+    [run] = [line.split() for line in recipes if " scenario run " in line]
+    [sweep] = [line.split() for line in recipes if " sweep " in line]
+    assert run[run.index("-o") + 1] == str(out / paper_results.CURVATURE_RUN)  # its run.mcap
+    assert "--keep-runs" in sweep and sweep[sweep.index("-o") + 1] == str(targets[1].parent)
+    asked = paper_results.curvature_runs(out, {"seeds": [0, 1]})
+    assert asked == [
+        out / paper_results.CURVATURE_RUN / "run.mcap",
+        *(targets[1].parent / "runs" / f"seed-{s}.mcap" for s in (0, 1)),
+    ]
+
+
+def test_a_sweep_whose_seeds_change_nothing_is_shown_as_one_run(tmp_path):
+    results = tmp_path / "out"
+    scenario = load(Scenario, REPO_ROOT / "configs" / "scenarios" / "sim1-rt.yaml")
+    same = [replace(BASE, seed=i) for i in range(20)]  # 20 seeds, every figure equal
+    (results / "sweeps" / "sim1-rt").mkdir(parents=True)
+    (results / "sweeps" / "sim1-rt" / "sweep.json").write_text(
+        json.dumps(sweep_document(scenario, sweep_stats("sim1-rt", range(20), same), same))
+    )
+    write_sweep(results, "sim1-rt-noise", ["completed"] * 20)  # the seeds differ (lateral RMS)
+    text = paper_results.render(results, tmp_path / "figures", REPO_ROOT / "configs" / "scenarios", tmp_path / "r.md")
+    label = "1 run: no random draw; 20 seeds give the same run"
+    assert result_of(text, f"{label}: completes", "sim1-rt") == "PASS"
+    assert "| 20 seeds: 100% completion | sim1-rt |" not in text
+    assert result_of(text, "20 seeds: 100% completion", "sim1-rt-noise") == "PASS"
+    assert f"| sim1-rt | {label} | completed | 1 | 3 | " in text  # one value, not a spread over seeds
+    assert "| sim1-rt-noise | 20 | 20 (100%) |" in text
+    lost = [replace(BASE, seed=i, status="lost") for i in range(3)]
+    (results / "sweeps" / "sim1-rt" / "sweep.json").write_text(
+        json.dumps(sweep_document(scenario, sweep_stats("sim1-rt", range(3), lost), lost))
+    )
+    text = paper_results.render(results, tmp_path / "figures", REPO_ROOT / "configs" / "scenarios", tmp_path / "r.md")
+    assert result_of(text, "1 run: no random draw; 3 seeds give the same run: completes", "sim1-rt") == "MISS"
