@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 
+from visnav_cli.control.coast import OdometryStep
 from visnav_cli.control.profile import ProfileConfig, velocity_profile
 from visnav_cli.control.supervisor import initial_state, step
 from visnav_cli.vision.measurement import Measurement, centroid_error, pose_angles
@@ -97,15 +98,24 @@ def memory_profile(keys, config=ProfileConfig()):
     return velocity_profile(np.array(e_m), config)
 
 
-def run(config, keys, points, start, dt_steps=1, max_steps=2000):
-    """Closed loop: measure against the current key, step, move the robot; until the end."""
+def run(config, keys, points, start, dt_steps=1, max_steps=2000, dropped=None, odometry_scale=(1.0, 1.0)):
+    """Closed loop: measure against the current key, step, move the robot; until the end.
+    ``dropped(k)``: whether period k's frame is lost (no measurement); the controller gets the
+    wheel odometry of the last period, the command's motion with relative ``odometry_scale``
+    errors (v, omega)."""
     profile, state, pose = memory_profile(keys), initial_state(1), start
-    log = []
-    for _ in range(max_steps):
-        m = measure(pose, keys[state.key_index], points)
-        state, command, telemetry = step(state, m, profile, config)
+    log, odometry = [], None
+    for k in range(max_steps):
+        m = (
+            Measurement(0, False)
+            if dropped is not None and dropped(k)
+            else measure(pose, keys[state.key_index], points)
+        )
+        state, command, telemetry = step(state, m, profile, config, odometry=odometry)
         log.append((pose, telemetry))
         if state.status != "running":
             break
         pose = advance(pose, command.v, command.omega, config.control_period_s)
+        dt = config.control_period_s
+        odometry = OdometryStep(command.v * dt * odometry_scale[0], command.omega * dt * odometry_scale[1])
     return state, log

@@ -545,3 +545,59 @@ def test_rt_and_rt_plus_follow_an_arc():
         off_path[kind] = max(abs(math.hypot(x + 1 / kappa, z) - 1 / kappa) for (x, z, _), _ in log)
     assert off_path["rt+"] < 0.02 and off_path["rt"] < 0.05
     assert spread["rt+"] < 0.6 * spread["rt"]
+
+
+def coasting_arc_run(coast_max_m, drop_rate=0.7, seed=2):
+    """RT+ along a left arc of 6 keys with ``drop_rate`` of the frames dropped (seeded), the
+    odometry 2 % long in v and 3 % short in omega; (state, log, largest distance off the arc)."""
+    kappa, points = 0.15, scene(np.random.default_rng(2), n=400, z_max=10.0)
+    arc = [arc_pose(kappa, s) for s in np.arange(0.0, 6.0, 1.0)]
+    drops = np.random.default_rng(seed).random(4000) < drop_rate
+    config = ControllerConfig(kind="rt+", coast_max_m=coast_max_m)
+    state, log = run(config, arc, points, arc[0], dropped=lambda k: bool(drops[k]), odometry_scale=(1.02, 0.97))
+    off = max(abs(math.hypot(x + 1 / kappa, z) - 1 / kappa) for (x, z, _), _ in log)
+    return state, log, off
+
+
+def test_coasting_drives_through_dropped_frames_that_end_the_run_without_it():
+    """70 % of the frames dropped: the decaying hold counts the gaps and stops; coasting on the
+    (imperfect) odometry completes the arc close to it, never coasting farther than allowed."""
+    state, _, _ = coasting_arc_run(0.0)
+    assert state.status == "stopping"
+    state, log, off = coasting_arc_run(1.5)
+    assert state.status == "completed" and off < 0.05
+    coasted = [tel.coast_m for _, tel in log]
+    assert 0 < max(coasted) <= 1.5 and sum(1 for _, tel in log if tel.unusable) > 0.6 * len(log)
+
+
+def test_coasting_stops_past_its_distance():
+    """A blackout from period 30 on: coasting steers on for coast_max_m of odometry (far past
+    lost_after_steps periods), then brakes as lost tracking does."""
+    profile, points = memory_profile(straight_keys(8)), scene(np.random.default_rng(2), n=400, z_max=10.0)
+    config = ControllerConfig(kind="rt", coast_max_m=0.8)
+    state, log = run(config, straight_keys(8), points, (0.0, 0.0, 0.0), dropped=lambda k: k >= 30)
+    stop = log[-1][1]
+    assert state.status == "stopping" and stop.unusable and stop.lost_steps > config.lost_after_steps
+    assert 0.8 < stop.coast_m <= 0.8 + profile.v.max() * config.control_period_s
+    assert log[-2][1].coast_m <= 0.8 and log[-2][1].status == "running"
+
+
+def test_coasting_confirms_a_switch_over_the_periods_not_the_measurements():
+    """With frames dropped the switching signal's increments come far apart: coasting, one
+    increment that spans switch_confirm_increments periods confirms the switch; without
+    coasting it takes that many increments."""
+    profile = memory_profile(straight_keys(4))
+    n_before = math.ceil(profile.tau[1] / 0.1)
+    frames = [10 - 0.1 * k for k in range(n_before)] + [1.0, None, None, 1.1]  # None: a dropped frame
+    for coast_max_m, switches in ((0.0, False), (1.0, True)):
+        config = ControllerConfig(kind="rt", switching="image-error", coast_max_m=coast_max_m)
+        state, switched = initial_state(1), False
+        for err in frames:
+            m = (
+                Measurement(0, False)
+                if err is None
+                else Measurement(50, True, e_c=0.0, parallax_rad=0.5, image_error=err, derotated_error=math.nan)
+            )
+            state, _, tel = step(state, m, profile, config)
+            switched |= tel.switched
+        assert switched == switches

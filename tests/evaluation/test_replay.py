@@ -279,6 +279,43 @@ def test_every_frame_dropped_stops_the_robot_safely(sparse):
     assert s.keys_reached == 1 and steps.switched.sum() == 0
 
 
+#: Encoder errors of a differential drive's odometry, for the coasting tests.
+ENCODERS = RobotConfig(
+    odom_v_scale_error=0.02, odom_omega_scale_error=-0.03, odom_v_noise_mps=0.005, odom_omega_noise_radps=0.01
+)
+
+
+def coasting(coast_max_m: float, drop_rate: float, **kwargs) -> ReplayConfig:
+    return ReplayConfig(
+        controller=ControllerConfig(kind="rt+", coast_max_m=coast_max_m),
+        robot=ENCODERS,
+        faults=FaultConfig(drop_rate=drop_rate),
+        **kwargs,
+    )
+
+
+def test_coasting_on_the_encoders_drives_through_a_blackout_for_its_distance_then_stops(sparse):
+    """Every frame after the first dropped: the robot coasts on its wheel odometry (errors and
+    all) for coast_max_m, close to the path, then brakes; without coasting it stops within 0.5 m."""
+    result, _ = replay(sparse, WORLD, ROOM_LOOP, coasting(1.0, 1.0), 0)
+    s, steps = result.summary, result.steps
+    driven = np.sum(np.linalg.norm(np.diff(steps.pose_true[:, :2], axis=0), axis=1))
+    assert s.status == "lost" and 1.0 < driven < 1.0 + 0.15  # 1 m of odometry (2 % long), then braking
+    assert s.lateral_max_m < 0.1 and not np.any(steps.usable[1:])
+
+
+def test_coasting_completes_a_loop_with_most_frames_dropped(sparse):
+    """70 % of the frames dropped: without coasting the run is lost; coasting, it completes
+    within 1.5 times the lateral RMS of the run without a fault (4.5 cm; seeds 0 to 2 gave
+    3.5 to 5.4 cm with the drops)."""
+    lost, _ = replay(sparse, WORLD, ROOM_LOOP, coasting(0.0, 0.7, max_time_s=60.0), 0)
+    clean, _ = replay(sparse, WORLD, ROOM_LOOP, coasting(1.5, 0.0, max_time_s=60.0), 0)
+    done, _ = replay(sparse, WORLD, ROOM_LOOP, coasting(1.5, 0.7, max_time_s=60.0), 0)
+    assert lost.summary.status == "lost" and clean.summary.status == "completed"
+    assert done.summary.status == "completed", done.summary
+    assert done.summary.lateral_rms_m < 1.5 * clean.summary.lateral_rms_m
+
+
 def test_no_faults_is_the_default_and_the_same_faults_repeat(sparse):
     plain, _ = replay(sparse, WORLD, ROOM_LOOP, config(max_time_s=4.0), 2)
     default, _ = replay(sparse, WORLD, ROOM_LOOP, config(max_time_s=4.0, faults=FaultConfig()), 2)
@@ -322,29 +359,131 @@ def test_localise_ignores_keys_that_share_too_few_features(sparse):
     assert first == 6 and np.all(np.isinf(parallax[:3])) and np.all(np.isfinite(parallax[4:]))
 
 
-def test_the_loop_never_reads_the_truth(sparse):
-    """Perturb what only the simulator knows (the keys' true and odometry poses, the path given
-    for the metrics): with the same start, the commands, key indices, switches and guard
-    records are bit-identical. Only the figures measured against the truth may move."""
-    rng = np.random.default_rng(3)
-    moved = replace(
-        sparse,
+@pytest.fixture(scope="module")
+def tiny_images(tmp_path_factory):
+    """An images-mode memory, profiled: 1.5 m of the room world (a straight and a gentle arc)
+    taught through a 160x120 fisheye-like camera at 5 fps, the scenario tests' tiny scene; with
+    its world and path spec."""
+    from visnav_cli.camera.unified import UnifiedCamera
+    from visnav_cli.evaluation.pipeline import scenario_inputs
+    from visnav_cli.evaluation.scenario import Scenario
+    from visnav_cli.io.camera_files import write_camera
+    from visnav_cli.io.scene import load_scene
+
+    folder = tmp_path_factory.mktemp("images")
+    write_camera(UnifiedCamera(160, 120, 1.2, 90.0, 90.0, 79.5, 59.5), folder / "camera.yaml")
+    (folder / "short.yaml").write_text(
+        "name: short\nstart: [0.0, -1.0, 0.0]\nsegments:\n"
+        "  - {kind: straight, length_m: 0.8}\n  - {kind: arc, radius_m: 1.5, angle_deg: 25}\n"
+    )
+    data = {
+        "name": "tiny",
+        "world": "room",
+        "path": str(folder / "short.yaml"),
+        "camera": str(folder / "camera.yaml"),
+        "images": {"fps": 5.0, "min_shared": 40},
+        "profile": {"d_min": 0.1},
+        "memory_seed": 0,
+    }
+    scenario = build(Scenario, data, "tiny")
+    scene = load_scene(scenario.world, scenario.path, scenario.camera)
+    memory, world, _ = scenario_inputs(scenario, scene, folder, 0)
+    return memory, world, scene.path
+
+
+def moved_truth(memory: VisualMemory, rng: np.random.Generator, odometry: bool) -> VisualMemory:
+    """``memory`` with what only the simulator knows moved: every key's true pose by 0.5 m and
+    0.5 rad (standard deviations) and, with ``odometry``, its odometry pose replaced by noise."""
+    return replace(
+        memory,
         keys=tuple(
             replace(
                 k,
                 true_pose=tuple(np.add(k.true_pose, rng.normal(0.0, 0.5, 3))),
-                odom_pose=tuple(rng.normal(0.0, 5.0, 3)),
+                odom_pose=tuple(rng.normal(0.0, 5.0, 3)) if odometry else k.odom_pose,
             )
-            for k in sparse.keys
+            for k in memory.keys
         ),
     )
-    other_path = build_path(replace(load(PathSpec, resolve_preset("room-loop", "paths")), start=(1.0, 2.0, 30.0)))
-    start = tuple(
-        float(v)
-        for v in (sparse.keys[0].true_pose[0], sparse.keys[0].true_pose[1], np.degrees(sparse.keys[0].true_pose[2]))
-    )
-    cfg = config(noise_px=0.3, start=start, max_time_s=40.0)
-    runs = [replay(m, WORLD, p, cfg, 7)[0] for m, p in ((sparse, ROOM_LOOP), (moved, other_path))]
+
+
+def moved_path(spec: PathSpec) -> PathSpec:
+    """The path moved 0.3 m in x and -0.2 m in z (a waypoint path's start does not place it:
+    its waypoints do)."""
+    if spec.waypoints:
+        return replace(spec, waypoints=tuple((x + 0.3, z - 0.2) for x, z in spec.waypoints))
+    return replace(spec, start=(spec.start[0] + 0.3, spec.start[1] - 0.2, spec.start[2]))
+
+
+def start_of(pose) -> tuple[float, float, float]:
+    """A start (x m, z m, phi deg) at a pose (x, z, phi rad)."""
+    return float(pose[0]), float(pose[1]), float(np.degrees(pose[2]))
+
+
+#: A points memory has no odometry: its default profile takes d_min from the keys' true poses
+#: (VisualMemory.known_spacing falls back to them), which in a simulation are the simulator's.
+POINTS_DEFAULT_PROFILE_READS_THE_TRUTH = (
+    "points mode's default profile: d_min from the keys' true poses (no odometry in a points memory)"
+)
+
+
+@pytest.mark.parametrize(
+    "case",
+    [
+        "points",
+        "relocalise",
+        "images",
+        "images, default profile",
+        "points, coasting",
+        pytest.param(
+            "points, default profile",
+            marks=pytest.mark.xfail(strict=True, raises=AssertionError, reason=POINTS_DEFAULT_PROFILE_READS_THE_TRUTH),
+        ),
+    ],
+)
+def test_the_loop_never_reads_the_truth(sparse, request, case):
+    """Perturb what only the simulator knows (the keys' true and odometry poses, the path given
+    for the metrics): with the same start, the commands, key indices, switches and guard
+    records are bit-identical. Only the figures measured against the truth may move.
+
+    Cases: a points memory profiled beforehand; a start 5.2 m along, found by relocalisation
+    from the first view; an images-mode memory, rendered views; the images memory without a
+    profile, profiled with the defaults at the start of the replay (which read the odometry's
+    key spacing, the teach robot's own: only the true poses move); the same for the points
+    memory, which has no odometry (a known failure, see the mark); the points memory with half
+    the frames dropped, coasting on the encoders' odometry (the robot's wheels, not its truth)."""
+    rng = np.random.default_rng(3)
+    spec = load(PathSpec, resolve_preset("room-loop", "paths"))
+    memory, world, path, cfg = sparse, WORLD, ROOM_LOOP, config(noise_px=0.3, max_time_s=40.0)
+    if case.startswith("images"):
+        memory, world, spec = request.getfixturevalue("tiny_images")
+        path, cfg = build_path(spec), config(max_time_s=20.0)
+    start = start_of(memory.keys[0].true_pose)
+    if case.endswith("default profile"):
+        memory = replace(memory, profile=None, profile_config=None)
+    elif case == "points, coasting":  # half the frames dropped: the loop steers on the encoders' odometry
+        cfg = coasting(1.5, 0.5, noise_px=0.3, max_time_s=40.0)
+    elif case == "relocalise":
+        start = start_of(ROOM_LOOP.poses_at(np.array([5.2]))[0])
+        cfg = replace(cfg, relocalise=True, max_time_s=20.0)
+    moved = moved_truth(memory, rng, odometry=not case.endswith("default profile"))
+    other_path = build_path(moved_path(spec))
+    assert not np.allclose(other_path.sample(1.0)[:, :2], path.sample(1.0)[:, :2])  # it moved
+    cfg = replace(cfg, start=start)
+    runs = [replay(m, world, p, cfg, 7)[0] for m, p in ((memory, path), (moved, other_path))]
     for name in ("v", "omega", "key_index", "switched", "guard", "usable", "e_c", "omega_t", "n_inliers", "pose_true"):
         np.testing.assert_array_equal(getattr(runs[0].steps, name), getattr(runs[1].steps, name), err_msg=name)
-    assert runs[0].summary.key_passage_error_m != runs[1].summary.key_passage_error_m  # the metrics saw the change
+    assert runs[0].settings["first_key"] == runs[1].settings["first_key"]
+    assert runs[0].settings["profile"] == runs[1].settings["profile"]
+    assert runs[0].summary.lateral_rms_m != runs[1].summary.lateral_rms_m  # the metrics saw the change
+    # each case is what it says: it drove past keys, profiled where it says, started where it says
+    assert runs[0].steps.switched.sum() >= 2
+    assert runs[0].settings["profile"] == ("default" if case.endswith("default profile") else "memory")
+    if case == "points, coasting":
+        assert runs[0].summary.status == "completed" and np.count_nonzero(~runs[0].steps.usable) > 0.3 * len(
+            runs[0].steps
+        )
+    if case == "relocalise":
+        assert runs[0].settings["first_key"] == "6"  # found from the view: key 5 (5.0 m) just behind
+    if case.startswith("images"):
+        assert runs[0].summary.mode == "images" and memory.poses("odom") is not None

@@ -86,7 +86,9 @@ saturated at the robot's ``omega_max``. On a non-usable step omega_t decays with
 towards omega_bar); after ``lost_after_steps`` consecutive non-usable steps the status becomes
 "stopping": v ramps down with ``decel_mps2`` and omega follows it in proportion (the robot
 stops on its current arc), measurements are ignored, and the status becomes "lost" when v
-reaches zero.
+reaches zero. With ``coast_max_m`` > 0 a non-usable step coasts instead (:mod:`visnav_cli.control.coast`,
+docs/method.md section 6): the law steers on the geometry the odometry carries, and the robot
+brakes once it has coasted that far.
 """
 
 from __future__ import annotations
@@ -95,6 +97,7 @@ import math
 from dataclasses import dataclass, replace
 from typing import Literal
 
+from visnav_cli.control import coast
 from visnav_cli.control.baselines import centroid_omega, pose_omega
 from visnav_cli.control.laws import carried_reference, smoothstep, tracking_omega
 from visnav_cli.control.profile import Profile
@@ -113,8 +116,6 @@ _SWITCHINGS = ("image-error", "derotated")
 _GUARD_HOLDS = ("heading", "zero")
 #: A guard weight below this is 0 (the guard latches).
 _WEIGHT_ZERO = 1e-9
-#: The filtered epipole's predicted bearing stays within this of the optical axis (86 deg).
-_MAX_BEARING_RAD = 1.5
 
 
 @dataclass(frozen=True)
@@ -152,6 +153,10 @@ class ControllerConfig:
     min_inliers: int = 8
     min_inlier_fraction: float = 0.2  # and at least this share of the matches
     lost_after_steps: int = 10  # 1 s at 0.1 s: the loop rides out gaps (dropped frames) up to that
+    # Coasting (visnav_cli/control/coast.py): without a usable measurement rt and rt+ steer on the
+    # last geometry carried by the odometry for up to this distance (m), then stop; 0: no coasting
+    # (omega_t decays and lost_after_steps counts, the behaviour before coasting).
+    coast_max_m: float = 0.0
     hold_decay_s: float = 1.0  # on a step without a usable measurement omega_t decays with this time constant
     decel_mps2: float = 0.5
     switch_confirm_increments: int = 2
@@ -182,6 +187,7 @@ class ControllerConfig:
             ("min_inliers", self.min_inliers >= 1, ">= 1"),
             ("min_inlier_fraction", 0 <= self.min_inlier_fraction < 1, "in [0, 1)"),
             ("lost_after_steps", self.lost_after_steps >= 1, ">= 1"),
+            ("coast_max_m", 0 <= self.coast_max_m < math.inf, ">= 0 and finite"),
             ("hold_decay_s", self.hold_decay_s > 0, "> 0"),
             ("decel_mps2", self.decel_mps2 > 0, "> 0"),
             ("switch_confirm_increments", self.switch_confirm_increments >= 1, ">= 1"),
@@ -209,6 +215,7 @@ class ControllerState:
     ref_step: int | None = None  # steps since the reference started; None: pending restart
     e_c0: float = math.nan  # e_c(0) of the reference (8)
     errors: tuple[float, ...] = ()  # last switching-signal values for this key
+    error_periods: tuple[int, ...] = ()  # periods from the usable step before each of errors (coasting only)
     peak_inliers: int = 0  # largest usable inlier count for this key
     weight: float = 1.0  # the epipole's weight w: 1 far from the key, 0 under the guard (latched till the switch)
     hold_weight: float = 1.0  # the heading hold's weight: falls from 1 to 0 once the guard has latched
@@ -221,6 +228,10 @@ class ControllerState:
     law: float = 0.0  # the last omega_t of (10) alone, before the guard's blend
     carry: float = 0.0  # rad/s, omega_t at the switch to this key: the reference starts with it
     law_held: bool = False  # the guard's fade began after the law had steered: while w falls the law holds
+    heading_hat: float = math.nan  # the heading error to the key, the last measured, carried by odometry
+    key_odom_m: float = 0.0  # odometry distance (m) since the switch to this key (coasting only)
+    range_hat: float = math.nan  # the key's estimated distance (m), carried by odometry (coasting only)
+    coast_m: float = 0.0  # odometry distance (m) since the last usable measurement
     status: Status = "running"
 
     @property
@@ -257,6 +268,7 @@ class Telemetry:
     status: Status
     lost_steps: int
     unusable: str = ""  # why the step's measurement did not steer, in words ("" when usable)
+    coast_m: float = 0.0  # odometry distance (m) since the last usable measurement
 
 
 _NEEDS = {
@@ -302,9 +314,7 @@ def _filtered_epipole(
         return math.nan
     if starting or math.isnan(state.e_c_hat):
         return m.e_c
-    # the bearing arctan(e_c) turns with omega; kept short of 90 deg, where e_c = tan is unbounded
-    bearing = math.atan(state.e_c_hat) + config.control_period_s * state.omega
-    predicted = math.tan(min(max(bearing, -_MAX_BEARING_RAD), _MAX_BEARING_RAD))
+    predicted = coast.turned_epipole(state.e_c_hat, config.control_period_s * state.omega)
     innovation = min(max(m.e_c - predicted, -config.epipole_gate), config.epipole_gate)  # Huber: bounded pull
     return predicted + config.epipole_gain * innovation
 
@@ -318,9 +328,27 @@ def _guard_weight(state: ControllerState, m: Measurement, reference_rad: float, 
     x = min(max((m.parallax_rad / threshold - 1.0) / (config.guard_fade - 1.0), 0.0), 1.0) if threshold > 0 else 1.0
     if math.isfinite(m.residual_rad) and m.parallax_rad < config.guard_snr * m.residual_rad / math.sqrt(m.n_inliers):
         x = 0.0  # the epipole's own uncertainty: the bearing noise over the inliers, against the parallax
-    fall = config.control_period_s / config.guard_fade_s if config.kind in ("rt", "rt+") else 1.0
+    # coasting, the periods without a measurement count too: the fade takes guard_fade_s of time
+    periods = state.lost_steps + 1 if config.coast_max_m > 0 else 1
+    fall = periods * config.control_period_s / config.guard_fade_s if config.kind in ("rt", "rt+") else 1.0
     weight = max(min(state.weight, smoothstep(x)), state.weight - fall)
     return weight if weight > _WEIGHT_ZERO else 0.0  # the fade's steps reach 0, not 1e-16
+
+
+def _confirmed(errors: tuple[float, ...], periods: tuple[int, ...], config: ControllerConfig) -> bool:
+    """Whether the switching signal has increased over the last switch_confirm_increments
+    increments of usable steps or, coasting (the loop counts time), over the last increments
+    that span that many control periods (``periods``: each value's periods since the one before)."""
+    n = config.switch_confirm_increments
+    if config.coast_max_m > 0:
+        span = 0
+        for j, gap in enumerate(reversed(periods[1:]), start=1):  # the increments, latest first
+            span += gap
+            if span >= n:
+                n = j
+                break
+    tail = errors[-(n + 1) :]
+    return len(tail) == n + 1 and all(later > earlier for earlier, later in zip(tail, tail[1:]))  # b - a > 0 iff b > a
 
 
 def _distance(config: ControllerConfig, v: float, t: float, tau: float, true_d: float | None) -> float | None:
@@ -357,6 +385,7 @@ def _stopped(state: ControllerState, status: Status, unusable: str = "") -> tupl
         status=status,
         lost_steps=state.lost_steps,
         unusable=unusable,
+        coast_m=state.coast_m,
     )
     return new_state, Command(state.v, state.omega), telemetry
 
@@ -377,11 +406,14 @@ def step(
     config: ControllerConfig,
     true_d: float | None = None,
     omega_max: float = math.inf,
+    odometry: coast.OdometryStep | None = None,
 ) -> tuple[ControllerState, Command, Telemetry]:
     """One control period: (state, measurement against key state.key_index) -> (state, command,
     telemetry). Pure: no I/O, no ground truth unless ``config.distance == "oracle"``, in which
     case the caller passes the true SIGNED distance ``true_d`` to the key (ablation only).
     omega is saturated at ``omega_max`` (rad/s), the robot's limit (its config owns it).
+    ``odometry``: the robot's wheel odometry over the last period (None: its last command),
+    which carries the geometry while coasting (``config.coast_max_m``).
     See the module docstring for the switch protocol.
     """
     if (config.distance == "oracle") != (true_d is not None):
@@ -418,8 +450,18 @@ def step(
                 )
             )
     starting = state.ref_step is None
-    ref_step = (0 if usable else None) if state.ref_step is None else state.ref_step + 1  # None: starting
-    e_c0 = (m.e_c if plausible else e_m_i) if ref_step == 0 else state.e_c0  # a wild first epipole: the memory's
+    # coasting, a key switched to carries a prior (coast.switch_prior): its reference starts at the switch
+    prior = starting and not usable and config.coast_max_m > 0 and math.isfinite(state.e_c_hat)
+    ref_step = (0 if usable or prior else None) if state.ref_step is None else state.ref_step + 1  # None: starting
+    if ref_step == 0:  # a wild first epipole: the memory's
+        e_c0 = (m.e_c if plausible else e_m_i) if usable else state.e_c_hat
+    else:
+        e_c0 = state.e_c0
+    # coasting, the key's first measurement restarts its reference on the switch's clock, from what it saw
+    if usable and config.coast_max_m > 0 and state.peak_inliers == 0 and ref_step is not None:
+        starting = True
+        first = m.e_c if plausible else e_m_i
+        ref_step, e_c0 = coast.late_reference(first, ref_step, config.control_period_s, tau_i)
     nan = math.nan
     e_c = _filtered_epipole(state, m, usable and plausible, starting, config) if epipolar else nan
     t, e_d, de_d_dt = nan, nan, nan
@@ -428,23 +470,37 @@ def step(
         e_d, de_d_dt = carried_reference(e_c0, state.carry, t, tau_i, config.hold_fade_s)
     omega_t, d, hold_weight, law = nan, None, state.hold_weight, 0.0
     decay = math.exp(-config.control_period_s / config.hold_decay_s)  # of omega_t and the law without a measurement
+    motion = odometry or coast.commanded_step(state.v, state.omega, config.control_period_s)
+    coast_m = 0.0 if usable else state.coast_m + abs(motion.ds_m)
+    heading_hat = m.heading_error_rad if usable else math.nan
+    e_c_hat = e_c
+    # coasting: no usable measurement, and a geometry of this key to carry (its reference has started)
+    coasting = config.coast_max_m > 0 and not usable and ref_step is not None and math.isfinite(state.e_c_hat)
+    key_odom_m = state.key_odom_m + abs(motion.ds_m)
+    # the key's distance at a usable step: the timing's distance v tau less the way done since the switch
+    range_floor = coast.MIN_RANGE_SHARE * v_i * tau_i
+    range_hat = max(v_i * tau_i - key_odom_m, range_floor) if usable else state.range_hat
 
-    if epipolar:  # (10), faded into the guard's hold; decaying without a usable measurement
-        if usable:
+    if epipolar:  # (10), faded into the guard's hold; coasting or decaying without a usable measurement
+        if usable or coasting:
             d = _distance(config, v_i, t, tau_i, true_d)
+            if coasting:  # the last geometry, carried by the odometry (coast.py), steers the same law
+                near = max(state.range_hat, range_floor)  # closer, a carried bearing would swing on its error
+                e_c_hat, range_hat = coast.carried_epipole(state.e_c_hat, near, motion.ds_m, motion.dphi_rad)
+                heading_hat = coast.turned_heading_error(state.heading_hat, motion.dphi_rad)
             if guard:
                 law = 0.0
             elif state.law_held and weight < state.weight:  # fading: the epipole steers no more, w fades its last law
                 law = state.law
-            elif plausible:
-                law = float(tracking_omega(e_c, e_d, de_d_dt, k_c_i, v_i, d))
+            elif plausible or coasting:
+                law = float(tracking_omega(e_c_hat, e_d, de_d_dt, k_c_i, v_i, d))
             else:  # no epipole: the law decays
                 law = state.law * decay
             if state.guard:  # latched: the heading hold fades out too, so that omega_t ends at zero
                 hold_weight = max(state.hold_weight - config.control_period_s / config.hold_fade_s, 0.0)
             hold = 0.0
-            if config.guard_hold == "heading" and weight < 1 and math.isfinite(m.heading_error_rad):
-                hold = smoothstep(hold_weight) * config.k_heading * m.heading_error_rad
+            if config.guard_hold == "heading" and weight < 1 and math.isfinite(heading_hat):
+                hold = smoothstep(hold_weight) * config.k_heading * heading_hat
             omega_t = weight * law + (1.0 - weight) * hold
         else:
             omega_t = state.omega_t * decay
@@ -459,21 +515,19 @@ def step(
     else:
         v, omega = state.v, state.omega
     omega = min(max(omega, -omega_max), omega_max)
+    error_periods = state.error_periods
     if usable:
         errors = (state.errors + (_signal(m, config),))[-(config.switch_confirm_increments + 1) :]
+        if config.coast_max_m > 0:
+            error_periods = (error_periods + (state.lost_steps + 1,))[-len(errors) :]
         lost_steps, peak = 0, max(state.peak_inliers, m.n_inliers)
     else:
         errors, lost_steps, peak = state.errors, state.lost_steps + 1, state.peak_inliers
     omega_t_state = omega_t if math.isfinite(omega_t) else 0.0
-    law_state = law if epipolar and usable else state.law * decay
+    law_state = law if epipolar and (usable or coasting) else state.law * decay
     carry = state.carry * decay if ref_step is None else state.carry  # no reference yet: it decays with omega_t
 
-    increasing = (
-        usable
-        and t >= tau_i
-        and len(errors) == config.switch_confirm_increments + 1
-        and all(later > earlier for earlier, later in zip(errors, errors[1:]))  # (b - a > 0 exactly when b > a)
-    )
+    increasing = usable and t >= tau_i and _confirmed(errors, error_periods, config)
     collapsed = usable and m.n_inliers < config.collapse_fraction * state.peak_inliers
     passed = behind and t >= tau_i  # nan (no reference yet) compares False
     reason = "error-increase" if increasing else "collapse" if collapsed else "passed" if passed else ""
@@ -488,12 +542,17 @@ def step(
         new_state = ControllerState(
             key_index=i + 1, lost_steps=lost_steps, v=v, omega=omega, omega_t=omega_t_state, carry=carried, law=carried
         )
+        if config.coast_max_m > 0 and epipolar:  # the next key's geometry from the memory, till it is measured
+            e_c_prior = coast.switch_prior(float(profile.e_m[i + 1]), m.heading_error_rad)
+            range_prior = float(profile.v[i + 1] * profile.tau[i + 1])
+            new_state = replace(new_state, e_c_hat=e_c_prior, range_hat=range_prior)
     else:
         new_state = replace(
             state,
             ref_step=ref_step,
             e_c0=e_c0,
             errors=errors,
+            error_periods=error_periods,
             peak_inliers=peak,
             weight=weight,
             parallax0=parallax0,
@@ -502,12 +561,16 @@ def step(
             omega=omega,
             omega_t=omega_t_state,
             hold_weight=hold_weight,
-            e_c_hat=e_c if math.isfinite(e_c) else state.e_c_hat,
+            e_c_hat=e_c_hat if math.isfinite(e_c_hat) else state.e_c_hat,
             law=law_state,
             carry=carry,
             law_held=state.law_held or (epipolar and usable and not starting and state.weight == 1.0 and weight < 1.0),
+            heading_hat=heading_hat,
+            coast_m=coast_m,
+            key_odom_m=key_odom_m,
+            range_hat=range_hat,
         )
-        if lost_steps >= config.lost_after_steps:
+        if coast_m > config.coast_max_m if config.coast_max_m > 0 else lost_steps >= config.lost_after_steps:
             return _decelerate(new_state, config, unusable)
 
     telemetry = Telemetry(
@@ -530,5 +593,6 @@ def step(
         status=status,
         lost_steps=lost_steps,
         unusable="" if usable else unusable,
+        coast_m=coast_m,
     )
     return new_state, Command(v, omega), telemetry

@@ -33,6 +33,7 @@ from typing import TYPE_CHECKING, cast
 import numpy as np
 
 from visnav_cli.control import supervisor
+from visnav_cli.control.coast import OdometryStep
 from visnav_cli.control.supervisor import Command, ControllerConfig, Kind, Telemetry
 from visnav_cli.errors import ConfigError
 from visnav_cli.evaluation.metrics import summarize
@@ -358,7 +359,7 @@ def replay(
     true_keys = memory.poses("true")
     if c.distance == "oracle" and true_keys is None:
         raise ConfigError("distance 'oracle' needs the keys' true poses, and the memory has none")
-    profile_rng, sense_rng, ransac_rng, robot_rng, fault_rng = np.random.default_rng(seed).spawn(5)
+    profile_rng, sense_rng, ransac_rng, robot_rng, fault_rng, odom_rng = np.random.default_rng(seed).spawn(6)
     frontend = memory.make_frontend()
     memory, profiled = with_profile(memory, frontend, profile_rng)
     profile = memory.profile
@@ -376,6 +377,7 @@ def replay(
     dt_ns = round(dt * 1e9)
     robot = RobotState(*start)
     state = supervisor.initial_state(1)
+    odometry = OdometryStep(0.0, 0.0)  # the wheels' motion over the last period, as the encoders measure it
     recorder, times = StepRecorder(), array("d")  # columns, not per-step objects: a long run keeps its output only
     status, last = "timeout", LastUsable()
     for k in range(math.ceil(max_time_s / dt)):
@@ -392,10 +394,14 @@ def replay(
         t2 = time.perf_counter()
         # ABLATION; the oracle has true_keys (checked above)
         true_d = signed_distance(pose, cast(np.ndarray, true_keys)[state.key_index]) if c.distance == "oracle" else None
-        state, command, tel = supervisor.step(state, m, profile, c, true_d=true_d, omega_max=config.robot.omega_max)
+        state, command, tel = supervisor.step(
+            state, m, profile, c, true_d=true_d, omega_max=config.robot.omega_max, odometry=odometry
+        )
         done = state.status in ("completed", "lost")
         if not done:
             robot = sim_robot.step(robot, (command.v, command.omega), dt, config.robot, robot_rng)
+            v_enc, omega_enc = sim_robot.read_encoders(robot, config.robot, odom_rng)
+            odometry = OdometryStep(v_enc * dt, omega_enc * dt)
         t3 = time.perf_counter()
         recorder.append(step_row(epoch_ns + stamp_ns, pose, command, tel, m))
         times.extend((t1 - t0, t2 - t1, t3 - t2))
