@@ -6,12 +6,13 @@ STAMP  := $(VENV)/.installed-stamp
 VISNAV := $(BIN)/visnav
 export OPENBLAS_NUM_THREADS ?= 1
 
-.PHONY: help setup lock test lint demo evaluate bench performance study autonomy clean
+.PHONY: help setup lock test test-portable lint demo evaluate bench performance study autonomy clean
 .DEFAULT_GOAL := help
 
 help:
 	@echo "make demo   run the main job end to end on the bundled default data"
 	@echo "make test   run the test suite"
+	@echo "make test-portable  the numeric tests again, as on a CPU of another kind (another OpenBLAS kernel, no AVX2/FMA3 in OpenCV)"
 	@echo "make lint   ruff (lint and format check) and mypy (strict on the core)"
 	@echo "make evaluate  open-loop evaluation of repeat runs beside the corridor (visnav evaluate), in out/evaluate/"
 	@echo "make bench  print the benchmark figures"
@@ -53,6 +54,11 @@ lock:
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
+
+# The tests marked numeric (results through LAPACK/BLAS, OpenCV's SIMD code, numba kernels) once more
+# as a machine of another kind runs them: OpenBLAS's Sandybridge kernel, OpenCV without AVX2/FMA3.
+test-portable: $(STAMP)
+	OPENBLAS_CORETYPE=Sandybridge OPENCV_CPU_DISABLE=AVX2,FMA3 $(BIN)/python -m pytest -q -m numeric
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

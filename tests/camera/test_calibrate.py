@@ -17,6 +17,8 @@ from visnav_cli.errors import CalibrationError, ConfigError
 from visnav_cli.io.camera_files import read_camera
 from visnav_cli.sim.chessboard import board_poses, render_views
 
+pytestmark = pytest.mark.numeric  # OpenCV's calibrations are optimisers
+
 REAL = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "calibration" / "fisheye-748x480"
 BOARD = Board(8, 6, 0.117)
 

@@ -20,6 +20,8 @@ from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.errors import CameraError
 from visnav_cli.vision.epipolar import default_threshold
 
+pytestmark = pytest.mark.numeric  # the models' inverses and OpenCV's projections are compared
+
 CAMERAS: dict[str, CentralCamera] = {
     "kb": KannalaBrandtCamera(320, 240, 80.0, 79.0, 160.5, 120.5, 0.02, -0.004, 0.001, -0.0001),
     "kb-folding": KannalaBrandtCamera(320, 240, 80.0, 80.0, 160.5, 120.5, -0.1),  # stops increasing at 105 deg

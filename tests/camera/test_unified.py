@@ -13,6 +13,8 @@ from hypothesis import strategies as st
 from visnav_cli.camera.unified import UnifiedCamera, ray_disagreement_px
 from visnav_cli.errors import CameraError
 
+pytestmark = pytest.mark.numeric  # compared with OpenCV's omnidir projection
+
 XIS = [0.0, 1.0, 1.34, 2.875]
 DISTORTIONS = [(0.0, 0.0, 0.0, 0.0), (-0.3, 0.08, 0.001, -0.002)]
 

@@ -26,6 +26,8 @@ from visnav_cli.sim.paths import PathSpec, build_path
 from visnav_cli.sim.world import WorldSpec
 from visnav_cli.sim.worldgen import landmarks_around_path
 
+pytestmark = pytest.mark.numeric  # images-mode pipelines and a calibration through each model
+
 MODELS = ["kannala-brandt", "double-sphere", "eucm"]
 
 

@@ -1,6 +1,8 @@
-"""``visnav sweep --executor ray`` against a Ray started here (2 CPUs): the same table, byte for
-byte, as the local executor's, with the memories handed over through the object store or
-through a cache folder the workers share."""
+"""``visnav sweep --executor ray`` against a Ray started here (2 CPUs): the same table as the local
+executor's, with the memories handed over through the object store or through a cache folder the
+workers share. The same runs, their figures within the tolerances of :mod:`sweep_tables`: a
+cluster's machines need not give the same last bits (and the workers' own cache folder may hold
+memories that another OpenBLAS kernel or OpenCV build made)."""
 
 from __future__ import annotations
 
@@ -10,10 +12,13 @@ import sys
 from pathlib import Path
 
 import pytest
+from sweep_tables import assert_same_runs_csv, assert_same_tables
 from typer.testing import CliRunner
 
 import visnav_cli.cli.scenario_cmd  # noqa: F401  (registers the commands)
 from visnav_cli.cli.main import app
+
+pytestmark = pytest.mark.numeric  # the tables' figures pass through LAPACK
 
 ray = pytest.importorskip("ray", reason="Ray is not installed (pip install -e '.[ray]'): the ray executor is untested")
 
@@ -46,8 +51,7 @@ def test_ray_gives_the_local_table_through_the_object_store(local_ray, local_tab
     result = visnav("sweep", sweep_scenario, *GRID, "--executor", "ray", "-o", out)
     assert result.exit_code == 0, result.output
     assert "4 run(s) run, 0 found done" in result.stdout
-    for name in ("runs.csv", "summary.md"):
-        assert (out / name).read_bytes() == (local_table / name).read_bytes()
+    assert_same_tables(out, local_table)
     # the workers do not see DIR/cache: the memories went through the object store, the results are stored here
     assert not list((out / "cache").glob("memory-*.mcap")) and len(list((out / "cache").glob("run-*.json"))) == 4
 
@@ -57,7 +61,7 @@ def test_ray_with_a_shared_cache_builds_the_memories_there(local_ray, local_tabl
     cache.mkdir()
     result = visnav("sweep", sweep_scenario, *GRID, "--executor", "ray", "-j", "2", "--cache", cache, "-o", out)
     assert result.exit_code == 0, result.output
-    assert (out / "runs.csv").read_bytes() == (local_table / "runs.csv").read_bytes()
+    assert_same_runs_csv((out / "runs.csv").read_text(), (local_table / "runs.csv").read_text())
     assert len(list(cache.glob("memory-*.mcap"))) == 4
 
 
@@ -95,4 +99,4 @@ def test_a_sweep_joins_the_cluster_at_address(local_ray, local_table, sweep_scen
         [*command, "--executor", "ray", "--address", address], capture_output=True, text=True, timeout=300
     )
     assert done.returncode == 0, done.stderr
-    assert (out / "runs.csv").read_bytes() == (local_table / "runs.csv").read_bytes()
+    assert_same_runs_csv((out / "runs.csv").read_text(), (local_table / "runs.csv").read_text())

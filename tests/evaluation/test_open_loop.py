@@ -25,6 +25,8 @@ from visnav_cli.sim.world import WorldSpec
 from visnav_cli.sim.worldgen import landmarks_around_path
 from visnav_cli.vision.perception import FrontendConfig
 
+pytestmark = pytest.mark.numeric  # an images memory evaluated: features, RANSAC, control
+
 CAMERA = UnifiedCamera(192, 128, 1.5, 110.0, 110.0, 95.5, 63.5)
 PATH = build_path(
     PathSpec(start=(0.0, -1.0, 0.0), segments=(Segment("straight", length_m=1.6), Segment("arc", 1.5, 1.5, 25.0)))

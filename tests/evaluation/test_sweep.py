@@ -1,12 +1,19 @@
-"""The grid of a sweep: every seed of every cell, or paired (cell i with seed i only)."""
+"""The grid of a sweep: every seed of every cell, or paired (cell i with seed i only); the keys its
+results are stored under."""
 
 from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 
 from visnav_cli.errors import ConfigError
+from visnav_cli.evaluation.pipeline import memory_file
 from visnav_cli.evaluation.scenario import Scenario
-from visnav_cli.evaluation.sweep import Cell, Grid
+from visnav_cli.evaluation.sweep import Cell, Grid, RunTask, run_key
 from visnav_cli.io.config import REPO_ROOT, load
 from visnav_cli.io.scene import load_scene
 
@@ -25,3 +32,33 @@ def test_a_paired_grid_runs_each_cell_with_its_own_seed():
     assert [(c.index, s) for c, s in runs] == [(0, 7), (1, 3), (2, 9)]
     with pytest.raises(ConfigError, match="a paired grid needs a seed per cell, got 2 for 3"):
         Grid("g", (), CELLS, (7, 3), paired=True)
+
+
+#: The names a sweep stores a run's result and its memory under, printed by a process of its own.
+_KEYS = (
+    "from pathlib import Path; "
+    "from visnav_cli.evaluation.pipeline import memory_file; "
+    "from visnav_cli.evaluation.scenario import Scenario; "
+    "from visnav_cli.evaluation.sweep import RunTask, run_key; "
+    "from visnav_cli.io.config import REPO_ROOT, load; "
+    "from visnav_cli.io.scene import load_scene; "
+    "s = load(Scenario, REPO_ROOT / 'configs' / 'scenarios' / 'sim1-rtplus.yaml'); "
+    "scene = load_scene(s.world, s.path, s.camera); "
+    "print(run_key(RunTask(s, scene, 3, None, False, 'seed 3')), memory_file(s, scene, Path(), 3).name)"
+)
+
+
+def test_the_stored_results_keys_are_the_same_on_any_cpu():
+    """A sweep finds a run's stored result, and a worker its memory, by a key of the scenario, its
+    files' text, the seed and visnav's source: nothing a machine computes, so a process with
+    another OpenBLAS kernel and without OpenCV's AVX2/FMA3 code names them alike (a resumed sweep
+    reads back what other machines ran, whatever their last bits)."""
+    here = (
+        run_key(RunTask(SCENARIO, SCENE, 3, None, False, "seed 3")),
+        memory_file(SCENARIO, SCENE, Path(), 3).name,
+    )
+    env = {**os.environ, "OPENBLAS_CORETYPE": "Sandybridge", "OPENCV_CPU_DISABLE": "AVX2,FMA3"}
+    done = subprocess.run(
+        [sys.executable, "-c", _KEYS], capture_output=True, text=True, env=env, check=True, timeout=120
+    )
+    assert tuple(done.stdout.split()) == here

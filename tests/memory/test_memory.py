@@ -25,6 +25,8 @@ from visnav_cli.sim.teach import SIM_EPOCH_NS
 from visnav_cli.sim.world import WorldSpec
 from visnav_cli.vision.perception import Frontend, FrontendConfig, View
 
+pytestmark = pytest.mark.numeric  # key selection and the epipoles go through OpenCV and LAPACK
+
 SMALL = UnifiedCamera(160, 120, 1.2, 90.0, 90.0, 79.5, 59.5)
 PAPER = read_camera("paper-sim")
 CONTROL_NS = 20_000_000

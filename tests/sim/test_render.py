@@ -15,6 +15,8 @@ from visnav_cli.sim.render import Renderer, project_landmarks
 from visnav_cli.sim.texture import build_atlas, surface_texture
 from visnav_cli.sim.world import Wall, WorldSpec
 
+pytestmark = pytest.mark.numeric  # the renderer's numba kernels and cv2.remap
+
 ROOM = Wall(
     points=((-4.0, -4.0), (4.0, -4.0), (4.0, 5.0), (-4.0, 5.0)),
     height_m=2.5,

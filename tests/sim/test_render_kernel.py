@@ -1,5 +1,10 @@
 """Tests of the renderer's compiled loops (visnav_cli/sim/render_kernel.py): each against the numpy
-or OpenCV operations it replaces, and the whole renderer against the numpy renderer's bytes."""
+or OpenCV operations it replaces, and the whole renderer against the numpy renderer's bytes.
+
+The kernels' arithmetic is the project's own (numba contracts nothing, the fused multiply-adds are
+LLVM's exact fma), so their bytes are compared exactly on any CPU; the tests of the kernels'
+results are marked ``numeric`` (CI runs them once more under another OpenBLAS kernel and with
+OPENCV_CPU_DISABLE=AVX2,FMA3)."""
 
 from __future__ import annotations
 
@@ -23,25 +28,34 @@ from visnav_cli.sim.render import Renderer
 from visnav_cli.sim.world import WorldSpec
 
 #: SHA-256 of the renders of :func:`test_the_renderer_gives_the_numpy_renderers_bytes`, made by
-#: the renderer before its loops were compiled (numpy and OpenCV only, commit db4fbbb).
+#: the renderer before its loops were compiled (numpy and OpenCV only, commit db4fbbb, where
+#: OpenCV fused its multiply-adds). The kernels fuse them on every CPU, and the OpenCV calls left
+#: (remap, convertScaleAbs) gave these bytes too with OPENCV_CPU_DISABLE=AVX2,FMA3 and with
+#: AVX,AVX2,FMA3,AVX512F,AVX512-SKX,AVX512-CLX (SSE4.2 code only): no skip.
 NUMPY_RENDERER_DIGEST = "88ec8de63cecbbe402071f7967ddf710ede0fdb71a35269a5224e1362815ef5a"
 
 
 def _opencv_fuses() -> bool:
-    """Whether OpenCV's float32 ``scaleAdd`` is a fused multiply-add here (its AVX2/FMA3 code):
-    ``(1 + 2**-12)**2 - (1 + 2**-11)`` is 2**-24 fused and 0 with the product rounded first."""
+    """Whether OpenCV's float32 ``scaleAdd`` and ``addWeighted`` are both fused multiply-adds
+    here: ``(1 + 2**-12)**2 - (1 + 2**-11)`` is 2**-24 fused and 0 with the product rounded first.
+    Each has code of its own per CPU level: with OPENCV_CPU_DISABLE=AVX2,FMA3 on an AVX-512 CPU,
+    scaleAdd still runs fused AVX-512 code while addWeighted falls back to SSE and rounds."""
     a = np.full(64, 1 + 2**-12, np.float32)
-    return bool(cv2.scaleAdd(a, float(a[0]), np.full(64, -(1 + 2**-11), np.float32))[0] != 0.0)
+    b = np.full(64, -(1 + 2**-11), np.float32)
+    scale_add = cv2.scaleAdd(a, float(a[0]), b)[0]
+    add_weighted = cv2.addWeighted(a, float(a[0]), b, 1.0, 0.0)[0]
+    return bool(scale_add != 0.0 and add_weighted != 0.0)
 
 
-#: The numpy renderer's digest and OpenCV's arithmetic that the kernels reproduce are those of a
-#: CPU where OpenCV fuses multiply-adds; elsewhere OpenCV's own bytes differ (the kernels' do not).
+#: OpenCV's arithmetic that the kernels reproduce is that of a CPU where OpenCV fuses
+#: multiply-adds; elsewhere OpenCV's own bytes differ (the kernels' do not).
 needs_opencv_fma = pytest.mark.skipif(
-    not _opencv_fuses(), reason="OpenCV does not fuse float32 multiply-adds on this CPU (no AVX2/FMA3 dispatch)"
+    not _opencv_fuses(),
+    reason="OpenCV's float32 scaleAdd or addWeighted does not fuse multiply-adds here (no AVX2/FMA3 code dispatched)",
 )
 
 
-@needs_opencv_fma
+@pytest.mark.numeric
 def test_the_renderer_gives_the_numpy_renderers_bytes():
     # Two worlds (the room has lidded boxes), a narrow and a wide camera, poses on and off the
     # path; plain, with noise and gain, and with gain alone.
@@ -63,6 +77,7 @@ def test_the_renderer_gives_the_numpy_renderers_bytes():
 floats = st.floats(-1e3, 1e3, width=32)
 
 
+@pytest.mark.numeric
 @needs_opencv_fma
 @settings(max_examples=30, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), x=floats, z=floats, phi=st.floats(-7.0, 7.0))
@@ -94,6 +109,7 @@ def test_texture_coordinates_are_opencvs_arithmetic(seed, x, z, phi):
     np.testing.assert_array_equal(map_v[:n].view(np.int32), v.ravel().view(np.int32))
 
 
+@pytest.mark.numeric
 @settings(max_examples=30, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), gain=st.floats(0.0, 3.0), std=st.floats(0.0, 40.0))
 def test_scatter_adds_numpys_noise(seed, gain, std):
@@ -115,6 +131,7 @@ def test_scatter_adds_numpys_noise(seed, gain, std):
     np.testing.assert_array_equal(plain, expected)
 
 
+@pytest.mark.numeric
 def test_noise_keeps_numpys_precision_for_numpy_scalars():
     # numpy computes the noisy image in float64 when the gain or the noise std is a numpy float64
     # (float32 for Python numbers); a gain just above 1.5 puts odd grey levels' products on either
@@ -132,6 +149,7 @@ def test_noise_keeps_numpys_precision_for_numpy_scalars():
         np.testing.assert_array_equal(image.ravel(), expected)
 
 
+@pytest.mark.numeric
 @settings(max_examples=50, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), n_bins=st.integers(1, 12), width=st.integers(1, 9))
 def test_run_lengths_are_searchsorted_differences(seed, n_bins, width):
@@ -155,6 +173,7 @@ def test_run_lengths_are_searchsorted_differences(seed, n_bins, width):
     np.testing.assert_array_equal(lengths, np.diff(bounds, axis=1).ravel())
 
 
+@pytest.mark.numeric
 @settings(max_examples=30, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), phi=st.floats(-7.0, 7.0), layers=st.integers(1, 4))
 def test_ray_hits_and_nearest_hits_are_the_numpy_cast(seed, phi, layers):

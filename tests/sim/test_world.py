@@ -44,6 +44,7 @@ def paper():
     return world("paper-loop"), path("paper-loop")
 
 
+@pytest.mark.numeric  # the generator's distance transform and contours are OpenCV's
 def test_bundled_worlds_are_the_generator_output():
     # Deterministic generator and committed files in sync: rebuilding gives equal specs.
     assert world("paper-loop") == paper_loop_world(path("paper-loop"))

@@ -19,6 +19,8 @@ from visnav_cli.vision.epipolar import (
     kabsch_rotation,
 )
 
+pytestmark = pytest.mark.numeric  # the RANSAC, refit and Gauss-Newton solve through LAPACK
+
 PAPER = read_camera("paper-sim")
 THRESHOLD = default_threshold(PAPER)
 ESTIMATORS = sorted(MIN_MATCHES)

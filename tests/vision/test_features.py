@@ -14,6 +14,8 @@ from visnav_cli.errors import ConfigError, FeatureError
 from visnav_cli.io.config import build
 from visnav_cli.vision.features import FeatureConfig, Features, detect, match, normalise_patches
 
+pytestmark = pytest.mark.numeric  # Harris, ZNCC and ORB run OpenCV's SIMD code
+
 KINDS = ("harris-zncc", "orb")
 #: Position error tolerated per front end: Harris corners sit on pixels; ORB's coarse
 #: pyramid levels quantise keypoints to 1.2**7 ~ 3.6 px.

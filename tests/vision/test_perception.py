@@ -20,6 +20,8 @@ from visnav_cli.vision.features import FeatureConfig
 from visnav_cli.vision.measurement import centroid_error
 from visnav_cli.vision.perception import Frontend, FrontendConfig, true_epipoles
 
+pytestmark = pytest.mark.numeric  # views and relations go through OpenCV and LAPACK
+
 PAPER = read_camera("paper-sim")
 SMALL = UnifiedCamera(160, 120, 1.2, 90.0, 90.0, 79.5, 59.5)
 

@@ -15,7 +15,10 @@ included), its files, its seed and the code's digest (:func:`run_key`), as it en
 started again skips the runs whose results are there. A run that crashes, dies or times out is
 stored as failed with its error (and run again by the next sweep); one that raises a
 VisnavError (bad input) stops the sweep. The table and the summary are made from the stored
-results in grid order, so the same grid gives the same bytes whatever ran it and in what order.
+results in grid order, so the same results give the same bytes whatever order they ran in. The
+keys hold nothing a machine computes; the results do: machines with other OpenBLAS kernels or
+OpenCV builds give the same runs with other last bits in their figures, and a resumed sweep
+reads back what each machine gave.
 """
 
 from __future__ import annotations
