@@ -6,14 +6,12 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
 from visnav_cli.errors import ConfigError
-from visnav_cli.evaluation.pipeline import memory_file
 from visnav_cli.evaluation.scenario import Scenario
-from visnav_cli.evaluation.sweep import Cell, Grid, RunTask, run_key
+from visnav_cli.evaluation.sweep import Cell, Grid
 from visnav_cli.io.config import REPO_ROOT, load
 from visnav_cli.io.scene import load_scene
 
@@ -52,13 +50,16 @@ def test_the_stored_results_keys_are_the_same_on_any_cpu():
     """A sweep finds a run's stored result, and a worker its memory, by a key of the scenario, its
     files' text, the seed and visnav's source: nothing a machine computes, so a process with
     another OpenBLAS kernel and without OpenCV's AVX2/FMA3 code names them alike (a resumed sweep
-    reads back what other machines ran, whatever their last bits)."""
-    here = (
-        run_key(RunTask(SCENARIO, SCENE, 3, None, False, "seed 3")),
-        memory_file(SCENARIO, SCENE, Path(), 3).name,
-    )
-    env = {**os.environ, "OPENBLAS_CORETYPE": "Sandybridge", "OPENCV_CPU_DISABLE": "AVX2,FMA3"}
-    done = subprocess.run(
-        [sys.executable, "-c", _KEYS], capture_output=True, text=True, env=env, check=True, timeout=120
-    )
-    assert tuple(done.stdout.split()) == here
+    reads back what other machines ran, whatever their last bits). Both names come from fresh
+    processes, one a moment after the other: this process's code digest is the source as it was
+    when first asked (functools.cache), and the files may have changed since."""
+    settings = ("OPENBLAS_CORETYPE", "OPENCV_CPU_DISABLE")
+    plain = {k: v for k, v in os.environ.items() if k not in settings}
+    names = [
+        subprocess.run(
+            [sys.executable, "-c", _KEYS], capture_output=True, text=True, env=env, check=True, timeout=120
+        ).stdout.split()
+        for env in (plain, {**plain, "OPENBLAS_CORETYPE": "Sandybridge", "OPENCV_CPU_DISABLE": "AVX2,FMA3"})
+    ]
+    assert len(names[0]) == 2 and names[0][1].endswith(".mcap"), names[0]
+    assert names[1] == names[0]
