@@ -42,6 +42,7 @@ def steps_table(pose_true: np.ndarray, omega: np.ndarray, key_index: np.ndarray,
         guard=np.zeros(n, bool),
         switched=switched,
         usable=np.ones(n, bool),
+        recovered=np.zeros(n, bool),
     )
 
 

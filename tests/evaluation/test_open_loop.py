@@ -49,6 +49,7 @@ def steps_at(xz: np.ndarray, omega: np.ndarray, key_index: np.ndarray, v: float 
             "guard": False,
             "switched": False,
             "usable": True,
+            "recovered": False,
         }
         for k in range(n)
     ]

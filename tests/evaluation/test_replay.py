@@ -55,7 +55,7 @@ def sparse() -> VisualMemory:
 
 
 def config(kind: str = "rt+", **kwargs) -> ReplayConfig:
-    return ReplayConfig(controller=ControllerConfig(kind=kind), **kwargs)
+    return ReplayConfig(**{"controller": ControllerConfig(kind=kind), **kwargs})
 
 
 def test_the_room_loop_completes_within_5_cm(dense):
@@ -316,6 +316,21 @@ def test_coasting_completes_a_loop_with_most_frames_dropped(sparse):
     assert done.summary.lateral_rms_m < 1.5 * clean.summary.lateral_rms_m
 
 
+def test_key_recovery_heads_for_the_key_the_view_supports(sparse):
+    """Started 2.4 m along, heading for key 1 (1.4 m behind): the gate refuses its epipole and
+    the run is lost; with recovery over the next 2 keys, key 3 (0.6 m ahead; key 2 is behind
+    too) is found once, and the run completes, every key counted."""
+    runs = [
+        replay(sparse, WORLD, ROOM_LOOP, config(start_at_m=2.4, max_time_s=60.0, controller=controller), 0)[0]
+        for controller in (ControllerConfig(kind="rt+"), ControllerConfig(kind="rt+", recover_ahead=2))
+    ]
+    assert runs[0].summary.status == "lost" and runs[0].summary.recoveries == 0
+    s, steps = runs[1].summary, runs[1].steps
+    assert s.status == "completed" and s.recoveries == 1 and s.keys_reached == s.n_keys
+    (at,) = np.flatnonzero(steps.recovered)
+    assert steps.key_index[at] == 1 and steps.key_index[at + 1] == 3 and not steps.usable[at]
+
+
 def test_no_faults_is_the_default_and_the_same_faults_repeat(sparse):
     plain, _ = replay(sparse, WORLD, ROOM_LOOP, config(max_time_s=4.0), 2)
     default, _ = replay(sparse, WORLD, ROOM_LOOP, config(max_time_s=4.0, faults=FaultConfig()), 2)
@@ -435,6 +450,7 @@ POINTS_DEFAULT_PROFILE_READS_THE_TRUTH = (
         "images",
         "images, default profile",
         "points, coasting",
+        "points, recovery",
         pytest.param(
             "points, default profile",
             marks=pytest.mark.xfail(strict=True, raises=AssertionError, reason=POINTS_DEFAULT_PROFILE_READS_THE_TRUTH),
@@ -451,7 +467,8 @@ def test_the_loop_never_reads_the_truth(sparse, request, case):
     profile, profiled with the defaults at the start of the replay (which read the odometry's
     key spacing, the teach robot's own: only the true poses move); the same for the points
     memory, which has no odometry (a known failure, see the mark); the points memory with half
-    the frames dropped, coasting on the encoders' odometry (the robot's wheels, not its truth)."""
+    the frames dropped, coasting on the encoders' odometry (the robot's wheels, not its truth);
+    a start past two keys, which key recovery leaves behind."""
     rng = np.random.default_rng(3)
     spec = load(PathSpec, resolve_preset("room-loop", "paths"))
     memory, world, path, cfg = sparse, WORLD, ROOM_LOOP, config(noise_px=0.3, max_time_s=40.0)
@@ -463,6 +480,9 @@ def test_the_loop_never_reads_the_truth(sparse, request, case):
         memory = replace(memory, profile=None, profile_config=None)
     elif case == "points, coasting":  # half the frames dropped: the loop steers on the encoders' odometry
         cfg = coasting(1.5, 0.5, noise_px=0.3, max_time_s=40.0)
+    elif case == "points, recovery":  # 2.4 m along, heading for key 1 behind: recovery finds key 3
+        start = start_of(ROOM_LOOP.poses_at(np.array([2.4]))[0])
+        cfg = replace(cfg, controller=ControllerConfig(kind="rt+", recover_ahead=2))
     elif case == "relocalise":
         start = start_of(ROOM_LOOP.poses_at(np.array([5.2]))[0])
         cfg = replace(cfg, relocalise=True, max_time_s=20.0)
@@ -479,6 +499,8 @@ def test_the_loop_never_reads_the_truth(sparse, request, case):
     # each case is what it says: it drove past keys, profiled where it says, started where it says
     assert runs[0].steps.switched.sum() >= 2
     assert runs[0].settings["profile"] == ("default" if case.endswith("default profile") else "memory")
+    if case == "points, recovery":
+        assert runs[0].summary.recoveries == 1 and runs[0].summary.status == "completed"
     if case == "points, coasting":
         assert runs[0].summary.status == "completed" and np.count_nonzero(~runs[0].steps.usable) > 0.3 * len(
             runs[0].steps

@@ -51,6 +51,7 @@ def make_run(n_steps: int = 40, seed: int = 0) -> RunResult:
                 "guard": k % 10 > 7,
                 "switched": k % 10 == 9,
                 "usable": usable,
+                "recovered": False,
             }
         )
     summary = RunSummary(
@@ -195,7 +196,7 @@ def test_reading_something_else_is_one_error(tmp_path):
         read_run(other)
     with Ros2McapWriter(other) as out:  # a run of the format before /visnav/state moved to the map frame
         out.metadata("visnav", {"kind": "run", "format": "1"})
-    with pytest.raises(McapError, match="is a run of format '1'; this visnav reads 2 \\(replay it again\\)"):
+    with pytest.raises(McapError, match="is a run of format '1'; this visnav reads 3 \\(replay it again\\)"):
         read_run(other)
     with pytest.raises(McapError):
         read_run(tmp_path / "missing.mcap")

@@ -223,6 +223,7 @@ def curvature_run(target, drive: str) -> None:
             "guard": False,
             "switched": False,
             "usable": True,
+            "recovered": False,
         }
         for k, (pose, (v, key)) in enumerate(zip(poses, rows))
     ]

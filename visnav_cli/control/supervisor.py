@@ -157,6 +157,9 @@ class ControllerConfig:
     # last geometry carried by the odometry for up to this distance (m), then stop; 0: no coasting
     # (omega_t decays and lost_after_steps counts, the behaviour before coasting).
     coast_max_m: float = 0.0
+    # Key recovery (visnav_cli/control/recovery.py, run by the loop): a target whose epipole fails the
+    # gate is checked against the view with this many next keys and the previous one; 0: no recovery.
+    recover_ahead: int = 0
     hold_decay_s: float = 1.0  # on a step without a usable measurement omega_t decays with this time constant
     decel_mps2: float = 0.5
     switch_confirm_increments: int = 2
@@ -188,6 +191,7 @@ class ControllerConfig:
             ("min_inlier_fraction", 0 <= self.min_inlier_fraction < 1, "in [0, 1)"),
             ("lost_after_steps", self.lost_after_steps >= 1, ">= 1"),
             ("coast_max_m", 0 <= self.coast_max_m < math.inf, ">= 0 and finite"),
+            ("recover_ahead", self.recover_ahead >= 0, ">= 0"),
             ("hold_decay_s", self.hold_decay_s > 0, "> 0"),
             ("decel_mps2", self.decel_mps2 > 0, "> 0"),
             ("switch_confirm_increments", self.switch_confirm_increments >= 1, ">= 1"),
@@ -269,6 +273,7 @@ class Telemetry:
     lost_steps: int
     unusable: str = ""  # why the step's measurement did not steer, in words ("" when usable)
     coast_m: float = 0.0  # odometry distance (m) since the last usable measurement
+    gated: str = ""  # "behind" or "implausible": the key's epipole failed the gate (recovery.py may look elsewhere)
 
 
 _NEEDS = {
@@ -293,6 +298,12 @@ def _unusable(m: Measurement, config: ControllerConfig) -> str:
     if not math.isfinite(_signal(m, config)):
         missing.append(f"switching signal ({config.switching})")
     return f"no {', '.join(missing)}" if missing else ""
+
+
+def supports(m: Measurement, e_m: float, config: ControllerConfig) -> bool:
+    """Whether ``m``, made against a key whose memory epipole is ``e_m``, could steer towards it:
+    usable, the key ahead and where the memory expects it (the gate of a step before the guard)."""
+    return not _unusable(m, config) and _plausible(m, e_m, config)
 
 
 def _plausible(m: Measurement, e_m: float, config: ControllerConfig) -> bool:
@@ -390,6 +401,14 @@ def _stopped(state: ControllerState, status: Status, unusable: str = "") -> tupl
     return new_state, Command(state.v, state.omega), telemetry
 
 
+def recovered(state: ControllerState, key_index: int) -> ControllerState:
+    """The state after key recovery (:mod:`visnav_cli.control.recovery`) picked ``key_index``:
+    as after a switch to it, its reference pending, the rotation carried into it."""
+    return ControllerState(
+        key_index=key_index, v=state.v, omega=state.omega, omega_t=state.omega_t, carry=state.omega_t, law=state.omega_t
+    )
+
+
 def _decelerate(
     state: ControllerState, config: ControllerConfig, unusable: str = ""
 ) -> tuple[ControllerState, Command, Telemetry]:
@@ -437,10 +456,11 @@ def step(
     if usable and config.kind != "centroid":
         weight = _guard_weight(state, m, parallax_m_i if math.isfinite(parallax_m_i) else parallax0, config)
     guard = weight == 0.0
-    behind, plausible = False, True  # the key is behind the robot, before the guard has latched
+    behind, plausible, gated = False, True, ""  # the key is behind the robot, before the guard has latched
     if usable and epipolar and not guard:  # the gate: the epipole steers only where it is plausible
         behind, plausible = not m.key_ahead, _plausible(m, e_m_i, config)
         usable = plausible or weight < 1.0  # while the guard fades the law out, the hold still steers
+        gated = "" if usable else "behind" if behind else "implausible"
         if not usable:
             unusable = (
                 "the key behind the robot"
@@ -594,5 +614,6 @@ def step(
         lost_steps=lost_steps,
         unusable="" if usable else unusable,
         coast_m=coast_m,
+        gated=gated,
     )
     return new_state, Command(v, omega), telemetry

@@ -103,7 +103,8 @@ def summarize(
     :func:`lateral_errors`.
 
     - keys reached: the keys up to the start (the key before the first target: key 0, or
-      where a relocalised run starts) and one per switch, the last key's included;
+      where a relocalised run starts) and one per switch, the last key's included, plus the
+      keys a key recovery moved on by (less those it moved back);
     - ``key_passage_error_m[i]``: the signed lateral error at the step closest to key i among
       the steps heading for key i or, after the switch, key i + 1 (NaN for keys not reached);
     - |delta omega| between consecutive commands: "at switches" are the deltas into a switch
@@ -117,7 +118,9 @@ def summarize(
         _, lateral = lateral_errors(steps, path, key_poses)
     abs_lateral = np.abs(lateral)
     first_key = int(steps.key_index[0]) if len(steps) else 1
-    keys_reached = min(first_key + int(np.count_nonzero(steps.switched)), n_keys)
+    recovered = np.flatnonzero(steps.recovered[:-1])  # each changed the target: by the keys it moved on (or back)
+    jumps = int(np.sum(steps.key_index[recovered + 1] - steps.key_index[recovered]))
+    keys_reached = min(first_key + int(np.count_nonzero(steps.switched)) + jumps, n_keys)
     xz = steps.pose_true[:, :2]
     passage = np.full(n_keys, np.nan)
     for i in range(first_key - 1, keys_reached):
@@ -152,4 +155,5 @@ def summarize(
         controller=controller,
         mode=mode,
         seed=seed,
+        recoveries=int(np.count_nonzero(steps.recovered)),
     )

@@ -32,7 +32,7 @@ from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
-from visnav_cli.control import supervisor
+from visnav_cli.control import recovery, supervisor
 from visnav_cli.control.coast import OdometryStep
 from visnav_cli.control.supervisor import Command, ControllerConfig, Kind, Telemetry
 from visnav_cli.errors import ConfigError
@@ -209,7 +209,12 @@ def measure(frontend: Frontend, view: View | None, key: KeyImage, kind: Kind, rn
 
 
 def step_row(
-    stamp_ns: int, pose: tuple[float, float, float], command: Command, tel: Telemetry, m: Measurement
+    stamp_ns: int,
+    pose: tuple[float, float, float],
+    command: Command,
+    tel: Telemetry,
+    m: Measurement,
+    recovered: bool = False,
 ) -> dict[str, object]:
     """One :class:`~visnav_cli.evaluation.run.StepTable` row: a control period's stamp, the pose
     recorded with it, the command, the controller's telemetry and the measurement."""
@@ -231,6 +236,7 @@ def step_row(
         "guard": tel.guard,
         "switched": tel.switched,
         "usable": tel.usable,
+        "recovered": recovered,
     }
 
 
@@ -397,13 +403,21 @@ def replay(
         state, command, tel = supervisor.step(
             state, m, profile, c, true_d=true_d, omega_max=config.robot.omega_max, odometry=odometry
         )
+        recovered = False
+        if c.recover_ahead and view is not None and recovery.needs_recovery(tel):  # another key, from this view
+            tried = recovery.candidate_keys(state.key_index, len(memory), c.recover_ahead)
+            found = recovery.best_key(
+                [(j, measure(frontend, view, memory.keys[j], c.kind, ransac_rng)) for j in tried], profile.e_m, c
+            )
+            if found is not None:
+                state, recovered = supervisor.recovered(state, found), True
         done = state.status in ("completed", "lost")
         if not done:
             robot = sim_robot.step(robot, (command.v, command.omega), dt, config.robot, robot_rng)
             v_enc, omega_enc = sim_robot.read_encoders(robot, config.robot, odom_rng)
             odometry = OdometryStep(v_enc * dt, omega_enc * dt)
         t3 = time.perf_counter()
-        recorder.append(step_row(epoch_ns + stamp_ns, pose, command, tel, m))
+        recorder.append(step_row(epoch_ns + stamp_ns, pose, command, tel, m, recovered))
         times.extend((t1 - t0, t2 - t1, t3 - t2))
         last.update(tel, stamp_ns, m.n_inliers)
         if tel.switched and progress is not None:

@@ -23,7 +23,9 @@ class StepTable:
     ``key_index`` the key the step's measurement was made against; the controller's
     telemetry ``e_c``, ``e_d``, ``tracking_error``, ``omega_t``, ``omega_bar``; the
     perception's ``image_error_px`` (14), ``derotated_error_rad``, ``parallax_rad``,
-    ``n_inliers``; flags ``guard``, ``switched``, ``usable``. NaN where not measured.
+    ``n_inliers``; flags ``guard``, ``switched``, ``usable``, ``recovered`` (after the step
+    the loop's key recovery changed the target, :mod:`visnav_cli.control.recovery`). NaN where
+    not measured.
     """
 
     stamp_ns: np.ndarray
@@ -43,6 +45,7 @@ class StepTable:
     guard: np.ndarray
     switched: np.ndarray
     usable: np.ndarray
+    recovered: np.ndarray
 
     def __len__(self) -> int:
         return len(self.stamp_ns)
@@ -65,7 +68,7 @@ class StepTable:
         )
 
 
-_INT_FIELDS, _BOOL_FIELDS = ("stamp_ns", "key_index", "n_inliers"), ("guard", "switched", "usable")
+_INT_FIELDS, _BOOL_FIELDS = ("stamp_ns", "key_index", "n_inliers"), ("guard", "switched", "usable", "recovered")
 
 
 class StepRecorder:
@@ -127,6 +130,7 @@ class RunSummary:
     max_alpha_radps2: float = float("nan")
     end_reason: str = ""  # a lost or timed-out run: why, in words (see visnav_cli.evaluation.replay.end_reason)
     warning: str = ""  # a run that ended but tracked badly (lateral RMS above the replay's warn_rms_m)
+    recoveries: int = 0  # steps after which key recovery changed the target (StepTable.recovered)
 
     @property
     def completed(self) -> bool:

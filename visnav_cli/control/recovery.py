@@ -1,0 +1,42 @@
+"""Key recovery: when the target key's epipole fails the gate (the key behind the robot, or
+far from where the memory expects it), the loop relates the current view to the keys around
+the target and goes on with the one the view supports best.
+
+The gate (docs/method.md section 6) ends many a run where the robot is fine and only the
+target is wrong: it passed the key without the switch seeing it, or a key the memory placed
+close to the next one gives a degenerate epipole. The next ``ahead`` keys and the previous one
+are measured against the view (the caller does that, with its perception); the key whose
+measurement would pass the gate (:func:`~visnav_cli.control.supervisor.supports`) with the most
+inliers wins, the nearest ahead on a tie. Pure: no I/O, the measurements come in.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from visnav_cli.control.supervisor import ControllerConfig, Telemetry, supports
+from visnav_cli.vision.measurement import Measurement
+
+
+def needs_recovery(telemetry: Telemetry) -> bool:
+    """Whether a step's target failed the gate and the step did not switch (a passed key switches)."""
+    return bool(telemetry.gated) and not telemetry.switched and telemetry.status == "running"
+
+
+def candidate_keys(key_index: int, n_keys: int, ahead: int) -> tuple[int, ...]:
+    """The keys to try instead of ``key_index``, in order of preference: the next ``ahead``
+    keys, then the previous one (never key 0, where the repeat starts)."""
+    after = tuple(range(key_index + 1, min(key_index + 1 + ahead, n_keys)))
+    return after + ((key_index - 1,) if key_index - 1 >= 1 else ())
+
+
+def best_key(measured: Sequence[tuple[int, Measurement]], e_m: np.ndarray, config: ControllerConfig) -> int | None:
+    """The candidate key whose measurement the view supports best (most inliers, the first of
+    ``measured`` on a tie), or None when none passes the gate; ``e_m`` the memory's epipoles."""
+    best: tuple[int, int] | None = None
+    for key, m in measured:
+        if supports(m, float(e_m[key]), config) and (best is None or m.n_inliers > best[1]):
+            best = (key, m.n_inliers)
+    return None if best is None else best[0]
