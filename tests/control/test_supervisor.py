@@ -50,6 +50,9 @@ from visnav_cli.vision.measurement import Measurement
         {"k_centroid": -1.0},
         {"k_alpha": 0.0},
         {"k_beta": 1.0},
+        {"coast_max_m": -0.5},
+        {"coast_max_m": float("inf")},
+        {"recover_ahead": -1},
     ],
 )
 def test_bad_configs_raise(kwargs):

@@ -182,6 +182,7 @@ def run_file(tmp_path, x_m, z_m, status="completed", v=None, name="run.mcap"):
             "switched": False,
             "usable": True,
             "recovered": False,
+            "relocalised": False,
         }
         for k, (x, z) in enumerate(zip(x_m, z_m))
     ]

@@ -43,6 +43,7 @@ def steps_table(pose_true: np.ndarray, omega: np.ndarray, key_index: np.ndarray,
         switched=switched,
         usable=np.ones(n, bool),
         recovered=np.zeros(n, bool),
+        relocalised=np.zeros(n, bool),
     )
 
 

@@ -50,6 +50,7 @@ def steps_at(xz: np.ndarray, omega: np.ndarray, key_index: np.ndarray, v: float 
             "switched": False,
             "usable": True,
             "recovered": False,
+            "relocalised": False,
         }
         for k in range(n)
     ]

@@ -331,6 +331,30 @@ def test_key_recovery_heads_for_the_key_the_view_supports(sparse):
     assert steps.key_index[at] == 1 and steps.key_index[at + 1] == 3 and not steps.usable[at]
 
 
+def test_a_lost_run_relocalises_from_its_view_and_resumes(sparse):
+    """The start of the recovery test, without recovery: tracking is lost at key 1; with
+    resume_tries the stopped robot finds itself from its view (key 3 nearest, so it heads for
+    key 4), resumes and completes; the pause is counted, with its time."""
+    lost, _ = replay(sparse, WORLD, ROOM_LOOP, config(start_at_m=2.4, max_time_s=60.0), 0)
+    run, _ = replay(sparse, WORLD, ROOM_LOOP, config(start_at_m=2.4, max_time_s=60.0, resume_tries=3), 0)
+    assert lost.summary.status == "lost" and lost.summary.pauses == 0
+    s, steps = run.summary, run.steps
+    assert s.status == "completed" and s.pauses == 1 and s.keys_reached == s.n_keys
+    (at,) = np.flatnonzero(steps.relocalised)
+    assert steps.key_index[at - 1] == 1 and steps.key_index[at] == 4 and steps.v[at - 1] == 0
+    assert s.paused_s == pytest.approx(0.1)  # stopped at one period, relocalised at the next
+    assert run.settings["resume_tries"] == "3"
+
+
+def test_relocalising_gives_up_after_its_tries(sparse):
+    run, _ = replay(sparse, WORLD, ROOM_LOOP, config(faults=FaultConfig(drop_rate=1.0), resume_tries=3), 0)
+    s = run.summary
+    assert s.status == "lost" and s.pauses == 0 and s.end_reason.endswith("; relocalising failed 3 time(s)")
+    assert not np.any(run.steps.relocalised) and np.all(run.steps.v[-4:] == 0)
+    with pytest.raises(ConfigError, match="resume_tries must be >= 0, got -1"):
+        ReplayConfig(resume_tries=-1)
+
+
 def test_no_faults_is_the_default_and_the_same_faults_repeat(sparse):
     plain, _ = replay(sparse, WORLD, ROOM_LOOP, config(max_time_s=4.0), 2)
     default, _ = replay(sparse, WORLD, ROOM_LOOP, config(max_time_s=4.0, faults=FaultConfig()), 2)
@@ -451,6 +475,7 @@ POINTS_DEFAULT_PROFILE_READS_THE_TRUTH = (
         "images, default profile",
         "points, coasting",
         "points, recovery",
+        "points, resume",
         pytest.param(
             "points, default profile",
             marks=pytest.mark.xfail(strict=True, raises=AssertionError, reason=POINTS_DEFAULT_PROFILE_READS_THE_TRUTH),
@@ -468,7 +493,8 @@ def test_the_loop_never_reads_the_truth(sparse, request, case):
     key spacing, the teach robot's own: only the true poses move); the same for the points
     memory, which has no odometry (a known failure, see the mark); the points memory with half
     the frames dropped, coasting on the encoders' odometry (the robot's wheels, not its truth);
-    a start past two keys, which key recovery leaves behind."""
+    a start past two keys, which key recovery leaves behind, or from which the stopped robot
+    relocalises."""
     rng = np.random.default_rng(3)
     spec = load(PathSpec, resolve_preset("room-loop", "paths"))
     memory, world, path, cfg = sparse, WORLD, ROOM_LOOP, config(noise_px=0.3, max_time_s=40.0)
@@ -480,6 +506,9 @@ def test_the_loop_never_reads_the_truth(sparse, request, case):
         memory = replace(memory, profile=None, profile_config=None)
     elif case == "points, coasting":  # half the frames dropped: the loop steers on the encoders' odometry
         cfg = coasting(1.5, 0.5, noise_px=0.3, max_time_s=40.0)
+    elif case == "points, resume":  # lost at key 1 behind, relocalised from the stopped robot's view
+        start = start_of(ROOM_LOOP.poses_at(np.array([2.4]))[0])
+        cfg = replace(cfg, resume_tries=3)
     elif case == "points, recovery":  # 2.4 m along, heading for key 1 behind: recovery finds key 3
         start = start_of(ROOM_LOOP.poses_at(np.array([2.4]))[0])
         cfg = replace(cfg, controller=ControllerConfig(kind="rt+", recover_ahead=2))
@@ -499,6 +528,8 @@ def test_the_loop_never_reads_the_truth(sparse, request, case):
     # each case is what it says: it drove past keys, profiled where it says, started where it says
     assert runs[0].steps.switched.sum() >= 2
     assert runs[0].settings["profile"] == ("default" if case.endswith("default profile") else "memory")
+    if case == "points, resume":
+        assert runs[0].summary.pauses == 1 and runs[0].summary.status == "completed"
     if case == "points, recovery":
         assert runs[0].summary.recoveries == 1 and runs[0].summary.status == "completed"
     if case == "points, coasting":

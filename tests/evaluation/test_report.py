@@ -42,6 +42,7 @@ def synthetic_run(offset_m: float, controller: str, n_keys: int = 6, steps_per_k
                 "switched": (k % steps_per_key == steps_per_key - 1),
                 "usable": True,
                 "recovered": False,
+                "relocalised": False,
             }
         )
     rows[3]["e_c"] = np.nan  # a step without a measurement

@@ -52,6 +52,7 @@ def make_run(n_steps: int = 40, seed: int = 0) -> RunResult:
                 "switched": k % 10 == 9,
                 "usable": usable,
                 "recovered": False,
+                "relocalised": False,
             }
         )
     summary = RunSummary(

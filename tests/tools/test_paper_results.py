@@ -224,6 +224,7 @@ def curvature_run(target, drive: str) -> None:
             "switched": False,
             "usable": True,
             "recovered": False,
+            "relocalised": False,
         }
         for k, (pose, (v, key)) in enumerate(zip(poses, rows))
     ]

@@ -1,94 +1,31 @@
 """The controller's step supervisor, pure functions: one control period from a measurement to a
 command with RT (10), RT+ (11) or a baseline, the guard near the key, key switching (14) and
-lost tracking. The profile (12)-(13) is in :mod:`visnav_cli.control.profile`, the laws in
-:mod:`visnav_cli.control.laws` and the baselines in :mod:`visnav_cli.control.baselines`.
+lost tracking. What each does and why is docs/method.md, sections 6 and 7; the profile (12)-(13)
+is in :mod:`visnav_cli.control.profile`, the laws in :mod:`visnav_cli.control.laws`, the
+baselines in :mod:`visnav_cli.control.baselines`, and what visnav adds around the paper's loop
+beside this module: coasting on odometry (:mod:`visnav_cli.control.coast`, inside the step), key
+recovery and relocalisation after a loss (:mod:`visnav_cli.control.recovery`,
+:mod:`visnav_cli.control.relocalise`, which the replay loop runs with its perception).
 
-Conventions
------------
-- Unicycle (1): xdot = -v sin(phi), zdot = v cos(phi), phidot = omega. Positive omega turns
-  left; on a left arc e_m < 0 and omega_bar > 0 (k_m < 0).
-- ``e_c`` is the x coordinate of the current epipole on the normalised plane (alpha_x = 1),
-  measured against the current *target* key, so phi - psi = arctan(e_c) (5).
-- The distance d of (10) is SIGNED, d = z / cos(psi): negative while the robot approaches a
-  key ahead of it. With an unsigned d the feed-forward term has the wrong sign.
+Conventions: the unicycle (1), xdot = -v sin(phi), zdot = v cos(phi), phidot = omega, positive
+omega turning left (on a left arc e_m < 0 and omega_bar > 0, k_m < 0); ``e_c`` the x coordinate
+of the current epipole on the normalised plane (alpha_x = 1) against the current *target* key,
+so phi - psi = arctan(e_c) (5); the distance d of (10) SIGNED, d = z / cos(psi), negative while
+the robot approaches a key ahead of it (with an unsigned d the feed-forward term has the wrong
+sign).
 
-One control period
-------------------
-The replay loop does, every ``config.control_period_s``::
+One control period, as the replay loop does it every ``config.control_period_s``::
 
     m = Measurement(...)                      # matched against key state.key_index
     state, command, telemetry = step(state, m, profile, config)
     # drive the robot with command; stop when state.status in ("completed", "lost")
 
-Switch protocol
----------------
-A step's command is always computed from its own measurement and the key that measurement was
-made against (``telemetry.key_index``). When that measurement triggers a switch
-(``telemetry.switched``), ``new_state.key_index`` is the next key and its reference is
-*pending*: the caller measures against ``new_state.key_index`` on the next step, and that first
-usable measurement sets e_c(0) of (8) (the memory's e_m,i when that epipole is implausible) and
-starts the reference timer at t = 0. At t = 0, zeta = 0 and de_d/dt = 0, so with
-``distance="none"`` omega_t restarts at exactly 0: RT is continuous across the switch (the
-guard's fade, or the converged tracking, brings omega_t to 0 before it), and RT+ steps from
-omega_bar_i to omega_bar_i+1 (piece-wise constant by design). A switch that comes before omega_t
-has reached 0 (the robot passed the key, or the hold had not faded out) carries omega_t into
-the next key's reference (:func:`carried_reference`): the law then starts from that rotation
-and fades it out over ``hold_fade_s`` instead of stepping to 0. A switch
-at the last key ends the run: status "completed" and a zero command. The same protocol starts
-the run: ``initial_state(key)`` has a pending reference. Start with the first key *ahead* of the
-robot (key 1 when the robot stands at key 0).
-
-Switching (section 7) happens when the switching signal (``image_error`` (14) for
-``switching="image-error"``, ``derotated_error`` for ``"derotated"``) has increased over
-``switch_confirm_increments`` consecutive usable steps *and* the reference has reached zero
-(t >= tau_i), or at any time when a usable step's inlier count collapses below
-``collapse_fraction`` of this key's peak (peak and collapse counted on usable steps only, so a
-robot that never tracked a key, a dropped frame or a frame with almost no matches cannot
-cascade through the memory), or, for rt and rt+ before the guard, when the key is behind the
-robot (see below) once t >= tau_i: the robot passed it without the guard engaging (reason
-"passed").
-
-The guard near the key and smoothness
--------------------------------------
-Near the key the parallax vanishes and the epipole turns to noise. The guard never cuts the law:
-the epipole's weight w (``ControllerState.weight``) falls smoothly from 1 to 0 as the de-rotated
-parallax (the baseline's share, noise removed) falls from ``guard_fade`` times the guard's
-threshold to the threshold, by at most ``control_period_s / guard_fade_s`` per step, and never
-rises again before the switch (latched at 0). The threshold is ``guard_relative`` times the
-memory's parallax between the key and the one before it (``Profile.parallax_m``); below the
-noise floor (``guard_snr`` times the epipole's precision, residual / sqrt(inliers)) w falls at
-that rate whatever the ratio. The pose baseline blends nothing: its guard latches where the
-parallax reaches the threshold.
-omega_t = w law + (1 - w) hold, with the law (10) on the filtered epipole
-(:func:`_filtered_epipole`) and the hold ``k_heading`` times the heading error to the key (the
-yaw of the views' best-fit rotation, which needs no baseline; ``guard_hold="zero"``: 0). While
-w falls the law holds its last value (the epipole, ever less precise towards the key, steers no
-more: near the key pointing at it asks for an ever faster turn, and under noise the law
-amplified the epipole's noise); should the parallax rise again and w stall, the law is live
-again, and a key whose very first step is already in the fade keeps the live law. Once the
-guard has latched the hold fades out over ``hold_fade_s``, so omega_t ends at 0 at every key and
-restarts at 0 (RT's property); RT+ adds omega_bar (11).
-
-Lost tracking: a step is *usable* when the geometry is valid, ``n_inliers >= min_inliers`` and
-at least ``min_inlier_fraction`` of the matches, the fields the controller kind needs are finite
-and, for rt and rt+ before the guard has latched, the key is where the memory expects it: ahead
-of the robot (``Measurement.key_ahead``, the unit epipole's z > 0), with its bearing arctan(e_c)
-(phi - psi (5)) within ``max_epipole_deg`` of arctan(e_m,i), the key seen from the previous key.
-A robot following the path does not see its next key far from there, so such an epipole is a
-wrong estimate or the robot has left the path (a start off the path is within that: 0.5 m left
-and 20 deg turned puts key 1 47 deg off). While the guard fades (w < 1) an implausible epipole
-is expected (the parallax is small): the step stays usable, the hold steers and the law's last
-value decays. The ratio e_c = e_x / e_z alone does not tell a key ahead from a key behind: a
-robot driving away from its key, wrong matches steering it, sees as small an e_c as one driving
-towards it, and its switching signal increases as well, so without the test for a key ahead it
-kept "reaching" keys while it left the path (8 m with 60 % outlier matches). Every command is
-saturated at the robot's ``omega_max``. On a non-usable step omega_t decays with ``hold_decay_s`` (RT+
-towards omega_bar); after ``lost_after_steps`` consecutive non-usable steps the status becomes
-"stopping": v ramps down with ``decel_mps2`` and omega follows it in proportion (the robot
-stops on its current arc), measurements are ignored, and the status becomes "lost" when v
-reaches zero. With ``coast_max_m`` > 0 a non-usable step coasts instead (:mod:`visnav_cli.control.coast`,
-docs/method.md section 6): the law steers on the geometry the odometry carries, and the robot
-brakes once it has coasted that far.
+A step's command always comes from its own measurement and the key it was made against
+(``telemetry.key_index``). When that measurement triggers a switch (``telemetry.switched``),
+``new_state.key_index`` is the next key and its reference is pending: the next step measures
+against it, and its first usable measurement starts the reference (8). ``initial_state(key)``
+starts a run the same way: start with the first key *ahead* of the robot (key 1 when the robot
+stands at key 0).
 """
 
 from __future__ import annotations

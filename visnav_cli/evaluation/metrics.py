@@ -104,7 +104,7 @@ def summarize(
 
     - keys reached: the keys up to the start (the key before the first target: key 0, or
       where a relocalised run starts) and one per switch, the last key's included, plus the
-      keys a key recovery moved on by (less those it moved back);
+      keys a key recovery or a relocalisation moved on by (less those it moved back);
     - ``key_passage_error_m[i]``: the signed lateral error at the step closest to key i among
       the steps heading for key i or, after the switch, key i + 1 (NaN for keys not reached);
     - |delta omega| between consecutive commands: "at switches" are the deltas into a switch
@@ -118,8 +118,10 @@ def summarize(
         _, lateral = lateral_errors(steps, path, key_poses)
     abs_lateral = np.abs(lateral)
     first_key = int(steps.key_index[0]) if len(steps) else 1
-    recovered = np.flatnonzero(steps.recovered[:-1])  # each changed the target: by the keys it moved on (or back)
+    # a recovery changes the next step's target, a relocalisation its own: by the keys moved on (or back)
+    recovered, resumed = np.flatnonzero(steps.recovered[:-1]), np.flatnonzero(steps.relocalised[1:]) + 1
     jumps = int(np.sum(steps.key_index[recovered + 1] - steps.key_index[recovered]))
+    jumps += int(np.sum(steps.key_index[resumed] - steps.key_index[resumed - 1]))
     keys_reached = min(first_key + int(np.count_nonzero(steps.switched)) + jumps, n_keys)
     xz = steps.pose_true[:, :2]
     passage = np.full(n_keys, np.nan)

@@ -32,7 +32,7 @@ from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
-from visnav_cli.control import recovery, supervisor
+from visnav_cli.control import recovery, relocalise, supervisor
 from visnav_cli.control.coast import OdometryStep
 from visnav_cli.control.supervisor import Command, ControllerConfig, Kind, Telemetry
 from visnav_cli.errors import ConfigError
@@ -74,7 +74,10 @@ class ReplayConfig:
     Start-up: ``start_at_m`` (instead of ``start``) places the robot on the taught path at that
     arc length (m); ``start_offset`` (left m, deg) then moves it to the left of its heading and
     turns it. ``relocalise``: the first target is the key after the one that best matches the
-    first view (:func:`localise`) instead of key 1. ``faults``: what goes wrong in the loop.
+    first view (:func:`localise`) instead of key 1. ``resume_tries``: once tracking is lost and
+    the robot has stopped, it tries (one control period each, this many in the run) to
+    relocalise from its view (:func:`relocalise_after_loss`) and resumes from the key found;
+    0: a lost run ends. ``faults``: what goes wrong in the loop.
     """
 
     controller: ControllerConfig = field(default_factory=ControllerConfig)
@@ -89,6 +92,7 @@ class ReplayConfig:
     start_at_m: float | None = None
     start_offset: tuple[float, float] = (0.0, 0.0)
     relocalise: bool = False
+    resume_tries: int = 0
     faults: FaultConfig = field(default_factory=FaultConfig)
     warn_rms_m: float = 0.10  # a run whose lateral RMS exceeds this says so (RunSummary.warning)
 
@@ -100,6 +104,8 @@ class ReplayConfig:
                 raise ConfigError(f"{name} must be finite, got {getattr(self, name)}")
         if self.start_at_m is not None and self.start is not None:
             raise ConfigError("give start (a pose) or start_at_m (a distance along the path), not both")
+        if self.resume_tries < 0:
+            raise ConfigError(f"resume_tries must be >= 0, got {self.resume_tries}")
         if self.start_at_m is not None and not 0 <= self.start_at_m < math.inf:
             raise ConfigError(f"start_at_m must be >= 0, got {self.start_at_m}")
         for name in ("noise_px", "image_noise_std"):
@@ -188,7 +194,33 @@ def localise(frontend: Frontend, view: View, memory: VisualMemory, rng: np.rando
     shared = np.array([r.n_shared for r in relations])
     parallax = np.array([0.0 if r.epipolar is None else r.parallax_rad for r in relations])
     parallax[(shared < max(0.5 * shared.max(), 1))] = np.inf
-    return min(int(np.argmin(parallax)) + 1, len(memory) - 1), parallax
+    found = relocalise.next_after_nearest(parallax, shared)
+    return min(1, len(memory) - 1) if found is None else found, parallax
+
+
+def relocalise_after_loss(
+    frontend: Frontend,
+    view: View,
+    memory: VisualMemory,
+    last_key: int,
+    config: ControllerConfig,
+    rng: np.random.Generator,
+) -> int | None:
+    """The key a stopped robot resumes with from ``view`` (:mod:`visnav_cli.control.relocalise`):
+    searched around ``last_key``, then in the whole memory; None when no key shares
+    ``config.min_inliers`` features with the view or the key found fails the gate."""
+    assert memory.profile is not None  # the replay profiles it first
+    parallax, shared = np.full(len(memory), np.inf), np.zeros(len(memory), dtype=int)
+    for keys in relocalise.search_order(last_key, len(memory)):
+        for j in keys:
+            r = frontend.relate(view, memory.keys[j].view, rng)
+            shared[j], parallax[j] = r.n_shared, (0.0 if r.epipolar is None else r.parallax_rad)
+        found = relocalise.next_after_nearest(parallax, shared, config.min_inliers)
+        if found is not None and found >= 1:
+            m = measure(frontend, view, memory.keys[found], config.kind, rng)
+            if supervisor.supports(m, float(memory.profile.e_m[found]), config):
+                return found
+    return None
 
 
 def with_profile(memory: VisualMemory, frontend: Frontend, rng: np.random.Generator) -> tuple[VisualMemory, str]:
@@ -215,6 +247,7 @@ def step_row(
     tel: Telemetry,
     m: Measurement,
     recovered: bool = False,
+    relocalised: bool = False,
 ) -> dict[str, object]:
     """One :class:`~visnav_cli.evaluation.run.StepTable` row: a control period's stamp, the pose
     recorded with it, the command, the controller's telemetry and the measurement."""
@@ -237,6 +270,7 @@ def step_row(
         "switched": tel.switched,
         "usable": tel.usable,
         "recovered": recovered,
+        "relocalised": relocalised,
     }
 
 
@@ -386,6 +420,7 @@ def replay(
     odometry = OdometryStep(0.0, 0.0)  # the wheels' motion over the last period, as the encoders measure it
     recorder, times = StepRecorder(), array("d")  # columns, not per-step objects: a long run keeps its output only
     status, last = "timeout", LastUsable()
+    tries_left, lost_at_ns, paused_ns = config.resume_tries, 0, []  # relocalising after a loss
     for k in range(math.ceil(max_time_s / dt)):
         stamp_ns = k * dt_ns
         pose = robot.pose
@@ -396,10 +431,20 @@ def replay(
         if k == 0 and config.relocalise:  # where along the path? from the first view alone
             assert view is not None  # the first frame is never dropped
             state = supervisor.initial_state(localise(frontend, view, memory, ransac_rng)[0])
+        resumed = False
+        if state.status == "lost":  # stopped, tries left: where is it? (its last key first)
+            tries_left -= 1
+            found = (
+                None if view is None else relocalise_after_loss(frontend, view, memory, state.key_index, c, ransac_rng)
+            )
+            if found is not None:
+                state, resumed = supervisor.initial_state(found), True
+                paused_ns.append(stamp_ns - lost_at_ns)
         m = measure(frontend, view, memory.keys[state.key_index], c.kind, ransac_rng)
         t2 = time.perf_counter()
         # ABLATION; the oracle has true_keys (checked above)
         true_d = signed_distance(pose, cast(np.ndarray, true_keys)[state.key_index]) if c.distance == "oracle" else None
+        before = state.status
         state, command, tel = supervisor.step(
             state, m, profile, c, true_d=true_d, omega_max=config.robot.omega_max, odometry=odometry
         )
@@ -411,13 +456,15 @@ def replay(
             )
             if found is not None:
                 state, recovered = supervisor.recovered(state, found), True
-        done = state.status in ("completed", "lost")
+        if state.status == "lost" and before != "lost":
+            lost_at_ns = stamp_ns  # the robot has just stopped
+        done = state.status == "completed" or (state.status == "lost" and tries_left <= 0)
         if not done:
             robot = sim_robot.step(robot, (command.v, command.omega), dt, config.robot, robot_rng)
             v_enc, omega_enc = sim_robot.read_encoders(robot, config.robot, odom_rng)
             odometry = OdometryStep(v_enc * dt, omega_enc * dt)
         t3 = time.perf_counter()
-        recorder.append(step_row(epoch_ns + stamp_ns, pose, command, tel, m, recovered))
+        recorder.append(step_row(epoch_ns + stamp_ns, pose, command, tel, m, recovered, resumed))
         times.extend((t1 - t0, t2 - t1, t3 - t2))
         last.update(tel, stamp_ns, m.n_inliers)
         if tel.switched and progress is not None:
@@ -425,13 +472,22 @@ def replay(
         if done:
             status = state.status
             break
+    if status == "timeout" and state.status == "lost":  # time ran out while it tried to relocalise
+        status = "lost"
     steps = recorder.table()
     key_poses = metric_key_poses(memory)
     summary = summarize(steps, path, key_poses, status, c.kind, mode, seed)
     rms_high = summary.lateral_rms_m > config.warn_rms_m
     summary = replace(
         summary,
-        end_reason=end_reason(status, int(steps.key_index[-1]), len(memory), summary.duration_s, last),
+        end_reason=end_reason(status, int(steps.key_index[-1]), len(memory), summary.duration_s, last)
+        + (
+            f"; relocalising failed {failed} time(s)"
+            if (failed := config.resume_tries - tries_left - len(paused_ns))
+            else ""
+        ),
+        pauses=len(paused_ns),
+        paused_s=sum(paused_ns) / 1e9,
         warning=f"lateral RMS {100 * summary.lateral_rms_m:.1f} cm, above {100 * config.warn_rms_m:g} cm"
         if rms_high
         else "",

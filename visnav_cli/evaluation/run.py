@@ -24,7 +24,8 @@ class StepTable:
     telemetry ``e_c``, ``e_d``, ``tracking_error``, ``omega_t``, ``omega_bar``; the
     perception's ``image_error_px`` (14), ``derotated_error_rad``, ``parallax_rad``,
     ``n_inliers``; flags ``guard``, ``switched``, ``usable``, ``recovered`` (after the step
-    the loop's key recovery changed the target, :mod:`visnav_cli.control.recovery`). NaN where
+    the loop's key recovery changed the target, :mod:`visnav_cli.control.recovery`),
+    ``relocalised`` (the step resumed a lost run from the key it relocalised at). NaN where
     not measured.
     """
 
@@ -46,6 +47,7 @@ class StepTable:
     switched: np.ndarray
     usable: np.ndarray
     recovered: np.ndarray
+    relocalised: np.ndarray
 
     def __len__(self) -> int:
         return len(self.stamp_ns)
@@ -68,7 +70,10 @@ class StepTable:
         )
 
 
-_INT_FIELDS, _BOOL_FIELDS = ("stamp_ns", "key_index", "n_inliers"), ("guard", "switched", "usable", "recovered")
+_INT_FIELDS, _BOOL_FIELDS = (
+    ("stamp_ns", "key_index", "n_inliers"),
+    ("guard", "switched", "usable", "recovered", "relocalised"),
+)
 
 
 class StepRecorder:
@@ -131,6 +136,8 @@ class RunSummary:
     end_reason: str = ""  # a lost or timed-out run: why, in words (see visnav_cli.evaluation.replay.end_reason)
     warning: str = ""  # a run that ended but tracked badly (lateral RMS above the replay's warn_rms_m)
     recoveries: int = 0  # steps after which key recovery changed the target (StepTable.recovered)
+    pauses: int = 0  # stops after lost tracking that the run resumed from, relocalised (StepTable.relocalised)
+    paused_s: float = 0.0  # their time stopped, from the stop to the resume
 
     @property
     def completed(self) -> bool:

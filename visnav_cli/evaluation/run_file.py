@@ -68,7 +68,7 @@ ROBOT_PATH_TOPIC = "/robot/path"
 TF_STATIC_TOPIC = "/tf_static"
 KEY_POSES_TOPIC = "/visnav/key_poses"
 KEYS_TOPIC = "/visnav/keys"
-#: 2: /visnav/state carries the pose in the REP-103 map frame (1: the paper frame); 3: and ``recovered``.
+#: 2: /visnav/state carries the pose in the REP-103 map frame (1: the paper frame); 3: and ``recovered``, ``relocalised``.
 FORMAT_VERSION = "3"
 
 STATE = "visnav/msg/State"
@@ -93,6 +93,7 @@ _STATE_FIELDS = {
     "switched": "bool",
     "usable": "bool",
     "recovered": "bool",
+    "relocalised": "bool",
 }
 _DTYPES = {"uint32": np.int64, "int32": np.int64, "float64": np.float64, "bool": np.bool_}
 ros_msgs.register_msg(
