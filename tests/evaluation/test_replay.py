@@ -459,13 +459,6 @@ def start_of(pose) -> tuple[float, float, float]:
     return float(pose[0]), float(pose[1]), float(np.degrees(pose[2]))
 
 
-#: A points memory has no odometry: its default profile takes d_min from the keys' true poses
-#: (VisualMemory.known_spacing falls back to them), which in a simulation are the simulator's.
-POINTS_DEFAULT_PROFILE_READS_THE_TRUTH = (
-    "points mode's default profile: d_min from the keys' true poses (no odometry in a points memory)"
-)
-
-
 @pytest.mark.parametrize(
     "case",
     [
@@ -476,10 +469,7 @@ POINTS_DEFAULT_PROFILE_READS_THE_TRUTH = (
         "points, coasting",
         "points, recovery",
         "points, resume",
-        pytest.param(
-            "points, default profile",
-            marks=pytest.mark.xfail(strict=True, raises=AssertionError, reason=POINTS_DEFAULT_PROFILE_READS_THE_TRUTH),
-        ),
+        "points, default profile",
     ],
 )
 def test_the_loop_never_reads_the_truth(sparse, request, case):
@@ -491,7 +481,7 @@ def test_the_loop_never_reads_the_truth(sparse, request, case):
     from the first view; an images-mode memory, rendered views; the images memory without a
     profile, profiled with the defaults at the start of the replay (which read the odometry's
     key spacing, the teach robot's own: only the true poses move); the same for the points
-    memory, which has no odometry (a known failure, see the mark); the points memory with half
+    memory, whose simulated teach records odometry as the images-mode teach does; the points memory with half
     the frames dropped, coasting on the encoders' odometry (the robot's wheels, not its truth);
     a start past two keys, which key recovery leaves behind, or from which the stopped robot
     relocalises."""

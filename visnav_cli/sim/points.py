@@ -5,6 +5,7 @@ No images: the controller sees exactly the projected points (points mode).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from typing import cast
 
@@ -37,6 +38,29 @@ def key_arc_lengths(length_m: float, spacing_m: float | tuple[float, float], rng
         s.append(s[-1] + step)
 
 
+def teach_odometry(poses: np.ndarray, scale_error: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
+    """(n, 3) the wheel odometry (x m, z m, phi rad) of a robot driven through the key
+    ``poses`` (n, 3), dead-reckoned from its start: each key-to-key motion, in the frame of the
+    key before it, with its translation and rotation scaled by (1 + ``scale_error``) (v, omega:
+    the encoders' scale errors). Without error it is the motion itself, so the poses come back
+    exactly, as the images-mode teach's perfect encoders integrate the truth."""
+    if scale_error == (0.0, 0.0):
+        return np.array(poses, dtype=float)
+    out = np.array(poses, dtype=float)
+    c, s = np.cos(poses[:-1, 2]), np.sin(poses[:-1, 2])
+    dx, dz = np.diff(poses[:, 0]), np.diff(poses[:, 1])
+    ahead_x, ahead_z = (c * dx + s * dz) * (1 + scale_error[0]), (c * dz - s * dx) * (1 + scale_error[0])
+    turn = np.diff(poses[:, 2]) * (1 + scale_error[1])
+    for k in range(1, len(out)):  # each motion composed onto the odometry so far
+        co, so = math.cos(out[k - 1, 2]), math.sin(out[k - 1, 2])
+        out[k] = (
+            out[k - 1, 0] + co * ahead_x[k - 1] - so * ahead_z[k - 1],
+            out[k - 1, 1] + so * ahead_x[k - 1] + co * ahead_z[k - 1],
+            out[k - 1, 2] + turn[k - 1],
+        )
+    return out
+
+
 def points_memory(
     world: WorldSpec,
     path: TaughtPath,
@@ -48,11 +72,13 @@ def points_memory(
     frontend_config: FrontendConfig | None = None,
     build: Mapping[str, str] | None = None,
     attachments: Mapping[str, bytes] | None = None,
+    odometry_scale_error: tuple[float, float] = (0.0, 0.0),
 ) -> VisualMemory:
     """The paper's simulated memory: the world's landmarks seen from the path at the key
     positions of :func:`key_arc_lengths`, with Gaussian pixel noise of ``noise_px``, ids as
-    correspondences, and the path poses as (simulator) truth. Key i is stamped i seconds
-    after :data:`~visnav_cli.sim.teach.SIM_EPOCH_NS`.
+    correspondences, the path poses as (simulator) truth and the teach robot's wheel odometry
+    (:func:`teach_odometry`), as an images-mode teach log records it. Key i is stamped i
+    seconds after :data:`~visnav_cli.sim.teach.SIM_EPOCH_NS`.
     Walls do not hide points (the paper's scene is points only).
     """
     if not world.landmarks:
@@ -63,7 +89,9 @@ def points_memory(
     frontend_config = FrontendConfig() if frontend_config is None else frontend_config
     frontend = Frontend(camera, frontend_config)
     keys: list[KeyImage] = []
-    for i, pose in enumerate(path.poses_at(key_arc_lengths(path.length_m, spacing_m, spacing_rng))):
+    poses = path.poses_at(key_arc_lengths(path.length_m, spacing_m, spacing_rng))
+    odom_poses = teach_odometry(poses, odometry_scale_error)
+    for i, pose in enumerate(poses):
         uv_px, ids, valid = project_landmarks(world, pose, camera, camera_height_m)
         uv_px, ids = uv_px[valid], ids[valid]
         if noise_px > 0:
@@ -71,7 +99,9 @@ def points_memory(
         view = frontend.view_from_points(uv_px, ids)
         shared = frontend.relate(view, keys[-1].view, ransac_rng).n_shared if keys else 0
         true_pose = (float(pose[0]), float(pose[1]), float(pose[2]))
-        keys.append(KeyImage(i, SIM_EPOCH_NS + i * POINTS_KEY_PERIOD_NS, view, true_pose=true_pose, shared=shared))
+        odom_pose = (float(odom_poses[i, 0]), float(odom_poses[i, 1]), float(odom_poses[i, 2]))
+        stamp_ns = SIM_EPOCH_NS + i * POINTS_KEY_PERIOD_NS
+        keys.append(KeyImage(i, stamp_ns, view, true_pose=true_pose, odom_pose=odom_pose, shared=shared))
     return VisualMemory(
         camera, "points", tuple(keys), frontend_config, dict(build or {}), attachments=dict(attachments or {})
     )
