@@ -46,15 +46,16 @@ def test_no_key_wins_that_the_gate_would_refuse(m):
     assert recovery.best_key([(2, m)], E_M, CONFIG) is None
 
 
-def telemetry(gated: str, switched: bool = False, status: str = "running") -> Telemetry:
+def telemetry(gated: str, switched: bool = False, status: str = "running", lost: int = 5) -> Telemetry:
     nan = float("nan")
     return Telemetry(
-        1, nan, nan, nan, nan, nan, nan, nan, nan, 0.3, 0.0, False, False, 1.0, switched, "", status, 0, gated=gated
+        1, nan, nan, nan, nan, nan, nan, nan, nan, 0.3, 0.0, False, False, 1.0, switched, "", status, lost, gated=gated
     )
 
 
-def test_only_a_gated_step_that_did_not_switch_looks_for_another_key():
+def test_only_a_target_gated_for_a_while_that_did_not_switch_looks_for_another_key():
     assert recovery.needs_recovery(telemetry("behind")) and recovery.needs_recovery(telemetry("implausible"))
     assert not recovery.needs_recovery(telemetry(""))
     assert not recovery.needs_recovery(telemetry("behind", switched=True))  # passed: it switched already
     assert not recovery.needs_recovery(telemetry("behind", status="stopping"))
+    assert not recovery.needs_recovery(telemetry("implausible", lost=recovery.PERSISTENT_STEPS - 1))  # not yet

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from tests.evaluation.run_rows import blind_row
 from visnav_cli.errors import ConfigError
 from visnav_cli.evaluation.autonomy import (
     AutonomyPart,
@@ -166,26 +167,7 @@ def run_file(tmp_path, x_m, z_m, status="completed", v=None, name="run.mcap"):
 
     nan = float("nan")
     v = np.full(len(x_m), 0.3) if v is None else np.asarray(v, dtype=float)
-    rows = [
-        {
-            "stamp_ns": k * 100_000_000,
-            "pose_true": (float(x), float(z), 0.0),
-            "v": float(v[k]),
-            "omega": 0.0,
-            "key_index": 1,
-            **dict.fromkeys(
-                ("e_c", "e_d", "tracking_error", "omega_t", "omega_bar", "image_error_px", "derotated_error_rad"), nan
-            ),
-            "parallax_rad": nan,
-            "n_inliers": 0,
-            "guard": False,
-            "switched": False,
-            "usable": True,
-            "recovered": False,
-            "relocalised": False,
-        }
-        for k, (x, z) in enumerate(zip(x_m, z_m))
-    ]
+    rows = [blind_row(k, (float(x), float(z), 0.0), float(v[k]), 1) for k, (x, z) in enumerate(zip(x_m, z_m))]
     summary = RunSummary(status, 2, 2, nan, nan, nan, (nan, nan), nan, nan, nan, 0.1 * len(rows), "rt+", "points", 0)
     taught = np.stack([np.zeros(201), np.linspace(0.0, PATH_M, 201)], axis=1)
     keys = np.array([[0.0, 0.0, 0.0], [0.0, PATH_M, 0.0]])  # the two ends: every step searches the whole path

@@ -12,6 +12,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from tests.evaluation.run_rows import blind_row
 from visnav_cli.evaluation.pipeline import sweep_document
 from visnav_cli.evaluation.run import RunSummary
 from visnav_cli.evaluation.run_file import write_summary_json
@@ -199,7 +200,7 @@ def curvature_run(target, drive: str) -> None:
     def ahead(s):
         return np.abs(path.curvature_at(s + np.linspace(0.0, 1.0, 11))).mean()
 
-    rng, s, rows, nan = np.random.default_rng(0), [0.0], [], float("nan")
+    rng, s, rows = np.random.default_rng(0), [0.0], []
     keys_s = np.arange(0.0, path.length_m, 1.0)  # a key every metre, the step heading for the next
     while s[-1] < path.length_m - 1.0:
         slowing = 0.4 - 0.2 * ahead(s[-1])
@@ -208,26 +209,7 @@ def curvature_run(target, drive: str) -> None:
         rows.append((commanded, min(int(np.searchsorted(keys_s, s[-1], side="right")), len(keys_s) - 1)))
         s.append(s[-1] + 0.1 * driven)
     poses = path.poses_at(np.array(s[:-1]))
-    step_rows = [
-        {
-            "stamp_ns": k * 100_000_000,
-            "pose_true": tuple(pose),
-            "v": float(v),
-            "omega": 0.0,
-            "key_index": key,
-            **dict.fromkeys(
-                ("e_c", "e_d", "tracking_error", "omega_t", "omega_bar", "image_error_px", "derotated_error_rad"), nan
-            ),
-            "parallax_rad": nan,
-            "n_inliers": 0,
-            "guard": False,
-            "switched": False,
-            "usable": True,
-            "recovered": False,
-            "relocalised": False,
-        }
-        for k, (pose, (v, key)) in enumerate(zip(poses, rows))
-    ]
+    step_rows = [blind_row(k, tuple(pose), float(v), key) for k, (pose, (v, key)) in enumerate(zip(poses, rows))]
     run = RunResult(StepTable.from_rows(step_rows), BASE, path.sample(0.1)[:, :2], path.poses_at(keys_s), {})
     target.parent.mkdir(parents=True, exist_ok=True)
     write_run(target, run)

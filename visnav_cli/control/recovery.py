@@ -19,10 +19,22 @@ import numpy as np
 from visnav_cli.control.supervisor import ControllerConfig, Telemetry, supports
 from visnav_cli.vision.measurement import Measurement
 
+#: The gate must have failed for this many consecutive periods: a start off the path, a few
+#: outlier frames or a key passed a little early give gated steps that coasting rides out, and
+#: a key taken on one frame's support was often the wrong one (in the autonomy study's points
+#: runs, recovering on the first gated step drove many a run out of the 0.5 m envelope).
+PERSISTENT_STEPS = 5
+
 
 def needs_recovery(telemetry: Telemetry) -> bool:
-    """Whether a step's target failed the gate and the step did not switch (a passed key switches)."""
-    return bool(telemetry.gated) and not telemetry.switched and telemetry.status == "running"
+    """Whether the target has failed the gate for PERSISTENT_STEPS periods in a row (the last
+    one too) and the step did not switch (a passed key switches)."""
+    return (
+        bool(telemetry.gated)
+        and telemetry.lost_steps >= PERSISTENT_STEPS
+        and not telemetry.switched
+        and telemetry.status == "running"
+    )
 
 
 def candidate_keys(key_index: int, n_keys: int, ahead: int) -> tuple[int, ...]:
