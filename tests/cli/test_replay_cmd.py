@@ -154,7 +154,7 @@ def test_a_memory_without_profile_is_profiled_with_the_defaults_saying_so(tmp_pa
     assert result.exit_code == 4, result.output  # the time ran out: outputs written, its own code
     lines = result.stderr.splitlines()
     assert len(lines) == 2 and lines[0].startswith("visnav: warning: ") and "no profile" in lines[0]
-    assert "defaults (d_min 0.80 m (0.8 x the median key spacing, 1.00 m, from the keys' recorded poses)" in lines[0]
+    assert "defaults (d_min 0.80 m (0.8 x the median key spacing, 1.00 m, from odometry)" in lines[0]
     assert lines[1].startswith("visnav: time ran out at key 1 of 10 after 1.9 s: the last step was usable; ")
     assert read_run(tmp_path / "run.mcap").settings["profile"] == "default"
 

@@ -188,7 +188,7 @@ def test_what_cannot_be_replayed_is_refused(sparse):
         replay(replace(sparse, build={}), WORLD, ROOM_LOOP, config(), 0)
     with pytest.raises(ConfigError, match="camera_height_m is not a number"):
         replay(replace(sparse, build={"camera_height_m": "tall"}), WORLD, ROOM_LOOP, config(), 0)
-    blind = replace(sparse, keys=tuple(replace(k, true_pose=None) for k in sparse.keys))
+    blind = replace(sparse, keys=tuple(replace(k, true_pose=None, odom_pose=None) for k in sparse.keys))
     with pytest.raises(ConfigError, match="no key poses to start from"):
         replay(blind, WORLD, ROOM_LOOP, config(), 0)
     with pytest.raises(ConfigError, match="oracle"):

@@ -211,7 +211,9 @@ def test_profile_on_an_arc():
         np.testing.assert_allclose(e_m[1:], exact, atol=tolerance)
         assert abs(np.mean(e_m[1:]) - exact) < mean_tolerance
         assert abs(exact + kappa * d / 2) < 3e-3  # the paper's approximation
-        expected = velocity_profile(e_m, config)
+        # the odometry's key spacing (the chords, 0.495 m) caps the timing's distance below d_min
+        expected = velocity_profile(e_m, config, spacing_m=memory.spacing_m("odom"))
+        assert np.all(expected.tau[1:] < d / expected.v[1:])
         for name in ("v", "omega_bar", "tau", "k_c"):
             np.testing.assert_array_equal(getattr(profiled.profile, name), getattr(expected, name))
         assert np.all(profiled.profile.omega_bar[1:] > 0)  # a left arc: turn left
@@ -259,7 +261,7 @@ def test_default_profile_takes_d_min_from_the_key_spacing_or_says_why_not():
     config, how = default_profile_config(memory)
     assert config.d_min == pytest.approx(0.8 * np.median(memory.spacing_m("true")[1:]))
     assert how.startswith(f"d_min {config.d_min:.2f} m (0.8 x the median key spacing, ")
-    bare = replace(memory, keys=tuple(replace(k, true_pose=None) for k in memory.keys))
+    bare = replace(memory, keys=tuple(replace(k, true_pose=None, odom_pose=None) for k in memory.keys))
     assert default_profile_config(bare) == (
         ProfileConfig(),
         "d_min 0.8 m (the memory has no key spacing to take it from)",
@@ -281,7 +283,7 @@ def test_points_memory_keys_are_projections_at_the_chosen_positions():
     world, path = arc_world(np.random.default_rng(0)), arc_path()
     memory = points_memory(world, path, PAPER, 1.0, 0.0, np.random.default_rng(0))
     np.testing.assert_allclose(memory.poses("true"), path.poses_at(np.arange(5.0)))
-    assert memory.poses("odom") is None and memory.mode == "points"
+    assert np.array_equal(memory.poses("odom"), memory.poses("true")) and memory.mode == "points"  # perfect encoders
     assert [k.stamp_ns for k in memory.keys] == [SIM_EPOCH_NS + i * 1_000_000_000 for i in range(5)]
     assert all(k.gray is None and len(k.view) > 100 for k in memory.keys)
     assert all(k.shared >= 50 for k in memory.keys[1:])
