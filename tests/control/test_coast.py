@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from tests.control.loop import advance, epipole, memory_profile, relative
@@ -27,12 +27,15 @@ DT = 0.1
 def test_the_carried_epipole_is_the_epipole_after_the_motion(x, z, phi, v, omega):
     """A key seen at (x, z, phi) (the robot in the key's frame), the robot drives one period of
     (v, omega): the carried epipole's bearing is the exact one's, to the chord's error along
-    the arc (relative (omega dt)^2 / 24 of the step, far below 1e-4 rad here)."""
+    the arc (relative (omega dt)^2 / 24 of the step, far below 1e-4 rad here), wherever both
+    bearings are within MAX_BEARING_RAD of the axis."""
     before = relative((x, z, phi), (0.0, 0.0, 0.0))
     after = relative(advance((x, z, phi), v, omega, DT), (0.0, 0.0, 0.0))
     e_c, range_m = epipole(*before), math.hypot(x, z)
     carried, carried_range = coast.carried_epipole(e_c, range_m, v * DT, omega * DT)
     exact = epipole(*after)
+    # within the bound a carried bearing keeps (beyond it, the key's side: the next test)
+    assume(max(abs(math.atan(e_c)), abs(math.atan(exact))) < coast.MAX_BEARING_RAD)
     assert math.atan(carried) == pytest.approx(math.atan(exact), abs=1e-4)
     assert carried_range == pytest.approx(math.hypot(after[0], after[1]), abs=1e-4)
 
