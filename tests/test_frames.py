@@ -9,6 +9,7 @@ from hypothesis.extra.numpy import arrays
 
 from visnav_cli.frames import (
     cam2world_rotation,
+    key2world_pose,
     offset_pose,
     paper2ros_points,
     paper2ros_xy,
@@ -130,6 +131,14 @@ def test_world2key_pose_puts_the_key_at_the_origin_and_ahead_on_plus_z():
     np.testing.assert_allclose(world2key_pose(ahead, key), [0.0, 1.0, 0.1], atol=1e-12)
     poses = np.stack([key, ahead])
     np.testing.assert_array_equal(world2key_pose(poses, key)[1], world2key_pose(ahead, key))  # broadcast
+
+
+@given(finite, finite, angles, finite, finite, angles)
+def test_key2world_pose_inverts_world2key_pose(x, z, phi, key_x, key_z, key_phi):
+    pose, key = np.array([x, z, phi]), np.array([key_x, key_z, key_phi])
+    np.testing.assert_allclose(
+        key2world_pose(world2key_pose(pose, key), key), pose, atol=1e-9 * (1 + np.abs(pose).max() + np.abs(key).max())
+    )
 
 
 @given(finite, finite, angles, st.floats(-5.0, 5.0), st.floats(-90.0, 90.0))

@@ -79,6 +79,15 @@ def world2key_pose(pose_world: npt.ArrayLike, key_pose_world: npt.ArrayLike) -> 
     return np.stack([c * dx + s * dz, -s * dx + c * dz, pose[..., 2] - key[..., 2]], axis=-1)
 
 
+def key2world_pose(pose_key: npt.ArrayLike, key_pose_world: npt.ArrayLike) -> np.ndarray:
+    """The inverse of :func:`world2key_pose`: (..., 3) poses in the frame of the key pose
+    (..., 3) -> the same poses in the world frame."""
+    pose, key = np.asarray(pose_key, dtype=float), np.asarray(key_pose_world, dtype=float)
+    c, s = np.cos(key[..., 2]), np.sin(key[..., 2])
+    x, z = pose[..., 0], pose[..., 1]
+    return np.stack([key[..., 0] + c * x - s * z, key[..., 1] + s * x + c * z, key[..., 2] + pose[..., 2]], axis=-1)
+
+
 def offset_pose(
     pose: tuple[float, float, float] | np.ndarray, left_m: float, turn_deg: float
 ) -> tuple[float, float, float]:

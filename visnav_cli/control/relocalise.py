@@ -18,15 +18,19 @@ import numpy as np
 NEAR_KEYS = 3
 
 
+def candidate_parallax(parallax_rad: np.ndarray, n_shared: np.ndarray, min_shared: int = 1) -> np.ndarray:
+    """The keys' parallax, inf for the keys that share fewer than half the best count of
+    features with the view or fewer than ``min_shared`` (keys not related carry ``n_shared`` 0)."""
+    return np.where(n_shared >= max(0.5 * float(n_shared.max()), min_shared), parallax_rad, np.inf)
+
+
 def next_after_nearest(parallax_rad: np.ndarray, n_shared: np.ndarray, min_shared: int = 1) -> int | None:
     """The key to head for: the one after the key nearest to the view (least parallax; the
-    earliest on a tie) among the keys sharing at least half the best count of features and at
-    least ``min_shared``; the last key heads for itself. None when no key shares enough.
-    Keys not related carry ``n_shared`` 0."""
-    enough = max(0.5 * float(n_shared.max()), min_shared)
-    if n_shared.max() < enough:
+    earliest on a tie) among the :func:`candidate_parallax` keys; the last key heads for
+    itself. None when no key shares enough."""
+    parallax = candidate_parallax(parallax_rad, n_shared, min_shared)
+    if np.all(np.isinf(parallax)):
         return None
-    parallax = np.where(n_shared >= enough, parallax_rad, np.inf)
     return min(int(np.argmin(parallax)) + 1, len(parallax_rad) - 1)
 
 

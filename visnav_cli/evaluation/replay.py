@@ -193,9 +193,8 @@ def localise(frontend: Frontend, view: View, memory: VisualMemory, rng: np.rando
     relations = [frontend.relate(view, key.view, rng) for key in memory.keys]
     shared = np.array([r.n_shared for r in relations])
     parallax = np.array([0.0 if r.epipolar is None else r.parallax_rad for r in relations])
-    parallax[(shared < max(0.5 * shared.max(), 1))] = np.inf
     found = relocalise.next_after_nearest(parallax, shared)
-    return min(1, len(memory) - 1) if found is None else found, parallax
+    return min(1, len(memory) - 1) if found is None else found, relocalise.candidate_parallax(parallax, shared)
 
 
 def relocalise_after_loss(

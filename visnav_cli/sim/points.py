@@ -5,7 +5,6 @@ No images: the controller sees exactly the projected points (points mode).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from typing import cast
 
@@ -13,6 +12,7 @@ import numpy as np
 
 from visnav_cli.camera.model import CentralCamera
 from visnav_cli.errors import ConfigError, MemoryBuildError
+from visnav_cli.frames import key2world_pose, world2key_pose
 from visnav_cli.memory.visual_memory import KeyImage, VisualMemory
 from visnav_cli.sim.paths import TaughtPath
 from visnav_cli.sim.render import CAMERA_HEIGHT_M, project_landmarks
@@ -46,18 +46,10 @@ def teach_odometry(poses: np.ndarray, scale_error: tuple[float, float] = (0.0, 0
     exactly, as the images-mode teach's perfect encoders integrate the truth."""
     if scale_error == (0.0, 0.0):
         return np.array(poses, dtype=float)
+    motions = world2key_pose(poses[1:], poses[:-1]) * np.array([*(1 + scale_error[0],) * 2, 1 + scale_error[1]])
     out = np.array(poses, dtype=float)
-    c, s = np.cos(poses[:-1, 2]), np.sin(poses[:-1, 2])
-    dx, dz = np.diff(poses[:, 0]), np.diff(poses[:, 1])
-    ahead_x, ahead_z = (c * dx + s * dz) * (1 + scale_error[0]), (c * dz - s * dx) * (1 + scale_error[0])
-    turn = np.diff(poses[:, 2]) * (1 + scale_error[1])
-    for k in range(1, len(out)):  # each motion composed onto the odometry so far
-        co, so = math.cos(out[k - 1, 2]), math.sin(out[k - 1, 2])
-        out[k] = (
-            out[k - 1, 0] + co * ahead_x[k - 1] - so * ahead_z[k - 1],
-            out[k - 1, 1] + so * ahead_x[k - 1] + co * ahead_z[k - 1],
-            out[k - 1, 2] + turn[k - 1],
-        )
+    for k, motion in enumerate(motions, start=1):  # each motion composed onto the odometry so far
+        out[k] = key2world_pose(motion, out[k - 1])
     return out
 
 
