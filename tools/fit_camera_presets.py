@@ -5,8 +5,10 @@ The rays are those of every 8th pixel (in u and v) that the unified camera sees 
 FIT_MAX_DEG of its axis (its corners reach 131 deg, beyond its calibrated region, where the
 double sphere and EUCM models cannot follow it); each model's parameters minimise the
 distance (px) between those pixels and where the model projects their rays
-(Levenberg-Marquardt on a numerical Jacobian). Deterministic: running it again
-rewrites identical files. Usage::
+(Levenberg-Marquardt on a numerical Jacobian). Deterministic on one machine: running it again
+rewrites identical files. On a CPU of another kind the LAPACK solves round differently and the
+parameters move in their last digits (about the 10th significant one);
+``tests/tools/test_fit_camera_presets.py`` compares them with a relative tolerance for that. Usage::
 
     .venv/bin/python tools/fit_camera_presets.py [OUTPUT_DIR]
 """
