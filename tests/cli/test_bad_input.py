@@ -132,6 +132,8 @@ class Inputs:
             "mono8",
         )
         self.teach_cut = self._bytes("teach-cut.mcap", self.teach.read_bytes()[:100_000])  # inside its one chunk
+        header_end = 8 + 9 + int.from_bytes(self.teach.read_bytes()[9:17], "little")  # magic, opcode, length
+        self.header_cut = self._bytes("header-cut.mcap", self.teach.read_bytes()[:header_end])
         self.raw_cut = self._bytes("raw-cut.mcap", raw.read_bytes()[: raw.stat().st_size * 9 // 10])  # 2nd chunk
         grays = [f.gray for f in iter_images(self.teach)]
         self.corrupt = self._png_log("corrupt.mcap", grays, {len(grays) // 2})
@@ -467,10 +469,17 @@ ROWS: tuple[Row, ...] = (
     Row(
         "inspect",
         "truncated MCAP",
-        "a log cut inside its only chunk: what precedes is shown",
+        "a log cut inside its only chunk: what precedes (its metadata) is shown",
         cmd("inspect", F.teach_cut),
         "is truncated or damaged near byte",
         exit_code=0,
+    ),
+    Row(
+        "inspect",
+        "truncated MCAP",
+        "a log cut right after its header: no record to show",
+        cmd("inspect", F.header_cut),
+        "and nothing before it can be read",
     ),
     # ---- simulate teach -------------------------------------------------------------------------
     Row(

@@ -12,6 +12,7 @@ import typer
 
 from visnav_cli.cli.app import app
 from visnav_cli.cli.common import one_line, reports_errors, warn
+from visnav_cli.errors import McapError
 
 if TYPE_CHECKING:
     from visnav_cli.io.mcap_summary import McapSummary
@@ -108,6 +109,8 @@ def inspect(
     from visnav_cli.io.mcap_summary import summarize
 
     summary = summarize(file)
+    if summary.damage and not (summary.message_count or summary.attachments or summary.metadata):
+        raise McapError(f"{summary.damage}, and nothing before it can be read")  # never an empty result
     if summary.damage:  # damage: read linearly, up to it
         warn(f"{summary.damage}; showing what precedes it")
     elif summary.scanned:
