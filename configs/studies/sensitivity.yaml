@@ -8,12 +8,12 @@ parts:
   - name: d-min-regular
     title: d_min against keys 1 m apart
     scenario: sim1-rtplus-noise
-    set: {profile.d_min: [0.6, 0.8, 1.0, 1.2, 1.4]}
+    set: {profile.d_min: [0.3, 0.45, 0.6, 0.8, 1.0, 1.2, 1.5]}
     default: {profile.d_min: 0.8}
   - name: d-min-random
     title: d_min against keys at random spacing (0.6 to 1.4 m, 1 m on average)
     scenario: random-spacing.yaml
-    set: {profile.d_min: [0.6, 0.8, 1.0, 1.2, 1.4]}
+    set: {profile.d_min: [0.3, 0.45, 0.6, 0.8, 1.0, 1.2, 1.5]}
     default: {profile.d_min: 0.8}
   - name: gains
     title: the gains k_m (13) and k_t (11)

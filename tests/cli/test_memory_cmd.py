@@ -336,6 +336,18 @@ def test_profile_takes_d_min_from_the_key_spacing(tmp_path, teach_log):
     assert read_memory(memory_path).profile_config.d_min == pytest.approx(0.8 * median)
 
 
+def test_profile_of_a_camera_only_memory_warns_that_d_min_is_assumed(tmp_path, teach_log, small_camera):
+    plain = images_log(tmp_path / "images.mcap", [f.gray for f in iter_images(teach_log)])  # no odometry, no poses
+    memory_path = tmp_path / "memory.mcap"
+    built = visnav("build-memory", plain, "--camera", small_camera, "-o", memory_path, "--min-shared", MIN_SHARED)
+    assert built.exit_code == 0, built.output
+    result = visnav("profile", memory_path)
+    assert result.exit_code == 0, result.output
+    assert "warning: the memory has no odometry or key poses to take its key spacing from: d_min 0.8 m" in result.stderr
+    assert "give --d-min (0.8 x the key spacing)" in result.stderr
+    assert "warning" not in visnav("profile", memory_path, "--d-min", "0.3").stderr
+
+
 def test_profile_errors_leave_the_memory_alone(tmp_path, teach_log):
     memory_path = tmp_path / "memory.mcap"
     assert visnav("build-memory", teach_log, "-o", memory_path, "--min-shared", MIN_SHARED).exit_code == 0

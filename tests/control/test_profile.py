@@ -50,17 +50,17 @@ def test_profile_maps_into_the_velocity_range():
         p.v[0] = 1.0  # frozen arrays
 
 
-def test_a_key_closer_than_d_min_is_given_the_time_its_spacing_takes():
+def test_a_key_closer_than_d_min_is_given_the_time_of_most_of_its_spacing():
     e_m, cfg = np.array([0.0, -0.1, -0.2, 0.05]), ProfileConfig(d_min=0.8)
-    spacing = np.array([np.nan, 0.5, 1.2, 0.8])  # key 0: unknown (it has no predecessor)
+    spacing = np.array([np.nan, 0.6, 1.2, 0.8])  # key 0: unknown (it has no predecessor)
     p, plain = velocity_profile(e_m, cfg, spacing_m=spacing), velocity_profile(e_m, cfg)
-    np.testing.assert_allclose(p.tau * p.v, [0.8, 0.5, 0.8, 0.8])  # min(d_min, spacing)
+    np.testing.assert_allclose(p.tau * p.v, [0.8, 0.48, 0.8, 0.64])  # min(d_min, 0.8 spacing)
     np.testing.assert_allclose(p.k_c * p.tau, 12.5)
     for name in ("v", "omega_bar"):  # (12), (13) keep d_min
         np.testing.assert_array_equal(getattr(p, name), getattr(plain, name))
     # keys a frame apart (or on the spot) are timed as half d_min: k_c * dt stays below 2
     close = velocity_profile(e_m, cfg, spacing_m=np.array([np.nan, 0.0, 0.02, 0.5]))
-    np.testing.assert_allclose(close.tau * close.v, [0.8, 0.4, 0.4, 0.5])
+    np.testing.assert_allclose(close.tau * close.v, [0.8, 0.4, 0.4, 0.4])
     assert np.all(np.isfinite(close.k_c)) and np.all(close.k_c * 0.1 < 2)
     with pytest.raises(MemoryBuildError, match="3 key spacings for 4 keys"):
         velocity_profile(e_m, cfg, spacing_m=spacing[:3])

@@ -74,6 +74,19 @@ def test_the_room_loop_completes_within_5_cm(dense):
     assert result.settings["controller.kind"] == "rt+" and result.settings["profile"] == "memory"
 
 
+def test_a_d_min_beyond_the_key_spacing_completes_simulation_1(d_min=1.2):
+    """The timing stops at 0.8 of the spacing (control.profile.MAX_SPACING_SHARE): timed over the
+    whole spacing, each switch seen just past its key started the next one late, a lag that grew
+    key after key (lost at key 27 of 55, the lateral error 1 m)."""
+    world = load(WorldSpec, resolve_preset("paper-loop", "worlds"))
+    loop = build_path(load(PathSpec, resolve_preset("paper-loop", "paths")))
+    m = points_memory(world, loop, CAMERA, 1.0, 0.5, np.random.default_rng(0), build={"camera_height_m": "1.0"})
+    m = profile_memory(m, ProfileConfig(d_min=d_min), m.make_frontend(), np.random.default_rng(0))
+    s = replay(m, world, loop, config(noise_px=0.5), 0)[0].summary
+    assert s.status == "completed" and s.keys_reached == s.n_keys == 55, s
+    assert s.lateral_rms_m < 0.05, s
+
+
 def test_rt_from_an_off_path_start_joins_the_path(sparse):
     # 10 cm to the right of the start, heading 5 deg further right; the first 2.2 m are straight
     start = (1.6, -1.6, -5.0)

@@ -35,7 +35,7 @@ class Profile:
     e_m: np.ndarray  # consecutive-key epipoles e_m,i (normalised)
     v: np.ndarray  # m/s, (12)
     omega_bar: np.ndarray  # rad/s, (13)
-    tau: np.ndarray  # s, tau_i = min(d_min, spacing_i) / v_i
+    tau: np.ndarray  # s, tau_i = min(d_min, 0.8 spacing_i) / v_i
     k_c: np.ndarray  # 1/s, k_c,i = 12.5 / tau_i
     # rad, the de-rotated parallax between keys i-1 and i: the guard's reference (NaN: unknown,
     # the key's first usable live measurement stands in)
@@ -50,6 +50,10 @@ class Profile:
 
 #: The shortest distance a key's timing tau assumes, as a share of d_min.
 MIN_KEY_DISTANCE_SHARE = 0.5
+#: The longest distance a key's timing tau assumes, as a share of the key's spacing: a switch
+#: comes a little after the key is passed, and a timing as long as the spacing adds that lag
+#: at every key (d_min 1.0 m on keys 1 m apart: about 5 cm a key, lost at key 27 of 55).
+MAX_SPACING_SHARE = 0.8
 
 
 def velocity_profile(
@@ -61,7 +65,8 @@ def velocity_profile(
 
     (12) with the erratum of method.md section 5:
     v = (vmax + vmin)/2 + (vmax - vmin)/2 tanh(1 - |e_m / d_min| / sigma), in [vmin, vmax];
-    (13) omega_bar = k_m v e_m / d_min; tau = d / v with d = min(d_min, spacing), at least
+    (13) omega_bar = k_m v e_m / d_min; tau = d / v with d = min(d_min, 0.8 spacing)
+    (:data:`MAX_SPACING_SHARE`), at least
     :data:`MIN_KEY_DISTANCE_SHARE` d_min (d_min where the spacing is unknown: a key closer than
     d_min is reached sooner); k_c = 12.5 / tau (0.4 tau = 5 / k_c).
     """
@@ -78,6 +83,6 @@ def velocity_profile(
             raise MemoryBuildError(f"{spacing_m.size} key spacings for {e_m.size} keys")
         # never below half of d_min: a key a frame after the last (a sudden change of view) would
         # give k_c * dt beyond 2, an unstable discrete loop
-        d_m = np.clip(np.fmin(c.d_min, spacing_m), MIN_KEY_DISTANCE_SHARE * c.d_min, c.d_min)
+        d_m = np.clip(np.fmin(c.d_min, MAX_SPACING_SHARE * spacing_m), MIN_KEY_DISTANCE_SHARE * c.d_min, c.d_min)
     tau = d_m / v
     return Profile(e_m=e_m, v=v, omega_bar=c.k_m * v * e_m / c.d_min, tau=tau, k_c=12.5 / tau, parallax_m=parallax_m)

@@ -53,7 +53,7 @@ from visnav_cli.io.pose_files import read_tum_poses
 from visnav_cli.io.scene import Scene, load_scene, memory_path_spec, memory_scene, spec_text
 from visnav_cli.io.teach_log import ImageEncoding, write_teach_log
 from visnav_cli.memory.build import KEY_SHARE_RATIO, MIN_KEY_SHARED, build_memory
-from visnav_cli.memory.profiling import default_profile_config, profile_memory
+from visnav_cli.memory.profiling import D_MIN_PER_SPACING, default_profile_config, profile_memory
 from visnav_cli.memory.visual_memory import VisualMemory
 from visnav_cli.sim.paths import TaughtPath, build_path
 from visnav_cli.sim.points import points_memory
@@ -163,6 +163,12 @@ def profile_with_defaults(
     if not d_min_given:
         default, how = default_profile_config(memory)
         config = replace(config, d_min=default.d_min)
+        if memory.known_spacing() is None:  # nothing to time the keys by (a camera-only log)
+            warn(
+                f"the memory has no odometry or key poses to take its key spacing from: d_min {config.d_min:g} m "
+                f"is assumed, and a run is lost where keys are closer than about {config.d_min / D_MIN_PER_SPACING:.2g} m; "
+                "give --d-min (0.8 x the key spacing)"
+            )
     memory = profile_memory(memory, config, memory.make_frontend(), np.random.default_rng(seed), progress)
     profile = memory.profile
     assert profile is not None  # profile_memory's
