@@ -295,3 +295,28 @@ def room_world(seed: int = 2) -> WorldSpec:
     for x0, z0, x1, z1, height in furniture:
         walls.add(np.array([[x0, z0], [x1, z0], [x1, z1], [x0, z1]]), height, closed=True)
     return WorldSpec(name="room", seed=seed, ceiling_height_m=h, walls=tuple(walls.walls))
+
+
+def living_room_world(seed: int = 4) -> WorldSpec:
+    """A 6 x 8 m living room (x -3..3, z -4..4), 2.5 m high, the size of the room of the paper's
+    real experiment (section IV-B), with a door recess and furniture 1 m or more from the
+    living-room path."""
+    rng = np.random.default_rng(seed)
+    walls = _Walls(rng)
+    h = 2.5
+    walls.add(np.array([[-3.0, -4.0], [3.0, -4.0]]), h)
+    walls.add(np.array([[3.0, -4.0], [3.0, 4.0]]), h)
+    walls.add(np.array([[3.0, 4.0], [-3.0, 4.0]]), h)
+    walls.add(np.array([[-3.0, 4.0], [-3.0, 0.9], [-3.35, 0.9], [-3.35, -0.1], [-3.0, -0.1], [-3.0, -4.0]]), h)  # door
+    furniture = [  # (x_min, z_min, x_max, z_max, height)
+        (2.1, -1.5, 2.9, 1.0, 0.85),  # sofa
+        (1.3, 1.3, 2.0, 2.0, 0.45),  # coffee table
+        (-2.95, -3.2, -2.6, -1.2, 1.9),  # bookshelf
+        (-2.95, 0.2, -2.5, 1.2, 0.6),  # TV stand
+        (-1.9, -2.0, -1.1, -1.2, 0.9),  # armchair
+        (1.4, 2.9, 2.4, 3.6, 1.1),  # cabinet
+        (-2.9, 2.4, -2.3, 3.6, 0.75),  # desk
+    ]
+    for x0, z0, x1, z1, height in furniture:
+        walls.add(np.array([[x0, z0], [x1, z0], [x1, z1], [x0, z1]]), height, closed=True)
+    return WorldSpec(name="living-room", seed=seed, ceiling_height_m=h, walls=tuple(walls.walls))
