@@ -10,7 +10,7 @@ SWEEP_ARGS   ?=
 PAPER_CACHE  := $(PAPER_OUT)/cache
 PAPER_POINTS := sim1-rt sim1-rtplus sim1-rtplus-noise sim1-rt-noise sim1-rt-none sim1-centroid sim1-pose \
                 sim2-rt sim2-rtplus sim2-centroid sim2-pose
-PAPER_IMAGES := sim1-images-rtplus sim1-images-rt
+PAPER_IMAGES := sim1-images-rtplus sim1-images-rt real-living-room
 # The scenarios of the 100%-completion target (each over its sweep_seeds: 20).
 PAPER_SWEEPS := sim1-rt sim1-rtplus sim1-rtplus-noise sim1-rt-noise sim2-rt sim2-rtplus sim1-images-rtplus
 # Held out (issue 11): paths and worlds no default was chosen on, reported in their own section.
@@ -55,6 +55,7 @@ $(eval $(call paper_figures,sim1,sim1-rt sim1-rtplus sim1-centroid sim1-pose))
 $(eval $(call paper_figures,sim1-noise,sim1-rtplus sim1-rtplus-noise))
 $(eval $(call paper_figures,sim2,sim2-rt sim2-rtplus sim2-centroid sim2-pose))
 $(eval $(call paper_figures,images,sim1-images-rtplus sim1-images-rt))
+$(eval $(call paper_figures,real,real-living-room))
 
 paper: $(PAPER_RUNS) $(PAPER_SWEEPED) $(PAPER_FIGURES) tools/paper_results.py
 	$(BIN)/python tools/paper_results.py $(PAPER_OUT) --figures docs/figures -o docs/results.md

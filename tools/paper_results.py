@@ -44,6 +44,7 @@ FIGURE_GROUPS = {
         "Simulation 1 in images mode (rendered world, fisheye camera)",
         ("sim1-images-rtplus", "sim1-images-rt"),
     ),
+    "real": ("The real experiment (Fig. 8) in the simulator: living room, 185 deg fisheye", ("real-living-room",)),
 }
 FIGURE_FILES = (
     ("top_view.png", "top view"),
@@ -59,6 +60,10 @@ Measure = Callable[[Runs], float | None]
 #: The noisy run whose driven speed must follow the true path's curvature (formula (12) in the
 #: loop, through a memory and views with 0.5 px of noise), on this path.
 CURVATURE_RUN, CURVATURE_PATH = "sim1-rtplus-noise", "paper-loop"
+#: The paper's real experiment (section IV-B, Fig. 8) in the simulator, on this path.
+REAL_RUN, REAL_PATH = "real-living-room", "living-room"
+#: The robot has joined the path from the first period its true lateral error is this small (m).
+JOIN_M = 0.02
 
 
 def _field(name: str, field: str) -> Measure:
@@ -371,6 +376,136 @@ def v_curvature_correlation(run_file: Path, path_file: Path, ahead_m: float = 1.
     return float(np.corrcoef(_ranks(speed[driving]), _ranks(ahead[driving]))[0, 1])
 
 
+@dataclass(frozen=True)
+class RealExperiment:
+    """What the paper's Fig. 8 shows, measured on a run started off the path: its status and
+    keys reached (of all); the start's
+    lateral error; where the robot joins the path (the first period with a true lateral error
+    within :data:`JOIN_M`: its time, arc length and target key), None if it never does; the
+    RMS and largest |lateral error| from then on; omega's largest magnitude before joining
+    (the turn that brings the robot to the path, signed: + is left); after joining, omega's
+    Pearson correlation with the path's nominal omega v * curvature at the robot's projection
+    (the shape of the path) and with the profile's omega_bar (13) (the nominal computed from
+    the memory, the paper's offline nominal), and the largest |omega - v * curvature|; and
+    the image error (14) each target key was left with (its steps' last measured one: where
+    the robot reached it), in key order, as the paper's Fig. 8(c) plots it per key."""
+
+    status: str
+    keys: str
+    start_error_m: float
+    join_t_s: float | None
+    join_s_m: float | None
+    join_key: int | None
+    rms_after_m: float
+    max_after_m: float
+    omega_peak_before: float
+    omega_path_corr: float
+    omega_bar_corr: float
+    omega_path_max_diff: float
+    key_image_error_px: tuple[tuple[int, float], ...]
+
+
+def _corr(a: np.ndarray, b: np.ndarray) -> float:
+    ok = np.isfinite(a) & np.isfinite(b)
+    if np.count_nonzero(ok) < 3 or np.ptp(a[ok]) == 0 or np.ptp(b[ok]) == 0:
+        return math.nan  # nothing varies: no shape to compare
+    return float(np.corrcoef(a[ok], b[ok])[0, 1])
+
+
+def real_experiment(run_file: Path, path_file: Path) -> RealExperiment:
+    """:class:`RealExperiment` of the run file against the true path (truth for metrics only)."""
+    from visnav_cli.evaluation.metrics import lateral_errors
+    from visnav_cli.evaluation.run_file import read_run
+    from visnav_cli.io.config import load
+    from visnav_cli.sim.paths import PathSpec, build_path
+
+    run = read_run(run_file)
+    steps = run.steps
+    path = build_path(load(PathSpec, path_file))
+    s_m, lateral_m = lateral_errors(steps, path, run.key_poses_true)
+    t_s = (steps.stamp_ns - steps.stamp_ns[0]) / 1e9
+    close = np.flatnonzero(np.abs(lateral_m) <= JOIN_M)
+    j = int(close[0]) if close.size else len(steps)
+    before, after = slice(0, j), slice(j, len(steps))
+    nominal = steps.v * path.curvature_at(s_m)  # omega = v kappa on the path
+    omega_before = steps.omega[before]
+    after_e = np.abs(lateral_m[after])
+    return RealExperiment(
+        status=run.summary.status,
+        keys=f"{run.summary.keys_reached}/{run.summary.n_keys}",
+        start_error_m=float(lateral_m[0]),
+        join_t_s=float(t_s[j]) if close.size else None,
+        join_s_m=float(s_m[j]) if close.size else None,
+        join_key=int(steps.key_index[j]) if close.size else None,
+        rms_after_m=float(np.sqrt(np.mean(after_e**2))) if after_e.size else math.nan,
+        max_after_m=float(after_e.max()) if after_e.size else math.nan,
+        omega_peak_before=float(omega_before[np.argmax(np.abs(omega_before))]) if j else math.nan,
+        omega_path_corr=_corr(steps.omega[after], nominal[after]),
+        omega_bar_corr=_corr(steps.omega[after], steps.omega_bar[after]),
+        omega_path_max_diff=float(np.max(np.abs(steps.omega[after] - nominal[after]))) if after_e.size else math.nan,
+        key_image_error_px=tuple(
+            (int(k), float(e[np.isfinite(e)][-1]))
+            for k in np.unique(steps.key_index)
+            if np.isfinite(e := steps.image_error_px[steps.key_index == k]).any()
+        ),
+    )
+
+
+def real_section(results: Path) -> list[str]:
+    """The section of results.md beside the paper's Fig. 8: :func:`real_experiment` of
+    RESULTS/REAL_RUN/run.mcap on :data:`REAL_PATH`, or NOT RUN without it."""
+    run_file = results / REAL_RUN / "run.mcap"
+    lines = [
+        "## The real experiment (Fig. 8), in the simulator",
+        "",
+        "The paper's section IV-B drives a Pioneer with a 185 deg fisheye (640x480) along a path taught in a "
+        "living room, at a constant v = 0.1 m/s with d_min = 0.6 m, RT starting off the path. Here: the "
+        f"`{REAL_RUN}` scenario (configs/scenarios/{REAL_RUN}.yaml), rendered images through the "
+        "`fisheye185-640x480` preset. Lateral errors are the simulator's truth against the taught path "
+        f"(metrics only); the robot has joined the path from the first period within {100 * JOIN_M:.0f} cm of it.",
+        "",
+    ]
+    if not run_file.exists():
+        return [*lines, f"NOT RUN (no {run_file.as_posix()}).", ""]
+    r = real_experiment(run_file, REPO / "configs" / "paths" / f"{REAL_PATH}.yaml")
+    joined = (
+        f"after {r.join_t_s:.1f} s, {r.join_s_m:.2f} m along the path (heading for key {r.join_key})"
+        if r.join_t_s is not None
+        else "never"
+    )
+    approach = (
+        f"before joining, omega peaks at {r.omega_peak_before:+.3f} rad/s (+: left; the start is to the "
+        f"{'left' if r.start_error_m > 0 else 'right'} of the path)"
+        if math.isfinite(r.omega_peak_before)
+        else "it starts on the path"
+    )
+    return [
+        *lines,
+        _row("Fig. 8 shows", "this run measures"),
+        "|---|---|",
+        _row(
+            "(a) the robot starts out of the learned path; after some time it reaches the path and follows it closely",
+            f"{r.status}, keys {r.keys}; starts {_cm(abs(r.start_error_m))} cm off the path; joins it {joined}; from then on lateral RMS "
+            f"{_cm(r.rms_after_m)} cm, max {_cm(r.max_after_m)} cm",
+        ),
+        _row(
+            "(b) the computed omega, and the nominal omega computed offline, agree with the shape of the path",
+            f"{approach}; after, its correlation with the path's v * curvature is {_number(r.omega_path_corr, 2)} (largest "
+            f"difference {_number(r.omega_path_max_diff, 3)} rad/s) and with the profile's omega_bar (13) "
+            f"{_number(r.omega_bar_corr, 2)}",
+        ),
+        _row(
+            "(c) the image error is not reduced while the robot is off the path, and is once it reaches it",
+            "image error (14) where each key was reached, px: "
+            + ", ".join(
+                f"key {k} {_number(e, 2)}" + (" (before joining)" if r.join_key is None or k < r.join_key else "")
+                for k, e in r.key_image_error_px
+            ),
+        ),
+        "",
+    ]
+
+
 def curvature_runs(results: Path, sweep: dict | None) -> list[Path]:
     """The run files asked of the noisy scenario, whether they exist or not: its run (``visnav
     scenario run``) and one per seed of its sweep (``sweep``: its sweep.json, None without one:
@@ -626,7 +761,8 @@ def render(results: Path, figures: Path, scenarios: Path, output: Path) -> str:
             )
         )
 
-    lines += ["", "## Figures", ""]
+    lines += ["", *real_section(results)]
+    lines += ["## Figures", ""]
     for group, (title, members) in FIGURE_GROUPS.items():
         folder = figures / group
         present = [(f, label) for f, label in FIGURE_FILES if (folder / f).exists()]

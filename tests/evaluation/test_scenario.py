@@ -34,7 +34,8 @@ def test_every_bundled_scenario_loads_with_its_scene(path):
     s = load(Scenario, path)
     assert s.name == path.stem and s.description
     scene = load_scene(s.world, s.path, s.camera)  # the presets it names exist
-    assert (scene.camera.width, scene.camera.height) == ((640, 480) if s.mode == "points" else (748, 480))
+    size = (scene.camera.width, scene.camera.height)
+    assert size == (640, 480) if s.mode == "points" else s.camera.endswith(f"-{size[0]}x{size[1]}")
 
 
 def test_the_paper_scenarios_say_what_the_issue_asks():
@@ -51,6 +52,7 @@ def test_the_paper_scenarios_say_what_the_issue_asks():
         "sim2-pose",
         "sim1-images-rtplus",
         "room",
+        "real-living-room",
     }
     rt = scenario("sim1-rt")
     assert rt.points.spacing == 1.0 and rt.profile.d_min == 0.8 and (rt.profile.v_min, rt.profile.v_max) == (0.2, 0.4)
@@ -66,6 +68,14 @@ def test_the_paper_scenarios_say_what_the_issue_asks():
     assert (
         images.mode == "images" and images.camera == "fisheye-748x480" and images.sweep_seeds == 20
     )  # the 20-seed completion target
+    real = scenario("real-living-room")  # the paper's real experiment, section IV-B
+    assert real.mode == "images" and real.camera == "fisheye185-640x480" and real.world == "living-room"
+    assert (real.profile.v_min, real.profile.v_max, real.profile.d_min) == (0.1, 0.1, 0.6)
+    assert real.images.speed_mps == 0.1 and real.replay.controller.kind == "rt"
+    _, start_lateral = build_path(load_scene(real.world, real.path, real.camera).path).project(
+        np.array([real.replay.start[:2]])
+    )
+    assert abs(start_lateral[0]) >= 0.3  # off the path
 
 
 GOOD = """

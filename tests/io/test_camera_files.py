@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from visnav_cli.camera.double_sphere import DoubleSphereCamera
@@ -41,6 +42,19 @@ def test_presets_load():
     fisheye = read_camera("fisheye-748x480")
     assert 1.2 < fisheye.xi < 1.6 and 480 < fisheye.fx < 540  # see the file header
     assert read_camera("pinhole-640x480").xi == 0.0
+
+
+def test_the_paper_real_fisheye_preset_is_equidistant_185_deg_across():
+    """fisheye185-640x480: Kannala-Brandt with k = 0 (r = f theta), rays 92.5 deg left and
+    right of the axis on the sensor's left and right edges, the optical axis at its centre."""
+    camera = read_camera("fisheye185-640x480")
+    assert isinstance(camera, KannalaBrandtCamera) and (camera.width, camera.height) == (640, 480)
+    assert not camera.D.any() and camera.fx == camera.fy
+    half = np.radians(92.5)
+    rays = np.array([[-np.sin(half), 0.0, np.cos(half)], [np.sin(half), 0.0, np.cos(half)], [0.0, 0.0, 1.0]])
+    uv, valid = camera.project(rays)
+    assert valid.all()
+    np.testing.assert_allclose(uv, [[-0.5, 239.5], [639.5, 239.5], [319.5, 239.5]], atol=0.01)  # fx to 0.01 px/rad
 
 
 def test_kalibr_pinhole_and_extra_keys():

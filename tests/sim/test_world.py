@@ -10,7 +10,7 @@ from visnav_cli.errors import ConfigError
 from visnav_cli.io.config import REPO_ROOT, load
 from visnav_cli.sim.paths import PathSpec, build_path
 from visnav_cli.sim.world import Wall, WorldSpec, wall_segments
-from visnav_cli.sim.worldgen import corridor_world, paper_loop_world, room_world
+from visnav_cli.sim.worldgen import corridor_world, living_room_world, paper_loop_world, room_world
 
 WORLDS = REPO_ROOT / "configs" / "worlds"
 
@@ -50,6 +50,7 @@ def test_bundled_worlds_are_the_generator_output():
     assert world("paper-loop") == paper_loop_world(path("paper-loop"))
     assert world("corridor") == corridor_world(path("corridor-s"))
     assert world("room") == room_world()
+    assert world("living-room") == living_room_world()
     assert paper_loop_world(path("paper-loop"), seed=5) != paper_loop_world(path("paper-loop"))
 
 
@@ -96,6 +97,23 @@ def test_room_is_six_by_five_with_furniture_off_the_path():
     for b in boxes:
         assert b.height_m < w.ceiling_height_m
         assert distance_to_path(p, wall_points(b)).min() >= 0.5
+
+
+def test_living_room_is_six_by_eight_with_furniture_a_metre_off_its_path():
+    """The room of the paper's real experiment: the living-room path inside it, furniture
+    (lower than the ceiling) at least 1 m from the path, walls at least 0.8 m."""
+    w, p = world("living-room"), path("living-room")
+    xz = np.vstack([x.polyline() for x in w.walls])
+    assert xz[:, 0].max() == 3.0 and xz[:, 1].min() == -4.0 and xz[:, 1].max() == 4.0
+    assert -3.5 <= xz[:, 0].min() < -3.0  # a door recess in the x = -3 wall
+    path_xz = np.stack([p.x_m, p.z_m], axis=1)
+    assert np.all(np.abs(path_xz) < (3.0, 4.0)) and 6.5 < p.length_m < 8.0
+    boxes = [x for x in w.walls if x.closed]
+    assert len(boxes) >= 6 and all(b.height_m < w.ceiling_height_m for b in boxes)
+    for b in boxes:
+        assert distance_to_path(p, wall_points(b)).min() >= 1.0, b
+    for x in w.walls:
+        assert distance_to_path(p, wall_points(x)).min() >= 0.8, x
 
 
 def test_corridor_walls_follow_the_path():

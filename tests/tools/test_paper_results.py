@@ -328,3 +328,64 @@ def test_a_sweep_whose_seeds_change_nothing_is_shown_as_one_run(tmp_path):
     )
     text = paper_results.render(results, tmp_path / "figures", REPO_ROOT / "configs" / "scenarios", tmp_path / "r.md")
     assert result_of(text, "1 run: no random draw; 3 seeds give the same run: completes", "sim1-rt") == "MISS"
+
+
+LIVING_ROOM = REPO_ROOT / "configs" / "paths" / "living-room.yaml"
+
+
+def real_run(target, join_s: float = 15.0) -> None:
+    """A run file on the living-room path at 0.1 m/s whose robot starts 0.4 m right of the path
+    and closes that error linearly, reaching the path at ``join_s`` seconds: omega +0.15 rad/s
+    on the way, then (from within 2 cm) exactly the path's v * curvature (and omega_bar 0.8 of
+    it); image error (14) 50 px while it approaches, 2 px after."""
+    from visnav_cli.evaluation.run import RunResult, StepTable
+    from visnav_cli.evaluation.run_file import write_run
+    from visnav_cli.sim.paths import PathSpec, build_path
+
+    path = build_path(load(PathSpec, LIVING_ROOM))
+    keys_s = np.arange(0.0, path.length_m, 1.0)
+    t = np.arange(0.0, (path.length_m - 0.5) / 0.1, 0.1)
+    s = 0.1 * t
+    lateral = -0.4 * np.clip(1.0 - t / join_s, 0.0, 1.0)  # + left; the start is right of the path
+    x, z, phi = path.poses_at(s).T
+    poses = np.stack([x - lateral * np.cos(phi), z - lateral * np.sin(phi), phi], axis=1)  # left: (-cos, -sin)
+    nominal = 0.1 * path.curvature_at(s)
+    rows = []
+    for k in range(len(t)):
+        key = min(int(np.searchsorted(keys_s, s[k], side="right")), len(keys_s) - 1)
+        row = blind_row(k, tuple(poses[k]), 0.1, key)
+        on = abs(lateral[k]) <= paper_results.JOIN_M  # on the path
+        row.update(omega=nominal[k] if on else 0.15, omega_bar=0.8 * nominal[k], image_error_px=2.0 if on else 50.0)
+        rows.append(row)
+    summary = replace(BASE, controller="rt", mode="images", n_keys=len(keys_s), keys_reached=len(keys_s))
+    run = RunResult(StepTable.from_rows(rows), summary, path.sample(0.1)[:, :2], path.poses_at(keys_s), {})
+    target.parent.mkdir(parents=True, exist_ok=True)
+    write_run(target, run)
+
+
+def test_the_real_experiment_section_measures_where_the_robot_joins_and_after(tmp_path):
+    """Fig. 8's quantities from a run file: the join is the first period within 2 cm (0.4 m
+    closed linearly over 15 s: at 14.3 s, 1.43 m along), the error after it at most that 2 cm,
+    omega before it the approach's +0.15 and after it the path's shape exactly (correlation 1
+    with v * curvature and with omega_bar, which is 0.8 of it), the image error per key."""
+    results = tmp_path / "out"
+    real_run(results / paper_results.REAL_RUN / "run.mcap")
+    r = paper_results.real_experiment(results / paper_results.REAL_RUN / "run.mcap", LIVING_ROOM)
+    assert r.status == "completed" and r.start_error_m == pytest.approx(-0.4, abs=1e-6)
+    assert r.join_t_s == pytest.approx(14.3) and r.join_s_m == pytest.approx(1.43, abs=1e-3) and r.join_key == 2
+    assert 0.0186 < r.max_after_m <= 0.02 and r.rms_after_m < r.max_after_m
+    assert r.omega_peak_before == 0.15
+    assert r.omega_path_corr == pytest.approx(1.0) and r.omega_bar_corr == pytest.approx(1.0)
+    assert r.omega_path_max_diff < 1e-6  # the robot's arc length is found again by projection, to microns
+    assert [k for k, _ in r.key_image_error_px] == list(range(1, 8))
+    assert dict(r.key_image_error_px)[1] == 50.0 and dict(r.key_image_error_px)[3] == 2.0
+    text = paper_results.render(results, tmp_path / "figures", REPO_ROOT / "configs" / "scenarios", tmp_path / "r.md")
+    assert "## The real experiment (Fig. 8), in the simulator" in text
+    assert "joins it after 14.3 s, 1.43 m along the path (heading for key 2)" in text
+    assert "key 1 50 (before joining), key 2 2, key 3 2," in text
+    never = tmp_path / "never"
+    real_run(never / paper_results.REAL_RUN / "run.mcap", join_s=1e9)  # approaches, never within 2 cm
+    r = paper_results.real_experiment(never / paper_results.REAL_RUN / "run.mcap", LIVING_ROOM)
+    assert r.join_t_s is None and np.isnan(r.rms_after_m) and np.isnan(r.omega_path_corr)
+    assert "joins it never" in "\n".join(paper_results.real_section(never))
+    assert "NOT RUN" in "\n".join(paper_results.real_section(tmp_path / "none"))
