@@ -27,9 +27,14 @@ from performance_doc import machine
 #: crosses the corridor's walls, so only its drawn landmarks image it).
 IMAGES = [
     (world, path, camera)
-    for world, path in (("room", "room-loop"), ("corridor", "corridor-s"), ("paper-loop", "paper-loop"))
+    for world, path in (
+        ("room", "room-loop"),
+        ("corridor", "corridor-s"),
+        ("paper-loop", "paper-loop"),
+        ("living-room", "living-room"),
+    )
     # paper-sim, the paper's point camera, images the world in a disc 160 px across: not an image camera
-    for camera in ("fisheye-748x480", "pinhole-640x480")
+    for camera in ("fisheye-748x480", "pinhole-640x480", "fisheye185-640x480")
 ]
 POINTS = [
     (world, path, "paper-sim")
@@ -38,6 +43,7 @@ POINTS = [
         ("corridor", "corridor-s"),
         ("corridor", "mixed-tight"),
         ("paper-loop", "paper-loop"),
+        ("living-room", "living-room"),
     )
 ]
 #: The matrix's bar: every run completes with a lateral RMS of at most 5 cm.
