@@ -382,8 +382,8 @@ class RealExperiment:
     keys reached (of all); the start's
     lateral error; where the robot joins the path (the first period with a true lateral error
     within :data:`JOIN_M`: its time, arc length and target key), None if it never does; the
-    RMS and largest |lateral error| from then on; omega's largest magnitude before joining
-    (the turn that brings the robot to the path, signed: + is left); after joining, omega's
+    RMS and largest |lateral error| from then on; omega's lowest and highest before joining
+    (the turns that bring the robot to the path, + is left); after joining, omega's
     Pearson correlation with the path's nominal omega v * curvature at the robot's projection
     (the shape of the path) and with the profile's omega_bar (13) (the nominal computed from
     the memory, the paper's offline nominal), and the largest |omega - v * curvature|; and
@@ -398,7 +398,7 @@ class RealExperiment:
     join_key: int | None
     rms_after_m: float
     max_after_m: float
-    omega_peak_before: float
+    omega_before: tuple[float, float]
     omega_path_corr: float
     omega_bar_corr: float
     omega_path_max_diff: float
@@ -439,7 +439,7 @@ def real_experiment(run_file: Path, path_file: Path) -> RealExperiment:
         join_key=int(steps.key_index[j]) if close.size else None,
         rms_after_m=float(np.sqrt(np.mean(after_e**2))) if after_e.size else math.nan,
         max_after_m=float(after_e.max()) if after_e.size else math.nan,
-        omega_peak_before=float(omega_before[np.argmax(np.abs(omega_before))]) if j else math.nan,
+        omega_before=(float(omega_before.min()), float(omega_before.max())) if j else (math.nan, math.nan),
         omega_path_corr=_corr(steps.omega[after], nominal[after]),
         omega_bar_corr=_corr(steps.omega[after], steps.omega_bar[after]),
         omega_path_max_diff=float(np.max(np.abs(steps.omega[after] - nominal[after]))) if after_e.size else math.nan,
@@ -474,9 +474,9 @@ def real_section(results: Path) -> list[str]:
         else "never"
     )
     approach = (
-        f"before joining, omega peaks at {r.omega_peak_before:+.3f} rad/s (+: left; the start is to the "
-        f"{'left' if r.start_error_m > 0 else 'right'} of the path)"
-        if math.isfinite(r.omega_peak_before)
+        f"before joining, omega goes from {r.omega_before[0]:+.3f} to {r.omega_before[1]:+.3f} rad/s (+: left; "
+        f"the start is to the {'left' if r.start_error_m > 0 else 'right'} of the path)"
+        if math.isfinite(r.omega_before[0])
         else "it starts on the path"
     )
     return [

@@ -106,13 +106,14 @@ def test_an_images_scenario_runs_teach_and_build_memory_once(tmp_path, small_cam
 @pytest.mark.numeric  # rendered images through OpenCV's SIMD Harris and ZNCC: tolerances below
 def test_the_real_experiment_scenario_runs_and_rt_brings_the_robot_to_the_path(tmp_path):
     """real-living-room (the paper's Fig. 8), shortened: a teach log at 2 fps instead of 10 and
-    20 s of its replay. RT starts 40 cm right of the path and reaches key 2 within 5 cm of it
-    (the full run measured 4.8 cm there, this one 0.2 cm: far inside the bound either way)."""
+    25 s of its replay. RT starts 40 cm right of the path, passes key 1 still far from it and
+    key 3 within 5 cm (the full run measured 21.1 and 0.6 cm there, this one 21.3 and 0.5 cm:
+    far from the bounds either way)."""
     text = (REPO_ROOT / "configs" / "scenarios" / "real-living-room.yaml").read_text()
     short = text.replace("fps: 10.0", "fps: 2.0").replace(
-        "  image_noise_std: 1.0", "  image_noise_std: 1.0\n  max_time_s: 20.0"
+        "  image_noise_std: 1.0", "  image_noise_std: 1.0\n  max_time_s: 25.0"
     )
-    assert short.count("fps: 2.0") == short.count("max_time_s: 20.0") == 1
+    assert short.count("fps: 2.0") == short.count("max_time_s: 25.0") == 1
     scenario = tmp_path / "real-living-room.yaml"
     scenario.write_text(short)
     out = tmp_path / "out"
@@ -120,9 +121,9 @@ def test_the_real_experiment_scenario_runs_and_rt_brings_the_robot_to_the_path(t
     assert result.exit_code == 0, result.output
     summary = json.loads((out / "run.json").read_text())
     assert summary["mode"] == "images" and summary["controller"] == "rt" and summary["status"] == "timeout"
-    assert summary["keys_reached"] >= 3 and summary["n_keys"] >= 6
+    assert summary["keys_reached"] >= 4 and summary["n_keys"] >= 8
     assert summary["key_passage_error_m"][0] == pytest.approx(-0.4)  # the start, 40 cm right of the path
-    assert abs(summary["key_passage_error_m"][2]) < 0.05
+    assert abs(summary["key_passage_error_m"][1]) > 0.15 and abs(summary["key_passage_error_m"][3]) < 0.05
 
 
 def test_scenario_errors_are_one_line(tmp_path):

@@ -374,7 +374,7 @@ def test_the_real_experiment_section_measures_where_the_robot_joins_and_after(tm
     assert r.status == "completed" and r.start_error_m == pytest.approx(-0.4, abs=1e-6)
     assert r.join_t_s == pytest.approx(14.3) and r.join_s_m == pytest.approx(1.43, abs=1e-3) and r.join_key == 2
     assert 0.0186 < r.max_after_m <= 0.02 and r.rms_after_m < r.max_after_m
-    assert r.omega_peak_before == 0.15
+    assert r.omega_before == (0.15, 0.15)
     assert r.omega_path_corr == pytest.approx(1.0) and r.omega_bar_corr == pytest.approx(1.0)
     assert r.omega_path_max_diff < 1e-6  # the robot's arc length is found again by projection, to microns
     assert [k for k, _ in r.key_image_error_px] == list(range(1, 8))
@@ -382,10 +382,12 @@ def test_the_real_experiment_section_measures_where_the_robot_joins_and_after(tm
     text = paper_results.render(results, tmp_path / "figures", REPO_ROOT / "configs" / "scenarios", tmp_path / "r.md")
     assert "## The real experiment (Fig. 8), in the simulator" in text
     assert "joins it after 14.3 s, 1.43 m along the path (heading for key 2)" in text
+    assert "omega goes from +0.150 to +0.150 rad/s (+: left; the start is to the right of the path)" in text
     assert "key 1 50 (before joining), key 2 2, key 3 2," in text
     never = tmp_path / "never"
     real_run(never / paper_results.REAL_RUN / "run.mcap", join_s=1e9)  # approaches, never within 2 cm
     r = paper_results.real_experiment(never / paper_results.REAL_RUN / "run.mcap", LIVING_ROOM)
     assert r.join_t_s is None and np.isnan(r.rms_after_m) and np.isnan(r.omega_path_corr)
+    assert r.omega_before == (0.15, 0.15)
     assert "joins it never" in "\n".join(paper_results.real_section(never))
     assert "NOT RUN" in "\n".join(paper_results.real_section(tmp_path / "none"))
