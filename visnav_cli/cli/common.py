@@ -121,3 +121,12 @@ WorldOption = Annotated[str, typer.Option(help="World file or preset name (confi
 PathOption = Annotated[str, typer.Option(help="Path file or preset name (configs/paths/).")]
 CameraOption = Annotated[str, typer.Option(help="Camera file (Kalibr or OpenCV YAML) or preset name.")]
 SeedOption = Annotated[int, typer.Option(help="Seed of every random draw.")]
+StartOption = Annotated[
+    float | None, typer.Option(help="A video: read from this time (s, the file's own timestamps) [default: its start].")
+]
+EndOption = Annotated[
+    float | None,
+    typer.Option(
+        help="A video: read the frames before this time (s, the file's own timestamps) [default: to its end]."
+    ),
+]

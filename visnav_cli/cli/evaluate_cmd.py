@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Annotated, Literal
 import typer
 
 from visnav_cli.cli.app import app
-from visnav_cli.cli.common import SeedOption, check_not_input, progress, reports_errors, warn
+from visnav_cli.cli.common import EndOption, SeedOption, StartOption, check_not_input, progress, reports_errors, warn
 from visnav_cli.errors import OutputError
 from visnav_cli.io.atomic import check_output_path
 
@@ -82,7 +82,8 @@ def evaluate_cmd(
         Path,
         typer.Argument(
             metavar="REPEAT_LOG",
-            help="The recorded repeat run, by the memory's camera: MCAP, rosbag2, ROS 1 bag, EuRoC / TUM-VI or image folder.",
+            help="The recorded repeat run, by the memory's camera: MCAP, rosbag2, ROS 1 bag, EuRoC / TUM-VI, "
+            "image folder or video (MP4, MKV, MOV, AVI; stamps from its own timestamps).",
         ),
     ],
     output: Annotated[
@@ -101,6 +102,8 @@ def evaluate_cmd(
     fps: Annotated[
         float | None, typer.Option(help="Frame rate of a plain folder of images (their stamps: index / fps).")
     ] = None,
+    start: StartOption = None,
+    end: EndOption = None,
     seed: SeedOption = 0,
 ) -> None:
     """Replay a recorded repeat run open loop against a memory.
@@ -116,6 +119,7 @@ def evaluate_cmd(
     Example:
       visnav evaluate memory.mcap repeat.mcap --controller rt+ -o eval.mcap
       visnav evaluate memory.mcap robot.mcap --poses robot-poses.txt -o eval.mcap
+      visnav evaluate memory.mcap repeat.mp4 --start 2.5 -o eval.mcap
     """
     from visnav_cli.control.supervisor import ControllerConfig
     from visnav_cli.evaluation.open_loop_file import write_evaluation
@@ -142,6 +146,8 @@ def evaluate_cmd(
         poses_file=poses,
         topic=topic,
         fps=fps,
+        start_s=start,
+        end_s=end,
         progress=progress,
         warn=warn,
     )

@@ -11,8 +11,10 @@ import typer
 from visnav_cli.cli.app import app, simulate_app
 from visnav_cli.cli.common import (
     CameraOption,
+    EndOption,
     PathOption,
     SeedOption,
+    StartOption,
     check_not_input,
     flag_names,
     preset_file,
@@ -56,7 +58,8 @@ def build_memory_cmd(
         typer.Argument(
             metavar="TEACH",
             help="Teach log: MCAP (ROS 2 or Foxglove images), rosbag2 folder or .db3, ROS 1 .bag, "
-            "EuRoC / TUM-VI folder (mav0/camN) or a folder of images (with --fps).",
+            "EuRoC / TUM-VI folder (mav0/camN), a folder of images (with --fps) or a video (MP4, MKV, MOV, AVI, "
+            "with --camera; stamps from its own timestamps).",
         ),
     ],
     output: Annotated[Path, typer.Option("--output", "-o", help="The memory MCAP to write.")],
@@ -70,6 +73,8 @@ def build_memory_cmd(
     fps: Annotated[
         float | None, typer.Option(help="Frame rate of a plain folder of images (their stamps: index / fps).")
     ] = None,
+    start: StartOption = None,
+    end: EndOption = None,
     min_shared: Annotated[
         int | None,
         typer.Option(
@@ -92,6 +97,7 @@ def build_memory_cmd(
     Example:
       visnav build-memory datasets/paper-loop-teach.mcap -o memory.mcap
       visnav build-memory MH_01_easy --topic cam0 --camera euroc-cam0.yaml -o memory.mcap
+      visnav build-memory teach.mp4 --camera cam.yaml --start 5 --end 65 -o memory.mcap
     """
     from visnav_cli.evaluation.pipeline import memory_from_log
     from visnav_cli.io.memory_file import write_memory
@@ -104,6 +110,8 @@ def build_memory_cmd(
             camera=camera,
             topic=topic,
             fps=fps,
+            start_s=start,
+            end_s=end,
             min_shared=min_shared,
             features=features,
             seed=seed,

@@ -299,6 +299,8 @@ def memory_from_log(
     camera: str | None = None,
     topic: str | None = None,
     fps: float | None = None,
+    start_s: float | None = None,
+    end_s: float | None = None,
     min_shared: int | None = None,
     features: FeatureKind = "harris-zncc",
     seed: int = 0,
@@ -309,9 +311,9 @@ def memory_from_log(
     ``min_shared`` None the adaptive rule from :data:`DEFAULT_MIN_SHARED`), through the log's own
     camera (its camera.yaml attachment) or ``camera`` (a file or preset, checked against the
     log's). The log is in any layout :func:`~visnav_cli.io.memory_file.open_teach_log` reads (``fps``
-    for a plain folder of images). ``warn`` gets the warnings as they arise: the camera attachment,
+    for a plain folder of images, ``start_s`` / ``end_s`` to cut a video). ``warn`` gets the warnings as they arise: the camera attachment,
     the log's damage, the key spacing. Raises CameraError, ConfigError and the reading's errors."""
-    log = open_teach_log(teach, topic, fps)
+    log = open_teach_log(teach, topic, fps, start_s, end_s)
     logged, logged_text = None, log.attachments.get("camera.yaml", b"").decode("utf-8", errors="replace")
     if camera is None:
         if not logged_text:
@@ -335,6 +337,7 @@ def memory_from_log(
         "min_shared": str(n_min),
         "key_rule": "adaptive" if adaptive else "fixed",
         "seed": str(seed),
+        **{name: repr(value) for name, value in (("start_s", start_s), ("end_s", end_s)) if value is not None},
         **{f"teach_{k}": v for k, v in log.metadata.get("visnav", {}).items()},
     }
     attachments = {**log.attachments, "camera.yaml": camera_text.encode("utf-8")}
@@ -504,18 +507,20 @@ def evaluate_log(
     poses_file: Path | None = None,
     topic: str | None = None,
     fps: float | None = None,
+    start_s: float | None = None,
+    end_s: float | None = None,
     progress: Progress = no_progress,
     warn: Callable[[str], None] = _ignore,
 ) -> EvaluatedLog:
     """``visnav evaluate``: the memory read from ``memory_path`` evaluated open loop on the repeat
     log ``repeat``, in any layout :func:`~visnav_cli.io.memory_file.open_teach_log` reads (``fps`` for a
-    plain folder of images) (:func:`~visnav_cli.evaluation.open_loop.evaluate_frames`, every random
+    plain folder of images, ``start_s`` / ``end_s`` to cut a video) (:func:`~visnav_cli.evaluation.open_loop.evaluate_frames`, every random
     draw from ``seed``). The poses for the metrics: ``poses_file`` (TUM), else the log's
     ``/ground_truth/pose``, else its ``/odom``; the offsets are measured from the memory's
     ``path.yaml``, else the polyline through its key poses. ``warn`` gets a line when the memory
     has no profile, for the log's damage, and when the poses cover none of the images. Raises
     CameraError when the log's camera.yaml is not the memory's camera, and the reading's errors."""
-    log = open_teach_log(repeat, topic, fps)
+    log = open_teach_log(repeat, topic, fps, start_s, end_s)
     logged_text = log.attachments.get("camera.yaml", b"").decode("utf-8", errors="replace")
     if logged_text and memory.mode == "images":  # (a points memory is refused by the evaluation)
         try:

@@ -6,17 +6,17 @@ from __future__ import annotations
 
 import glob
 from collections.abc import Callable, Iterator
+from contextlib import suppress
 from pathlib import Path
 
 import cv2
 import numpy as np
 
-from visnav_cli.errors import ConfigError
+from visnav_cli.errors import ConfigError, McapError
 from visnav_cli.io.image_logs import is_plain_folder, iter_log_images
 from visnav_cli.io.mcap_records import ReadStats
+from visnav_cli.io.video import decoded_frames, is_video
 
-#: Inputs read with cv2.VideoCapture (every other file with cv2.imread).
-VIDEO_SUFFIXES = {".mp4", ".avi", ".mov", ".mkv", ".webm", ".m4v", ".mpg", ".mpeg", ".wmv"}
 Frames = Iterator[tuple[str, np.ndarray | None]]
 
 
@@ -38,27 +38,13 @@ def expand_inputs(inputs: list[str]) -> list[Path]:
     return paths
 
 
-def _gray(image: np.ndarray) -> np.ndarray:
-    return image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
-
-
 def _video_frames(path: Path, every: int) -> Frames:
-    capture = cv2.VideoCapture(str(path))
-    if not capture.isOpened():
-        yield str(path), None
-        return
-    try:
-        index = 0
-        while True:
-            ok, image = capture.read()
-            if not ok:
-                break
+    index = -1
+    with suppress(McapError):  # OpenCV cannot open it: unreadable
+        for index, (_, gray) in enumerate(decoded_frames(path)):
             if index % every == 0:
-                yield f"{path}#{index}", _gray(image)
-            index += 1
-    finally:
-        capture.release()
-    if index == 0:
+                yield f"{path}#{index}", gray
+    if index < 0:
         yield str(path), None
 
 
@@ -66,7 +52,7 @@ def iter_frames(paths: list[Path], mcap: Path | None, topic: str | None, every: 
     """``(name, gray uint8 or None if unreadable)`` of every image file, every ``every``-th
     frame of each video and of the log's images (``mcap``: any layout but a plain folder)."""
     for path in paths:
-        if path.suffix.lower() in VIDEO_SUFFIXES:
+        if is_video(path):
             yield from _video_frames(path, every)
         else:
             yield str(path), cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
@@ -80,8 +66,8 @@ def count_frames(paths: list[Path], mcap: Path | None, topic: str | None, every:
     """How many frames :func:`iter_frames` yields (a video's count is its container's estimate)."""
     count = 0
     for path in paths:
-        if path.suffix.lower() in VIDEO_SUFFIXES:
-            capture = cv2.VideoCapture(str(path))
+        if is_video(path):
+            capture = cv2.VideoCapture(str(path), cv2.CAP_FFMPEG)
             count += max(1, -(-int(capture.get(cv2.CAP_PROP_FRAME_COUNT)) // every))
             capture.release()
         else:

@@ -1,8 +1,9 @@
 """Image logs in the layouts other than our own MCAP, read the same way: rosbag2 (a folder with
 ``metadata.yaml``, mcap or sqlite3 storage, or a bare ``.db3`` file), ROS 1 ``.bag`` files (both
 through the ``rosbags`` library), EuRoC / TUM-VI folders (``mav0/camN/data.csv`` naming
-``mav0/camN/data/<stamp_ns>.png``) and plain folders of images (in name order, the numbers in
-the names compared as numbers; stamps from ``--fps``).
+``mav0/camN/data/<stamp_ns>.png``), plain folders of images (in name order, the numbers in
+the names compared as numbers; stamps from ``--fps``) and video files (:mod:`.video`: MP4, MKV,
+MOV, AVI, ..., stamped with the container's times, a segment of them with ``--start`` / ``--end``).
 
 :func:`open_image_source` says which layout a path is (None: an MCAP file, read by
 :mod:`.mcap_read`) and checks it: the camera (a bag's image topic, a dataset's ``camN``), the
@@ -12,8 +13,8 @@ a :class:`~visnav_cli.io.mcap_records.ReadStats`, damage stops the reading and i
 McapError when not one frame could be decoded. A bag's camera (and an MCAP log's without a
 ``camera.yaml`` attachment) is its first CameraInfo on the image topic's sibling ``camera_info``
 (else on the log's only CameraInfo topic). Stamps are the
-messages' header stamps (the bag time when zero), the dataset's CSV, or ``index / fps``, in int
-nanoseconds.
+messages' header stamps (the bag time when zero), the dataset's CSV, ``index / fps``, or a video
+frame's presentation time, in int nanoseconds.
 """
 
 from __future__ import annotations
@@ -32,11 +33,12 @@ from visnav_cli.errors import CameraError, ConfigError, McapError
 from visnav_cli.io.camera_files import camera_text
 from visnav_cli.io.image_bytes import decode_gray
 from visnav_cli.io.mcap_read import ImageFrame, _to_gray, camera_from_camera_info, iter_images
-from visnav_cli.io.mcap_records import IMAGE_TYPES, NS_PER_S, ReadStats
+from visnav_cli.io.mcap_records import IMAGE_TYPES, MAGIC, NS_PER_S, ReadStats
 from visnav_cli.io.mcap_summary import choose_image_topic, select_image_topic, summarize
 from visnav_cli.io.ros_msgs import CAMERA_INFO, COMPRESSED_IMAGE
+from visnav_cli.io.video import VIDEO_SUFFIXES, Video, is_video, open_video, segment_from_seconds, video_frames
 
-Layout = Literal["rosbag2", "rosbag1", "db3", "euroc", "folder"]
+Layout = Literal["rosbag2", "rosbag1", "db3", "euroc", "folder", "video"]
 #: Files of a plain folder read as images.
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".pgm", ".ppm", ".bmp", ".tif", ".tiff")
 #: A bag's image message types (ROS 1 types are read under their ROS 2 names).
@@ -46,7 +48,8 @@ _BAG_IMAGE_TYPES = tuple(t for t in IMAGE_TYPES if t.startswith("sensor_msgs/"))
 @dataclass(frozen=True)
 class ImageSource:
     """An image log that is not an MCAP file, opened: ``topic`` is the bag topic, the dataset's
-    camera (``cam0``) or the folder's name; ``files`` (stamp_ns, file) of a folder layout;
+    camera (``cam0``) or the folder's (or video's) name; ``files`` (stamp_ns, file) of a folder
+    layout; ``video`` a video file's segment;
     ``types`` a bag's topics -> message type; ``attachments`` holds ``camera.yaml`` when a bag's
     CameraInfo gives a camera (any model camera_from_camera_info reads), ``camera_note`` why it
     gives none when it has one."""
@@ -59,10 +62,14 @@ class ImageSource:
     files: tuple[tuple[int, Path], ...] = ()
     attachments: dict[str, bytes] = field(default_factory=dict)
     camera_note: str = ""
+    video: Video | None = None
 
     def frames(self, stats: ReadStats) -> Iterator[ImageFrame]:
         """The images in recording order (see the module's docstring)."""
-        frames = self._files(stats) if self.files else self._bag_images(stats)
+        if self.video is not None:
+            frames = video_frames(self.video, self.topic, stats)
+        else:
+            frames = self._files(stats) if self.files else self._bag_images(stats)
         yield from frames
         if stats.decoded == 0:
             problems = stats.problems()
@@ -277,20 +284,54 @@ def is_plain_folder(path: Path) -> bool:
     return path.is_dir() and not (path / "metadata.yaml").is_file() and not _euroc_cameras(path)
 
 
-def open_image_source(path: Path, topic: str | None = None, fps: float | None = None) -> ImageSource | None:
-    """The image log at ``path`` opened (None when it is to be read as an MCAP file: any file but a
-    .bag or .db3, and a missing path); ``fps`` only for a plain folder of images."""
+#: What a teach or repeat log may be, for the error naming a file of another kind.
+LOG_KINDS = (
+    "an MCAP log (.mcap), a rosbag2 folder or .db3, a ROS 1 .bag, a video "
+    f"({', '.join(sorted(VIDEO_SUFFIXES))}) or a folder of images"
+)
+
+
+def _video_source(path: Path, topic: str | None, start_s: float | None, end_s: float | None) -> ImageSource:
+    if topic is not None:
+        raise ConfigError(f"{path} is a video: it has no topics to choose from (--topic {topic})")
+    video = open_video(path, segment_from_seconds(start_s, end_s))
+    return ImageSource(path, "video", path.name, video.n_frames, video=video)
+
+
+def _is_mcap(path: Path) -> bool:
+    with suppress(OSError), open(path, "rb") as stream:
+        return stream.read(len(MAGIC)) == MAGIC
+    return False
+
+
+def open_image_source(
+    path: Path,
+    topic: str | None = None,
+    fps: float | None = None,
+    start_s: float | None = None,
+    end_s: float | None = None,
+) -> ImageSource | None:
+    """The image log at ``path`` opened (None when it is to be read as an MCAP file: a .mcap file,
+    a file starting with the MCAP magic, and a missing path); ``fps`` only for a plain folder of
+    images, ``start_s`` / ``end_s`` (seconds in the file's time) only for a video. McapError for a
+    file of another extension that is no MCAP file."""
     path = Path(path)
     if fps is not None and not (math.isfinite(fps) and fps > 0):
         raise ConfigError(f"--fps must be a positive number of frames per second, got {fps!r}")
     if fps is not None and not is_plain_folder(path):
         raise ConfigError(f"--fps is for a plain folder of images; {path} has its own stamps")
+    if (start_s is not None or end_s is not None) and not is_video(path):
+        raise ConfigError(f"--start and --end cut a video; {path} is not one ({', '.join(sorted(VIDEO_SUFFIXES))})")
+    if is_video(path) and path.is_file():
+        return _video_source(path, topic, start_s, end_s)
     if path.is_dir():
         if (path / "metadata.yaml").is_file():
             return _open_bag_source(path, "rosbag2", topic)
         return _folder_source(path, topic, fps)
     if path.is_file() and path.suffix in (".bag", ".db3"):
         return _open_bag_source(path, "rosbag1" if path.suffix == ".bag" else "db3", topic)
+    if path.is_file() and path.suffix.lower() != ".mcap" and path.stat().st_size and not _is_mcap(path):
+        raise McapError(f"{path} has an unknown extension ({path.suffix or 'none'}): give {LOG_KINDS}")
     return None
 
 

@@ -394,17 +394,24 @@ def _pose_tables(
     return tables
 
 
-def open_teach_log(path: Path, topic: str | None = None, fps: float | None = None) -> TeachLog:
+def open_teach_log(
+    path: Path,
+    topic: str | None = None,
+    fps: float | None = None,
+    start_s: float | None = None,
+    end_s: float | None = None,
+) -> TeachLog:
     """Check a teach log and read what precedes the images: topic, counts, attachments, poses.
 
     The log is an MCAP file, or any layout of :mod:`.image_logs` (a rosbag2 folder or .db3, a
-    ROS 1 bag, a EuRoC / TUM-VI folder, a plain folder of images with ``fps``). An MCAP file
+    ROS 1 bag, a EuRoC / TUM-VI folder, a plain folder of images with ``fps``, a video, cut to
+    ``start_s`` .. ``end_s`` seconds of its own time when given). An MCAP file
     without a ``camera.yaml`` attachment (one ``ros2 bag record`` wrote) gets its camera from its
     CameraInfo as a bag does (:func:`~visnav_cli.io.image_logs.camera_info_topic`). Raises McapError
     when it is not readable, has no image topic, or several without ``topic``.
     """
     path = Path(path)
-    source = open_image_source(path, topic, fps)
+    source = open_image_source(path, topic, fps, start_s, end_s)
     if source is not None:
         tables = _pose_tables(source.types, source.messages) if source.types else {}
         return TeachLog(
