@@ -28,6 +28,7 @@ from rosbags.rosbag2 import Writer as Rosbag2Writer
 from typer.testing import CliRunner
 
 from tests.io.bag_logs import ROS2, write_bag, write_euroc, write_folder
+from tests.io.video_files import write_mkv, write_video
 from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.cli.main import app
 from visnav_cli.evaluation.report import FIGURES
@@ -255,6 +256,11 @@ class Inputs:
         self.images = write_folder(root / "images", frames)
         self.png_bomb = write_folder(root / "png-bomb", frames[:2])
         (self.png_bomb / "frame_0001.png").write_bytes(cv2.imencode(".png", np.zeros((1, 70_000), np.uint8))[1])
+        self.video = write_video(root / "teach.mkv", grays, 5.0)  # FFV1, 5 fps
+        self.video_text = self._text("notes.mp4", "these are notes, not a video\n")
+        self.video_codec = write_mkv(root / "codec.mkv", [0, 200_000], grays[:2], codec_id="V_NO_SUCH_CODEC")
+        self.video_empty = write_video(root / "empty.avi", [], 5.0, empty=True)
+        self.unknown_suffix = self._text("teach.flv", "FLV, a container visnav does not read\n")
 
     def _text(self, name: str, text: str) -> Path:
         (self.root / name).write_text(text)
@@ -955,6 +961,76 @@ ROWS: tuple[Row, ...] = (
         "--fps for an MCAP log",
         build_memory(F.teach, "--fps", "5"),
         "--fps is for a plain folder of images; ",
+    ),
+    Row(
+        "build-memory",
+        "not a video",
+        "an .mp4 that is text",
+        build_memory(F.video_text, "--camera", F.camera),
+        "OpenCV cannot decode ",
+    ),
+    Row(
+        "build-memory",
+        "not a video",
+        "a Matroska file of an unknown codec",
+        build_memory(F.video_codec, "--camera", F.camera),
+        "OpenCV cannot decode ",
+    ),
+    Row(
+        "build-memory",
+        "empty video",
+        "an .avi of no frame",
+        build_memory(F.video_empty, "--camera", F.camera),
+        "is an empty video: it has no frames",
+    ),
+    Row(
+        "build-memory",
+        "unknown extension",
+        "TEACH is a .flv file",
+        build_memory(F.unknown_suffix, "--camera", F.camera),
+        "has an unknown extension (.flv): give an MCAP log (.mcap), a rosbag2 folder or .db3, a ROS 1 .bag, a video",
+    ),
+    Row(
+        "build-memory",
+        "missing option",
+        "a video without --camera",
+        build_memory(F.video),
+        "teach.mkv has no camera.yaml attachment: pass --camera",
+    ),
+    Row(
+        "build-memory",
+        "out of range",
+        "--start -1 for a video",
+        build_memory(F.video, "--camera", F.camera, "--start", "-1"),
+        "--start must be a time in the video, seconds >= 0, got -1.0",
+    ),
+    Row(
+        "build-memory",
+        "out of range",
+        "--end before --start",
+        build_memory(F.video, "--camera", F.camera, "--start", "2", "--end", "1"),
+        "--end must be a time in the video, seconds after --start 2, got 1.0",
+    ),
+    Row(
+        "build-memory",
+        "out of range",
+        "--start after the video's last frame",
+        build_memory(F.video, "--camera", F.camera, "--start", "60"),
+        "has no frame from --start 60 s on: its 31 frames run from 0.000 s to 6.000 s",
+    ),
+    Row(
+        "build-memory",
+        "wrong option",
+        "--start for an MCAP log",
+        build_memory(F.teach, "--start", "1"),
+        "--start and --end cut a video; ",
+    ),
+    Row(
+        "build-memory",
+        "wrong option",
+        "--topic for a video",
+        build_memory(F.video, "--camera", F.camera, "--topic", "/camera/image"),
+        "is a video: it has no topics to choose from (--topic /camera/image)",
     ),
     Row(
         "build-memory",

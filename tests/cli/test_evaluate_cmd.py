@@ -12,7 +12,8 @@ import pytest
 from cli_asserts import assert_one_line_error
 from typer.testing import CliRunner
 
-from tests.io.bag_logs import teach_frames, teach_messages, write_bag, write_folder
+from tests.io.bag_logs import teach_frames, teach_messages, write_bag, write_euroc, write_folder
+from tests.io.video_files import write_mkv, write_video
 from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.cli.main import app
 from visnav_cli.evaluation.open_loop_file import read_evaluation
@@ -247,3 +248,57 @@ def test_a_repeat_without_poses_evaluates_and_reports_without_pose_metrics(tmp_p
     report = visnav("report", out, "-o", tmp_path / "figures")
     assert report.exit_code == 0, report.output
     assert all((tmp_path / "figures" / name).is_file() for name in (*FIGURES, *OPEN_LOOP_FIGURES))
+
+
+def test_a_repeat_video_evaluates_as_its_frames(tmp_path, corridor):
+    """The right repeat's frames as a lossless video (FFV1 in Matroska, 4 fps) evaluate as the same frames
+    in a folder at --fps 4; two frames of every three in a variable-rate Matroska file of their own times
+    as in a EuRoC folder of those stamps (the controller's period from their intervals, not 0.25 s)."""
+    frames = teach_frames(corridor["right"])
+    video = write_video(tmp_path / "right.mkv", (g for _, _, g in frames), 4.0)
+    folder = write_folder(tmp_path / "frames", frames)
+    kept = [(t - frames[0][0], t, g) for i, (t, _, g) in enumerate(frames) if i % 3 != 2]
+    vfr = write_mkv(tmp_path / "vfr.mkv", [t // 1000 for t, _, _ in kept], [g for _, _, g in kept], ".png")
+    euroc = write_euroc(tmp_path / "euroc", kept)
+    runs = {}
+    for name, log, extra in [
+        ("video", video, ()),
+        ("folder", folder, ("--fps", 4)),
+        ("vfr", vfr, ()),
+        ("euroc", euroc, ()),
+    ]:
+        out = tmp_path / f"eval-{name}.mcap"
+        result = visnav("evaluate", corridor["memory"], log, *extra, "-o", out)
+        assert result.exit_code == 0, result.output
+        runs[name] = json.loads(out.with_suffix(".json").read_text()), read_run(out).steps
+    for a, b in (("video", "folder"), ("vfr", "euroc")):
+        (summary_a, steps_a), (summary_b, steps_b) = runs[a], runs[b]
+        np.testing.assert_array_equal(steps_a.stamp_ns, steps_b.stamp_ns)
+        np.testing.assert_array_equal(steps_a.key_index, steps_b.key_index)
+        np.testing.assert_array_equal(steps_a.omega, steps_b.omega)
+        assert summary_a["n_frames"] == summary_b["n_frames"] and summary_a["keys_reached"] == summary_b["keys_reached"]
+    assert runs["vfr"][0]["n_frames"] == len(kept) and runs["video"][0]["period_s"] == 0.25
+    assert runs["vfr"][0]["period_s"] == runs["euroc"][0]["period_s"] > 0.25  # from gaps of 0.25 and 0.5 s
+    assert runs["video"][0]["keys_reached"] > 0
+
+
+def test_a_segment_of_a_repeat_video(tmp_path, corridor):
+    """--start 5: the evaluation starts on the frame at 5 s (frame 20 at 4 fps), its first key found from it."""
+    frames = teach_frames(corridor["right"])
+    video = write_video(tmp_path / "right.mkv", (g for _, _, g in frames), 4.0)
+    out = tmp_path / "eval.mcap"
+    result = visnav("evaluate", corridor["memory"], video, "--start", 5, "--end", 15, "-o", out)
+    assert result.exit_code == 0, result.output
+    steps = read_run(out).steps
+    assert steps.stamp_ns[0] == 5 * 10**9 and steps.stamp_ns[-1] < 15 * 10**9
+    assert json.loads(out.with_suffix(".json").read_text())["n_frames"] == 40
+    assert_one_line_error(
+        visnav("evaluate", corridor["memory"], video, "--start", 30, "--end", 40, "-o", tmp_path / "e2.mcap"),
+        "right.mkv has no frame between --start 30 s and --end 40 s: its 88 frames run from 0.000 s to 21.750 s",
+        tmp_path / "e2.mcap",
+    )
+    assert_one_line_error(
+        visnav("evaluate", corridor["memory"], corridor["right"], "--start", 1, "-o", tmp_path / "e3.mcap"),
+        "--start and --end cut a video; ",
+        tmp_path / "e3.mcap",
+    )

@@ -1,7 +1,9 @@
 """``visnav build-memory`` on every input layout: the same frames of one teach run written as
 rosbag2 (mcap and sqlite3 storage, a folder, its .mcap file or a bare .db3), ROS 1 bags, EuRoC /
-TUM-VI folders and a plain folder of images, raw in every encoding or compressed jpeg / png, give
-the memory the MCAP original gives: the same keys for lossless images, within one key for jpeg."""
+TUM-VI folders, a plain folder of images and videos, raw in every encoding or compressed jpeg / png,
+give the memory the MCAP original gives: the same keys for lossless images (FFV1 in Matroska among
+the videos), within one key for jpeg and within two for the lossy videos (MJPG in AVI, MPEG-4 in MP4
+and QuickTime)."""
 
 from __future__ import annotations
 
@@ -15,6 +17,7 @@ from cli_asserts import assert_one_line_error
 from typer.testing import CliRunner
 
 from tests.io.bag_logs import camera_info_message, teach_frames, teach_messages, write_bag, write_euroc, write_folder
+from tests.io.video_files import write_mkv, write_video
 from visnav_cli.camera.kannala_brandt import KannalaBrandtCamera
 from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.cli.main import app
@@ -114,6 +117,15 @@ LAYOUTS = {
         False,
         False,
     ),
+    **{
+        f"video {suffix}": (
+            lambda t, root, suffix=suffix: write_video(root / f"teach{suffix}", (g for _, _, g in t.frames), FPS),
+            (),
+            suffix == ".mkv",  # FFV1
+            False,
+        )
+        for suffix in (".mkv", ".avi", ".mp4", ".mov")
+    },
 }
 
 
@@ -125,13 +137,13 @@ def test_every_layout_builds_the_same_memory(teach, tmp_path, name):
     camera = () if carries or CAMERA in LAYOUTS[name][1] else ("--camera", teach.camera)  # else the CameraInfo's
     memory = teach.build(log, *camera, *extra)
     expected = teach.key_frames(teach.memory)
-    got = teach.key_frames(memory, by_index="plain" in name)
+    got = teach.key_frames(memory, by_index="plain" in name or "video" in name)  # a video's times start at 0
     if lossless:
         assert got == expected
         for mine, theirs in zip(memory.keys, teach.memory.keys):
             np.testing.assert_array_equal(mine.view.uv_px, theirs.view.uv_px)
     else:
-        assert abs(len(got) - len(expected)) <= 1, (got, expected)
+        assert abs(len(got) - len(expected)) <= (2 if "video" in name else 1), (got, expected)
     if carries:  # the odometry and truth tables of the bag's /odom and /ground_truth/pose
         np.testing.assert_array_equal(memory.poses("odom"), teach.memory.poses("odom"))
         np.testing.assert_array_equal(memory.poses("true"), teach.memory.poses("true"))
@@ -204,3 +216,29 @@ def test_a_bags_plumb_bob_camera_info_with_k3_gives_the_pinhole_camera(tmp_path)
     result = run("build-memory", bag, "-o", out, "--min-shared", 40)
     assert result.exit_code == 0, result.output
     assert read_memory(out).camera == camera
+
+
+def test_a_variable_rate_video_keeps_its_times_in_the_memory(teach, tmp_path):
+    """Two frames of every three (gaps of 0.2 and 0.4 s) in a Matroska file of their own times and in a
+    EuRoC folder of the same stamps: the same keys, at the video's times (not index / frame rate)."""
+    kept = [(t - teach.frames[0][0], t, g) for i, (t, _, g) in enumerate(teach.frames) if i % 3 != 2]
+    video = write_mkv(tmp_path / "vfr.mkv", [t // 1000 for t, _, _ in kept], [g for _, _, g in kept], ".png")
+    from_video = teach.build(video, "--camera", teach.camera)
+    from_euroc = teach.build(write_euroc(tmp_path / "euroc", kept), "--camera", teach.camera)
+    np.testing.assert_array_equal(from_video.stamps_ns, from_euroc.stamps_ns)
+    assert set(from_video.stamps_ns.tolist()) <= {t for t, _, _ in kept}
+    assert len(from_video) >= 3
+    for mine, theirs in zip(from_video.keys, from_euroc.keys):
+        np.testing.assert_array_equal(mine.view.uv_px, theirs.view.uv_px)
+
+
+def test_start_and_end_build_the_memory_of_a_segment(teach, tmp_path):
+    """--start 1 --end 3 of a 5 fps video: the memory of frames 5 to 14, as a folder of just those."""
+    video = write_video(tmp_path / "teach.mkv", (g for _, _, g in teach.frames), FPS)
+    memory = teach.build(video, "--camera", teach.camera, "--start", 1, "--end", 3)
+    folder = write_folder(tmp_path / "part", teach.frames[5:15])
+    part = teach.build(folder, "--camera", teach.camera, "--fps", FPS)
+    assert [round(int(s) * FPS / NS) for s in memory.stamps_ns] == [
+        5 + round(int(s) * FPS / NS) for s in part.stamps_ns
+    ]
+    assert memory.build["start_s"] == "1.0" and memory.build["end_s"] == "3.0"

@@ -105,10 +105,8 @@ def test_what_opencv_cannot_decode(tmp_path):
 
 
 def test_an_empty_video(tmp_path):
-    path = tmp_path / "empty.avi"
-    writer = cv2.VideoWriter(str(path), cv2.CAP_FFMPEG, cv2.VideoWriter_fourcc(*"MJPG"), 5, (80, 60), isColor=False)
-    writer.release()  # a header and no frame
-    assert path.stat().st_size > 0
+    path = write_video(tmp_path / "empty.avi", [], 5.0, empty=True)
+    assert path.stat().st_size > 0  # a header and no frame
     with pytest.raises(McapError, match=r"empty\.avi is an empty video: it has no frames$"):
         open_image_source(path)
 

@@ -19,15 +19,20 @@ FOURCC = {".mkv": "FFV1", ".avi": "MJPG", ".mp4": "mp4v", ".mov": "mp4v"}
 _MKV_CODECS = {".jpg": "V_MJPEG", ".png": "V_MS/VFW/FOURCC"}
 
 
-def write_video(path: Path, images: Iterable[np.ndarray], fps: float, fourcc: str | None = None) -> Path:
-    """Gray ``images`` as a constant-rate video (the codec from :data:`FOURCC` by the suffix)."""
+def write_video(
+    path: Path, images: Iterable[np.ndarray], fps: float, fourcc: str | None = None, empty: bool = False
+) -> Path:
+    """Gray ``images`` as a constant-rate video (the codec from :data:`FOURCC` by the suffix);
+    ``empty``: a 160x120 file of no frame (its header only) when there are no images."""
     writer = None
+    code = cv2.VideoWriter_fourcc(*(fourcc or FOURCC[path.suffix.lower()]))
     for image in images:
         if writer is None:
-            code = cv2.VideoWriter_fourcc(*(fourcc or FOURCC[path.suffix.lower()]))
             writer = cv2.VideoWriter(str(path), cv2.CAP_FFMPEG, code, fps, image.shape[::-1], isColor=False)
             assert writer.isOpened(), path
         writer.write(image)
+    if writer is None and empty:
+        writer = cv2.VideoWriter(str(path), cv2.CAP_FFMPEG, code, fps, (160, 120), isColor=False)
     assert writer is not None, "no image"
     writer.release()
     return path
