@@ -28,7 +28,7 @@ from rosbags.rosbag2 import Writer as Rosbag2Writer
 from typer.testing import CliRunner
 
 from tests.io.bag_logs import ROS2, write_bag, write_euroc, write_folder
-from tests.io.video_files import write_mkv, write_video
+from tests.io.video_files import write_empty_video, write_mkv, write_video
 from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.cli.main import app
 from visnav_cli.evaluation.report import FIGURES
@@ -259,7 +259,7 @@ class Inputs:
         self.video = write_video(root / "teach.mkv", grays, 5.0)  # FFV1, 5 fps
         self.video_text = self._text("notes.mp4", "these are notes, not a video\n")
         self.video_codec = write_mkv(root / "codec.mkv", [0, 200_000], grays[:2], codec_id="V_NO_SUCH_CODEC")
-        self.video_empty = write_video(root / "empty.avi", [], 5.0, empty=True)
+        self.video_empty = write_empty_video(root / "empty.avi")
         self.unknown_suffix = self._text("teach.flv", "FLV, a container visnav does not read\n")
 
     def _text(self, name: str, text: str) -> Path:

@@ -24,6 +24,7 @@ from visnav_cli.cli.main import app
 from visnav_cli.io.camera_files import write_camera
 from visnav_cli.io.memory_file import read_memory
 from visnav_cli.io.ros_msgs import CAMERA_INFO
+from visnav_cli.io.video import decoded_frames
 from visnav_cli.memory.visual_memory import VisualMemory
 
 NS = 1_000_000_000
@@ -47,8 +48,8 @@ class Teach:
             "  - {kind: straight, length_m: 0.8}\n  - {kind: arc, radius_m: 1.5, angle_deg: 25}\n"
         )
         self.log = root / "teach.mcap"
-        args = ("simulate", "teach", "--world", "room", "--path", path, "--camera", self.camera, "--fps", FPS)
-        assert run(*args, "-o", self.log).exit_code == 0
+        self.args = ("simulate", "teach", "--world", "room", "--path", path, "--camera", self.camera, "--fps", FPS)
+        assert run(*self.args, "-o", self.log).exit_code == 0
         self.frames = teach_frames(self.log)
         self.messages = teach_messages(self.log)
         self.memory = self.build(self.log)
@@ -242,3 +243,18 @@ def test_start_and_end_build_the_memory_of_a_segment(teach, tmp_path):
         5 + round(int(s) * FPS / NS) for s in part.stamps_ns
     ]
     assert memory.build["start_s"] == "1.0" and memory.build["end_s"] == "3.0"
+
+
+def test_simulate_teach_writes_the_same_run_as_a_video(teach, tmp_path):
+    """``simulate teach -o teach.mkv``: the images of its MCAP log (png, lossless), losslessly (FFV1),
+    at their times from 0."""
+    video, log = tmp_path / "teach.mkv", tmp_path / "png.mcap"
+    assert run(*teach.args, "--image-encoding", "png", "-o", log).exit_code == 0
+    result = run(*teach.args, "-o", video)
+    assert result.exit_code == 0, result.output
+    frames = teach_frames(log)
+    assert f"wrote {video}: {len(frames)} images" in result.stdout
+    got = list(decoded_frames(video))
+    assert [t for t, _ in got] == [t - frames[0][0] for t, _, _ in frames]
+    for (_, gray), (_, _, expected) in zip(got, frames, strict=True):
+        np.testing.assert_array_equal(gray, expected)

@@ -10,11 +10,12 @@ import numpy as np
 import pytest
 
 from tests.io.mcap_logs import textured
-from tests.io.video_files import write_mkv, write_video
-from visnav_cli.errors import ConfigError, McapError
+from tests.io.video_files import write_empty_video, write_mkv, write_video
+from visnav_cli.errors import ConfigError, McapError, OutputError
 from visnav_cli.io.image_logs import iter_log_images, open_image_source
 from visnav_cli.io.mcap_records import ReadStats
 from visnav_cli.io.video import decoded_frames, open_video, segment_from_seconds
+from visnav_cli.io.video import write_video as visnav_write_video
 
 MS = 1_000_000
 GRAYS = [textured(seed, (60, 80)) for seed in range(6)]
@@ -105,7 +106,7 @@ def test_what_opencv_cannot_decode(tmp_path):
 
 
 def test_an_empty_video(tmp_path):
-    path = write_video(tmp_path / "empty.avi", [], 5.0, empty=True)
+    path = write_empty_video(tmp_path / "empty.avi")
     assert path.stat().st_size > 0  # a header and no frame
     with pytest.raises(McapError, match=r"empty\.avi is an empty video: it has no frames$"):
         open_image_source(path)
@@ -151,7 +152,7 @@ def test_an_unknown_extension_names_what_a_log_may_be(tmp_path):
 
 
 def test_an_upper_case_extension_and_the_log_reader(tmp_path):
-    path = write_video(tmp_path / "V.MKV", GRAYS, fps=5.0, fourcc="FFV1")
+    path = write_video(tmp_path / "V.MKV", GRAYS, fps=5.0)
     count, frames = iter_log_images(path, None, ReadStats())
     assert count == 6 and [f.stamp_ns for f in frames] == [k * 200 * MS for k in range(6)]
 
@@ -161,3 +162,11 @@ def test_decoded_frames_reads_every_frame_in_order(tmp_path):
     got = list(decoded_frames(path))
     assert [t for t, _ in got] == [t * 1000 for t in VFR_US]
     np.testing.assert_array_equal(got[-1][1], GRAYS[-1])
+
+
+def test_the_writer_refuses_what_it_cannot_write(tmp_path):
+    with pytest.raises(OutputError, match=r"^visnav writes videos as \.mkv, \.avi, \.mp4, \.mov, not v\.webm$"):
+        visnav_write_video(tmp_path / "v.webm", GRAYS, 4.0)
+    with pytest.raises(OutputError, match=r"^no image to write into .*v\.mkv$"):
+        visnav_write_video(tmp_path / "v.mkv", [], 4.0)
+    assert list(tmp_path.iterdir()) == []  # nothing left behind

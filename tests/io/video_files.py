@@ -1,4 +1,5 @@
-"""Videos for the tests, written for real: constant-rate files through cv2.VideoWriter, and
+"""Videos for the tests, written for real: constant-rate files through cv2.VideoWriter (visnav's own
+writer), and
 variable-rate Matroska files (which no writer of the environment makes: OpenCV's writes a constant
 rate, and there is no ffmpeg) through :func:`write_mkv`, a small muxer of JPEG or PNG frames at
 the times given, decoded by OpenCV's FFmpeg as any other Matroska file."""
@@ -12,29 +13,22 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-#: codec of each container for cv2.VideoWriter: FFV1 (lossless) in Matroska, MJPG in AVI, MPEG-4 part 2
-#: in MP4 and QuickTime (the bundled OpenCV's FFmpeg writes no H.264)
-FOURCC = {".mkv": "FFV1", ".avi": "MJPG", ".mp4": "mp4v", ".mov": "mp4v"}
+from visnav_cli.io.video import write_video as visnav_write_video
+
 #: Matroska codec of a frame format (the frames are cv2.imencode's bytes)
 _MKV_CODECS = {".jpg": "V_MJPEG", ".png": "V_MS/VFW/FOURCC"}
 
 
-def write_video(
-    path: Path, images: Iterable[np.ndarray], fps: float, fourcc: str | None = None, empty: bool = False
-) -> Path:
-    """Gray ``images`` as a constant-rate video (the codec from :data:`FOURCC` by the suffix);
-    ``empty``: a 160x120 file of no frame (its header only) when there are no images."""
-    writer = None
-    code = cv2.VideoWriter_fourcc(*(fourcc or FOURCC[path.suffix.lower()]))
-    for image in images:
-        if writer is None:
-            writer = cv2.VideoWriter(str(path), cv2.CAP_FFMPEG, code, fps, image.shape[::-1], isColor=False)
-            assert writer.isOpened(), path
-        writer.write(image)
-    if writer is None and empty:
-        writer = cv2.VideoWriter(str(path), cv2.CAP_FFMPEG, code, fps, (160, 120), isColor=False)
-    assert writer is not None, "no image"
-    writer.release()
+def write_video(path: Path, images: Iterable[np.ndarray], fps: float) -> Path:
+    """Gray ``images`` as a constant-rate video through visnav's writer (``simulate teach -o``'s:
+    FFV1 in Matroska, MJPG in AVI, MPEG-4 in MP4 and QuickTime); returns ``path``."""
+    visnav_write_video(path, images, fps)
+    return path
+
+
+def write_empty_video(path: Path) -> Path:
+    """A video of no frame: the header cv2.VideoWriter writes for a 160x120 MJPG AVI."""
+    cv2.VideoWriter(str(path), cv2.CAP_FFMPEG, cv2.VideoWriter.fourcc(*"MJPG"), 5.0, (160, 120), False).release()
     return path
 
 

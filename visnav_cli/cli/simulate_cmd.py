@@ -32,7 +32,15 @@ def teach(
     world: WorldOption,
     path: PathOption,
     camera: CameraOption,
-    output: Annotated[Path, typer.Option("--output", "-o", help="The MCAP log to write.")],
+    output: Annotated[
+        Path,
+        typer.Option(
+            "--output",
+            "-o",
+            help="The MCAP log to write; or a video of the images alone (.mkv: lossless FFV1, .avi: MJPG, .mp4 / "
+            ".mov: MPEG-4), no camera or poses in it.",
+        ),
+    ],
     fps: Annotated[float, typer.Option(help="Camera frame rate (Hz): 4 Hz at 0.3 m/s is a frame every 7.5 cm.")] = 4.0,
     speed: Annotated[float, typer.Option(help="Driving speed (m/s).")] = 0.3,
     seed: SeedOption = 0,
@@ -51,13 +59,15 @@ def teach(
     """Record a teach run of the simulated robot.
 
     The robot drives along the path while the camera records: a ROS 2 MCAP log of images,
-    odometry and the true poses, like the one 'ros2 bag record' writes. With --offset it drives
-    beside the path (a repeat run to evaluate with 'visnav evaluate').
+    odometry and the true poses, like the one 'ros2 bag record' writes, or a video of the images
+    (read back with --camera). With --offset it drives beside the path (a repeat run to evaluate
+    with 'visnav evaluate').
 
     \b
     Example:
       visnav simulate teach --world paper-loop --path paper-loop --camera fisheye-748x480 -o teach.mcap
       visnav simulate teach --world corridor --path corridor-s --camera fisheye-748x480 --offset -0.25,0 -o repeat.mcap
+      visnav simulate teach --world paper-loop --path paper-loop --camera fisheye-748x480 -o teach.mkv
     """
     from visnav_cli.evaluation.pipeline import record_teach
     from visnav_cli.io.scene import load_scene

@@ -14,20 +14,24 @@ stopping after it.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
 import numpy as np
 
-from visnav_cli.errors import ConfigError, McapError
+from visnav_cli.errors import ConfigError, McapError, OutputError
+from visnav_cli.io.atomic import atomic_path
 from visnav_cli.io.mcap_read import ImageFrame
 from visnav_cli.io.mcap_records import NS_PER_S, ReadStats
 
 #: Files read as videos (the containers of MP4, Matroska, QuickTime, AVI and their kin).
 VIDEO_SUFFIXES = frozenset({".mp4", ".avi", ".mov", ".mkv", ".webm", ".m4v", ".mpg", ".mpeg", ".wmv"})
 NS_PER_MS = 1_000_000
+#: The codec :func:`write_video` writes in each container: FFV1 (lossless) in Matroska, Motion JPEG in
+#: AVI, MPEG-4 part 2 in MP4 and QuickTime (the FFmpeg bundled with OpenCV writes no H.264).
+WRITE_FOURCC = {".mkv": "FFV1", ".avi": "MJPG", ".mp4": "mp4v", ".mov": "mp4v"}
 
 
 def is_video(path: Path) -> bool:
@@ -177,3 +181,32 @@ def video_frames(video: Video, topic: str, stats: ReadStats) -> Iterator[ImageFr
     if stamp_ns < last_ns:
         after = "" if stamp_ns < first_ns else f" after the frame at {stamp_ns / NS_PER_S:.3f} s"
         stats.damage = f"{video.path} cannot be decoded further{after}"
+
+
+def write_video(path: Path, images: Iterable[np.ndarray], fps: float) -> int:
+    """Gray ``images`` (uint8 (H, W), one size) as a constant-rate video at ``fps``, atomically, in
+    the codec :data:`WRITE_FOURCC` gives its extension; returns the frame count. OutputError when
+    OpenCV cannot write it or there is no image."""
+    fourcc = WRITE_FOURCC.get(Path(path).suffix.lower())
+    if fourcc is None:
+        raise OutputError(f"visnav writes videos as {', '.join(WRITE_FOURCC)}, not {Path(path).name}")
+    count = 0
+    with atomic_path(path) as tmp:
+        writer: cv2.VideoWriter | None = None
+        try:
+            for image in images:
+                if writer is None:
+                    size = (image.shape[1], image.shape[0])
+                    writer = cv2.VideoWriter(
+                        str(tmp), cv2.CAP_FFMPEG, cv2.VideoWriter.fourcc(*fourcc), fps, size, False
+                    )
+                    if not writer.isOpened():
+                        raise OutputError(f"OpenCV cannot write {path} ({fourcc} at {fps:g} fps)")
+                writer.write(image)
+                count += 1
+        finally:
+            if writer is not None:
+                writer.release()
+        if count == 0:
+            raise OutputError(f"no image to write into {path}")
+    return count
