@@ -95,18 +95,23 @@ def test_a_repeat_beside_the_path_steers_toward_it_on_the_right_keys(evaluated, 
     assert "omega toward the path" in result.stdout and "key vs nearest by pose" in result.stdout
 
 
-def test_the_poses_from_a_tum_file_and_the_report(tmp_path, corridor, evaluated):
-    stamps, poses = open_teach_log(corridor["right"]).truth
+def write_tum(path: Path, log: Path, shift_ns: int = 0) -> Path:
+    """The log's /ground_truth/pose as a TUM file, its stamps less ``shift_ns``."""
+    stamps, poses = open_teach_log(log).truth
     x_ros, y_ros = paper2ros_xy(poses[:, 0], poses[:, 1])
     q = yaw_to_quaternion(poses[:, 2])
-    tum = tmp_path / "right-poses.txt"
-    tum.write_text(
+    path.write_text(
         "# stamp_s tx ty tz qx qy qz qw\n"
         + "".join(
             f"{t // 10**9}.{t % 10**9:09d} {x!r} {y!r} 0.0 {' '.join(map(repr, qq.tolist()))}\n"
-            for t, x, y, qq in zip(stamps.tolist(), x_ros.tolist(), y_ros.tolist(), q)
+            for t, x, y, qq in zip((stamps - shift_ns).tolist(), x_ros.tolist(), y_ros.tolist(), q)
         )
     )
+    return path
+
+
+def test_the_poses_from_a_tum_file_and_the_report(tmp_path, corridor, evaluated):
+    tum = write_tum(tmp_path / "right-poses.txt", corridor["right"])
     by_file = tmp_path / "file.mcap"
     result = visnav("evaluate", corridor["memory"], corridor["right"], "--poses", tum, "-o", by_file)
     assert result.exit_code == 0, result.output
@@ -280,6 +285,21 @@ def test_a_repeat_video_evaluates_as_its_frames(tmp_path, corridor):
     assert runs["vfr"][0]["n_frames"] == len(kept) and runs["video"][0]["period_s"] == 0.25
     assert runs["vfr"][0]["period_s"] == runs["euroc"][0]["period_s"] > 0.25  # from gaps of 0.25 and 0.5 s
     assert runs["video"][0]["keys_reached"] > 0
+
+
+def test_a_repeat_video_with_its_poses_evaluates_as_its_mcap(tmp_path, corridor, evaluated):
+    """The right repeat's decoded frames as a lossless video and its truth as a TUM file in the video's
+    time (the stamps less the first frame's): the MCAP log's evaluation."""
+    frames = teach_frames(corridor["right"])
+    video = write_video(tmp_path / "right.mkv", (g for _, _, g in frames), 4.0)
+    tum = write_tum(tmp_path / "poses.txt", corridor["right"], shift_ns=frames[0][0])
+    out = tmp_path / "eval.mcap"
+    result = visnav("evaluate", corridor["memory"], video, "--poses", tum, "-o", out)
+    assert result.exit_code == 0, result.output
+    ours, theirs = (json.loads(p.with_suffix(".json").read_text()) for p in (out, evaluated["right"][0]))
+    assert ours.pop("pose_source") == "poses.txt" and theirs.pop("pose_source") == "/ground_truth/pose"
+    # the poses interpolated at stamps near 0 rather than near 1.77e18 ns: the offsets agree to 1e-5 m
+    assert ours == pytest.approx(theirs, abs=1e-5)
 
 
 def test_a_segment_of_a_repeat_video(tmp_path, corridor):
