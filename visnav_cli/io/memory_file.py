@@ -450,10 +450,12 @@ def open_teach_log(
 
 def teach_frames(log: TeachLog, stats: ReadStats) -> Iterator[Frame]:
     """The log's images as :class:`~visnav_cli.memory.visual_memory.Frame`; undecodable images are skipped
-    and counted in ``stats`` (complete once the iteration ends). An MCAP log is read and its images
-    decoded on a worker thread, a few frames ahead of the caller (:func:`~visnav_cli.prefetch.prefetched`)."""
+    and counted in ``stats`` (complete once the iteration ends). An MCAP log and a video are read and their
+    images decoded on a worker thread, a few frames ahead of the caller (:func:`~visnav_cli.prefetch.prefetched`)."""
     if log.source is None:
         images = prefetched(iter_images(log.path, log.topic, stats))
+    elif log.source.layout == "video":  # decoded ahead as well (OpenCV's FFmpeg releases the GIL)
+        images = prefetched(log.source.frames(stats))
     else:
         images = log.source.frames(stats)
     return (Frame(image.stamp_ns, image.gray) for image in images)
