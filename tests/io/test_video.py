@@ -169,4 +169,6 @@ def test_the_writer_refuses_what_it_cannot_write(tmp_path):
         visnav_write_video(tmp_path / "v.webm", GRAYS, 4.0)
     with pytest.raises(OutputError, match=r"^no image to write into .*v\.mkv$"):
         visnav_write_video(tmp_path / "v.mkv", [], 4.0)
+    with pytest.raises(OutputError, match=r"^OpenCV cannot write .*v\.mkv \(FFV1 at 0 fps\)$"):
+        visnav_write_video(tmp_path / "v.mkv", GRAYS, 0.0)
     assert list(tmp_path.iterdir()) == []  # nothing left behind

@@ -109,8 +109,7 @@ def _packet_stamps_ns(path: Path) -> np.ndarray:
     decoded), sorted (packets come in decoding order)."""
     capture = _capture(path)
     try:
-        if not capture.set(cv2.CAP_PROP_FORMAT, -1):  # FFmpeg always has raw mode; be safe
-            raise McapError(f"OpenCV cannot read the packets of {path}")
+        capture.set(cv2.CAP_PROP_FORMAT, -1)  # raw packets (were raw mode missing, grab would decode)
         stamps = []
         while capture.grab():
             stamps.append(_stamp_ns(capture))
