@@ -493,6 +493,13 @@ ROWS: tuple[Row, ...] = (
         "simulate teach", "directory for a file", "--path is a folder", teach(path=F.folder), "path file is a directory"
     ),
     Row("simulate teach", "empty file", "--world file is empty", teach(world=F.empty_yaml), "file is empty"),
+    Row(
+        "simulate teach",
+        "unknown extension",
+        "-o teach.webm, a video visnav does not write",
+        teach(out=W("teach.webm")),
+        "visnav writes videos as .mkv, .avi, .mp4, .mov, not teach.webm",
+    ),
     Row("simulate teach", "not YAML", "--camera file is binary", teach(camera=F.binary_yaml), "is not UTF-8 text"),
     Row(
         "simulate teach",

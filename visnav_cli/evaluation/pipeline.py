@@ -52,7 +52,7 @@ from visnav_cli.io.memory_file import ODOM_TOPIC, TRUTH_TOPIC, open_teach_log, r
 from visnav_cli.io.pose_files import read_tum_poses
 from visnav_cli.io.scene import Scene, load_scene, memory_path_spec, memory_scene, spec_text
 from visnav_cli.io.teach_log import ImageEncoding, write_teach_log
-from visnav_cli.io.video import WRITE_FOURCC, write_video
+from visnav_cli.io.video import is_video, write_video
 from visnav_cli.memory.build import KEY_SHARE_RATIO, MIN_KEY_SHARED, build_memory
 from visnav_cli.memory.profiling import default_profile_config, profile_memory
 from visnav_cli.memory.visual_memory import VisualMemory
@@ -200,7 +200,7 @@ def record_teach(
 ) -> tuple[int, TaughtPath]:
     """Drive the simulated robot along the scene's path while its camera records; write the teach
     log (ROS 2 MCAP: images, odometry, truth) to ``output``, or its images alone as a video when
-    ``output`` names one (:data:`~visnav_cli.io.video.WRITE_FOURCC`). ``path_label`` names the path in the
+    ``output`` names one (:func:`~visnav_cli.io.video.write_video`). ``path_label`` names the path in the
     log's metadata where its file has no name; ``offset`` (left m, deg) moves the robot off the
     path (a repeat run's log, :class:`~visnav_cli.sim.teach.TeachConfig`). Returns the number of
     images and the path."""
@@ -229,7 +229,7 @@ def record_teach(
                 done = int(step.s_m * 100)
                 yield step
 
-        if output.suffix.lower() in WRITE_FOURCC:  # the images alone, at their constant rate
+        if is_video(output):  # the images alone, at their constant rate
             frames = write_video(output, (step.gray for step in tracked() if step.gray is not None), fps)
         else:
             frames = write_teach_log(
