@@ -52,6 +52,7 @@ from visnav_cli.io.memory_file import ODOM_TOPIC, TRUTH_TOPIC, open_teach_log, r
 from visnav_cli.io.pose_files import read_tum_poses
 from visnav_cli.io.scene import Scene, load_scene, memory_path_spec, memory_scene, spec_text
 from visnav_cli.io.teach_log import ImageEncoding, write_teach_log
+from visnav_cli.io.video import is_video, write_video
 from visnav_cli.memory.build import KEY_SHARE_RATIO, MIN_KEY_SHARED, build_memory
 from visnav_cli.memory.profiling import D_MIN_PER_SPACING, default_profile_config, profile_memory
 from visnav_cli.memory.visual_memory import VisualMemory
@@ -204,7 +205,8 @@ def record_teach(
     progress: Progress = no_progress,
 ) -> tuple[int, TaughtPath]:
     """Drive the simulated robot along the scene's path while its camera records; write the teach
-    log (ROS 2 MCAP: images, odometry, truth) to ``output``. ``path_label`` names the path in the
+    log (ROS 2 MCAP: images, odometry, truth) to ``output``, or its images alone as a video when
+    ``output`` names one (:func:`~visnav_cli.io.video.write_video`). ``path_label`` names the path in the
     log's metadata where its file has no name; ``offset`` (left m, deg) moves the robot off the
     path (a repeat run's log, :class:`~visnav_cli.sim.teach.TeachConfig`). Returns the number of
     images and the path."""
@@ -233,9 +235,12 @@ def record_teach(
                 done = int(step.s_m * 100)
                 yield step
 
-        frames = write_teach_log(
-            output, tracked(), scene.camera, config.camera_height_m, image_encoding, scene.texts, metadata
-        )
+        if is_video(output):  # the images alone, at their constant rate
+            frames = write_video(output, (step.gray for step in tracked() if step.gray is not None), fps)
+        else:
+            frames = write_teach_log(
+                output, tracked(), scene.camera, config.camera_height_m, image_encoding, scene.texts, metadata
+            )
     return frames, route
 
 
@@ -305,6 +310,8 @@ def memory_from_log(
     camera: str | None = None,
     topic: str | None = None,
     fps: float | None = None,
+    start_s: float | None = None,
+    end_s: float | None = None,
     min_shared: int | None = None,
     features: FeatureKind = "harris-zncc",
     seed: int = 0,
@@ -315,9 +322,9 @@ def memory_from_log(
     ``min_shared`` None the adaptive rule from :data:`DEFAULT_MIN_SHARED`), through the log's own
     camera (its camera.yaml attachment) or ``camera`` (a file or preset, checked against the
     log's). The log is in any layout :func:`~visnav_cli.io.memory_file.open_teach_log` reads (``fps``
-    for a plain folder of images). ``warn`` gets the warnings as they arise: the camera attachment,
+    for a plain folder of images, ``start_s`` / ``end_s`` to cut a video). ``warn`` gets the warnings as they arise: the camera attachment,
     the log's damage, the key spacing. Raises CameraError, ConfigError and the reading's errors."""
-    log = open_teach_log(teach, topic, fps)
+    log = open_teach_log(teach, topic, fps, start_s, end_s)
     logged, logged_text = None, log.attachments.get("camera.yaml", b"").decode("utf-8", errors="replace")
     if camera is None:
         if not logged_text:
@@ -341,6 +348,7 @@ def memory_from_log(
         "min_shared": str(n_min),
         "key_rule": "adaptive" if adaptive else "fixed",
         "seed": str(seed),
+        **{name: repr(value) for name, value in (("start_s", start_s), ("end_s", end_s)) if value is not None},
         **{f"teach_{k}": v for k, v in log.metadata.get("visnav", {}).items()},
     }
     attachments = {**log.attachments, "camera.yaml": camera_text.encode("utf-8")}
@@ -510,18 +518,20 @@ def evaluate_log(
     poses_file: Path | None = None,
     topic: str | None = None,
     fps: float | None = None,
+    start_s: float | None = None,
+    end_s: float | None = None,
     progress: Progress = no_progress,
     warn: Callable[[str], None] = _ignore,
 ) -> EvaluatedLog:
     """``visnav evaluate``: the memory read from ``memory_path`` evaluated open loop on the repeat
     log ``repeat``, in any layout :func:`~visnav_cli.io.memory_file.open_teach_log` reads (``fps`` for a
-    plain folder of images) (:func:`~visnav_cli.evaluation.open_loop.evaluate_frames`, every random
+    plain folder of images, ``start_s`` / ``end_s`` to cut a video) (:func:`~visnav_cli.evaluation.open_loop.evaluate_frames`, every random
     draw from ``seed``). The poses for the metrics: ``poses_file`` (TUM), else the log's
     ``/ground_truth/pose``, else its ``/odom``; the offsets are measured from the memory's
     ``path.yaml``, else the polyline through its key poses. ``warn`` gets a line when the memory
     has no profile, for the log's damage, and when the poses cover none of the images. Raises
     CameraError when the log's camera.yaml is not the memory's camera, and the reading's errors."""
-    log = open_teach_log(repeat, topic, fps)
+    log = open_teach_log(repeat, topic, fps, start_s, end_s)
     logged_text = log.attachments.get("camera.yaml", b"").decode("utf-8", errors="replace")
     if logged_text and memory.mode == "images":  # (a points memory is refused by the evaluation)
         try:

@@ -394,17 +394,24 @@ def _pose_tables(
     return tables
 
 
-def open_teach_log(path: Path, topic: str | None = None, fps: float | None = None) -> TeachLog:
+def open_teach_log(
+    path: Path,
+    topic: str | None = None,
+    fps: float | None = None,
+    start_s: float | None = None,
+    end_s: float | None = None,
+) -> TeachLog:
     """Check a teach log and read what precedes the images: topic, counts, attachments, poses.
 
     The log is an MCAP file, or any layout of :mod:`.image_logs` (a rosbag2 folder or .db3, a
-    ROS 1 bag, a EuRoC / TUM-VI folder, a plain folder of images with ``fps``). An MCAP file
+    ROS 1 bag, a EuRoC / TUM-VI folder, a plain folder of images with ``fps``, a video, cut to
+    ``start_s`` .. ``end_s`` seconds of its own time when given). An MCAP file
     without a ``camera.yaml`` attachment (one ``ros2 bag record`` wrote) gets its camera from its
     CameraInfo as a bag does (:func:`~visnav_cli.io.image_logs.camera_info_topic`). Raises McapError
     when it is not readable, has no image topic, or several without ``topic``.
     """
     path = Path(path)
-    source = open_image_source(path, topic, fps)
+    source = open_image_source(path, topic, fps, start_s, end_s)
     if source is not None:
         tables = _pose_tables(source.types, source.messages) if source.types else {}
         return TeachLog(
@@ -443,10 +450,12 @@ def open_teach_log(path: Path, topic: str | None = None, fps: float | None = Non
 
 def teach_frames(log: TeachLog, stats: ReadStats) -> Iterator[Frame]:
     """The log's images as :class:`~visnav_cli.memory.visual_memory.Frame`; undecodable images are skipped
-    and counted in ``stats`` (complete once the iteration ends). An MCAP log is read and its images
-    decoded on a worker thread, a few frames ahead of the caller (:func:`~visnav_cli.prefetch.prefetched`)."""
+    and counted in ``stats`` (complete once the iteration ends). An MCAP log and a video are read and their
+    images decoded on a worker thread, a few frames ahead of the caller (:func:`~visnav_cli.prefetch.prefetched`)."""
     if log.source is None:
         images = prefetched(iter_images(log.path, log.topic, stats))
+    elif log.source.layout == "video":  # decoded ahead as well (OpenCV's FFmpeg releases the GIL)
+        images = prefetched(log.source.frames(stats))
     else:
         images = log.source.frames(stats)
     return (Frame(image.stamp_ns, image.gray) for image in images)
