@@ -58,10 +58,12 @@ def test_a_key_closer_than_d_min_is_given_the_time_of_most_of_its_spacing():
     np.testing.assert_allclose(p.k_c * p.tau, 12.5)
     for name in ("v", "omega_bar"):  # (12), (13) keep d_min
         np.testing.assert_array_equal(getattr(p, name), getattr(plain, name))
-    # keys a frame apart (or on the spot) are timed as half d_min: k_c * dt stays below 2
+    # keys a frame apart (or on the spot) are timed over MIN_TAU_S: k_c * dt stays at most 1.25
     close = velocity_profile(e_m, cfg, spacing_m=np.array([np.nan, 0.0, 0.02, 0.5]))
-    np.testing.assert_allclose(close.tau * close.v, [0.8, 0.4, 0.4, 0.4])
-    assert np.all(np.isfinite(close.k_c)) and np.all(close.k_c * 0.1 < 2)
+    np.testing.assert_allclose(close.tau, [0.8 / close.v[0], 1.0, 1.0, 0.4 / close.v[3]])
+    assert np.all(np.isfinite(close.k_c)) and np.all(close.k_c * 0.1 <= 1.25)
+    short = velocity_profile(e_m, ProfileConfig(d_min=0.2))  # d_min / v below a second: a second
+    np.testing.assert_allclose(short.tau, 1.0)
     with pytest.raises(MemoryBuildError, match="3 key spacings for 4 keys"):
         velocity_profile(e_m, cfg, spacing_m=spacing[:3])
 

@@ -48,8 +48,9 @@ class Profile:
             object.__setattr__(self, name, read_only(np.array(getattr(self, name), dtype=float)))
 
 
-#: The shortest distance a key's timing tau assumes, as a share of d_min.
-MIN_KEY_DISTANCE_SHARE = 0.5
+#: The shortest timing tau of a key (s): k_c dt = 12.5 dt / tau stays at most 1.25 at the 0.1 s
+#: control period, a stable discrete loop for keys a frame apart (a sudden change of view).
+MIN_TAU_S = 1.0
 #: The longest distance a key's timing tau assumes, as a share of the key's spacing: a switch
 #: comes a little after the key is passed, and a timing as long as the spacing adds that lag
 #: at every key (d_min 1.0 m on keys 1 m apart: about 5 cm a key, lost at key 27 of 55).
@@ -66,9 +67,8 @@ def velocity_profile(
     (12) with the erratum of method.md section 5:
     v = (vmax + vmin)/2 + (vmax - vmin)/2 tanh(1 - |e_m / d_min| / sigma), in [vmin, vmax];
     (13) omega_bar = k_m v e_m / d_min; tau = d / v with d = min(d_min, 0.8 spacing)
-    (:data:`MAX_SPACING_SHARE`), at least
-    :data:`MIN_KEY_DISTANCE_SHARE` d_min (d_min where the spacing is unknown: a key closer than
-    d_min is reached sooner); k_c = 12.5 / tau (0.4 tau = 5 / k_c).
+    (:data:`MAX_SPACING_SHARE`; d_min where the spacing is unknown: a key closer than d_min is
+    reached sooner), tau at least :data:`MIN_TAU_S`; k_c = 12.5 / tau (0.4 tau = 5 / k_c).
     """
     e_m = np.asarray(e_m, dtype=float)
     if e_m.ndim != 1 or not np.all(np.isfinite(e_m)):
@@ -81,8 +81,6 @@ def velocity_profile(
         spacing_m = np.asarray(spacing_m, dtype=float)
         if spacing_m.shape != e_m.shape:
             raise MemoryBuildError(f"{spacing_m.size} key spacings for {e_m.size} keys")
-        # never below half of d_min: a key a frame after the last (a sudden change of view) would
-        # give k_c * dt beyond 2, an unstable discrete loop
-        d_m = np.clip(np.fmin(c.d_min, MAX_SPACING_SHARE * spacing_m), MIN_KEY_DISTANCE_SHARE * c.d_min, c.d_min)
-    tau = d_m / v
+        d_m = np.fmin(c.d_min, MAX_SPACING_SHARE * spacing_m)  # NaN (unknown): d_min
+    tau = np.maximum(d_m / v, MIN_TAU_S)
     return Profile(e_m=e_m, v=v, omega_bar=c.k_m * v * e_m / c.d_min, tau=tau, k_c=12.5 / tau, parallax_m=parallax_m)
