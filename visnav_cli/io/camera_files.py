@@ -3,7 +3,7 @@
 Kalibr (our presets use it)::
 
     cam0:
-      camera_model: omni            # unified; or pinhole, ds, eucm (below)
+      camera_model: omni            # unified; or pinhole, ds, eucm, equirectangular (below)
       intrinsics: [xi, fu, fv, pu, pv]
       distortion_model: radtan      # or none
       distortion_coeffs: [k1, k2, r1, r2]
@@ -16,7 +16,9 @@ Kalibr (our presets use it)::
 - ``pinhole`` + ``equidistant``: intrinsics [fu, fv, pu, pv], distortion_coeffs [k1, k2, k3, k4]
   (:class:`KannalaBrandtCamera`);
 - ``ds`` + ``none``: intrinsics [xi, alpha, fu, fv, pu, pv] (:class:`DoubleSphereCamera`);
-- ``eucm`` + ``none``: intrinsics [alpha, beta, fu, fv, pu, pv] (:class:`EucmCamera`).
+- ``eucm`` + ``none``: intrinsics [alpha, beta, fu, fv, pu, pv] (:class:`EucmCamera`);
+- ``equirectangular`` + ``none``: intrinsics [] (or no key), the resolution only
+  (:class:`EquirectangularCamera`). Kalibr has no such model: the name is visnav's extension.
 
 Anything else (a model that is not central, or a distortion we do not have) is refused.
 A unified camera is written as ``omni`` + ``radtan`` (also when xi = 0), a Kannala-Brandt
@@ -27,7 +29,8 @@ OpenCV (as ``cv2.FileStorage`` writes it): ``K`` (3x3, skew in K[0,1]), ``D``,
 ``pinhole`` or ``fisheye``), else ``omni`` if there is an ``xi`` and ``pinhole`` if ``D`` has 5
 numbers. ``omni`` (cv2.omnidir) has ``xi`` and D = (k1, k2, p1, p2); ``pinhole``
 (cv2.calibrateCamera) D = (k1, k2, p1, p2[, k3]); ``fisheye`` (cv2.fisheye) D = (k1, k2, k3, k4).
-The double sphere and EUCM models have no OpenCV convention: Kalibr only.
+The double sphere and EUCM models have no OpenCV convention: Kalibr only. An equirectangular
+camera is ``camera_model: equirectangular`` with ``image_width`` and ``image_height`` (no K, D).
 """
 
 from __future__ import annotations
@@ -41,6 +44,7 @@ import numpy as np
 import yaml
 
 from visnav_cli.camera.double_sphere import DoubleSphereCamera
+from visnav_cli.camera.equirectangular import EquirectangularCamera
 from visnav_cli.camera.eucm import EucmCamera
 from visnav_cli.camera.kannala_brandt import KannalaBrandtCamera
 from visnav_cli.camera.model import CentralCamera
@@ -79,7 +83,10 @@ _KALIBR_MODELS = {
     "pinhole": ("radtan", "none", "equidistant"),
     "ds": ("none",),
     "eucm": ("none",),
+    "equirectangular": ("none",),
 }
+#: Kalibr's number of intrinsics per model (6 for the others).
+_KALIBR_INTRINSICS = {"omni": 5, "pinhole": 4, "equirectangular": 0}
 
 
 def camera_from_kalibr(data: Any, source: str) -> CentralCamera:
@@ -97,7 +104,7 @@ def camera_from_kalibr(data: Any, source: str) -> CentralCamera:
             f"{source}: unknown key {unknown[0]!r} in camera (expected {', '.join(sorted(_KALIBR_KEYS))})"
         )
     for key in ("camera_model", "intrinsics", "resolution"):
-        if key not in data:
+        if key not in data and not (key == "intrinsics" and data.get("camera_model") == "equirectangular"):
             raise CameraError(f"{source}: missing required key {key!r}")
     model = data["camera_model"]
     if not isinstance(model, str) or model not in _KALIBR_MODELS:
@@ -111,10 +118,12 @@ def camera_from_kalibr(data: Any, source: str) -> CentralCamera:
             f"{source}: unsupported distortion_model {distortion!r} for {model} "
             f"(supported: {', '.join(_KALIBR_MODELS[model])})"
         )
-    intrinsics = _numbers(data["intrinsics"], {"omni": 5, "pinhole": 4}.get(model, 6), "intrinsics", source)
+    intrinsics = _numbers(data.get("intrinsics", []), _KALIBR_INTRINSICS.get(model, 6), "intrinsics", source)
     coeffs = _numbers(data.get("distortion_coeffs"), 4, "distortion_coeffs", source) if distortion != "none" else []
     size = _resolution(*cast(tuple[float, float], _numbers(data["resolution"], 2, "resolution", source)), source)
     try:
+        if model == "equirectangular":
+            return EquirectangularCamera(*size)
         if model in ("ds", "eucm"):
             first, second, fx, fy, cx, cy = intrinsics
             return (DoubleSphereCamera if model == "ds" else EucmCamera)(*size, fx, fy, cx, cy, first, second)
@@ -147,6 +156,8 @@ def camera_to_kalibr(camera: CentralCamera) -> dict[str, Any]:
         model, intrinsics, distortion, coeffs = "ds", (c.xi, c.alpha, c.fx, c.fy, c.cx, c.cy), "none", np.zeros(0)
     elif isinstance(c, EucmCamera):
         model, intrinsics, distortion, coeffs = "eucm", (c.alpha, c.beta, c.fx, c.fy, c.cx, c.cy), "none", np.zeros(0)
+    elif isinstance(c, EquirectangularCamera):
+        model, intrinsics, distortion, coeffs = "equirectangular", (), "none", np.zeros(0)
     else:
         raise CameraError(f"no Kalibr camera model for {type(c).__name__}")
     return {
@@ -213,14 +224,18 @@ def _camera_from_opencv(text: str, source: str) -> CentralCamera:
     model = data.get("camera_model")
     if model is None:
         model = "pinhole" if "xi" not in data and n_d == 5 else "omni"
-    if model not in ("omni", "pinhole", "fisheye"):
-        raise CameraError(f"{source}: unsupported camera_model {model!r} (supported: omni, pinhole, fisheye)")
-    (fx, skew, cx, _, fy, cy, *_) = value("K", 9).tolist()
+    if model not in ("omni", "pinhole", "fisheye", "equirectangular"):
+        raise CameraError(
+            f"{source}: unsupported camera_model {model!r} (supported: omni, pinhole, fisheye, equirectangular)"
+        )
+    (fx, skew, cx, _, fy, cy, *_) = value("K", 9).tolist() if model != "equirectangular" else [0.0] * 9
     (xi,) = value("xi", 1).tolist() if model == "omni" else (0.0,)
     width, height = _resolution(
         *cast(tuple[float], value("image_width", 1)), *cast(tuple[float], value("image_height", 1)), source
     )
     try:
+        if model == "equirectangular":
+            return EquirectangularCamera(width, height)
         if model == "omni":
             return UnifiedCamera(width, height, xi, fx, fy, cx, cy, skew, *value("D", 4, np.zeros(4)).tolist())
         if skew != 0.0:
@@ -278,6 +293,12 @@ def write_camera(camera: CentralCamera, path: Path, fmt: CameraFormat = "kalibr"
 def opencv_text(camera: CentralCamera) -> str:
     """OpenCV FileStorage YAML text of the camera (module docstring). CameraError for the double
     sphere and EUCM models, which have no OpenCV convention."""
+    if isinstance(camera, EquirectangularCamera):
+        fs = cv2.FileStorage(".yaml", cv2.FILE_STORAGE_WRITE | cv2.FILE_STORAGE_MEMORY)
+        fs.write("camera_model", "equirectangular")
+        fs.write("image_width", camera.width)
+        fs.write("image_height", camera.height)
+        return str(fs.releaseAndGetString())
     if isinstance(camera, UnifiedCamera):
         model = "pinhole" if camera.k3 else "omni"
     elif isinstance(camera, KannalaBrandtCamera):

@@ -32,6 +32,7 @@ from mcap.records import Channel, Schema
 from mcap_ros2.decoder import DecoderFactory
 
 from visnav_cli.camera.double_sphere import DoubleSphereCamera
+from visnav_cli.camera.equirectangular import EquirectangularCamera
 from visnav_cli.camera.eucm import EucmCamera
 from visnav_cli.camera.kannala_brandt import KannalaBrandtCamera
 from visnav_cli.camera.model import CentralCamera
@@ -297,7 +298,14 @@ def _iter_messages(
 
 
 #: CameraInfo's ``distortion_model`` -> the number of coefficients in ``d`` (layouts: :mod:`.mcap_write`).
-_CAMERA_INFO_MODELS = {"mei_unified": 5, "plumb_bob": 5, "equidistant": 4, "double_sphere": 2, "extended_unified": 2}
+_CAMERA_INFO_MODELS = {
+    "mei_unified": 5,
+    "plumb_bob": 5,
+    "equidistant": 4,
+    "double_sphere": 2,
+    "extended_unified": 2,
+    "equirectangular": 0,
+}
 
 
 def camera_from_camera_info(msg: Any) -> CentralCamera:
@@ -311,6 +319,8 @@ def camera_from_camera_info(msg: Any) -> CentralCamera:
         )
     k = [float(v) for v in msg.k]
     size, (fx, fy, cx, cy) = (int(msg.width), int(msg.height)), (k[0], k[4], k[2], k[5])
+    if model == "equirectangular":
+        return EquirectangularCamera(*size)  # k is derived from the resolution (mcap_write)
     if model != "mei_unified" and k[1] != 0.0:
         raise CameraError(f"camera_info: the {model!r} model has no skew, got k[1] = {k[1]:g}")
     if model == "mei_unified":

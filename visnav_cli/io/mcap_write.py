@@ -21,7 +21,10 @@ The unified camera in ``sensor_msgs/msg/CameraInfo``::
 The other models keep ``k``, ``p`` and ``r`` (no skew) and name their ``d``: ``plumb_bob``
 (ROS's pinhole, d = [k1, k2, p1, p2, k3]) for a pinhole with k3, ``equidistant`` (ROS's
 Kannala-Brandt, d = [k1, k2, k3, k4]), and two names of ours where ROS has none:
-``double_sphere`` (d = [xi, alpha]) and ``extended_unified`` (d = [alpha, beta]).
+``double_sphere`` (d = [xi, alpha]) and ``extended_unified`` (d = [alpha, beta]). An
+equirectangular camera is ``equirectangular`` (ours too) with d = [] and the resolution; its
+``k`` holds its pixels per radian ``W / (2 pi)``, ``H / pi`` and centre ``((W - 1) / 2, (H - 1) /
+2)`` for information (a reader needs only the width and height).
 
 (:func:`visnav_cli.io.mcap_read.camera_from_camera_info` is the inverse).
 """
@@ -40,6 +43,7 @@ from mcap.records import Schema
 from mcap_ros2.writer import Writer
 
 from visnav_cli.camera.double_sphere import DoubleSphereCamera
+from visnav_cli.camera.equirectangular import EquirectangularCamera
 from visnav_cli.camera.eucm import EucmCamera
 from visnav_cli.camera.kannala_brandt import KannalaBrandtCamera
 from visnav_cli.camera.model import CentralCamera
@@ -275,6 +279,8 @@ def _distortion(camera: CentralCamera) -> tuple[str, list[float], np.ndarray]:
         return "double_sphere", [c.xi, c.alpha], K
     if isinstance(c, EucmCamera):
         return "extended_unified", [c.alpha, c.beta], K
+    if isinstance(c, EquirectangularCamera):
+        return "equirectangular", [], K
     raise TypeError(f"no CameraInfo layout for {type(c).__name__}")
 
 
