@@ -1,4 +1,4 @@
-"""Every ``--camera`` command takes the Kannala-Brandt, double sphere and EUCM models: a teach
+"""Every ``--camera`` command takes the Kannala-Brandt, double sphere, EUCM and equirectangular models: a teach
 log rendered through each, a memory built from it and replayed in images mode, a points
 memory replayed, chessboard views through Kannala-Brandt calibrated with ``--model fisheye``;
 a camera model that is not central is one line and exit 2."""
@@ -14,6 +14,7 @@ import yaml
 from typer.testing import CliRunner
 
 from tests.cli.cli_asserts import assert_one_line_error
+from visnav_cli.camera.equirectangular import EquirectangularCamera
 from visnav_cli.camera.kannala_brandt import KannalaBrandtCamera
 from visnav_cli.camera.unified import ray_disagreement_px
 from visnav_cli.cli.main import app
@@ -28,7 +29,7 @@ from visnav_cli.sim.worldgen import landmarks_around_path
 
 pytestmark = pytest.mark.numeric  # images-mode pipelines and a calibration through each model
 
-MODELS = ["kannala-brandt", "double-sphere", "eucm"]
+MODELS = ["kannala-brandt", "double-sphere", "eucm", "equirectangular"]
 
 
 def visnav(*args: object):
@@ -36,7 +37,11 @@ def visnav(*args: object):
 
 
 def small(name: str, path: Path) -> Path:
-    """The model's 748x480 preset scaled to 160x104 (the same field of view), written to ``path``."""
+    """The model's 748x480 preset scaled to 160x104 (the same field of view), written to ``path``;
+    the equirectangular preset at 256x128 (the whole sphere)."""
+    if name == "equirectangular":
+        write_camera(EquirectangularCamera(256, 128), path)
+        return path
     camera, s = read_camera(f"{name}-748x480"), 160 / 748
     write_camera(
         replace(camera, width=160, height=104, fx=camera.fx * s, fy=camera.fy * s, cx=camera.cx * s, cy=camera.cy * s),
@@ -115,7 +120,7 @@ def test_a_camera_model_that_is_not_central_is_one_line(tmp_path, short_path):
     camera_file.write_text("cam0:\n  camera_model: scaramuzza\n  intrinsics: [1, 2, 3]\n  resolution: [160, 120]\n")
     assert_one_line_error(
         visnav("simulate", "teach", "--world", "room", "--path", short_path, "--camera", camera_file, "-o", out),
-        "unsupported camera_model 'scaramuzza' (visnav takes the central models omni, pinhole, ds, eucm)",
+        "unsupported camera_model 'scaramuzza' (visnav takes the central models omni, pinhole, ds, eucm, equirectangular)",
         out,
     )
 

@@ -225,3 +225,9 @@ def test_help_imports_no_heavy_library():
     )
     loaded = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
     assert loaded == []
+
+
+def test_calibrate_help_says_an_equirectangular_camera_needs_none():
+    text = " ".join(invoke("calibrate", "--help").stdout.split())
+    assert "An equirectangular (360 deg) camera needs no calibration" in text
+    assert "equirectangular-1920x960 preset" in text

@@ -5,6 +5,7 @@ from __future__ import annotations
 import pytest
 
 from visnav_cli.camera.double_sphere import DoubleSphereCamera
+from visnav_cli.camera.equirectangular import EquirectangularCamera
 from visnav_cli.camera.eucm import EucmCamera
 from visnav_cli.camera.kannala_brandt import KannalaBrandtCamera
 from visnav_cli.camera.unified import UnifiedCamera
@@ -63,7 +64,8 @@ def test_kalibr_pinhole_and_extra_keys():
         ("cam0:\n  camera_model: omni\n  resolution: [640, 480]\n", "missing required key 'intrinsics'"),
         (
             "cam0:\n  camera_model: scaramuzza\n  intrinsics: [1]\n  resolution: [1, 1]\n",
-            "unsupported camera_model 'scaramuzza' \\(visnav takes the central models omni, pinhole, ds, eucm\\)",
+            "unsupported camera_model 'scaramuzza' \\(visnav takes the central models omni, pinhole, ds, eucm, "
+            "equirectangular\\)",
         ),
         ("cam0:\n  camera_model: ds\n  intrinsics: [1]\n  resolution: [1, 1]\n", "intrinsics must be a list of 6"),
         (
@@ -107,7 +109,29 @@ def test_kalibr_pinhole_and_extra_keys():
             "%YAML:1.0\n---\nK: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [1,0,0,0,1,0,0,0,1]\n",
             "missing required key 'xi'",
         ),
-        (OPENCV_K + "camera_model: kb\n", "unsupported camera_model 'kb' \\(supported: omni, pinhole, fisheye\\)"),
+        (
+            OPENCV_K + "camera_model: kb\n",
+            "unsupported camera_model 'kb' \\(supported: omni, pinhole, fisheye, equirectangular\\)",
+        ),
+        (
+            "cam0:\n  camera_model: equirectangular\n  intrinsics: [1920]\n  resolution: [1920, 960]\n",
+            "intrinsics must be a list of 0 numbers",
+        ),
+        (
+            "cam0:\n  camera_model: equirectangular\n  resolution: [1920, 960]\n  distortion_model: radtan\n"
+            "  distortion_coeffs: [0, 0, 0, 0]\n",
+            "unsupported distortion_model 'radtan' for equirectangular \\(supported: none\\)",
+        ),
+        (
+            "cam0:\n  camera_model: equirectangular\n  resolution: [0, 960]\n",
+            "cam.yaml: camera resolution must be positive integers, got 0x960",
+        ),
+        ("cam0:\n  camera_model: equirectangular\n", "missing required key 'resolution'"),
+        (
+            "%YAML:1.0\n---\ncamera_model: equirectangular\nimage_width: 1920\nimage_height: -960\n",
+            "cam.yaml: camera resolution must be positive integers",
+        ),
+        ("%YAML:1.0\n---\ncamera_model: equirectangular\nimage_width: 1920\n", "missing required key 'image_height'"),
         (
             OPENCV_K.replace("[100,0,", "[100,2,") + "camera_model: fisheye\n",
             "cam.yaml: the fisheye model has no skew, got K\\[0,1\\] = 2",
@@ -131,7 +155,10 @@ EUCM = EucmCamera(748, 480, 240.2, 240.0, 374.0, 239.0, 0.61, 1.07)
 PINHOLE_K3 = UnifiedCamera(640, 480, 0.0, 400.0, 401.0, 320.0, 240.0, 0.0, -0.2, 0.05, 0.001, -0.002, 0.01)
 
 
-@pytest.mark.parametrize("camera", [KB, DS, EUCM, CAMERA], ids=["kb", "ds", "eucm", "unified"])
+EQUIRECT = EquirectangularCamera(1920, 960)
+
+
+@pytest.mark.parametrize("camera", [KB, DS, EUCM, EQUIRECT, CAMERA], ids=["kb", "ds", "eucm", "equirect", "unified"])
 def test_kalibr_round_trip_of_every_model(tmp_path, camera):
     write_camera(camera, tmp_path / "cam.yaml", "kalibr")
     assert read_camera(tmp_path / "cam.yaml") == camera
@@ -148,11 +175,18 @@ def test_kalibr_orders_and_names():
         EUCM
     ) and "intrinsics: [0.61, 1.07, 240.2, 240.0, 374.0, 239.0]" in kalibr_text(EUCM)
     assert "distortion_model: none" in kalibr_text(DS)
+    assert "camera_model: equirectangular\n  intrinsics: []\n" in kalibr_text(EQUIRECT)
+    assert "resolution: [1920, 960]" in kalibr_text(EQUIRECT)
+    bare = "cam0:\n  camera_model: equirectangular\n  resolution: [1920, 960]\n"  # intrinsics may be left out
+    assert parse_camera(bare, "k.yaml") == EQUIRECT
+    assert read_camera("equirectangular-1920x960") == EQUIRECT
     text = "cam0:\n  camera_model: pinhole\n  intrinsics: [300, 301, 320, 240]\n  resolution: [640, 480]\n"
     assert parse_camera(text, "k.yaml") == UnifiedCamera(640, 480, 0.0, 300.0, 301.0, 320.0, 240.0)
 
 
-@pytest.mark.parametrize("camera", [KB, PINHOLE_K3, CAMERA], ids=["fisheye", "pinhole-k3", "omni"])
+@pytest.mark.parametrize(
+    "camera", [KB, PINHOLE_K3, EQUIRECT, CAMERA], ids=["fisheye", "pinhole-k3", "equirect", "omni"]
+)
 def test_opencv_round_trip_of_every_model_opencv_has(tmp_path, camera):
     write_camera(camera, tmp_path / "cam.yaml", "opencv")
     assert read_camera(tmp_path / "cam.yaml") == camera

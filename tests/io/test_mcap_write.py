@@ -13,6 +13,7 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import TypesysError
 
 from visnav_cli.camera.double_sphere import DoubleSphereCamera
+from visnav_cli.camera.equirectangular import EquirectangularCamera
 from visnav_cli.camera.eucm import EucmCamera
 from visnav_cli.camera.kannala_brandt import KannalaBrandtCamera
 from visnav_cli.camera.unified import UnifiedCamera
@@ -189,6 +190,7 @@ def test_schema_text_lists_dependencies():
         (KannalaBrandtCamera(748, 480, 250.1, 249.8, 374.2, 239.6, 0.021, -0.0043, 0.0011, -0.00013), "equidistant"),
         (DoubleSphereCamera(748, 480, 230.5, 230.1, 374.0, 239.0, -0.21, 0.58), "double_sphere"),
         (EucmCamera(748, 480, 240.2, 240.0, 374.0, 239.0, 0.61, 1.07), "extended_unified"),
+        (EquirectangularCamera(1920, 960), "equirectangular"),
     ],
 )
 def test_camera_info_round_trip(tmp_path, camera, model):

@@ -8,6 +8,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from visnav_cli.camera.equirectangular import EquirectangularCamera
 from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.control.profile import ProfileConfig, velocity_profile
 from visnav_cli.errors import CameraError, ConfigError, MemoryBuildError
@@ -91,6 +92,32 @@ def test_the_rule_is_the_frame_before_the_first_that_shares_too_few(straight):
             for i in (j, j + 1)
         ]
         assert shared[0] >= MIN_SHARED > shared[1]
+
+
+def test_a_bound_on_the_turn_between_keys_adds_keys_on_a_bend():
+    """A 360 deg camera keeps sharing its features while it turns: on a 150 deg bend of radius 1 m
+    the shared-feature rule alone leaves keys more than 25 deg apart; with a 20 deg bound on the
+    estimated rotation none are more than 20 deg apart (by the true poses)."""
+    camera = EquirectangularCamera(256, 128)
+    renderer = Renderer(load(WorldSpec, resolve_preset("room", "worlds")), camera)
+    path = build_path(
+        PathSpec(start=(0.0, -1.0, 0.0), segments=(Segment("arc", radius_m=1.0, angle_deg=150.0),), smoothing_m=0.0)
+    )
+    rng = np.random.default_rng(0)
+    frames, stamps, truth = [], [], []
+    for sample in drive(path, RobotConfig(), DriverConfig(speed_mps=0.4), CONTROL_NS, rng):
+        stamps.append(sample.t_ns)
+        truth.append(sample.pose_true)
+        if sample.t_ns % FRAME_NS == 0:
+            frames.append(Frame(sample.t_ns, renderer.render(sample.pose_true, 1.0, 1.0, rng)))
+    turns = {}
+    for bound_deg in (None, 20.0):
+        bound = None if bound_deg is None else np.radians(bound_deg)
+        keys = select_keys(frames, Frontend(camera), MIN_SHARED, np.random.default_rng(0), max_turn_rad=bound)
+        poses = poses_at(np.array([k.stamp_ns for k in keys]), np.array(stamps), np.array(truth))
+        turns[bound_deg] = np.degrees(np.diff(poses[:, 2]))
+    assert turns[None].max() > 25.0 and len(turns[20.0]) > len(turns[None])
+    assert np.all(turns[20.0] <= 20.0) and turns[20.0].max() > 15.0, turns
 
 
 def test_standing_still_adds_no_keys(straight):

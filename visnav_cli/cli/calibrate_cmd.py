@@ -136,6 +136,10 @@ def calibrate_command(
     TUM-VI); writes the camera file and a coverage map (OUTPUT with .coverage.png) showing
     every detected corner.
 
+    An equirectangular (360 deg) camera needs no calibration: its model has no intrinsics
+    beyond the resolution (use the equirectangular-1920x960 preset, or a copy of it with your
+    image size).
+
     \b
     Example:
       visnav calibrate 'views/*.png' --pattern 8x6 --square 0.117 -o camera.yaml

@@ -52,7 +52,7 @@ from visnav_cli.io.memory_file import ODOM_TOPIC, TRUTH_TOPIC, open_teach_log, r
 from visnav_cli.io.pose_files import read_tum_poses
 from visnav_cli.io.scene import Scene, load_scene, memory_path_spec, memory_scene, spec_text
 from visnav_cli.io.teach_log import ImageEncoding, write_teach_log
-from visnav_cli.memory.build import KEY_SHARE_RATIO, MIN_KEY_SHARED, build_memory
+from visnav_cli.memory.build import KEY_MAX_TURN_RAD, KEY_SHARE_RATIO, MIN_KEY_SHARED, build_memory
 from visnav_cli.memory.profiling import default_profile_config, profile_memory
 from visnav_cli.memory.visual_memory import VisualMemory
 from visnav_cli.sim.paths import TaughtPath, build_path
@@ -351,6 +351,7 @@ def memory_from_log(
             build,
             attachments,
             KEY_SHARE_RATIO if adaptive else None,
+            KEY_MAX_TURN_RAD if adaptive else None,
         )
     for line in [*stats.warnings(), *_key_warnings(memory, n_min, adaptive)]:
         warn(line)

@@ -250,7 +250,8 @@ def _camera_from_opencv(text: str, source: str) -> CentralCamera:
 
 def parse_camera(text: str, source: str) -> CentralCamera:
     """Parse camera file text in either format (detected from the text)."""
-    if text.lstrip().startswith("%YAML:") or "!!opencv-matrix" in text:
+    # (an equirectangular camera has no matrix: OpenCV's top-level image_width says it is one of its files)
+    if text.lstrip().startswith("%YAML:") or "!!opencv-matrix" in text or re.search(r"^image_width\s*:", text, re.M):
         return _camera_from_opencv(text, source)
     try:
         return camera_from_kalibr(parse_yaml(text, source), source)

@@ -14,6 +14,7 @@ reports only: nothing here or in the controller steers with it.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import replace
 
@@ -24,7 +25,8 @@ from visnav_cli.errors import ConfigError, MemoryBuildError
 from visnav_cli.memory.visual_memory import Frame, KeyImage, Pose, VisualMemory
 from visnav_cli.prefetch import prefetched
 from visnav_cli.vision.epipolar import MIN_MATCHES
-from visnav_cli.vision.perception import Frontend, FrontendConfig, View
+from visnav_cli.vision.measurement import pose_angles
+from visnav_cli.vision.perception import Frontend, FrontendConfig, Relation, View
 
 #: A pose table of a log: stamps_ns (K,) ascending and poses (K, 3) (x, z, phi), phi continuous.
 PoseTable = tuple[np.ndarray, np.ndarray]
@@ -35,6 +37,10 @@ PoseTable = tuple[np.ndarray, np.ndarray]
 KEY_SHARE_RATIO = 0.5
 #: ... but never below this many matches (a consecutive-key epipole needs them).
 MIN_KEY_SHARED = 20
+#: The adaptive rule's bound on the turn between consecutive keys (rad): a camera that sees all
+#: round (a 360 deg camera) keeps sharing its features while the robot turns, so keys on a bend
+#: would be as far apart as on a straight and the path between them cuts the bend's chord.
+KEY_MAX_TURN_RAD = math.radians(30.0)
 
 
 def select_keys(
@@ -44,6 +50,7 @@ def select_keys(
     rng: np.random.Generator,
     progress: Callable[[int], None] | None = None,
     share_ratio: float | None = None,
+    max_turn_rad: float | None = None,
 ) -> tuple[KeyImage, ...]:
     """Key images of a teach run by the shared-feature rule (method.md section 4).
 
@@ -56,7 +63,8 @@ def select_keys(
     half of that is lost, not at every frame. When even the frame right after a key shares
     too few (a sudden change of view), that frame becomes a key itself, with its low count
     recorded in :attr:`KeyImage.shared`. A robot standing still adds no key: its frames keep
-    sharing everything with the current key.
+    sharing everything with the current key. With ``max_turn_rad`` (e.g. :data:`KEY_MAX_TURN_RAD`)
+    a frame whose estimated rotation from the key turns further also counts as sharing too few.
 
     ``progress(1)`` is called once per frame. Only the key images stay in memory, with the few
     frames whose features are made ahead on a worker thread. ``frames`` is iterated on that
@@ -78,6 +86,11 @@ def select_keys(
         keys.append(KeyImage(len(keys), frame.stamp_ns, view, frame.gray, shared=shared))
         return view
 
+    def shares(view: View, key: View) -> int:
+        """The frame's shared count with the key; 0 when it turned more than ``max_turn_rad``."""
+        relation = frontend.relate(view, key, rng)
+        return 0 if turned_beyond(relation, max_turn_rad) else relation.n_shared
+
     def first_after_key(shared: int) -> int:
         if share_ratio is None:
             return min_shared
@@ -89,12 +102,12 @@ def select_keys(
         if key_view is None:
             key_view = add(frame, view, 0)
         else:
-            shared = frontend.relate(view, key_view, rng).n_shared
+            shared = shares(view, key_view)
             if previous is None:
                 threshold = first_after_key(shared)
             if shared < threshold and previous is not None:
                 key_view = add(*previous)
-                shared = frontend.relate(view, key_view, rng).n_shared
+                shared = shares(view, key_view)
                 threshold = first_after_key(shared)
             if shared < threshold:
                 key_view, previous = add(frame, view, shared), None
@@ -105,6 +118,13 @@ def select_keys(
     if key_view is None:
         raise MemoryBuildError("the teach log has no image to build a memory from")
     return tuple(keys)
+
+
+def turned_beyond(relation: Relation, max_turn_rad: float | None) -> bool:
+    """Whether the relation's estimated rotation turns the heading by more than ``max_turn_rad``
+    (False without a bound or without geometry)."""
+    e = relation.epipolar
+    return max_turn_rad is not None and e is not None and abs(pose_angles(e.R_cur_from_target, e.e_c)[0]) > max_turn_rad
 
 
 def build_memory(
@@ -119,6 +139,7 @@ def build_memory(
     build: Mapping[str, str] | None = None,
     attachments: Mapping[str, bytes] | None = None,
     share_ratio: float | None = None,
+    max_turn_rad: float | None = None,
 ) -> VisualMemory:
     """An images-mode memory of a teach run: :func:`select_keys` under ``frontend_config``,
     the keys' odometry and (simulator) true poses interpolated from the log's tables (a table
@@ -127,7 +148,7 @@ def build_memory(
     Raises MemoryBuildError when the whole run shares enough with its first frame to give a
     single key (``min_shared`` too low for the run, or the robot never moved).
     """
-    keys = select_keys(frames, Frontend(camera, frontend_config), min_shared, rng, progress, share_ratio)
+    keys = select_keys(frames, Frontend(camera, frontend_config), min_shared, rng, progress, share_ratio, max_turn_rad)
     if len(keys) < 2:
         raise MemoryBuildError(
             f"the whole teach log shares at least {min_shared} features with its first frame: a single key image "
