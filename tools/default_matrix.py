@@ -30,7 +30,7 @@ IMAGES = [
     for world, path in (("room", "room-loop"), ("corridor", "corridor-s"), ("paper-loop", "paper-loop"))
     # paper-sim, the paper's point camera, images the world in a disc 160 px across: not an image camera
     for camera in ("fisheye-748x480", "pinhole-640x480")
-]
+] + [("paper-loop", "paper-loop", "equirectangular-1920x960")]  # the 360 deg camera on the paper's loop
 POINTS = [
     (world, path, "paper-sim")
     for world, path in (
