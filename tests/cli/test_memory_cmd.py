@@ -107,8 +107,10 @@ def test_a_scene_poor_in_features_lowers_the_threshold_saying_so(tmp_path, teach
     assert f"{len(shared)} key(s) share fewer than --min-shared 80 features" in result.stderr
     assert f"the fewest {min(shared)}" in result.stderr and "were placed where half" in result.stderr
     assert memory.build["key_rule"] == "adaptive" and memory.build["min_shared"] == "80"
+    assert memory.build["key_max_turn_deg"] == "30"
     fixed = visnav("build-memory", teach_log, "-o", tmp_path / "fixed.mcap", "--min-shared", "80")  # the paper's rule
     assert len(read_memory(tmp_path / "fixed.mcap")) > len(memory) and "lower --min-shared" in fixed.stderr
+    assert "key_max_turn_deg" not in read_memory(tmp_path / "fixed.mcap").build  # no turn bound
 
 
 def test_frames_too_far_apart_for_the_rule_are_one_warning(tmp_path, small_camera):

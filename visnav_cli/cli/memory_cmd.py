@@ -74,8 +74,9 @@ def build_memory_cmd(
         int | None,
         typer.Option(
             help="N_min: a new key when the next frame would share fewer RANSAC inliers [default: 80, lowered "
-            "where the frames share fewer: half of what a key shares with the frame after it, at least 20]; "
-            "given, it is kept fixed (the paper's rule)."
+            "where the frames share fewer: half of what a key shares with the frame after it, at least 20; and "
+            "a new key where the view turned more than 30 deg from the last]; given, it is kept fixed, without "
+            "the turn bound (the paper's rule)."
         ),
     ] = None,
     features: Annotated[FeatureKind, typer.Option(help="harris-zncc (the paper's) or orb.")] = "harris-zncc",
@@ -85,8 +86,9 @@ def build_memory_cmd(
 
     A new key image when the next frame would share fewer than --min-shared RANSAC inliers
     with the last key (by default fewer in a scene poor in features: half of what the key
-    shares with the frame after it); the memory (MCAP) holds the keys, their features and the
-    camera.
+    shares with the frame after it, and also when the view turned more than 30 deg from the
+    key, which a 360 deg camera needs on a bend); the memory (MCAP) holds the keys, their
+    features and the camera.
 
     \b
     Example:

@@ -334,6 +334,7 @@ def memory_from_log(
         "topic": log.topic,
         "min_shared": str(n_min),
         "key_rule": "adaptive" if adaptive else "fixed",
+        **({"key_max_turn_deg": f"{math.degrees(KEY_MAX_TURN_RAD):g}"} if adaptive else {}),
         "seed": str(seed),
         **{f"teach_{k}": v for k, v in log.metadata.get("visnav", {}).items()},
     }
