@@ -35,7 +35,7 @@ IMAGES = [
     )
     # paper-sim, the paper's point camera, images the world in a disc 160 px across: not an image camera
     for camera in ("fisheye-748x480", "pinhole-640x480", "fisheye185-640x480")
-]
+] + [("paper-loop", "paper-loop", "equirectangular-1920x960")]  # the 360 deg camera on the paper's loop
 POINTS = [
     (world, path, "paper-sim")
     for world, path in (

@@ -53,7 +53,7 @@ from visnav_cli.io.pose_files import read_tum_poses
 from visnav_cli.io.scene import Scene, load_scene, memory_path_spec, memory_scene, spec_text
 from visnav_cli.io.teach_log import ImageEncoding, write_teach_log
 from visnav_cli.io.video import is_video, write_video
-from visnav_cli.memory.build import KEY_SHARE_RATIO, MIN_KEY_SHARED, build_memory
+from visnav_cli.memory.build import KEY_MAX_TURN_RAD, KEY_SHARE_RATIO, MIN_KEY_SHARED, build_memory
 from visnav_cli.memory.profiling import D_MIN_PER_SPACING, default_profile_config, profile_memory
 from visnav_cli.memory.visual_memory import VisualMemory
 from visnav_cli.sim.paths import TaughtPath, build_path
@@ -347,6 +347,7 @@ def memory_from_log(
         "topic": log.topic,
         "min_shared": str(n_min),
         "key_rule": "adaptive" if adaptive else "fixed",
+        **({"key_max_turn_deg": f"{math.degrees(KEY_MAX_TURN_RAD):g}"} if adaptive else {}),
         "seed": str(seed),
         **{name: repr(value) for name, value in (("start_s", start_s), ("end_s", end_s)) if value is not None},
         **{f"teach_{k}": v for k, v in log.metadata.get("visnav", {}).items()},
@@ -365,6 +366,7 @@ def memory_from_log(
             build,
             attachments,
             KEY_SHARE_RATIO if adaptive else None,
+            KEY_MAX_TURN_RAD if adaptive else None,
         )
     for line in [*stats.warnings(), *_key_warnings(memory, n_min, adaptive)]:
         warn(line)
