@@ -4,9 +4,10 @@ Images mode: ``visnav simulate teach``, ``build-memory``, ``profile``, ``replay`
 Points mode: ``visnav simulate memory``, ``replay``. Every command runs with its defaults: only
 the inputs and outputs are named. Prints a Markdown table (the README quotes it):
 
-    python tools/default_matrix.py [--out DIR] [--fps HZ] [-j N]
+    python tools/default_matrix.py [--out DIR] [--fps HZ] [-j N] [--camera NAME ...]
 
-``--fps`` lowers the teach log's frame rate (the one option a shorter test may set).
+``--fps`` lowers the teach log's frame rate (the one option a shorter test may set);
+``--camera`` keeps only the rows of those cameras.
 """
 
 from __future__ import annotations
@@ -30,6 +31,10 @@ IMAGES = [
     for world, path in (("room", "room-loop"), ("corridor", "corridor-s"), ("paper-loop", "paper-loop"))
     # paper-sim, the paper's point camera, images the world in a disc 160 px across: not an image camera
     for camera in ("fisheye-748x480", "pinhole-640x480")
+] + [
+    # the mounted presets (their files' T_base_cam): on the paper's loop
+    ("paper-loop", "paper-loop", camera)
+    for camera in ("fisheye-748x480-pitch10-yaw3", "catadioptric-up-640")
 ]
 POINTS = [
     (world, path, "paper-sim")
@@ -154,10 +159,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=Path("out/default-matrix"))
     parser.add_argument("--fps", type=float, default=None)
     parser.add_argument("-j", type=int, default=1, help="runs at once")
+    parser.add_argument("--camera", action="append", help="only the rows of this camera (repeatable)")
     args = parser.parse_args(argv)
+    keep = (lambda row: row[2] in args.camera) if args.camera else (lambda row: True)
     with ThreadPoolExecutor(args.j) as pool:  # each run is its own visnav processes
-        jobs = [pool.submit(run_images, w, p, c, args.out / f"images-{w}-{p}-{c}", args.fps) for w, p, c in IMAGES]
-        jobs += [pool.submit(run_points, w, p, c, args.out / f"points-{w}-{p}-{c}") for w, p, c in POINTS]
+        jobs = [
+            pool.submit(run_images, w, p, c, args.out / f"images-{w}-{p}-{c}", args.fps)
+            for w, p, c in filter(keep, IMAGES)
+        ]
+        jobs += [pool.submit(run_points, w, p, c, args.out / f"points-{w}-{p}-{c}") for w, p, c in filter(keep, POINTS)]
         rows = [job.result() for job in jobs]
     print(table(rows))
     return 0 if all(r.ok for r in rows) else 1

@@ -95,3 +95,33 @@ def offset_pose(
     heading turned +90 deg, (-cos phi, -sin phi)) and turned ``turn_deg`` degrees to the left."""
     x, z, phi = (float(v) for v in pose)
     return x - left_m * math.cos(phi), z - left_m * math.sin(phi), phi + math.radians(turn_deg)
+
+
+def quaternion_to_matrix(q_xyzw: npt.ArrayLike) -> np.ndarray:
+    """Rotation matrix (3, 3) of a quaternion (4,) xyzw (normalised first; any nonzero norm)."""
+    x, y, z, w = np.asarray(q_xyzw, dtype=float) / np.linalg.norm(q_xyzw)
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def matrix_to_quaternion(rotation: npt.ArrayLike) -> np.ndarray:
+    """Unit quaternion (4,) xyzw, w >= 0, of a rotation matrix (3, 3) (Shepperd's method: the
+    largest of the four diagonal combinations first, for precision)."""
+    r = np.asarray(rotation, dtype=float)
+    trace = np.trace(r)
+    k = int(np.argmax([trace, r[0, 0], r[1, 1], r[2, 2]]))
+    if k == 0:
+        s = 2.0 * math.sqrt(1.0 + trace)
+        q = [(r[2, 1] - r[1, 2]) / s, (r[0, 2] - r[2, 0]) / s, (r[1, 0] - r[0, 1]) / s, s / 4]
+    else:
+        i, j, m = [(0, 1, 2), (1, 2, 0), (2, 0, 1)][k - 1]
+        s = 2.0 * math.sqrt(1.0 + r[i, i] - r[j, j] - r[m, m])
+        q = [0.0, 0.0, 0.0, (r[m, j] - r[j, m]) / s]
+        q[i], q[j], q[m] = s / 4, (r[j, i] + r[i, j]) / s, (r[m, i] + r[i, m]) / s
+    out = np.array(q)
+    return out if out[3] >= 0 else -out

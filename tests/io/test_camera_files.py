@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from visnav_cli.camera.double_sphere import DoubleSphereCamera
 from visnav_cli.camera.eucm import EucmCamera
 from visnav_cli.camera.kannala_brandt import KannalaBrandtCamera
 from visnav_cli.camera.unified import UnifiedCamera
-from visnav_cli.errors import CameraError
-from visnav_cli.io.camera_files import kalibr_text, parse_camera, read_camera, write_camera
+from visnav_cli.camera.mounting import MountedCamera, Mounting, mount
+from visnav_cli.errors import CameraError, ConfigError
+from visnav_cli.io.camera_files import kalibr_text, parse_camera, parse_mount, read_camera, with_mount, write_camera
 
 OPENCV_K = (
     "%YAML:1.0\n---\nimage_width: 640\nimage_height: 480\n"
@@ -182,3 +184,76 @@ def test_formats_that_cannot_hold_a_model_refuse_it(tmp_path, camera, fmt, messa
     with pytest.raises(CameraError, match=message):
         write_camera(camera, tmp_path / "cam.yaml", fmt)
     assert not (tmp_path / "cam.yaml").exists()
+
+
+# --- the mounting key (T_base_cam), --mount and Kalibr's T_cam_imu ---------------------------
+MOUNTED_KALIBR = """cam0:
+  camera_model: omni
+  intrinsics: [1.5, 300.0, 300.0, 159.5, 119.5]
+  resolution: [320, 240]
+  T_base_cam: {matrix}
+"""
+
+
+@pytest.mark.parametrize("fmt", ["kalibr", "opencv"])
+def test_a_mounted_camera_round_trips(tmp_path, fmt):
+    mounted = mount(UnifiedCamera(320, 240, 1.5, 300.0, 300.0, 159.5, 119.5), Mounting.from_rpy_deg(1.0, 10.0, 3.0))
+    write_camera(mounted, tmp_path / "cam.yaml", fmt)
+    again = read_camera(tmp_path / "cam.yaml")
+    assert isinstance(again, MountedCamera)
+    assert again.lens == mounted.lens
+    assert np.allclose(again.mounting.rotation, mounted.mounting.rotation, atol=1e-12)
+
+
+def test_the_mount_presets():
+    pitched = read_camera("fisheye-748x480-pitch10-yaw3")
+    assert isinstance(pitched, MountedCamera) and pitched.lens == read_camera("fisheye-748x480")
+    assert np.allclose(pitched.mounting.rpy_deg(), (0.0, 10.0, 3.0), atol=1e-9)
+    up = read_camera("catadioptric-up-640")
+    assert isinstance(up, MountedCamera) and np.allclose(up.mounting.rpy_deg()[1], 90.0)
+    # the mirror's field of view: a disc of f / sqrt(xi^2 - 1) = 310 px, out to 120 deg from the
+    # axis (down), so to 30 deg above the horizon and no higher
+    bearings, valid = up.lift(up.pixel_grid())
+    elevation = np.degrees(np.arcsin(-bearings[valid, 1]))  # level frame: y down
+    assert elevation.max() == pytest.approx(30.0, abs=0.5)
+    assert valid.sum() == pytest.approx(np.pi * 310.0**2, rel=0.01)
+
+
+@pytest.mark.parametrize(
+    ("matrix", "message"),
+    [
+        ("[[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0]]", "T_base_cam must be a 4x4 homogeneous transform"),
+        ("[[2, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]", "not a rotation matrix"),
+        ("[[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 1, 1]]", "last row 0 0 0 1"),
+        ("nope", "T_base_cam must be a 4x4"),
+    ],
+)
+def test_bad_mountings_in_camera_files(matrix, message):
+    with pytest.raises(CameraError, match=message):
+        parse_camera(MOUNTED_KALIBR.format(matrix=matrix), "cam.yaml")
+
+
+def test_parse_mount():
+    assert parse_mount(None) is None and parse_mount("imu") == "imu"
+    assert parse_mount("0,10,3") == Mounting.from_rpy_deg(0.0, 10.0, 3.0)
+    for bad in ("0,10", "a,b,c", "0,nan,0", ""):
+        with pytest.raises(ConfigError, match="--mount must be ROLL,PITCH,YAW"):
+            parse_mount(bad)
+
+
+def test_mount_imu_reads_kalibr_t_cam_imu():
+    lens = UnifiedCamera(320, 240, 1.5, 300.0, 300.0, 159.5, 119.5)
+    # an IMU aligned with the robot (x forward, y left, z up), the camera pitched 10 deg down on it
+    base_cam = Mounting.from_rpy_deg(0.0, 10.0, 0.0).rotation
+    t_cam_imu = np.eye(4)
+    t_cam_imu[:3, :3] = base_cam.T  # IMU-frame points to the camera frame
+    t_cam_imu[:3, 3] = -base_cam.T @ np.array([0.1, 0.0, 0.3])
+    text = kalibr_text(lens).replace("  resolution:", f"  T_cam_imu: {t_cam_imu.tolist()}\n  resolution:")
+    assert parse_camera(text, "camchain.yaml") == lens  # read only when asked
+    camera, written = with_mount(lens, text, "imu", "camchain.yaml")
+    assert isinstance(camera, MountedCamera)
+    assert np.allclose(camera.mounting.rpy_deg(), (0.0, 10.0, 0.0), atol=1e-9)
+    assert np.allclose(camera.mounting.t_base_cam, (0.1, 0.0, 0.3))
+    assert "T_base_cam" in written
+    with pytest.raises(CameraError, match="--mount imu needs the camera file's T_cam_imu"):
+        with_mount(lens, kalibr_text(lens), "imu", "cam.yaml")

@@ -121,3 +121,15 @@ WorldOption = Annotated[str, typer.Option(help="World file or preset name (confi
 PathOption = Annotated[str, typer.Option(help="Path file or preset name (configs/paths/).")]
 CameraOption = Annotated[str, typer.Option(help="Camera file (Kalibr or OpenCV YAML) or preset name.")]
 SeedOption = Annotated[int, typer.Option(help="Seed of every random draw.")]
+MountOption = Annotated[
+    str | None,
+    typer.Option(
+        "--mount",
+        metavar="ROLL,PITCH,YAW",
+        help="How the camera sits on the robot, degrees about the robot's axes (REP-103: x forward, y left, "
+        "z up): positive pitch looks down, positive yaw looks left; e.g. 0,10,3. Or 'imu': the camera file's "
+        "Kalibr T_cam_imu, which is relative to an IMU, not to the robot (right only for an IMU aligned with the "
+        "robot's axes) [default: the log's /tf_static (base_link or base_footprint to the images' frame), else "
+        "the camera file's T_base_cam, else level, looking ahead].",
+    ),
+]

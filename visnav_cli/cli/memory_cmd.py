@@ -11,6 +11,7 @@ import typer
 from visnav_cli.cli.app import app, simulate_app
 from visnav_cli.cli.common import (
     CameraOption,
+    MountOption,
     PathOption,
     SeedOption,
     check_not_input,
@@ -80,13 +81,15 @@ def build_memory_cmd(
     ] = None,
     features: Annotated[FeatureKind, typer.Option(help="harris-zncc (the paper's) or orb.")] = "harris-zncc",
     seed: Annotated[int, typer.Option(help="Seed of RANSAC.")] = 0,
+    mount: MountOption = None,
 ) -> None:
     """Select the key images of a teach log: the memory.
 
     A new key image when the next frame would share fewer than --min-shared RANSAC inliers
     with the last key (by default fewer in a scene poor in features: half of what the key
     shares with the frame after it); the memory (MCAP) holds the keys, their features and the
-    camera.
+    camera with its mounting (--mount, else the log's /tf_static, else the camera file's
+    T_base_cam), which profile, replay and evaluate then use.
 
     \b
     Example:
@@ -94,6 +97,7 @@ def build_memory_cmd(
       visnav build-memory MH_01_easy --topic cam0 --camera euroc-cam0.yaml -o memory.mcap
     """
     from visnav_cli.evaluation.pipeline import memory_from_log
+    from visnav_cli.io.camera_files import parse_mount
     from visnav_cli.io.memory_file import write_memory
 
     check_not_input([("--output", output)], [("TEACH", teach), ("--camera", preset_file(camera, "cameras"))])
@@ -107,6 +111,7 @@ def build_memory_cmd(
             min_shared=min_shared,
             features=features,
             seed=seed,
+            mount=parse_mount(mount),
             progress=progress,
             warn=warn,
         )
@@ -217,6 +222,7 @@ def simulate_memory_cmd(
         ),
     ] = None,
     seed: SeedOption = 0,
+    mount: MountOption = None,
 ) -> None:
     """Make a points-mode memory (the paper's simulation).
 
@@ -228,6 +234,7 @@ def simulate_memory_cmd(
       visnav simulate memory --world paper-loop --path paper-loop --camera paper-sim -o memory.mcap
     """
     from visnav_cli.evaluation.pipeline import simulate_points_memory
+    from visnav_cli.io.camera_files import parse_mount
     from visnav_cli.io.memory_file import write_memory
     from visnav_cli.io.scene import load_scene
 
@@ -241,7 +248,7 @@ def simulate_memory_cmd(
     )
     check_output_path(output)
     key_spacing = _parse_spacing(spacing, random_spacing)
-    scene = load_scene(world, path, camera)
+    scene = load_scene(world, path, camera, parse_mount(mount))
     memory = simulate_points_memory(scene, path, key_spacing, noise_px, landmarks, seed, warn)
     write_memory(memory, output)
     _print_keys(memory)

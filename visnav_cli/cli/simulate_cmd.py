@@ -10,6 +10,7 @@ import typer
 from visnav_cli.cli.app import simulate_app
 from visnav_cli.cli.common import (
     CameraOption,
+    MountOption,
     PathOption,
     SeedOption,
     WorldOption,
@@ -33,6 +34,7 @@ def teach(
     path: PathOption,
     camera: CameraOption,
     output: Annotated[Path, typer.Option("--output", "-o", help="The MCAP log to write.")],
+    mount: MountOption = None,
     fps: Annotated[float, typer.Option(help="Camera frame rate (Hz): 4 Hz at 0.3 m/s is a frame every 7.5 cm.")] = 4.0,
     speed: Annotated[float, typer.Option(help="Driving speed (m/s).")] = 0.3,
     seed: SeedOption = 0,
@@ -52,7 +54,9 @@ def teach(
 
     The robot drives along the path while the camera records: a ROS 2 MCAP log of images,
     odometry and the true poses, like the one 'ros2 bag record' writes. With --offset it drives
-    beside the path (a repeat run to evaluate with 'visnav evaluate').
+    beside the path (a repeat run to evaluate with 'visnav evaluate'). The images are rendered
+    through the camera as --mount (or the camera file's T_base_cam) mounts it; the log's
+    /tf_static and camera.yaml say how.
 
     \b
     Example:
@@ -60,6 +64,7 @@ def teach(
       visnav simulate teach --world corridor --path corridor-s --camera fisheye-748x480 --offset -0.25,0 -o repeat.mcap
     """
     from visnav_cli.evaluation.pipeline import record_teach
+    from visnav_cli.io.camera_files import parse_mount
     from visnav_cli.io.scene import load_scene
 
     check_not_input(
@@ -76,7 +81,7 @@ def teach(
     check_output_path(output)
     frames, route = record_teach(
         output,
-        load_scene(world, path, camera),
+        load_scene(world, path, camera, parse_mount(mount)),
         path,
         fps=fps,
         speed_mps=speed,

@@ -28,6 +28,7 @@ import numpy as np
 import visnav_cli
 from visnav_cli import __version__
 from visnav_cli.camera.model import CentralCamera
+from visnav_cli.camera.mounting import unmounted
 from visnav_cli.camera.unified import ray_disagreement_px
 from visnav_cli.control.profile import ProfileConfig
 from visnav_cli.control.supervisor import ControllerConfig
@@ -45,14 +46,16 @@ from visnav_cli.evaluation.scenario import (
     scenario_world,
 )
 from visnav_cli.io.atomic import output_folder
-from visnav_cli.io.camera_files import load_camera, parse_camera
+from visnav_cli.io.camera_files import MountOption, load_camera, parse_camera, with_mount
 from visnav_cli.io.config import load
 from visnav_cli.io.mcap_records import ReadStats
 from visnav_cli.io.memory_file import ODOM_TOPIC, TRUTH_TOPIC, open_teach_log, read_memory, teach_frames, write_memory
 from visnav_cli.io.pose_files import read_tum_poses
 from visnav_cli.io.scene import Scene, load_scene, memory_path_spec, memory_scene, spec_text
 from visnav_cli.io.teach_log import ImageEncoding, write_teach_log
+from visnav_cli.io.tf_static import log_mounting
 from visnav_cli.memory.build import KEY_SHARE_RATIO, MIN_KEY_SHARED, build_memory
+from visnav_cli.memory.mount_check import undeclared_mount
 from visnav_cli.memory.profiling import default_profile_config, profile_memory
 from visnav_cli.memory.visual_memory import VisualMemory
 from visnav_cli.sim.paths import TaughtPath, build_path
@@ -243,9 +246,10 @@ class BuiltMemory:
 
 
 def _camera_mismatch(cam: CentralCamera, logged: CentralCamera) -> tuple[bool, float] | None:
-    """None when ``logged`` is ``cam``'s camera (the same size, rays within
-    :data:`MAX_CAMERA_DISAGREEMENT_PX`); else (whether the sizes agree, how far apart the rays
-    are in px, inf for another size)."""
+    """None when ``logged`` is ``cam``'s lens (the same size, rays within
+    :data:`MAX_CAMERA_DISAGREEMENT_PX`; the mountings are not compared); else (whether the sizes
+    agree, how far apart the rays are in px, inf for another size)."""
+    cam, logged = unmounted(cam)[0], unmounted(logged)[0]
     if (cam.width, cam.height) != (logged.width, logged.height):
         return False, math.inf
     apart = ray_disagreement_px(logged, cam)
@@ -293,6 +297,21 @@ def _key_warnings(memory: VisualMemory, min_shared: int, adaptive: bool) -> list
     return lines
 
 
+def mount_warnings(memory: VisualMemory, teach: Path, seed: int) -> list[str]:
+    """A line when a memory of a camera without a mounting shows one in its consecutive keys
+    (:func:`~visnav_cli.memory.mount_check.undeclared_mount`), with the option that declares it."""
+    if memory.mode != "images" or unmounted(memory.camera)[1] is not None:
+        return []
+    found = undeclared_mount(memory, np.random.default_rng(seed))
+    if found is None:
+        return []
+    return [
+        f"the camera looks {found.pitch_deg:.1f} deg down and {found.yaw_deg:.1f} deg left of the robot's "
+        f"motion between consecutive keys (median of {found.n_pairs} straight key pairs), but no mounting was "
+        f"declared: build again with 'visnav build-memory {teach} --mount {found.mount_text} -o ...'"
+    ]
+
+
 def memory_from_log(
     teach: Path,
     *,
@@ -302,6 +321,7 @@ def memory_from_log(
     min_shared: int | None = None,
     features: FeatureKind = "harris-zncc",
     seed: int = 0,
+    mount: MountOption = None,
     progress: Progress = no_progress,
     warn: Callable[[str], None] = _ignore,
 ) -> BuiltMemory:
@@ -309,8 +329,12 @@ def memory_from_log(
     ``min_shared`` None the adaptive rule from :data:`DEFAULT_MIN_SHARED`), through the log's own
     camera (its camera.yaml attachment) or ``camera`` (a file or preset, checked against the
     log's). The log is in any layout :func:`~visnav_cli.io.memory_file.open_teach_log` reads (``fps``
-    for a plain folder of images). ``warn`` gets the warnings as they arise: the camera attachment,
-    the log's damage, the key spacing. Raises CameraError, ConfigError and the reading's errors."""
+    for a plain folder of images). The camera's mounting: ``mount`` (``--mount``), else the log's
+    ``/tf_static`` (an MCAP log's), else the camera file's ``T_base_cam``, else level; without
+    one, a memory whose consecutive keys show a tilt gets a warning with the ``--mount`` that fits
+    (:func:`~visnav_cli.memory.mount_check.undeclared_mount`). ``warn`` gets the warnings as they
+    arise: the camera attachment, the log's damage, the key spacing, the mounting. Raises
+    CameraError, ConfigError and the reading's errors."""
     log = open_teach_log(teach, topic, fps)
     logged, logged_text = None, log.attachments.get("camera.yaml", b"").decode("utf-8", errors="replace")
     if camera is None:
@@ -326,6 +350,9 @@ def memory_from_log(
             except CameraError as error:  # --camera is the way round a broken attachment
                 warn(f"{error}; using --camera {camera} unchecked")
         _check_camera_agrees(cam, logged, camera, teach)
+    if mount is None and log.source is None:  # an MCAP log's /tf_static, when it says
+        mount = log_mounting(teach, log.topic, str(teach))
+    cam, camera_text = with_mount(cam, camera_text, mount, camera or f"{teach} (camera.yaml attachment)")
     stats = ReadStats()
     adaptive = min_shared is None
     n_min = DEFAULT_MIN_SHARED if min_shared is None else min_shared
@@ -352,7 +379,7 @@ def memory_from_log(
             attachments,
             KEY_SHARE_RATIO if adaptive else None,
         )
-    for line in [*stats.warnings(), *_key_warnings(memory, n_min, adaptive)]:
+    for line in [*stats.warnings(), *_key_warnings(memory, n_min, adaptive), *mount_warnings(memory, teach, seed)]:
         warn(line)
     return BuiltMemory(memory, log.topic, stats.decoded)
 

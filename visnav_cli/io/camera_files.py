@@ -19,6 +19,14 @@ Kalibr (our presets use it)::
 - ``eucm`` + ``none``: intrinsics [alpha, beta, fu, fv, pu, pv] (:class:`EucmCamera`).
 
 Anything else (a model that is not central, or a distortion we do not have) is refused.
+
+The camera's mounting on the robot (:mod:`visnav_cli.camera.mounting`) is the optional key
+``T_base_cam``: a 4x4 homogeneous transform, four rows of four numbers, from the camera's optical
+frame (x right, y down, z forward) to the robot's base frame (REP-103: x forward, y left, z up),
+in the style of Kalibr's ``T_cam_imu`` (which maps IMU-frame points to the camera frame). Without
+it the camera is level and looks along the robot's heading. Kalibr's own ``T_cam_imu`` is read
+only when asked (:func:`imu_mounting`: ``--mount imu``): it is relative to an IMU, not to the
+robot. OpenCV files carry ``T_base_cam`` as a 4x4 ``!!opencv-matrix``.
 A unified camera is written as ``omni`` + ``radtan`` (also when xi = 0), a Kannala-Brandt
 one as ``pinhole`` + ``equidistant``, the others with ``distortion_model: none``.
 
@@ -44,14 +52,15 @@ from visnav_cli.camera.double_sphere import DoubleSphereCamera
 from visnav_cli.camera.eucm import EucmCamera
 from visnav_cli.camera.kannala_brandt import KannalaBrandtCamera
 from visnav_cli.camera.model import CentralCamera
+from visnav_cli.camera.mounting import Mounting, mount, unmounted
 from visnav_cli.camera.unified import UnifiedCamera
-from visnav_cli.errors import CameraError, VisnavError
+from visnav_cli.errors import CameraError, ConfigError, VisnavError
 from visnav_cli.io.atomic import atomic_path
 from visnav_cli.io.config import UniqueKeyLoader, parse_yaml, read_text, resolve_preset
 
 CameraFormat = Literal["kalibr", "opencv"]
 
-_KALIBR_KEYS = {"camera_model", "intrinsics", "distortion_model", "distortion_coeffs", "resolution"}
+_KALIBR_KEYS = {"camera_model", "intrinsics", "distortion_model", "distortion_coeffs", "resolution", "T_base_cam"}
 #: Keys Kalibr writes beside the intrinsics; accepted and ignored.
 _KALIBR_EXTRA = {"rostopic", "T_cam_imu", "T_cn_cnm1", "cam_overlaps", "timeshift_cam_imu", "line_delay"}
 
@@ -82,8 +91,26 @@ _KALIBR_MODELS = {
 }
 
 
-def camera_from_kalibr(data: Any, source: str) -> CentralCamera:
-    """Build a camera from a parsed Kalibr camchain (``cam0: {...}``) or a bare camera mapping."""
+def transform_mounting(value: Any, key: str, source: str, *, inverse: bool = False) -> Mounting:
+    """The mounting of a 4x4 homogeneous transform (nested lists or an array; ``inverse``: the
+    transform maps base-frame points to the camera frame). CameraError when it is not one."""
+    try:
+        t = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        t = np.zeros(0)
+    if t.size == 16 and not isinstance(value, list):
+        t = t.reshape(4, 4)  # (an OpenCV matrix may come as 1x16)
+    if t.shape != (4, 4) or not np.isfinite(t).all() or not np.allclose(t[3], (0, 0, 0, 1)):
+        raise CameraError(f"{source}: {key} must be a 4x4 homogeneous transform (last row 0 0 0 1), got {value!r}")
+    r, p = t[:3, :3], t[:3, 3]
+    try:
+        return Mounting.from_matrix(r.T, -r.T @ p) if inverse else Mounting.from_matrix(r, p)
+    except CameraError as e:
+        raise CameraError(f"{source}: {key}: {e}") from None
+
+
+def _camera_entry(data: Any, source: str) -> dict[Any, Any]:
+    """The camera mapping of a parsed Kalibr camchain (``cam0: {...}``) or a bare camera mapping."""
     if isinstance(data, dict) and "camera_model" not in data:
         cams = sorted(k for k in data if isinstance(k, str) and k.startswith("cam"))
         if not cams:
@@ -91,6 +118,16 @@ def camera_from_kalibr(data: Any, source: str) -> CentralCamera:
         data = data[cams[0]]
     if not isinstance(data, dict):
         raise CameraError(f"{source}: expected a mapping for the camera")
+    return data
+
+
+def camera_from_kalibr(data: Any, source: str) -> CentralCamera:
+    """Build a camera from a parsed Kalibr camchain (``cam0: {...}``) or a bare camera mapping;
+    mounted (:class:`~visnav_cli.camera.mounting.MountedCamera`) when it has ``T_base_cam``."""
+    data = _camera_entry(data, source)
+    if "T_base_cam" in data:
+        mounting = transform_mounting(data["T_base_cam"], "T_base_cam", source)
+        return mount(camera_from_kalibr({k: v for k, v in data.items() if k != "T_base_cam"}, source), mounting)
     unknown = sorted(set(data) - _KALIBR_KEYS - _KALIBR_EXTRA)
     if unknown:
         raise CameraError(
@@ -128,12 +165,13 @@ def camera_from_kalibr(data: Any, source: str) -> CentralCamera:
 
 def kalibr_fits(camera: CentralCamera) -> bool:
     """Whether a Kalibr camchain can hold the camera (no skew, no k3)."""
+    camera = unmounted(camera)[0]
     return not isinstance(camera, UnifiedCamera) or (camera.skew == 0.0 and camera.k3 == 0.0)
 
 
 def camera_to_kalibr(camera: CentralCamera) -> dict[str, Any]:
-    """The camera as a Kalibr camchain mapping (``{'cam0': {...}}``)."""
-    c = camera
+    """The camera as a Kalibr camchain mapping (``{'cam0': {...}}``), with ``T_base_cam`` when mounted."""
+    c, mounting = unmounted(camera)
     intrinsics: tuple[float, ...]
     if isinstance(c, UnifiedCamera):
         if c.skew != 0.0:
@@ -156,8 +194,24 @@ def camera_to_kalibr(camera: CentralCamera) -> dict[str, Any]:
             "distortion_model": distortion,
             "distortion_coeffs": [float(v) for v in coeffs],
             "resolution": [int(c.width), int(c.height)],
+            **({} if mounting is None else {"T_base_cam": mounting.matrix4().tolist()}),
         }
     }
+
+
+def imu_mounting(text: str, source: str) -> Mounting:
+    """``--mount imu``: the mounting of a Kalibr camchain's ``T_cam_imu`` (IMU-frame points to
+    the camera frame), taking the IMU's axes for the robot's base frame. CameraError when the
+    file has none or it is not a rigid transform."""
+    try:
+        data = _camera_entry(parse_yaml(text, source), source)
+    except CameraError:
+        raise
+    except VisnavError as e:
+        raise CameraError(str(e)) from None
+    if "T_cam_imu" not in data:
+        raise CameraError(f"{source}: --mount imu needs the camera file's T_cam_imu (Kalibr's camera-IMU calibration)")
+    return transform_mounting(data["T_cam_imu"], "T_cam_imu", source, inverse=True)
 
 
 def kalibr_text(camera: CentralCamera) -> str:
@@ -194,6 +248,14 @@ def _camera_from_opencv(text: str, source: str) -> CentralCamera:
         raise CameraError(str(e)) from None
     if not isinstance(data, dict):
         raise CameraError(f"{source}: expected a mapping for the camera")
+    if "T_base_cam" in data:
+        mounting = transform_mounting(data["T_base_cam"], "T_base_cam", source)
+        return mount(_camera_from_opencv_data({k: v for k, v in data.items() if k != "T_base_cam"}, source), mounting)
+    return _camera_from_opencv_data(data, source)
+
+
+def _camera_from_opencv_data(data: dict[Any, Any], source: str) -> CentralCamera:
+    """The lens of a parsed OpenCV FileStorage mapping."""
 
     def value(name: str, size: int, default: Any = None) -> np.ndarray:
         """``size`` numbers (a matrix, a list or a scalar) as a flat float array."""
@@ -278,13 +340,13 @@ def write_camera(camera: CentralCamera, path: Path, fmt: CameraFormat = "kalibr"
 def opencv_text(camera: CentralCamera) -> str:
     """OpenCV FileStorage YAML text of the camera (module docstring). CameraError for the double
     sphere and EUCM models, which have no OpenCV convention."""
-    if isinstance(camera, UnifiedCamera):
-        model = "pinhole" if camera.k3 else "omni"
-    elif isinstance(camera, KannalaBrandtCamera):
+    c, mounting = unmounted(camera)
+    if isinstance(c, UnifiedCamera):
+        model = "pinhole" if c.k3 else "omni"
+    elif isinstance(c, KannalaBrandtCamera):
         model = "fisheye"
     else:
-        raise CameraError(f"OpenCV has no file convention for the {type(camera).__name__} model: use --format kalibr")
-    c = camera
+        raise CameraError(f"OpenCV has no file convention for the {type(c).__name__} model: use --format kalibr")
     fs = cv2.FileStorage(".yaml", cv2.FILE_STORAGE_WRITE | cv2.FILE_STORAGE_MEMORY)
     fs.write("camera_model", model)
     fs.write("image_width", c.width)
@@ -293,7 +355,37 @@ def opencv_text(camera: CentralCamera) -> str:
     if model == "omni":
         fs.write("xi", float(cast(UnifiedCamera, c).xi))
     fs.write("D", c.D.reshape(1, -1))
+    if mounting is not None:
+        fs.write("T_base_cam", mounting.matrix4())
     return str(fs.releaseAndGetString())
+
+
+#: ``--mount``: ROLL,PITCH,YAW degrees, or ``imu`` (the camera file's Kalibr T_cam_imu).
+MountOption = Mounting | Literal["imu"] | None
+
+
+def parse_mount(text: str | None) -> MountOption:
+    """``--mount`` text: ``ROLL,PITCH,YAW`` (degrees about REP-103's base axes) or ``imu``;
+    None for None. ConfigError for anything else."""
+    if text is None or text.strip() == "imu":
+        return None if text is None else "imu"
+    parts = text.split(",")
+    try:
+        angles = [float(p) for p in parts]
+    except ValueError:
+        angles = []
+    if len(angles) != 3 or not all(np.isfinite(angles)):
+        raise ConfigError(f"--mount must be ROLL,PITCH,YAW in degrees (e.g. 0,10,3) or imu, got {text!r}")
+    return Mounting.from_rpy_deg(*angles)
+
+
+def with_mount(camera: CentralCamera, text: str, option: MountOption, source: str) -> tuple[CentralCamera, str]:
+    """``camera`` (its file ``text``) remounted by a ``--mount`` option (unchanged for None) and
+    the text of the camera file that says so (the given text when nothing changed)."""
+    if option is None:
+        return camera, text
+    mounted = mount(camera, imu_mounting(text, source) if option == "imu" else option)
+    return mounted, text if mounted == camera else camera_text(mounted)
 
 
 def camera_text(camera: CentralCamera) -> str:

@@ -43,6 +43,7 @@ from visnav_cli.camera.double_sphere import DoubleSphereCamera
 from visnav_cli.camera.eucm import EucmCamera
 from visnav_cli.camera.kannala_brandt import KannalaBrandtCamera
 from visnav_cli.camera.model import CentralCamera
+from visnav_cli.camera.mounting import unmounted
 from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.errors import OutputError
 from visnav_cli.frames import yaw_to_quaternion
@@ -262,8 +263,9 @@ def mono8_image(stamp_ns: int, gray: np.ndarray, frame_id: str = "camera_optical
 
 
 def _distortion(camera: CentralCamera) -> tuple[str, list[float], np.ndarray]:
-    """CameraInfo's ``distortion_model``, ``d`` and 3x3 ``K`` of the camera (module docstring)."""
-    c = camera
+    """CameraInfo's ``distortion_model``, ``d`` and 3x3 ``K`` of the camera's lens (module
+    docstring; a mounting goes to ``/tf_static``)."""
+    c = unmounted(camera)[0]
     if isinstance(c, UnifiedCamera):
         if c.k3:
             return "plumb_bob", [c.k1, c.k2, c.p1, c.p2, c.k3], c.K

@@ -16,7 +16,9 @@ topic                           type                                content
 ``/visnav/key_profile``         visnav/msg/KeyProfile               e_m, v, omega_bar, tau, k_c, parallax_m
 ==============================  ==================================  ===========================
 
-and once: ``/camera/camera_info`` (the camera, any model, see :mod:`.mcap_write`), and
+and once: ``/camera/camera_info`` (the camera's lens, any model, see :mod:`.mcap_write`),
+``/tf_static`` base_link -> camera_optical when the camera is mounted other than level
+(:mod:`.tf_static`; the memory's keys were lifted through that mounting), and
 ``/visnav/key_poses`` / ``/ground_truth/key_poses`` (PoseArray of every key, for Foxglove).
 Metadata ``visnav`` (kind memory, mode, format), ``visnav_frontend`` (the feature and
 geometry settings, YAML), ``visnav_build`` (how it was built), ``visnav_profile`` (the
@@ -41,6 +43,7 @@ import numpy as np
 import yaml
 
 from visnav_cli import __version__
+from visnav_cli.camera.mounting import mount, unmounted
 from visnav_cli.control.profile import Profile, ProfileConfig
 from visnav_cli.errors import McapError, MemoryBuildError, OutputError, VisnavError
 from visnav_cli.frames import paper2ros_xy, quaternion_to_yaw, ros2paper_xy
@@ -59,6 +62,7 @@ from visnav_cli.io.mcap_summary import (
     select_image_topic,
     summarize,
 )
+from visnav_cli.io.tf_static import CAMERA_FRAME, TF_STATIC_TOPIC, mounting_from_tf, mounting_transform
 from visnav_cli.memory.build import PoseTable
 from visnav_cli.memory.visual_memory import Frame, KeyImage, Mode, VisualMemory
 from visnav_cli.prefetch import prefetched
@@ -125,6 +129,10 @@ def write_memory(memory: VisualMemory, path: Path) -> None:
         if memory.profile_config is not None:
             out.metadata("visnav_profile", {"config": _flow_yaml(memory.profile_config)})
         out.write(CAMERA_INFO_TOPIC, ros_msgs.CAMERA_INFO, mw.camera_info(first, memory.camera), first)
+        mounting = unmounted(memory.camera)[1]
+        if mounting is not None:
+            static = [mounting_transform(mounting, mounting.t_base_cam)]
+            out.write(TF_STATIC_TOPIC, ros_msgs.TF_MESSAGE, mw.tf_message(first, static), first)
         for key in memory.keys:
             t = key.stamp_ns
             if key.gray is not None:
@@ -226,7 +234,7 @@ def read_memory(path: Path) -> VisualMemory:
     metadata = read_metadata(path, stats)
     mode, frontend_config, profile_config = _memory_settings(path, metadata)
     present = list_topics(path)
-    by_topic: dict[str, list[Any]] = {t: [] for t in (CAMERA_INFO_TOPIC, *_KEY_TOPICS)}
+    by_topic: dict[str, list[Any]] = {t: [] for t in (CAMERA_INFO_TOPIC, TF_STATIC_TOPIC, *_KEY_TOPICS)}
     attachments: dict[str, bytes] = {}
     for m in iter_messages(path, [t for t in by_topic if t in present], stats, attachments):  # the one pass
         by_topic[m.topic].append(m.msg)
@@ -246,7 +254,8 @@ def read_memory(path: Path) -> VisualMemory:
     # The messages decoded; in a damaged file whose damage no CRC caught (an unchunked one), they
     # may still lack fields or hold values no memory has.
     try:
-        camera = camera_from_camera_info(by_topic[CAMERA_INFO_TOPIC][0])
+        mounting = mounting_from_tf(by_topic[TF_STATIC_TOPIC], CAMERA_FRAME, str(path))
+        camera = mount(camera_from_camera_info(by_topic[CAMERA_INFO_TOPIC][0]), mounting)
         frontend = Frontend(camera, frontend_config)
         images, odom, truth = (by_topic[t] or [None] * len(features) for t in _KEY_TOPICS[1:4])
         keys = []

@@ -10,7 +10,7 @@ import yaml
 
 from visnav_cli.camera.model import CentralCamera
 from visnav_cli.errors import ConfigError, VisnavError
-from visnav_cli.io.camera_files import load_camera
+from visnav_cli.io.camera_files import MountOption, load_camera, with_mount
 from visnav_cli.io.config import build, load_preset, parse_yaml, to_plain
 from visnav_cli.memory.visual_memory import VisualMemory
 from visnav_cli.sim.paths import PathSpec
@@ -28,11 +28,12 @@ class Scene:
     texts: dict[str, str]
 
 
-def load_scene(world: str, path: str, camera: str) -> Scene:
-    """Load each of ``world``, ``path`` and ``camera`` from a file or a ``configs/`` preset."""
+def load_scene(world: str, path: str, camera: str, mount: MountOption = None) -> Scene:
+    """Load each of ``world``, ``path`` and ``camera`` from a file or a ``configs/`` preset; the
+    camera remounted by ``mount`` (``--mount``) when given, its text then saying so."""
     world_spec, world_text = load_preset(WorldSpec, world, "worlds")
     path_spec, path_text = load_preset(PathSpec, path, "paths")
-    cam, camera_text = load_camera(camera)
+    cam, camera_text = with_mount(*load_camera(camera), mount, camera)
     texts = {"world.yaml": world_text, "path.yaml": path_text, "camera.yaml": camera_text}
     return Scene(world_spec, path_spec, cam, texts)
 

@@ -16,7 +16,8 @@ topic                          type                                rate
 ``/tf_static``                 tf2_msgs/msg/TFMessage              once: map -> odom (identity:
                                                                    odometry starts at the true
                                                                    start pose), base_link ->
-                                                                   camera_optical
+                                                                   camera_optical (the
+                                                                   camera's mounting)
 =============================  ==================================  =========================
 
 Attachments ``world.yaml``, ``path.yaml`` and ``camera.yaml`` make the log self-contained;
@@ -32,9 +33,11 @@ from typing import Literal
 import numpy as np
 
 from visnav_cli.camera.model import CentralCamera
-from visnav_cli.frames import BASE2OPTICAL_XYZW, paper2ros_xy, yaw_to_quaternion
+from visnav_cli.camera.mounting import mounting_of
+from visnav_cli.frames import paper2ros_xy, yaw_to_quaternion
 from visnav_cli.io import cdr, ros_msgs
 from visnav_cli.io import mcap_write as mw
+from visnav_cli.io.tf_static import TF_STATIC_TOPIC, mounting_transform
 from visnav_cli.sim.teach import SIM_EPOCH_NS, TeachStep
 
 ImageEncoding = Literal["jpeg", "png", "mono8"]
@@ -64,12 +67,12 @@ def write_teach_log(
         out.metadata("visnav", metadata)
         static = [
             ("map", "odom", (0.0, 0.0, 0.0), IDENTITY_XYZW),
-            ("base_link", "camera_optical", (0.0, 0.0, camera_height_m), BASE2OPTICAL_XYZW),
+            mounting_transform(mounting_of(camera), (0.0, 0.0, camera_height_m)),  # the optical centre on the axis
         ]
         for k, step in enumerate(steps):
             t = step.stamp_ns
             if k == 0:  # at the log's first stamp, not at 1970
-                out.write("/tf_static", ros_msgs.TF_MESSAGE, mw.tf_message(t, static), t)
+                out.write(TF_STATIC_TOPIC, ros_msgs.TF_MESSAGE, mw.tf_message(t, static), t)
             if step.gray is not None:
                 if encoding == "mono8":
                     out.write(image_topic, ros_msgs.IMAGE, mw.mono8_image(t, step.gray), t)

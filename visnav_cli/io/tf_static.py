@@ -1,0 +1,94 @@
+"""The camera's mounting in a log's ``/tf_static``: base_link (or base_footprint) to the images'
+``header.frame_id``, composing a chain of static transforms, and the transform visnav writes.
+
+A log whose ``/tf_static`` names no base frame says nothing about the camera (None: the mounting
+comes from elsewhere); one that names a base frame but no chain from it reaches the images' frame
+is an error, since the robot it describes does not carry that camera.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from visnav_cli.camera.mounting import Mounting
+from visnav_cli.errors import CameraError, McapError
+from visnav_cli.frames import matrix_to_quaternion, quaternion_to_matrix
+from visnav_cli.io import mcap_write as mw
+from visnav_cli.io.mcap_read import iter_messages
+from visnav_cli.io.mcap_records import ReadStats
+from visnav_cli.io.mcap_summary import list_topics
+
+TF_STATIC_TOPIC = "/tf_static"
+#: The robot frames a mounting is taken from, in order of preference (REP-105).
+BASE_FRAMES = ("base_link", "base_footprint")
+#: The frame of the images visnav writes.
+CAMERA_FRAME = "camera_optical"
+
+
+def mounting_transform(mounting: Mounting, translation_m: tuple[float, float, float]) -> mw.Transform:
+    """The ``/tf_static`` entry base_link -> camera_optical of ``mounting``, at ``translation_m``."""
+    return ("base_link", CAMERA_FRAME, translation_m, matrix_to_quaternion(mounting.rotation))
+
+
+def _edges(messages: Iterable[Any]) -> dict[str, tuple[str, np.ndarray, np.ndarray]]:
+    """child frame -> (parent frame, R_parent_child, t_parent_child m) of TFMessages."""
+    edges = {}
+    for msg in messages:
+        for tf in getattr(msg, "transforms", ()):
+            try:
+                t, q = tf.transform.translation, tf.transform.rotation
+                rotation = quaternion_to_matrix([q.x, q.y, q.z, q.w])
+                edges[str(tf.child_frame_id).lstrip("/")] = (
+                    str(tf.header.frame_id).lstrip("/"),
+                    rotation,
+                    np.array([t.x, t.y, t.z], dtype=float),
+                )
+            except (AttributeError, TypeError, ValueError, ZeroDivisionError, FloatingPointError):
+                raise CameraError("a /tf_static transform does not read (a damaged log?)") from None
+    return edges
+
+
+def mounting_from_tf(messages: Iterable[Any], frame_id: str, source: str) -> Mounting | None:
+    """The mounting of the images' ``frame_id`` under the base frame, from TFMessages.
+
+    Returns None when no transform names a base frame. Raises CameraError when one does but no
+    chain of them reaches ``frame_id``, or when the composed rotation is not a rotation."""
+    edges = _edges(messages)
+    frames = {parent for parent, _, _ in edges.values()} | set(edges)
+    if not frames & set(BASE_FRAMES):
+        return None
+    frame = frame_id.lstrip("/")
+    rotation, translation, seen = np.eye(3), np.zeros(3), {frame}
+    while frame not in BASE_FRAMES:
+        if frame not in edges:
+            raise CameraError(
+                f"{source}: no /tf_static chain reaches the images' frame {frame_id!r} from "
+                f"{' or '.join(BASE_FRAMES)}: pass --mount ROLL,PITCH,YAW"
+            )
+        parent, r, t = edges[frame]
+        rotation, translation = r @ rotation, r @ translation + t
+        if parent in seen:
+            raise CameraError(f"{source}: /tf_static has a loop at frame {parent!r}")
+        seen.add(parent)
+        frame = parent
+    return Mounting.from_matrix(rotation, translation)
+
+
+def log_mounting(path: Path, image_topic: str, source: str) -> Mounting | None:
+    """The mounting an MCAP log's ``/tf_static`` gives its images (:func:`mounting_from_tf`, the
+    frame of the first image message); None without ``/tf_static``."""
+    if TF_STATIC_TOPIC not in list_topics(path):
+        return None
+    statics = [m.msg for m in iter_messages(path, [TF_STATIC_TOPIC], ReadStats())]
+    try:
+        first = next(iter(iter_messages(path, [image_topic], ReadStats())), None)
+    except McapError:  # images of another encoding (Foxglove's protobuf): no ROS header to read
+        return None
+    frame_id = getattr(getattr(getattr(first, "msg", None), "header", None), "frame_id", None)
+    if not isinstance(frame_id, str) or not frame_id:
+        return None
+    return mounting_from_tf(statics, frame_id, source)
