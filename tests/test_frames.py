@@ -7,12 +7,15 @@ from hypothesis import given
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
+from visnav_cli.camera.mounting import Mounting
 from visnav_cli.frames import (
     cam2world_rotation,
     key2world_pose,
+    matrix_to_quaternion,
     offset_pose,
     paper2ros_points,
     paper2ros_xy,
+    quaternion_to_matrix,
     quaternion_to_yaw,
     ros2paper_xy,
     world2key_pose,
@@ -146,3 +149,12 @@ def test_offset_pose_moves_to_the_left_of_the_heading(x, z, phi, left, turn_deg)
     moved = offset_pose((x, z, phi), left, turn_deg)
     in_frame = world2key_pose(np.array(moved), np.array([x, z, phi]))  # x right, z forward of the pose
     np.testing.assert_allclose(in_frame, [-left, 0.0, np.radians(turn_deg)], atol=1e-9)
+
+
+@given(st.floats(-3.0, 3.0), st.floats(-1.5, 1.5), st.floats(-3.0, 3.0))
+def test_rotation_quaternion_round_trip(a: float, b: float, c: float) -> None:
+    rotation = Mounting.from_rpy_deg(*np.degrees([a, b, c])).rotation
+    q = matrix_to_quaternion(rotation)
+    assert q[3] >= 0 and np.isclose(np.linalg.norm(q), 1.0)
+    assert np.allclose(quaternion_to_matrix(q), rotation, atol=1e-12)
+    assert np.allclose(quaternion_to_matrix(2.0 * q), rotation, atol=1e-12)  # any norm

@@ -99,3 +99,8 @@ def test_mounted_camera_keeps_the_lens_pixels() -> None:
 def test_not_a_rotation_is_refused(rotation: np.ndarray, why: str) -> None:
     with pytest.raises(CameraError, match=why):
         Mounting.from_matrix(rotation)
+
+
+def test_a_rotation_of_another_shape_is_refused() -> None:
+    with pytest.raises(CameraError, match="must be 3x3"):
+        Mounting.from_matrix(np.eye(4))

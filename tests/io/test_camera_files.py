@@ -8,8 +8,8 @@ import pytest
 from visnav_cli.camera.double_sphere import DoubleSphereCamera
 from visnav_cli.camera.eucm import EucmCamera
 from visnav_cli.camera.kannala_brandt import KannalaBrandtCamera
-from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.camera.mounting import MountedCamera, Mounting, mount
+from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.errors import CameraError, ConfigError
 from visnav_cli.io.camera_files import kalibr_text, parse_camera, parse_mount, read_camera, with_mount, write_camera
 

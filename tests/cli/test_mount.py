@@ -1,0 +1,136 @@
+"""``--mount`` and the mounting's sources end to end: simulate teach writes it (/tf_static,
+camera.yaml), build-memory reads it and the memory keeps it; bad mountings are one line, exit 2."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from cli_asserts import assert_one_line_error
+from typer.testing import CliRunner
+
+from visnav_cli.camera.mounting import MountedCamera, Mounting
+from visnav_cli.cli.main import app
+from visnav_cli.io import mcap_write as mw
+from visnav_cli.io import ros_msgs
+from visnav_cli.io.camera_files import kalibr_text, parse_camera, read_camera
+from visnav_cli.io.mcap_read import iter_messages
+from visnav_cli.io.mcap_summary import list_topics, read_attachments
+from visnav_cli.io.memory_file import read_memory
+from visnav_cli.io.tf_static import log_mounting
+from visnav_cli.sim.teach import SIM_EPOCH_NS
+
+runner = CliRunner()
+PITCHED = Mounting.from_rpy_deg(0.0, 8.0, 3.0)
+
+
+def _teach(tmp_path: Path, camera: Path, path: Path, *extra: str, out: str = "teach.mcap"):
+    args = ["simulate", "teach", "--world", "room", "--path", str(path), "--camera", str(camera)]
+    return runner.invoke(app, [*args, "--fps", "5", "-o", str(tmp_path / out), *extra])
+
+
+def test_teach_writes_the_mounting_and_the_memory_keeps_it(tmp_path, small_camera, short_path):
+    assert _teach(tmp_path, small_camera, short_path, "--mount", "0,8,3").exit_code == 0
+    log = tmp_path / "teach.mcap"
+    logged = log_mounting(log, "/camera/image/compressed", str(log))
+    assert logged is not None and np.allclose(logged.rotation, PITCHED.rotation, atol=1e-12)
+    assert logged.t_base_cam == (0.0, 0.0, 1.0)  # the simulated camera's height, on the axis
+    camera_yaml = parse_camera(read_attachments(log)["camera.yaml"].decode(), "camera.yaml")
+    assert isinstance(camera_yaml, MountedCamera) and np.allclose(camera_yaml.mounting.rotation, PITCHED.rotation)
+
+    memory = tmp_path / "memory.mcap"
+    assert runner.invoke(app, ["build-memory", str(log), "-o", str(memory)]).exit_code == 0
+    assert runner.invoke(app, ["profile", str(memory)]).exit_code == 0  # rewrites the memory
+    camera = read_memory(memory).camera
+    assert isinstance(camera, MountedCamera) and np.allclose(camera.mounting.rotation, PITCHED.rotation, atol=1e-12)
+    assert camera.lens == read_camera(small_camera)
+
+    # --mount wins over the log's /tf_static; a level mounting leaves the lens alone
+    level = tmp_path / "level.mcap"
+    assert runner.invoke(app, ["build-memory", str(log), "--mount", "0,0,0", "-o", str(level)]).exit_code == 0
+    assert read_memory(level).camera == read_camera(small_camera)
+    assert "/tf_static" in list_topics(memory) and "/tf_static" not in list_topics(level)
+
+
+def test_a_level_teach_is_unchanged_by_the_mounting_code(tmp_path, small_camera, short_path):
+    # the level camera's /tf_static rotation is the fixed optical turn, to the bit
+    assert _teach(tmp_path, small_camera, short_path).exit_code == 0
+    (tf,) = [m.msg for m in iter_messages(tmp_path / "teach.mcap", ["/tf_static"])]
+    q = next(t.transform.rotation for t in tf.transforms if t.child_frame_id == "camera_optical")
+    assert (q.x, q.y, q.z, q.w) == (-0.5, 0.5, -0.5, 0.5)
+
+
+def test_simulate_memory_projects_through_the_mount(tmp_path, short_path):
+    def points(*extra: str) -> MountedCamera | object:
+        out = tmp_path / f"points{len(extra)}.mcap"
+        args = ["simulate", "memory", "--world", "room", "--path", str(short_path), "--camera", "paper-sim"]
+        assert runner.invoke(app, [*args, "--spacing", "0.5", "-o", str(out), *extra]).exit_code == 0
+        return read_memory(out)
+
+    level, pitched = points(), points("--mount", "0,8,3")
+    assert isinstance(pitched.camera, MountedCamera) and not isinstance(level.camera, MountedCamera)
+    # the same landmarks, elsewhere in the image, the same bearings in the level frame
+    shared = np.intersect1d(level.keys[0].view.ids, pitched.keys[0].view.ids)
+    assert len(shared) > 20
+    rows_l = np.searchsorted(level.keys[0].view.ids, shared)
+    rows_p = np.searchsorted(pitched.keys[0].view.ids, shared)
+    assert np.abs(level.keys[0].view.uv_px[rows_l] - pitched.keys[0].view.uv_px[rows_p]).max() > 5.0
+    assert np.allclose(level.keys[0].view.bearings[rows_l], pitched.keys[0].view.bearings[rows_p], atol=1e-9)
+
+
+def test_bad_mount_option(tmp_path, small_camera, short_path):
+    result = _teach(tmp_path, small_camera, short_path, "--mount", "10,down")
+    assert_one_line_error(result, "--mount must be ROLL,PITCH,YAW", tmp_path / "teach.mcap")
+
+
+def test_a_camera_file_mounting_that_is_no_rotation(tmp_path, short_path):
+    camera = tmp_path / "cam.yaml"
+    camera.write_text(
+        "cam0:\n  camera_model: omni\n  intrinsics: [1.2, 90.0, 90.0, 79.5, 59.5]\n  resolution: [160, 120]\n"
+        "  T_base_cam: [[0, 0, 1, 0], [-1, 0, 0, 0], [0, -2, 0, 1], [0, 0, 0, 1]]\n"
+    )
+    result = _teach(tmp_path, camera, short_path)
+    assert_one_line_error(result, "is not a rotation matrix", tmp_path / "teach.mcap")
+
+
+def test_mount_imu_without_t_cam_imu(tmp_path, small_camera, short_path):
+    result = _teach(tmp_path, small_camera, short_path, "--mount", "imu")
+    assert_one_line_error(result, "--mount imu needs the camera file's T_cam_imu", tmp_path / "teach.mcap")
+
+
+def test_a_log_whose_tf_static_misses_the_camera(tmp_path, small_camera):
+    # a robot's /tf_static that has base_link but no chain to the images' frame: exit 2
+    log, gray = tmp_path / "robot.mcap", np.full((120, 160), 128, np.uint8)
+    with mw.Ros2McapWriter(log) as out:
+        out.attach("camera.yaml", kalibr_text(read_camera(small_camera)).encode(), "application/yaml", SIM_EPOCH_NS)
+        static = [("base_link", "lidar", (0.0, 0.0, 0.3), np.array([0.0, 0.0, 0.0, 1.0]))]
+        out.write("/tf_static", ros_msgs.TF_MESSAGE, mw.tf_message(SIM_EPOCH_NS, static), SIM_EPOCH_NS)
+        for k in range(3):
+            t = SIM_EPOCH_NS + k * 10**8
+            msg = mw.compressed_image(t, mw.encode_gray(gray, "png"), "png")
+            out.write("/camera/image/compressed", ros_msgs.COMPRESSED_IMAGE, msg, t)
+    result = runner.invoke(app, ["build-memory", str(log), "-o", str(tmp_path / "memory.mcap")])
+    assert_one_line_error(
+        result, "no /tf_static chain reaches the images' frame 'camera_optical'", tmp_path / "memory.mcap"
+    )
+    # --mount is the way round it
+    result = runner.invoke(app, ["build-memory", str(log), "--mount", "0,5,0", "-o", str(tmp_path / "memory.mcap")])
+    assert "no /tf_static chain" not in result.stderr
+
+
+def test_an_undeclared_tilt_is_warned_with_the_fix(tmp_path, small_camera):
+    straight = tmp_path / "straight.yaml"
+    straight.write_text("name: straight\nstart: [0.0, -3.0, 0.0]\nsegments:\n  - {kind: straight, length_m: 5.5}\n")
+    assert _teach(tmp_path, small_camera, straight, "--mount", "0,8,3").exit_code == 0
+    log, memory = tmp_path / "teach.mcap", tmp_path / "memory.mcap"
+    # declared level: the keys say otherwise, and the line gives the --mount that fits
+    result = runner.invoke(app, ["build-memory", str(log), "--mount", "0,0,0", "-o", str(memory)])
+    assert result.exit_code == 0, result.output
+    (line,) = [s for s in result.stderr.splitlines() if "no mounting was declared" in s]
+    suggested = line.split("--mount ")[1].split(" ")[0]
+    roll, pitch, yaw = (float(v) for v in suggested.split(","))
+    assert roll == 0.0 and pitch == pytest.approx(8.0, abs=1.0) and yaw == pytest.approx(3.0, abs=1.0)
+    # the mounting from the log's /tf_static: no warning
+    result = runner.invoke(app, ["build-memory", str(log), "-o", str(memory)])
+    assert result.exit_code == 0 and "no mounting was declared" not in result.stderr
