@@ -7,7 +7,16 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from visnav_cli.camera.mounting import LEVEL, R_LEVEL, MountedCamera, Mounting, mount, mounting_of, unmounted
+from visnav_cli.camera.mounting import (
+    LEVEL,
+    R_LEVEL,
+    MountedCamera,
+    Mounting,
+    looks_vertically,
+    mount,
+    mounting_of,
+    unmounted,
+)
 from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.errors import CameraError
 
@@ -104,3 +113,10 @@ def test_not_a_rotation_is_refused(rotation: np.ndarray, why: str) -> None:
 def test_a_rotation_of_another_shape_is_refused() -> None:
     with pytest.raises(CameraError, match="must be 3x3"):
         Mounting.from_matrix(np.eye(4))
+
+
+def test_looks_vertically() -> None:
+    assert looks_vertically(mount(LENS, Mounting.from_rpy_deg(0.0, 90.0, 0.0)))
+    assert looks_vertically(mount(LENS, Mounting.from_rpy_deg(0.0, -65.0, 10.0)))
+    assert not looks_vertically(mount(LENS, Mounting.from_rpy_deg(0.0, 55.0, 0.0)))
+    assert not looks_vertically(LENS)

@@ -56,3 +56,19 @@ def test_landmarks_project_through_the_mount() -> None:
     assert np.allclose(level, (LENS.cx, LENS.cy))
     assert down[1] < LENS.cy - 5 and down[0] == pytest.approx(LENS.cx)
     assert left[0] > LENS.cx + 5 and left[1] == pytest.approx(LENS.cy)
+
+
+def test_a_vertical_camera_matches_across_a_turn_with_radial_patches() -> None:
+    # looking down, a 25 deg turn on the spot turns the image: the radial patches still match
+    from visnav_cli.vision.perception import Frontend
+
+    lens = UnifiedCamera(width=200, height=200, xi=2.0, fx=170.0, fy=170.0, cx=99.5, cy=99.5)
+    down = mount(lens, Mounting.from_rpy_deg(0.0, 90.0, 0.0))
+    renderer = Renderer(WORLD, down)
+    a, b = renderer.render((0.0, 0.0, 0.0)), renderer.render((0.0, 0.0, math.radians(25.0)))
+    rng = np.random.default_rng(0)
+    radial = Frontend(down)
+    square = Frontend(lens)  # the bare lens: square patches
+    n_radial = radial.relate(radial.view_from_image(b), radial.view_from_image(a), rng).n_shared
+    n_square = square.relate(square.view_from_image(b), square.view_from_image(a), rng).n_shared
+    assert n_radial > 2 * n_square and n_radial >= 30, (n_radial, n_square)

@@ -12,7 +12,7 @@ from hypothesis.extra.numpy import arrays
 from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.errors import ConfigError, FeatureError
 from visnav_cli.io.config import build
-from visnav_cli.vision.features import FeatureConfig, Features, detect, match, normalise_patches
+from visnav_cli.vision.features import FeatureConfig, Features, detect, match, normalise_patches, radial_patches
 
 pytestmark = pytest.mark.numeric  # Harris, ZNCC and ORB run OpenCV's SIMD code
 
@@ -312,3 +312,41 @@ def test_equal_maxima_in_one_square_keep_the_first_as_the_dilation_does(monkeypa
     np.testing.assert_array_equal(compared.uv_px, dilated.uv_px)
     np.testing.assert_array_equal(compared.scores, dilated.scores)
     np.testing.assert_array_equal(compared.descriptors, dilated.descriptors)
+
+
+# --- radial patches (a camera looking vertically: its image turns with the robot) -------------
+
+
+def test_radial_patches_turn_with_the_image():
+    # a textured image turned 40 deg about a centre: the radial patch of a corner is the patch of
+    # the same corner turned; the square patch is not
+    rng = np.random.default_rng(4)
+    base = cv2.GaussianBlur((rng.random((201, 201)) * 255).astype(np.uint8), (0, 0), 1.5)
+    centre = (100.0, 100.0)
+    turn = cv2.getRotationMatrix2D(centre, 40.0, 1.0)
+    turned = cv2.warpAffine(base, turn, (201, 201), flags=cv2.INTER_LINEAR)
+    uv = np.array([[150.0, 100.0], [100.0, 40.0], [60.0, 130.0]])
+    uv_turned = np.column_stack([uv, np.ones(3)]) @ turn.T
+    a = normalise_patches(radial_patches(base, uv, 11, centre))
+    b = normalise_patches(radial_patches(turned, uv_turned, 11, centre))
+    zncc = np.sum(a * b, axis=1)
+    assert (zncc > 0.9).all(), zncc  # bilinear resampling twice: not exactly 1
+
+    def square(image: np.ndarray, at: np.ndarray) -> np.ndarray:  # the image's own axes: a centre far above
+        return normalise_patches(radial_patches(image, at, 11, (float(at[:, 0].mean()), -1e9)))
+
+    assert (np.sum(square(base, uv) * square(turned, uv_turned), axis=1) < 0.8).all()
+
+
+def test_detect_with_a_radial_centre_keeps_the_corners():
+    rng = np.random.default_rng(5)
+    gray = cv2.GaussianBlur((rng.random((120, 160)) * 255).astype(np.uint8), (0, 0), 1.2)
+    config = FeatureConfig()
+    plain = detect(gray, None, config)
+    radial = detect(gray, None, config, radial_centre=(79.5, 59.5))
+    # the corners whose patch, turned any way (a 17 px square), lies in the image
+    u, v = radial.uv_px.T
+    assert len(radial) > 0.7 * len(plain)
+    assert (u >= 8).all() and (u <= 151).all() and (v >= 8).all() and (v <= 111).all()
+    assert ((plain.uv_px < 8) | (plain.uv_px > [151, 111])).any()  # which the square patches' did not need
+    assert radial.descriptors.shape == plain.descriptors[: len(radial)].shape

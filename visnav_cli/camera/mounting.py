@@ -169,6 +169,18 @@ class MountedCamera:
         return self.lens.valid_mask()
 
 
+#: An optical axis within this angle of the vertical (up or down) "looks vertically".
+VERTICAL_AXIS_RAD = math.radians(30.0)
+
+
+def looks_vertically(camera: CentralCamera) -> bool:
+    """Whether a mounted camera's optical axis is within :data:`VERTICAL_AXIS_RAD` of the
+    vertical: its image turns about the principal point as the robot turns (features use
+    radial patches, :mod:`visnav_cli.vision.features`)."""
+    mounting = unmounted(camera)[1]
+    return mounting is not None and abs(float(mounting.rotation[2, 2])) >= math.cos(VERTICAL_AXIS_RAD)
+
+
 def mount(camera: CentralCamera, mounting: Mounting | None) -> CentralCamera:
     """``camera``'s lens under ``mounting``: a :class:`MountedCamera`, or the lens itself when
     the mounting is None or level (the level camera, whatever its translation, changes nothing:

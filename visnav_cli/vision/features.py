@@ -11,6 +11,12 @@ Two front ends share one output type:
 - ``orb`` (for comparison): ``cv2.ORB_create`` keypoints and binary descriptors; the
   Hamming distances of all pairs are likewise one matrix product of the unpacked bits.
 
+A camera whose optical axis is vertical (a catadioptric one looking up into its mirror) sees
+the robot's turns as rotations of the whole image about its principal point, which the square
+patches of ``harris-zncc`` do not survive; for it the patches are *radial*
+(:func:`radial_patches`): sampled on axes turned so that "down" points away from the principal
+point, a descriptor that turns with the image.
+
 Both are matched by mutual best score (the brute-force matcher with cross-check), with a
 score threshold and, optionally, a search window on the pixel displacement.
 :func:`detect` runs once per image, so a key image's features are computed once and
@@ -146,6 +152,31 @@ def patch_centres(mask: np.ndarray, config: FeatureConfig) -> np.ndarray:
     )
 
 
+def radial_patch_size(config: FeatureConfig) -> int:
+    """The square (px) a radial patch of ``config.patch_size`` may reach at any angle."""
+    return 2 * int(np.ceil((config.patch_size // 2) * np.sqrt(2.0))) + 1
+
+
+def radial_patches(gray: np.ndarray, uv_px: np.ndarray, patch_px: int, centre_px: tuple[float, float]) -> np.ndarray:
+    """(N, patch_px**2) float32 bilinear samples of the patches at ``uv_px`` (N, 2), their rows
+    along the direction away from ``centre_px`` (the patch's "down"), its columns across it.
+
+    A rotation of the image about ``centre_px`` leaves them unchanged (but for interpolation); a
+    feature within 1 px of the centre takes the image's own axes."""
+    h = patch_px // 2
+    dv, du = (a.ravel().astype(np.float64) for a in np.mgrid[-h : h + 1, -h : h + 1])
+    radial = np.asarray(uv_px, dtype=np.float64) - centre_px
+    length = np.hypot(radial[:, 0], radial[:, 1])[:, None]
+    down = np.where(length >= 1.0, radial / np.maximum(length, 1.0), (0.0, 1.0))  # (N, 2) unit, away from centre
+    right = np.stack([down[:, 1], -down[:, 0]], axis=1)  # the image's +u where down is +v
+    map_u = uv_px[:, 0, None] + du * right[:, 0, None] + dv * down[:, 0, None]
+    map_v = uv_px[:, 1, None] + du * right[:, 1, None] + dv * down[:, 1, None]
+    samples = cv2.remap(
+        gray, map_u.astype(np.float32), map_v.astype(np.float32), cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT
+    )
+    return cast(np.ndarray, samples)
+
+
 def normalise_patches(patches: np.ndarray) -> np.ndarray:
     """Patches (N, ...) of any real dtype -> (N, K) float32 zero-mean, unit-norm vectors.
 
@@ -188,13 +219,22 @@ def _first_of_equal(flat: np.ndarray, scores: np.ndarray, width: int, radius: in
     return first
 
 
-def _detect_harris(gray: np.ndarray, mask: np.ndarray, centres: np.ndarray | None, config: FeatureConfig) -> Features:
+def _detect_harris(
+    gray: np.ndarray,
+    mask: np.ndarray,
+    centres: np.ndarray | None,
+    config: FeatureConfig,
+    radial_centre: tuple[float, float] | None,
+) -> Features:
     p = config.patch_size
     empty = _features(config.kind, np.empty((0, 2)), np.empty((0, p * p), np.float32), np.empty(0))
     height, width = gray.shape
     if min(height, width) < p:
         return empty
-    inner = patch_centres(mask, config) if centres is None else centres
+    if centres is not None:
+        inner = centres
+    else:
+        inner = patch_centres(mask, config) if radial_centre is None else _inner_mask(mask, radial_patch_size(config))
     response = cv2.cornerHarris(gray, config.harris_block_size, 3, config.harris_k)
     response[inner == 0] = 0.0
     strongest = float(response.max())
@@ -214,10 +254,12 @@ def _detect_harris(gray: np.ndarray, mask: np.ndarray, centres: np.ndarray | Non
         rank.ravel()[flat] = np.arange(len(flat), 0, -1)
         first = rank.ravel()[flat] == cv2.dilate(rank, window).ravel()[flat]
     flat, scores = flat[first][: config.max_features], scores[first][: config.max_features]
+    uv_px = np.stack([flat % width, flat // width], axis=1)
+    if radial_centre is not None and len(uv_px):
+        return _features(config.kind, uv_px, normalise_patches(radial_patches(gray, uv_px, p, radial_centre)), scores)
     h = p // 2
     dv, du = np.mgrid[-h : h + 1, -h : h + 1]
     patches = gray.ravel()[flat[:, None] + (dv * width + du).ravel()]  # (N, p*p)
-    uv_px = np.stack([flat % width, flat // width], axis=1)
     return _features(config.kind, uv_px, normalise_patches(patches), scores)
 
 
@@ -238,7 +280,11 @@ def _detect_orb(gray: np.ndarray, mask: np.ndarray, centres: np.ndarray | None, 
 
 
 def detect(
-    gray: np.ndarray, mask: np.ndarray | None, config: FeatureConfig, centres: np.ndarray | None = None
+    gray: np.ndarray,
+    mask: np.ndarray | None,
+    config: FeatureConfig,
+    centres: np.ndarray | None = None,
+    radial_centre: tuple[float, float] | None = None,
 ) -> Features:
     """Detect and describe the features of one image.
 
@@ -246,7 +292,8 @@ def detect(
     a camera's ``valid_mask()``) or None for the whole image. Every patch
     (``patch_size`` for harris-zncc, ORB's 31 px for orb) lies inside the mask.
     ``centres``: :func:`patch_centres` of ``mask`` under ``config``, when the caller keeps it.
-    An image without corners gives 0 features. Raises FeatureError on bad input.
+    ``radial_centre`` (px): harris-zncc's patches are :func:`radial_patches` about it (the
+    caller's ``centres`` then of :func:`radial_patch_size`). An image without corners gives 0 features. Raises FeatureError on bad input.
     """
     if not isinstance(gray, np.ndarray) or gray.ndim != 2 or gray.dtype != np.uint8:
         what = f"shape {gray.shape}, dtype {gray.dtype}" if isinstance(gray, np.ndarray) else type(gray).__name__
@@ -257,8 +304,9 @@ def detect(
     if mask.shape != gray.shape:
         raise FeatureError(f"mask shape {mask.shape} differs from image shape {gray.shape}")
     gray = np.ascontiguousarray(gray)
-    front_end = _detect_harris if config.kind == "harris-zncc" else _detect_orb
-    return front_end(gray, mask, centres, config)
+    if config.kind == "harris-zncc":
+        return _detect_harris(gray, mask, centres, config, radial_centre)
+    return _detect_orb(gray, mask, centres, config)
 
 
 def _product(x: np.ndarray, y: np.ndarray) -> np.ndarray:

@@ -20,13 +20,14 @@ through the camera's model (the unified model's inverse of (2), or any other
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 
 import numpy as np
 
 from visnav_cli.arrays import read_only, row_norms
 from visnav_cli.camera.model import CentralCamera, lifted_pixels
+from visnav_cli.camera.mounting import looks_vertically
 from visnav_cli.errors import CameraError, ConfigError, FeatureError, GeometryError
 from visnav_cli.frames import world2key_pose
 from visnav_cli.vision.epipolar import (
@@ -39,7 +40,14 @@ from visnav_cli.vision.epipolar import (
     estimate_epipolar,
     kabsch_rotation,
 )
-from visnav_cli.vision.features import FeatureConfig, Features, detect, match, patch_centres
+from visnav_cli.vision.features import (
+    FeatureConfig,
+    Features,
+    detect,
+    match,
+    patch_centres,
+    radial_patch_size,
+)
 from visnav_cli.vision.measurement import Measurement, centroid_error, pose_angles
 
 
@@ -204,7 +212,14 @@ class Frontend:
         self.threshold_rad = self.config.threshold_rad or default_threshold(camera)
         bearings, valid = lifted_pixels(camera)
         self._mask = valid.reshape(camera.height, camera.width)
-        self._centres = patch_centres(self._mask, self.config.features)  # detect's, once per camera
+        # an optical axis that is vertical turns the image with the robot: radial patches
+        self._radial_centre = (camera.cx, camera.cy) if looks_vertically(camera) else None
+        if self._radial_centre is None:
+            self._centres = patch_centres(self._mask, self.config.features)  # detect's, once per camera
+        else:
+            self._centres = patch_centres(
+                self._mask, replace(self.config.features, patch_size=radial_patch_size(self.config.features))
+            )
         self._pixel_bearings = bearings  # (H*W, 3): integer pixels (Harris corners) are looked up
 
     def _lift(self, uv_px: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -228,7 +243,7 @@ class Frontend:
             raise CameraError(
                 f"the images are {shape[1]}x{shape[0]} but the camera is {self.camera.width}x{self.camera.height}"
             )
-        features = detect(gray, self._mask, self.config.features, self._centres)
+        features = detect(gray, self._mask, self.config.features, self._centres, self._radial_centre)
         return View(features.uv_px, read_only(self._lift(features.uv_px)[0]), features=features)
 
     def view_from_points(self, uv_px: np.ndarray, ids: np.ndarray) -> View:
