@@ -202,6 +202,7 @@ def simulate_calibration(
 
     from visnav_cli.camera.calibrate import Board
     from visnav_cli.camera.kannala_brandt import KannalaBrandtCamera
+    from visnav_cli.camera.mounting import unmounted
     from visnav_cli.camera.unified import UnifiedCamera
     from visnav_cli.io.camera_files import kalibr_fits, read_camera, write_camera
     from visnav_cli.sim.chessboard import calibration_views
@@ -211,7 +212,7 @@ def simulate_calibration(
     if output.exists() and (not output.is_dir() or any(output.iterdir())):
         raise OutputError(f"{output} exists and is not an empty folder")
     parent = check_output_folder(output.parent if str(output.parent) else Path("."))
-    cam = read_camera(camera)
+    cam = unmounted(read_camera(camera))[0]  # the lens: a chessboard calibrates intrinsics only
     images = calibration_views(cam, board, views, np.random.default_rng(seed))
     tmp = parent / f".{output.name}.partial-{os.getpid()}"
     try:
