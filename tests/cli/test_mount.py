@@ -8,8 +8,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 from cli_asserts import assert_one_line_error
+from mcap.reader import make_reader
 from typer.testing import CliRunner
 
+from tests.io.bag_logs import ROS2, teach_frames, teach_messages, write_bag
 from visnav_cli.camera.mounting import MountedCamera, Mounting
 from visnav_cli.cli.main import app
 from visnav_cli.io import mcap_write as mw
@@ -17,8 +19,7 @@ from visnav_cli.io import ros_msgs
 from visnav_cli.io.camera_files import kalibr_text, parse_camera, read_camera
 from visnav_cli.io.mcap_read import iter_messages
 from visnav_cli.io.mcap_summary import list_topics, read_attachments
-from visnav_cli.io.memory_file import read_memory
-from visnav_cli.io.tf_static import log_mounting
+from visnav_cli.io.memory_file import open_teach_log, read_memory, teach_log_mounting
 from visnav_cli.sim.teach import SIM_EPOCH_NS
 
 runner = CliRunner()
@@ -33,7 +34,7 @@ def _teach(tmp_path: Path, camera: Path, path: Path, *extra: str, out: str = "te
 def test_teach_writes_the_mounting_and_the_memory_keeps_it(tmp_path, small_camera, short_path):
     assert _teach(tmp_path, small_camera, short_path, "--mount", "0,8,3").exit_code == 0
     log = tmp_path / "teach.mcap"
-    logged = log_mounting(log, "/camera/image/compressed", str(log))
+    logged = teach_log_mounting(open_teach_log(log))
     assert logged is not None and np.allclose(logged.rotation, PITCHED.rotation, atol=1e-12)
     assert logged.t_base_cam == (0.0, 0.0, 1.0)  # the simulated camera's height, on the axis
     camera_yaml = parse_camera(read_attachments(log)["camera.yaml"].decode(), "camera.yaml")
@@ -134,3 +135,19 @@ def test_an_undeclared_tilt_is_warned_with_the_fix(tmp_path, small_camera):
     # the mounting from the log's /tf_static: no warning
     result = runner.invoke(app, ["build-memory", str(log), "-o", str(memory)])
     assert result.exit_code == 0 and "no mounting was declared" not in result.stderr
+
+
+def test_a_rosbag2_logs_tf_static_is_read(tmp_path, small_camera, short_path):
+    # the teach log's images and /tf_static in a rosbag2 folder (rosbags' writer): the same mounting
+    assert _teach(tmp_path, small_camera, short_path, "--mount", "0,8,3").exit_code == 0
+    log = tmp_path / "teach.mcap"
+    with open(log, "rb") as stream:
+        statics = [
+            ("/tf_static", s.name, m.log_time, ROS2.deserialize_cdr(m.data, s.name))
+            for s, _, m in make_reader(stream).iter_messages(topics=["/tf_static"])
+        ]
+    bag = write_bag(
+        tmp_path / "bag", teach_frames(log)[:3], "rosbag2-sqlite3", "mono8", [*teach_messages(log), *statics]
+    )
+    logged = teach_log_mounting(open_teach_log(bag))
+    assert logged is not None and np.allclose(logged.rotation, PITCHED.rotation, atol=1e-12)

@@ -49,11 +49,18 @@ from visnav_cli.io.atomic import output_folder
 from visnav_cli.io.camera_files import MountOption, load_camera, parse_camera, with_mount
 from visnav_cli.io.config import load
 from visnav_cli.io.mcap_records import ReadStats
-from visnav_cli.io.memory_file import ODOM_TOPIC, TRUTH_TOPIC, open_teach_log, read_memory, teach_frames, write_memory
+from visnav_cli.io.memory_file import (
+    ODOM_TOPIC,
+    TRUTH_TOPIC,
+    open_teach_log,
+    read_memory,
+    teach_frames,
+    teach_log_mounting,
+    write_memory,
+)
 from visnav_cli.io.pose_files import read_tum_poses
 from visnav_cli.io.scene import Scene, load_scene, memory_path_spec, memory_scene, spec_text
 from visnav_cli.io.teach_log import ImageEncoding, write_teach_log
-from visnav_cli.io.tf_static import log_mounting
 from visnav_cli.memory.build import KEY_SHARE_RATIO, MIN_KEY_SHARED, build_memory
 from visnav_cli.memory.mount_check import undeclared_mount
 from visnav_cli.memory.profiling import default_profile_config, profile_memory
@@ -350,8 +357,8 @@ def memory_from_log(
             except CameraError as error:  # --camera is the way round a broken attachment
                 warn(f"{error}; using --camera {camera} unchecked")
         _check_camera_agrees(cam, logged, camera, teach)
-    if mount is None and log.source is None:  # an MCAP log's /tf_static, when it says
-        mount = log_mounting(teach, log.topic, str(teach))
+    if mount is None:  # the log's /tf_static, when it says
+        mount = teach_log_mounting(log)
     cam, camera_text = with_mount(cam, camera_text, mount, camera or f"{teach} (camera.yaml attachment)")
     stats = ReadStats()
     adaptive = min_shared is None

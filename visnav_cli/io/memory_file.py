@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import csv
 import io
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Collection, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, cast
@@ -43,7 +43,7 @@ import numpy as np
 import yaml
 
 from visnav_cli import __version__
-from visnav_cli.camera.mounting import mount, unmounted
+from visnav_cli.camera.mounting import Mounting, mount, unmounted
 from visnav_cli.control.profile import Profile, ProfileConfig
 from visnav_cli.errors import McapError, MemoryBuildError, OutputError, VisnavError
 from visnav_cli.frames import paper2ros_xy, quaternion_to_yaw, ros2paper_xy
@@ -62,7 +62,7 @@ from visnav_cli.io.mcap_summary import (
     select_image_topic,
     summarize,
 )
-from visnav_cli.io.tf_static import CAMERA_FRAME, TF_STATIC_TOPIC, mounting_from_tf, mounting_transform
+from visnav_cli.io.tf_static import CAMERA_FRAME, TF_STATIC_TOPIC, log_mounting, mounting_from_tf, mounting_transform
 from visnav_cli.memory.build import PoseTable
 from visnav_cli.memory.visual_memory import Frame, KeyImage, Mode, VisualMemory
 from visnav_cli.prefetch import prefetched
@@ -448,6 +448,19 @@ def open_teach_log(path: Path, topic: str | None = None, fps: float | None = Non
     return TeachLog(
         path, topic, count, attachments, metadata, tables.get(ODOM_TOPIC), tables.get(TRUTH_TOPIC), camera_note=note
     )
+
+
+def teach_log_mounting(log: TeachLog) -> Mounting | None:
+    """The camera's mounting in the teach log's ``/tf_static`` (an MCAP log's or a bag's;
+    :func:`~visnav_cli.io.tf_static.log_mounting`); None when it has none or is a folder."""
+    if log.source is None:
+        topics: Collection[str] = list_topics(log.path)
+        messages = _mcap_messages(log.path)
+    elif log.source.types:
+        topics, messages = log.source.types, log.source.messages
+    else:
+        return None
+    return log_mounting(topics, messages, log.topic, str(log.path))
 
 
 def teach_frames(log: TeachLog, stats: ReadStats) -> Iterator[Frame]:

@@ -8,8 +8,7 @@ is an error, since the robot it describes does not carry that camera.
 
 from __future__ import annotations
 
-from collections.abc import Iterable
-from pathlib import Path
+from collections.abc import Callable, Collection, Iterable, Iterator
 from typing import Any
 
 import numpy as np
@@ -18,9 +17,6 @@ from visnav_cli.camera.mounting import Mounting
 from visnav_cli.errors import CameraError, McapError
 from visnav_cli.frames import matrix_to_quaternion, quaternion_to_matrix
 from visnav_cli.io import mcap_write as mw
-from visnav_cli.io.mcap_read import iter_messages
-from visnav_cli.io.mcap_records import ReadStats
-from visnav_cli.io.mcap_summary import list_topics
 
 TF_STATIC_TOPIC = "/tf_static"
 #: The robot frames a mounting is taken from, in order of preference (REP-105).
@@ -78,17 +74,23 @@ def mounting_from_tf(messages: Iterable[Any], frame_id: str, source: str) -> Mou
     return Mounting.from_matrix(rotation, translation)
 
 
-def log_mounting(path: Path, image_topic: str, source: str) -> Mounting | None:
-    """The mounting an MCAP log's ``/tf_static`` gives its images (:func:`mounting_from_tf`, the
-    frame of the first image message); None without ``/tf_static``."""
-    if TF_STATIC_TOPIC not in list_topics(path):
+def log_mounting(
+    topics: Collection[str],
+    messages: Callable[[list[str]], Iterator[tuple[str, Any]]],
+    image_topic: str,
+    source: str,
+) -> Mounting | None:
+    """The mounting a log's ``/tf_static`` gives its images (:func:`mounting_from_tf`, the frame
+    of the first image message): ``topics`` the log's, ``messages(topics)`` its decoded
+    ``(topic, message)`` (an MCAP log's or a bag's); None without ``/tf_static``."""
+    if TF_STATIC_TOPIC not in topics:
         return None
-    statics = [m.msg for m in iter_messages(path, [TF_STATIC_TOPIC], ReadStats())]
+    statics = [msg for _, msg in messages([TF_STATIC_TOPIC])]
     try:
-        first = next(iter(iter_messages(path, [image_topic], ReadStats())), None)
+        first = next((msg for _, msg in messages([image_topic])), None)
     except McapError:  # images of another encoding (Foxglove's protobuf): no ROS header to read
         return None
-    frame_id = getattr(getattr(getattr(first, "msg", None), "header", None), "frame_id", None)
+    frame_id = getattr(getattr(first, "header", None), "frame_id", None)
     if not isinstance(frame_id, str) or not frame_id:
         return None
     return mounting_from_tf(statics, frame_id, source)
