@@ -44,15 +44,17 @@ import numpy as np
 
 from visnav_cli import __version__
 from visnav_cli.camera.model import CentralCamera
+from visnav_cli.camera.mounting import LEVEL, mounting_of
 from visnav_cli.errors import McapError
 from visnav_cli.evaluation.run import RunResult, RunSummary, StepTable
-from visnav_cli.frames import BASE2OPTICAL_XYZW, paper2ros_xy, ros2paper_xy, yaw_to_quaternion
+from visnav_cli.frames import paper2ros_xy, ros2paper_xy, yaw_to_quaternion
 from visnav_cli.io import mcap_write as mw
 from visnav_cli.io import ros_msgs
 from visnav_cli.io.atomic import atomic_path
 from visnav_cli.io.mcap_read import iter_messages
 from visnav_cli.io.mcap_records import ReadStats
 from visnav_cli.io.mcap_summary import read_metadata
+from visnav_cli.io.tf_static import mounting_transform
 
 if typing.TYPE_CHECKING:
     from _typeshed import DataclassInstance
@@ -214,7 +216,7 @@ def write_run(
         except ValueError:  # "none", or not a number
             height_m = math.nan
         if math.isfinite(height_m):  # where the camera sits on the robot, for the images in the 3D view
-            static = [("base_link", "camera_optical", (0.0, 0.0, height_m), BASE2OPTICAL_XYZW)]
+            static = [mounting_transform(mounting_of(camera) if camera is not None else LEVEL, (0.0, 0.0, height_m))]
             out.write(TF_STATIC_TOPIC, ros_msgs.TF_MESSAGE, mw.tf_message(first, static), first)
         taught = np.asarray(run.taught_xz, dtype=float).reshape(-1, 2)
         x_ros: np.ndarray | float  # arrays, then one pose's floats
