@@ -151,3 +151,18 @@ def test_a_rosbag2_logs_tf_static_is_read(tmp_path, small_camera, short_path):
     )
     logged = teach_log_mounting(open_teach_log(bag))
     assert logged is not None and np.allclose(logged.rotation, PITCHED.rotation, atol=1e-12)
+
+
+def test_evaluate_warns_when_the_repeat_is_mounted_otherwise(tmp_path, small_camera, short_path):
+    assert _teach(tmp_path, small_camera, short_path, "--mount", "0,8,3").exit_code == 0
+    memory = tmp_path / "memory.mcap"
+    assert runner.invoke(app, ["build-memory", str(tmp_path / "teach.mcap"), "-o", str(memory)]).exit_code == 0
+    for mount, warned in (("0,8,3", False), ("0,0,0", True)):
+        assert _teach(tmp_path, small_camera, short_path, "--mount", mount, out="repeat.mcap").exit_code == 0
+        result = runner.invoke(
+            app, ["evaluate", str(memory), str(tmp_path / "repeat.mcap"), "-o", str(tmp_path / "e.mcap")]
+        )
+        assert result.exit_code in (0, 3), result.output
+        line = "repeat.mcap's /tf_static mounts the camera at 0,0,0 (roll, pitch, yaw deg) but"
+        assert (line in result.stderr) == warned, result.stderr
+        assert "was built at 0,8,3: evaluated with the memory's mounting" in result.stderr or not warned

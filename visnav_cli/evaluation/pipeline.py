@@ -28,7 +28,7 @@ import numpy as np
 import visnav_cli
 from visnav_cli import __version__
 from visnav_cli.camera.model import CentralCamera
-from visnav_cli.camera.mounting import unmounted
+from visnav_cli.camera.mounting import Mounting, mounting_of, unmounted
 from visnav_cli.camera.unified import ray_disagreement_px
 from visnav_cli.control.profile import ProfileConfig
 from visnav_cli.control.supervisor import ControllerConfig
@@ -304,6 +304,26 @@ def _key_warnings(memory: VisualMemory, min_shared: int, adaptive: bool) -> list
     return lines
 
 
+#: A repeat log's mounting this far (deg, any axis) from the memory's is worth a warning.
+MOUNT_CHANGE_DEG = 0.5
+
+
+def warn_mount_change(
+    logged: Mounting | None, memory: VisualMemory, repeat: Path, memory_path: Path, warn: Callable[[str], None]
+) -> None:
+    """A line when the repeat log's ``/tf_static`` mounts the camera otherwise than the memory
+    (whose mounting the evaluation uses)."""
+    if logged is None:
+        return
+    kept = mounting_of(memory.camera)
+    turn = np.degrees(np.arccos(np.clip((np.trace(kept.rotation.T @ logged.rotation) - 1.0) / 2.0, -1.0, 1.0)))
+    if turn > MOUNT_CHANGE_DEG:
+        warn(
+            f"{repeat}'s /tf_static mounts the camera at {logged.describe()} (roll, pitch, yaw deg) but "
+            f"{memory_path} was built at {kept.describe()}: evaluated with the memory's mounting"
+        )
+
+
 def mount_warnings(memory: VisualMemory, teach: Path, seed: int) -> list[str]:
     """A line when a memory of a camera without a mounting shows one in its consecutive keys
     (:func:`~visnav_cli.memory.mount_check.undeclared_mount`), with the option that declares it."""
@@ -570,6 +590,8 @@ def evaluate_log(
                     f"{repeat} was recorded by another camera than {memory_path}'s keys ({why}, its camera.yaml "
                     "attachment): evaluate a log of the memory's camera"
                 )
+    if memory.mode == "images":
+        warn_mount_change(teach_log_mounting(log), memory, repeat, memory_path, warn)
     spec = memory_path_spec(memory, memory_path)
     taught = None if spec is None else build_path(spec)
     poses, source = None, ""
