@@ -95,6 +95,7 @@ def build_memory_cmd(
     Example:
       visnav build-memory datasets/paper-loop-teach.mcap -o memory.mcap
       visnav build-memory MH_01_easy --topic cam0 --camera euroc-cam0.yaml -o memory.mcap
+      visnav build-memory teach.mcap --mount 0,10,3 -o memory.mcap
     """
     from visnav_cli.evaluation.pipeline import memory_from_log
     from visnav_cli.io.camera_files import parse_mount
