@@ -14,6 +14,7 @@ from typer.testing import CliRunner
 from tests.io.bag_logs import ROS2, teach_frames, teach_messages, write_bag
 from visnav_cli.camera.mounting import MountedCamera, Mounting
 from visnav_cli.cli.main import app
+from visnav_cli.frames import quaternion_to_matrix
 from visnav_cli.io import mcap_write as mw
 from visnav_cli.io import ros_msgs
 from visnav_cli.io.camera_files import kalibr_text, parse_camera, read_camera
@@ -46,6 +47,12 @@ def test_teach_writes_the_mounting_and_the_memory_keeps_it(tmp_path, small_camer
     camera = read_memory(memory).camera
     assert isinstance(camera, MountedCamera) and np.allclose(camera.mounting.rotation, PITCHED.rotation, atol=1e-12)
     assert camera.lens == read_camera(small_camera)
+    # a replay renders through it and says so in its /tf_static
+    run = tmp_path / "run.mcap"
+    assert runner.invoke(app, ["replay", str(memory), "--record-images", "-o", str(run)]).exit_code in (0, 3)
+    (tf,) = [m.msg for m in iter_messages(run, ["/tf_static"])]
+    q = tf.transforms[0].transform.rotation
+    assert np.allclose(quaternion_to_matrix([q.x, q.y, q.z, q.w]), PITCHED.rotation, atol=1e-12)
 
     # --mount wins over the log's /tf_static; a level mounting leaves the lens alone
     level = tmp_path / "level.mcap"
