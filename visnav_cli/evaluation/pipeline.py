@@ -28,6 +28,7 @@ import numpy as np
 import visnav_cli
 from visnav_cli import __version__
 from visnav_cli.camera.model import CentralCamera
+from visnav_cli.camera.mounting import Mounting, mounting_of, unmounted
 from visnav_cli.camera.unified import ray_disagreement_px
 from visnav_cli.control.profile import ProfileConfig
 from visnav_cli.control.supervisor import ControllerConfig
@@ -45,15 +46,24 @@ from visnav_cli.evaluation.scenario import (
     scenario_world,
 )
 from visnav_cli.io.atomic import output_folder
-from visnav_cli.io.camera_files import load_camera, parse_camera
+from visnav_cli.io.camera_files import MountOption, load_camera, parse_camera, with_mount
 from visnav_cli.io.config import load
 from visnav_cli.io.mcap_records import ReadStats
-from visnav_cli.io.memory_file import ODOM_TOPIC, TRUTH_TOPIC, open_teach_log, read_memory, teach_frames, write_memory
+from visnav_cli.io.memory_file import (
+    ODOM_TOPIC,
+    TRUTH_TOPIC,
+    open_teach_log,
+    read_memory,
+    teach_frames,
+    teach_log_mounting,
+    write_memory,
+)
 from visnav_cli.io.pose_files import read_tum_poses
 from visnav_cli.io.scene import Scene, load_scene, memory_path_spec, memory_scene, spec_text
 from visnav_cli.io.teach_log import ImageEncoding, write_teach_log
 from visnav_cli.io.video import is_video, write_video
 from visnav_cli.memory.build import KEY_MAX_TURN_RAD, KEY_SHARE_RATIO, MIN_KEY_SHARED, build_memory
+from visnav_cli.memory.mount_check import undeclared_mount
 from visnav_cli.memory.profiling import D_MIN_PER_SPACING, default_profile_config, profile_memory
 from visnav_cli.memory.visual_memory import VisualMemory
 from visnav_cli.sim.paths import TaughtPath, build_path
@@ -254,9 +264,10 @@ class BuiltMemory:
 
 
 def _camera_mismatch(cam: CentralCamera, logged: CentralCamera) -> tuple[bool, float] | None:
-    """None when ``logged`` is ``cam``'s camera (the same size, rays within
-    :data:`MAX_CAMERA_DISAGREEMENT_PX`); else (whether the sizes agree, how far apart the rays
-    are in px, inf for another size)."""
+    """None when ``logged`` is ``cam``'s lens (the same size, rays within
+    :data:`MAX_CAMERA_DISAGREEMENT_PX`; the mountings are not compared); else (whether the sizes
+    agree, how far apart the rays are in px, inf for another size)."""
+    cam, logged = unmounted(cam)[0], unmounted(logged)[0]
     if (cam.width, cam.height) != (logged.width, logged.height):
         return False, math.inf
     apart = ray_disagreement_px(logged, cam)
@@ -304,6 +315,41 @@ def _key_warnings(memory: VisualMemory, min_shared: int, adaptive: bool) -> list
     return lines
 
 
+#: A repeat log's mounting this far (deg, any axis) from the memory's is worth a warning.
+MOUNT_CHANGE_DEG = 0.5
+
+
+def warn_mount_change(
+    logged: Mounting | None, memory: VisualMemory, repeat: Path, memory_path: Path, warn: Callable[[str], None]
+) -> None:
+    """A line when the repeat log's ``/tf_static`` mounts the camera otherwise than the memory
+    (whose mounting the evaluation uses)."""
+    if logged is None:
+        return
+    kept = mounting_of(memory.camera)
+    turn = np.degrees(np.arccos(np.clip((np.trace(kept.rotation.T @ logged.rotation) - 1.0) / 2.0, -1.0, 1.0)))
+    if turn > MOUNT_CHANGE_DEG:
+        warn(
+            f"{repeat}'s /tf_static mounts the camera at {logged.describe()} (roll, pitch, yaw deg) but "
+            f"{memory_path} was built at {kept.describe()}: evaluated with the memory's mounting"
+        )
+
+
+def mount_warnings(memory: VisualMemory, teach: Path, seed: int) -> list[str]:
+    """A line when a memory of a camera without a mounting shows one in its consecutive keys
+    (:func:`~visnav_cli.memory.mount_check.undeclared_mount`), with the option that declares it."""
+    if memory.mode != "images" or unmounted(memory.camera)[1] is not None:
+        return []
+    found = undeclared_mount(memory, np.random.default_rng(seed))
+    if found is None:
+        return []
+    return [
+        f"the camera looks {found.pitch_deg:.1f} deg down and {found.yaw_deg:.1f} deg left of the robot's "
+        f"motion between consecutive keys (median of {found.n_pairs} straight key pairs), but no mounting was "
+        f"declared: build again with 'visnav build-memory {teach} --mount {found.mount_text} -o ...'"
+    ]
+
+
 def memory_from_log(
     teach: Path,
     *,
@@ -315,6 +361,7 @@ def memory_from_log(
     min_shared: int | None = None,
     features: FeatureKind = "harris-zncc",
     seed: int = 0,
+    mount: MountOption = None,
     progress: Progress = no_progress,
     warn: Callable[[str], None] = _ignore,
 ) -> BuiltMemory:
@@ -322,8 +369,13 @@ def memory_from_log(
     ``min_shared`` None the adaptive rule from :data:`DEFAULT_MIN_SHARED`), through the log's own
     camera (its camera.yaml attachment) or ``camera`` (a file or preset, checked against the
     log's). The log is in any layout :func:`~visnav_cli.io.memory_file.open_teach_log` reads (``fps``
-    for a plain folder of images, ``start_s`` / ``end_s`` to cut a video). ``warn`` gets the warnings as they arise: the camera attachment,
-    the log's damage, the key spacing. Raises CameraError, ConfigError and the reading's errors."""
+    for a plain folder of images, ``start_s`` / ``end_s`` to cut a video). The camera's mounting:
+    ``mount`` (``--mount``), else the log's ``/tf_static`` (an MCAP log's), else the camera file's
+    ``T_base_cam``, else level; without one, a memory whose consecutive keys show a tilt gets a
+    warning with the ``--mount`` that fits
+    (:func:`~visnav_cli.memory.mount_check.undeclared_mount`). ``warn`` gets the warnings as they
+    arise: the camera attachment, the log's damage, the key spacing, the mounting. Raises
+    CameraError, ConfigError and the reading's errors."""
     log = open_teach_log(teach, topic, fps, start_s, end_s)
     logged, logged_text = None, log.attachments.get("camera.yaml", b"").decode("utf-8", errors="replace")
     if camera is None:
@@ -339,6 +391,9 @@ def memory_from_log(
             except CameraError as error:  # --camera is the way round a broken attachment
                 warn(f"{error}; using --camera {camera} unchecked")
         _check_camera_agrees(cam, logged, camera, teach)
+    if mount is None:  # the log's /tf_static, when it says
+        mount = teach_log_mounting(log)
+    cam, camera_text = with_mount(cam, camera_text, mount, camera or f"{teach} (camera.yaml attachment)")
     stats = ReadStats()
     adaptive = min_shared is None
     n_min = DEFAULT_MIN_SHARED if min_shared is None else min_shared
@@ -368,7 +423,7 @@ def memory_from_log(
             KEY_SHARE_RATIO if adaptive else None,
             KEY_MAX_TURN_RAD if adaptive else None,
         )
-    for line in [*stats.warnings(), *_key_warnings(memory, n_min, adaptive)]:
+    for line in [*stats.warnings(), *_key_warnings(memory, n_min, adaptive), *mount_warnings(memory, teach, seed)]:
         warn(line)
     return BuiltMemory(memory, log.topic, stats.decoded)
 
@@ -554,6 +609,8 @@ def evaluate_log(
                     f"{repeat} was recorded by another camera than {memory_path}'s keys ({why}, its camera.yaml "
                     "attachment): evaluate a log of the memory's camera"
                 )
+    if memory.mode == "images":
+        warn_mount_change(teach_log_mounting(log), memory, repeat, memory_path, warn)
     spec = memory_path_spec(memory, memory_path)
     taught = None if spec is None else build_path(spec)
     poses, source = None, ""
