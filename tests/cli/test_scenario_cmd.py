@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 from cli_asserts import assert_one_line_error
 from typer.testing import CliRunner
@@ -162,3 +163,22 @@ def test_the_code_digest_follows_every_source_file(tmp_path):
     renamed = code_digest.__wrapped__(package)
     assert len({first, changed, renamed}) == 3
     assert code_digest() == code_digest()  # the installed package, computed once
+
+
+def test_a_mounted_scenarios_run_file_holds_its_mounting(sweep_scenario, tmp_path):
+    # the scenario's camera pitched 10 deg down: run.mcap's /tf_static says so, not level
+    from visnav_cli.frames import quaternion_to_matrix
+    from visnav_cli.io.camera_files import read_camera
+    from visnav_cli.io.config import resolve_preset
+    from visnav_cli.io.mcap_read import iter_messages
+
+    camera = resolve_preset("fisheye-748x480-pitch10-yaw3", "cameras")
+    scenario = tmp_path / "mounted.yaml"
+    scenario.write_text(sweep_scenario.read_text().replace("camera: paper-sim", f"camera: {camera}"))
+    out = tmp_path / "out"
+    result = visnav("scenario", "run", scenario, "-o", out)
+    assert result.exit_code in (0, 3), result.output
+    (tf,) = [m.msg for m in iter_messages(out / "run.mcap", ["/tf_static"])]
+    q = tf.transforms[0].transform.rotation
+    mounting = read_camera(camera).mounting
+    assert np.allclose(quaternion_to_matrix([q.x, q.y, q.z, q.w]), mounting.rotation, atol=1e-12)

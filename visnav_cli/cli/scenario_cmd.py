@@ -87,8 +87,8 @@ def scenario_run_cmd(
     if seed is not None and seed < 0:
         raise ConfigError(f"--seed must be >= 0, got {seed}")
     with prepared(scenario_file, output, cache) as (scenario, scene, cache):
-        run = replay_scenario(scenario, scene, cache, scenario.seed if seed is None else seed, progress, warn)
-        write_run(output / "run.mcap", run)
+        run, memory = replay_scenario(scenario, scene, cache, scenario.seed if seed is None else seed, progress, warn)
+        write_run(output / "run.mcap", run, camera=memory.camera)
         write_summary_json(output / "run.json", run.summary)
         figures = write_report([(scenario.name, run)], output)
     typer.echo(_summary_line(scenario.name, run.summary))

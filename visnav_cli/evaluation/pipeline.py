@@ -518,11 +518,11 @@ def replay_scenario(
     seed: int,
     progress: Progress = no_progress,
     warn: Callable[[str], None] = _ignore,
-) -> RunResult:
-    """One closed-loop run of the scenario with ``seed``, its memory from :func:`scenario_inputs`."""
+) -> tuple[RunResult, VisualMemory]:
+    """One closed-loop run of the scenario with ``seed``, and its memory, from :func:`scenario_inputs`."""
     memory, world, path = scenario_inputs(scenario, scene, cache, seed, progress, warn)
     with progress(len(memory) - 1, f"{scenario.name} seed {seed}") as advance:
-        return run_scenario(scenario, memory, world, path, seed, advance)
+        return run_scenario(scenario, memory, world, path, seed, advance), memory
 
 
 def replay_memory(

@@ -18,7 +18,8 @@ topic                         type                            content
 
 and once, at the first stamp: ``/taught_path`` (nav_msgs/msg/Path), ``/visnav/key_poses``
 (geometry_msgs/msg/PoseArray), ``/visnav/keys`` (visnav/msg/KeyPoses) and ``/tf_static``
-(base_link -> camera_optical at the replay's camera height, when the settings hold it); at
+(base_link -> camera_optical: the given camera's mounting at the replay's camera height, when
+the settings hold it and a camera is given); at
 the last stamp ``/robot/path`` (nav_msgs/msg/Path, the replayed trajectory, each pose at its
 step). Metadata ``visnav``
 (kind run, format), ``visnav_run`` (the replay's settings) and ``visnav_summary`` (every field
@@ -44,7 +45,7 @@ import numpy as np
 
 from visnav_cli import __version__
 from visnav_cli.camera.model import CentralCamera
-from visnav_cli.camera.mounting import LEVEL, mounting_of
+from visnav_cli.camera.mounting import mounting_of
 from visnav_cli.errors import McapError
 from visnav_cli.evaluation.run import RunResult, RunSummary, StepTable
 from visnav_cli.frames import paper2ros_xy, ros2paper_xy, yaw_to_quaternion
@@ -200,7 +201,8 @@ def write_run(
 ) -> None:
     """Write ``run`` to ``path`` atomically; ``images`` are (stamp_ns, jpeg bytes) of the views
     (see :func:`encode_image`), written on ``/camera/image/compressed``, each with ``camera`` on
-    ``/camera/camera_info`` when given; ``extra`` messages beside every step's ``/visnav/state``,
+    ``/camera/camera_info`` when given (``camera``'s mounting is the run's /tf_static: none
+    without it); ``extra`` messages beside every step's ``/visnav/state``,
     ``extra_metadata`` records after the run's own."""
     steps = run.steps
     by_stamp = dict(images or ())
@@ -215,8 +217,8 @@ def write_run(
             height_m = float(run.settings.get("camera_height_m", "nan"))
         except ValueError:  # "none", or not a number
             height_m = math.nan
-        if math.isfinite(height_m):  # where the camera sits on the robot, for the images in the 3D view
-            static = [mounting_transform(mounting_of(camera) if camera is not None else LEVEL, (0.0, 0.0, height_m))]
+        if camera is not None and math.isfinite(height_m):  # where the camera sits on the robot, for the 3D view
+            static = [mounting_transform(mounting_of(camera), (0.0, 0.0, height_m))]
             out.write(TF_STATIC_TOPIC, ros_msgs.TF_MESSAGE, mw.tf_message(first, static), first)
         taught = np.asarray(run.taught_xz, dtype=float).reshape(-1, 2)
         x_ros: np.ndarray | float  # arrays, then one pose's floats

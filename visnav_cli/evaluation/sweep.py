@@ -267,11 +267,11 @@ def run_one(task: RunTask, memory: bytes | None) -> tuple[dict[str, Any], bytes 
             with atomic_path(target) as tmp:
                 tmp.write_bytes(memory)
     with _naming(task.where):
-        run = replay_scenario(task.scenario, task.scene, cache, task.seed)
+        run, used = replay_scenario(task.scenario, task.scene, cache, task.seed)
     data = None
     if task.keep:
         with tempfile.TemporaryDirectory() as folder:
-            write_run(Path(folder) / "run.mcap", run)
+            write_run(Path(folder) / "run.mcap", run, camera=used.camera)
             data = (Path(folder) / "run.mcap").read_bytes()
     return asdict(run.summary), data
 
