@@ -107,24 +107,38 @@ def test_mount_imu_without_t_cam_imu(tmp_path, small_camera, short_path):
     assert_one_line_error(result, "--mount imu needs the camera file's T_cam_imu", tmp_path / "teach.mcap")
 
 
-def test_a_log_whose_tf_static_misses_the_camera(tmp_path, small_camera):
-    # a robot's /tf_static that has base_link but no chain to the images' frame: exit 2
-    log, gray = tmp_path / "robot.mcap", np.full((120, 160), 128, np.uint8)
+def test_a_log_whose_tf_static_misses_the_camera(tmp_path, small_camera, short_path):
+    # a robot's /tf_static that has base_link but no chain to the images' frame
+    assert _teach(tmp_path, small_camera, short_path).exit_code == 0
+    frames = teach_frames(tmp_path / "teach.mcap")
+    log = tmp_path / "robot.mcap"
     with mw.Ros2McapWriter(log) as out:
         out.attach("camera.yaml", kalibr_text(read_camera(small_camera)).encode(), "application/yaml", SIM_EPOCH_NS)
         static = [("base_link", "lidar", (0.0, 0.0, 0.3), np.array([0.0, 0.0, 0.0, 1.0]))]
         out.write("/tf_static", ros_msgs.TF_MESSAGE, mw.tf_message(SIM_EPOCH_NS, static), SIM_EPOCH_NS)
-        for k in range(3):
-            t = SIM_EPOCH_NS + k * 10**8
+        for t, _, gray in frames:
             msg = mw.compressed_image(t, mw.encode_gray(gray, "png"), "png")
             out.write("/camera/image/compressed", ros_msgs.COMPRESSED_IMAGE, msg, t)
-    result = runner.invoke(app, ["build-memory", str(log), "-o", str(tmp_path / "memory.mcap")])
-    assert_one_line_error(
-        result, "no /tf_static chain reaches the images' frame 'camera_optical'", tmp_path / "memory.mcap"
-    )
-    # --mount is the way round it
-    result = runner.invoke(app, ["build-memory", str(log), "--mount", "0,5,0", "-o", str(tmp_path / "memory.mcap")])
-    assert "no /tf_static chain" not in result.stderr
+    memory = tmp_path / "memory.mcap"
+    # build-memory: exit 2, with the fix
+    result = runner.invoke(app, ["build-memory", str(log), "-o", str(memory)])
+    assert_one_line_error(result, "no /tf_static chain reaches the images' frame 'camera_optical'", memory)
+    assert "pass --mount ROLL,PITCH,YAW, or --camera with a file whose T_base_cam mounts it" in result.stderr
+    # --mount is the way round it, and so is a camera file with T_base_cam
+    result = runner.invoke(app, ["build-memory", str(log), "--mount", "0,8,3", "-o", str(memory)])
+    assert result.exit_code == 0, result.output
+    camera = read_memory(memory).camera
+    assert isinstance(camera, MountedCamera) and np.allclose(camera.mounting.rotation, PITCHED.rotation, atol=1e-12)
+    mounted = tmp_path / "mounted.yaml"
+    mounted.write_text(kalibr_text(MountedCamera(read_camera(small_camera), PITCHED)))
+    result = runner.invoke(app, ["build-memory", str(log), "--camera", str(mounted), "-o", str(memory)])
+    assert result.exit_code == 0, result.output
+    assert np.allclose(read_memory(memory).camera.mounting.rotation, PITCHED.rotation, atol=1e-12)
+    # evaluate: a warning, the evaluation goes on with the memory's mounting
+    result = runner.invoke(app, ["evaluate", str(memory), str(log), "-o", str(tmp_path / "e.mcap")])
+    assert result.exit_code in (0, 3), result.output
+    assert "no /tf_static chain reaches the images' frame 'camera_optical'" in result.stderr
+    assert "evaluated with the memory's mounting" in result.stderr and (tmp_path / "e.mcap").exists()
 
 
 def test_an_undeclared_tilt_is_warned_with_the_fix(tmp_path, small_camera):

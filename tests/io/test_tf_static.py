@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from visnav_cli.camera.mounting import R_LEVEL, Mounting
-from visnav_cli.errors import CameraError
+from visnav_cli.errors import CameraError, VisnavWarning
 from visnav_cli.frames import matrix_to_quaternion
 from visnav_cli.io.tf_static import mounting_from_tf, mounting_transform
 
@@ -56,6 +56,14 @@ def test_the_written_transform_reads_back() -> None:
 def test_no_base_frame_says_nothing() -> None:
     assert mounting_from_tf([_tf("map", "odom", np.eye(3), (0.0, 0.0, 0.0))], "camera_optical", "log") is None
     assert mounting_from_tf([], "camera_optical", "log") is None
+
+
+def test_images_in_the_base_frame_say_nothing_with_a_warning() -> None:
+    # no camera frame: not an identity mounting (a camera looking straight up), no mounting at all
+    messages = [_tf("base_footprint", "base_link", np.eye(3), (0.0, 0.0, 0.1))]
+    for frame in ("base_link", "/base_footprint"):
+        with pytest.warns(VisnavWarning, match="does not say how the camera is mounted"):
+            assert mounting_from_tf(messages, frame, "log") is None
 
 
 def test_a_frame_no_chain_reaches_is_refused() -> None:

@@ -370,8 +370,9 @@ def memory_from_log(
     camera (its camera.yaml attachment) or ``camera`` (a file or preset, checked against the
     log's). The log is in any layout :func:`~visnav_cli.io.memory_file.open_teach_log` reads (``fps``
     for a plain folder of images, ``start_s`` / ``end_s`` to cut a video). The camera's mounting:
-    ``mount`` (``--mount``), else the log's ``/tf_static`` (an MCAP log's), else the camera file's
-    ``T_base_cam``, else level; without one, a memory whose consecutive keys show a tilt gets a
+    ``mount`` (``--mount``), else the log's ``/tf_static`` (an MCAP log's or a bag's), else the
+    camera file's ``T_base_cam`` (also when the log's ``/tf_static`` names the robot but no chain
+    to the images' frame; without a ``T_base_cam`` that is a CameraError), else level; without one, a memory whose consecutive keys show a tilt gets a
     warning with the ``--mount`` that fits
     (:func:`~visnav_cli.memory.mount_check.undeclared_mount`). ``warn`` gets the warnings as they
     arise: the camera attachment, the log's damage, the key spacing, the mounting. Raises
@@ -392,7 +393,13 @@ def memory_from_log(
                 warn(f"{error}; using --camera {camera} unchecked")
         _check_camera_agrees(cam, logged, camera, teach)
     if mount is None:  # the log's /tf_static, when it says
-        mount = teach_log_mounting(log)
+        try:
+            mount = teach_log_mounting(log)
+        except CameraError as error:  # a broken chain: the camera file's T_base_cam, when it has one
+            if unmounted(cam)[1] is None:
+                raise CameraError(
+                    f"{error}: pass --mount ROLL,PITCH,YAW, or --camera with a file whose T_base_cam mounts it"
+                ) from None
     cam, camera_text = with_mount(cam, camera_text, mount, camera or f"{teach} (camera.yaml attachment)")
     stats = ReadStats()
     adaptive = min_shared is None
@@ -610,7 +617,10 @@ def evaluate_log(
                     "attachment): evaluate a log of the memory's camera"
                 )
     if memory.mode == "images":
-        warn_mount_change(teach_log_mounting(log), memory, repeat, memory_path, warn)
+        try:
+            warn_mount_change(teach_log_mounting(log), memory, repeat, memory_path, warn)
+        except CameraError as error:  # the evaluation uses the memory's mounting whatever the log says
+            warn(f"{error}: evaluated with the memory's mounting")
     spec = memory_path_spec(memory, memory_path)
     taught = None if spec is None else build_path(spec)
     poses, source = None, ""

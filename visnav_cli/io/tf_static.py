@@ -1,20 +1,22 @@
 """The camera's mounting in a log's ``/tf_static``: base_link (or base_footprint) to the images'
 ``header.frame_id``, composing a chain of static transforms, and the transform visnav writes.
 
-A log whose ``/tf_static`` names no base frame says nothing about the camera (None: the mounting
-comes from elsewhere); one that names a base frame but no chain from it reaches the images' frame
-is an error, since the robot it describes does not carry that camera.
+A log whose ``/tf_static`` names no base frame, or whose images are stamped in a base frame
+itself, says nothing about the camera (None: the mounting comes from elsewhere); one that names a
+base frame but no chain from it reaches the images' frame is an error, since the robot it
+describes does not carry that camera.
 """
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable, Collection, Iterable, Iterator
 from typing import Any
 
 import numpy as np
 
 from visnav_cli.camera.mounting import Mounting
-from visnav_cli.errors import CameraError, McapError
+from visnav_cli.errors import CameraError, McapError, VisnavWarning
 from visnav_cli.frames import matrix_to_quaternion, quaternion_to_matrix
 from visnav_cli.io import mcap_write as mw
 
@@ -51,19 +53,28 @@ def _edges(messages: Iterable[Any]) -> dict[str, tuple[str, np.ndarray, np.ndarr
 def mounting_from_tf(messages: Iterable[Any], frame_id: str, source: str) -> Mounting | None:
     """The mounting of the images' ``frame_id`` under the base frame, from TFMessages.
 
-    Returns None when no transform names a base frame. Raises CameraError when one does but no
-    chain of them reaches ``frame_id``, or when the composed rotation is not a rotation."""
+    Returns None when no transform names a base frame, and (with a :class:`VisnavWarning`) when
+    ``frame_id`` is a base frame itself (no camera frame: the log does not say how the camera is
+    mounted). Raises CameraError when a transform names a base frame but no chain of them reaches
+    ``frame_id``, or when the composed rotation is not a rotation."""
     edges = _edges(messages)
     frames = {parent for parent, _, _ in edges.values()} | set(edges)
     if not frames & set(BASE_FRAMES):
         return None
     frame = frame_id.lstrip("/")
+    if frame in BASE_FRAMES:
+        warnings.warn(
+            f"{source}: the images are stamped in the robot's frame {frame!r}, not a camera frame: "
+            "its /tf_static does not say how the camera is mounted",
+            VisnavWarning,
+            stacklevel=2,
+        )
+        return None
     rotation, translation, seen = np.eye(3), np.zeros(3), {frame}
     while frame not in BASE_FRAMES:
         if frame not in edges:
             raise CameraError(
-                f"{source}: no /tf_static chain reaches the images' frame {frame_id!r} from "
-                f"{' or '.join(BASE_FRAMES)}: pass --mount ROLL,PITCH,YAW"
+                f"{source}: no /tf_static chain reaches the images' frame {frame_id!r} from {' or '.join(BASE_FRAMES)}"
             )
         parent, r, t = edges[frame]
         rotation, translation = r @ rotation, r @ translation + t
