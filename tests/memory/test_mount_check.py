@@ -44,13 +44,16 @@ def _taught_through(mounting: Mounting, declared: bool) -> VisualMemory:
     return VisualMemory(LENS, memory.mode, keys, memory.frontend)
 
 
-@pytest.mark.parametrize(("pitch", "yaw"), [(8.0, 3.0), (-8.0, -3.0)])
+@pytest.mark.parametrize(("pitch", "yaw"), [(8.0, 3.0), (-8.0, -3.0), (20.0, 15.0), (-20.0, -15.0)])
 def test_the_tilt_is_measured_with_its_sign(pitch: float, yaw: float) -> None:
     found = undeclared_mount(_taught_through(Mounting.from_rpy_deg(0.0, pitch, yaw), False), np.random.default_rng(0))
     assert found is not None and found.n_pairs >= 10
-    # 0.3 px of noise on 0.5 m baselines: within half a degree (tolerance of the eight-point fit)
-    assert found.pitch_deg == pytest.approx(pitch, abs=0.5)
-    assert found.yaw_deg == pytest.approx(yaw, abs=0.5)
+    # 0.3 px of noise on 0.5 m baselines, the medians of 13 eight-point fits: measured at most
+    # 0.11 deg off on these four mountings, so 0.25 deg (the tolerance of the fit). Inverting
+    # the forward axis approximately (pitch asin(-e_y), yaw atan2(e_x, e_z)) is 0.74 deg off in
+    # pitch and 0.89 deg in yaw at (20, 15): this bound catches it.
+    assert found.pitch_deg == pytest.approx(pitch, abs=0.25)
+    assert found.yaw_deg == pytest.approx(yaw, abs=0.25)
     roll, pitch_1, yaw_1 = (float(v) for v in found.mount_text.split(","))  # the --mount it suggests
     assert (roll, pitch_1, yaw_1) == (0.0, round(found.pitch_deg, 1), round(found.yaw_deg, 1))
 

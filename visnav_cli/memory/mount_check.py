@@ -55,8 +55,9 @@ def estimate_mount(memory: VisualMemory, rng: np.random.Generator) -> MountEstim
         turn = math.acos(max(-1.0, min(1.0, (float(np.trace(e.R_cur_from_target)) - 1.0) / 2.0)))
         if turn > STRAIGHT_TURN_RAD:
             continue
-        pitch.append(math.degrees(math.asin(max(-1.0, min(1.0, -float(e.e_c[1]))))))
-        yaw.append(math.degrees(math.atan2(float(e.e_c[0]), float(e.e_c[2]))))
+        x, y, z = (float(v) for v in e.e_c / np.linalg.norm(e.e_c))  # (sin y, -sin p cos y, cos p cos y)
+        pitch.append(math.degrees(math.atan2(-y, z)))
+        yaw.append(math.degrees(math.asin(max(-1.0, min(1.0, x)))))
     if len(pitch) < MIN_PAIRS:
         return None
     p = float(np.median(pitch))
