@@ -149,13 +149,14 @@ def test_an_undeclared_tilt_is_warned_with_the_fix(tmp_path, small_camera):
     # declared level: the keys say otherwise, and the line gives the --mount that fits
     result = runner.invoke(app, ["build-memory", str(log), "--mount", "0,0,0", "-o", str(memory)])
     assert result.exit_code == 0, result.output
-    (line,) = [s for s in result.stderr.splitlines() if "no mounting was declared" in s]
-    suggested = line.split("--mount ")[1].split(" ")[0]
+    (line,) = [s for s in result.stderr.splitlines() if "the memory's mounting is level" in s]
+    assert line.endswith("(and the same inputs)")
+    suggested = line.split("rebuild with --mount ")[1].split(" ")[0]
     roll, pitch, yaw = (float(v) for v in suggested.split(","))
     assert roll == 0.0 and pitch == pytest.approx(8.0, abs=1.0) and yaw == pytest.approx(3.0, abs=1.0)
     # the mounting from the log's /tf_static: no warning
     result = runner.invoke(app, ["build-memory", str(log), "-o", str(memory)])
-    assert result.exit_code == 0 and "no mounting was declared" not in result.stderr
+    assert result.exit_code == 0 and "the memory's mounting is level" not in result.stderr
 
 
 def test_a_rosbag2_logs_tf_static_is_read(tmp_path, small_camera, short_path):

@@ -335,9 +335,10 @@ def warn_mount_change(
         )
 
 
-def mount_warnings(memory: VisualMemory, teach: Path, seed: int) -> list[str]:
-    """A line when a memory of a camera without a mounting shows one in its consecutive keys
-    (:func:`~visnav_cli.memory.mount_check.undeclared_mount`), with the option that declares it."""
+def mount_warnings(memory: VisualMemory, seed: int) -> list[str]:
+    """A line when a memory of a level camera (none declared, or ``--mount 0,0,0``) shows a
+    mounting in its consecutive keys (:func:`~visnav_cli.memory.mount_check.undeclared_mount`),
+    with the option that declares it."""
     if memory.mode != "images" or unmounted(memory.camera)[1] is not None:
         return []
     found = undeclared_mount(memory, np.random.default_rng(seed))
@@ -345,8 +346,8 @@ def mount_warnings(memory: VisualMemory, teach: Path, seed: int) -> list[str]:
         return []
     return [
         f"the camera looks {found.pitch_deg:.1f} deg down and {found.yaw_deg:.1f} deg left of the robot's "
-        f"motion between consecutive keys (median of {found.n_pairs} straight key pairs), but no mounting was "
-        f"declared: build again with 'visnav build-memory {teach} --mount {found.mount_text} -o ...'"
+        f"motion between consecutive keys (median of {found.n_pairs} straight key pairs), but the memory's "
+        f"mounting is level: rebuild with --mount {found.mount_text} (and the same inputs)"
     ]
 
 
@@ -430,7 +431,7 @@ def memory_from_log(
             KEY_SHARE_RATIO if adaptive else None,
             KEY_MAX_TURN_RAD if adaptive else None,
         )
-    for line in [*stats.warnings(), *_key_warnings(memory, n_min, adaptive), *mount_warnings(memory, teach, seed)]:
+    for line in [*stats.warnings(), *_key_warnings(memory, n_min, adaptive), *mount_warnings(memory, seed)]:
         warn(line)
     return BuiltMemory(memory, log.topic, stats.decoded)
 
