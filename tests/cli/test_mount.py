@@ -188,3 +188,15 @@ def test_evaluate_warns_when_the_repeat_is_mounted_otherwise(tmp_path, small_cam
         line = "repeat.mcap's /tf_static mounts the camera at 0,0,0 (roll, pitch, yaw deg) but"
         assert (line in result.stderr) == warned, result.stderr
         assert "was built at 0,8,3: evaluated with the memory's mounting" in result.stderr or not warned
+
+
+def test_a_video_teach_warns_of_what_it_cannot_hold(tmp_path, small_camera, short_path):
+    # a video has no /tf_static, no camera.yaml and its own codec: one line for each that is lost
+    result = _teach(tmp_path, small_camera, short_path, "--mount", "0,8,3", "--image-encoding", "png", out="t.mkv")
+    assert result.exit_code == 0, result.output
+    lines = [s for s in result.stderr.splitlines() if s.startswith("visnav: warning:")]
+    assert len(lines) == 2, result.stderr
+    assert "the camera's mounting is not in it; build its memory with --mount 0,8,3" in lines[0]
+    assert "--image-encoding png does not apply to a video" in lines[1]
+    result = _teach(tmp_path, small_camera, short_path, out="level.mkv")
+    assert result.exit_code == 0 and "visnav: warning:" not in result.stderr

@@ -19,6 +19,7 @@ from visnav_cli.cli.common import (
     preset_file,
     progress,
     reports_errors,
+    warn,
 )
 from visnav_cli.io.atomic import check_output_path
 
@@ -47,8 +48,9 @@ def teach(
     speed: Annotated[float, typer.Option(help="Driving speed (m/s).")] = 0.3,
     seed: SeedOption = 0,
     image_encoding: Annotated[
-        ImageEncoding, typer.Option(help="jpeg or png (CompressedImage), mono8 (Image).")
-    ] = "jpeg",
+        ImageEncoding | None,
+        typer.Option(help="jpeg or png (CompressedImage), mono8 (Image); an MCAP log's only.", show_default="jpeg"),
+    ] = None,
     image_noise: Annotated[float, typer.Option(help="Gaussian pixel noise (grey levels).")] = 1.0,
     offset: Annotated[
         str | None,
@@ -64,7 +66,8 @@ def teach(
     odometry and the true poses, like the one 'ros2 bag record' writes, or a video of the images
     (read back with --camera). With --offset it drives beside the path (a repeat run to evaluate
     with 'visnav evaluate'). The images are rendered through the camera as --mount (or the camera
-    file's T_base_cam) mounts it; the log's /tf_static and camera.yaml say how.
+    file's T_base_cam) mounts it; an MCAP log's /tf_static and camera.yaml say how (a video
+    holds neither: give its memory --camera and --mount).
 
     \b
     Example:
@@ -99,5 +102,6 @@ def teach(
         image_noise=image_noise,
         offset=cast(tuple[float, float], moved),
         progress=progress,
+        warn=warn,
     )
     typer.echo(f"wrote {output}: {frames} images over {route.length_m:.2f} m ({route.name or path})")

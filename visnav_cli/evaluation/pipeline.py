@@ -209,17 +209,28 @@ def record_teach(
     fps: float,
     speed_mps: float,
     seed: int,
-    image_encoding: ImageEncoding,
+    image_encoding: ImageEncoding | None,
     image_noise: float,
     offset: tuple[float, float] = (0.0, 0.0),
     progress: Progress = no_progress,
+    warn: Callable[[str], None] = _ignore,
 ) -> tuple[int, TaughtPath]:
     """Drive the simulated robot along the scene's path while its camera records; write the teach
     log (ROS 2 MCAP: images, odometry, truth) to ``output``, or its images alone as a video when
     ``output`` names one (:func:`~visnav_cli.io.video.write_video`). ``path_label`` names the path in the
     log's metadata where its file has no name; ``offset`` (left m, deg) moves the robot off the
-    path (a repeat run's log, :class:`~visnav_cli.sim.teach.TeachConfig`). Returns the number of
-    images and the path."""
+    path (a repeat run's log, :class:`~visnav_cli.sim.teach.TeachConfig`); ``image_encoding``
+    None: jpeg. A video holds neither the mounting nor the encoding: ``warn`` gets a line for a
+    mounted camera and for a given ``image_encoding``. Returns the number of images and the path."""
+    if is_video(output):
+        if (mounting := unmounted(scene.camera)[1]) is not None:
+            warn(
+                f"{output} is a video, with no /tf_static or camera.yaml: the camera's mounting is not in it; "
+                f"build its memory with --mount {mounting.describe()}"
+            )
+        if image_encoding is not None:
+            warn(f"--image-encoding {image_encoding} does not apply to a video: {output.name} has its own codec")
+    image_encoding = image_encoding or "jpeg"
     config = TeachConfig(fps=fps, speed_mps=speed_mps, image_noise_std=image_noise, offset=offset)
     route = build_path(scene.path)
     steps = simulate_teach(scene.world, route, scene.camera, config, np.random.default_rng(seed))
