@@ -122,12 +122,13 @@ PathOption = Annotated[str, typer.Option(help="Path file or preset name (configs
 CameraOption = Annotated[str, typer.Option(help="Camera file (Kalibr or OpenCV YAML) or preset name.")]
 SeedOption = Annotated[int, typer.Option(help="Seed of every random draw.")]
 StartOption = Annotated[
-    float | None, typer.Option(help="A video: read from this time (s, the file's own timestamps) [default: its start].")
+    float | None,
+    typer.Option(help="A video: read from this time (s from the video's first frame) [default: its start]."),
 ]
 EndOption = Annotated[
     float | None,
     typer.Option(
-        help="A video: read the frames before this time (s, the file's own timestamps) [default: to its end]."
+        help="A video: read the frames before this time (s from the video's first frame) [default: to its end]."
     ),
 ]
 MountOption = Annotated[
@@ -138,7 +139,7 @@ MountOption = Annotated[
         help="How the camera sits on the robot, degrees about the robot's axes (REP-103: x forward, y left, "
         "z up): positive pitch looks down, positive yaw looks left; e.g. 0,10,3. Or 'imu': the camera file's "
         "Kalibr T_cam_imu, which is relative to an IMU, not to the robot (right only for an IMU aligned with the "
-        "robot's axes) [default: the log's /tf_static (base_link or base_footprint to the images' frame), else "
-        "the camera file's T_base_cam, else level, looking ahead].",
+        "robot's axes) [default: where the command reads a log, its /tf_static (base_link or base_footprint to the "
+        "images' frame); else the camera file's T_base_cam; else level, looking ahead].",
     ),
 ]
