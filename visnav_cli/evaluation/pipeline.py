@@ -46,7 +46,7 @@ from visnav_cli.evaluation.scenario import (
     scenario_world,
 )
 from visnav_cli.io.atomic import output_folder
-from visnav_cli.io.camera_files import MountOption, load_camera, parse_camera, with_mount
+from visnav_cli.io.camera_files import MountSpec, load_camera, parse_camera, with_mount
 from visnav_cli.io.config import load
 from visnav_cli.io.mcap_records import ReadStats
 from visnav_cli.io.memory_file import (
@@ -373,7 +373,7 @@ def memory_from_log(
     min_shared: int | None = None,
     features: FeatureKind = "harris-zncc",
     seed: int = 0,
-    mount: MountOption = None,
+    mount: MountSpec = None,
     progress: Progress = no_progress,
     warn: Callable[[str], None] = _ignore,
 ) -> BuiltMemory:

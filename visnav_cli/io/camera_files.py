@@ -384,10 +384,10 @@ def opencv_text(camera: CentralCamera) -> str:
 
 
 #: ``--mount``: ROLL,PITCH,YAW degrees, or ``imu`` (the camera file's Kalibr T_cam_imu).
-MountOption = Mounting | Literal["imu"] | None
+MountSpec = Mounting | Literal["imu"] | None
 
 
-def parse_mount(text: str | None) -> MountOption:
+def parse_mount(text: str | None) -> MountSpec:
     """``--mount`` text: ``ROLL,PITCH,YAW`` (degrees about REP-103's base axes) or ``imu``;
     None for None. ConfigError for anything else."""
     if text is None or text.strip() == "imu":
@@ -402,7 +402,7 @@ def parse_mount(text: str | None) -> MountOption:
     return Mounting.from_rpy_deg(*angles)
 
 
-def with_mount(camera: CentralCamera, text: str, option: MountOption, source: str) -> tuple[CentralCamera, str]:
+def with_mount(camera: CentralCamera, text: str, option: MountSpec, source: str) -> tuple[CentralCamera, str]:
     """``camera`` (its file ``text``) remounted by a ``--mount`` option (unchanged for None) and
     the text of the camera file that says so (the given text when nothing changed)."""
     if option is None:

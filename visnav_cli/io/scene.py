@@ -10,7 +10,7 @@ import yaml
 
 from visnav_cli.camera.model import CentralCamera
 from visnav_cli.errors import ConfigError, VisnavError
-from visnav_cli.io.camera_files import MountOption, load_camera, with_mount
+from visnav_cli.io.camera_files import MountSpec, load_camera, with_mount
 from visnav_cli.io.config import build, load_preset, parse_yaml, to_plain
 from visnav_cli.memory.visual_memory import VisualMemory
 from visnav_cli.sim.paths import PathSpec
@@ -28,7 +28,7 @@ class Scene:
     texts: dict[str, str]
 
 
-def load_scene(world: str, path: str, camera: str, mount: MountOption = None) -> Scene:
+def load_scene(world: str, path: str, camera: str, mount: MountSpec = None) -> Scene:
     """Load each of ``world``, ``path`` and ``camera`` from a file or a ``configs/`` preset; the
     camera remounted by ``mount`` (``--mount``) when given, its text then saying so."""
     world_spec, world_text = load_preset(WorldSpec, world, "worlds")
