@@ -55,7 +55,7 @@ from visnav_cli.io.atomic import atomic_path
 from visnav_cli.io.mcap_read import iter_messages
 from visnav_cli.io.mcap_records import ReadStats
 from visnav_cli.io.mcap_summary import read_metadata
-from visnav_cli.io.tf_static import mounting_transform
+from visnav_cli.io.tf_static import TF_STATIC_TOPIC, mounting_transform
 
 if typing.TYPE_CHECKING:
     from _typeshed import DataclassInstance
@@ -68,7 +68,6 @@ IMAGE_TOPIC = "/camera/image/compressed"
 CAMERA_INFO_TOPIC = "/camera/camera_info"
 TAUGHT_PATH_TOPIC = "/taught_path"
 ROBOT_PATH_TOPIC = "/robot/path"
-TF_STATIC_TOPIC = "/tf_static"
 KEY_POSES_TOPIC = "/visnav/key_poses"
 KEYS_TOPIC = "/visnav/keys"
 #: 2: /visnav/state carries the pose in the REP-103 map frame (1: the paper frame); 3: and ``recovered``, ``relocalised``.

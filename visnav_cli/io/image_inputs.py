@@ -15,7 +15,7 @@ import numpy as np
 from visnav_cli.errors import ConfigError, McapError
 from visnav_cli.io.image_logs import is_plain_folder, iter_log_images
 from visnav_cli.io.mcap_records import ReadStats
-from visnav_cli.io.video import decoded_frames, is_video
+from visnav_cli.io.video import decoded_frames, is_video, open_capture
 
 Frames = Iterator[tuple[str, np.ndarray | None]]
 
@@ -67,7 +67,7 @@ def count_frames(paths: list[Path], mcap: Path | None, topic: str | None, every:
     count = 0
     for path in paths:
         if is_video(path):
-            capture = cv2.VideoCapture(str(path), cv2.CAP_FFMPEG)
+            capture = open_capture(path)
             count += max(1, -(-int(capture.get(cv2.CAP_PROP_FRAME_COUNT)) // every))
             capture.release()
         else:

@@ -143,7 +143,7 @@ def write_memory(memory: VisualMemory, path: Path) -> None:
                 KEY_FEATURES_TOPIC,
                 KEY_FEATURES,
                 {
-                    "header": mw.header(t, "camera_optical"),
+                    "header": mw.header(t, CAMERA_FRAME),
                     "key_index": key.index,
                     "shared": key.shared,
                     "u": view.uv_px[:, 0].tolist(),
@@ -163,7 +163,7 @@ def write_memory(memory: VisualMemory, path: Path) -> None:
                     KEY_PROFILE_TOPIC,
                     KEY_PROFILE,
                     {
-                        "header": mw.header(t, "camera_optical"),
+                        "header": mw.header(t, CAMERA_FRAME),
                         "key_index": i,
                         **{name: float(getattr(p, name)[i]) for name in PROFILE_COLUMNS[2:]},
                     },

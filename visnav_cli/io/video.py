@@ -71,7 +71,7 @@ def segment_from_seconds(start_s: float | None, end_s: float | None) -> Segment:
     return Segment(round((start_s or 0.0) * NS_PER_S), None if end_s is None else round(end_s * NS_PER_S))
 
 
-def _capture(path: Path) -> cv2.VideoCapture:
+def open_capture(path: Path) -> cv2.VideoCapture:
     """The file opened by OpenCV's FFmpeg backend (never its image-sequence reader, which takes
     a ``%d`` in a name for a pattern); McapError when FFmpeg cannot open it."""
     capture = cv2.VideoCapture(str(path), cv2.CAP_FFMPEG)
@@ -107,7 +107,7 @@ class Video:
 def _packet_stamps_ns(path: Path) -> np.ndarray:
     """The presentation times of every packet of the file's video stream (raw mode: nothing is
     decoded), sorted (packets come in decoding order)."""
-    capture = _capture(path)
+    capture = open_capture(path)
     try:
         capture.set(cv2.CAP_PROP_FORMAT, -1)  # raw packets (were raw mode missing, grab would decode)
         stamps = []
@@ -144,7 +144,7 @@ def open_video(path: Path, segment: Segment = WHOLE) -> Video:
 def decoded_frames(path: Path) -> Iterator[tuple[int, np.ndarray]]:
     """``(stamp_ns, gray uint8)`` of every frame of the video, in order; McapError when OpenCV
     cannot open it."""
-    capture = _capture(path)
+    capture = open_capture(path)
     try:
         while True:
             ok, image = capture.read()
@@ -159,7 +159,7 @@ def video_frames(video: Video, topic: str, stats: ReadStats) -> Iterator[ImageFr
     """The frames of ``video``'s segment, decoded, as images of ``topic`` (stamp and log time the
     frame's time). A frame that decodes to nothing is counted as skipped in ``stats``; OpenCV stops
     reading a file at a frame it cannot decode, noted as the damage in ``stats``."""
-    capture = _capture(video.path)
+    capture = open_capture(video.path)
     first_ns, last_ns = int(video.stamps_ns[0]), int(video.stamps_ns[-1])
     stamp_ns = -1
     try:
