@@ -46,6 +46,20 @@ def test_a_pitched_mount_sees_the_floor_lower_in_the_image_less(sign: float) -> 
     assert not np.array_equal(level, pitched)
 
 
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_a_pitched_down_mount_renders_the_view_moved_up(sign: float) -> None:
+    # looking down, what lies ahead rises in the image: the centre of the pitched view is the
+    # level view's, moved up by 15 deg (about 11 px on this lens, f sin / (cos + xi) = 10.8),
+    # found as the vertical shift that best matches a central band (no lift involved)
+    level = Renderer(WORLD, LENS).render((0.0, 0.0, 0.0)).astype(float)
+    pitched = Renderer(WORLD, mount(LENS, Mounting.from_rpy_deg(0.0, sign * 15.0, 0.0))).render((0.0, 0.0, 0.0))
+    band = pitched[40:80, 65:95].astype(float)
+    apart = {d: float(np.mean(np.abs(band - level[40 + d : 80 + d, 65:95]))) for d in range(-25, 26)}
+    best = min(apart, key=apart.__getitem__)  # pitched row r shows level row r + best
+    assert best == pytest.approx(sign * 11.0, abs=2.0), best
+    assert apart[best] < apart[-best] / 3, (apart[best], apart[-best])
+
+
 def test_landmarks_project_through_the_mount() -> None:
     # a landmark straight ahead at the camera's height: the image centre level, above it pitched
     # down, right of it yawed left
