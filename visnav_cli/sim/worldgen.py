@@ -298,9 +298,10 @@ def room_world(seed: int = 2) -> WorldSpec:
 
 
 def living_room_world(seed: int = 4) -> WorldSpec:
-    """A 6 x 8 m living room (x -3..3, z -4..4), 2.5 m high, the size of the room of the paper's
-    real experiment (section IV-B), with a door recess and furniture 1 m or more from the
-    living-room path."""
+    """A 6 x 8 m living room (x -3..3, z -4..4), 2.5 m high, with a door recess and furniture 1 m
+    or more from the living-room path: our stand-in for the living room of the paper's real
+    experiment (section IV-B), which gives no dimensions (the size was chosen to hold the path of
+    its Fig. 8)."""
     rng = np.random.default_rng(seed)
     walls = _Walls(rng)
     h = 2.5
