@@ -54,13 +54,13 @@ def test_a_key_closer_than_d_min_is_given_the_time_of_most_of_its_spacing():
     e_m, cfg = np.array([0.0, -0.1, -0.2, 0.05]), ProfileConfig(d_min=0.8)
     spacing = np.array([np.nan, 0.6, 1.2, 0.8])  # key 0: unknown (it has no predecessor)
     p, plain = velocity_profile(e_m, cfg, spacing_m=spacing), velocity_profile(e_m, cfg)
-    np.testing.assert_allclose(p.tau * p.v, [0.8, 0.48, 0.8, 0.64])  # min(d_min, 0.8 spacing)
+    np.testing.assert_allclose(p.tau * p.v, [0.8, 0.54, 0.8, 0.72])  # min(d_min, 0.9 spacing)
     np.testing.assert_allclose(p.k_c * p.tau, 12.5)
     for name in ("v", "omega_bar"):  # (12), (13) keep d_min
         np.testing.assert_array_equal(getattr(p, name), getattr(plain, name))
     # keys a frame apart (or on the spot) are timed over MIN_TAU_S: k_c * dt stays at most 1.25
     close = velocity_profile(e_m, cfg, spacing_m=np.array([np.nan, 0.0, 0.02, 0.5]))
-    np.testing.assert_allclose(close.tau, [0.8 / close.v[0], 1.0, 1.0, 0.4 / close.v[3]])
+    np.testing.assert_allclose(close.tau, [0.8 / close.v[0], 1.0, 1.0, 0.45 / close.v[3]])
     assert np.all(np.isfinite(close.k_c)) and np.all(close.k_c * 0.1 <= 1.25)
     short = velocity_profile(e_m, ProfileConfig(d_min=0.2))  # d_min / v below a second: a second
     np.testing.assert_allclose(short.tau, 1.0)

@@ -74,10 +74,12 @@ def test_the_room_loop_completes_within_5_cm(dense):
     assert result.settings["controller.kind"] == "rt+" and result.settings["profile"] == "memory"
 
 
-def test_a_d_min_beyond_the_key_spacing_completes_simulation_1(d_min=1.2):
+def test_a_d_min_beyond_the_key_spacing_completes_simulation_1():
     """The timing stops at 0.8 of the spacing (control.profile.MAX_SPACING_SHARE): timed over the
     whole spacing, each switch seen just past its key started the next one late, a lag that grew
-    key after key (lost at key 27 of 55, the lateral error 1 m)."""
+    key after key (``visnav sweep sim1-rtplus-noise --seeds 0-1 --set profile.d_min=1.0,1.2`` before
+    it: every run lost, at key 27 of 55 with d_min 1.0, 1 m off the path)."""
+    d_min = 1.2
     world = load(WorldSpec, resolve_preset("paper-loop", "worlds"))
     loop = build_path(load(PathSpec, resolve_preset("paper-loop", "paths")))
     m = points_memory(world, loop, CAMERA, 1.0, 0.5, np.random.default_rng(0), build={"camera_height_m": "1.0"})

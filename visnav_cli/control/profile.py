@@ -35,7 +35,7 @@ class Profile:
     e_m: np.ndarray  # consecutive-key epipoles e_m,i (normalised)
     v: np.ndarray  # m/s, (12)
     omega_bar: np.ndarray  # rad/s, (13)
-    tau: np.ndarray  # s, tau_i = min(d_min, 0.8 spacing_i) / v_i
+    tau: np.ndarray  # s, tau_i = max(min(d_min, 0.9 spacing_i) / v_i, MIN_TAU_S)
     k_c: np.ndarray  # 1/s, k_c,i = 12.5 / tau_i
     # rad, the de-rotated parallax between keys i-1 and i: the guard's reference (NaN: unknown,
     # the key's first usable live measurement stands in)
@@ -53,8 +53,11 @@ class Profile:
 MIN_TAU_S = 1.0
 #: The longest distance a key's timing tau assumes, as a share of the key's spacing: a switch
 #: comes a little after the key is passed, and a timing as long as the spacing adds that lag
-#: at every key (d_min 1.0 m on keys 1 m apart: about 5 cm a key, lost at key 27 of 55).
-MAX_SPACING_SHARE = 0.8
+#: at every key (d_min 1.0 m on keys 1 m apart: about 5 cm a key, lost at key 27 of 55). 0.8
+#: made Simulation 1 with noise and the held-out room loop worse (their keys were then timed
+#: shorter than d_min on bends), 0.95 left 4.8 to 7.2 cm with d_min 1.0 to 1.5 (docs/method.md
+#: section 5).
+MAX_SPACING_SHARE = 0.9
 
 
 def velocity_profile(
@@ -66,7 +69,7 @@ def velocity_profile(
 
     (12) with the erratum of method.md section 5:
     v = (vmax + vmin)/2 + (vmax - vmin)/2 tanh(1 - |e_m / d_min| / sigma), in [vmin, vmax];
-    (13) omega_bar = k_m v e_m / d_min; tau = d / v with d = min(d_min, 0.8 spacing)
+    (13) omega_bar = k_m v e_m / d_min; tau = d / v with d = min(d_min, 0.9 spacing)
     (:data:`MAX_SPACING_SHARE`; d_min where the spacing is unknown: a key closer than d_min is
     reached sooner), tau at least :data:`MIN_TAU_S`; k_c = 12.5 / tau (0.4 tau = 5 / k_c).
     """
