@@ -2139,13 +2139,9 @@ def test_profile_does_not_warn_when_d_min_equals_the_key_spacing(inputs, tmp_pat
     assert "exceeds the smallest key spacing" in invoke("profile", tmp_path / "memory.mcap", "--d-min", "1.01").stderr
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="core: PathSpec has no upper bound on length; build_path allocates a sample "
-    "per millimetre (745 GiB here) and dies with MemoryError, exit 1 (sim/paths.py)",
-)
 def test_a_path_of_a_hundred_thousand_kilometres_is_one_line(inputs, tmp_path):
     huge = tmp_path / "huge.yaml"
     huge.write_text("segments:\n  - {kind: straight, length_m: 1.0e+8}\n")
     result = invoke(*teach(path=huge)(inputs, tmp_path))
     assert result.exit_code == 2 and result.stderr.startswith("visnav: error: "), result.exception
+    assert "the path is 1e+05 km long, more than the 20 km a path may be" in result.stderr

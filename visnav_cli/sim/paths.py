@@ -23,6 +23,8 @@ from visnav_cli.errors import ConfigError
 
 #: Arc-length step of the integrated path table (m).
 _DS_M = 0.001
+#: The longest path (m): its table, a sample every _DS_M, takes about 50 MB a kilometre.
+MAX_PATH_LENGTH_M = 20_000.0
 
 
 @dataclass(frozen=True)
@@ -175,6 +177,11 @@ def build_path(spec: PathSpec) -> TaughtPath:
     segments = tuple(segments) * spec.laps
     bounds = np.concatenate([[0.0], np.cumsum([seg.length for seg in segments])])
     total = bounds[-1]
+    if total > MAX_PATH_LENGTH_M:
+        raise ConfigError(
+            f"the path is {total / 1000:.4g} km long, more than the {MAX_PATH_LENGTH_M / 1000:g} km a path may be "
+            f"(it is sampled every {_DS_M * 1000:g} mm)"
+        )
     n = int(np.ceil(total / _DS_M)) + 1
     s = np.linspace(0.0, total, n)
     ds = s[1] - s[0]
