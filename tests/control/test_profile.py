@@ -58,12 +58,14 @@ def test_a_key_closer_than_d_min_is_given_the_time_of_most_of_its_spacing():
     np.testing.assert_allclose(p.k_c * p.tau, 12.5)
     for name in ("v", "omega_bar"):  # (12), (13) keep d_min
         np.testing.assert_array_equal(getattr(p, name), getattr(plain, name))
-    # keys a frame apart (or on the spot) are timed over MIN_TAU_S: k_c * dt stays at most 1.25
+    # keys a frame apart (or on the spot) are timed over half of d_min, at most 1 s: k_c dt <= 1.25
     close = velocity_profile(e_m, cfg, spacing_m=np.array([np.nan, 0.0, 0.02, 0.5]))
-    np.testing.assert_allclose(close.tau, [0.8 / close.v[0], 1.0, 1.0, 0.45 / close.v[3]])
+    floor = np.minimum(0.4 / close.v, 1.0)
+    np.testing.assert_allclose(close.tau, np.maximum([0.8, 0.0, 0.018, 0.45] / close.v, floor))
     assert np.all(np.isfinite(close.k_c)) and np.all(close.k_c * 0.1 <= 1.25)
-    short = velocity_profile(e_m, ProfileConfig(d_min=0.2))  # d_min / v below a second: a second
-    np.testing.assert_allclose(short.tau, 1.0)
+    # ... and at most 1 s: a d_min beyond the spacing does not time close keys past it again
+    far = velocity_profile(e_m, ProfileConfig(d_min=1.5), spacing_m=np.array([np.nan, 0.6, 0.6, 0.6]))
+    np.testing.assert_allclose(far.tau[1:], np.maximum(0.54 / far.v[1:], 1.0))
     with pytest.raises(MemoryBuildError, match="3 key spacings for 4 keys"):
         velocity_profile(e_m, cfg, spacing_m=spacing[:3])
 

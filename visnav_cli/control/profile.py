@@ -35,7 +35,7 @@ class Profile:
     e_m: np.ndarray  # consecutive-key epipoles e_m,i (normalised)
     v: np.ndarray  # m/s, (12)
     omega_bar: np.ndarray  # rad/s, (13)
-    tau: np.ndarray  # s, tau_i = max(min(d_min, 0.9 spacing_i) / v_i, MIN_TAU_S)
+    tau: np.ndarray  # s, tau_i = min(d_min, 0.9 spacing_i) / v_i, floored (velocity_profile)
     k_c: np.ndarray  # 1/s, k_c,i = 12.5 / tau_i
     # rad, the de-rotated parallax between keys i-1 and i: the guard's reference (NaN: unknown,
     # the key's first usable live measurement stands in)
@@ -48,8 +48,11 @@ class Profile:
             object.__setattr__(self, name, read_only(np.array(getattr(self, name), dtype=float)))
 
 
-#: The shortest timing tau of a key (s): k_c dt = 12.5 dt / tau stays at most 1.25 at the 0.1 s
-#: control period, a stable discrete loop for keys a frame apart (a sudden change of view).
+#: A key's timing tau is at least the time of this share of d_min (keys a frame apart, a sudden
+#: change of view, would make k_c dt = 12.5 dt / tau unstable) ...
+MIN_KEY_DISTANCE_SHARE = 0.5
+#: ... but that floor is at most this (s): with the 0.1 s period k_c dt stays at most 1.25, and a
+#: d_min above the spacing does not time close keys beyond their spacing again.
 MIN_TAU_S = 1.0
 #: The longest distance a key's timing tau assumes, as a share of the key's spacing: a switch
 #: comes a little after the key is passed, and a timing as long as the spacing adds that lag
@@ -71,7 +74,8 @@ def velocity_profile(
     v = (vmax + vmin)/2 + (vmax - vmin)/2 tanh(1 - |e_m / d_min| / sigma), in [vmin, vmax];
     (13) omega_bar = k_m v e_m / d_min; tau = d / v with d = min(d_min, 0.9 spacing)
     (:data:`MAX_SPACING_SHARE`; d_min where the spacing is unknown: a key closer than d_min is
-    reached sooner), tau at least :data:`MIN_TAU_S`; k_c = 12.5 / tau (0.4 tau = 5 / k_c).
+    reached sooner), tau at least the time of half of d_min but that floor at most
+    :data:`MIN_TAU_S`; k_c = 12.5 / tau (0.4 tau = 5 / k_c).
     """
     e_m = np.asarray(e_m, dtype=float)
     if e_m.ndim != 1 or not np.all(np.isfinite(e_m)):
@@ -85,5 +89,5 @@ def velocity_profile(
         if spacing_m.shape != e_m.shape:
             raise MemoryBuildError(f"{spacing_m.size} key spacings for {e_m.size} keys")
         d_m = np.fmin(c.d_min, MAX_SPACING_SHARE * spacing_m)  # NaN (unknown): d_min
-    tau = np.maximum(d_m / v, MIN_TAU_S)
+    tau = np.maximum(d_m / v, np.minimum(MIN_KEY_DISTANCE_SHARE * c.d_min / v, MIN_TAU_S))
     return Profile(e_m=e_m, v=v, omega_bar=c.k_m * v * e_m / c.d_min, tau=tau, k_c=12.5 / tau, parallax_m=parallax_m)
