@@ -171,10 +171,11 @@ def profile_with_defaults(
     the smallest key spacing.
     """
     how = ""
+    spacing, label = memory.known_spacing() or (None, "")
     if not d_min_given:
         default, how = default_profile_config(memory)
         config = replace(config, d_min=default.d_min)
-        if memory.known_spacing() is None:  # nothing to time the keys by (a camera-only log)
+        if spacing is None:  # nothing to time the keys by (a camera-only log)
             warn(
                 f"the memory has no odometry or key poses to take its key spacing from: d_min {config.d_min:g} m "
                 f"is assumed, and a run is lost where keys are closer than about {config.d_min / D_MIN_PER_SPACING:.2g} m; "
@@ -195,7 +196,6 @@ def profile_with_defaults(
             f"omega_bar reaches {abs(profile.omega_bar[peak]):.2f} rad/s at key {peak}, above the simulated robot's "
             f"omega_max {robot.omega_max:g} rad/s: the replay clips it; lower --v-max or |--k-m|, or raise --d-min"
         )
-    spacing, label = memory.known_spacing() or (None, "")
     if d_min_given and spacing is not None and config.d_min > np.min(spacing[1:]) + 1e-6:  # 1 um: simulated rounding
         warn(f"--d-min {config.d_min:g} m exceeds the smallest key spacing, {np.min(spacing[1:]):.2f} m ({label})")
     return memory, how
