@@ -3,6 +3,8 @@ camera.yaml), build-memory reads it and the memory keeps it; bad mountings are o
 
 from __future__ import annotations
 
+import base64
+import json
 from pathlib import Path
 
 import numpy as np
@@ -12,9 +14,10 @@ from mcap.reader import make_reader
 from typer.testing import CliRunner
 
 from tests.io.bag_logs import ROS2, teach_frames, teach_messages, write_bag
-from visnav_cli.camera.mounting import MountedCamera, Mounting
+from tests.io.mcap_logs import foxglove_protobuf
+from visnav_cli.camera.mounting import R_LEVEL, MountedCamera, Mounting
 from visnav_cli.cli.main import app
-from visnav_cli.frames import quaternion_to_matrix
+from visnav_cli.frames import matrix_to_quaternion, quaternion_to_matrix
 from visnav_cli.io import mcap_write as mw
 from visnav_cli.io import ros_msgs
 from visnav_cli.io.camera_files import kalibr_text, parse_camera, read_camera
@@ -200,3 +203,86 @@ def test_a_video_teach_warns_of_what_it_cannot_hold(tmp_path, small_camera, shor
     assert "--image-encoding png does not apply to a video" in lines[1]
     result = _teach(tmp_path, small_camera, short_path, out="level.mkv")
     assert result.exit_code == 0 and "visnav: warning:" not in result.stderr
+
+
+def _foxglove_log(path: Path, frames, camera_text: str, encoding: str, static: list[tuple]) -> Path:
+    """A Foxglove log as Foxglove's own writers make it: foxglove.CompressedImage in ``frame_id``
+    "cam", the transforms ``static`` as one foxglove.FrameTransforms on /tf (protobuf) or one
+    foxglove.FrameTransform each on /tf_static (JSON), and a dynamic odom -> base_link before them."""
+    from mcap.writer import Writer
+
+    with open(path, "wb") as stream:
+        out = Writer(stream)
+        out.start(library="test")
+        out.add_attachment(SIM_EPOCH_NS, SIM_EPOCH_NS, "camera.yaml", "application/yaml", camera_text.encode())
+        moving = ("odom", "base_link", (2.0, 1.0, 0.0), np.array([0.0, 0.0, 0.6, 0.8]))
+        if encoding == "protobuf":
+            schema_data, classes = foxglove_protobuf()
+
+            def channel(topic: str, name: str) -> int:
+                return out.register_channel(
+                    topic, "protobuf", out.register_schema(f"foxglove.{name}", "protobuf", schema_data)
+                )
+
+            def transform(parent, child, xyz, q):
+                return classes["FrameTransform"](
+                    parent_frame_id=parent,
+                    child_frame_id=child,
+                    translation=dict(zip("xyz", xyz)),
+                    rotation=dict(zip("xyzw", q)),
+                )
+
+            tf, images = channel("/tf", "FrameTransforms"), channel("/camera", "CompressedImage")
+            for each in ([moving], static):
+                msg = classes["FrameTransforms"](transforms=[transform(*t) for t in each])
+                out.add_message(tf, SIM_EPOCH_NS, msg.SerializeToString(), SIM_EPOCH_NS)
+            for t, _, gray in frames:
+                msg = classes["CompressedImage"](frame_id="cam", format="png", data=mw.encode_gray(gray, "png"))
+                msg.timestamp.seconds, msg.timestamp.nanos = divmod(t, 1_000_000_000)
+                out.add_message(images, t, msg.SerializeToString(), t)
+        else:
+
+            def channel(topic: str, name: str) -> int:
+                return out.register_channel(topic, "json", out.register_schema(f"foxglove.{name}", "jsonschema", b"{}"))
+
+            tf, images = channel("/tf_static", "FrameTransform"), channel("/camera", "CompressedImage")
+            for parent, child, xyz, q in [moving, *static]:
+                msg = {"parent_frame_id": parent, "child_frame_id": child, "translation": dict(zip("xyz", xyz))}
+                msg["rotation"] = dict(zip("xyzw", map(float, q)))
+                out.add_message(tf, SIM_EPOCH_NS, json.dumps(msg).encode(), SIM_EPOCH_NS)
+            for t, _, gray in frames:
+                sec, nsec = divmod(t, 1_000_000_000)
+                data = base64.b64encode(mw.encode_gray(gray, "png")).decode()
+                msg = {"timestamp": {"sec": sec, "nsec": nsec}, "frame_id": "cam", "format": "png", "data": data}
+                out.add_message(images, t, json.dumps(msg).encode(), t)
+        out.finish()
+    return path
+
+
+@pytest.mark.parametrize("encoding", ["protobuf", "json"])
+def test_a_foxglove_log_mounts_the_camera_by_its_frame_transforms(tmp_path, small_camera, short_path, encoding):
+    if encoding == "protobuf":
+        pytest.importorskip("google.protobuf")
+    assert _teach(tmp_path, small_camera, short_path, "--mount", "0,8,3").exit_code == 0
+    frames = teach_frames(tmp_path / "teach.mcap")
+    lens_text = kalibr_text(read_camera(small_camera))
+    # base_link -> camera_mount -> cam: a pitched bracket, then the yaw of the lens on it
+    bracket = Mounting.from_rpy_deg(0.0, 8.0, 0.0).rotation @ R_LEVEL.T  # Ry(8 deg), base frame to base frame
+    on_bracket = bracket.T @ PITCHED.rotation
+    static = [
+        ("base_link", "camera_mount", (0.1, 0.0, 0.9), matrix_to_quaternion(bracket)),
+        ("camera_mount", "cam", (0.0, 0.0, 0.1), matrix_to_quaternion(on_bracket)),
+    ]
+    log = _foxglove_log(tmp_path / f"fox-{encoding}.mcap", frames, lens_text, encoding, static)
+    logged = teach_log_mounting(open_teach_log(log))
+    assert logged is not None and np.allclose(logged.rotation, PITCHED.rotation, atol=1e-12)
+    assert np.allclose(logged.t_base_cam, bracket @ [0.0, 0.0, 0.1] + [0.1, 0.0, 0.9], atol=1e-12)
+    memory = tmp_path / "memory.mcap"
+    result = runner.invoke(app, ["build-memory", str(log), "-o", str(memory)])
+    assert result.exit_code == 0, result.output
+    camera = read_memory(memory).camera
+    assert isinstance(camera, MountedCamera) and np.allclose(camera.mounting.rotation, PITCHED.rotation, atol=1e-12)
+    # transforms that never reach the images' frame: one line, exit 2, as a ROS log's
+    log = _foxglove_log(tmp_path / "lost.mcap", frames, lens_text, encoding, static[:1])
+    result = runner.invoke(app, ["build-memory", str(log), "-o", str(tmp_path / "lost-memory.mcap")])
+    assert_one_line_error(result, "no /tf_static chain reaches the images' frame 'cam'", tmp_path / "lost-memory.mcap")

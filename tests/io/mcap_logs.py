@@ -4,6 +4,7 @@ messages, long logs to cut and damage."""
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import cv2
 import numpy as np
@@ -47,6 +48,47 @@ def raw_image(stamp_ns: int, pixels: np.ndarray, encoding: str, step: int | None
     }
 
 
+def foxglove_protobuf() -> tuple[bytes, Any]:
+    """A FileDescriptorSet of Foxglove's ``CompressedImage``, ``FrameTransform`` and
+    ``FrameTransforms`` (fields as Foxglove's schemas number them) and ``name -> message class``."""
+    from google.protobuf import descriptor_pb2, descriptor_pool, message_factory, timestamp_pb2
+
+    timestamp_file = descriptor_pb2.FileDescriptorProto()
+    timestamp_pb2.DESCRIPTOR.CopyToProto(timestamp_file)
+    file = descriptor_pb2.FileDescriptorProto(
+        name="foxglove/schemas.proto",
+        package="foxglove",
+        syntax="proto3",
+        dependency=["google/protobuf/timestamp.proto"],
+    )
+    f = descriptor_pb2.FieldDescriptorProto
+    stamp = (f.TYPE_MESSAGE, ".google.protobuf.Timestamp")
+    messages = {
+        "CompressedImage": [("timestamp", *stamp), ("data", f.TYPE_BYTES), ("format", f.TYPE_STRING)]
+        + [("frame_id", f.TYPE_STRING)],
+        "Vector3": [(axis, f.TYPE_DOUBLE) for axis in "xyz"],
+        "Quaternion": [(axis, f.TYPE_DOUBLE) for axis in "xyzw"],
+        "FrameTransform": [("timestamp", *stamp), ("parent_frame_id", f.TYPE_STRING), ("child_frame_id", f.TYPE_STRING)]
+        + [("translation", f.TYPE_MESSAGE, ".foxglove.Vector3"), ("rotation", f.TYPE_MESSAGE, ".foxglove.Quaternion")],
+    }
+    for name, fields in messages.items():
+        message = file.message_type.add(name=name)
+        for number, (field, kind, *type_name) in enumerate(fields, 1):
+            message.field.add(name=field, number=number, type=kind, type_name=type_name[0] if type_name else None)
+    transforms = file.message_type.add(name="FrameTransforms")
+    transforms.field.add(
+        name="transforms", number=1, type=f.TYPE_MESSAGE, type_name=".foxglove.FrameTransform", label=f.LABEL_REPEATED
+    )
+    file_set = descriptor_pb2.FileDescriptorSet(file=[timestamp_file, file])
+    pool = descriptor_pool.DescriptorPool()
+    for each in file_set.file:
+        pool.Add(each)
+    names = [*messages, "FrameTransforms"]
+    return file_set.SerializeToString(), {
+        n: message_factory.GetMessageClass(pool.FindMessageTypeByName(f"foxglove.{n}")) for n in names
+    }
+
+
 def write_images(path: Path, topic: str, frames: list[tuple[str, dict]]) -> Path:
     """Frames (msgtype, msg) at log times 1 s, 2 s, ..."""
     with Ros2McapWriter(path) as out:
@@ -58,16 +100,18 @@ def write_images(path: Path, topic: str, frames: list[tuple[str, dict]]) -> Path
 def write_plain(
     path: Path,
     topic: str,
-    schema: tuple[str, str, bytes],
+    schema: tuple[str, str, bytes] | None,
     message_encoding: str,
     payloads: list[bytes],
     profile: str = "",
 ) -> Path:
-    """An MCAP written with the plain mcap writer (any encoding): payloads at log times 1 s, 2 s, ..."""
+    """An MCAP written with the plain mcap writer (any encoding; ``schema`` None: schema id 0):
+    payloads at log times 1 s, 2 s, ..."""
     with open(path, "wb") as stream:
         writer = McapWriter(stream)
         writer.start(profile=profile, library="test")
-        channel = writer.register_channel(topic, message_encoding, writer.register_schema(*schema))
+        schema_id = 0 if schema is None else writer.register_schema(*schema)
+        channel = writer.register_channel(topic, message_encoding, schema_id)
         for i, payload in enumerate(payloads):
             writer.add_message(channel, (i + 1) * NS, payload, (i + 1) * NS)
         writer.finish()

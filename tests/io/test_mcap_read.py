@@ -15,6 +15,7 @@ from tests.io.mcap_logs import (
     NS,
     cdr_payloads,
     encode,
+    foxglove_protobuf,
     images,
     raw_image,
     textured,
@@ -130,36 +131,10 @@ def test_foxglove_json_images(tmp_path):
     np.testing.assert_array_equal(frame.gray, cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY))
 
 
-def foxglove_protobuf_schema():
-    """FileDescriptorSet of foxglove.CompressedImage (as Foxglove's schemas define it) and its class."""
-    from google.protobuf import descriptor_pb2, descriptor_pool, message_factory, timestamp_pb2
-
-    timestamp_file = descriptor_pb2.FileDescriptorProto()
-    timestamp_pb2.DESCRIPTOR.CopyToProto(timestamp_file)
-    image_file = descriptor_pb2.FileDescriptorProto(
-        name="foxglove/CompressedImage.proto",
-        package="foxglove",
-        syntax="proto3",
-        dependency=["google/protobuf/timestamp.proto"],
-    )
-    fields = descriptor_pb2.FieldDescriptorProto
-    message = image_file.message_type.add(name="CompressedImage")
-    message.field.add(name="timestamp", number=1, type=fields.TYPE_MESSAGE, type_name=".google.protobuf.Timestamp")
-    message.field.add(name="frame_id", number=4, type=fields.TYPE_STRING)
-    message.field.add(name="data", number=2, type=fields.TYPE_BYTES)
-    message.field.add(name="format", number=3, type=fields.TYPE_STRING)
-    file_set = descriptor_pb2.FileDescriptorSet(file=[timestamp_file, image_file])
-    pool = descriptor_pool.DescriptorPool()
-    for file in file_set.file:
-        pool.Add(file)
-    return file_set.SerializeToString(), message_factory.GetMessageClass(
-        pool.FindMessageTypeByName("foxglove.CompressedImage")
-    )
-
-
 def test_foxglove_protobuf_images(tmp_path):
     pytest.importorskip("google.protobuf")
-    schema, image_class = foxglove_protobuf_schema()
+    schema, classes = foxglove_protobuf()
+    image_class = classes["CompressedImage"]
     grays = [textured(i) for i in range(3)]
     payloads = []
     for i, gray in enumerate(grays):
@@ -208,10 +183,23 @@ def test_iter_messages(tmp_path):
         iter_messages(path, ["/scan"])
 
 
-def test_iter_messages_refuses_non_ros2_topics_and_skips_corrupt_ones(tmp_path):
-    path = write_plain(tmp_path / "j.mcap", "/fox", ("foxglove.RawImage", "jsonschema", b"{}"), "json", [b"{}"])
-    with pytest.raises(McapError, match="/fox is not ROS 2"):
+def test_iter_messages_reads_json_refuses_what_does_not_decode_and_skips_corrupt_ones(tmp_path):
+    payloads = [b'{"frame_id": "cam", "width": 4}', b"{not json"]
+    path = write_plain(tmp_path / "j.mcap", "/fox", ("foxglove.RawImage", "jsonschema", b"{}"), "json", payloads)
+    stats = ReadStats()
+    [m] = list(iter_messages(path, ["/fox"], stats))
+    assert (m.msgtype, m.msg.frame_id, m.msg.width, stats.skipped) == ("foxglove.RawImage", "cam", 4, 1)
+    path = write_plain(tmp_path / "n.mcap", "/plain", None, "json", [b'{"a": 1}'])  # JSON needs no schema
+    assert [(m.msgtype, m.msg.a) for m in iter_messages(path, ["/plain"])] == [("", 1)]
+    path = write_plain(tmp_path / "p.mcap", "/pb", None, "protobuf", [b""])
+    with pytest.raises(McapError, match="/pb: protobuf messages without a schema cannot be decoded"):
+        iter_messages(path, ["/pb"])
+    path = write_plain(tmp_path / "c.mcap", "/fox", ("foxglove.RawImage", "jsonschema", b"{}"), "cbor", [b"\xa0"])
+    with pytest.raises(McapError, match="'cbor' messages are not supported"):
         iter_messages(path, ["/fox"])
+    path = write_plain(tmp_path / "s.mcap", "/odd", ("odd/Thing", "jsonschema", b"{}"), "cdr", [b"\x00\x01"])
+    with pytest.raises(McapError, match="/odd is not ROS 2"):
+        iter_messages(path, ["/odd"])
     payloads = cdr_payloads(tmp_path, TWIST, [twist(1.0, 0.0), twist(2.0, 0.0)])
     path = write_plain(
         tmp_path / "t.mcap",

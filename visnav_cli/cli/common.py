@@ -140,6 +140,6 @@ MountOption = Annotated[
         "z up): positive pitch looks down, positive yaw looks left; e.g. 0,10,3. Or 'imu': the camera file's "
         "Kalibr T_cam_imu, which is relative to an IMU, not to the robot (right only for an IMU aligned with the "
         "robot's axes) [default: where the command reads a log, its /tf_static (base_link or base_footprint to the "
-        "images' frame); else the camera file's T_base_cam; else level, looking ahead].",
+        "images' frame; a Foxglove log's FrameTransforms); else the camera file's T_base_cam; else level, looking ahead].",
     ),
 ]

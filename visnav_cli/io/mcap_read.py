@@ -1,4 +1,4 @@
-"""Read MCAP logs: images (ROS 2 and Foxglove) and ROS 2 messages.
+"""Read MCAP logs: images and messages (ROS 2, and Foxglove's JSON and protobuf).
 
 Images come from ``sensor_msgs/msg/CompressedImage`` (jpeg, png) and ``sensor_msgs/msg/Image``
 (mono8, 8UC1, mono16, bgr8, rgb8, bgra8, rgba8) in CDR, and from ``foxglove.CompressedImage`` / ``foxglove.RawImage``
@@ -79,7 +79,7 @@ class ImageFrame:
 
 @dataclass(frozen=True)
 class Ros2Message:
-    """A decoded ROS 2 message; ``msg`` has the type's fields as attributes."""
+    """A decoded message (ROS 2, or Foxglove's JSON or protobuf); ``msg`` has the type's fields as attributes."""
 
     topic: str
     msgtype: str
@@ -116,36 +116,44 @@ def _protobuf_class(schema: Schema, topic: str) -> Any:
         raise McapError(f"cannot parse the protobuf schema of {topic}: {e}") from None
 
 
-def _image_decoder(schema: Schema, channel: Channel) -> Callable[[bytes], tuple[int, Any]]:
-    """``data -> (stamp_ns, message)``; the message has the image fields as attributes."""
+def _message_decoder(schema: Schema | None, channel: Channel) -> Callable[[bytes], Any]:
+    """``data -> message`` of a channel: ROS 2 CDR, or JSON and protobuf as Foxglove's schemas
+    (a JSON object's fields as attributes, a protobuf message of the channel's schema)."""
     encoding = channel.message_encoding
     if encoding == "cdr":
-        decode = _ros2_decoder(schema, channel)
-
-        def parse(data: bytes) -> tuple[int, Any]:
-            m = decode(data)
-            return m.header.stamp.sec * NS_PER_S + m.header.stamp.nanosec, m
-
-    elif encoding == "json":
-
-        def parse(data: bytes) -> tuple[int, Any]:
-            m = json.loads(data, object_hook=lambda d: SimpleNamespace(**d))
-            m.data = base64.b64decode(m.data, validate=True)
-            return m.timestamp.sec * NS_PER_S + m.timestamp.nsec, m
-
-    elif encoding == "protobuf":
+        return _ros2_decoder(schema, channel)
+    if encoding == "json":
+        return lambda data: json.loads(data, object_hook=lambda d: SimpleNamespace(**d))
+    if encoding == "protobuf":
+        if schema is None:
+            raise McapError(f"{channel.topic}: protobuf messages without a schema cannot be decoded")
         cls = _protobuf_class(schema, channel.topic)
         from google.protobuf.message import DecodeError
 
-        def parse(data: bytes) -> tuple[int, Any]:
+        def parse(data: bytes) -> Any:
             try:
-                m = cls.FromString(data)
+                return cls.FromString(data)
             except DecodeError as e:
                 raise ValueError(str(e)) from None
-            return m.timestamp.seconds * NS_PER_S + m.timestamp.nanos, m
 
-    else:
-        raise McapError(f"{channel.topic}: {encoding!r} messages are not supported (cdr, json, protobuf)")
+        return parse
+    raise McapError(f"{channel.topic}: {encoding!r} messages are not supported (cdr, json, protobuf)")
+
+
+def _image_decoder(schema: Schema, channel: Channel) -> Callable[[bytes], tuple[int, Any]]:
+    """``data -> (stamp_ns, message)``; the message has the image fields as attributes."""
+    decode = _message_decoder(schema, channel)
+    encoding = channel.message_encoding
+
+    def parse(data: bytes) -> tuple[int, Any]:
+        m = decode(data)
+        if encoding == "cdr":
+            return m.header.stamp.sec * NS_PER_S + m.header.stamp.nanosec, m
+        if encoding == "json":
+            m.data = base64.b64decode(m.data, validate=True)
+            return m.timestamp.sec * NS_PER_S + m.timestamp.nsec, m
+        return m.timestamp.seconds * NS_PER_S + m.timestamp.nanos, m
+
     return parse
 
 
@@ -253,7 +261,8 @@ def iter_messages(
     attachments: dict[str, bytes] | None = None,
     readers: dict[str, Callable[[bytes], Any]] | None = None,
 ) -> Iterator[Ros2Message]:
-    """Decoded ROS 2 messages of ``topics`` in file order (topics are checked now);
+    """Decoded messages of ``topics`` in file order (topics are checked now): ROS 2 CDR, and the
+    JSON and protobuf messages of Foxglove's schemas (:func:`_message_decoder`);
     ``attachments``, when given, is filled with the log's attachments in the same pass.
 
     ``readers`` (message type -> ``data -> value or None``, e.g. :data:`POSE_READERS`) read the
@@ -265,7 +274,7 @@ def iter_messages(
     if missing:
         raise McapError(f"{path} has no topic {missing[0]} (topics: {', '.join(sorted(available)) or 'none'})")
     for topic in topics:
-        _ros2_decoder(available[topic][1], available[topic][0])
+        _message_decoder(available[topic][1], available[topic][0])
     return _iter_messages(path, set(topics), ReadStats() if stats is None else stats, attachments, readers or {})
 
 
@@ -280,10 +289,9 @@ def _iter_messages(
     fast: dict[int, Callable[[bytes], Any] | None] = {}
     for schema, channel, message in iter_raw_messages(path, stats, topics, attachments):
         if channel.id not in decoders:
-            decoders[channel.id] = _ros2_decoder(schema, channel)
-            name = cast(Schema, schema).name
-            ours = name in readers and cast(Schema, schema).data == msgdef(name).encode()
-            fast[channel.id] = readers[name] if ours else None
+            decoders[channel.id] = _message_decoder(schema, channel)
+            ours = schema is not None and schema.name in readers and schema.data == msgdef(schema.name).encode()
+            fast[channel.id] = readers[cast(Schema, schema).name] if ours else None
         read = fast[channel.id]
         msg = None if read is None else read(message.data)
         try:
@@ -293,8 +301,8 @@ def _iter_messages(
             stats.skipped += 1
             continue
         stats.decoded += 1
-        # not None: the channel's decoder was made from its schema (_ros2_decoder refuses None)
-        yield Ros2Message(channel.topic, cast(Schema, schema).name, message.log_time, message.publish_time, msg)
+        name = schema.name if schema is not None else ""  # (JSON messages may come without one)
+        yield Ros2Message(channel.topic, name, message.log_time, message.publish_time, msg)
 
 
 #: CameraInfo's ``distortion_model`` -> the number of coefficients in ``d`` (layouts: :mod:`.mcap_write`).

@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import csv
 import io
-from collections.abc import Callable, Collection, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, cast
@@ -458,10 +458,11 @@ def open_teach_log(
 
 
 def teach_log_mounting(log: TeachLog) -> Mounting | None:
-    """The camera's mounting in the teach log's ``/tf_static`` (an MCAP log's or a bag's;
-    :func:`~visnav_cli.io.tf_static.log_mounting`); None when it has none or is a folder."""
+    """The camera's mounting in the teach log's ``/tf_static`` (an MCAP log's, Foxglove's
+    transforms included, or a bag's; :func:`~visnav_cli.io.tf_static.log_mounting`); None when it
+    has none or is a folder."""
     if log.source is None:
-        topics: Collection[str] = list_topics(log.path)
+        topics: Mapping[str, str] = list_topics(log.path)
         messages = _mcap_messages(log.path)
     elif log.source.types:
         topics, messages = log.source.types, log.source.messages

@@ -1,6 +1,10 @@
 """The camera's mounting in a log's ``/tf_static``: base_link (or base_footprint) to the images'
 ``header.frame_id``, composing a chain of static transforms, and the transform visnav writes.
 
+A Foxglove log says the same with ``foxglove.FrameTransform`` or ``foxglove.FrameTransforms``
+messages (``parent_frame_id``, ``child_frame_id``, ``translation``, ``rotation``) on any topic,
+and the images' ``frame_id``; those are read as ``/tf_static`` is.
+
 A log whose ``/tf_static`` names no base frame, or whose images are stamped in a base frame
 itself, says nothing about the camera (None: the mounting comes from elsewhere); one that names a
 base frame but no chain from it reaches the images' frame is an error, since the robot it
@@ -10,7 +14,7 @@ describes does not carry that camera.
 from __future__ import annotations
 
 import warnings
-from collections.abc import Callable, Collection, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from typing import Any
 
 import numpy as np
@@ -21,6 +25,8 @@ from visnav_cli.frames import matrix_to_quaternion, quaternion_to_matrix
 from visnav_cli.io import mcap_write as mw
 
 TF_STATIC_TOPIC = "/tf_static"
+#: Foxglove's schemas of transforms, read wherever they are (Foxglove has no static topic).
+FOXGLOVE_TRANSFORMS = ("foxglove.FrameTransform", "foxglove.FrameTransforms")
 #: The robot frames a mounting is taken from, in order of preference (REP-105).
 BASE_FRAMES = ("base_link", "base_footprint")
 #: The frame of the images visnav writes.
@@ -33,15 +39,19 @@ def mounting_transform(mounting: Mounting, translation_m: tuple[float, float, fl
 
 
 def _edges(messages: Iterable[Any]) -> dict[str, tuple[str, np.ndarray, np.ndarray]]:
-    """child frame -> (parent frame, R_parent_child, t_parent_child m) of TFMessages."""
+    """child frame -> (parent frame, R_parent_child, t_parent_child m) of TFMessages and of
+    Foxglove's FrameTransform(s)."""
     edges = {}
     for msg in messages:
-        for tf in getattr(msg, "transforms", ()):
+        for tf in msg.transforms if hasattr(msg, "transforms") else (msg,):  # (FrameTransform: one)
             try:
-                t, q = tf.transform.translation, tf.transform.rotation
+                if hasattr(tf, "parent_frame_id"):  # Foxglove's FrameTransform
+                    parent, t, q = tf.parent_frame_id, tf.translation, tf.rotation
+                else:  # geometry_msgs/TransformStamped
+                    parent, t, q = tf.header.frame_id, tf.transform.translation, tf.transform.rotation
                 rotation = quaternion_to_matrix([q.x, q.y, q.z, q.w])
                 edges[str(tf.child_frame_id).lstrip("/")] = (
-                    str(tf.header.frame_id).lstrip("/"),
+                    str(parent).lstrip("/"),
                     rotation,
                     np.array([t.x, t.y, t.z], dtype=float),
                 )
@@ -86,22 +96,24 @@ def mounting_from_tf(messages: Iterable[Any], frame_id: str, source: str) -> Mou
 
 
 def log_mounting(
-    topics: Collection[str],
+    types: Mapping[str, str],
     messages: Callable[[list[str]], Iterator[tuple[str, Any]]],
     image_topic: str,
     source: str,
 ) -> Mounting | None:
-    """The mounting a log's ``/tf_static`` gives its images (:func:`mounting_from_tf`, the frame
-    of the first image message): ``topics`` the log's, ``messages(topics)`` its decoded
-    ``(topic, message)`` (an MCAP log's or a bag's); None without ``/tf_static``."""
-    if TF_STATIC_TOPIC not in topics:
+    """The mounting a log's ``/tf_static`` (or Foxglove's transforms) gives its images
+    (:func:`mounting_from_tf`, the frame of the first image message): ``types`` the log's topics
+    -> their message types, ``messages(topics)`` its decoded ``(topic, message)`` (an MCAP log's
+    or a bag's); None without transforms."""
+    topics = [t for t, msgtype in types.items() if t == TF_STATIC_TOPIC or msgtype in FOXGLOVE_TRANSFORMS]
+    if not topics:
         return None
-    statics = [msg for _, msg in messages([TF_STATIC_TOPIC])]
+    statics = [msg for _, msg in messages(topics)]
     try:
         first = next((msg for _, msg in messages([image_topic])), None)
-    except McapError:  # images of another encoding (Foxglove's protobuf): no ROS header to read
+    except McapError:  # images whose schema does not decode here: no frame to read
         return None
-    frame_id = getattr(getattr(first, "header", None), "frame_id", None)
+    frame_id = getattr(getattr(first, "header", first), "frame_id", None)  # ROS: header.frame_id
     if not isinstance(frame_id, str) or not frame_id:
         return None
     return mounting_from_tf(statics, frame_id, source)
