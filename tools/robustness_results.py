@@ -307,6 +307,8 @@ def main() -> None:
     parser.add_argument("--scenarios", type=Path, default=REPO / "configs" / "scenarios" / "faults")
     parser.add_argument("-o", "--output", type=Path, default=REPO / "docs" / "robustness.md")
     args = parser.parse_args()
+    if not args.output.is_file():
+        parser.error(f"{args.output} is not a file: this tool fills the marked tables of an existing document")
     text = args.output.read_text(encoding="utf-8")
     text = replace_between(text, FAULTS_BEGIN, FAULTS_END, faults_table(args.results, args.scenarios), args.output)
     text = replace_between(text, LONG_BEGIN, LONG_END, long_run_figures(args.results), args.output)

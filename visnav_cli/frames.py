@@ -20,10 +20,6 @@ from typing import cast
 import numpy as np
 import numpy.typing as npt
 
-#: base_link (x forward, y left, z up) -> camera_optical (x right, y down, z forward), xyzw.
-BASE2OPTICAL_XYZW = np.array([-0.5, 0.5, -0.5, 0.5])
-BASE2OPTICAL_XYZW.flags.writeable = False
-
 
 def paper2ros_xy(x: npt.ArrayLike, z: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """Paper ground coordinates (x, z) in metres, any shape -> (x_ros, y_ros) = (z, -x)."""

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from mcap.reader import make_reader
 from mcap_ros2.writer import Writer
 
-from visnav_cli.frames import BASE2OPTICAL_XYZW, paper2ros_xy
+from visnav_cli.frames import paper2ros_xy
 from visnav_cli.io import cdr
 from visnav_cli.io import mcap_write as mw
 from visnav_cli.io import ros_msgs as rm
@@ -47,7 +47,7 @@ def test_packed_messages_are_the_library_encoding(tmp_path_factory, t, x, y, yaw
     ]
     for transforms in (
         [],
-        [(frame, child, (x, y, 0.0), BASE2OPTICAL_XYZW)],
+        [(frame, child, (x, y, 0.0), np.array([-0.5, 0.5, -0.5, 0.5]))],  # base_link -> camera_optical, level
         [("a", child, (v, omega, x), np.ones(4))] * 2,
     ):
         pairs.append((cdr.tf_message(t, transforms), rm.TF_MESSAGE, mw.tf_message(t, transforms)))

@@ -6,6 +6,8 @@ import importlib.util
 import json
 import sys
 
+import pytest
+
 from visnav_cli.io.config import REPO_ROOT
 
 _spec = importlib.util.spec_from_file_location("robustness_results", REPO_ROOT / "tools" / "robustness_results.py")
@@ -72,6 +74,15 @@ def test_main_replaces_only_the_marked_blocks(tmp_path, monkeypatch):
     assert text.startswith("intro\n") and "\nmiddle\n" in text and text.endswith("end\n") and "old" not in text
     assert "NOT RUN: `make robustness` writes out/robustness/long-run.json." in text
     assert f"\nMachine: {r.machine()}.\n{r.FAULTS_END}" in text  # with the lock's digest
+
+
+def test_main_refuses_a_document_that_is_not_there(tmp_path, monkeypatch, capsys):
+    missing = tmp_path / "robustness.md"
+    monkeypatch.setattr(sys, "argv", ["robustness_results.py", str(tmp_path / "out"), "-o", str(missing)])
+    with pytest.raises(SystemExit) as stop:
+        robustness_results.main()
+    assert stop.value.code == 2 and not missing.exists()
+    assert f"{missing} is not a file: this tool fills the marked tables" in capsys.readouterr().err
 
 
 def test_the_targets_need_the_seeds_asked_and_lost_runs_near_the_path(tmp_path):
