@@ -308,7 +308,10 @@ def main() -> None:
     parser.add_argument("-o", "--output", type=Path, default=REPO / "docs" / "robustness.md")
     args = parser.parse_args()
     if not args.output.is_file():
-        parser.error(f"{args.output} is not a file: this tool fills the marked tables of an existing document")
+        parser.exit(
+            2,
+            f"robustness_results.py: error: {args.output} is not a file: this tool fills the marked tables of an existing document\n",
+        )
     text = args.output.read_text(encoding="utf-8")
     text = replace_between(text, FAULTS_BEGIN, FAULTS_END, faults_table(args.results, args.scenarios), args.output)
     text = replace_between(text, LONG_BEGIN, LONG_END, long_run_figures(args.results), args.output)

@@ -1,8 +1,10 @@
 """Where a run's key switches (14) happened along the path: for each switch, the robot's true
 position past the key it switched from, along that key's heading (m; negative: before the key).
 
-A diagnostic of the switching rule, from the run's logged true poses (metrics only, never fed
-back): without noise a switch comes a few centimetres past its key; under pixel noise the
+A diagnostic of the switching rule, from the run's logged true poses and its memory's key poses
+(metrics only, never fed back; the keys' true poses, as the simulator's memories have them: a
+memory with only odometry poses puts them in another frame, one with none is refused): without
+noise a switch comes a few centimetres past its key; under pixel noise the
 switching signal sits on its noise floor near the key and early switches show here (on a bend
 an early switch cuts the corner, the lateral error says only that it grew)::
 
@@ -56,6 +58,8 @@ def main() -> None:
             run = read_run(path)
         except VisnavError as e:
             parser.exit(2, f"switch_positions.py: error: {e}\n")
+        if not np.all(np.isfinite(run.key_poses_true)):
+            parser.exit(2, f"switch_positions.py: error: {path}'s memory has no key poses to measure against\n")
         print(f"{path}: {describe(switch_offsets_m(run), args.early)}")
 
 

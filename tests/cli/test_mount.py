@@ -125,7 +125,9 @@ def test_a_log_whose_tf_static_misses_the_camera(tmp_path, small_camera, short_p
     memory = tmp_path / "memory.mcap"
     # build-memory: exit 2, with the fix
     result = runner.invoke(app, ["build-memory", str(log), "-o", str(memory)])
-    assert_one_line_error(result, "no /tf_static chain reaches the images' frame 'camera_optical'", memory)
+    assert_one_line_error(
+        result, "no transform chain (/tf_static, FrameTransforms) reaches the images' frame 'camera_optical'", memory
+    )
     assert "pass --mount ROLL,PITCH,YAW, or --camera with a file whose T_base_cam mounts it" in result.stderr
     # --mount is the way round it, and so is a camera file with T_base_cam
     result = runner.invoke(app, ["build-memory", str(log), "--mount", "0,8,3", "-o", str(memory)])
@@ -140,7 +142,9 @@ def test_a_log_whose_tf_static_misses_the_camera(tmp_path, small_camera, short_p
     # evaluate: a warning, the evaluation goes on with the memory's mounting
     result = runner.invoke(app, ["evaluate", str(memory), str(log), "-o", str(tmp_path / "e.mcap")])
     assert result.exit_code in (0, 3), result.output
-    assert "no /tf_static chain reaches the images' frame 'camera_optical'" in result.stderr
+    assert (
+        "no transform chain (/tf_static, FrameTransforms) reaches the images' frame 'camera_optical'" in result.stderr
+    )
     assert "evaluated with the memory's mounting" in result.stderr and (tmp_path / "e.mcap").exists()
 
 
@@ -188,7 +192,7 @@ def test_evaluate_warns_when_the_repeat_is_mounted_otherwise(tmp_path, small_cam
             app, ["evaluate", str(memory), str(tmp_path / "repeat.mcap"), "-o", str(tmp_path / "e.mcap")]
         )
         assert result.exit_code in (0, 3), result.output
-        line = "repeat.mcap's /tf_static mounts the camera at 0,0,0 (roll, pitch, yaw deg) but"
+        line = "repeat.mcap's transforms mount the camera at 0,0,0 (roll, pitch, yaw deg) but"
         assert (line in result.stderr) == warned, result.stderr
         assert "was built at 0,8,3: evaluated with the memory's mounting" in result.stderr or not warned
 
@@ -285,4 +289,8 @@ def test_a_foxglove_log_mounts_the_camera_by_its_frame_transforms(tmp_path, smal
     # transforms that never reach the images' frame: one line, exit 2, as a ROS log's
     log = _foxglove_log(tmp_path / "lost.mcap", frames, lens_text, encoding, static[:1])
     result = runner.invoke(app, ["build-memory", str(log), "-o", str(tmp_path / "lost-memory.mcap")])
-    assert_one_line_error(result, "no /tf_static chain reaches the images' frame 'cam'", tmp_path / "lost-memory.mcap")
+    assert_one_line_error(
+        result,
+        "no transform chain (/tf_static, FrameTransforms) reaches the images' frame 'cam'",
+        tmp_path / "lost-memory.mcap",
+    )

@@ -82,7 +82,8 @@ def test_main_refuses_a_document_that_is_not_there(tmp_path, monkeypatch, capsys
     with pytest.raises(SystemExit) as stop:
         robustness_results.main()
     assert stop.value.code == 2 and not missing.exists()
-    assert f"{missing} is not a file: this tool fills the marked tables" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert f"{missing} is not a file: this tool fills the marked tables" in err and err.count("\n") == 1
 
 
 def test_the_targets_need_the_seeds_asked_and_lost_runs_near_the_path(tmp_path):

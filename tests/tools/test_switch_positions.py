@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib.util
 import sys
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -20,7 +21,8 @@ _spec.loader.exec_module(switch_positions)
 
 def test_a_noise_free_run_switches_just_past_each_key(tmp_path, capsys, monkeypatch):
     path = tmp_path / "straight.yaml"
-    path.write_text("name: straight\nstart: [0.0, 0.0, 0.0]\nsegments:\n  - {kind: straight, length_m: 4.0}\n")
+    # heading 90 deg (left of the paper's z axis): a sign error in the along-heading offset shows
+    path.write_text("name: straight\nstart: [0.0, 0.0, 90.0]\nsegments:\n  - {kind: straight, length_m: 4.0}\n")
     scenario = tmp_path / "scenario.yaml"
     scenario.write_text(
         f"name: s\nworld: paper-loop\npath: {path}\ncamera: paper-sim\n"
@@ -43,3 +45,13 @@ def test_a_noise_free_run_switches_just_past_each_key(tmp_path, capsys, monkeypa
     out, err = capsys.readouterr()
     assert out.startswith(f"{run_path}: switches {offsets.size}, offset median +0.0")
     assert stop.value.code == 2 and err.startswith("switch_positions.py: error: ") and err.count("\n") == 1
+
+
+def test_a_run_without_key_poses_is_refused(tmp_path, capsys, monkeypatch):
+    no_poses = SimpleNamespace(key_poses_true=np.full((3, 3), np.nan))  # a memory without true or odometry poses
+    monkeypatch.setattr(switch_positions, "read_run", lambda path: no_poses)
+    monkeypatch.setattr(sys, "argv", ["switch_positions.py", str(tmp_path / "run.mcap")])
+    with pytest.raises(SystemExit) as stop:
+        switch_positions.main()
+    err = capsys.readouterr().err
+    assert stop.value.code == 2 and "run.mcap's memory has no key poses to measure against" in err

@@ -333,7 +333,7 @@ MOUNT_CHANGE_DEG = 0.5
 def warn_mount_change(
     logged: Mounting | None, memory: VisualMemory, repeat: Path, memory_path: Path, warn: Callable[[str], None]
 ) -> None:
-    """A line when the repeat log's ``/tf_static`` mounts the camera otherwise than the memory
+    """A line when the repeat log's transforms (``/tf_static``, Foxglove's) mount the camera otherwise than the memory
     (whose mounting the evaluation uses)."""
     if logged is None:
         return
@@ -341,7 +341,7 @@ def warn_mount_change(
     turn = np.degrees(np.arccos(np.clip((np.trace(kept.rotation.T @ logged.rotation) - 1.0) / 2.0, -1.0, 1.0)))
     if turn > MOUNT_CHANGE_DEG:
         warn(
-            f"{repeat}'s /tf_static mounts the camera at {logged.describe()} (roll, pitch, yaw deg) but "
+            f"{repeat}'s transforms mount the camera at {logged.describe()} (roll, pitch, yaw deg) but "
             f"{memory_path} was built at {kept.describe()}: evaluated with the memory's mounting"
         )
 

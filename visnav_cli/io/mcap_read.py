@@ -261,8 +261,9 @@ def iter_messages(
     attachments: dict[str, bytes] | None = None,
     readers: dict[str, Callable[[bytes], Any]] | None = None,
 ) -> Iterator[Ros2Message]:
-    """Decoded messages of ``topics`` in file order (topics are checked now): ROS 2 CDR, and the
-    JSON and protobuf messages of Foxglove's schemas (:func:`_message_decoder`);
+    """Decoded messages of ``topics`` in file order (topics are checked now): ROS 2 CDR, JSON
+    (its fields as attributes; without a schema the type is "") and protobuf (the channel's
+    schema), as Foxglove writes them (:func:`_message_decoder`);
     ``attachments``, when given, is filled with the log's attachments in the same pass.
 
     ``readers`` (message type -> ``data -> value or None``, e.g. :data:`POSE_READERS`) read the

@@ -40,11 +40,11 @@ def mounting_transform(mounting: Mounting, translation_m: tuple[float, float, fl
 
 def _edges(messages: Iterable[Any]) -> dict[str, tuple[str, np.ndarray, np.ndarray]]:
     """child frame -> (parent frame, R_parent_child, t_parent_child m) of TFMessages and of
-    Foxglove's FrameTransform(s)."""
+    Foxglove's FrameTransform(s); the last transform of each frame wins."""
     edges = {}
     for msg in messages:
-        for tf in msg.transforms if hasattr(msg, "transforms") else (msg,):  # (FrameTransform: one)
-            try:
+        try:
+            for tf in msg.transforms if hasattr(msg, "transforms") else (msg,):  # (FrameTransform: one)
                 if hasattr(tf, "parent_frame_id"):  # Foxglove's FrameTransform
                     parent, t, q = tf.parent_frame_id, tf.translation, tf.rotation
                 else:  # geometry_msgs/TransformStamped
@@ -55,13 +55,16 @@ def _edges(messages: Iterable[Any]) -> dict[str, tuple[str, np.ndarray, np.ndarr
                     rotation,
                     np.array([t.x, t.y, t.z], dtype=float),
                 )
-            except (AttributeError, TypeError, ValueError, ZeroDivisionError, FloatingPointError):
-                raise CameraError("a /tf_static transform does not read (a damaged log?)") from None
+        except (AttributeError, TypeError, ValueError, ZeroDivisionError, FloatingPointError):
+            raise CameraError(
+                "a transform of the log's /tf_static or FrameTransforms does not read (a damaged log?)"
+            ) from None
     return edges
 
 
 def mounting_from_tf(messages: Iterable[Any], frame_id: str, source: str) -> Mounting | None:
-    """The mounting of the images' ``frame_id`` under the base frame, from TFMessages.
+    """The mounting of the images' ``frame_id`` under the base frame, from TFMessages or
+    Foxglove's FrameTransform(s) (read once, as they come).
 
     Returns None when no transform names a base frame, and (with a :class:`VisnavWarning`) when
     ``frame_id`` is a base frame itself (no camera frame: the log does not say how the camera is
@@ -75,7 +78,7 @@ def mounting_from_tf(messages: Iterable[Any], frame_id: str, source: str) -> Mou
     if frame in BASE_FRAMES:
         warnings.warn(
             f"{source}: the images are stamped in the robot's frame {frame!r}, not a camera frame: "
-            "its /tf_static does not say how the camera is mounted",
+            "its transforms do not say how the camera is mounted",
             VisnavWarning,
             stacklevel=2,
         )
@@ -84,12 +87,13 @@ def mounting_from_tf(messages: Iterable[Any], frame_id: str, source: str) -> Mou
     while frame not in BASE_FRAMES:
         if frame not in edges:
             raise CameraError(
-                f"{source}: no /tf_static chain reaches the images' frame {frame_id!r} from {' or '.join(BASE_FRAMES)}"
+                f"{source}: no transform chain (/tf_static, FrameTransforms) reaches the images' frame "
+                f"{frame_id!r} from {' or '.join(BASE_FRAMES)}"
             )
         parent, r, t = edges[frame]
         rotation, translation = r @ rotation, r @ translation + t
         if parent in seen:
-            raise CameraError(f"{source}: /tf_static has a loop at frame {parent!r}")
+            raise CameraError(f"{source}: the transforms have a loop at frame {parent!r}")
         seen.add(parent)
         frame = parent
     return Mounting.from_matrix(rotation, translation)
@@ -108,7 +112,6 @@ def log_mounting(
     topics = [t for t, msgtype in types.items() if t == TF_STATIC_TOPIC or msgtype in FOXGLOVE_TRANSFORMS]
     if not topics:
         return None
-    statics = [msg for _, msg in messages(topics)]
     try:
         first = next((msg for _, msg in messages([image_topic])), None)
     except McapError:  # images whose schema does not decode here: no frame to read
@@ -116,4 +119,7 @@ def log_mounting(
     frame_id = getattr(getattr(first, "header", first), "frame_id", None)  # ROS: header.frame_id
     if not isinstance(frame_id, str) or not frame_id:
         return None
-    return mounting_from_tf(statics, frame_id, source)
+    try:  # a transforms topic that does not decode (another encoding, a broken schema) is a broken chain
+        return mounting_from_tf((msg for _, msg in messages(topics)), frame_id, source)
+    except McapError as error:
+        raise CameraError(f"{source}: the transforms do not read ({error})") from None
