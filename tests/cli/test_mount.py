@@ -161,9 +161,27 @@ def test_an_undeclared_tilt_is_warned_with_the_fix(tmp_path, small_camera):
     suggested = line.split("rebuild with --mount ")[1].split(" ")[0]
     roll, pitch, yaw = (float(v) for v in suggested.split(","))
     assert roll == 0.0 and pitch == pytest.approx(8.0, abs=1.0) and yaw == pytest.approx(3.0, abs=1.0)
+    assert "the camera (its roll unseen: no bend) looks" in line  # a straight shows no roll
     # the mounting from the log's /tf_static: no warning
     result = runner.invoke(app, ["build-memory", str(log), "-o", str(memory)])
     assert result.exit_code == 0 and "the memory's mounting is level" not in result.stderr
+
+
+def test_an_undeclared_roll_shows_on_a_bend(tmp_path, small_camera):
+    bend = tmp_path / "bend.yaml"
+    bend.write_text(
+        "name: bend\nstart: [0.0, -3.0, 0.0]\nsegments:\n  - {kind: straight, length_m: 3.5}\n"
+        "  - {kind: arc, radius_m: 1.5, angle_deg: 60}\n  - {kind: straight, length_m: 1.0}\n"
+    )
+    assert _teach(tmp_path, small_camera, bend, "--mount", "6,8,3").exit_code == 0
+    memory = tmp_path / "memory.mcap"
+    result = runner.invoke(app, ["build-memory", str(tmp_path / "teach.mcap"), "--mount", "0,0,0", "-o", str(memory)])
+    assert result.exit_code == 0, result.output
+    (line,) = [s for s in result.stderr.splitlines() if "the memory's mounting is level" in s]
+    assert "the camera is rolled " in line and "key pairs that turn" in line
+    roll, pitch, yaw = (float(v) for v in line.split("rebuild with --mount ")[1].split(" ")[0].split(","))
+    assert roll == pytest.approx(6.0, abs=1.0) and pitch == pytest.approx(8.0, abs=1.0)
+    assert yaw == pytest.approx(3.0, abs=1.0)
 
 
 def test_a_rosbag2_logs_tf_static_is_read(tmp_path, small_camera, short_path):

@@ -55,7 +55,22 @@ def test_the_tilt_is_measured_with_its_sign(pitch: float, yaw: float) -> None:
     assert found.pitch_deg == pytest.approx(pitch, abs=0.25)
     assert found.yaw_deg == pytest.approx(yaw, abs=0.25)
     roll, pitch_1, yaw_1 = (float(v) for v in found.mount_text.split(","))  # the --mount it suggests
-    assert (roll, pitch_1, yaw_1) == (0.0, round(found.pitch_deg, 1), round(found.yaw_deg, 1))
+    assert (roll, pitch_1, yaw_1) == tuple(round(v, 1) + 0.0 for v in (found.roll_deg, found.pitch_deg, found.yaw_deg))
+    assert found.n_turning >= 3 and abs(found.roll_deg) < 0.25  # no roll, seen on the bend
+
+
+@pytest.mark.parametrize(
+    ("roll", "pitch", "yaw"), [(5.0, 0.0, 0.0), (-5.0, 0.0, 0.0), (4.0, 8.0, 3.0), (-10.0, -20.0, 15.0)]
+)
+def test_a_roll_is_measured_on_the_bend_with_its_sign(roll: float, pitch: float, yaw: float) -> None:
+    """The bend's rotation axis is the robot's vertical: its tilt about the optical axis is the
+    roll (from 4 pairs that turn, measured 0.08 deg off at most, 0.23 at (-10, -20, 15): 0.25
+    deg, the fit's tolerance); the straights' pitch and yaw, turned back by it, carry the roll's
+    error too (0.28 deg in yaw at (-10, -20, 15)): 0.5 deg."""
+    found = undeclared_mount(_taught_through(Mounting.from_rpy_deg(roll, pitch, yaw), False), np.random.default_rng(0))
+    assert found is not None and found.n_turning >= 3
+    assert found.roll_deg == pytest.approx(roll, abs=0.25)
+    assert found.pitch_deg == pytest.approx(pitch, abs=0.5) and found.yaw_deg == pytest.approx(yaw, abs=0.5)
 
 
 def test_a_level_or_declared_camera_gives_no_warning() -> None:

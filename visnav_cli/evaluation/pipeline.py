@@ -355,8 +355,13 @@ def mount_warnings(memory: VisualMemory, seed: int) -> list[str]:
     found = undeclared_mount(memory, np.random.default_rng(seed))
     if found is None:
         return []
+    roll = (
+        f"is rolled {found.roll_deg:.1f} deg (median of {found.n_turning} key pairs that turn) and "
+        if math.isfinite(found.roll_deg)
+        else "(its roll unseen: no bend) "
+    )
     return [
-        f"the camera looks {found.pitch_deg:.1f} deg down and {found.yaw_deg:.1f} deg left of the robot's "
+        f"the camera {roll}looks {found.pitch_deg:.1f} deg down and {found.yaw_deg:.1f} deg left of the robot's "
         f"motion between consecutive keys (median of {found.n_pairs} straight key pairs), but the memory's "
         f"mounting is level: rebuild with --mount {found.mount_text} (and the same inputs)"
     ]

@@ -7,6 +7,11 @@ pitched down by p and yawed left by y (``Rz(y) Ry(p) R_LEVEL``) it is
 ``(sin y, -sin p cos y, cos p cos y)``: a constant vertical component, which the planar
 estimator cannot represent. :func:`undeclared_mount` measures it with the general (eight-point)
 estimator on the key pairs that barely turn.
+
+A roll r turns that axis about the optical axis, and shows in the pairs that turn: the robot
+turns about its vertical, which in the camera frame is ``(-sin r cos p, -cos r cos p, -sin p)``,
+the axis of the rotation between the two keys. The roll of the bends' axes (their median)
+turns the straights' axes back before their pitch and yaw are read.
 """
 
 from __future__ import annotations
@@ -25,50 +30,84 @@ STRAIGHT_TURN_RAD = math.radians(2.0)
 REPORT_DEG = 2.0
 #: Straight key pairs needed for a verdict.
 MIN_PAIRS = 5
+#: Key pairs that turn at least this much show the roll (their rotation axis is the vertical) ...
+TURNING_RAD = math.radians(5.0)
+#: ... and this many of them give it (fewer: the roll is unknown, NaN, and taken as 0). A pair
+#: counts where the teach run's odometry turns as much too (when the memory has it), and where
+#: its axis is within MAX_ROLL_RAD of the camera's vertical: a poor pair's rotation is not a turn.
+MIN_TURNING_PAIRS = 3
+MAX_ROLL_RAD = math.radians(30.0)
 
 
 @dataclass(frozen=True)
 class MountEstimate:
     """The mounting the keys suggest: ``pitch_deg`` (down), ``yaw_deg`` (left), from ``n_pairs``
-    straight key pairs (medians; ``spread_deg`` the median absolute deviation of the pitch)."""
+    straight key pairs (medians; ``spread_deg`` the median absolute deviation of the pitch), and
+    ``roll_deg`` from ``n_turning`` pairs that turn (NaN without enough of them)."""
 
     pitch_deg: float
     yaw_deg: float
     n_pairs: int
     spread_deg: float
+    roll_deg: float = math.nan
+    n_turning: int = 0
+
+    @property
+    def roll_or_zero_deg(self) -> float:
+        return self.roll_deg if math.isfinite(self.roll_deg) else 0.0
 
     @property
     def mount_text(self) -> str:
-        """The ``--mount ROLL,PITCH,YAW`` value (roll is not observable from translations)."""
-        return f"0,{round(self.pitch_deg, 1) + 0.0:g},{round(self.yaw_deg, 1) + 0.0:g}"
+        """The ``--mount ROLL,PITCH,YAW`` value (roll 0 where no bend showed it)."""
+        return ",".join(f"{round(v, 1) + 0.0:g}" for v in (self.roll_or_zero_deg, self.pitch_deg, self.yaw_deg))
+
+
+def _turn_rad(rotation: np.ndarray) -> float:
+    return math.acos(max(-1.0, min(1.0, (float(np.trace(rotation)) - 1.0) / 2.0)))
 
 
 def estimate_mount(memory: VisualMemory, rng: np.random.Generator) -> MountEstimate | None:
-    """The pitch and yaw of the forward axis in the memory's camera frame over its straight
-    consecutive key pairs; None with fewer than :data:`MIN_PAIRS` of them."""
+    """The roll of the memory's camera from its consecutive key pairs that turn, and the pitch
+    and yaw of the forward axis (turned back by that roll) over its straight ones; None with
+    fewer than :data:`MIN_PAIRS` straight pairs."""
     frontend = Frontend(memory.camera, replace(memory.frontend, estimator="eight-point"))
-    pitch, yaw = [], []
-    for key, ahead in zip(memory.keys, memory.keys[1:]):
+    odom = memory.poses("odom")
+    n_pairs = len(memory.keys) - 1
+    odom_turns = np.abs(np.angle(np.exp(1j * np.diff(odom[:, 2])))) if odom is not None else np.full(n_pairs, np.inf)
+    forward, rolls = [], []
+    for key, ahead, odom_turn in zip(memory.keys, memory.keys[1:], odom_turns):
         e = frontend.relate(key.view, ahead.view, rng).epipolar
         if e is None or e.e_c[2] <= 0:
             continue
-        turn = math.acos(max(-1.0, min(1.0, (float(np.trace(e.R_cur_from_target)) - 1.0) / 2.0)))
-        if turn > STRAIGHT_TURN_RAD:
-            continue
-        x, y, z = (float(v) for v in e.e_c / np.linalg.norm(e.e_c))  # (sin y, -sin p cos y, cos p cos y)
+        r, turn = e.R_cur_from_target, _turn_rad(e.R_cur_from_target)
+        if turn <= STRAIGHT_TURN_RAD:
+            forward.append(e.e_c / np.linalg.norm(e.e_c))
+        elif turn >= TURNING_RAD and odom_turn >= TURNING_RAD:
+            # the rotation's axis, +-(-sin r cos p, -cos r cos p, -sin p): up is -y
+            axis = np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
+            axis *= -1.0 if axis[1] > 0 else 1.0
+            roll = math.atan2(-float(axis[0]), -float(axis[1]))
+            if abs(roll) <= MAX_ROLL_RAD:
+                rolls.append(roll)
+    if len(forward) < MIN_PAIRS:
+        return None
+    roll = float(np.median(rolls)) if len(rolls) >= MIN_TURNING_PAIRS else math.nan
+    c, s = (math.cos(roll), math.sin(roll)) if len(rolls) >= MIN_TURNING_PAIRS else (1.0, 0.0)
+    pitch, yaw = [], []
+    for x, y, z in forward:  # turned back by the roll: (sin y, -sin p cos y, cos p cos y)
+        x, y = c * x - s * y, s * x + c * y
         pitch.append(math.degrees(math.atan2(-y, z)))
         yaw.append(math.degrees(math.asin(max(-1.0, min(1.0, x)))))
-    if len(pitch) < MIN_PAIRS:
-        return None
     p = float(np.median(pitch))
-    return MountEstimate(p, float(np.median(yaw)), len(pitch), float(np.median(np.abs(np.subtract(pitch, p)))))
+    spread = float(np.median(np.abs(np.subtract(pitch, p))))
+    return MountEstimate(p, float(np.median(yaw)), len(pitch), spread, math.degrees(roll), len(rolls))
 
 
 def undeclared_mount(memory: VisualMemory, rng: np.random.Generator) -> MountEstimate | None:
-    """:func:`estimate_mount` when it is :data:`REPORT_DEG` or more off level in pitch or yaw and
-    steadier than that (its spread below its pitch or yaw), else None."""
+    """:func:`estimate_mount` when it is :data:`REPORT_DEG` or more off level in roll, pitch or
+    yaw and steadier than that (its pitch's spread below the largest), else None."""
     found = estimate_mount(memory, rng)
     if found is None:
         return None
-    off = max(abs(found.pitch_deg), abs(found.yaw_deg))
+    off = max(abs(found.roll_or_zero_deg), abs(found.pitch_deg), abs(found.yaw_deg))
     return found if off >= REPORT_DEG and found.spread_deg < off else None
