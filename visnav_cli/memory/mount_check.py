@@ -92,7 +92,7 @@ def estimate_mount(memory: VisualMemory, rng: np.random.Generator) -> MountEstim
     if len(forward) < MIN_PAIRS:
         return None
     roll = float(np.median(rolls)) if len(rolls) >= MIN_TURNING_PAIRS else math.nan
-    c, s = (math.cos(roll), math.sin(roll)) if len(rolls) >= MIN_TURNING_PAIRS else (1.0, 0.0)
+    c, s = (math.cos(roll), math.sin(roll)) if math.isfinite(roll) else (1.0, 0.0)
     pitch, yaw = [], []
     for x, y, z in forward:  # turned back by the roll: (sin y, -sin p cos y, cos p cos y)
         x, y = c * x - s * y, s * x + c * y
