@@ -34,8 +34,10 @@ def test_the_carried_epipole_is_the_epipole_after_the_motion(x, z, phi, v, omega
     e_c, range_m = epipole(*before), math.hypot(x, z)
     carried, carried_range = coast.carried_epipole(e_c, range_m, v * DT, omega * DT)
     exact = epipole(*after)
-    # within the bound a carried bearing keeps (beyond it, the key's side: the next test)
+    # within the bound a carried bearing keeps (beyond it, the key's side: the next test), for a
+    # key ahead before and after (one behind has the epipole of the line's other end: a switch's)
     assume(max(abs(math.atan(e_c)), abs(math.atan(exact))) < coast.MAX_BEARING_RAD)
+    assume(all(z_k * math.cos(phi_k) - x_k * math.sin(phi_k) < 0 for x_k, z_k, phi_k in (before, after)))
     assert math.atan(carried) == pytest.approx(math.atan(exact), abs=1e-4)
     assert carried_range == pytest.approx(math.hypot(after[0], after[1]), abs=1e-4)
 
