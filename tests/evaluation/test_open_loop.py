@@ -12,6 +12,7 @@ import pytest
 from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.control.supervisor import ControllerConfig
 from visnav_cli.errors import CameraError, ConfigError, McapError
+from visnav_cli.evaluation import open_loop
 from visnav_cli.evaluation.open_loop import evaluate_frames, pose_metrics, track_along
 from visnav_cli.evaluation.run import StepTable
 from visnav_cli.io.camera_files import read_camera
@@ -173,3 +174,30 @@ def test_a_points_memory_has_no_images_to_compare():
     memory = points_memory(world, PATH, read_camera("paper-sim"), 0.5, 0.0, np.random.default_rng(0))
     with pytest.raises(ConfigError, match="points-mode memory has no key images"):
         evaluate_frames(memory, [], ControllerConfig(), np.random.default_rng(0))
+
+
+def test_frames_without_a_measurement_coast_on_the_logs_odometry(taught):
+    """Four blank frames (no features): the controller coasts through them. On the log's wheel
+    odometry it carries the geometry by what the robot did; without one, by its own commands,
+    which in an open loop did not move the robot: the commands differ from the first frame that
+    coasts on, and not before."""
+    memory, frames, truth = taught
+    blank = [Frame(f.stamp_ns, np.full_like(f.gray, 128)) if 8 <= k < 12 else f for k, f in enumerate(frames)]
+    turned = (truth[0], truth[1] + np.outer(np.arange(len(truth[0])), [0.0, 0.0, 0.01]))  # an odometry that turns
+    config = ControllerConfig()
+    on_odometry = evaluate_frames(memory, blank, config, np.random.default_rng(1), odometry=truth).run.steps
+    on_turning = evaluate_frames(memory, blank, config, np.random.default_rng(1), odometry=turned).run.steps
+    on_commands = evaluate_frames(memory, blank, config, np.random.default_rng(1)).run.steps
+    assert not np.any(on_odometry.usable[8:12])
+    blind = int(np.argmin(on_commands.usable))  # the first frame that coasts (the gap, or one before it)
+    assert 0 < blind <= 8
+    # until then the frames are the same and so are the commands; coasting, they differ
+    np.testing.assert_array_equal(on_odometry.omega[:blind], on_commands.omega[:blind])
+    np.testing.assert_array_equal(on_odometry.omega[:blind], on_turning.omega[:blind])
+    assert not np.array_equal(on_odometry.omega[blind:12], on_commands.omega[blind:12])
+    assert not np.array_equal(on_odometry.omega[blind:12], on_turning.omega[blind:12])
+    # the odometry's step: the way along the start's heading and the turn
+    step = open_loop.odometry_step(truth, int(truth[0][3]), int(truth[0][4]))
+    (x0, z0, _), (x1, z1, _) = truth[1][3], truth[1][4]
+    assert step is not None and step.ds_m == pytest.approx(math.hypot(x1 - x0, z1 - z0), rel=1e-3)
+    assert open_loop.odometry_step(truth, int(truth[0][0]) - 1, int(truth[0][1])) is None  # before its stamps

@@ -14,10 +14,13 @@ robot, or ``visnav simulate teach --offset``) and, for every frame,
 Nothing moves: the robot went where the log went. The controller runs one step per frame, its
 period the median interval of the first :data:`PERIOD_FRAMES` frames' stamps (its time
 constants are in seconds; its step counts, ``lost_after_steps`` and
-``switch_confirm_increments``, count frames). It knows only its own commands (the filtered
-epipole is predicted with them, the ``ramp`` distance runs on its own v, and a frame without a
-usable measurement coasts on them, for ``coast_max_m`` of commanded motion), so an open-loop
-command differs from the one a closed loop gives where the log's motion is not the command's.
+``switch_confirm_increments``, count frames). A frame without a usable measurement coasts, for
+``coast_max_m``, on the log's own wheel odometry (``/odom``) where it has one: what the robot
+measured of its motion between the frames, as the closed loop's odometry is. Otherwise the
+controller knows only its own commands (the filtered epipole is predicted with them, the
+``ramp`` distance runs on its own v, and without odometry the coast runs on them), so an
+open-loop command differs from the one a closed loop gives where the log's motion is not the
+command's.
 Key recovery and relocalising after a loss are the closed loop's (:mod:`~visnav_cli.evaluation.replay`).
 The log's poses, when it has some, are used for the metrics only (:func:`pose_metrics`), never
 fed back; the ``oracle`` distance, which would feed them back, is refused.
@@ -33,6 +36,7 @@ from itertools import chain, islice
 import numpy as np
 
 from visnav_cli.control import supervisor
+from visnav_cli.control.coast import OdometryStep
 from visnav_cli.control.supervisor import ControllerConfig
 from visnav_cli.errors import CameraError, ConfigError, McapError
 from visnav_cli.evaluation.metrics import key_arc_lengths_on, project_in_windows, summarize
@@ -184,6 +188,15 @@ def _share(flags: np.ndarray) -> float:
     return float(np.mean(flags)) if flags.size else math.nan
 
 
+def odometry_step(odometry: PoseTable, from_ns: int, to_ns: int) -> OdometryStep | None:
+    """The odometry's motion from ``from_ns`` to ``to_ns``: the way along the heading at the
+    start (the unicycle (1) heads (-sin phi, cos phi)) and the turn; None outside its stamps."""
+    (x0, z0, phi0), (x1, z1, phi1) = poses_at(np.array([from_ns, to_ns]), *odometry)
+    if not np.all(np.isfinite([x0, z0, phi0, x1, z1, phi1])):
+        return None
+    return OdometryStep(float(-math.sin(phi0) * (x1 - x0) + math.cos(phi0) * (z1 - z0)), float(phi1 - phi0))
+
+
 def evaluate_frames(
     memory: VisualMemory,
     frames: Iterable[Frame],
@@ -195,6 +208,7 @@ def evaluate_frames(
     pose_source: str = "",
     omega_max: float = RobotConfig().omega_max,
     progress: Callable[[int], None] | None = None,
+    odometry: PoseTable | None = None,
 ) -> OpenLoopResult:
     """Evaluate ``memory`` open loop on ``frames`` (a repeat run's images, in time order).
 
@@ -203,7 +217,10 @@ def evaluate_frames(
     ``poses``: the log's pose table (stamps_ns (K,), poses (K, 3) paper frame, phi continuous),
     named by ``pose_source``, for the metrics; ``path``: the taught path the offsets are measured
     from (None: the polyline through the memory's key poses, true else odometry); commands
-    saturate at ``omega_max``. ``progress(1)`` after every frame.
+    saturate at ``omega_max``. ``progress(1)`` after every frame. ``odometry``: the log's wheel
+    odometry (stamps_ns (K,), poses (K, 3), phi continuous) that a frame without a usable
+    measurement coasts on (:func:`odometry_step`; None, or frames outside it: the commands);
+    never the true poses.
 
     Raises ConfigError for a points-mode memory or the ``oracle`` distance, McapError for fewer
     than 2 frames or stamps that do not increase, CameraError for images of another size than the
@@ -232,7 +249,7 @@ def evaluate_frames(
     camera = memory.camera
     recorder, last = StepRecorder(), LastUsable()
     state = supervisor.initial_state()
-    first_ns = previous_ns = head[0].stamp_ns
+    first_ns = previous_ns = before_ns = head[0].stamp_ns
     status = "ended"
     for k, frame in enumerate(chain(head, frames)):
         if frame.gray.shape != (camera.height, camera.width):
@@ -247,7 +264,9 @@ def evaluate_frames(
         if k == 0:  # where along the path? from the first view alone
             state = supervisor.initial_state(localise(frontend, view, memory, ransac_rng)[0])
         m = measure(frontend, view, memory.keys[state.key_index], c.kind, ransac_rng)
-        state, command, tel = supervisor.step(state, m, profile, c, omega_max=omega_max)
+        moved = None if odometry is None or k == 0 else odometry_step(odometry, before_ns, frame.stamp_ns)
+        state, command, tel = supervisor.step(state, m, profile, c, omega_max=omega_max, odometry=moved)
+        before_ns = frame.stamp_ns
         recorder.append(step_row(frame.stamp_ns, (math.nan, math.nan, math.nan), command, tel, m))  # poses below
         last.update(tel, frame.stamp_ns - first_ns, m.n_inliers)
         if progress is not None:

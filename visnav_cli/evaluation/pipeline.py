@@ -658,6 +658,7 @@ def evaluate_log(
             path=taught,
             pose_source=source,
             progress=advance,
+            odometry=log.odom,  # the robot's own wheel odometry, never the truth
         )
     if memory.profile is None:
         p, how = default_profile_config(memory)
