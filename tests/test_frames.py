@@ -18,6 +18,7 @@ from visnav_cli.frames import (
     quaternion_to_matrix,
     quaternion_to_yaw,
     ros2paper_xy,
+    rotation_angle_rad,
     world2key_pose,
     yaw_to_quaternion,
 )
@@ -158,3 +159,11 @@ def test_rotation_quaternion_round_trip(a: float, b: float, c: float) -> None:
     assert q[3] >= 0 and np.isclose(np.linalg.norm(q), 1.0)
     assert np.allclose(quaternion_to_matrix(q), rotation, atol=1e-12)
     assert np.allclose(quaternion_to_matrix(2.0 * q), rotation, atol=1e-12)  # any norm
+
+
+@given(st.floats(0.0, 3.1), st.floats(-1.0, 1.0), st.floats(-1.0, 1.0), st.floats(0.1, 1.0))
+def test_the_rotation_angle_is_the_angle_turned_about_any_axis(angle, ax, ay, az):
+    axis = np.array([ax, ay, az]) / np.linalg.norm([ax, ay, az])
+    k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+    rotation = np.eye(3) + np.sin(angle) * k + (1.0 - np.cos(angle)) * k @ k  # Rodrigues
+    assert abs(rotation_angle_rad(rotation) - angle) < 1e-6

@@ -105,6 +105,11 @@ def quaternion_to_matrix(q_xyzw: npt.ArrayLike) -> np.ndarray:
     )
 
 
+def rotation_angle_rad(rotation: npt.ArrayLike) -> float:
+    """The angle (rad, in [0, pi]) a rotation matrix (3, 3) turns by: acos((trace - 1) / 2)."""
+    return math.acos(max(-1.0, min(1.0, (float(np.trace(np.asarray(rotation, dtype=float))) - 1.0) / 2.0)))
+
+
 def matrix_to_quaternion(rotation: npt.ArrayLike) -> np.ndarray:
     """Unit quaternion (4,) xyzw, w >= 0, of a rotation matrix (3, 3) (Shepperd's method: the
     largest of the four diagonal combinations first, for precision)."""

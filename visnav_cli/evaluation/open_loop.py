@@ -249,7 +249,7 @@ def evaluate_frames(
     camera = memory.camera
     recorder, last = StepRecorder(), LastUsable()
     state = supervisor.initial_state()
-    first_ns = previous_ns = before_ns = head[0].stamp_ns
+    first_ns = previous_ns = head[0].stamp_ns
     status = "ended"
     for k, frame in enumerate(chain(head, frames)):
         if frame.gray.shape != (camera.height, camera.width):
@@ -259,14 +259,13 @@ def evaluate_frames(
             )
         if k >= len(head) and frame.stamp_ns <= previous_ns:  # the head's are checked above
             raise McapError(f"the log's image stamps do not increase (image {k}): its images are not in time order")
+        moved = None if odometry is None or k == 0 else odometry_step(odometry, previous_ns, frame.stamp_ns)
         previous_ns = frame.stamp_ns
         view = frontend.view_from_image(frame.gray)
         if k == 0:  # where along the path? from the first view alone
             state = supervisor.initial_state(localise(frontend, view, memory, ransac_rng)[0])
         m = measure(frontend, view, memory.keys[state.key_index], c.kind, ransac_rng)
-        moved = None if odometry is None or k == 0 else odometry_step(odometry, before_ns, frame.stamp_ns)
         state, command, tel = supervisor.step(state, m, profile, c, omega_max=omega_max, odometry=moved)
-        before_ns = frame.stamp_ns
         recorder.append(step_row(frame.stamp_ns, (math.nan, math.nan, math.nan), command, tel, m))  # poses below
         last.update(tel, frame.stamp_ns - first_ns, m.n_inliers)
         if progress is not None:

@@ -45,6 +45,7 @@ from visnav_cli.evaluation.scenario import (
     run_scenario,
     scenario_world,
 )
+from visnav_cli.frames import rotation_angle_rad
 from visnav_cli.io.atomic import output_folder
 from visnav_cli.io.camera_files import MountSpec, load_camera, parse_camera, with_mount
 from visnav_cli.io.config import load
@@ -338,7 +339,7 @@ def warn_mount_change(
     if logged is None:
         return
     kept = mounting_of(memory.camera)
-    turn = np.degrees(np.arccos(np.clip((np.trace(kept.rotation.T @ logged.rotation) - 1.0) / 2.0, -1.0, 1.0)))
+    turn = math.degrees(rotation_angle_rad(kept.rotation.T @ logged.rotation))
     if turn > MOUNT_CHANGE_DEG:
         warn(
             f"{repeat}'s transforms mount the camera at {logged.describe()} (roll, pitch, yaw deg) but "

@@ -21,6 +21,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from visnav_cli.frames import rotation_angle_rad
 from visnav_cli.memory.visual_memory import VisualMemory
 from visnav_cli.vision.perception import Frontend
 
@@ -62,10 +63,6 @@ class MountEstimate:
         return ",".join(f"{round(v, 1) + 0.0:g}" for v in (self.roll_or_zero_deg, self.pitch_deg, self.yaw_deg))
 
 
-def _turn_rad(rotation: np.ndarray) -> float:
-    return math.acos(max(-1.0, min(1.0, (float(np.trace(rotation)) - 1.0) / 2.0)))
-
-
 def estimate_mount(memory: VisualMemory, rng: np.random.Generator) -> MountEstimate | None:
     """The roll of the memory's camera from its consecutive key pairs that turn, and the pitch
     and yaw of the forward axis (turned back by that roll) over its straight ones; None with
@@ -79,7 +76,7 @@ def estimate_mount(memory: VisualMemory, rng: np.random.Generator) -> MountEstim
         e = frontend.relate(key.view, ahead.view, rng).epipolar
         if e is None or e.e_c[2] <= 0:
             continue
-        r, turn = e.R_cur_from_target, _turn_rad(e.R_cur_from_target)
+        r, turn = e.R_cur_from_target, rotation_angle_rad(e.R_cur_from_target)
         if turn <= STRAIGHT_TURN_RAD:
             forward.append(e.e_c / np.linalg.norm(e.e_c))
         elif turn >= TURNING_RAD and odom_turn >= TURNING_RAD:
