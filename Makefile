@@ -9,7 +9,7 @@ export OPENBLAS_NUM_THREADS ?= 1
 MAKE_START := $(shell date +%s)
 elapsed = @echo "make $(1): $$(( $$(date +%s) - $(MAKE_START) )) s of wall time"
 
-.PHONY: help setup lock test test-portable lint demo evaluate bench performance study autonomy clean
+.PHONY: help setup lock test test-portable lint demo evaluate bench performance study autonomy equivalence clean
 .DEFAULT_GOAL := help
 
 help:
@@ -24,6 +24,7 @@ help:
 	@echo "make robustness  faults in the loop and the long run (make -j2 robustness), writes docs/robustness.md"
 	@echo "make study  the sensitivity study (configs/studies/sensitivity.yaml), writes docs/sensitivity.md"
 	@echo "make autonomy  the long-haul autonomy study (configs/studies/autonomy.yaml), writes docs/autonomy.md"
+	@echo "make equivalence  the sweeps of issue 29's equivalence rule, recorded in out/equivalence.json (tools/equivalence.py)"
 	@echo "make setup  create .venv and install visnav with its test extras, at the versions of requirements-lock.txt"
 	@echo "make lock   resolve pyproject.toml's ranges afresh into requirements-lock.txt"
 
@@ -110,6 +111,15 @@ performance: $(STAMP) datasets/paper-loop-teach.mcap
 
 include paper.mk
 include robustness.mk
+
+# The equivalence rule of a change that alters bits (issue 29, tools/equivalence.py): the sweeps it
+# compares, run by make paper's and make robustness's rules, recorded with the commit in
+# out/equivalence.json; tools/equivalence.py compare BEFORE.json AFTER.json prints the table.
+EQUIV_SWEEPS := $(foreach s,sim1-rtplus-noise sim1-rt-noise sim1-images-rtplus,$(PAPER_OUT)/sweeps/$(s)/sweep.json) \
+                $(filter $(ROBUST_OUT)/sweeps/images-%,$(ROBUST_SWEEPS))
+equivalence: $(EQUIV_SWEEPS) tools/equivalence.py
+	$(BIN)/python tools/equivalence.py record out -o out/equivalence.json
+	$(call elapsed,equivalence)
 
 clean:
 	rm -rf datasets/*.mcap out build
