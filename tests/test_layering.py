@@ -1,5 +1,5 @@
-"""The core (camera, vision, control, memory and the shared frames, arrays, errors and
-prefetch) imports neither the simulator, the evaluation, the I/O and CLI layers, nor typer, mcap or
+"""The core (camera, vision, control, memory and the shared frames, arrays, errors, compiled
+(numba's kernels) and prefetch) imports neither the simulator, the evaluation, the I/O and CLI layers, nor typer, mcap or
 yaml: it runs on a robot as it is. Inside it the arrows run one way: camera <- vision <- control <-
 memory."""
 
@@ -13,7 +13,7 @@ import pytest
 import visnav_cli
 
 PACKAGE = Path(visnav_cli.__file__).parent
-CORE = ("camera", "vision", "control", "memory", "arrays.py", "errors.py", "frames.py", "prefetch.py")
+CORE = ("camera", "vision", "control", "memory", "arrays.py", "compiled.py", "errors.py", "frames.py", "prefetch.py")
 FORBIDDEN = (
     "visnav_cli.sim",
     "visnav_cli.evaluation",

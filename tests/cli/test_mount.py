@@ -16,11 +16,12 @@ from typer.testing import CliRunner
 from tests.io.bag_logs import ROS2, teach_frames, teach_messages, write_bag
 from tests.io.mcap_logs import foxglove_protobuf
 from visnav_cli.camera.mounting import R_LEVEL, MountedCamera, Mounting
+from visnav_cli.camera.unified import UnifiedCamera
 from visnav_cli.cli.main import app
 from visnav_cli.frames import matrix_to_quaternion, quaternion_to_matrix
 from visnav_cli.io import mcap_write as mw
 from visnav_cli.io import ros_msgs
-from visnav_cli.io.camera_files import kalibr_text, parse_camera, read_camera
+from visnav_cli.io.camera_files import kalibr_text, parse_camera, read_camera, write_camera
 from visnav_cli.io.mcap_read import iter_messages
 from visnav_cli.io.mcap_summary import list_topics, read_attachments
 from visnav_cli.io.memory_file import open_teach_log, read_memory, teach_log_mounting
@@ -148,10 +149,21 @@ def test_a_log_whose_tf_static_misses_the_camera(tmp_path, small_camera, short_p
     assert "evaluated with the memory's mounting" in result.stderr and (tmp_path / "e.mcap").exists()
 
 
-def test_an_undeclared_tilt_is_warned_with_the_fix(tmp_path, small_camera):
+@pytest.fixture
+def sharp_camera(tmp_path: Path) -> Path:
+    """small_camera at twice the resolution (320x240, 0.3 deg per pixel): the mounting a memory's
+    keys show is measured to a fraction of a pixel, and through 160x120 the yaw of a 5.5 m straight
+    taught at 8 deg pitch and 3 deg yaw came out 1.7 to 3.8 deg over eight teach seeds (2.7 to 3.0
+    here)."""
+    path = tmp_path / "sharp-camera.yaml"
+    write_camera(UnifiedCamera(320, 240, 1.2, 180.0, 180.0, 159.5, 119.5), path)
+    return path
+
+
+def test_an_undeclared_tilt_is_warned_with_the_fix(tmp_path, sharp_camera):
     straight = tmp_path / "straight.yaml"
     straight.write_text("name: straight\nstart: [0.0, -3.0, 0.0]\nsegments:\n  - {kind: straight, length_m: 5.5}\n")
-    assert _teach(tmp_path, small_camera, straight, "--mount", "0,8,3").exit_code == 0
+    assert _teach(tmp_path, sharp_camera, straight, "--mount", "0,8,3").exit_code == 0
     log, memory = tmp_path / "teach.mcap", tmp_path / "memory.mcap"
     # declared level: the keys say otherwise, and the line gives the --mount that fits
     result = runner.invoke(app, ["build-memory", str(log), "--mount", "0,0,0", "-o", str(memory)])
@@ -167,13 +179,13 @@ def test_an_undeclared_tilt_is_warned_with_the_fix(tmp_path, small_camera):
     assert result.exit_code == 0 and "the memory's mounting is level" not in result.stderr
 
 
-def test_an_undeclared_roll_shows_on_a_bend(tmp_path, small_camera):
+def test_an_undeclared_roll_shows_on_a_bend(tmp_path, sharp_camera):
     bend = tmp_path / "bend.yaml"
     bend.write_text(
         "name: bend\nstart: [0.0, -3.0, 0.0]\nsegments:\n  - {kind: straight, length_m: 3.5}\n"
         "  - {kind: arc, radius_m: 1.5, angle_deg: 60}\n  - {kind: straight, length_m: 1.0}\n"
     )
-    assert _teach(tmp_path, small_camera, bend, "--mount", "6,8,3").exit_code == 0
+    assert _teach(tmp_path, sharp_camera, bend, "--mount", "6,8,3").exit_code == 0
     memory = tmp_path / "memory.mcap"
     result = runner.invoke(app, ["build-memory", str(tmp_path / "teach.mcap"), "--mount", "0,0,0", "-o", str(memory)])
     assert result.exit_code == 0, result.output

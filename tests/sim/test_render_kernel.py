@@ -24,15 +24,17 @@ from visnav_cli.io.camera_files import read_camera
 from visnav_cli.io.config import REPO_ROOT, load
 from visnav_cli.sim import render_kernel
 from visnav_cli.sim.paths import PathSpec, build_path
-from visnav_cli.sim.render import Renderer
+from visnav_cli.sim.render import Renderer, noise_bank
 from visnav_cli.sim.world import WorldSpec
 
 #: SHA-256 of the renders of :func:`test_the_renderer_gives_the_numpy_renderers_bytes`, made by
 #: the renderer before its loops were compiled (numpy and OpenCV only, commit db4fbbb, where
-#: OpenCV fused its multiply-adds). The kernels fuse them on every CPU, and the OpenCV calls left
-#: (remap, convertScaleAbs) gave these bytes too with OPENCV_CPU_DISABLE=AVX2,FMA3 and with
-#: AVX,AVX2,FMA3,AVX512F,AVX512-SKX,AVX512-CLX (SSE4.2 code only): no skip.
-NUMPY_RENDERER_DIGEST = "88ec8de63cecbbe402071f7967ddf710ede0fdb71a35269a5224e1362815ef5a"
+#: OpenCV fused its multiply-adds), plain and with gain (the pixel noise is a window of
+#: :func:`noise_bank` since, tested on its own). The kernels fuse them on every CPU, and the
+#: OpenCV calls left (remap, convertScaleAbs) gave these bytes too with
+#: OPENCV_CPU_DISABLE=AVX2,FMA3 and with AVX,AVX2,FMA3,AVX512F,AVX512-SKX,AVX512-CLX (SSE4.2 code
+#: only): no skip.
+NUMPY_RENDERER_DIGEST = "b0f40dad116f8e4c613a802e30eff7dbdf313edc95b7c4504ca58f637eb2b864"
 
 
 def _opencv_fuses() -> bool:
@@ -58,7 +60,7 @@ needs_opencv_fma = pytest.mark.skipif(
 @pytest.mark.numeric
 def test_the_renderer_gives_the_numpy_renderers_bytes():
     # Two worlds (the room has lidded boxes), a narrow and a wide camera, poses on and off the
-    # path; plain, with noise and gain, and with gain alone.
+    # path; plain and with gain.
     digest = hashlib.sha256()
     for world_name, path_name in (("paper-loop", "paper-loop"), ("room", "room-loop")):
         world = load(WorldSpec, REPO_ROOT / "configs" / "worlds" / f"{world_name}.yaml")
@@ -69,9 +71,32 @@ def test_the_renderer_gives_the_numpy_renderers_bytes():
             renderer = Renderer(world, read_camera(camera_name))
             for pose in poses:
                 digest.update(renderer.render(pose).tobytes())
-                digest.update(renderer.render(pose, gain=0.8, noise_std=2.0, rng=np.random.default_rng(1)).tobytes())
                 digest.update(renderer.render(pose, gain=1.3).tobytes())
     assert digest.hexdigest() == NUMPY_RENDERER_DIGEST
+
+
+def _bank_noise(seed: int, n_pixels: int) -> np.ndarray:
+    """The renderer's noise of a frame with ``default_rng(seed)``: the bank's window, signed (as
+    :func:`noise_window` picks it, written out here)."""
+    window = int(np.random.default_rng(seed).integers(2 * (2**20 + 1)))
+    return noise_bank(n_pixels)[window >> 1 :][:n_pixels] * np.float32(-1.0 if window & 1 else 1.0)
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_the_pixel_noise_is_the_window_of_the_bank_the_generator_picks(seed):
+    # numpy's clip(rint(float32(plain) * gain + window * sign * std)) at the valid pixels, the window
+    # and sign from one draw of the run's generator; the noise is Gaussian of that std per pixel.
+    world = load(WorldSpec, REPO_ROOT / "configs" / "worlds" / "paper-loop.yaml")
+    renderer = Renderer(world, read_camera("paper-sim"))
+    pose = (0.3, -0.2, 0.4)
+    plain = renderer.render(pose).ravel()[renderer._pixels]
+    noisy = renderer.render(pose, gain=0.8, noise_std=2.0, rng=np.random.default_rng(seed)).ravel()
+    noise = _bank_noise(seed, len(plain))
+    expected = np.clip(np.rint(plain.astype(np.float32) * np.float32(0.8) + noise * np.float32(2.0)), 0, 255)
+    np.testing.assert_array_equal(noisy[renderer._pixels], expected.astype(np.uint8))
+    assert noisy[np.setdiff1d(np.arange(noisy.size), renderer._pixels)].max() == 0  # outside the mask
+    assert abs(noise.mean()) < 0.01 and abs(noise.std() - 1.0) < 0.01
+    assert abs(np.corrcoef(noise[:-1], noise[1:])[0, 1]) < 0.01  # neighbours independent
 
 
 floats = st.floats(-1e3, 1e3, width=32)
@@ -141,7 +166,7 @@ def test_noise_keeps_numpys_precision_for_numpy_scalars():
     pose = (0.5, -1.0, 0.3)
     pixels = renderer._pixels
     values = renderer.render(pose).ravel()[pixels].astype(np.float32)
-    noise = np.random.default_rng(1).standard_normal(len(pixels), dtype=np.float32)
+    noise = _bank_noise(1, len(pixels))
     for gain, std in ((1.5 + 2**-30, 1e-30), (np.float64(1.5 + 2**-30), 1e-30), (0.8, np.float64(2.0 + 2**-40))):
         expected = np.zeros(renderer.camera.height * renderer.camera.width, np.uint8)
         expected[pixels] = np.clip(np.rint(values * gain + noise * std), 0, 255).astype(np.uint8)
@@ -259,13 +284,13 @@ def test_without_a_writable_cache_folder_the_kernels_compile_in_the_process(tmp_
     code = (
         "import numpy as np; from visnav_cli.io.camera_files import read_camera; "
         "from visnav_cli.io.config import load, resolve_preset; from visnav_cli.sim.world import WorldSpec; "
-        "from visnav_cli.sim.render import Renderer; "
+        "from visnav_cli.sim.render import Renderer, noise_bank; "
         "r = Renderer(load(WorldSpec, resolve_preset('room', 'worlds')), read_camera('paper-sim')); "
         f"np.save({str(tmp_path / 'image.npy')!r}, r.render((0.5, 0.0, 0.3)))"
     )
     env = {**os.environ, "NUMBA_CACHE_LOCATOR_CLASSES": "IPythonCacheLocator"}
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
     assert done.returncode == 0, done.stderr
-    assert done.stderr.count("numba has no writable folder to cache the renderer's compiled code") == 1
+    assert done.stderr.count("numba has no writable folder to cache visnav's compiled code") == 1
     renderer = Renderer(load(WorldSpec, REPO_ROOT / "configs" / "worlds" / "room.yaml"), read_camera("paper-sim"))
     np.testing.assert_array_equal(np.load(tmp_path / "image.npy"), renderer.render((0.5, 0.0, 0.3)))

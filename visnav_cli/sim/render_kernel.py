@@ -20,25 +20,21 @@ elsewhere OpenCV rounds the product first, and these kernels still give the fuse
 same on every machine. The transcendental functions (the segments' ``arctan2``, the slope
 keys' ``arctan``) and the crossings' ``argsort`` stay in numpy.
 
-Only the renderer imports this module, when it first renders: importing numba takes about
-0.3 s. The compiled code is cached on disk (numba's ``cache=True``, in ``__pycache__`` beside
-this file, or numba's user cache where that is not writable); the first call of a process
-loads it, or compiles it once per machine and numba version. ``bench/bench_render.py``
-measures both. Where neither folder is writable, each process compiles it (with a warning).
+Only the renderer imports this module, when it first renders; :func:`visnav_cli.compiled.compiled`
+caches the machine code on disk (``bench/bench_render.py`` measures compiling and loading it).
 """
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Callable
-from typing import Any, TypeVar, cast
+from typing import Any, cast
 
 import numpy as np
 from llvmlite import ir
-from numba import njit, types
+from numba import types
 from numba.extending import intrinsic
 
-from visnav_cli.errors import VisnavWarning
+from visnav_cli.compiled import compiled
 
 
 @intrinsic
@@ -57,29 +53,8 @@ def _fma32_intrinsic(typingctx: Any, a: Any, b: Any, c: Any) -> Any:
 #: ``fma(a, b, c)`` of three float32 values inside compiled code (numba passes typingctx itself).
 _fma32 = cast(Callable[[Any, Any, Any], Any], _fma32_intrinsic)
 
-F = TypeVar("F", bound=Callable[..., Any])
 
-
-def _compiled(function: F) -> F:
-    """``function`` compiled by numba (the GIL released, numpy's error model), its machine code
-    cached on disk; where numba finds no writable folder for the cache (a read-only install and
-    home), compiled in each process instead, with a :class:`~visnav_cli.errors.VisnavWarning`."""
-    options: dict[str, Any] = {"nogil": True, "error_model": "numpy"}
-    try:
-        return cast(F, njit(cache=True, **options)(function))
-    except RuntimeError as error:  # numba's "cannot cache function ...: no locator available"
-        if "no locator available" not in str(error):
-            raise
-        warnings.warn(
-            "numba has no writable folder to cache the renderer's compiled code in: it compiles it in "
-            "every process (about 6 s); set NUMBA_CACHE_DIR to a writable folder",
-            VisnavWarning,
-            stacklevel=1,  # this line for all the kernels: Python shows it once
-        )
-        return cast(F, njit(**options)(function))
-
-
-@_compiled
+@compiled
 def texture_coordinates(
     lengths: np.ndarray,
     runs: np.ndarray,
@@ -119,7 +94,7 @@ def texture_coordinates(
             i += 1
 
 
-@_compiled
+@compiled
 def scatter(
     values: np.ndarray, noise: np.ndarray, gain: float, std: float, pixels: np.ndarray, image: np.ndarray
 ) -> None:
@@ -144,7 +119,7 @@ def scatter(
         image[pixels[i]] = np.uint8(min(max(noisy, np.float32(0.0)), np.float32(255.0)))
 
 
-@_compiled
+@compiled
 def intervals(
     r: np.ndarray,
     wall: np.ndarray,
@@ -260,7 +235,7 @@ def intervals(
                 runs[4, out] = h - top[j] if j >= 0 else (h if mid > 0 else h - ceiling)
 
 
-@_compiled
+@compiled
 def run_lengths(
     breakpoints: np.ndarray, finite_keys: np.ndarray, pixel_keys: np.ndarray, bin_start: np.ndarray
 ) -> np.ndarray:
@@ -306,7 +281,7 @@ def run_lengths(
     return lengths
 
 
-@_compiled
+@compiled
 def ray_hits(
     first: np.ndarray,
     count: np.ndarray,
@@ -364,7 +339,7 @@ def ray_hits(
     return seg[:n], k_out[:n], r_out[:n], u_out[:n], den_out[:n], key[:n]
 
 
-@_compiled
+@compiled
 def nearest_hits(
     order: np.ndarray,
     seg: np.ndarray,
