@@ -5,9 +5,11 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 VISNAV := $(BIN)/visnav
 export OPENBLAS_NUM_THREADS ?= 1
-# When this make started: the batch targets end by printing their wall time ($(call elapsed,NAME)).
+# When this make started: the batch targets end by printing their wall time since then
+# ($(call elapsed,NAME)), against issue 29's target where there is one ($(call elapsed,NAME,SECONDS)).
 MAKE_START := $(shell date +%s)
-elapsed = @echo "make $(1): $$(( $$(date +%s) - $(MAKE_START) )) s of wall time"
+elapsed = @t=$$(( $$(date +%s) - $(MAKE_START) )); echo "make $(1): $$t s of wall time since this make started$(if $(2), \
+  (target <= $(2) s$(3): $$([ $$t -le $(2) ] && echo PASS || echo MISS)))"
 
 .PHONY: help setup lock test test-portable lint demo evaluate bench performance study autonomy equivalence clean
 .DEFAULT_GOAL := help
@@ -59,6 +61,7 @@ lock:
 # On every core (pytest-xdist); the tests share no files, each builds its scene in its own tmp_path.
 test: $(STAMP)
 	$(BIN)/python -m pytest -q -n auto
+	$(call elapsed,test,240)
 
 # The tests marked numeric (results through LAPACK/BLAS, OpenCV's SIMD code, numba kernels) once more
 # as a machine of another kind runs them: OpenBLAS's Sandybridge kernel, OpenCV without AVX2/FMA3.
@@ -139,4 +142,4 @@ AUTONOMY_JOBS ?= 2
 AUTONOMY_ARGS ?=
 autonomy: $(STAMP)
 	$(BIN)/python tools/autonomy.py configs/studies/autonomy.yaml -o out/autonomy -j $(AUTONOMY_JOBS) $(AUTONOMY_ARGS) --doc docs/autonomy.md
-	$(call elapsed,autonomy)
+	$(call elapsed,autonomy,3600)

@@ -59,7 +59,7 @@ $(eval $(call paper_figures,real,real-living-room))
 
 paper: $(PAPER_RUNS) $(PAPER_SWEEPED) $(PAPER_FIGURES) tools/paper_results.py
 	$(BIN)/python tools/paper_results.py $(PAPER_OUT) --figures docs/figures -o docs/results.md
-	$(call elapsed,paper)
+	$(call elapsed,paper,2700, for make -j2 paper robustness together)
 
 paper-clean:
 	rm -rf $(PAPER_OUT) docs/figures docs/results.md

@@ -24,7 +24,7 @@ $(ROBUST_OUT)/long-run.json: tools/long_run.py $(PAPER_DEPS) | $(STAMP)
 
 robustness: $(ROBUST_SWEEPS) $(ROBUST_OUT)/long-run.json tools/robustness_results.py
 	$(BIN)/python tools/robustness_results.py $(ROBUST_OUT) -o docs/robustness.md
-	$(call elapsed,robustness)
+	$(call elapsed,robustness,2700, for make -j2 paper robustness together)
 
 robustness-clean:
 	rm -rf $(ROBUST_OUT)
