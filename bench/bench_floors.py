@@ -1,11 +1,11 @@
 """The least time a figure of issue 14 can take with every output byte-identical: the time of the
 library calls whose bytes its outputs are made of, on their real inputs, against its target.
 
-An images-mode step's image is ``cv2.remap`` of the texture atlas plus the pixel noise (a window
-of a bank of draws made once, no call per frame: its per-pixel ``rng.standard_normal`` took
-3.1 ms of the render); its features come from ``cv2.cornerHarris``, their matches from the ZNCC
-products of ``cv2.gemm``, and the RANSAC's estimate from numpy's LAPACK calls (QR, SVD, solve,
-det; the BLAS products and the compiled scoring are not counted). Other code for any of them
+An images-mode step's image is ``cv2.remap`` of the texture atlas plus the pixel noise (16-bit
+draws that pick levels of the normal: not counted; ``rng.standard_normal`` per pixel took 3.1 ms of
+the render); its features come from ``cv2.cornerHarris``, their matches from the ZNCC products of
+``cv2.gemm``, and the RANSAC's estimate from numpy's LAPACK calls (SVD and det; the BLAS products
+and the compiled scoring and Gauss-Newton are not counted). Other code for any of them
 gives other bits, and every result downstream changes, unless it copies their arithmetic bit for
 bit (the copies of ``cv2.remap`` written so far were slower than the call).
 Each call is recorded while the real code runs (paper-loop world, fisheye 748x480, 30 poses
@@ -41,7 +41,7 @@ CALLS = {
     "remap": (cv2, "remap"),
     "cornerHarris": (cv2, "cornerHarris"),
     "gemm": (cv2, "gemm"),
-    **{f"linalg.{name}": (np.linalg, name) for name in ("qr", "svd", "solve", "det")},
+    **{f"linalg.{name}": (np.linalg, name) for name in ("svd", "det")},
 }
 
 

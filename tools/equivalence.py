@@ -15,12 +15,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-#: The sweeps of the rule: (make's output folder under out/, scenario).
+#: The sweeps of the rule under make paper's out/paper/sweeps/ (the faults' under out/robustness/).
 POINTS_AND_IMAGES = ("sim1-rtplus-noise", "sim1-rt-noise", "sim1-images-rtplus")
 #: How much worse a median may get: within 5 %.
 TOLERANCE = 1.05
@@ -52,6 +53,17 @@ def record(out: Path) -> dict:
     return {"commit": commit.stdout.strip() or "unknown", "rows": rows}
 
 
+def _within(before: float, after: float) -> bool:
+    """Whether ``after`` is within 5 % of ``before`` or better; two NaNs (no finite run either
+    time) are alike."""
+    return (math.isnan(before) and math.isnan(after)) or after <= TOLERANCE * before
+
+
+def _change(before: float, after: float, spec: str) -> str:
+    relative = f" ({after / before - 1:+.1%})" if before > 0 and math.isfinite(after) else ""
+    return f"{before:{spec}} -> {after:{spec}}{relative}"
+
+
 def compare(before: dict, after: dict) -> tuple[str, bool]:
     """The markdown table of the rule, row by row, and whether every row holds."""
     lines = [
@@ -62,24 +74,23 @@ def compare(before: dict, after: dict) -> tuple[str, bool]:
     ]
     ok_all = True
     previous = {row["scenario"]: row for row in before["rows"]}
+    for name in sorted(set(previous) - {row["scenario"] for row in after["rows"]}):
+        lines.append(f"| {name} | not in after | | | NOT RUN |")
+        ok_all = False
     for row in after["rows"]:
         old = previous.get(row["scenario"])
         if old is None or old["runs"] != row["runs"]:
             lines.append(f"| {row['scenario']} | not in before with {row['runs']} runs | | | NOT RUN |")
             ok_all = False
             continue
-        ok = (
-            row["completed"] >= old["completed"]
-            and row["rms_median_m"] <= TOLERANCE * old["rms_median_m"]
-            and row["domega_median"] <= TOLERANCE * old["domega_median"]
+        ok = row["completed"] >= old["completed"] and all(
+            _within(old[key], row[key]) for key in ("rms_median_m", "domega_median")
         )
         ok_all &= ok
         lines.append(
             f"| {row['scenario']} | {old['completed']}/{old['runs']} -> {row['completed']}/{row['runs']} "
-            f"| {100 * old['rms_median_m']:.2f} -> {100 * row['rms_median_m']:.2f} "
-            f"({row['rms_median_m'] / old['rms_median_m'] - 1:+.1%}) "
-            f"| {old['domega_median']:.4f} -> {row['domega_median']:.4f} "
-            f"({row['domega_median'] / old['domega_median'] - 1:+.1%}) | {'PASS' if ok else 'MISS'} |"
+            f"| {_change(100 * old['rms_median_m'], 100 * row['rms_median_m'], '.2f')} "
+            f"| {_change(old['domega_median'], row['domega_median'], '.4f')} | {'PASS' if ok else 'MISS'} |"
         )
     return "\n".join(lines), ok_all
 

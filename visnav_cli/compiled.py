@@ -8,6 +8,7 @@ process loads it, or compiles it once per machine and numba version.
 
 from __future__ import annotations
 
+import functools
 import warnings
 from collections.abc import Callable
 from typing import Any, TypeVar, cast
@@ -30,10 +31,15 @@ def compiled(function: F) -> F:
     except RuntimeError as error:  # numba's "cannot cache function ...: no locator available"
         if "no locator available" not in str(error):
             raise
-        warnings.warn(
-            "numba has no writable folder to cache visnav's compiled code in: it compiles it in "
-            "every process (a few seconds); set NUMBA_CACHE_DIR to a writable folder",
-            VisnavWarning,
-            stacklevel=1,  # this line for all the kernels: Python shows it once
-        )
+        _warn_no_cache()
         return cast(F, njit(**options)(function))
+
+
+@functools.cache  # once per process, for every kernel module (numba's import resets the warnings' registry)
+def _warn_no_cache() -> None:
+    warnings.warn(
+        "numba has no writable folder to cache visnav's compiled code in: it compiles it in "
+        "every process (a few seconds); set NUMBA_CACHE_DIR to a writable folder",
+        VisnavWarning,
+        stacklevel=3,
+    )

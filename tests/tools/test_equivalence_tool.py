@@ -73,3 +73,14 @@ def test_a_sweep_of_other_seeds_is_not_compared(tmp_path):
     before["rows"][0]["runs"] = 5
     table, ok = equivalence.compare(before, after)
     assert not ok and "| sim1-rtplus-noise | not in before with 20 runs | | | NOT RUN |" in table
+
+
+def test_a_sweep_missing_after_and_medians_without_runs(tmp_path):
+    _sweeps(tmp_path / "before", rms=float("nan"))
+    _sweeps(tmp_path / "after", rms=float("nan"))
+    before, after = equivalence.record(tmp_path / "before"), equivalence.record(tmp_path / "after")
+    table, ok = equivalence.compare(before, after)
+    assert ok and "| nan -> nan |" in table  # no finite run either time: alike
+    after["rows"].pop(0)
+    table, ok = equivalence.compare(before, after)
+    assert not ok and "| sim1-rtplus-noise | not in after | | | NOT RUN |" in table

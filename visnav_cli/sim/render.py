@@ -21,6 +21,7 @@ Poses are (x, z, phi) on the ground (method.md section 1); the camera sits
 from __future__ import annotations
 
 import functools
+import statistics
 from collections.abc import Iterable
 from typing import cast
 
@@ -41,27 +42,26 @@ _BINS_PER_PIXEL = 3.0
 _DEFAULT_LAYERS = 4
 #: Width of the remap maps; cv2.remap needs sides < 32767.
 _MAP_WIDTH = 1024
-#: The pixel noise's bank (see :func:`noise_bank`): its seed and how many windows it holds.
-_NOISE_BANK_SEED, _NOISE_BANK_WINDOWS = 0x5EED_B4E7, 1 << 20
+#: The pixel noise's draws (:func:`pixel_noise`): equiprobable levels of the standard normal.
+_NOISE_LEVELS = 1 << 16
 
 
-@functools.lru_cache(maxsize=4)
-def noise_bank(n_pixels: int) -> np.ndarray:
-    """(n_pixels + 2**20,) float32 standard normal draws, the same for every run and process: the
-    pixel noise of one frame is the window of ``n_pixels`` at an offset that frame draws from the
-    run's generator, times a random sign (2**21 fields of independent draws, each pixel's noise
-    independent of its neighbours'). Drawing 280,000 normals per frame took 3 ms, half the render;
-    the bank costs one draw of that size plus 2**20 once per process and image size."""
-    bank = np.random.default_rng(_NOISE_BANK_SEED).standard_normal(n_pixels + _NOISE_BANK_WINDOWS, dtype=np.float32)
-    bank.flags.writeable = False
-    return bank
+@functools.cache
+def _normal_levels() -> np.ndarray:
+    """(65536,) float32 quantiles of the standard normal at (i + 0.5) / 65536."""
+    inv_cdf = statistics.NormalDist().inv_cdf
+    return np.array([inv_cdf((i + 0.5) / _NOISE_LEVELS) for i in range(_NOISE_LEVELS)], np.float32)
 
 
-def noise_window(n_pixels: int, rng: np.random.Generator) -> tuple[np.ndarray, float]:
-    """A frame's pixel noise: the window of :func:`noise_bank` at the offset that one draw of
-    ``rng`` picks, (n_pixels,) float32 read-only, and its sign (+-1.0)."""
-    draw = int(rng.integers(2 * (_NOISE_BANK_WINDOWS + 1)))
-    return noise_bank(n_pixels)[draw >> 1 :][:n_pixels], -1.0 if draw & 1 else 1.0
+def pixel_noise(n_pixels: int, rng: np.random.Generator) -> np.ndarray:
+    """(n_pixels,) float32 standard normal noise, one independent draw of ``rng`` per pixel.
+
+    Each draw is a uniform 16-bit integer that picks one of 65536 equiprobable levels of the
+    standard normal (its quantiles at (i + 0.5) / 65536): the normal quantised far below the grey
+    level the image is rounded to, its tails cut at 4.3 sigma. ``rng.standard_normal`` per pixel
+    took 3.1 ms for the fisheye's 280,000 pixels, half the render; this takes about a fifth.
+    """
+    return _normal_levels()[rng.integers(0, _NOISE_LEVELS, size=n_pixels, dtype=np.uint16)]
 
 
 def _slope_key(t: np.ndarray) -> np.ndarray:
@@ -274,8 +274,8 @@ class Renderer:
         """The image seen from pose (x m, z m, phi rad), uint8 (H, W); 0 outside the mask.
 
         ``gain`` scales the intensities (exposure); ``noise_std`` > 0 adds Gaussian pixel
-        noise of that standard deviation (grey levels): a window of :func:`noise_bank` that
-        ``rng`` picks (one draw per frame). Values saturate.
+        noise of that standard deviation (grey levels), :func:`pixel_noise` of ``rng``. Values
+        saturate.
 
         Raises:
             SimError: negative gain or noise, or noise without a generator.
@@ -307,8 +307,7 @@ class Renderer:
         noise = np.empty(0, np.float32)
         if noise_std > 0:  # one standard normal per valid pixel, in the renderer's pixel order
             assert rng is not None  # checked above
-            noise, sign = noise_window(self._n_pixels, rng)
-            noise_std = sign * noise_std
+            noise = pixel_noise(self._n_pixels, rng)
         elif gain != 1.0:
             values = cv2.convertScaleAbs(values, alpha=gain).ravel()
         image = np.zeros(self.camera.height * self.camera.width, dtype=np.uint8)

@@ -70,8 +70,7 @@ _PARALLAX_PER_RESIDUAL = math.sqrt(2.0 * math.log(2.0)) / 0.6744897501960817
 #: Gauss-Newton of the planar refinement: at most this many iterations, a tiny damping (keeps
 #: the 2x2 system solvable) and the step that ends it (rad).
 _GN_ITERATIONS, _GN_DAMPING, _GN_TOLERANCE_RAD = 8, 1e-12, 1e-7
-#: RANSAC draws its first min_hypotheses at once, then batches of this many (one batched QR and
-#: score each).
+#: RANSAC draws its first min_hypotheses at once, then batches of this many.
 _RANSAC_BATCH = 50
 #: A unit epipole closer than this to the y axis has no x / z ratio (vertical motion).
 _VERTICAL_EPIPOLE = 1e-9
@@ -188,18 +187,16 @@ def estimate_epipolar(
     # (truncated quadratic) cost; it stops once the best hypothesis's inlier ratio w makes a
     # further all-inlier sample unlikely to be missed, log(1 - confidence) / log(1 - w^m)
     # hypotheses, or at n_hypotheses.
-    best_cost, best_E, drawn, needed = np.inf, None, 0, float(n_hypotheses)
+    best_cost, inliers, drawn, needed = np.inf, None, 0, float(n_hypotheses)
     while drawn < min(max(needed, min_hypotheses), n_hypotheses):
         count = min(_RANSAC_BATCH if drawn else min_hypotheses, n_hypotheses - drawn)
-        cost, E_batch = model.best(_sample_subsets(len(xc), m, count, rng), threshold_rad, best_cost)
-        if E_batch is not None:
-            best_cost, best_E = cost, E_batch
-            inlier_ratio = np.count_nonzero(model.residuals(best_E) < threshold_rad) / len(xc)
-            needed = _hypotheses_needed(inlier_ratio, m, confidence)
+        better = model.best(_sample_subsets(len(xc), m, count, rng), threshold_rad, best_cost)
+        if better is not None:
+            best_cost, inliers = better
+            needed = _hypotheses_needed(np.count_nonzero(inliers) / len(xc), m, confidence)
         drawn += count
-    if best_E is None:  # every sample's rows left a null space of two or more dimensions
+    if inliers is None:  # every sample's rows left a null space of two or more dimensions
         raise _degenerate(estimator)
-    inliers = model.residuals(best_E) < threshold_rad
 
     # Local optimisation: least-squares refits on the inliers and re-scores, until the inliers settle.
     for _ in range(_MAX_REFITS):
@@ -409,21 +406,15 @@ def _denoised(parallax_rad: float, median_residual_rad: float) -> float:
     return math.sqrt(max(parallax_rad * parallax_rad - noise * noise, 0.0))
 
 
-def _planar_entries(theta: float, phi: float) -> np.ndarray:
-    """(4,) the entries (a, b, c, d) = (E01, E10, E12, E21) of the planar E = [t]x R,
-    t = (sin theta, 0, cos theta), R the rotation of :func:`_planar_rotation` by phi."""
-    st, ct, sp, cp = math.sin(theta), math.cos(theta), math.sin(phi), math.cos(phi)
-    return np.array([-ct, ct * cp + st * sp, ct * sp - st * cp, st])
-
-
 class _Model(Protocol):
     """An estimator's RANSAC over the matches: its design rows (N, k) of ``A x = 0``, the best
     hypothesis of a batch of minimal samples and the residuals of an E."""
 
     design: np.ndarray
 
-    def best(self, samples: np.ndarray, threshold_rad: float, best_cost: float) -> tuple[float, np.ndarray | None]:
-        """The lowest MSAC cost of the samples' hypotheses and its E (3, 3) if below ``best_cost``."""
+    def best(self, samples: np.ndarray, threshold_rad: float, best_cost: float) -> tuple[float, np.ndarray] | None:
+        """The lowest MSAC cost of the samples' hypotheses and its inliers (N,) bool, if below
+        ``best_cost`` (else None)."""
         ...
 
     def residuals(self, E: np.ndarray) -> np.ndarray:
@@ -443,12 +434,14 @@ class _PlanarModel:
         self._quad_t = np.stack([xt[:, 1] ** 2, xt[:, 0] ** 2, xt[:, 0] * xt[:, 2], xt[:, 2] ** 2], axis=1)
         self._quad_c = np.stack([xc[:, 1] ** 2, xc[:, 0] ** 2, xc[:, 0] * xc[:, 2], xc[:, 2] ** 2], axis=1)
 
-    def best(self, samples: np.ndarray, threshold_rad: float, best_cost: float) -> tuple[float, np.ndarray | None]:
+    def best(self, samples: np.ndarray, threshold_rad: float, best_cost: float) -> tuple[float, np.ndarray] | None:
         entries = np.empty(4)
         cost = self._kernel.best_hypothesis(
             self.design, self._quad_t, self._quad_c, samples, threshold_rad, best_cost, entries
         )
-        return (cost, _to_essential(entries[None], "planar")[0]) if cost < best_cost else (best_cost, None)
+        if not cost < best_cost:
+            return None
+        return cost, self._kernel.residuals(self.design, self._quad_t, self._quad_c, entries) < threshold_rad
 
     def residuals(self, E: np.ndarray) -> np.ndarray:
         entries = np.ascontiguousarray(E.reshape(9)[_PLANAR_ENTRIES])
@@ -475,7 +468,7 @@ class _PlanarModel:
             _GN_TOLERANCE_RAD,
         )
         refined = np.zeros(9)
-        refined[_PLANAR_ENTRIES] = _planar_entries(theta, phi)
+        refined[_PLANAR_ENTRIES] = self._kernel.planar_entries(theta, phi)[0]
         return refined.reshape(3, 3) / np.linalg.norm(refined)
 
 
@@ -488,14 +481,14 @@ class _LinearModel:
         self._terms32 = tuple(term.astype(np.float32) for term in self._terms)
         self.design = self._terms[0]
 
-    def best(self, samples: np.ndarray, threshold_rad: float, best_cost: float) -> tuple[float, np.ndarray | None]:
+    def best(self, samples: np.ndarray, threshold_rad: float, best_cost: float) -> tuple[float, np.ndarray] | None:
         q, _ = np.linalg.qr(self.design[samples].transpose(0, 2, 1), mode="complete")
-        E = _to_essential(q[:, :, -1], "eight-point")
-        clipped = _residuals(self._terms32, E.astype(np.float32))
-        np.minimum(clipped, np.float32(threshold_rad), out=clipped)
+        clipped = _residuals(self._terms32, _to_essential(q[:, :, -1], "eight-point").astype(np.float32))
+        limit = np.float32(threshold_rad)
+        np.minimum(clipped, limit, out=clipped)
         cost = np.einsum("nh,nh->h", clipped, clipped)
         best = int(np.argmin(cost))
-        return (float(cost[best]), E[best]) if cost[best] < best_cost else (best_cost, None)
+        return (float(cost[best]), clipped[:, best] < limit) if cost[best] < best_cost else None
 
     def residuals(self, E: np.ndarray) -> np.ndarray:
         return _residuals(self._terms, E[None])[:, 0]

@@ -32,12 +32,17 @@ from visnav_cli.compiled import compiled
 
 #: The smallest squared norm of an epipolar line (keeps a bearing on the epipole finite).
 _TINY = float(np.finfo(np.float64).tiny)
+#: A sample's rows span less than 3 dimensions when their volume is below this share of the
+#: product of their lengths (1 for orthogonal rows): its minors are then rounding, not an E.
+_DEGENERATE_VOLUME = 1e-12
 
 
 @compiled
 def _null_vector(rows: np.ndarray, out: np.ndarray) -> float:
     """The null vector of a (3, 4) matrix into ``out`` (4,), unit length: its signed 3x3 minors
-    (the 4-D cross product of the rows). Returns the norm before scaling (0: rank below 3)."""
+    (the 4-D cross product of the rows). Returns the norm before scaling, the rows' 3-volume: 0
+    where it is below :data:`_DEGENERATE_VOLUME` of the product of the rows' norms (rank below 3:
+    no E, and the minors are rounding)."""
     norm2 = 0.0
     for j in range(4):
         c0, c1, c2 = (1, 2, 3) if j == 0 else (0, 2, 3) if j == 1 else (0, 1, 3) if j == 2 else (0, 1, 2)
@@ -49,9 +54,13 @@ def _null_vector(rows: np.ndarray, out: np.ndarray) -> float:
         out[j] = -minor if j % 2 else minor
         norm2 += minor * minor
     norm = math.sqrt(norm2)
-    if norm > 0.0:
-        for j in range(4):
-            out[j] /= norm
+    lengths = 1.0
+    for k in range(3):
+        lengths *= math.sqrt(rows[k, 0] ** 2 + rows[k, 1] ** 2 + rows[k, 2] ** 2 + rows[k, 3] ** 2)
+    if not norm > _DEGENERATE_VOLUME * lengths:
+        return 0.0
+    for j in range(4):
+        out[j] /= norm
     return norm
 
 
@@ -116,9 +125,10 @@ def residuals(products: np.ndarray, quad_t: np.ndarray, quad_c: np.ndarray, e: n
 
 
 @compiled
-def _entries(theta: float, phi: float) -> np.ndarray:
-    """(3, 4) the entries (a, b, c, d) of the planar E = [t]x R, t = (sin theta, 0, cos theta), R
-    the yaw by phi (epipolar._planar_rotation's), and their derivatives by theta and by phi."""
+def planar_entries(theta: float, phi: float) -> np.ndarray:
+    """(3, 4) the entries (a, b, c, d) = (E01, E10, E12, E21) of the planar E = [t]x R,
+    t = (sin theta, 0, cos theta), R the yaw by phi (epipolar._planar_rotation's), and their
+    derivatives by theta and by phi."""
     st, ct, sp, cp = math.sin(theta), math.cos(theta), math.sin(phi), math.cos(phi)
     out = np.empty((3, 4))
     out[0, 0], out[0, 1], out[0, 2], out[0, 3] = -ct, ct * cp + st * sp, ct * sp - st * cp, st
@@ -133,7 +143,7 @@ def _normal_equations(
 ) -> tuple[float, float, float, float, float, float]:
     """Gauss-Newton's ``J^T J`` (its 00, 01, 11 entries), ``J^T r`` and ``r^T r`` of the signed
     residuals ``alg (1 / |E Xt| + 1 / |E^T Xc|) / 2`` at (theta, phi)."""
-    entries = _entries(theta, phi)
+    entries = planar_entries(theta, phi)
     a, b, c, d = entries[0, 0], entries[0, 1], entries[0, 2], entries[0, 3]
     w_t = np.array([a * a + d * d, b * b, 2.0 * b * c, c * c])
     w_c = np.array([b * b + c * c, a * a, 2.0 * a * d, d * d])
@@ -167,7 +177,7 @@ def _normal_equations(
             dn2_t1 += q_t * dw_t[1, j]
             dn2_c0 += q_c * dw_c[0, j]
             dn2_c1 += q_c * dw_c[1, j]
-        inv_t, inv_c = 1.0 / math.sqrt(n2_t), 1.0 / math.sqrt(n2_c)
+        inv_t, inv_c = 1.0 / math.sqrt(max(n2_t, _TINY)), 1.0 / math.sqrt(max(n2_c, _TINY))
         scale = inv_t + inv_c
         inv_t3, inv_c3 = inv_t * inv_t * inv_t, inv_c * inv_c * inv_c
         r = 0.5 * alg * scale
