@@ -157,17 +157,19 @@ def test_scatter_adds_numpys_noise(seed, gain, std):
     rng = np.random.default_rng(seed)
     values = rng.integers(0, 256, 500).astype(np.uint8)
     pixels = rng.permutation(800)[:500].astype(np.int64)
-    noise = rng.standard_normal(500, dtype=np.float32)
+    levels = rng.standard_normal(1000, dtype=np.float32)
+    draws = rng.integers(0, 1000, 500).astype(np.uint16)
     expected = np.zeros(800, np.uint8)
     for kind in (np.float32, np.float64):  # the scalars' type sets the precision, as in numpy
         noisy = np.zeros(800, np.uint8)
-        render_kernel.scatter(values, noise, kind(gain), kind(std), pixels, noisy)
+        render_kernel.scatter(values, levels, draws, kind(gain), kind(std), pixels, noisy)
+        noise = levels[draws]
         expected[pixels] = np.clip(np.rint(values.astype(np.float32) * kind(gain) + noise * kind(std)), 0, 255).astype(
             np.uint8
         )
         np.testing.assert_array_equal(noisy, expected)
     plain = np.zeros(800, np.uint8)
-    render_kernel.scatter(values, np.empty(0, np.float32), np.float32(gain), np.float32(std), pixels, plain)
+    render_kernel.scatter(values, levels, np.empty(0, np.uint16), np.float32(gain), np.float32(std), pixels, plain)
     expected[pixels] = values
     np.testing.assert_array_equal(plain, expected)
 

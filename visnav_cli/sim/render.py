@@ -47,10 +47,18 @@ _NOISE_LEVELS = 1 << 16
 
 
 @functools.cache
-def _normal_levels() -> np.ndarray:
-    """(65536,) float32 quantiles of the standard normal at (i + 0.5) / 65536."""
+def normal_levels() -> np.ndarray:
+    """(65536,) float32 quantiles of the standard normal at (i + 0.5) / 65536, read-only."""
     inv_cdf = statistics.NormalDist().inv_cdf
-    return np.array([inv_cdf((i + 0.5) / _NOISE_LEVELS) for i in range(_NOISE_LEVELS)], np.float32)
+    levels = np.array([inv_cdf((i + 0.5) / _NOISE_LEVELS) for i in range(_NOISE_LEVELS)], np.float32)
+    levels.flags.writeable = False
+    return levels
+
+
+def noise_draws(n_pixels: int, rng: np.random.Generator) -> np.ndarray:
+    """(n_pixels,) uint16: one independent draw of ``rng`` per pixel, the index of its noise's level
+    in :func:`normal_levels` (see :func:`pixel_noise`)."""
+    return rng.integers(0, _NOISE_LEVELS, size=n_pixels, dtype=np.uint16)
 
 
 def pixel_noise(n_pixels: int, rng: np.random.Generator) -> np.ndarray:
@@ -59,9 +67,11 @@ def pixel_noise(n_pixels: int, rng: np.random.Generator) -> np.ndarray:
     Each draw is a uniform 16-bit integer that picks one of 65536 equiprobable levels of the
     standard normal (its quantiles at (i + 0.5) / 65536): the normal quantised far below the grey
     level the image is rounded to, its tails cut at 4.3 sigma. ``rng.standard_normal`` per pixel
-    took 3.1 ms for the fisheye's 280,000 pixels, half the render; this takes about a fifth.
+    took 3.1 ms for the fisheye's 280,000 pixels, half the render; this takes about a fifth (the
+    renderer looks the levels up as it writes the image).
     """
-    return _normal_levels()[rng.integers(0, _NOISE_LEVELS, size=n_pixels, dtype=np.uint16)]
+    noise: np.ndarray = normal_levels()[noise_draws(n_pixels, rng)]
+    return noise
 
 
 def _slope_key(t: np.ndarray) -> np.ndarray:
@@ -304,17 +314,17 @@ class Renderer:
             map_v.ravel(),
         )
         values = cv2.remap(self._atlas.image, map_u, map_v, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT).ravel()
-        noise = np.empty(0, np.float32)
-        if noise_std > 0:  # one standard normal per valid pixel, in the renderer's pixel order
+        draws = np.empty(0, np.uint16)
+        if noise_std > 0:  # pixel_noise, one draw per valid pixel in the renderer's pixel order
             assert rng is not None  # checked above
-            noise = pixel_noise(self._n_pixels, rng)
+            draws = noise_draws(self._n_pixels, rng)
         elif gain != 1.0:
             values = cv2.convertScaleAbs(values, alpha=gain).ravel()
         image = np.zeros(self.camera.height * self.camera.width, dtype=np.uint8)
         # numpy's precision for float32 grey levels times the gain plus noise times the std: float32
         # for Python numbers, float64 where either is a numpy float64 (or integer).
         gain_t, std_t = (np.result_type(np.float32, v).type(v) for v in (gain, noise_std))
-        render_kernel.scatter(values[: self._n_pixels], noise, gain_t, std_t, self._pixels, image)
+        render_kernel.scatter(values[: self._n_pixels], normal_levels(), draws, gain_t, std_t, self._pixels, image)
         return image.reshape(self.camera.height, self.camera.width)
 
 
