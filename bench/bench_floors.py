@@ -1,13 +1,12 @@
 """The least time a figure of issue 14 can take with every output byte-identical: the time of the
 library calls whose bytes its outputs are made of, on their real inputs, against its target.
 
-An images-mode step's image is ``cv2.remap`` of the texture atlas plus the pixel noise (16-bit
-draws that pick levels of the normal: not counted; ``rng.standard_normal`` per pixel took 3.1 ms of
-the render); its features come from ``cv2.cornerHarris``, their matches from the ZNCC products of
-``cv2.gemm``, and the RANSAC's estimate from numpy's LAPACK calls (SVD and det; the BLAS products
-and the compiled scoring and Gauss-Newton are not counted). Other code for any of them
-gives other bits, and every result downstream changes, unless it copies their arithmetic bit for
-bit (the copies of ``cv2.remap`` written so far were slower than the call).
+An images-mode step's image is ``cv2.remap`` of the texture atlas plus the pixel noise of
+``rng.standard_normal``; its features come from ``cv2.cornerHarris``, their matches from the ZNCC
+products of ``cv2.gemm``, and the RANSAC's estimate from numpy's LAPACK calls (QR, SVD, solve,
+det; the BLAS products are not counted). Other code for any of them gives other bits, and every
+result downstream changes, unless it copies their arithmetic bit for bit (the copies of
+``cv2.remap`` and of the noise draw written so far were slower than the calls).
 Each call is recorded while the real code runs (paper-loop world, fisheye 748x480, 30 poses
 around the path, each related to a view 0.8 m ahead as to its next key), then timed alone
 (median per frame). A floor beyond its target means the target cannot be met while these calls
@@ -25,6 +24,7 @@ import cv2
 import numpy as np
 from targets import one_thread
 
+from visnav_cli.camera.model import lifted_pixels
 from visnav_cli.io.camera_files import read_camera
 from visnav_cli.io.config import REPO_ROOT, load
 from visnav_cli.io.mcap_write import encode_gray
@@ -41,7 +41,7 @@ CALLS = {
     "remap": (cv2, "remap"),
     "cornerHarris": (cv2, "cornerHarris"),
     "gemm": (cv2, "gemm"),
-    **{f"linalg.{name}": (np.linalg, name) for name in ("svd", "det")},
+    **{f"linalg.{name}": (np.linalg, name) for name in ("qr", "svd", "solve", "det")},
 }
 
 
@@ -95,6 +95,7 @@ def main() -> None:
     path = build_path(load(PathSpec, REPO_ROOT / "configs" / "paths" / "paper-loop.yaml"))
     camera = read_camera("fisheye-748x480")
     renderer, frontend = Renderer(world, camera), Frontend(camera)
+    n_pixels = int(np.count_nonzero(lifted_pixels(camera)[1]))  # the renderer draws noise for these
     s = np.linspace(0.0, path.length_m - AHEAD_M, FRAMES, endpoint=False)
     rng = np.random.default_rng(0)
     frames = []  # per frame: {name: ms}
@@ -110,6 +111,7 @@ def main() -> None:
         frames.append(
             {
                 "remap": timed_ms(render_calls["remap"]),
+                "noise": timed_ms([(rng.standard_normal, (n_pixels,), {"dtype": np.float32})]),
                 "cornerHarris": timed_ms(perception_calls["cornerHarris"]),
                 "gemm": timed_ms(perception_calls["gemm"]),
                 "LAPACK": timed_ms([c for name, cs in perception_calls.items() if "linalg" in name for c in cs]),
@@ -121,7 +123,7 @@ def main() -> None:
         f"floors: fisheye {camera.width}x{camera.height}, {FRAMES} poses of the paper-loop, each related to a view "
         f"{AHEAD_M} m ahead; per frame (median ms): " + ", ".join(f"{k} {v:.2f}" for k, v in ms.items())
     )
-    render = {"cv2.remap": ms["remap"]}
+    render = {"cv2.remap": ms["remap"], "standard_normal": ms["noise"]}
     perception = {"cv2.cornerHarris": ms["cornerHarris"], "cv2.gemm": ms["gemm"], "LAPACK": ms["LAPACK"]}
     floor("images-mode render", render, "ms", 3.0)
     floor("images-mode control step", {**render, **perception}, "ms", 8.0)

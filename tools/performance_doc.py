@@ -148,10 +148,11 @@ with its load (from one run to the next by up to a factor of two), the ratios mu
 ## Floors: the least time with the same bytes
 
 What the library calls take whose bytes the outputs are made of (`bench/bench_floors.py`: the
-texture atlas's `cv2.remap`, `cv2.cornerHarris`, the ZNCC products' `cv2.gemm`, the RANSAC's
-LAPACK calls, the JPEG decoding), recorded while the real code runs and timed alone. Other code
-for any of them gives other bits, and every result downstream changes, unless it copies their
-arithmetic bit for bit (the copies of `cv2.remap` written so far were slower than the call). A floor beyond its target means the
+texture atlas's `cv2.remap` and the pixel noise's `rng.standard_normal`, `cv2.cornerHarris`, the
+ZNCC products' `cv2.gemm`, the RANSAC's LAPACK calls, the JPEG decoding), recorded while the real
+code runs and timed alone. Other code for any of them gives other bits, and every result
+downstream changes, unless it copies their arithmetic bit for bit (the copies of `cv2.remap` and
+of the noise draw written so far were slower than the calls). A floor beyond its target means the
 target cannot be met while these calls make the outputs' bytes; one within it bounds nothing (the
 rest of the time is our own code).
 

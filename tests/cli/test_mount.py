@@ -153,8 +153,8 @@ def test_a_log_whose_tf_static_misses_the_camera(tmp_path, small_camera, short_p
 def sharp_camera(tmp_path: Path) -> Path:
     """small_camera at twice the resolution (320x240, 0.3 deg per pixel): the mounting a memory's
     keys show is measured to a fraction of a pixel, and through 160x120 the yaw of a 5.5 m straight
-    taught at 8 deg pitch and 3 deg yaw came out 1.7 to 3.8 deg over eight teach seeds (2.7 to 3.0
-    here)."""
+    taught at 8 deg pitch and 3 deg yaw came out 2.1 to 3.8 deg over eight teach seeds (the first,
+    this test's, at 2.1: 0.1 deg inside its bound), 2.7 to 3.2 here."""
     path = tmp_path / "sharp-camera.yaml"
     write_camera(UnifiedCamera(320, 240, 1.2, 180.0, 180.0, 159.5, 119.5), path)
     return path

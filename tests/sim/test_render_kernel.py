@@ -9,11 +9,9 @@ OPENCV_CPU_DISABLE=AVX2,FMA3)."""
 from __future__ import annotations
 
 import hashlib
-import itertools
 import os
 import subprocess
 import sys
-from statistics import NormalDist
 
 import cv2
 import numba
@@ -26,17 +24,15 @@ from visnav_cli.io.camera_files import read_camera
 from visnav_cli.io.config import REPO_ROOT, load
 from visnav_cli.sim import render_kernel
 from visnav_cli.sim.paths import PathSpec, build_path
-from visnav_cli.sim.render import Renderer, pixel_noise
+from visnav_cli.sim.render import Renderer
 from visnav_cli.sim.world import WorldSpec
 
 #: SHA-256 of the renders of :func:`test_the_renderer_gives_the_numpy_renderers_bytes`, made by
 #: the renderer before its loops were compiled (numpy and OpenCV only, commit db4fbbb, where
-#: OpenCV fused its multiply-adds), plain and with gain (the pixel noise is drawn otherwise
-#: since, tested on its own). The kernels fuse them on every CPU, and the
-#: OpenCV calls left (remap, convertScaleAbs) gave these bytes too with
-#: OPENCV_CPU_DISABLE=AVX2,FMA3 and with AVX,AVX2,FMA3,AVX512F,AVX512-SKX,AVX512-CLX (SSE4.2 code
-#: only): no skip.
-NUMPY_RENDERER_DIGEST = "b0f40dad116f8e4c613a802e30eff7dbdf313edc95b7c4504ca58f637eb2b864"
+#: OpenCV fused its multiply-adds). The kernels fuse them on every CPU, and the OpenCV calls left
+#: (remap, convertScaleAbs) gave these bytes too with OPENCV_CPU_DISABLE=AVX2,FMA3 and with
+#: AVX,AVX2,FMA3,AVX512F,AVX512-SKX,AVX512-CLX (SSE4.2 code only): no skip.
+NUMPY_RENDERER_DIGEST = "88ec8de63cecbbe402071f7967ddf710ede0fdb71a35269a5224e1362815ef5a"
 
 
 def _opencv_fuses() -> bool:
@@ -62,7 +58,7 @@ needs_opencv_fma = pytest.mark.skipif(
 @pytest.mark.numeric
 def test_the_renderer_gives_the_numpy_renderers_bytes():
     # Two worlds (the room has lidded boxes), a narrow and a wide camera, poses on and off the
-    # path; plain and with gain.
+    # path; plain, with noise and gain, and with gain alone.
     digest = hashlib.sha256()
     for world_name, path_name in (("paper-loop", "paper-loop"), ("room", "room-loop")):
         world = load(WorldSpec, REPO_ROOT / "configs" / "worlds" / f"{world_name}.yaml")
@@ -73,46 +69,9 @@ def test_the_renderer_gives_the_numpy_renderers_bytes():
             renderer = Renderer(world, read_camera(camera_name))
             for pose in poses:
                 digest.update(renderer.render(pose).tobytes())
+                digest.update(renderer.render(pose, gain=0.8, noise_std=2.0, rng=np.random.default_rng(1)).tobytes())
                 digest.update(renderer.render(pose, gain=1.3).tobytes())
     assert digest.hexdigest() == NUMPY_RENDERER_DIGEST
-
-
-def _frame_noise(seed: int, n_pixels: int) -> np.ndarray:
-    """The renderer's noise of a frame with ``default_rng(seed)``, written out: per pixel a 16-bit
-    integer drawn, the standard normal's quantile at (i + 0.5) / 65536."""
-    levels = np.array([NormalDist().inv_cdf((i + 0.5) / 65536) for i in range(65536)], np.float32)
-    return levels[np.random.default_rng(seed).integers(0, 65536, size=n_pixels, dtype=np.uint16)]
-
-
-@pytest.mark.parametrize("seed", [1, 2])
-def test_the_noisy_render_is_numpys_sum_of_the_plain_render_and_the_noise(seed):
-    # numpy's clip(rint(float32(plain) * gain + noise * std)) at the valid pixels, 0 outside.
-    world = load(WorldSpec, REPO_ROOT / "configs" / "worlds" / "paper-loop.yaml")
-    renderer = Renderer(world, read_camera("paper-sim"))
-    pose = (0.3, -0.2, 0.4)
-    plain = renderer.render(pose).ravel()[renderer._pixels]
-    noisy = renderer.render(pose, gain=0.8, noise_std=2.0, rng=np.random.default_rng(seed)).ravel()
-    noise = _frame_noise(seed, len(plain))
-    expected = np.clip(np.rint(plain.astype(np.float32) * np.float32(0.8) + noise * np.float32(2.0)), 0, 255)
-    np.testing.assert_array_equal(noisy[renderer._pixels], expected.astype(np.uint8))
-    assert noisy[np.setdiff1d(np.arange(noisy.size), renderer._pixels)].max() == 0  # outside the mask
-
-
-def test_the_pixel_noise_is_standard_normal_and_independent():
-    # frames of one run and of another share no stretch of draws (as a bank of draws cut into
-    # windows would), and the draws have the normal's moments and tails
-    rng, other = np.random.default_rng(3), np.random.default_rng(4)
-    frames = [pixel_noise(280_000, rng) for _ in range(10)] + [pixel_noise(280_000, other) for _ in range(3)]
-
-    def pairs(noise: np.ndarray, start: int) -> np.ndarray:  # consecutive draws as one 64-bit value
-        return noise[start : start + (len(noise) - start) // 2 * 2].view(np.int64)
-
-    for a, b in itertools.combinations(frames, 2):
-        assert np.isin(pairs(a, 0), np.concatenate([pairs(b, 0), pairs(b, 1)])).mean() < 1e-3
-    draws = np.concatenate(frames)
-    assert abs(draws.mean()) < 0.005 and abs(draws.std() - 1.0) < 0.005
-    assert abs(np.mean(np.abs(draws) > 1.0) - 0.3173) < 0.003 and abs(np.mean(np.abs(draws) > 2.0) - 0.0455) < 0.001
-    assert abs(np.corrcoef(draws[:-1], draws[1:])[0, 1]) < 0.005
 
 
 floats = st.floats(-1e3, 1e3, width=32)
@@ -157,19 +116,17 @@ def test_scatter_adds_numpys_noise(seed, gain, std):
     rng = np.random.default_rng(seed)
     values = rng.integers(0, 256, 500).astype(np.uint8)
     pixels = rng.permutation(800)[:500].astype(np.int64)
-    levels = rng.standard_normal(1000, dtype=np.float32)
-    draws = rng.integers(0, 1000, 500).astype(np.uint16)
+    noise = rng.standard_normal(500, dtype=np.float32)
     expected = np.zeros(800, np.uint8)
     for kind in (np.float32, np.float64):  # the scalars' type sets the precision, as in numpy
         noisy = np.zeros(800, np.uint8)
-        render_kernel.scatter(values, levels, draws, kind(gain), kind(std), pixels, noisy)
-        noise = levels[draws]
+        render_kernel.scatter(values, noise, kind(gain), kind(std), pixels, noisy)
         expected[pixels] = np.clip(np.rint(values.astype(np.float32) * kind(gain) + noise * kind(std)), 0, 255).astype(
             np.uint8
         )
         np.testing.assert_array_equal(noisy, expected)
     plain = np.zeros(800, np.uint8)
-    render_kernel.scatter(values, levels, np.empty(0, np.uint16), np.float32(gain), np.float32(std), pixels, plain)
+    render_kernel.scatter(values, np.empty(0, np.float32), np.float32(gain), np.float32(std), pixels, plain)
     expected[pixels] = values
     np.testing.assert_array_equal(plain, expected)
 
@@ -184,7 +141,7 @@ def test_noise_keeps_numpys_precision_for_numpy_scalars():
     pose = (0.5, -1.0, 0.3)
     pixels = renderer._pixels
     values = renderer.render(pose).ravel()[pixels].astype(np.float32)
-    noise = _frame_noise(1, len(pixels))
+    noise = np.random.default_rng(1).standard_normal(len(pixels), dtype=np.float32)
     for gain, std in ((1.5 + 2**-30, 1e-30), (np.float64(1.5 + 2**-30), 1e-30), (0.8, np.float64(2.0 + 2**-40))):
         expected = np.zeros(renderer.camera.height * renderer.camera.width, np.uint8)
         expected[pixels] = np.clip(np.rint(values * gain + noise * std), 0, 255).astype(np.uint8)
@@ -282,9 +239,9 @@ def test_run_lengths_refuses_a_run_that_ends_before_it_starts():
         render_kernel.run_lengths(breakpoints, np.array([0.6, 0.2]), pixel_keys, np.array([0, 2, 4]))
 
 
-def test_numba_is_imported_only_where_compiled_loops_run():
-    # Loading the CLI, the renderer and the replay does not pay numba's import: only a render or a
-    # planar RANSAC does (calibration and the memory's file commands never).
+def test_only_rendering_imports_numba():
+    # The commands that draw no image (points-mode replays, memories from logs, calibration)
+    # never pay numba's import.
     code = (
         "import sys, visnav_cli.cli.main, visnav_cli.sim.render, visnav_cli.evaluation.replay; "
         "print('numba' in sys.modules)"
@@ -302,12 +259,9 @@ def test_without_a_writable_cache_folder_the_kernels_compile_in_the_process(tmp_
     code = (
         "import numpy as np; from visnav_cli.io.camera_files import read_camera; "
         "from visnav_cli.io.config import load, resolve_preset; from visnav_cli.sim.world import WorldSpec; "
-        "from visnav_cli.sim.render import Renderer; from visnav_cli.vision.epipolar import estimate_epipolar; "
+        "from visnav_cli.sim.render import Renderer; "
         "r = Renderer(load(WorldSpec, resolve_preset('room', 'worlds')), read_camera('paper-sim')); "
-        f"np.save({str(tmp_path / 'image.npy')!r}, r.render((0.5, 0.0, 0.3))); "
-        "p = np.random.default_rng(0).uniform(-3, 3, (20, 3)) + (0, 0, 5); q = p - (0.1, 0, -0.5); "
-        "estimate_epipolar(q / np.linalg.norm(q, axis=1, keepdims=True), p / np.linalg.norm(p, axis=1, keepdims=True), "
-        "np.random.default_rng(0), threshold_rad=0.01)"
+        f"np.save({str(tmp_path / 'image.npy')!r}, r.render((0.5, 0.0, 0.3)))"
     )
     env = {**os.environ, "NUMBA_CACHE_LOCATOR_CLASSES": "IPythonCacheLocator"}
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)

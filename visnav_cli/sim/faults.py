@@ -30,7 +30,6 @@ import numpy as np
 
 from visnav_cli.camera.model import CentralCamera
 from visnav_cli.errors import ConfigError
-from visnav_cli.sim.render import pixel_noise
 from visnav_cli.vision.features import Features
 from visnav_cli.vision.perception import View
 
@@ -158,8 +157,7 @@ class FaultInjector:
         """The noise-free rendered (H, W) uint8 image as the faulty repeat sees it: lighting,
         bright patch, occluder, blur, in that order (the scene, what stands in front of it, the
         camera's motion), then the camera's own Gaussian pixel noise of ``noise_std`` grey
-        levels on the valid pixels (the renderer's :func:`~visnav_cli.sim.render.pixel_noise` of
-        ``noise_rng``)."""
+        levels from ``noise_rng`` on the valid pixels."""
         c = self.config
         out = cv2.LUT(gray, self._lut) if (c.gain, c.gamma) != (1.0, 1.0) else gray.copy()
         if self._patch is not None:
@@ -174,7 +172,7 @@ class FaultInjector:
         if noise_std > 0:
             assert noise_rng is not None  # the caller's generator (replay's)
             flat = out.ravel()  # a copy made above, or the LUT's output
-            noisy = flat[self._valid_flat] + pixel_noise(self._valid_flat.size, noise_rng) * noise_std
+            noisy = flat[self._valid_flat] + noise_rng.standard_normal(self._valid_flat.size) * noise_std
             flat[self._valid_flat] = np.clip(np.rint(noisy), 0, 255)
         return out
 

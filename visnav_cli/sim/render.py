@@ -20,8 +20,6 @@ Poses are (x, z, phi) on the ground (method.md section 1); the camera sits
 
 from __future__ import annotations
 
-import functools
-import statistics
 from collections.abc import Iterable
 from typing import cast
 
@@ -42,36 +40,6 @@ _BINS_PER_PIXEL = 3.0
 _DEFAULT_LAYERS = 4
 #: Width of the remap maps; cv2.remap needs sides < 32767.
 _MAP_WIDTH = 1024
-#: The pixel noise's draws (:func:`pixel_noise`): equiprobable levels of the standard normal.
-_NOISE_LEVELS = 1 << 16
-
-
-@functools.cache
-def normal_levels() -> np.ndarray:
-    """(65536,) float32 quantiles of the standard normal at (i + 0.5) / 65536, read-only."""
-    inv_cdf = statistics.NormalDist().inv_cdf
-    levels = np.array([inv_cdf((i + 0.5) / _NOISE_LEVELS) for i in range(_NOISE_LEVELS)], np.float32)
-    levels.flags.writeable = False
-    return levels
-
-
-def noise_draws(n_pixels: int, rng: np.random.Generator) -> np.ndarray:
-    """(n_pixels,) uint16: one independent draw of ``rng`` per pixel, the index of its noise's level
-    in :func:`normal_levels` (see :func:`pixel_noise`)."""
-    return rng.integers(0, _NOISE_LEVELS, size=n_pixels, dtype=np.uint16)
-
-
-def pixel_noise(n_pixels: int, rng: np.random.Generator) -> np.ndarray:
-    """(n_pixels,) float32 standard normal noise, one independent draw of ``rng`` per pixel.
-
-    Each draw is a uniform 16-bit integer that picks one of 65536 equiprobable levels of the
-    standard normal (its quantiles at (i + 0.5) / 65536): the normal quantised far below the grey
-    level the image is rounded to, its tails cut at 4.3 sigma. ``rng.standard_normal`` per pixel
-    took 3.1 ms for the fisheye's 280,000 pixels, half the render; this takes about a fifth (the
-    renderer looks the levels up as it writes the image).
-    """
-    noise: np.ndarray = normal_levels()[noise_draws(n_pixels, rng)]
-    return noise
 
 
 def _slope_key(t: np.ndarray) -> np.ndarray:
@@ -284,8 +252,7 @@ class Renderer:
         """The image seen from pose (x m, z m, phi rad), uint8 (H, W); 0 outside the mask.
 
         ``gain`` scales the intensities (exposure); ``noise_std`` > 0 adds Gaussian pixel
-        noise of that standard deviation (grey levels), :func:`pixel_noise` of ``rng``. Values
-        saturate.
+        noise of that standard deviation (grey levels) drawn from ``rng``. Values saturate.
 
         Raises:
             SimError: negative gain or noise, or noise without a generator.
@@ -314,17 +281,17 @@ class Renderer:
             map_v.ravel(),
         )
         values = cv2.remap(self._atlas.image, map_u, map_v, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT).ravel()
-        draws = np.empty(0, np.uint16)
-        if noise_std > 0:  # pixel_noise, one draw per valid pixel in the renderer's pixel order
+        noise = np.empty(0, np.float32)
+        if noise_std > 0:  # one draw per valid pixel, in the renderer's pixel order
             assert rng is not None  # checked above
-            draws = noise_draws(self._n_pixels, rng)
+            noise = rng.standard_normal(self._n_pixels, dtype=np.float32)
         elif gain != 1.0:
             values = cv2.convertScaleAbs(values, alpha=gain).ravel()
         image = np.zeros(self.camera.height * self.camera.width, dtype=np.uint8)
         # numpy's precision for float32 grey levels times the gain plus noise times the std: float32
         # for Python numbers, float64 where either is a numpy float64 (or integer).
         gain_t, std_t = (np.result_type(np.float32, v).type(v) for v in (gain, noise_std))
-        render_kernel.scatter(values[: self._n_pixels], normal_levels(), draws, gain_t, std_t, self._pixels, image)
+        render_kernel.scatter(values[: self._n_pixels], noise, gain_t, std_t, self._pixels, image)
         return image.reshape(self.camera.height, self.camera.width)
 
 

@@ -96,33 +96,26 @@ def texture_coordinates(
 
 @compiled
 def scatter(
-    values: np.ndarray,
-    levels: np.ndarray,
-    draws: np.ndarray,
-    gain: float,
-    std: float,
-    pixels: np.ndarray,
-    image: np.ndarray,
+    values: np.ndarray, noise: np.ndarray, gain: float, std: float, pixels: np.ndarray, image: np.ndarray
 ) -> None:
-    """``image[pixels] = values``, with pixel noise when ``draws`` is not empty: numpy's
-    ``clip(rint(float32(values) * gain + levels[draws] * std), 0, 255)`` in the precision of
-    ``gain`` and ``std``.
+    """``image[pixels] = values``, with pixel noise when ``noise`` is not empty: numpy's
+    ``clip(rint(float32(values) * gain + noise * std), 0, 255)`` in the precision of ``gain``
+    and ``std``.
 
     Args:
         values: (N,) uint8 sampled grey levels in sorted pixel order.
-        levels: (L,) float32 the noise's levels (render.normal_levels).
-        draws: (N,) uint16 each pixel's level, or (0,) for no noise.
+        noise: (N,) float32 standard normal draws, or (0,) for none.
         gain, std: the exposure gain and the noise's standard deviation (grey levels), each
             float32 or float64: the type numpy gives its product with float32.
         pixels: (N,) int64 flat image index of each sorted pixel.
         image: (H * W,) uint8, written at ``pixels``.
     """
-    if draws.size == 0:
+    if noise.size == 0:
         for i in range(values.size):
             image[pixels[i]] = values[i]
         return
     for i in range(values.size):
-        noisy = np.rint(np.float32(values[i]) * gain + levels[draws[i]] * std)
+        noisy = np.rint(np.float32(values[i]) * gain + noise[i] * std)
         image[pixels[i]] = np.uint8(min(max(noisy, np.float32(0.0)), np.float32(255.0)))
 
 
