@@ -18,9 +18,11 @@ Estimators (method.md section 3):
   sample 3 matches; ``e_cx = -d / a``, ``e_tx = -c / b``.
 - ``eight-point`` (paper): the linear 8-point algorithm on bearings with rank-2 projection.
 
-Both run inside a RANSAC vectorised over hypotheses: minimal samples drawn in batches from the
-seeded generator, each batch's null vectors from one batched QR, its hypotheses scored at once
-with the MSAC (truncated quadratic) cost; it stops adaptively, once an all-inlier sample would
+Both run inside a RANSAC over hypotheses: minimal samples drawn in batches from the seeded
+generator, each scored with the MSAC (truncated quadratic) cost (the planar estimator's in
+compiled loops, :mod:`visnav_cli.vision.epipolar_kernel`, each sample's E in closed form and left
+once its cost cannot win; the 8-point's null vectors from one batched QR per batch, its
+hypotheses scored at once); it stops adaptively, once an all-inlier sample would
 have been drawn with the given confidence (at least ``min_hypotheses``, at most
 ``n_hypotheses``). Then local optimisation: a least-squares refit on the inliers and a
 re-score, repeated (at most 3 times) until the inliers settle, and for the planar estimator a
@@ -43,7 +45,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
-from typing import Literal, cast
+from typing import Literal, Protocol, cast
 
 import numpy as np
 
@@ -68,9 +70,7 @@ _PARALLAX_PER_RESIDUAL = math.sqrt(2.0 * math.log(2.0)) / 0.6744897501960817
 #: Gauss-Newton of the planar refinement: at most this many iterations, a tiny damping (keeps
 #: the 2x2 system solvable) and the step that ends it (rad).
 _GN_ITERATIONS, _GN_DAMPING, _GN_TOLERANCE_RAD = 8, 1e-12, 1e-7
-_GN_DAMPING_2 = _GN_DAMPING * np.eye(2)
-#: RANSAC draws its first min_hypotheses at once, then batches of this many (one batched QR and
-#: score each).
+#: RANSAC draws its first min_hypotheses at once, then batches of this many.
 _RANSAC_BATCH = 50
 #: A unit epipole closer than this to the y axis has no x / z ratio (vertical motion).
 _VERTICAL_EPIPOLE = 1e-9
@@ -178,46 +178,41 @@ def estimate_epipolar(
     m = MIN_MATCHES[estimator]
     if len(xc) < m:
         raise GeometryError(f"{estimator} needs at least {m} matches, got {len(xc)}")
-    terms = _terms(xc, xt)
-    design = terms[0][:, _PLANAR_ENTRIES] if estimator == "planar" else terms[0]
+    if estimator == "planar":
+        model: _Model = _PlanarModel(xc, xt)
+    else:
+        model = _LinearModel(xc, xt)
 
-    # RANSAC, adaptive: batches of minimal samples, each batch's null vectors from one batched QR
-    # and its hypotheses scored at once (MSAC: truncated quadratic cost); it stops once the
-    # best hypothesis's inlier ratio w makes a further all-inlier sample unlikely to be missed,
-    # log(1 - confidence) / log(1 - w^m) hypotheses, or at n_hypotheses.
-    # Scored in float32: only the ranking and the inlier set matter, and it is 2-3x faster.
-    terms32 = tuple(term.astype(np.float32) for term in terms)
-    limit = np.float32(threshold_rad)
-    needed: float  # n_hypotheses, then _hypotheses_needed's count (inf without inliers)
-    best_cost, inliers, drawn, needed = np.inf, None, 0, n_hypotheses
+    # RANSAC, adaptive: batches of minimal samples, each batch's hypotheses scored with the MSAC
+    # (truncated quadratic) cost; it stops once the best hypothesis's inlier ratio w makes a
+    # further all-inlier sample unlikely to be missed, log(1 - confidence) / log(1 - w^m)
+    # hypotheses, or at n_hypotheses.
+    best_cost, inliers, drawn, needed = np.inf, None, 0, float(n_hypotheses)
     while drawn < min(max(needed, min_hypotheses), n_hypotheses):
         count = min(_RANSAC_BATCH if drawn else min_hypotheses, n_hypotheses - drawn)
-        samples = _sample_subsets(len(xc), m, count, rng)
-        q, _ = np.linalg.qr(design[samples].transpose(0, 2, 1), mode="complete")
-        clipped = _residuals(terms32, _to_essential(q[:, :, -1], estimator).astype(np.float32))
-        np.minimum(clipped, limit, out=clipped)
-        cost = np.einsum("nh,nh->h", clipped, clipped)
-        best = int(np.argmin(cost))
-        if cost[best] < best_cost:
-            best_cost, inliers = cost[best], clipped[:, best] < limit
+        better = model.best(_sample_subsets(len(xc), m, count, rng), threshold_rad, best_cost)
+        if better is not None:
+            best_cost, inliers = better
             needed = _hypotheses_needed(np.count_nonzero(inliers) / len(xc), m, confidence)
         drawn += count
+    if inliers is None:  # every sample's rows left a null space of two or more dimensions
+        raise _degenerate(estimator)
 
     # Local optimisation: least-squares refits on the inliers and re-scores, until the inliers settle.
     for _ in range(_MAX_REFITS):
         _consensus(inliers, m)
         assert inliers is not None  # _consensus raised otherwise (no inliers)
-        E = _refit(design[inliers], estimator)
-        residual = _residuals(terms, E[None])[:, 0]
+        E = _refit(model.design[inliers], estimator)
+        residual = model.residuals(E)
         settled = np.array_equal(residual < threshold_rad, inliers)
         inliers = residual < threshold_rad
         if settled:
             break
     n_inliers = _consensus(inliers, m)
     assert inliers is not None  # _consensus raised otherwise (no inliers)
-    if estimator == "planar":  # the linear refit is biased under noise: minimise the residual itself
-        E = _refine_planar(xc[inliers], xt[inliers], E)
-        residual = _residuals(terms, E[None])[:, 0]
+    if isinstance(model, _PlanarModel):  # the linear refit is biased under noise: minimise the residual itself
+        E = model.refine(inliers, E)
+        residual = model.residuals(E)
         inliers = residual < threshold_rad
         n_inliers = _consensus(inliers, m)
 
@@ -388,11 +383,15 @@ def _refit(rows: np.ndarray, estimator: str) -> np.ndarray:
         rows = np.vstack([rows, np.zeros((k - len(rows), k))])
     _, s, vt = np.linalg.svd(rows, full_matrices=False)
     if s[-2] <= _DEGENERATE_RATIO * s[0]:
-        raise GeometryError(
-            f"degenerate matches: they do not determine the {estimator} essential matrix "
-            "(no baseline, or all points on one line or plane)"
-        )
+        raise _degenerate(estimator)
     return cast(np.ndarray, _to_essential(vt[-1][None], estimator)[0])
+
+
+def _degenerate(estimator: str) -> GeometryError:
+    return GeometryError(
+        f"degenerate matches: they do not determine the {estimator} essential matrix "
+        "(no baseline, or all points on one line or plane)"
+    )
 
 
 def _denoised(parallax_rad: float, median_residual_rad: float) -> float:
@@ -407,86 +406,92 @@ def _denoised(parallax_rad: float, median_residual_rad: float) -> float:
     return math.sqrt(max(parallax_rad * parallax_rad - noise * noise, 0.0))
 
 
-def _planar_entries(theta: float, phi: float) -> np.ndarray:
-    """(3, 4) the entries (a, b, c, d) = (E01, E10, E12, E21) of the planar E = [t]x R,
-    t = (sin theta, 0, cos theta), R the rotation of :func:`_planar_rotation` by phi (row 0),
-    and their derivatives by theta (row 1) and by phi (row 2)."""
-    st, ct, sp, cp = math.sin(theta), math.cos(theta), math.sin(phi), math.cos(phi)
-    return np.array(
-        [
-            [-ct, ct * cp + st * sp, ct * sp - st * cp, st],
-            [st, ct * sp - st * cp, -st * sp - ct * cp, ct],
-            [0.0, st * cp - ct * sp, ct * cp + st * sp, 0.0],
-        ]
-    )
+class _Model(Protocol):
+    """An estimator's RANSAC over the matches: its design rows (N, k) of ``A x = 0``, the best
+    hypothesis of a batch of minimal samples and the residuals of an E."""
+
+    design: np.ndarray
+
+    def best(self, samples: np.ndarray, threshold_rad: float, best_cost: float) -> tuple[float, np.ndarray] | None:
+        """The lowest MSAC cost of the samples' hypotheses and its inliers (N,) bool, if below
+        ``best_cost`` (else None)."""
+        ...
+
+    def residuals(self, E: np.ndarray) -> np.ndarray:
+        """(N,) symmetric residuals (rad) of one E (3, 3)."""
+        ...
 
 
-def _planar_residuals(
-    products: np.ndarray, quad_t: np.ndarray, quad_c: np.ndarray, angles: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """(N,) signed symmetric residuals of :func:`_residuals` for the planar E of ``angles``
-    (theta, phi) and their (N, 2) Jacobian: r = alg (1/|E xt| + 1/|E^T xc|) / 2.
+class _PlanarModel:
+    """The planar estimator's terms and loops (:mod:`visnav_cli.vision.epipolar_kernel`)."""
 
-    With E's entries (a, b, c, d): alg = a xc_x xt_y + b xc_y xt_x + c xc_y xt_z + d xc_z xt_y,
-    |E xt|^2 = (a^2 + d^2) xt_y^2 + b^2 xt_x^2 + 2 b c xt_x xt_z + c^2 xt_z^2 and
-    |E^T xc|^2 = (b^2 + c^2) xc_y^2 + a^2 xc_x^2 + 2 a d xc_x xc_z + d^2 xc_z^2, so every term
-    is a product of the per-match monomials (``products``, ``quad_t``, ``quad_c``, each (N, 4),
-    see :func:`_refine_planar`) with a few numbers.
-    """
-    entries = _planar_entries(*angles)
-    alg = products @ entries.T  # (N, 3): the value, then d/dtheta, d/dphi
-    (a, b, c, d), *derivatives = entries.tolist()  # (Python floats: the same products, without numpy's scalars)
-    n2_t, n2_c = (
-        quad_t @ np.array([a * a + d * d, b * b, 2 * b * c, c * c]),
-        quad_c @ np.array([b * b + c * c, a * a, 2 * a * d, d * d]),
-    )
-    dn2_t = (
-        quad_t
-        @ np.array(
-            [[2 * (a * da + d * dd), 2 * b * db, 2 * (db * c + b * dc), 2 * c * dc] for da, db, dc, dd in derivatives]
-        ).T
-    )
-    dn2_c = (
-        quad_c
-        @ np.array(
-            [[2 * (b * db + c * dc), 2 * a * da, 2 * (da * d + a * dd), 2 * d * dd] for da, db, dc, dd in derivatives]
-        ).T
-    )
-    # The rest on contiguous rows (k, N): numpy broadcasts along the columns of an (N, 2) array
-    # 10 times slower (the same operations on the same numbers, the same results).
-    alg, dn2_t, dn2_c = np.ascontiguousarray(alg.T), np.ascontiguousarray(dn2_t.T), np.ascontiguousarray(dn2_c.T)
-    inv_t, inv_c = 1.0 / np.sqrt(n2_t), 1.0 / np.sqrt(n2_c)
-    scale = inv_t + inv_c
-    d_scale = -0.5 * (dn2_t * inv_t**3 + dn2_c * inv_c**3)  # d(1/n) = -d(n^2) / (2 n^3)
-    return 0.5 * alg[0] * scale, np.ascontiguousarray((0.5 * (alg[1:] * scale + alg[:1] * d_scale)).T)
+    def __init__(self, xc: np.ndarray, xt: np.ndarray) -> None:
+        from visnav_cli.vision import epipolar_kernel  # numba: imported where the planar estimator runs
+
+        self._kernel = epipolar_kernel
+        # The planar design rows are the products of E's entries (a, b, c, d) = (E01, E10, E12, E21).
+        self.design = np.stack([xc[:, 0] * xt[:, 1], xc[:, 1] * xt[:, 0], xc[:, 1] * xt[:, 2], xc[:, 2] * xt[:, 1]], 1)
+        self._quad_t = np.stack([xt[:, 1] ** 2, xt[:, 0] ** 2, xt[:, 0] * xt[:, 2], xt[:, 2] ** 2], axis=1)
+        self._quad_c = np.stack([xc[:, 1] ** 2, xc[:, 0] ** 2, xc[:, 0] * xc[:, 2], xc[:, 2] ** 2], axis=1)
+
+    def best(self, samples: np.ndarray, threshold_rad: float, best_cost: float) -> tuple[float, np.ndarray] | None:
+        entries = np.empty(4)
+        cost = self._kernel.best_hypothesis(
+            self.design, self._quad_t, self._quad_c, samples, threshold_rad, best_cost, entries
+        )
+        if not cost < best_cost:
+            return None
+        return cost, self._kernel.residuals(self.design, self._quad_t, self._quad_c, entries) < threshold_rad
+
+    def residuals(self, E: np.ndarray) -> np.ndarray:
+        entries = np.ascontiguousarray(E.reshape(9)[_PLANAR_ENTRIES])
+        return self._kernel.residuals(self.design, self._quad_t, self._quad_c, entries)
+
+    def refine(self, inliers: np.ndarray, E: np.ndarray) -> np.ndarray:
+        """Gauss-Newton on the planar motion's 2 degrees of freedom (translation azimuth, yaw),
+        minimising the inliers' symmetric residual from the linear ``E``.
+
+        The linear (algebraic) refit is biased under noise: with 0.5 px on the paper camera its
+        epipole was 4-7 deg off at 0-30 % of the way to the key where this gives 0.4-0.8 deg. A
+        step is kept only when it lowers the cost. Returns E (3, 3), unit norm.
+        """
+        a, b, c, d = E.reshape(9)[_PLANAR_ENTRIES]
+        R = _planar_rotation(E)
+        theta, phi = self._kernel.refine(
+            np.ascontiguousarray(self.design[inliers]),
+            np.ascontiguousarray(self._quad_t[inliers]),
+            np.ascontiguousarray(self._quad_c[inliers]),
+            math.atan2(d, -a),  # t ~ (d, 0, -a)
+            math.atan2(R[0, 2], R[0, 0]),
+            _GN_ITERATIONS,
+            _GN_DAMPING,
+            _GN_TOLERANCE_RAD,
+        )
+        refined = np.zeros(9)
+        refined[_PLANAR_ENTRIES] = self._kernel.planar_entries(theta, phi)[0]
+        return refined.reshape(3, 3) / np.linalg.norm(refined)
 
 
-def _refine_planar(xc: np.ndarray, xt: np.ndarray, E: np.ndarray) -> np.ndarray:
-    """Gauss-Newton on the planar motion's 2 degrees of freedom (translation azimuth, yaw),
-    minimising the inliers' symmetric residual (:func:`_residuals`) from the linear ``E``.
+class _LinearModel:
+    """The 8-point estimator: each batch's null vectors from one batched QR, its hypotheses scored
+    at once in float32 (only the ranking and the inlier set matter, and it is 2-3x faster)."""
 
-    The linear (algebraic) refit is biased under noise: with 0.5 px on the paper camera its
-    epipole was 4-7 deg off at 0-30 % of the way to the key where this gives 0.4-0.8 deg. A step
-    is kept only when it lowers the cost. Returns E (3, 3), unit norm.
-    """
-    products = np.stack([xc[:, 0] * xt[:, 1], xc[:, 1] * xt[:, 0], xc[:, 1] * xt[:, 2], xc[:, 2] * xt[:, 1]], axis=1)
-    quad_t = np.stack([xt[:, 1] ** 2, xt[:, 0] ** 2, xt[:, 0] * xt[:, 2], xt[:, 2] ** 2], axis=1)
-    quad_c = np.stack([xc[:, 1] ** 2, xc[:, 0] ** 2, xc[:, 0] * xc[:, 2], xc[:, 2] ** 2], axis=1)
-    a, b, c, d = E.reshape(9)[_PLANAR_ENTRIES]
-    R = _planar_rotation(E)
-    angles = np.array([math.atan2(d, -a), math.atan2(R[0, 2], R[0, 0])])  # t ~ (d, 0, -a)
-    r, jac = _planar_residuals(products, quad_t, quad_c, angles)
-    for _ in range(_GN_ITERATIONS):
-        delta = np.linalg.solve(jac.T @ jac + _GN_DAMPING_2, -jac.T @ r)
-        r_trial, jac_trial = _planar_residuals(products, quad_t, quad_c, angles + delta)
-        if r_trial @ r_trial >= r @ r:
-            break
-        angles, r, jac = angles + delta, r_trial, jac_trial
-        if np.abs(delta).max() < _GN_TOLERANCE_RAD:
-            break
-    refined = np.zeros(9)
-    refined[_PLANAR_ENTRIES] = _planar_entries(*angles)[0]
-    return refined.reshape(3, 3) / np.linalg.norm(refined)
+    def __init__(self, xc: np.ndarray, xt: np.ndarray) -> None:
+        self._terms = _terms(xc, xt)
+        self._terms32 = tuple(term.astype(np.float32) for term in self._terms)
+        self.design = self._terms[0]
+
+    def best(self, samples: np.ndarray, threshold_rad: float, best_cost: float) -> tuple[float, np.ndarray] | None:
+        q, _ = np.linalg.qr(self.design[samples].transpose(0, 2, 1), mode="complete")
+        clipped = _residuals(self._terms32, _to_essential(q[:, :, -1], "eight-point").astype(np.float32))
+        limit = np.float32(threshold_rad)
+        np.minimum(clipped, limit, out=clipped)
+        cost = np.einsum("nh,nh->h", clipped, clipped)
+        best = int(np.argmin(cost))
+        return (float(cost[best]), clipped[:, best] < limit) if cost[best] < best_cost else None
+
+    def residuals(self, E: np.ndarray) -> np.ndarray:
+        return _residuals(self._terms, E[None])[:, 0]
 
 
 def _sample_subsets(n: int, m: int, count: int, rng: np.random.Generator) -> np.ndarray:
