@@ -1,4 +1,4 @@
-"""numba's compilation of visnav's inner loops (the renderer's kernels).
+"""numba's compilation of visnav's inner loops (the renderer's and the planar RANSAC's kernels).
 
 Importing numba takes about 0.3 s: only the kernel modules import this one, and only where their
 loops run. The compiled code is cached on disk (numba's ``cache=True``, in ``__pycache__`` beside
