@@ -20,6 +20,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from visnav_cli.io.atomic import atomic_path
+
 ROOT = Path(__file__).resolve().parents[1]
 #: The sweeps of the rule under make paper's out/paper/sweeps/ (the faults' under out/robustness/).
 POINTS_AND_IMAGES = ("sim1-rtplus-noise", "sim1-rt-noise", "sim1-images-rtplus")
@@ -107,9 +109,8 @@ def main() -> None:
     args = parser.parse_args()
     if args.command == "record":
         text = json.dumps(record(args.out), indent=1) + "\n"
-        tmp = args.output.with_suffix(".tmp")
-        tmp.write_text(text, encoding="utf-8")
-        tmp.replace(args.output)
+        with atomic_path(args.output) as tmp:
+            tmp.write_text(text, encoding="utf-8")
         print(f"wrote {args.output}")
         return
     table, ok = compare(*(json.loads(p.read_text(encoding="utf-8")) for p in (args.before, args.after)))

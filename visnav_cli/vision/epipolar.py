@@ -458,9 +458,9 @@ class _PlanarModel:
         a, b, c, d = E.reshape(9)[_PLANAR_ENTRIES]
         R = _planar_rotation(E)
         theta, phi = self._kernel.refine(
-            np.ascontiguousarray(self.design[inliers]),
-            np.ascontiguousarray(self._quad_t[inliers]),
-            np.ascontiguousarray(self._quad_c[inliers]),
+            self.design[inliers],  # (boolean indexing copies: contiguous rows)
+            self._quad_t[inliers],
+            self._quad_c[inliers],
             math.atan2(d, -a),  # t ~ (d, 0, -a)
             math.atan2(R[0, 2], R[0, 0]),
             _GN_ITERATIONS,
