@@ -257,6 +257,28 @@ def test_a_first_epipole_that_is_implausible_starts_the_reference_at_the_memorys
     assert tel.usable and tel.weight < 1.0 and state.e_c0 == profile.e_m[1] != 5.0
 
 
+@pytest.mark.parametrize("coast_max_m", [0.0, 1.5])
+def test_the_first_plausible_epipole_after_an_implausible_start_restarts_the_reference(coast_max_m):
+    """The reference started at the memory's e_m (the first epipole implausible, the guard's
+    fade letting it steer the hold) and has run on for 2 s: the key's first plausible epipole
+    restarts it on the switch's clock from what it sees (e_d = e_c), so that the law does not
+    meet it at full gain against a reference near its end."""
+    keys = [arc_pose(0.3, s) for s in np.arange(0.0, 4.0, 1.0)]
+    profile = memory_profile(keys)
+    config = ControllerConfig(kind="rt", guard_relative=0.0, guard_parallax_rad=0.015, coast_max_m=coast_max_m)
+    wild = Measurement(50, True, e_c=5.0, parallax_rad=0.02, derotated_error=5.0)  # in the fade, 80 deg off
+    state = step(initial_state(1), wild, profile, config)[0]
+    for _ in range(20):
+        state = step(state, wild, profile, config)[0]
+    assert math.isnan(state.e_c_hat) and state.ref_step == 20
+    seen = replace(wild, e_c=-0.5)  # 27 deg: plausible
+    state, _, tel = step(state, seen, profile, config)
+    tau = float(profile.tau[1])
+    assert tel.e_d == pytest.approx(-0.5) and 0 < tel.t_ref_s <= tau / 2 and state.e_c_hat == -0.5
+    held = step(state, wild, profile, config)[2]  # and the law goes on from there, not from a jump
+    assert abs(held.omega_t - tel.omega_t) < 0.2
+
+
 def test_the_pose_baselines_guard_latches_where_the_parallax_reaches_the_threshold():
     profile = memory_profile(straight_keys(4))
     config = ControllerConfig(kind="pose")

@@ -157,6 +157,7 @@ class ControllerState:
     key_index: int  # the target key of the next measurement
     ref_step: int | None = None  # steps since the reference started; None: pending restart
     e_c0: float = math.nan  # e_c(0) of the reference (8)
+    reference_from_memory: bool = False  # the reference started at the memory's e_m, no plausible epipole yet
     errors: tuple[float, ...] = ()  # last switching-signal values for this key
     error_periods: tuple[int, ...] = ()  # periods from the usable step before each of errors (coasting only)
     peak_inliers: int = 0  # largest usable inlier count for this key
@@ -269,15 +270,24 @@ def _filtered_epipole(
     return predicted + config.epipole_gain * innovation
 
 
-def _guard_weight(state: ControllerState, m: Measurement, reference_rad: float, config: ControllerConfig) -> float:
-    """The epipole's weight after usable ``m``: the guard's fade of the parallax ratio (0 below
-    the noise floor), never above the previous weight, and for rt and rt+ at most
-    control_period_s / guard_fade_s below it (the pose baseline blends nothing: its guard
-    latches where the parallax reaches the threshold)."""
+def fade_position(m: Measurement, reference_rad: float, config: ControllerConfig) -> float:
+    """Where the parallax of usable ``m`` stands in the guard's fade, 0 to 1: 0 at or below the
+    guard's threshold (``reference_rad`` the key's reference parallax, see ControllerConfig) or
+    the epipole's own noise floor, 1 from guard_fade times the threshold. At 0 the epipole no
+    longer says where the key is."""
     threshold = max(config.guard_parallax_rad, config.guard_relative * reference_rad)
     x = min(max((m.parallax_rad / threshold - 1.0) / (config.guard_fade - 1.0), 0.0), 1.0) if threshold > 0 else 1.0
     if math.isfinite(m.residual_rad) and m.parallax_rad < config.guard_snr * m.residual_rad / math.sqrt(m.n_inliers):
         x = 0.0  # the epipole's own uncertainty: the bearing noise over the inliers, against the parallax
+    return x
+
+
+def _guard_weight(state: ControllerState, m: Measurement, reference_rad: float, config: ControllerConfig) -> float:
+    """The epipole's weight after usable ``m``: the guard's fade (:func:`fade_position`),
+    never above the previous weight, and for rt and rt+ at most control_period_s /
+    guard_fade_s below it (the pose baseline blends nothing: its guard latches where the
+    parallax reaches the threshold)."""
+    x = fade_position(m, reference_rad, config)
     # coasting, the periods without a measurement count too: the fade takes guard_fade_s of time
     periods = state.lost_steps + 1 if config.coast_max_m > 0 else 1
     fall = periods * config.control_period_s / config.guard_fade_s if config.kind in ("rt", "rt+") else 1.0
@@ -414,11 +424,16 @@ def step(
     ref_step = (0 if usable or prior else None) if state.ref_step is None else state.ref_step + 1  # None: starting
     if ref_step == 0:  # a wild first epipole: the memory's
         e_c0 = (m.e_c if plausible else e_m_i) if usable else state.e_c_hat
+        from_memory = usable and not plausible
     else:
-        e_c0 = state.e_c0
-    # coasting, the key's first measurement restarts its reference on the switch's clock, from what it saw
-    if usable and config.coast_max_m > 0 and state.peak_inliers == 0 and ref_step is not None:
-        starting = True
+        e_c0, from_memory = state.e_c0, state.reference_from_memory
+    # coasting, the key's first measurement restarts its reference on the switch's clock, from what it saw;
+    # so does its first plausible epipole when the reference started without one (from the memory's e_m,
+    # while the guard's fade let an implausible one steer the hold): else the law would meet it at full
+    # gain against a reference that has run on
+    first_epipole = from_memory and usable and plausible
+    if usable and ((config.coast_max_m > 0 and state.peak_inliers == 0) or first_epipole) and ref_step is not None:
+        starting, from_memory = True, not plausible
         first = m.e_c if plausible else e_m_i
         ref_step, e_c0 = coast.late_reference(first, ref_step, config.control_period_s, tau_i)
     nan = math.nan
@@ -519,6 +534,7 @@ def step(
             state,
             ref_step=ref_step,
             e_c0=e_c0,
+            reference_from_memory=from_memory,
             errors=errors,
             error_periods=error_periods,
             peak_inliers=peak,

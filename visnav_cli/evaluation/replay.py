@@ -450,9 +450,13 @@ def replay(
         )
         recovered = False
         if c.recover_ahead and view is not None and recovery.needs_recovery(tel):  # another key, from this view
+            assert profile.parallax_m is not None  # Profile.__post_init__ fills it
             tried = recovery.candidate_keys(state.key_index, len(memory), c.recover_ahead)
             found = recovery.best_key(
-                [(j, measure(frontend, view, memory.keys[j], c.kind, ransac_rng)) for j in tried], profile.e_m, c
+                [(j, measure(frontend, view, memory.keys[j], c.kind, ransac_rng)) for j in tried],
+                profile.e_m,
+                profile.parallax_m,
+                c,
             )
             if found is not None:
                 state, recovered = supervisor.recovered(state, found), True
