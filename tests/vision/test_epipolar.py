@@ -9,6 +9,11 @@ from hypothesis import strategies as st
 
 from visnav_cli.errors import ConfigError, GeometryError
 from visnav_cli.io.camera_files import read_camera
+from visnav_cli.sim.pathgen import random_path
+from visnav_cli.sim.paths import build_path
+from visnav_cli.sim.points import points_memory
+from visnav_cli.sim.world import WorldSpec
+from visnav_cli.sim.worldgen import with_landmarks_around_path
 from visnav_cli.vision.epipolar import (
     MIN_MATCHES,
     _median,
@@ -204,6 +209,24 @@ def test_planar_beats_eight_point_near_the_key_image():
     # With 30% outliers the gap widens (measured 7.9 vs 22 deg).
     errors = median_errors(40, (0.1, 0.3), 0.3, seed=12)
     np.testing.assert_array_less(errors["planar"][:2], 0.5 * errors["eight-point"][:2])
+
+
+def test_a_refit_that_raises_the_cost_is_not_kept():
+    """Where the parallax is little above the threshold (paper-sim's points memory of a generated
+    80 m path: 0.01-0.02 rad between keys 1 m apart, the threshold 0.035 rad), the algebraic refit
+    of the RANSAC winner's inliers could leave its basin for a sideways geometry that fits fewer
+    matches: 6 of the 83 consecutive key pairs gave epipoles 40 to 82 deg off the robot's way
+    (e_cx -6.8 for about 0.05 at the path's end). A refit is kept only when it lowers the MSAC
+    cost: every pair within 30 deg."""
+    path = build_path(random_path(np.random.default_rng([6, 2]), (30.0, 80.0), name="generated-6"))
+    world = with_landmarks_around_path(WorldSpec("corridor", 0, 2.7), path)
+    memory = points_memory(world, path, PAPER, 1.0, 0.5, np.random.default_rng(0))
+    frontend = memory.make_frontend()
+    bearing_deg = [
+        np.degrees(np.arctan(frontend.relate(a.view, b.view, np.random.default_rng(i)).epipolar.e_cx))
+        for i, (a, b) in enumerate(zip(memory.keys, memory.keys[1:]), start=1)
+    ]
+    assert len(bearing_deg) == 83 and np.max(np.abs(bearing_deg)) < 30.0
 
 
 @pytest.mark.parametrize("estimator", ESTIMATORS)

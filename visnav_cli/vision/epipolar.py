@@ -187,29 +187,37 @@ def estimate_epipolar(
     # (truncated quadratic) cost; it stops once the best hypothesis's inlier ratio w makes a
     # further all-inlier sample unlikely to be missed, log(1 - confidence) / log(1 - w^m)
     # hypotheses, or at n_hypotheses.
-    best_cost, inliers, drawn, needed = np.inf, None, 0, float(n_hypotheses)
+    best_cost, inliers, E, drawn, needed = np.inf, None, None, 0, float(n_hypotheses)
     while drawn < min(max(needed, min_hypotheses), n_hypotheses):
         count = min(_RANSAC_BATCH if drawn else min_hypotheses, n_hypotheses - drawn)
         better = model.best(_sample_subsets(len(xc), m, count, rng), threshold_rad, best_cost)
         if better is not None:
-            best_cost, inliers = better
+            best_cost, inliers, E = better
             needed = _hypotheses_needed(np.count_nonzero(inliers) / len(xc), m, confidence)
         drawn += count
-    if inliers is None:  # every sample's rows left a null space of two or more dimensions
+    if inliers is None or E is None:  # every sample's rows left a null space of two or more dimensions
         raise _degenerate(estimator)
 
-    # Local optimisation: least-squares refits on the inliers and re-scores, until the inliers settle.
+    # Local optimisation: least-squares refits on the inliers and re-scores, until the inliers
+    # settle, each kept only when it lowers the MSAC cost over all matches: where the parallax is
+    # not far above the threshold, the algebraic refit of the inliers can leave the winner's basin
+    # for a sideways geometry that fits fewer matches (the autonomy study's points memories:
+    # e_cx -5.9 with 1198 of 1376 inliers for +0.05 with 1375).
+    residual = model.residuals(E)
+    cost = _msac_cost(residual, threshold_rad)
     for _ in range(_MAX_REFITS):
         _consensus(inliers, m)
-        assert inliers is not None  # _consensus raised otherwise (no inliers)
-        E = _refit(model.design[inliers], estimator)
-        residual = model.residuals(E)
+        refit = _refit(model.design[inliers], estimator)
+        refit_residual = model.residuals(refit)
+        refit_cost = _msac_cost(refit_residual, threshold_rad)
+        if not refit_cost < cost:
+            break
+        E, residual, cost = refit, refit_residual, refit_cost
         settled = np.array_equal(residual < threshold_rad, inliers)
         inliers = residual < threshold_rad
         if settled:
             break
     n_inliers = _consensus(inliers, m)
-    assert inliers is not None  # _consensus raised otherwise (no inliers)
     if isinstance(model, _PlanarModel):  # the linear refit is biased under noise: minimise the residual itself
         E = model.refine(inliers, E)
         residual = model.residuals(E)
@@ -365,6 +373,12 @@ def _hypotheses_needed(inlier_ratio: float, m: int, confidence: float) -> float:
     return math.log(1.0 - confidence) / math.log1p(-all_inliers)
 
 
+def _msac_cost(residual_rad: np.ndarray, threshold_rad: float) -> float:
+    """The MSAC (truncated quadratic) cost of residuals (N,): sum of min(r, threshold)^2."""
+    clipped = np.minimum(residual_rad, threshold_rad)
+    return float(clipped @ clipped)
+
+
 def _consensus(inliers: np.ndarray | None, m: int) -> int:
     """The number of inliers (None: none); GeometryError below the minimal sample ``m``."""
     n_inliers = 0 if inliers is None else int(np.count_nonzero(inliers))  # (np.count_nonzero(None) is 0 too)
@@ -412,9 +426,11 @@ class _Model(Protocol):
 
     design: np.ndarray
 
-    def best(self, samples: np.ndarray, threshold_rad: float, best_cost: float) -> tuple[float, np.ndarray] | None:
-        """The lowest MSAC cost of the samples' hypotheses and its inliers (N,) bool, if below
-        ``best_cost`` (else None)."""
+    def best(
+        self, samples: np.ndarray, threshold_rad: float, best_cost: float
+    ) -> tuple[float, np.ndarray, np.ndarray] | None:
+        """The lowest MSAC cost of the samples' hypotheses, its inliers (N,) bool and its E
+        (3, 3), if below ``best_cost`` (else None)."""
         ...
 
     def residuals(self, E: np.ndarray) -> np.ndarray:
@@ -434,14 +450,19 @@ class _PlanarModel:
         self._quad_t = np.stack([xt[:, 1] ** 2, xt[:, 0] ** 2, xt[:, 0] * xt[:, 2], xt[:, 2] ** 2], axis=1)
         self._quad_c = np.stack([xc[:, 1] ** 2, xc[:, 0] ** 2, xc[:, 0] * xc[:, 2], xc[:, 2] ** 2], axis=1)
 
-    def best(self, samples: np.ndarray, threshold_rad: float, best_cost: float) -> tuple[float, np.ndarray] | None:
+    def best(
+        self, samples: np.ndarray, threshold_rad: float, best_cost: float
+    ) -> tuple[float, np.ndarray, np.ndarray] | None:
         entries = np.empty(4)
         cost = self._kernel.best_hypothesis(
             self.design, self._quad_t, self._quad_c, samples, threshold_rad, best_cost, entries
         )
         if not cost < best_cost:
             return None
-        return cost, self._kernel.residuals(self.design, self._quad_t, self._quad_c, entries) < threshold_rad
+        E = np.zeros(9)
+        E[_PLANAR_ENTRIES] = entries
+        inliers = self._kernel.residuals(self.design, self._quad_t, self._quad_c, entries) < threshold_rad
+        return cost, inliers, E.reshape(3, 3)
 
     def residuals(self, E: np.ndarray) -> np.ndarray:
         entries = np.ascontiguousarray(E.reshape(9)[_PLANAR_ENTRIES])
@@ -481,14 +502,17 @@ class _LinearModel:
         self._terms32 = tuple(term.astype(np.float32) for term in self._terms)
         self.design = self._terms[0]
 
-    def best(self, samples: np.ndarray, threshold_rad: float, best_cost: float) -> tuple[float, np.ndarray] | None:
+    def best(
+        self, samples: np.ndarray, threshold_rad: float, best_cost: float
+    ) -> tuple[float, np.ndarray, np.ndarray] | None:
         q, _ = np.linalg.qr(self.design[samples].transpose(0, 2, 1), mode="complete")
-        clipped = _residuals(self._terms32, _to_essential(q[:, :, -1], "eight-point").astype(np.float32))
+        hypotheses = _to_essential(q[:, :, -1], "eight-point")
+        clipped = _residuals(self._terms32, hypotheses.astype(np.float32))
         limit = np.float32(threshold_rad)
         np.minimum(clipped, limit, out=clipped)
         cost = np.einsum("nh,nh->h", clipped, clipped)
         best = int(np.argmin(cost))
-        return (float(cost[best]), clipped[:, best] < limit) if cost[best] < best_cost else None
+        return (float(cost[best]), clipped[:, best] < limit, hypotheses[best]) if cost[best] < best_cost else None
 
     def residuals(self, E: np.ndarray) -> np.ndarray:
         return _residuals(self._terms, E[None])[:, 0]
