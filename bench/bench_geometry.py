@@ -5,7 +5,9 @@ about 30 deg) and scene (points around the path seen by the paper camera, 0.5 px
 outliers), then times one full estimate (100 hypotheses, refit, rotation, parallax) of each of
 our estimators and of ``cv2.findEssentialMat`` (RANSAC, identity K) on the bearings with
 positive z (z > 0.1, about 80% of them), pinhole-normalised. Prints medians of the time and of
-the e_cx error against the closed form (4).
+the e_cx error against the closed form (4). Then the planar estimator where the parallax is
+little above the noise: the consecutive keys of points memories of generated paths (paper-sim,
+0.5 px, keys 1 m apart, 0.01-0.02 rad of parallax), the e_cx error against the closed form.
 """
 
 from __future__ import annotations
@@ -17,12 +19,20 @@ import numpy as np
 from targets import check, one_thread
 
 from visnav_cli.io.camera_files import read_camera
+from visnav_cli.sim.pathgen import random_path
+from visnav_cli.sim.paths import build_path
+from visnav_cli.sim.points import points_memory
+from visnav_cli.sim.world import WorldSpec
+from visnav_cli.sim.worldgen import with_landmarks_around_path
 from visnav_cli.vision.epipolar import default_threshold, estimate_epipolar
+from visnav_cli.vision.perception import true_epipoles
 
 REPEATS = 200
 MATCHES = 400
 NOISE_PX = 0.5
 OUTLIERS = 0.3
+#: The generated paths (of the autonomy study's kind, 30 to 80 m) of the low-parallax figure.
+LOW_PARALLAX_PATHS = range(0, 40, 3)
 
 
 def matches(camera, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, float]:
@@ -94,6 +104,29 @@ def main() -> None:
             + (f", {failed} failed" if failed else "")
         )
     check("planar RANSAC, 400 matches, 30 % outliers (median)", 1e3 * float(np.median(seconds["planar"])), "ms", 0.7)
+    low_parallax(camera)
+
+
+def low_parallax(camera) -> None:
+    """The e_cx error of the planar estimator between consecutive keys of points memories of
+    generated paths (the autonomy study's generated paths, their landmarks drawn around them)."""
+    errors = []
+    for index in LOW_PARALLAX_PATHS:
+        path = build_path(random_path(np.random.default_rng([index, 2]), (30.0, 80.0), name=f"generated-{index}"))
+        world = with_landmarks_around_path(WorldSpec("corridor", 0, 2.7), path)
+        memory = points_memory(world, path, camera, 1.0, NOISE_PX, np.random.default_rng(0))
+        frontend, poses = memory.make_frontend(), memory.poses("true")
+        for i in range(1, len(memory)):
+            relation = frontend.relate(memory.keys[i - 1].view, memory.keys[i].view, np.random.default_rng(i))
+            e_cx = relation.epipolar.e_cx if relation.epipolar is not None else np.nan
+            errors.append(abs(np.arctan(e_cx) - np.arctan(true_epipoles(poses[i - 1], poses[i])[0])))
+    err = np.degrees(errors)
+    print(
+        f"low parallax: {len(err)} consecutive key pairs of {len(LOW_PARALLAX_PATHS)} generated paths' points memories "
+        f"(paper-sim, {NOISE_PX} px, keys 1 m apart): planar e_cx error median {np.nanmedian(err):.2f} deg, "
+        f"p99 {np.nanpercentile(err, 99):.2f} deg, max {np.nanmax(err):.1f} deg, {np.count_nonzero(err > 10)} beyond 10 deg"
+        + (f", {np.count_nonzero(np.isnan(err))} failed" if np.isnan(err).any() else "")
+    )
 
 
 if __name__ == "__main__":

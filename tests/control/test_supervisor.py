@@ -43,6 +43,8 @@ from visnav_cli.vision.measurement import Measurement
         {"lost_after_steps": 0},
         {"decel_mps2": 0.0},
         {"switch_confirm_increments": 0},
+        {"switch_parallax_share": 0.0},
+        {"switch_parallax_share": 1.5},
         {"collapse_fraction": 1.0},
         {"ramp_min_distance_m": 0.0},
         {"max_epipole_deg": 0.0},
@@ -335,7 +337,8 @@ def test_guard_engages_where_the_parallax_is_small_against_the_bearing_noise():
 
 def test_switching_waits_for_the_reference_and_two_increments():
     profile = memory_profile(straight_keys(4))
-    config = ControllerConfig(kind="rt", switching="image-error")
+    # the signal alone: the parallax stays at its first value (the parallax's own condition below)
+    config = ControllerConfig(kind="rt", switching="image-error", switch_parallax_share=1.0)
     n_before = math.ceil(profile.tau[1] / config.control_period_s)
     errors = [9, 8, 9, 10, 11] + [10 - 0.1 * k for k in range(n_before)] + [1.0, 1.1, 1.05, 1.2, 1.3]
     state, switched_at = initial_state(1), []
@@ -349,6 +352,27 @@ def test_switching_waits_for_the_reference_and_two_increments():
     assert switched_at == [len(errors) - 1] and state.key_index == 2 and state.ref_step is None
 
 
+def test_a_signal_that_rises_while_the_key_is_still_far_does_not_switch():
+    """Past tau the switching signal rises over two increments while the parallax to the key is
+    still 0.8 of its first value (the view changing, not the key reached): no switch; the same
+    rise once the parallax has fallen to 0.5 of it switches."""
+    profile = memory_profile(straight_keys(4))
+    config = ControllerConfig(kind="rt", switching="image-error")
+    n_before = math.ceil(profile.tau[1] / config.control_period_s)
+
+    def switches(parallax_at_rise: float) -> bool:
+        state = initial_state(1)
+        for k, err in enumerate([10 - 0.1 * k for k in range(n_before)] + [1.0, 1.1, 1.2]):
+            parallax = 0.5 if k < n_before else parallax_at_rise
+            m = Measurement(50, True, e_c=0.0, parallax_rad=parallax, image_error=err, derotated_error=math.nan)
+            state, _, tel = step(state, m, profile, config)
+            if tel.switched:
+                return True
+        return False
+
+    assert not switches(0.4) and switches(0.25)
+
+
 @pytest.mark.parametrize("switching", ["image-error", "derotated"])
 def test_derotated_error_switches_at_the_key_when_the_heading_is_off(switching):
     """Crossing the key with the heading 0.3 rad off, a wall on the right: the raw image
@@ -358,7 +382,7 @@ def test_derotated_error_switches_at_the_key_when_the_heading_is_off(switching):
     points = scene(np.random.default_rng(5), sides=(1,))
     key, heading = (0.0, 0.0, 0.0), -0.3
     profile = memory_profile(straight_keys(3))
-    config = ControllerConfig(kind="rt", switching=switching)
+    config = ControllerConfig(kind="rt", switching=switching, switch_parallax_share=1.0)  # the signals alone
     for guard in (True, False):
         state = ControllerState(key_index=1, ref_step=1000, e_c0=0.0, weight=0.0 if guard else 1.0)  # reference at 0
         s_switch, reason = None, ""
@@ -623,7 +647,9 @@ def test_coasting_confirms_a_switch_over_the_periods_not_the_measurements():
     n_before = math.ceil(profile.tau[1] / 0.1)
     frames = [10 - 0.1 * k for k in range(n_before)] + [1.0, None, None, 1.1]  # None: a dropped frame
     for coast_max_m, switches in ((0.0, False), (1.0, True)):
-        config = ControllerConfig(kind="rt", switching="image-error", coast_max_m=coast_max_m)
+        config = ControllerConfig(
+            kind="rt", switching="image-error", coast_max_m=coast_max_m, switch_parallax_share=1.0
+        )
         state, switched = initial_state(1), False
         for err in frames:
             m = (

@@ -23,6 +23,7 @@ from visnav_cli.vision.epipolar import (
     estimate_epipolar,
     kabsch_rotation,
 )
+from visnav_cli.vision.perception import true_epipoles
 
 pytestmark = pytest.mark.numeric  # the RANSAC, refit and Gauss-Newton solve through LAPACK
 
@@ -211,22 +212,24 @@ def test_planar_beats_eight_point_near_the_key_image():
     np.testing.assert_array_less(errors["planar"][:2], 0.5 * errors["eight-point"][:2])
 
 
-def test_a_refit_that_raises_the_cost_is_not_kept():
-    """Where the parallax is little above the threshold (paper-sim's points memory of a generated
-    80 m path: 0.01-0.02 rad between keys 1 m apart, the threshold 0.035 rad), the algebraic refit
-    of the RANSAC winner's inliers could leave its basin for a sideways geometry that fits fewer
-    matches: 6 of the 83 consecutive key pairs gave epipoles 40 to 82 deg off the robot's way
-    (e_cx -6.8 for about 0.05 at the path's end). A refit is kept only when it lowers the MSAC
-    cost: every pair within 30 deg."""
+def test_the_planar_estimator_holds_where_the_parallax_is_little_above_the_noise():
+    """paper-sim's points memory of a generated 80 m path: keys 1 m apart at 0.01-0.02 rad of
+    parallax, the threshold 0.035 rad. Every minimal sample's E is poor there, and a refit of the
+    winner's inliers can leave its basin: before the azimuth scan and the local optimisation's
+    rules, 8 of the 83 consecutive key pairs gave epipoles 10 to 87 deg off the truth's. Since, over
+    14 such paths (744 pairs, bench/bench_geometry.py): at most 3.8 deg, p99 2.5 deg."""
     path = build_path(random_path(np.random.default_rng([6, 2]), (30.0, 80.0), name="generated-6"))
     world = with_landmarks_around_path(WorldSpec("corridor", 0, 2.7), path)
     memory = points_memory(world, path, PAPER, 1.0, 0.5, np.random.default_rng(0))
-    frontend = memory.make_frontend()
-    bearing_deg = [
-        np.degrees(np.arctan(frontend.relate(a.view, b.view, np.random.default_rng(i)).epipolar.e_cx))
+    frontend, poses = memory.make_frontend(), memory.poses("true")
+    error_deg = [
+        np.degrees(
+            np.arctan(frontend.relate(a.view, b.view, np.random.default_rng(i)).epipolar.e_cx)
+            - np.arctan(true_epipoles(poses[i - 1], poses[i])[0])
+        )
         for i, (a, b) in enumerate(zip(memory.keys, memory.keys[1:]), start=1)
     ]
-    assert len(bearing_deg) == 83 and np.max(np.abs(bearing_deg)) < 30.0
+    assert len(error_deg) == 83 and np.max(np.abs(error_deg)) < 6.0
 
 
 @pytest.mark.parametrize("estimator", ESTIMATORS)

@@ -1,6 +1,6 @@
 """The planar estimator's compiled loops (visnav_cli/vision/epipolar_kernel.py) against the general
 numpy forms they specialise: the null vector, the symmetric residual of ``epipolar._residuals``,
-the MSAC winner of scoring every hypothesis in full, and Gauss-Newton's normal equations against
+the MSAC winner of scoring every hypothesis (or scanned azimuth) in full, and Gauss-Newton's normal equations against
 finite differences."""
 
 from __future__ import annotations
@@ -80,6 +80,24 @@ def test_the_best_hypothesis_is_the_full_msac_winner(seed):
     untouched = np.full(4, 7.0)
     assert epipolar_kernel.best_hypothesis(*terms, samples, limit, 0.5 * min(costs), untouched) == 0.5 * min(costs)
     assert (untouched == 7.0).all()  # nothing beat the cost given
+
+
+@settings(max_examples=30, deadline=None)
+@given(seeds, st.floats(-0.5, 0.5))
+def test_the_best_azimuth_is_the_full_msac_winner_of_the_scan(seed, phi):
+    rng = np.random.default_rng(seed)
+    xc, xt = _matches(rng)
+    terms, limit, n = _terms(xc, xt), 0.01, 36
+    entries = np.empty(4)
+    best_cost = epipolar_kernel.best_azimuth(*terms, phi, n, limit, np.inf, entries)
+    candidates = [epipolar_kernel.planar_entries(np.pi * k / n, phi)[0] for k in range(n)]
+    candidates = [v / np.linalg.norm(v) for v in candidates]
+    costs = [np.sum(np.minimum(_numpy_residuals(xc, xt, v), limit) ** 2) for v in candidates]
+    assert best_cost == pytest.approx(min(costs), rel=1e-9)
+    np.testing.assert_allclose(entries, candidates[int(np.argmin(costs))], rtol=1e-12)
+    untouched = np.full(4, 7.0)
+    assert epipolar_kernel.best_azimuth(*terms, phi, n, limit, 0.5 * min(costs), untouched) == 0.5 * min(costs)
+    assert (untouched == 7.0).all()
 
 
 @settings(max_examples=30, deadline=None)

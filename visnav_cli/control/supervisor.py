@@ -102,6 +102,12 @@ class ControllerConfig:
     hold_decay_s: float = 1.0  # on a step without a usable measurement omega_t decays with this time constant
     decel_mps2: float = 0.5
     switch_confirm_increments: int = 2
+    # The error-increase switch also needs the parallax to the key at most this share of the key's
+    # reference parallax (as the guard's): a switching signal that rises while the key is still
+    # about as far as the previous key was is the view changing (occlusion, dropped or starved
+    # features), not the key reached. 1: no such condition (a robot beside its key, at a larger
+    # share, switches once the key is behind it, "passed").
+    switch_parallax_share: float = 0.6
     collapse_fraction: float = 0.3
     ramp_min_distance_m: float = 0.1
     k_centroid: float = 1.0  # 1/s
@@ -134,6 +140,7 @@ class ControllerConfig:
             ("hold_decay_s", self.hold_decay_s > 0, "> 0"),
             ("decel_mps2", self.decel_mps2 > 0, "> 0"),
             ("switch_confirm_increments", self.switch_confirm_increments >= 1, ">= 1"),
+            ("switch_parallax_share", 0 < self.switch_parallax_share <= 1, "in (0, 1]"),
             ("collapse_fraction", 0 <= self.collapse_fraction < 1, "in [0, 1)"),
             ("ramp_min_distance_m", self.ramp_min_distance_m > 0, "> 0"),
             ("k_centroid", self.k_centroid > 0, "> 0"),
@@ -401,9 +408,10 @@ def step(
     usable = not unusable
     epipolar = config.kind in ("rt", "rt+")
     parallax0 = m.parallax_rad if usable and math.isnan(state.parallax0) else state.parallax0
+    reference_rad = parallax_m_i if math.isfinite(parallax_m_i) else parallax0  # the guard's and the switch's
     weight = state.weight  # the guard reads the parallax, which does not depend on the epipole
     if usable and config.kind != "centroid":
-        weight = _guard_weight(state, m, parallax_m_i if math.isfinite(parallax_m_i) else parallax0, config)
+        weight = _guard_weight(state, m, reference_rad, config)
     guard = weight == 0.0
     behind, plausible, gated = False, True, ""  # the key is behind the robot, before the guard has latched
     if usable and epipolar and not guard:  # the gate: the epipole steers only where it is plausible
@@ -503,7 +511,8 @@ def step(
     law_state = law if (epipolar and usable) or coasting else state.law * decay
     carry = state.carry * decay if ref_step is None else state.carry  # no reference yet: it decays with omega_t
 
-    increasing = usable and t >= tau_i and _confirmed(errors, error_periods, config)
+    near = config.switch_parallax_share >= 1 or not m.parallax_rad > config.switch_parallax_share * reference_rad
+    increasing = usable and near and t >= tau_i and _confirmed(errors, error_periods, config)
     collapsed = usable and m.n_inliers < config.collapse_fraction * state.peak_inliers
     passed = behind and t >= tau_i  # nan (no reference yet) compares False
     reason = "error-increase" if increasing else "collapse" if collapsed else "passed" if passed else ""

@@ -70,6 +70,11 @@ _PARALLAX_PER_RESIDUAL = math.sqrt(2.0 * math.log(2.0)) / 0.6744897501960817
 #: Gauss-Newton of the planar refinement: at most this many iterations, a tiny damping (keeps
 #: the 2x2 system solvable) and the step that ends it (rad).
 _GN_ITERATIONS, _GN_DAMPING, _GN_TOLERANCE_RAD = 8, 1e-12, 1e-7
+#: The local optimisation left the RANSAC winner's basin where it ends with fewer inliers than
+#: this share of the winner's (a refit usually gains a few, Gauss-Newton may drop one or two).
+_BASIN_SHARE = 0.95
+#: The planar estimator's scan of translation azimuths (pi / this apart) at the best-fit rotation's yaw.
+_SCAN_AZIMUTHS = 36
 #: RANSAC draws its first min_hypotheses at once, then batches of this many.
 _RANSAC_BATCH = 50
 #: A unit epipole closer than this to the y axis has no x / z ratio (vertical motion).
@@ -195,34 +200,41 @@ def estimate_epipolar(
             best_cost, inliers, E = better
             needed = _hypotheses_needed(np.count_nonzero(inliers) / len(xc), m, confidence)
         drawn += count
+    # Planar, the yaw of the views' best-fit rotation with a scan of translation azimuths competes
+    # too: where the parallax is little above the noise every minimal sample's E is poor, and the
+    # best of them can be far from the motion (a points memory's consecutive keys 1 m apart at
+    # 0.012 rad of parallax, the true epipole at 1.9 deg: the winner at -33 deg with 2190 of 2330
+    # inliers, the scan's best at -3 deg with 2317).
+    if isinstance(model, _PlanarModel) and (scanned := model.scan(_kabsch(xc, xt), threshold_rad, best_cost)):
+        best_cost, inliers, E = scanned
     if inliers is None or E is None:  # every sample's rows left a null space of two or more dimensions
         raise _degenerate(estimator)
 
-    # Local optimisation: least-squares refits on the inliers and re-scores, until the inliers
-    # settle, each kept only when it lowers the MSAC cost over all matches: where the parallax is
-    # not far above the threshold, the algebraic refit of the inliers can leave the winner's basin
-    # for a sideways geometry that fits fewer matches (the autonomy study's points memories:
-    # e_cx -5.9 with 1198 of 1376 inliers for +0.05 with 1375).
-    residual = model.residuals(E)
-    cost = _msac_cost(residual, threshold_rad)
+    # Local optimisation: least-squares refits on the inliers and re-scores, until the inliers settle.
+    winner = E, inliers
     for _ in range(_MAX_REFITS):
         _consensus(inliers, m)
-        refit = _refit(model.design[inliers], estimator)
-        refit_residual = model.residuals(refit)
-        refit_cost = _msac_cost(refit_residual, threshold_rad)
-        if not refit_cost < cost:
-            break
-        E, residual, cost = refit, refit_residual, refit_cost
+        E = _refit(model.design[inliers], estimator)
+        residual = model.residuals(E)
         settled = np.array_equal(residual < threshold_rad, inliers)
         inliers = residual < threshold_rad
         if settled:
             break
-    n_inliers = _consensus(inliers, m)
+    _consensus(inliers, m)
     if isinstance(model, _PlanarModel):  # the linear refit is biased under noise: minimise the residual itself
         E = model.refine(inliers, E)
         residual = model.residuals(E)
-        inliers = residual < threshold_rad
-        n_inliers = _consensus(inliers, m)
+    # The refits can leave the RANSAC winner's basin where the parallax is little above the
+    # threshold, for a geometry that fits markedly fewer matches (the autonomy study's points
+    # memories: e_cx -5.9 with 1198 of 1376 inliers where the winner had 1341, its basin +0.05
+    # with 1375): then the winner, refined (planar), is kept where it fits more.
+    if np.count_nonzero(residual < threshold_rad) < _BASIN_SHARE * np.count_nonzero(winner[1]):
+        E_winner = model.refine(winner[1], winner[0]) if isinstance(model, _PlanarModel) else winner[0]
+        residual_winner = model.residuals(E_winner)
+        if np.count_nonzero(residual_winner < threshold_rad) > np.count_nonzero(residual < threshold_rad):
+            E, residual = E_winner, residual_winner
+    inliers = residual < threshold_rad
+    n_inliers = _consensus(inliers, m)
 
     xc_in, xt_in = xc[inliers], xt[inliers]
     R_derotation = _kabsch(xc_in, xt_in)
@@ -373,12 +385,6 @@ def _hypotheses_needed(inlier_ratio: float, m: int, confidence: float) -> float:
     return math.log(1.0 - confidence) / math.log1p(-all_inliers)
 
 
-def _msac_cost(residual_rad: np.ndarray, threshold_rad: float) -> float:
-    """The MSAC (truncated quadratic) cost of residuals (N,): sum of min(r, threshold)^2."""
-    clipped = np.minimum(residual_rad, threshold_rad)
-    return float(clipped @ clipped)
-
-
 def _consensus(inliers: np.ndarray | None, m: int) -> int:
     """The number of inliers (None: none); GeometryError below the minimal sample ``m``."""
     n_inliers = 0 if inliers is None else int(np.count_nonzero(inliers))  # (np.count_nonzero(None) is 0 too)
@@ -456,6 +462,22 @@ class _PlanarModel:
         entries = np.empty(4)
         cost = self._kernel.best_hypothesis(
             self.design, self._quad_t, self._quad_c, samples, threshold_rad, best_cost, entries
+        )
+        if not cost < best_cost:
+            return None
+        E = np.zeros(9)
+        E[_PLANAR_ENTRIES] = entries
+        inliers = self._kernel.residuals(self.design, self._quad_t, self._quad_c, entries) < threshold_rad
+        return cost, inliers, E.reshape(3, 3)
+
+    def scan(
+        self, R: np.ndarray, threshold_rad: float, best_cost: float
+    ) -> tuple[float, np.ndarray, np.ndarray] | None:
+        """As :meth:`best`, for the Es of the rotation ``R``'s yaw and _SCAN_AZIMUTHS translation azimuths."""
+        entries = np.empty(4)
+        phi = math.atan2(R[0, 2], R[0, 0])
+        cost = self._kernel.best_azimuth(
+            self.design, self._quad_t, self._quad_c, phi, _SCAN_AZIMUTHS, threshold_rad, best_cost, entries
         )
         if not cost < best_cost:
             return None

@@ -15,7 +15,8 @@ angle between each bearing and its partner's epipolar plane, averaged over the t
 
 :func:`best_hypothesis` scores RANSAC's minimal samples (each one's E from the null vector of its
 3 rows in closed form: the 4-D cross product of the rows) with the MSAC cost, and leaves a sample
-as soon as its partial cost reaches the best one so far (it cannot win then); :func:`residuals`
+as soon as its partial cost reaches the best one so far (it cannot win then); :func:`best_azimuth`
+scores a scan of translation azimuths at one yaw the same way; :func:`residuals`
 gives one E's residuals; :func:`refine` is the Gauss-Newton minimisation of the inliers' signed
 residual over the motion's 2 degrees of freedom. They replace numpy code that made many small
 arrays per hypothesis and per iteration: the arithmetic is float64, and its last bits need not
@@ -103,16 +104,48 @@ def best_hypothesis(
             rows[k] = products[samples[h, k]]
         if _null_vector(rows, e) == 0.0:
             continue  # a degenerate sample defines no E
-        cost = 0.0
-        for n in range(products.shape[0]):
-            r = min(_residual(products, quad_t, quad_c, n, e), limit)
-            cost += r * r
-            if cost >= best_cost:
-                break
+        cost = _msac(products, quad_t, quad_c, e, limit, best_cost)
         if cost < best_cost:
             best_cost = cost
             best_e[:] = e
     return best_cost
+
+
+@compiled
+def best_azimuth(
+    products: np.ndarray,
+    quad_t: np.ndarray,
+    quad_c: np.ndarray,
+    phi: float,
+    n_azimuths: int,
+    limit: float,
+    best_cost: float,
+    best_e: np.ndarray,
+) -> float:
+    """As :func:`best_hypothesis`, for the planar Es of the yaw ``phi`` and ``n_azimuths``
+    translation azimuths theta = pi k / n_azimuths (t and -t give the same residuals)."""
+    for k in range(n_azimuths):
+        e = planar_entries(math.pi * k / n_azimuths, phi)[0]
+        e /= math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2] + e[3] * e[3])
+        cost = _msac(products, quad_t, quad_c, e, limit, best_cost)
+        if cost < best_cost:
+            best_cost = cost
+            best_e[:] = e
+    return best_cost
+
+
+@compiled
+def _msac(
+    products: np.ndarray, quad_t: np.ndarray, quad_c: np.ndarray, e: np.ndarray, limit: float, stop: float
+) -> float:
+    """The MSAC cost ``sum min(r, limit)^2`` of the E of entries ``e``, or a partial sum once it reaches ``stop``."""
+    cost = 0.0
+    for n in range(products.shape[0]):
+        r = min(_residual(products, quad_t, quad_c, n, e), limit)
+        cost += r * r
+        if cost >= stop:
+            break
+    return cost
 
 
 @compiled
