@@ -463,12 +463,7 @@ class _PlanarModel:
         cost = self._kernel.best_hypothesis(
             self.design, self._quad_t, self._quad_c, samples, threshold_rad, best_cost, entries
         )
-        if not cost < best_cost:
-            return None
-        E = np.zeros(9)
-        E[_PLANAR_ENTRIES] = entries
-        inliers = self._kernel.residuals(self.design, self._quad_t, self._quad_c, entries) < threshold_rad
-        return cost, inliers, E.reshape(3, 3)
+        return self._winner(cost, best_cost, entries, threshold_rad)
 
     def scan(
         self, R: np.ndarray, threshold_rad: float, best_cost: float
@@ -479,6 +474,12 @@ class _PlanarModel:
         cost = self._kernel.best_azimuth(
             self.design, self._quad_t, self._quad_c, phi, _SCAN_AZIMUTHS, threshold_rad, best_cost, entries
         )
+        return self._winner(cost, best_cost, entries, threshold_rad)
+
+    def _winner(
+        self, cost: float, best_cost: float, entries: np.ndarray, threshold_rad: float
+    ) -> tuple[float, np.ndarray, np.ndarray] | None:
+        """(cost, inliers, E) of the kernel's winner of entries ``entries``; None if it beat nothing."""
         if not cost < best_cost:
             return None
         E = np.zeros(9)
