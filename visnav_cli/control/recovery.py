@@ -6,8 +6,9 @@ The gate (docs/method.md section 6) ends many a run where the robot is fine and 
 target is wrong: it passed the key without the switch seeing it, or a key the memory placed
 close to the next one gives a degenerate epipole. The next ``ahead`` keys and the previous one
 are measured against the view (the caller does that, with its perception); the key whose
-measurement would pass the gate (:func:`~visnav_cli.control.supervisor.supports`), far
-enough for its epipole to steer, with the most inliers wins, the nearest ahead on a tie. Pure: no I/O, the measurements come in.
+measurement would pass the gate (:func:`~visnav_cli.control.supervisor.supports`), far enough
+for its epipole to steer, with the most inliers wins, the nearest ahead on a tie. Pure: no I/O,
+the measurements come in.
 """
 
 from __future__ import annotations
