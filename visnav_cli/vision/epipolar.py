@@ -228,12 +228,13 @@ def estimate_epipolar(
     # threshold, for a geometry that fits markedly fewer matches (the autonomy study's points
     # memories: e_cx -5.9 with 1198 of 1376 inliers where the winner had 1341, its basin +0.05
     # with 1375): then the winner, refined (planar), is kept where it fits more.
-    if np.count_nonzero(residual < threshold_rad) < _BASIN_SHARE * np.count_nonzero(winner[1]):
+    inliers = residual < threshold_rad
+    if np.count_nonzero(inliers) < _BASIN_SHARE * np.count_nonzero(winner[1]):
         E_winner = model.refine(winner[1], winner[0]) if isinstance(model, _PlanarModel) else winner[0]
         residual_winner = model.residuals(E_winner)
-        if np.count_nonzero(residual_winner < threshold_rad) > np.count_nonzero(residual < threshold_rad):
+        if np.count_nonzero(residual_winner < threshold_rad) > np.count_nonzero(inliers):
             E, residual = E_winner, residual_winner
-    inliers = residual < threshold_rad
+            inliers = residual < threshold_rad
     n_inliers = _consensus(inliers, m)
 
     xc_in, xt_in = xc[inliers], xt[inliers]

@@ -104,10 +104,7 @@ def best_hypothesis(
             rows[k] = products[samples[h, k]]
         if _null_vector(rows, e) == 0.0:
             continue  # a degenerate sample defines no E
-        cost = _msac(products, quad_t, quad_c, e, limit, best_cost)
-        if cost < best_cost:
-            best_cost = cost
-            best_e[:] = e
+        best_cost = _kept(products, quad_t, quad_c, e, limit, best_cost, best_e)
     return best_cost
 
 
@@ -127,10 +124,26 @@ def best_azimuth(
     for k in range(n_azimuths):
         e = planar_entries(math.pi * k / n_azimuths, phi)[0]
         e /= math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2] + e[3] * e[3])
-        cost = _msac(products, quad_t, quad_c, e, limit, best_cost)
-        if cost < best_cost:
-            best_cost = cost
-            best_e[:] = e
+        best_cost = _kept(products, quad_t, quad_c, e, limit, best_cost, best_e)
+    return best_cost
+
+
+@compiled
+def _kept(
+    products: np.ndarray,
+    quad_t: np.ndarray,
+    quad_c: np.ndarray,
+    e: np.ndarray,
+    limit: float,
+    best_cost: float,
+    best_e: np.ndarray,
+) -> float:
+    """The lower of ``best_cost`` and the MSAC cost of the E of entries ``e``, copying ``e`` into
+    ``best_e`` when it is lower (its scoring stops once it reaches ``best_cost``)."""
+    cost = _msac(products, quad_t, quad_c, e, limit, best_cost)
+    if cost < best_cost:
+        best_e[:] = e
+        return cost
     return best_cost
 
 
